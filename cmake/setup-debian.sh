@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Installs, from Debian 12 packages, exactly the build and test dependencies that are
+# missing. Quiet and harmless when everything is present. Run as root or with sudo.
+set -euo pipefail
+pkgs=(
+  g++ cmake ninja-build pkg-config git
+  libeigen3-dev coinor-libipopt-dev libboost-dev
+  libprotobuf-dev protobuf-compiler
+  libsqlite3-dev sqlite3
+  libgtest-dev libgmock-dev libbenchmark-dev
+  python3 python3-numpy python3-matplotlib python3-pytest
+)
+missing=()
+for p in "${pkgs[@]}"; do
+  st=$(dpkg-query -W -f='${Status}' "$p" 2>/dev/null || true)
+  [[ $st == "install ok installed" ]] || missing+=("$p")
+done
+((${#missing[@]})) || exit 0
+echo "setup-debian: installing ${missing[*]}" >&2
+sudo=()
+[[ $(id -u) -eq 0 ]] || sudo=(sudo)
+export DEBIAN_FRONTEND=noninteractive
+"${sudo[@]}" apt-get update -qq
+"${sudo[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+echo "setup-debian: done" >&2

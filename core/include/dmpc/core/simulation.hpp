@@ -1,0 +1,142 @@
+#pragma once
+// Simulation: one deterministic discrete-event run over virtual time.
+//
+// Invariants:
+//  * No globals: every process receives the Simulation& it runs in, so any number of
+//    simulations may coexist in one program (and one test binary).
+//  * Events run in (time, seq) order, see EventQueue. now() never decreases.
+//  * A spawned process takes its first step through the queue at now(), never inline.
+//  * The simulation owns every process frame. A process that finishes is destroyed at
+//    once; those still suspended when the Simulation is destroyed are destroyed then,
+//    before the pending events are discarded.
+//  * An exception escaping a process is rethrown from run()/run_until()/step() as a
+//    ProcessFailure that names the process; the original is kept as cause().
+//  * Wall-clock time never enters here.
+#include <coroutine>
+#include <cstdint>
+#include <exception>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "dmpc/core/event_queue.hpp"
+#include "dmpc/core/task.hpp"
+#include "dmpc/core/time.hpp"
+
+namespace dmpc {
+
+class ProcessFailure : public std::runtime_error {
+ public:
+  ProcessFailure(std::string process, std::exception_ptr cause, const std::string& what)
+      : std::runtime_error("process '" + process + "' failed: " + what),
+        process_(std::move(process)), cause_(std::move(cause)) {}
+  const std::string& process_name() const { return process_; }
+  const std::exception_ptr& cause() const { return cause_; }
+
+ private:
+  std::string process_;
+  std::exception_ptr cause_;
+};
+
+using ProcessId = std::uint32_t;
+
+class Simulation {
+ public:
+  Simulation() = default;
+  Simulation(const Simulation&) = delete;
+  Simulation& operator=(const Simulation&) = delete;
+  ~Simulation();
+
+  Time now() const { return now_; }
+
+  // Schedules `a` at absolute time t >= now(); throws std::invalid_argument otherwise.
+  EventId schedule_at(Time t, Action a);
+  EventId schedule_after(Duration d, Action a) { return schedule_at(now_ + d, a); }
+  // Schedules any callable `void()`. Allocates; hot paths use Action instead.
+  template <class F>
+  EventId schedule_at(Time t, F&& f);
+  template <class F>
+  EventId schedule_after(Duration d, F&& f) { return schedule_at(now_ + d, std::forward<F>(f)); }
+  bool cancel(EventId id) { return queue_.cancel(id); }
+
+  // Resumes `h` at time t (through the queue).
+  EventId resume_at(Time t, std::coroutine_handle<> h) {
+    return schedule_at(t, Action{&resume_action, h.address()});
+  }
+
+  // Starts `task` as a top-level process; its first step runs at now() through the queue.
+  ProcessId spawn(Task<void> task, std::string name);
+
+  // Runs events until none is left or stop() is called.
+  void run();
+  // Runs every event with time <= t, then advances now() to t (if later).
+  void run_until(Time t);
+  // Runs the next event. Returns false if there was none.
+  bool step();
+  // Makes run()/run_until() return after the current event.
+  void stop() { stop_requested_ = true; }
+
+  std::uint64_t events_executed() const { return executed_; }
+  std::size_t live_processes() const { return live_; }
+  bool has_pending() { return !queue_.empty(); }
+  Time next_event_time() { return queue_.empty() ? Time::max() : queue_.top_time(); }
+
+  // --- plain awaitables ----------------------------------------------------------------
+  struct SleepAwaiter {
+    Simulation* sim;
+    Time until;
+    bool await_ready() const noexcept { return false; }
+    void await_suspend(std::coroutine_handle<> h) const { sim->resume_at(until, h); }
+    void await_resume() const noexcept {}
+  };
+  // Suspends for d (d <= 0 yields through the queue at now()).
+  SleepAwaiter sleep_for(Duration d) { return {this, d.ns() > 0 ? now_ + d : now_}; }
+  SleepAwaiter sleep_until(Time t) { return {this, t > now_ ? t : now_}; }
+
+ private:
+  struct RootProcess;
+  static RootProcess root_body(Task<void> task);
+  static void resume_action(void* ctx, bool run) {
+    if (run) std::coroutine_handle<>::from_address(ctx).resume();
+  }
+  void on_process_done(ProcessId id, std::exception_ptr ex);
+  void rethrow_failure();
+
+  EventQueue queue_;
+  Time now_{};
+  std::uint64_t executed_ = 0;
+  bool stop_requested_ = false;
+
+  struct Slot {
+    std::coroutine_handle<> handle;
+    std::string name;
+  };
+  std::vector<Slot> processes_;
+  std::vector<ProcessId> free_slots_;
+  std::size_t live_ = 0;
+  std::string failed_name_;
+  std::exception_ptr failure_;
+};
+
+template <class F>
+EventId Simulation::schedule_at(Time t, F&& f) {
+  using Fn = std::decay_t<F>;
+  struct Box {
+    Fn fn;
+    static void call(void* p, bool run) {
+      std::unique_ptr<Box> b(static_cast<Box*>(p));
+      if (run) b->fn();
+    }
+  };
+  auto* b = new Box{std::forward<F>(f)};
+  try {
+    return schedule_at(t, Action{&Box::call, b});
+  } catch (...) {
+    delete b;
+    throw;
+  }
+}
+
+}  // namespace dmpc

@@ -1,0 +1,119 @@
+#include "dmpc/core/simulation.hpp"
+
+namespace dmpc {
+
+struct Simulation::RootProcess {
+  struct promise_type {
+    Simulation* sim = nullptr;
+    ProcessId id = 0;
+    std::exception_ptr exception;
+
+    RootProcess get_return_object() {
+      return RootProcess{std::coroutine_handle<promise_type>::from_promise(*this)};
+    }
+    std::suspend_always initial_suspend() const noexcept { return {}; }
+    auto final_suspend() const noexcept {
+      struct Final {
+        bool await_ready() const noexcept { return false; }
+        // Destroying the frame here is allowed: the coroutine is suspended.
+        void await_suspend(std::coroutine_handle<promise_type> h) const noexcept {
+          auto& p = h.promise();
+          p.sim->on_process_done(p.id, p.exception);
+        }
+        void await_resume() const noexcept {}
+      };
+      return Final{};
+    }
+    void return_void() const noexcept {}
+    void unhandled_exception() noexcept { exception = std::current_exception(); }
+  };
+  std::coroutine_handle<promise_type> handle;
+};
+
+Simulation::RootProcess Simulation::root_body(Task<void> task) { co_await std::move(task); }
+
+Simulation::~Simulation() {
+  // Destroy suspended frames first (their awaiters may cancel queue events), in id order.
+  for (auto& s : processes_) {
+    if (s.handle) {
+      auto h = std::exchange(s.handle, {});
+      h.destroy();
+    }
+  }
+  queue_.clear();
+}
+
+EventId Simulation::schedule_at(Time t, Action a) {
+  if (t < now_)
+    throw std::invalid_argument("Simulation::schedule_at: time " + std::to_string(t.ns()) +
+                                " ns is before now " + std::to_string(now_.ns()) + " ns");
+  return queue_.push(t, a);
+}
+
+ProcessId Simulation::spawn(Task<void> task, std::string name) {
+  if (!task.valid()) throw std::invalid_argument("Simulation::spawn: empty task for '" + name + "'");
+  RootProcess root = root_body(std::move(task));
+  ProcessId id;
+  if (!free_slots_.empty()) {
+    id = free_slots_.back();
+    free_slots_.pop_back();
+  } else {
+    id = static_cast<ProcessId>(processes_.size());
+    processes_.emplace_back();
+  }
+  root.handle.promise().sim = this;
+  root.handle.promise().id = id;
+  processes_[id] = Slot{root.handle, std::move(name)};
+  ++live_;
+  resume_at(now_, root.handle);
+  return id;
+}
+
+void Simulation::on_process_done(ProcessId id, std::exception_ptr ex) {
+  Slot& s = processes_[id];
+  if (ex && !failure_) {
+    failure_ = ex;
+    failed_name_ = s.name;
+  }
+  auto h = std::exchange(s.handle, {});
+  s.name.clear();
+  free_slots_.push_back(id);
+  --live_;
+  h.destroy();
+}
+
+void Simulation::rethrow_failure() {
+  std::exception_ptr ex = std::exchange(failure_, nullptr);
+  std::string what = "unknown exception";
+  try {
+    std::rethrow_exception(ex);
+  } catch (const std::exception& e) {
+    what = e.what();
+  } catch (...) {
+  }
+  throw ProcessFailure(std::exchange(failed_name_, {}), ex, what);
+}
+
+bool Simulation::step() {
+  if (queue_.empty()) return false;
+  EventQueue::Entry e = queue_.pop();
+  now_ = Time::from_ns(e.t);
+  ++executed_;
+  e.action.fn(e.action.ctx, true);
+  if (failure_) rethrow_failure();
+  return true;
+}
+
+void Simulation::run() {
+  stop_requested_ = false;
+  while (!stop_requested_ && step()) {
+  }
+}
+
+void Simulation::run_until(Time t) {
+  stop_requested_ = false;
+  while (!stop_requested_ && !queue_.empty() && queue_.top_time() <= t) step();
+  if (!stop_requested_ && t > now_) now_ = t;
+}
+
+}  // namespace dmpc

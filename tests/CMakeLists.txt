@@ -1,0 +1,21 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+function(dmpc_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endfunction()
+
+dmpc_test(core_test SOURCES core_test.cpp LIBS dmpc::core)
+
+# The layering rules on the real tree, and proof that the check does fail on a violation.
+add_test(NAME Layering.SourceTreeRespectsTheModuleLayers
+  COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -P ${PROJECT_SOURCE_DIR}/cmake/check_layers.cmake)
+add_test(NAME Layering.CheckFailsOnAnUpwardInclude
+  COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/fixtures/upward_include -P ${PROJECT_SOURCE_DIR}/cmake/check_layers.cmake)
+set_tests_properties(Layering.CheckFailsOnAnUpwardInclude PROPERTIES WILL_FAIL TRUE)
+
+add_test(NAME EngineDemo.RunsToCompletion COMMAND dmpc_engine_demo)
+set_tests_properties(EngineDemo.RunsToCompletion PROPERTIES PASS_REGULAR_EXPRESSION "finished at t=")
