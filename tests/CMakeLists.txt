@@ -19,3 +19,6 @@ set_tests_properties(Layering.CheckFailsOnAnUpwardInclude PROPERTIES WILL_FAIL T
 
 add_test(NAME EngineDemo.RunsToCompletion COMMAND dmpc_engine_demo)
 set_tests_properties(EngineDemo.RunsToCompletion PROPERTIES PASS_REGULAR_EXPRESSION "finished at t=")
+
+dmpc_test(agents_math_test SOURCES agents_math_test.cpp LIBS dmpc::agents)
+dmpc_test(agents_admm_test SOURCES agents_admm_test.cpp LIBS dmpc::agents)

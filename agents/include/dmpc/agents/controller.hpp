@@ -1,0 +1,83 @@
+#pragma once
+// RobotController: one robot's side of Algorithm 1, as calls in the order of the
+// algorithm. It owns the robot's ADMM pairs and its solver, and does no I/O: the ideal
+// team loop calls it synchronously, the robot coroutine between network exchanges.
+//
+// Neighbour-set changes (begin_cycle): a pair that persists keeps theta, y and z (warm
+// start across MPC cycles); a new neighbour j starts with y_ij = 0 and z_j = theta_ij =
+// theta_jj from its state beacon; a departed neighbour's pair is dropped.
+#include <map>
+#include <memory>
+#include <vector>
+
+#include "dmpc/agents/admm.hpp"
+#include "dmpc/agents/problem.hpp"
+#include "dmpc/agents/solver.hpp"
+
+namespace dmpc::agents {
+
+enum class ApplyRule { theta_self, z_self };  // which theta robot i applies after n_max iterations
+
+struct ControllerConfig {
+  CostWeights weights;
+  FieldParams field;
+  PredictionParams prediction;
+  double rho = 4;
+  double theta_max = 1;
+  int n_max = 5;
+  ApplyRule apply = ApplyRule::theta_self;
+  bool reset_duals_each_cycle = false;  // if true, every cycle starts with y = 0
+};
+
+// A neighbour as known from its state beacon (step 6).
+struct NeighbourInfo {
+  int id = -1;
+  Vec2 x = Vec2::Zero();      // x_j(t0)
+  Vec2 theta = Vec2::Zero();  // theta_jj
+};
+
+// One entry of robot i's step-9 update: its copy of theta_j and y_ij.
+struct UpdateEntry {
+  int about = -1;
+  Vec2 theta = Vec2::Zero();
+  Vec2 y = Vec2::Zero();
+};
+
+class RobotController {
+ public:
+  RobotController(int id, const Curve& curve, const ControllerConfig& cfg, std::unique_ptr<Solver> solver);
+
+  int id() const { return id_; }
+  const ControllerConfig& config() const { return cfg_; }
+
+  // Step 6 done: x_self = x_i(t0), neighbours sorted by id, without i.
+  void begin_cycle(const Vec2& x_self, const std::vector<NeighbourInfo>& neighbours);
+  // Step 8.
+  SolveResult solve();
+  // Step 9: entries for every j in P_i, ordered by j.
+  std::vector<UpdateEntry> update_entries() const;
+  // Step 10 from the contributions received (any order; duplicates not allowed).
+  Vec2 compute_z(std::vector<Contribution> contributions);
+  // Step 11 received: z_j from neighbour j (ignored if j is not in P_i).
+  void set_neighbour_z(int j, const Vec2& z);
+  // Step 12, and the residuals.
+  Residuals update_duals();
+
+  Vec2 applied_theta() const;
+  const Vec2& theta_self() const { return pairs_.at(id_).theta; }
+  const Vec2& z_self() const { return pairs_.at(id_).z; }
+  const std::map<int, AdmmPair>& pairs() const { return pairs_; }
+  std::vector<int> neighbours() const;
+  const Problem& problem() const { return problem_; }
+
+ private:
+  int id_;
+  const Curve* curve_;
+  ControllerConfig cfg_;
+  std::unique_ptr<Solver> solver_;
+  std::map<int, AdmmPair> pairs_;  // P_i, ordered by id
+  Problem problem_;
+  Eigen::VectorXd theta_;
+};
+
+}  // namespace dmpc::agents

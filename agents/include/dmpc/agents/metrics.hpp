@@ -1,0 +1,28 @@
+#pragma once
+// Run metrics computed from the per-step states (the same for ideal and networked runs).
+//   min_distance: over all steps and pairs;  collisions: pairs that ever came closer than
+//   2 r (each unordered pair counted once), first_collision_t the earliest such time;
+//   final_max_abs_phi: max_i |phi(x_i(T))|;
+//   convergence_time: earliest t after which max_i |phi| stays below `phi_tol` (-1 if never);
+//   angular_speed[i]: mean rate of the unwrapped polar angle about the origin over the last
+//   `window` seconds [rad/s] (> 0 counter-clockwise).
+#include <vector>
+
+#include "dmpc/agents/team.hpp"
+
+namespace dmpc::agents {
+
+struct RunMetrics {
+  double min_distance = 0;
+  int collisions = 0;
+  double first_collision_t = -1;
+  double final_max_abs_phi = 0;
+  double convergence_time = -1;
+  std::vector<double> angular_speed;
+};
+
+// `states` ordered by time then robot, as IdealTeam produces them.
+RunMetrics compute_metrics(const std::vector<StateRecord>& states, int robots, double robot_radius,
+                           double phi_tol = 0.05, double window = 10.0);
+
+}  // namespace dmpc::agents

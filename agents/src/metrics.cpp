@@ -1,0 +1,66 @@
+#include "dmpc/agents/metrics.hpp"
+
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <set>
+
+namespace dmpc::agents {
+
+RunMetrics compute_metrics(const std::vector<StateRecord>& s, int robots, double r, double phi_tol, double window) {
+  RunMetrics m;
+  const auto n = static_cast<std::size_t>(robots);
+  if (s.empty() || n == 0 || s.size() % n != 0) return m;
+  const std::size_t steps = s.size() / n;
+  m.min_distance = std::numeric_limits<double>::infinity();
+  std::set<std::pair<int, int>> collided;
+  double last_bad = -1;
+  bool ever_bad_at_end = false;
+  for (std::size_t k = 0; k < steps; ++k) {
+    const StateRecord* row = &s[k * n];
+    double maxphi = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      maxphi = std::max(maxphi, std::abs(row[i].phi));
+      for (std::size_t j = i + 1; j < n; ++j) {
+        const double d = (row[i].x - row[j].x).norm();
+        m.min_distance = std::min(m.min_distance, d);
+        if (d < 2 * r && collided.insert({static_cast<int>(i), static_cast<int>(j)}).second) {
+          ++m.collisions;
+          if (m.first_collision_t < 0) m.first_collision_t = row[i].t;
+        }
+      }
+    }
+    if (maxphi >= phi_tol) last_bad = row[0].t;
+    if (k + 1 == steps) {
+      m.final_max_abs_phi = maxphi;
+      ever_bad_at_end = maxphi >= phi_tol;
+    }
+  }
+  if (!ever_bad_at_end) {
+    // converged at the first step after the last violation
+    m.convergence_time = last_bad < 0 ? 0.0 : last_bad + (s[n].t - s[0].t);
+  }
+  // Angular speed over the last `window` seconds, from the unwrapped polar angle.
+  const double T = s.back().t;
+  m.angular_speed.assign(n, 0.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    double total = 0, t0 = -1, prev = 0;
+    for (std::size_t k = 0; k < steps; ++k) {
+      const StateRecord& row = s[k * n + i];
+      if (row.t < T - window - 1e-9) continue;
+      const double a = std::atan2(row.x.y(), row.x.x());
+      if (t0 < 0) t0 = row.t;
+      else {
+        double da = a - prev;
+        while (da > std::numbers::pi) da -= 2 * std::numbers::pi;
+        while (da < -std::numbers::pi) da += 2 * std::numbers::pi;
+        total += da;
+      }
+      prev = a;
+    }
+    m.angular_speed[i] = T > t0 ? total / (T - t0) : 0.0;
+  }
+  return m;
+}
+
+}  // namespace dmpc::agents

@@ -1,0 +1,89 @@
+#include "dmpc/agents/problem.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace dmpc::agents {
+
+double evaluate(const Problem& p, ProblemWorkspace& ws, const Eigen::Ref<const Eigen::VectorXd>& theta,
+                int order, Eigen::VectorXd* g, Eigen::MatrixXd* H) {
+  const int n = p.n();
+  if (theta.size() != n) throw std::invalid_argument("evaluate: theta has the wrong size");
+  const int K = p.prediction.steps;
+  const double h = p.prediction.step;
+  if (ws.q.size() != static_cast<std::size_t>(K + 1)) {
+    ws.q.assign(static_cast<std::size_t>(K + 1), h);
+    ws.q.front() = ws.q.back() = h / 2;
+  }
+  ws.traj.resize(p.agents.size());
+  if (order >= 1) g->setZero(n);
+  if (order >= 2) H->setZero(n, n);
+
+  const CostWeights& w = p.weights;
+  const double T = K * h;
+  double J = 0;
+  // Pairs only need trajectories of agents that appear in a pair; every agent of a local
+  // problem does, so predict all.
+  for (std::size_t a = 0; a < p.agents.size(); ++a) {
+    const Vec2 th = theta.segment<2>(2 * static_cast<Eigen::Index>(a));
+    predict(*p.curve, p.field, p.prediction, p.agents[a].x0, th, order, ws.traj[a]);
+    const auto& ag = p.agents[a];
+    const int o = 2 * static_cast<int>(a);
+    if (ag.regularize) {
+      const double d1 = th[0] - w.theta_d[0], d2 = th[1] - w.theta_d[1];
+      J += T * (w.eta1 * d1 * d1 + w.eta2 * d2 * d2);
+      if (order >= 1) {
+        (*g)[o] += 2 * T * w.eta1 * d1;
+        (*g)[o + 1] += 2 * T * w.eta2 * d2;
+      }
+      if (order >= 2) {
+        (*H)(o, o) += 2 * T * w.eta1;
+        (*H)(o + 1, o + 1) += 2 * T * w.eta2;
+      }
+    }
+    if (ag.admm) {
+      const Vec2 r = th - ag.z;
+      J += ag.y.dot(r) + 0.5 * p.rho * r.squaredNorm();
+      if (order >= 1) g->segment<2>(o) += ag.y + p.rho * r;
+      if (order >= 2) H->block<2, 2>(o, o) += p.rho * Mat2::Identity();
+    }
+  }
+
+  // Pair terms: e = exp(-zeta (d.d - eps)), d = x_a - x_b, with
+  //   grad(d.d) = 2 Jd^T d,  Hess(d.d) = 2 Jd^T Jd + 2 sum_c d_c blockdiag(W_a[c], -W_b[c]),
+  //   Jd = [S_a, -S_b], grad e = -zeta e grad(d.d),
+  //   Hess e = e (zeta^2 grad(d.d) grad(d.d)^T - zeta Hess(d.d)).
+  for (const auto& pr : p.pairs) {
+    const Trajectory& ta = ws.traj[static_cast<std::size_t>(pr.a)];
+    const Trajectory& tb = ws.traj[static_cast<std::size_t>(pr.b)];
+    const int oa = 2 * pr.a, ob = 2 * pr.b;
+    for (int k = 0; k <= K; ++k) {
+      const auto kk = static_cast<std::size_t>(k);
+      const Vec2 d = ta.x[kk] - tb.x[kk];
+      const double e = std::exp(-w.zeta * (d.squaredNorm() - w.eps));
+      const double c = pr.weight * ws.q[kk] * e;
+      J += c;
+      if (order < 1) continue;
+      const Vec2 ga = 2 * ta.S[kk].transpose() * d;   // d(d.d)/dtheta_a
+      const Vec2 gb = -2 * tb.S[kk].transpose() * d;  // d(d.d)/dtheta_b
+      g->segment<2>(oa) += -w.zeta * c * ga;
+      g->segment<2>(ob) += -w.zeta * c * gb;
+      if (order < 2) continue;
+      const double z2 = w.zeta * w.zeta * c, z1 = w.zeta * c;
+      const Mat2 Haa = 2 * ta.S[kk].transpose() * ta.S[kk] + 2 * (d[0] * ta.W[kk][0] + d[1] * ta.W[kk][1]);
+      const Mat2 Hbb = 2 * tb.S[kk].transpose() * tb.S[kk] - 2 * (d[0] * tb.W[kk][0] + d[1] * tb.W[kk][1]);
+      const Mat2 Hab = -2 * ta.S[kk].transpose() * tb.S[kk];
+      H->block<2, 2>(oa, oa) += z2 * ga * ga.transpose() - z1 * Haa;
+      H->block<2, 2>(ob, ob) += z2 * gb * gb.transpose() - z1 * Hbb;
+      const Mat2 cross = z2 * ga * gb.transpose() - z1 * Hab;
+      H->block<2, 2>(oa, ob) += cross;
+      H->block<2, 2>(ob, oa) += cross.transpose();
+    }
+  }
+  // The blocks are symmetric in exact arithmetic; make the matrix symmetric to the bit
+  // (0.5 (a + b) == 0.5 (b + a) in IEEE arithmetic), so both triangles say the same.
+  if (order >= 2) *H = 0.5 * (*H + H->transpose()).eval();
+  return J;
+}
+
+}  // namespace dmpc::agents
