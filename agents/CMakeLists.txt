@@ -16,11 +16,11 @@ add_library(dmpc_agents
   src/curve_registry.cpp ${curve_sources}
   src/field.cpp src/prediction.cpp src/problem.cpp
   src/solver.cpp src/projected_newton.cpp src/ipopt_solver.cpp
-  src/admm.cpp src/controller.cpp src/team.cpp src/metrics.cpp)
+  src/admm.cpp src/controller.cpp src/team.cpp src/metrics.cpp src/robot.cpp)
 add_library(dmpc::agents ALIAS dmpc_agents)
 target_include_directories(dmpc_agents PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
-target_link_libraries(dmpc_agents PUBLIC dmpc::core Eigen3::Eigen PRIVATE PkgConfig::IPOPT)
+target_link_libraries(dmpc_agents PUBLIC dmpc::core dmpc::netsim dmpc::proto Eigen3::Eigen PRIVATE PkgConfig::IPOPT)
 dmpc_warnings(dmpc_agents)
 # Ipopt's headers are not -Wshadow/-Wconversion clean; keep our flags for our code only.
 set_source_files_properties(src/ipopt_solver.cpp PROPERTIES COMPILE_OPTIONS "-Wno-shadow;-Wno-conversion;-Wno-unused-parameter")

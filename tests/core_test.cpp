@@ -490,8 +490,8 @@ TEST(Trace, FingerprintDependsOnOrderAndRoundsFloats) {
     for (auto& r : rs) s.record(r);
     return s.value();
   };
-  TraceRecord r1{Time::from_ns(1), "a", 0, 1, 0, 0, "delivered", {0.5, 0, 0, 0}, 1};
-  TraceRecord r2{Time::from_ns(2), "b", 1, 0, 0, 0, "random_loss", {}, 0};
+  TraceRecord r1{Time::from_ns(1), "a", 0, 1, 0, 0, 0, "delivered", {0.5, 0, 0, 0}, 1};
+  TraceRecord r2{Time::from_ns(2), "b", 1, 0, 0, 0, 0, "random_loss", {}, 0};
   TraceRecord r1b = r1;
   r1b.v[0] = 0.5 + 1e-13;  // below the 1e-9 quantum
   TraceRecord r1c = r1;
@@ -504,4 +504,20 @@ TEST(Trace, FingerprintDependsOnOrderAndRoundsFloats) {
   m.record(r2);
   EXPECT_EQ(m.count("a"), 1u);
   EXPECT_EQ(m.count("b", "random_loss"), 1u);
+}
+
+TEST(Ops, DeadlineAtNowIsReachedAfterTheEventsAlreadyScheduledForNow) {
+  // Expectation: receive_until(now) does not time out at once; a message sent by an event
+  // already queued for this instant is still received.
+  Simulation sim;
+  Mailbox<int> box(sim);
+  int got = -1;
+  sim.spawn([](Simulation& s, Mailbox<int>& b, int& g) -> Task<void> {
+    auto r = co_await b.receive_until(s.now());
+    g = r ? *r : -2;
+  }(sim, box, got), "rx");
+  sim.schedule_at(Time{}, [&] { box.send(3); });  // queued after the spawn, same instant
+  sim.run();
+  EXPECT_EQ(got, 3);
+  EXPECT_EQ(sim.now().ns(), 0);
 }

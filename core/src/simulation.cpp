@@ -41,6 +41,7 @@ Simulation::~Simulation() {
     }
   }
   queue_.clear();
+  kept_.clear();
 }
 
 EventId Simulation::schedule_at(Time t, Action a) {

@@ -82,6 +82,14 @@ class Mailbox {
     items_.push_back(std::move(v));
   }
 
+  // Takes the oldest queued message without waiting, if there is one.
+  std::optional<T> try_receive() {
+    if (items_.empty()) return std::nullopt;
+    std::optional<T> v(std::move(items_.front()));
+    items_.pop_front();
+    return v;
+  }
+
   std::size_t size() const { return items_.size(); }
   bool empty() const { return items_.empty(); }
   void clear() { items_.clear(); }

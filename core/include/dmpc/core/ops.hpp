@@ -99,23 +99,27 @@ class Op {
   int index_ = 0;
 };
 
-// Completes (state done) when virtual time reaches `at`.
+// Completes (state done) when virtual time reaches `at`. A deadline at exactly now() is
+// reached only after the events already scheduled for now (it goes through the queue), so
+// "wait until now" collects everything else that happens at this instant.
+//
+// The timer's event is scheduled on first arm and keeps its place in the queue when the op
+// is disarmed and armed again (disarm only detaches the waiter), so one TimerOp can bound a
+// whole loop of waits; it is cancelled when the op is destroyed.
 class TimerOp final : public Op {
  public:
   TimerOp(Simulation& sim, Time at) : Op(sim), at_(at) {}
-  ~TimerOp() override { disarm(); }
+  ~TimerOp() override {
+    if (ev_) sim_->cancel(ev_);
+  }
   Time at() const { return at_; }
   bool poll() override {
-    if (state_ == OpState::pending && at_ <= sim_->now()) state_ = OpState::done;
+    if (state_ == OpState::pending && at_ < sim_->now()) state_ = OpState::done;
     return state_ != OpState::pending;
   }
   void arm(Waiter& w, int index) override {
     Op::arm(w, index);
-    if (!ev_) ev_ = sim_->schedule_at(at_ > sim_->now() ? at_ : sim_->now(), Action{&fire, this});
-  }
-  void disarm() override {
-    if (ev_) sim_->cancel(std::exchange(ev_, EventId{}));
-    Op::disarm();
+    if (!ev_ && state_ == OpState::pending) ev_ = sim_->schedule_at(at_ > sim_->now() ? at_ : sim_->now(), Action{&fire, this});
   }
 
  private:

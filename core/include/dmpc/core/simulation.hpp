@@ -78,6 +78,11 @@ class Simulation {
   // Makes run()/run_until() return after the current event.
   void stop() { stop_requested_ = true; }
 
+  // Keeps `obj` alive until the Simulation is destroyed, after its pending events are
+  // discarded: for storage that queued actions point into (e.g. a medium's in-flight
+  // messages), so that it may outlive its owner safely.
+  void keep_alive(std::shared_ptr<void> obj) { kept_.push_back(std::move(obj)); }
+
   std::uint64_t events_executed() const { return executed_; }
   std::size_t live_processes() const { return live_; }
   bool has_pending() { return !queue_.empty(); }
@@ -118,6 +123,7 @@ class Simulation {
   std::size_t live_ = 0;
   std::string failed_name_;
   std::exception_ptr failure_;
+  std::vector<std::shared_ptr<void>> kept_;
 };
 
 template <class F>

@@ -22,9 +22,12 @@ struct TraceRecord {
   std::int32_t peer = -1;  // the other party, -1 if none
   std::int64_t a = 0;      // integer payload (meaning depends on kind, documented there)
   std::int64_t b = 0;
+  std::int64_t c = 0;
   std::string_view cause;  // e.g. "delivered", "random_loss"; may be empty
   std::array<double, 4> v{};
   std::uint8_t nv = 0;     // how many of v are meaningful
+  double wall = -1;        // a measured wall-clock quantity [s] (e.g. solve time), -1 if none;
+                           // never part of the fingerprint
 };
 
 class TraceSink {
@@ -47,10 +50,11 @@ class MemorySink final : public TraceSink {
     Time t;
     std::string kind;
     std::int32_t node, peer;
-    std::int64_t a, b;
+    std::int64_t a, b, c;
     std::string cause;
     std::array<double, 4> v;
     std::uint8_t nv;
+    double wall;
   };
   const std::vector<Owned>& records() const { return records_; }
   std::size_t count(std::string_view kind) const;

@@ -1,0 +1,134 @@
+#pragma once
+// Robot: one robot as a coroutine on the simulation, running Algorithm 1 with every
+// exchange a protobuf Envelope broadcast over the netsim Medium.
+//
+// Per MPC cycle c (t0 = c dt, t_end = t0 + dt):
+//   plant advanced to t0 (event "plant.step"); beacon (x_i(t0), theta_ii) broadcast;
+//   beacons collected until t0 + beacon_window;
+//   for k < n_max, while time remains before t_end:
+//     solve (simulated compute time: zero, fixed, or measured wall time x factor);
+//     broadcast the update (theta_ij, y_ij); wait for the neighbours' updates (cycle c,
+//     iteration k) until all arrived or update_window passed;
+//     compute z_i, broadcast it; wait for the neighbours' z likewise (z_window);
+//     update the duals;
+//   apply theta (ApplyRule) at once; the plant integrates the old theta until then.
+// A robot never waits past t_end: on overrun it applies what it has (the next cycle must
+// start on time). This is what makes n_max against delay a study.
+//
+// Missing-message policy (docs/MODEL.md):
+//   * Xi_i(c) = robots whose beacon for cycle c arrived in the beacon window; with
+//     neighbor_hold_cycles = h > 0 a robot last heard up to h cycles ago stays a neighbour,
+//     its position predicted from its last beacon under its last theta;
+//   * contributions to z_i: from every robot whose latest update of this cycle (any
+//     iteration <= k) has an entry for i, including one-sided links;
+//   * a missing z_j keeps its last value; messages of past cycles are dropped ("msg.stale").
+// A crashed robot is silent and stands still (theta = 0); on restart it starts afresh.
+#include <functional>
+#include <map>
+#include <memory>
+#include <set>
+#include <vector>
+
+#include "dmpc/agents/controller.hpp"
+#include "dmpc/agents/team.hpp"
+#include "dmpc/core/mailbox.hpp"
+#include "dmpc/core/trace.hpp"
+#include "dmpc/netsim/medium.hpp"
+#include "wire.pb.h"
+
+namespace dmpc::agents {
+
+inline constexpr std::uint32_t kSchemaVersion = 1;
+
+enum class ComputeTime { zero, fixed, measured };
+
+struct RobotTiming {
+  Duration dt = Duration::from_seconds(0.1);
+  double dt_s = 0.1;  // the same period in seconds, as the plant integrator takes it
+  Duration beacon_window{}, update_window{}, z_window{};
+  ComputeTime compute = ComputeTime::zero;
+  Duration compute_fixed{};
+  double compute_factor = 1.0;
+  Integrator plant_integrator = Integrator::rk4;
+  int plant_substeps = 4;
+  int cycles = 600;
+  unsigned neighbor_hold_cycles = 0;
+};
+
+// What a robot measured, for the run summary.
+struct RobotStats {
+  std::vector<double> solve_wall_s;
+  int solve_failures = 0;
+  std::vector<Residuals> final_residuals;  // after the last completed iteration of each cycle
+  std::vector<int> iterations_completed;   // per cycle
+  std::uint64_t stale_messages = 0;
+  std::uint64_t decode_errors = 0;
+};
+
+class Robot final : public netsim::Receiver {
+ public:
+  using SolverFactory = std::function<std::unique_ptr<Solver>()>;
+  Robot(Simulation& sim, netsim::Medium& medium, TraceSink& trace, int id, const Curve& curve,
+        const ControllerConfig& cfg, SolverFactory solver, const RobotTiming& timing, Vec2 start);
+
+  Task<void> run();
+  void on_receive(const netsim::Delivery& d) override;
+  void crash();
+  void restart();
+
+  int id() const { return id_; }
+  netsim::NodeId node() const { return node_; }
+  const std::vector<StateRecord>& states() const { return states_; }
+  const RobotStats& stats() const { return stats_; }
+  const Vec2& position() const { return x_; }
+
+ private:
+  struct Incoming {
+    wire::Envelope env;
+  };
+  struct CycleInbox {
+    std::map<int, NeighbourInfo> beacons;
+    std::map<int, std::pair<std::uint32_t, std::vector<UpdateEntry>>> latest_update;  // sender -> (iteration, entries)
+    std::set<std::pair<std::uint32_t, int>> got_update, got_z;                       // (iteration, sender)
+    std::map<int, Vec2> latest_z;
+  };
+  struct Heard {
+    int cycle;
+    NeighbourInfo info;
+  };
+
+  void advance_plant(Time t);
+  void record_state(Time t);
+  void send(wire::Envelope& env);
+  void absorb(const wire::Envelope& env);
+  bool have_all(const std::set<std::pair<std::uint32_t, int>>& got, std::uint32_t k) const;
+  template <class Pred>
+  Task<void> collect_until(Time deadline, Pred done);
+  std::vector<NeighbourInfo> neighbour_set(int c);
+  Duration compute_delay(double wall_s) const;
+  void trace(std::string_view kind, std::int64_t a, std::int64_t b, std::int64_t c, std::initializer_list<double> v,
+             double wall = -1);
+
+  Simulation& sim_;
+  netsim::Medium& medium_;
+  TraceSink& trace_;
+  int id_;
+  const Curve& curve_;
+  ControllerConfig cfg_;
+  SolverFactory make_solver_;
+  RobotTiming timing_;
+  std::unique_ptr<RobotController> ctl_;
+  netsim::NodeId node_;
+  Mailbox<Incoming> inbox_;
+  std::map<std::uint32_t, CycleInbox> cycles_;  // by cycle; past cycles are erased
+  std::map<int, Heard> heard_;                  // last beacon per robot (hold policy)
+  std::vector<int> xi_;                         // neighbours of the current cycle
+  std::uint32_t cycle_ = 0;
+  Vec2 x_, applied_;
+  Time plant_t_{};
+  bool crashed_ = false;
+  std::vector<StateRecord> states_;
+  RobotStats stats_;
+};
+
+}  // namespace dmpc::agents

@@ -1,0 +1,285 @@
+#include "dmpc/agents/robot.hpp"
+
+#include <chrono>
+#include <cmath>
+
+namespace dmpc::agents {
+
+namespace {
+void put(wire::Vec2* w, const Vec2& v) {
+  w->set_x(v.x());
+  w->set_y(v.y());
+}
+Vec2 get(const wire::Vec2& w) { return {w.x(), w.y()}; }
+}  // namespace
+
+Robot::Robot(Simulation& sim, netsim::Medium& medium, TraceSink& trace, int id, const Curve& curve,
+             const ControllerConfig& cfg, SolverFactory solver, const RobotTiming& timing, Vec2 start)
+    : sim_(sim), medium_(medium), trace_(trace), id_(id), curve_(curve), cfg_(cfg), make_solver_(std::move(solver)),
+      timing_(timing), ctl_(std::make_unique<RobotController>(id, curve, cfg, make_solver_())),
+      node_(medium.add_node({start.x(), start.y()}, *this)), inbox_(sim), x_(start), applied_(cfg.weights.theta_d) {
+  if (node_ != id_) throw std::logic_error("Robot: robots must be added to the medium in id order");
+}
+
+void Robot::trace(std::string_view kind, std::int64_t a, std::int64_t b, std::int64_t c, std::initializer_list<double> v,
+                  double wall) {
+  TraceRecord r;
+  r.t = sim_.now();
+  r.kind = kind;
+  r.node = id_;
+  r.a = a;
+  r.b = b;
+  r.c = c;
+  for (double d : v) r.v[r.nv++] = d;
+  r.wall = wall;
+  trace_.record(r);
+}
+
+void Robot::advance_plant(Time t) {
+  const Duration seg = t - plant_t_;
+  if (seg.ns() <= 0) return;
+  // A full period uses the configured dt in seconds, exactly as the ideal team loop does;
+  // a partial one (theta changed mid-period) gets proportionally fewer substeps.
+  const bool full = seg == timing_.dt;
+  const double len = full ? timing_.dt_s : seg.seconds();
+  const int sub = full ? timing_.plant_substeps
+                       : std::max(1, static_cast<int>(std::lround(timing_.plant_substeps * len / timing_.dt_s)));
+  x_ = integrate_plant(curve_, cfg_.field, timing_.plant_integrator, x_, applied_, len, sub);
+  plant_t_ = t;
+  medium_.set_position(node_, {x_.x(), x_.y()});
+  trace("plant.step", 0, 0, 0, {x_.x(), x_.y(), applied_.x(), applied_.y()});
+}
+
+void Robot::record_state(Time t) { states_.push_back({t.seconds(), id_, x_, applied_, curve_.phi(x_)}); }
+
+void Robot::send(wire::Envelope& env) {
+  env.set_schema_version(kSchemaVersion);
+  env.set_sender(static_cast<std::uint32_t>(id_));
+  auto bytes = std::make_shared<std::string>();
+  env.SerializeToString(bytes.get());
+  medium_.broadcast(node_, std::move(bytes), {static_cast<std::uint32_t>(env.kind()), env.cycle(), env.iteration()});
+}
+
+void Robot::on_receive(const netsim::Delivery& d) {
+  Incoming in;
+  if (!in.env.ParseFromString(d.bytes) || in.env.schema_version() != kSchemaVersion ||
+      in.env.sender() != static_cast<std::uint32_t>(d.src)) {
+    ++stats_.decode_errors;
+    medium_.report(d.src, d.dst, d.message_id, d.meta, d.bytes.size(), netsim::Fate::decode_error);
+    return;
+  }
+  if (crashed_) return;
+  inbox_.send(std::move(in));
+}
+
+void Robot::absorb(const wire::Envelope& env) {
+  if (env.cycle() < cycle_) {
+    ++stats_.stale_messages;
+    TraceRecord r;
+    r.t = sim_.now();
+    r.kind = "msg.stale";
+    r.node = id_;
+    r.peer = static_cast<std::int32_t>(env.sender());
+    r.a = env.cycle();
+    r.b = env.iteration();
+    trace_.record(r);
+    return;
+  }
+  CycleInbox& box = cycles_[env.cycle()];
+  const int from = static_cast<int>(env.sender());
+  switch (env.kind()) {
+    case wire::Envelope::BEACON:
+      box.beacons[from] = NeighbourInfo{from, get(env.beacon().x()), get(env.beacon().theta())};
+      break;
+    case wire::Envelope::UPDATE: {
+      auto& lu = box.latest_update[from];
+      if (box.latest_update.count(from) && !lu.second.empty() && lu.first > env.iteration()) break;  // older than what we have
+      std::vector<UpdateEntry> entries;
+      entries.reserve(static_cast<std::size_t>(env.update().entries_size()));
+      for (const auto& e : env.update().entries())
+        entries.push_back({static_cast<int>(e.about()), get(e.theta()), get(e.y())});
+      lu = {env.iteration(), std::move(entries)};
+      box.got_update.insert({env.iteration(), from});
+      break;
+    }
+    case wire::Envelope::CONSENSUS:
+      box.latest_z[from] = get(env.consensus().z());
+      box.got_z.insert({env.iteration(), from});
+      break;
+    default:
+      break;
+  }
+}
+
+bool Robot::have_all(const std::set<std::pair<std::uint32_t, int>>& got, std::uint32_t k) const {
+  for (int j : xi_)
+    if (!got.count({k, j})) return false;
+  return true;
+}
+
+// Absorbs messages until `done()` or the deadline. One deadline timer serves the whole
+// phase, so it keeps its place in the event queue: with a zero window on an ideal network
+// the phase ends after every message sent at this instant *before* the phase began, and
+// messages that had arrived by the deadline are still taken.
+template <class Pred>
+Task<void> Robot::collect_until(Time deadline, Pred done) {
+  TimerOp timer(sim_, deadline);
+  while (!done()) {
+    auto rx = inbox_.receive();
+    if (co_await any_of(rx, timer) == 0) {
+      absorb(rx.value()->env);
+      continue;
+    }
+    while (!done()) {
+      auto m = inbox_.try_receive();
+      if (!m) break;
+      absorb(m->env);
+    }
+    break;
+  }
+}
+
+std::vector<NeighbourInfo> Robot::neighbour_set(int c) {
+  CycleInbox& box = cycles_[static_cast<std::uint32_t>(c)];
+  for (const auto& [j, info] : box.beacons) heard_[j] = Heard{c, info};
+  std::vector<NeighbourInfo> out;
+  for (auto it = heard_.begin(); it != heard_.end();) {
+    const int age = c - it->second.cycle;
+    if (age > static_cast<int>(timing_.neighbor_hold_cycles)) {
+      it = heard_.erase(it);
+      continue;
+    }
+    NeighbourInfo n = it->second.info;
+    if (age > 0)  // predicted from its last beacon under its last theta
+      n.x = integrate_plant(curve_, cfg_.field, timing_.plant_integrator, n.x, n.theta, age * timing_.dt_s,
+                            age * timing_.plant_substeps);
+    out.push_back(n);
+    ++it;
+  }
+  return out;
+}
+
+Duration Robot::compute_delay(double wall_s) const {
+  switch (timing_.compute) {
+    case ComputeTime::zero: return Duration{};
+    case ComputeTime::fixed: return timing_.compute_fixed;
+    case ComputeTime::measured: return Duration::from_seconds(wall_s * timing_.compute_factor);
+  }
+  return Duration{};
+}
+
+void Robot::crash() {
+  crashed_ = true;
+  medium_.set_node_up(node_, false);
+  advance_plant(sim_.now());
+  applied_ = Vec2::Zero();
+  inbox_.clear();
+  cycles_.clear();
+  heard_.clear();
+  trace("robot.crash", 0, 0, 0, {x_.x(), x_.y()});
+}
+
+void Robot::restart() {
+  crashed_ = false;
+  medium_.set_node_up(node_, true);
+  ctl_ = std::make_unique<RobotController>(id_, curve_, cfg_, make_solver_());
+  trace("robot.restart", 0, 0, 0, {x_.x(), x_.y()});
+}
+
+Task<void> Robot::run() {
+  const int n_max = cfg_.n_max;
+  for (int c = 0; c < timing_.cycles; ++c) {
+    const Time t0 = Time{} + timing_.dt * c;
+    const Time t_end = t0 + timing_.dt;
+    co_await sim_.sleep_until(t0);
+    advance_plant(t0);
+    record_state(t0);
+    // Yield once at this instant: every robot's plant is sampled at t0 before any robot
+    // transmits, so range decisions see the positions at t0, as the beacons say.
+    co_await sim_.sleep_for(Duration{});
+    if (crashed_) continue;
+    cycle_ = static_cast<std::uint32_t>(c);
+    cycles_.erase(cycles_.begin(), cycles_.lower_bound(cycle_));
+
+    wire::Envelope beacon;
+    beacon.set_kind(wire::Envelope::BEACON);
+    beacon.set_cycle(cycle_);
+    put(beacon.mutable_beacon()->mutable_x(), x_);
+    put(beacon.mutable_beacon()->mutable_theta(), ctl_->theta_self());
+    send(beacon);
+    co_await collect_until(std::min(t0 + timing_.beacon_window, t_end), [] { return false; });
+    if (crashed_) continue;
+
+    const std::vector<NeighbourInfo> nbrs = neighbour_set(c);
+    xi_.clear();
+    for (const auto& n : nbrs) xi_.push_back(n.id);
+    ctl_->begin_cycle(x_, nbrs);
+    trace("cycle.begin", c, static_cast<std::int64_t>(xi_.size()), 0, {});
+
+    int done = 0;
+    Residuals res{};
+    for (int k = 0; k < n_max && sim_.now() < t_end && !crashed_; ++k) {
+      const auto w0 = std::chrono::steady_clock::now();
+      const SolveResult sr = ctl_->solve();
+      const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+      stats_.solve_wall_s.push_back(wall);
+      stats_.solve_failures += !sr.ok();
+      const Duration cd = compute_delay(wall);
+      if (cd.ns() > 0) co_await sim_.sleep_for(cd);
+      if (sim_.now() >= t_end || crashed_) break;  // the solve overran the cycle
+
+      const auto uk = static_cast<std::uint32_t>(k);
+      wire::Envelope up;
+      up.set_kind(wire::Envelope::UPDATE);
+      up.set_cycle(cycle_);
+      up.set_iteration(uk);
+      for (const UpdateEntry& e : ctl_->update_entries()) {
+        auto* pe = up.mutable_update()->add_entries();
+        pe->set_about(static_cast<std::uint32_t>(e.about));
+        put(pe->mutable_theta(), e.theta);
+        put(pe->mutable_y(), e.y);
+      }
+      send(up);
+      CycleInbox* box = &cycles_[cycle_];
+      co_await collect_until(std::min(sim_.now() + timing_.update_window, t_end),
+                             [&] { return have_all(cycles_[cycle_].got_update, uk); });
+      if (crashed_) break;
+      box = &cycles_[cycle_];
+      std::vector<Contribution> contrib;
+      for (const auto& [j, lu] : box->latest_update)
+        for (const UpdateEntry& e : lu.second)
+          if (e.about == id_) contrib.push_back({j, e.theta, e.y});
+      const Vec2 z = ctl_->compute_z(std::move(contrib));
+
+      wire::Envelope ze;
+      ze.set_kind(wire::Envelope::CONSENSUS);
+      ze.set_cycle(cycle_);
+      ze.set_iteration(uk);
+      put(ze.mutable_consensus()->mutable_z(), z);
+      send(ze);
+      co_await collect_until(std::min(sim_.now() + timing_.z_window, t_end),
+                             [&] { return have_all(cycles_[cycle_].got_z, uk); });
+      if (crashed_) break;
+      box = &cycles_[cycle_];
+      for (int j : xi_) {
+        auto it = box->latest_z.find(j);
+        if (it != box->latest_z.end()) ctl_->set_neighbour_z(j, it->second);
+      }
+      res = ctl_->update_duals();
+      ++done;
+      trace("admm.iter", c, k, sr.iterations, {res.primal, res.dual, sr.cost, static_cast<double>(sr.status)}, wall);
+    }
+    if (crashed_) continue;
+    advance_plant(sim_.now());  // the old theta until now
+    applied_ = ctl_->applied_theta();
+    states_.back().theta = applied_;
+    stats_.iterations_completed.push_back(done);
+    if (done > 0) stats_.final_residuals.push_back(res);
+    trace("theta.apply", c, done, 0, {applied_.x(), applied_.y()});
+  }
+  co_await sim_.sleep_until(Time{} + timing_.dt * timing_.cycles);
+  advance_plant(sim_.now());
+  record_state(sim_.now());
+}
+
+}  // namespace dmpc::agents

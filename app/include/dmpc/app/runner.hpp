@@ -1,0 +1,54 @@
+#pragma once
+// Runs one scenario: builds the simulation, the medium and the robots, schedules the
+// faults, runs to the end and gathers the results.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "dmpc/agents/metrics.hpp"
+#include "dmpc/app/scenario.hpp"
+
+namespace dmpc::app {
+
+struct RunResult {
+  std::string scenario;
+  std::uint64_t seed = 0;
+  int robots = 0;
+  double sim_time_s = 0;
+  double wall_s = 0;
+  agents::RunMetrics metrics;
+  netsim::MediumStats messages;
+  struct Stat {
+    double mean = 0, p99 = 0, max = 0;
+  };
+  Stat primal, dual;          // final residuals per robot and cycle
+  double iterations_mean = 0; // ADMM iterations completed per robot and cycle
+  std::uint64_t solves = 0, solve_failures = 0;
+  Stat solve_s;
+  std::uint64_t stale_messages = 0;
+  std::uint64_t events = 0;
+  std::uint64_t trace_records = 0;
+  std::string fingerprint;
+  std::vector<agents::StateRecord> states;  // by time, then robot
+};
+
+struct RunOptions {
+  TraceSink* extra_sink = nullptr;  // also receives every trace record
+  // Called about every simulated second with (sim time, duration); for progress bars.
+  std::function<void(double, double)> progress;
+  // Polled between simulated seconds; returning true stops the run early (SIGINT).
+  std::function<bool()> should_stop;
+};
+
+RunResult run_scenario(const RunConfig& rc, const RunOptions& opt = {});
+
+// The JSON summary (docs/SUMMARY.md names every field).
+std::string summary_json(const RunResult& r);
+// A readable summary for the terminal.
+std::string summary_text(const RunResult& r);
+
+// Writes `content` to `path` atomically (temporary file + rename): readers see the old
+// file or the whole new one, never half. Throws std::runtime_error naming the file.
+void write_file_atomic(const std::string& path, const std::string& content);
+
+}  // namespace dmpc::app

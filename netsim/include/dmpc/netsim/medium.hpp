@@ -1,0 +1,151 @@
+#pragma once
+// Medium: a broadcast channel over virtual time. A broadcast is offered to every node
+// within the trace radius of the sender, and each receiver gets its own decision, taken in
+// this order (the first stage that stops the message names its fate):
+//
+//   node_down (sender or receiver) -> link_down (scripted link or partition)
+//   -> out_of_range (range gate) -> queue_full (sender's transmit queue)
+//   -> random_loss / burst_loss (loss model) -> latency -> delivered
+//
+// Bandwidth: a broadcast occupies the sender's transmitter for bytes * 8 / bandwidth
+// seconds; broadcasts queue FIFO behind it, and with a queue limit a broadcast that finds
+// `queue_limit` others waiting is dropped (queue_full at every receiver in range).
+// Arrival = end of transmission + latency(link). A receiver that is down at arrival time
+// gets node_down then. With zero total delay the message is delivered within the
+// sender's event (the receiver's wake-up still goes through the queue).
+//
+// Every decision is traced: "msg.tx" once per broadcast (node = src, a = message id,
+// b = MessageMeta::packed(), c = bytes), "msg.rx" per receiver (node = src, peer = dst,
+// same a/b/c, cause = fate, v[0] = delay in s when delivered; t = decision time: arrival
+// for delivered, send time otherwise). Nodes beyond the trace radius are not receivers.
+//
+// Positions are whatever the owner last set; the medium samples them at send time.
+// Receivers are found with a uniform grid of cell = trace radius; candidates are sorted
+// by id, so the outcome never depends on grid or hash order.
+#include <deque>
+#include <memory>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "dmpc/core/simulation.hpp"
+#include "dmpc/core/trace.hpp"
+#include "dmpc/netsim/models.hpp"
+
+namespace dmpc::netsim {
+
+using Bytes = std::shared_ptr<const std::string>;
+
+struct Delivery {
+  NodeId src, dst;
+  std::uint64_t message_id;
+  MessageMeta meta;
+  const std::string& bytes;
+  Time t_sent;
+};
+
+class Receiver {
+ public:
+  virtual ~Receiver() = default;
+  virtual void on_receive(const Delivery& d) = 0;
+};
+
+struct MediumConfig {
+  RangeConfig range;
+  LossConfig loss;
+  LatencyConfig latency;
+  double bandwidth_bps = 0;   // 0: unlimited
+  std::uint32_t queue_limit = 0;  // 0: unlimited
+  double trace_radius = 0;    // 0: 2 * range
+  std::uint64_t seed = 0;
+};
+
+struct MediumStats {
+  std::uint64_t sent = 0;             // broadcasts
+  std::uint64_t offered = 0;          // receiver decisions
+  std::uint64_t bytes_sent = 0;
+  std::uint64_t bytes_delivered = 0;
+  std::array<std::uint64_t, kFateCount> fate{};
+};
+
+class Medium {
+ public:
+  Medium(Simulation& sim, const MediumConfig& cfg, TraceSink& trace);
+  Medium(const Medium&) = delete;
+  Medium& operator=(const Medium&) = delete;
+  ~Medium();
+
+  NodeId add_node(Point p, Receiver& rx);
+  void set_position(NodeId n, Point p);
+  Point position(NodeId n) const { return nodes_[static_cast<std::size_t>(n)].pos; }
+  std::size_t size() const { return nodes_.size(); }
+
+  // Returns the message id.
+  std::uint64_t broadcast(NodeId src, Bytes bytes, MessageMeta meta);
+
+  // Scripted topology.
+  void set_link_up(NodeId from, NodeId to, bool up);
+  void set_node_up(NodeId n, bool up);
+  bool node_up(NodeId n) const { return nodes_[static_cast<std::size_t>(n)].up; }
+  // group[n] = partition group of node n; nodes in different groups cannot hear each other.
+  // An empty vector heals the partition.
+  void set_partition(std::vector<int> group);
+
+  // Records a receiver-side decision (decode_error) so that it is counted and traced.
+  void report(NodeId src, NodeId dst, std::uint64_t message_id, MessageMeta meta, std::size_t bytes, Fate f);
+
+  const MediumStats& stats() const { return stats_; }
+  const MediumConfig& config() const { return cfg_; }
+
+ private:
+  struct Node {
+    Point pos;
+    Receiver* rx;
+    bool up = true;
+    std::uint64_t seq = 0;     // messages sent, the key of its draws
+    std::int64_t cell = 0;
+    Time tx_free{};            // transmitter busy until
+    std::deque<Time> waiting;  // start times of queued broadcasts (for the queue limit)
+  };
+  struct Pool;
+  struct Pending {
+    Medium* m;  // only dereferenced when the arrival runs (the medium is alive then)
+    Pool* pool;
+    NodeId src, dst;
+    std::uint64_t id;
+    MessageMeta meta;
+    Bytes bytes;
+    Time t_sent;
+    Duration delay;
+    std::uint32_t slot;
+  };
+  // In-flight messages. Owned jointly with the Simulation (keep_alive), so that queued
+  // arrivals never point into freed memory even if the Medium dies first.
+  struct Pool {
+    std::deque<Pending> slots;  // stable addresses; slots reused through `free`
+    std::vector<std::uint32_t> free;
+  };
+  static void arrive(void* p, bool run);
+  std::int64_t cell_of(Point p) const;
+  void trace_rx(Time t, NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, std::size_t bytes, Fate f, double delay);
+  void deliver(NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, const Bytes& b, Time t_sent, double delay);
+  bool link_up(NodeId a, NodeId b) const;
+
+  Simulation& sim_;
+  MediumConfig cfg_;
+  TraceSink& trace_;
+  std::unique_ptr<RangeGate> range_;
+  std::unique_ptr<LossModel> loss_;
+  std::unique_ptr<LatencyModel> latency_;
+  double cell_size_;
+  std::vector<Node> nodes_;
+  std::unordered_map<std::int64_t, std::vector<NodeId>> grid_;  // lookup only; never iterated
+  std::unordered_map<std::uint64_t, bool> link_down_;            // lookup only; never iterated
+  std::vector<int> partition_;
+  std::shared_ptr<Pool> pool_;
+  std::vector<NodeId> candidates_;
+  std::uint64_t next_id_ = 1;
+  MediumStats stats_;
+};
+
+}  // namespace dmpc::netsim

@@ -1,0 +1,53 @@
+#pragma once
+// Basic netsim vocabulary: node ids, positions, message labels and fates.
+#include <array>
+#include <cstdint>
+#include <string_view>
+
+namespace dmpc::netsim {
+
+using NodeId = std::int32_t;
+
+struct Point {
+  double x = 0, y = 0;
+};
+inline double distance(Point a, Point b) {
+  const double dx = a.x - b.x, dy = a.y - b.y;
+  return __builtin_sqrt(dx * dx + dy * dy);
+}
+
+// Labels a sender attaches to a message so that traces and logs can name it. The medium
+// never interprets them (it moves opaque bytes).
+struct MessageMeta {
+  std::uint32_t kind = 0;
+  std::uint32_t cycle = 0;
+  std::uint32_t iteration = 0;
+  // Packed into one trace word: kind (8 bits) << 56 | cycle (32 bits) << 16 | iteration (16 bits).
+  std::int64_t packed() const {
+    return static_cast<std::int64_t>((static_cast<std::uint64_t>(kind & 0xff) << 56) |
+                                     (static_cast<std::uint64_t>(cycle) << 16) | (iteration & 0xffff));
+  }
+  static MessageMeta unpack(std::int64_t w) {
+    const auto u = static_cast<std::uint64_t>(w);
+    return {static_cast<std::uint32_t>(u >> 56), static_cast<std::uint32_t>((u >> 16) & 0xffffffffu),
+            static_cast<std::uint32_t>(u & 0xffff)};
+  }
+};
+
+// The fate of one message at one receiver; every decision is traced with one of these.
+enum class Fate : std::uint8_t {
+  delivered,
+  out_of_range,
+  random_loss,
+  burst_loss,
+  link_down,
+  node_down,
+  queue_full,
+  decode_error,
+};
+constexpr std::size_t kFateCount = 8;
+constexpr std::array<std::string_view, kFateCount> kFateNames{
+    "delivered", "out_of_range", "random_loss", "burst_loss", "link_down", "node_down", "queue_full", "decode_error"};
+constexpr std::string_view to_string(Fate f) { return kFateNames[static_cast<std::size_t>(f)]; }
+
+}  // namespace dmpc::netsim

@@ -1,0 +1,205 @@
+#include "dmpc/netsim/medium.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace dmpc::netsim {
+
+namespace {
+std::uint64_t link_key(NodeId a, NodeId b) {
+  return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(a)) << 32) | static_cast<std::uint32_t>(b);
+}
+}  // namespace
+
+Medium::Medium(Simulation& sim, const MediumConfig& cfg, TraceSink& trace)
+    : sim_(sim), cfg_(cfg), trace_(trace), range_(make_range_gate(cfg.range)), loss_(make_loss_model(cfg.loss)),
+      latency_(make_latency_model(cfg.latency)) {
+  if (cfg_.trace_radius <= 0) cfg_.trace_radius = 2 * cfg_.range.range;
+  if (cfg_.trace_radius < cfg_.range.range) throw std::invalid_argument("trace_radius_m must be >= range_m");
+  if (cfg_.bandwidth_bps < 0) throw std::invalid_argument("bandwidth_bps must be >= 0");
+  cell_size_ = cfg_.trace_radius;
+  pool_ = std::make_shared<Pool>();
+  sim_.keep_alive(pool_);
+}
+
+Medium::~Medium() = default;
+
+std::int64_t Medium::cell_of(Point p) const {
+  const auto cx = static_cast<std::int64_t>(std::floor(p.x / cell_size_));
+  const auto cy = static_cast<std::int64_t>(std::floor(p.y / cell_size_));
+  return (cx << 32) ^ (cy & 0xffffffff);
+}
+
+NodeId Medium::add_node(Point p, Receiver& rx) {
+  const auto id = static_cast<NodeId>(nodes_.size());
+  Node n;
+  n.pos = p;
+  n.rx = &rx;
+  n.cell = cell_of(p);
+  nodes_.push_back(n);
+  grid_[n.cell].push_back(id);
+  return id;
+}
+
+void Medium::set_position(NodeId id, Point p) {
+  Node& n = nodes_[static_cast<std::size_t>(id)];
+  n.pos = p;
+  const std::int64_t c = cell_of(p);
+  if (c == n.cell) return;
+  auto& old = grid_[n.cell];
+  old.erase(std::find(old.begin(), old.end(), id));
+  grid_[c].push_back(id);
+  n.cell = c;
+}
+
+void Medium::set_link_up(NodeId from, NodeId to, bool up) {
+  if (up) link_down_.erase(link_key(from, to));
+  else link_down_[link_key(from, to)] = true;
+}
+
+void Medium::set_node_up(NodeId id, bool up) { nodes_[static_cast<std::size_t>(id)].up = up; }
+
+void Medium::set_partition(std::vector<int> group) {
+  if (!group.empty() && group.size() != nodes_.size()) throw std::invalid_argument("set_partition: one group per node");
+  partition_ = std::move(group);
+}
+
+bool Medium::link_up(NodeId a, NodeId b) const {
+  if (!partition_.empty() && partition_[static_cast<std::size_t>(a)] != partition_[static_cast<std::size_t>(b)]) return false;
+  return link_down_.empty() || !link_down_.count(link_key(a, b));
+}
+
+void Medium::trace_rx(Time t, NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, std::size_t bytes, Fate f,
+                      double delay) {
+  ++stats_.fate[static_cast<std::size_t>(f)];
+  ++stats_.offered;
+  TraceRecord r;
+  r.t = t;
+  r.kind = "msg.rx";
+  r.node = src;
+  r.peer = dst;
+  r.a = static_cast<std::int64_t>(id);
+  r.b = meta.packed();
+  r.c = static_cast<std::int64_t>(bytes);
+  r.cause = to_string(f);
+  if (f == Fate::delivered) {
+    r.v[0] = delay;
+    r.nv = 1;
+    stats_.bytes_delivered += bytes;
+  }
+  trace_.record(r);
+}
+
+void Medium::report(NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, std::size_t bytes, Fate f) {
+  // A receiver-side verdict on a message that the medium counted as delivered.
+  if (f != Fate::delivered && stats_.fate[0] > 0) {
+    --stats_.fate[0];
+    --stats_.offered;
+    stats_.bytes_delivered -= bytes;
+  }
+  trace_rx(sim_.now(), src, dst, id, meta, bytes, f, 0);
+}
+
+void Medium::deliver(NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, const Bytes& b, Time t_sent, double delay) {
+  Node& rn = nodes_[static_cast<std::size_t>(dst)];
+  if (!rn.up) {
+    trace_rx(sim_.now(), src, dst, id, meta, b->size(), Fate::node_down, 0);
+    return;
+  }
+  trace_rx(sim_.now(), src, dst, id, meta, b->size(), Fate::delivered, delay);
+  rn.rx->on_receive(Delivery{src, dst, id, meta, *b, t_sent});
+}
+
+void Medium::arrive(void* p, bool run) {
+  auto* pd = static_cast<Pending*>(p);
+  if (run) pd->m->deliver(pd->src, pd->dst, pd->id, pd->meta, pd->bytes, pd->t_sent, pd->delay.seconds());
+  pd->bytes.reset();
+  pd->pool->free.push_back(pd->slot);
+}
+
+std::uint64_t Medium::broadcast(NodeId src, Bytes bytes, MessageMeta meta) {
+  const Time now = sim_.now();
+  Node& s = nodes_[static_cast<std::size_t>(src)];
+  const std::uint64_t id = next_id_++;
+  const std::uint64_t seq = s.seq++;
+  const std::size_t size = bytes->size();
+  ++stats_.sent;
+  stats_.bytes_sent += size;
+  {
+    TraceRecord r;
+    r.t = now;
+    r.kind = "msg.tx";
+    r.node = src;
+    r.a = static_cast<std::int64_t>(id);
+    r.b = meta.packed();
+    r.c = static_cast<std::int64_t>(size);
+    trace_.record(r);
+  }
+
+  // Transmitter: FIFO queue with an optional limit.
+  Duration ser{};
+  bool queue_full = false;
+  Time tx_end = now;
+  if (cfg_.bandwidth_bps > 0) {
+    while (!s.waiting.empty() && s.waiting.front() <= now) s.waiting.pop_front();
+    if (cfg_.queue_limit > 0 && s.waiting.size() >= cfg_.queue_limit) {
+      queue_full = true;
+    } else {
+      ser = Duration::from_seconds(static_cast<double>(size) * 8.0 / cfg_.bandwidth_bps);
+      const Time start = s.tx_free > now ? s.tx_free : now;
+      if (start > now) s.waiting.push_back(start);
+      tx_end = start + ser;
+      s.tx_free = tx_end;
+    }
+  }
+
+  // Receivers: nodes within the trace radius, in id order.
+  candidates_.clear();
+  const auto cx = static_cast<std::int64_t>(std::floor(s.pos.x / cell_size_));
+  const auto cy = static_cast<std::int64_t>(std::floor(s.pos.y / cell_size_));
+  for (std::int64_t dx = -1; dx <= 1; ++dx)
+    for (std::int64_t dy = -1; dy <= 1; ++dy) {
+      auto it = grid_.find(((cx + dx) << 32) ^ ((cy + dy) & 0xffffffff));
+      if (it == grid_.end()) continue;
+      for (NodeId n : it->second)
+        if (n != src && distance(s.pos, nodes_[static_cast<std::size_t>(n)].pos) <= cfg_.trace_radius) candidates_.push_back(n);
+    }
+  std::sort(candidates_.begin(), candidates_.end());
+
+  for (NodeId dst : candidates_) {
+    const Node& d = nodes_[static_cast<std::size_t>(dst)];
+    const LinkDraw k{cfg_.seed, src, dst, seq};
+    Fate f = Fate::delivered;
+    if (!s.up || !d.up) f = Fate::node_down;
+    else if (!link_up(src, dst)) f = Fate::link_down;
+    else if (!range_->reaches(distance(s.pos, d.pos), k)) f = Fate::out_of_range;
+    else if (queue_full) f = Fate::queue_full;
+    else f = loss_->drops(k);
+    if (f != Fate::delivered) {
+      trace_rx(now, src, dst, id, meta, size, f, 0);
+      continue;
+    }
+    const Duration lat = latency_->delay(k);
+    const Time arrival = tx_end + lat;
+    if (arrival == now) {
+      deliver(src, dst, id, meta, bytes, now, 0.0);
+      continue;
+    }
+    Pool& pool = *pool_;
+    std::uint32_t slot;
+    if (!pool.free.empty()) {
+      slot = pool.free.back();
+      pool.free.pop_back();
+    } else {
+      slot = static_cast<std::uint32_t>(pool.slots.size());
+      pool.slots.emplace_back();
+    }
+    Pending& pd = pool.slots[slot];
+    pd = Pending{this, &pool, src, dst, id, meta, bytes, now, arrival - now, slot};
+    sim_.schedule_at(arrival, Action{&Medium::arrive, &pd});
+  }
+  return id;
+}
+
+}  // namespace dmpc::netsim

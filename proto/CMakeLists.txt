@@ -1,0 +1,7 @@
+# proto: the .proto schemas, compiled into one library (wire messages and scenarios).
+find_package(Protobuf REQUIRED)
+protobuf_generate_cpp(PROTO_SRCS PROTO_HDRS wire.proto scenario.proto)
+add_library(dmpc_proto ${PROTO_SRCS} ${PROTO_HDRS})
+add_library(dmpc::proto ALIAS dmpc_proto)
+target_include_directories(dmpc_proto PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
+target_link_libraries(dmpc_proto PUBLIC protobuf::libprotobuf)

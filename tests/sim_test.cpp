@@ -1,0 +1,123 @@
+// End-to-end tests of the networked simulator: equivalence with the ideal team loop,
+// determinism, scenario files and their errors.
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "dmpc/agents/metrics.hpp"
+#include "dmpc/app/runner.hpp"
+
+using namespace dmpc;
+using namespace dmpc::app;
+
+namespace {
+std::string scenario_path(const std::string& name) { return std::string(DMPC_SOURCE_DIR) + "/scenarios/" + name; }
+
+RunConfig short_paper(double seconds, std::vector<Override> extra = {}) {
+  extra.insert(extra.begin(), Override{"duration_s", std::to_string(seconds)});
+  return load_scenario(scenario_path("paper.textproto"), extra);
+}
+}  // namespace
+
+TEST(IdealNetwork, NetworkedRunReproducesTheIdealTeamLoopWithin1e9) {
+  // Zero latency, no loss, zero compute time, zero windows: every message of a phase is
+  // delivered within the instant, so the networked robots must compute exactly what the
+  // synchronous ideal loop computes. Expectation: every robot's position at every step
+  // differs by at most 1e-9 m over the whole 60 s paper scenario.
+  const RunConfig rc = load_scenario(scenario_path("paper.textproto"));
+  const RunResult net = run_scenario(rc);
+  auto curve = agents::CurveRegistry::instance().make(rc.curve_name, rc.curve_params);
+  agents::IdealTeam ideal(*curve, team_config(rc));
+  ideal.run();
+  ASSERT_EQ(net.states.size(), ideal.states().size());
+  double worst = 0;
+  for (std::size_t k = 0; k < net.states.size(); ++k) {
+    ASSERT_EQ(net.states[k].robot, ideal.states()[k].robot);
+    ASSERT_NEAR(net.states[k].t, ideal.states()[k].t, 1e-12);
+    worst = std::max(worst, (net.states[k].x - ideal.states()[k].x).norm());
+  }
+  EXPECT_LE(worst, 1e-9);
+  EXPECT_EQ(net.messages.fate[static_cast<int>(netsim::Fate::random_loss)], 0u);
+  EXPECT_EQ(net.solve_failures, 0u);
+}
+
+TEST(IdealNetwork, PaperScenarioMeetsThePaperClaims) {
+  // eta = (1, 5, 5): safe (min distance >= 2r = 0.6 m), converged (max|phi| < 0.01 at
+  // the end), circulating in one direction.
+  const RunResult r = run_scenario(load_scenario(scenario_path("paper.textproto")));
+  EXPECT_GE(r.metrics.min_distance, 0.6);
+  EXPECT_EQ(r.metrics.collisions, 0);
+  EXPECT_LT(r.metrics.final_max_abs_phi, 0.01);
+  for (double w : r.metrics.angular_speed) EXPECT_GT(w, 0);
+}
+
+TEST(Determinism, SameSeedGivesTheSameFingerprintAndAnotherSeedWithLossADifferentOne) {
+  const std::vector<Override> loss{{"network.loss.model", "\"bernoulli\""}, {"network.loss.p", "0.1"}};
+  RunConfig a = short_paper(5, loss), b = short_paper(5, loss);
+  const RunResult ra = run_scenario(a), rb = run_scenario(b);
+  EXPECT_EQ(ra.fingerprint, rb.fingerprint);
+  EXPECT_EQ(ra.events, rb.events);
+  ASSERT_EQ(ra.states.size(), rb.states.size());
+  for (std::size_t k = 0; k < ra.states.size(); ++k) ASSERT_EQ(ra.states[k].x, rb.states[k].x);
+  std::uint64_t seed = 2;
+  RunConfig c = load_scenario(scenario_path("paper.textproto"), {{"duration_s", "5"}, loss[0], loss[1]}, &seed);
+  EXPECT_NE(run_scenario(c).fingerprint, ra.fingerprint);
+  // Without randomness in the model the seed decides nothing.
+  std::uint64_t s3 = 3;
+  EXPECT_EQ(run_scenario(load_scenario(scenario_path("paper.textproto"), {{"duration_s", "5"}}, &s3)).fingerprint,
+            run_scenario(short_paper(5)).fingerprint);
+}
+
+TEST(Scenarios, EveryShippedScenarioLoads) {
+  for (const char* f : {"paper.textproto", "paper_eta3_1.textproto", "paper_eta3_10.textproto", "paper_loss10.textproto",
+                        "paper_burst.textproto", "paper_latency.textproto", "paper_linkfail.textproto",
+                        "paper_crash.textproto"})
+    EXPECT_NO_THROW(load_scenario(scenario_path(f))) << f;
+}
+
+namespace {
+std::string error_of(const std::string& text, std::vector<Override> o = {}) {
+  try {
+    load_scenario_text(text, "bad.textproto", o);
+  } catch (const ScenarioError& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST(ScenarioErrors, SyntaxErrorsNameFileLineAndColumn) {
+  EXPECT_EQ(error_of("name: \"x\"\nrobots { count: 3 \n  radius_m: }\n").rfind("bad.textproto:3:", 0), 0u)
+      << error_of("name: \"x\"\nrobots { count: 3 \n  radius_m: }\n");
+  const std::string e = error_of("name: \"x\"\n\nnetwork { rang_m: 1 }\n");
+  EXPECT_EQ(e.rfind("bad.textproto:3:11:", 0), 0u) << e;
+  EXPECT_NE(e.find("rang_m"), std::string::npos) << e;
+}
+
+TEST(ScenarioErrors, InvalidValuesNameFileLineColumnAndField) {
+  const std::string base = "robots { count: 2 line_from { x: 3 } line_step { y: 1 } }\n";
+  std::string e = error_of(base + "network {\n  range_m: 1\n  loss { model: \"bernoulli\" p: 1.5 }\n}\n");
+  EXPECT_EQ(e.rfind("bad.textproto:4:3: network.loss:", 0), 0u) << e;
+  EXPECT_NE(e.find("loss.p must be in [0, 1]"), std::string::npos) << e;
+  e = error_of(base + "admm { n_max: 0 }\n");
+  EXPECT_EQ(e.rfind("bad.textproto:2:8: admm.n_max: must be >= 1", 0), 0u) << e;
+  e = error_of(base + "faults { t_s: 1 kind: \"node_crash\" a: 7 }\n");
+  EXPECT_EQ(e.rfind("bad.textproto:2:37: faults[0].a: robot 7 does not exist", 0), 0u) << e;
+  e = error_of(base + "curve { name: \"spiral\" }\n");
+  EXPECT_EQ(e.rfind("bad.textproto:2:9: curve.name: unknown curve 'spiral'", 0), 0u) << e;
+  e = error_of("robots { }\n");
+  EXPECT_NE(e.find("robots: no robots"), std::string::npos) << e;
+}
+
+TEST(ScenarioErrors, OverridesAreAppliedAndTheirErrorsNameTheOverride) {
+  const std::string base = "robots { count: 2 line_from { x: 3 } line_step { y: 1 } }\n";
+  RunConfig rc = load_scenario_text(base, "ok.textproto", {{"admm.n_max", "3"}, {"curve.params.a", "0.05"},
+                                                           {"network.loss", "{model: \"bernoulli\" p: 0.25}"}});
+  EXPECT_EQ(rc.controller.n_max, 3);
+  EXPECT_EQ(rc.curve_params.at("a"), 0.05);
+  EXPECT_EQ(rc.medium.loss.p, 0.25);
+  EXPECT_NE(error_of(base, {{"admm.n_max", "0"}}).find("--set admm.n_max: admm.n_max: must be >= 1"), std::string::npos);
+  EXPECT_NE(error_of(base, {{"admm.nmax", "3"}}).find("has no field 'nmax'"), std::string::npos);
+  EXPECT_NE(error_of(base, {{"admm.n_max", "many"}}).find("is not a valid"), std::string::npos);
+  EXPECT_NE(error_of(base, {{"faults[2].t_s", "1"}}).find("index 2 is out of range"), std::string::npos);
+}
