@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include <google/protobuf/stubs/logging.h>
+
 #include "dmpc/app/runner.hpp"
 
 namespace {
@@ -61,7 +63,7 @@ class Progress {
     const int width = 30;
     const int filled = T > 0 ? static_cast<int>(width * t / T) : width;
     const double rate = wall > 0 ? t / wall : 0;
-    const double eta = rate > 0 ? (T - t) / rate : 0;
+    const double eta = rate > 0 && T > t ? (T - t) / rate : 0.0;
     std::fprintf(stderr, "\r[%.*s%*s] %6.1f / %.1f s simulated  %7.1fx real time  ETA %4.0f s ", filled,
                  "##############################", width - filled, "", t, T, rate, eta);
     std::fflush(stderr);
@@ -135,6 +137,8 @@ int cmd_run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Our errors name file, line and field themselves; protobuf's log lines would repeat them.
+  google::protobuf::SetLogHandler(nullptr);
   if (argc < 2) {
     std::fputs(kMainHelp, stderr);
     return 2;
