@@ -1,3 +1,8 @@
 find_package(benchmark REQUIRED)
 add_executable(bench_core bench_core.cpp)
 target_link_libraries(bench_core PRIVATE dmpc::core benchmark::benchmark)
+add_executable(bench_agents bench_agents.cpp)
+target_link_libraries(bench_agents PRIVATE dmpc::agents benchmark::benchmark)
+add_executable(bench_netsim bench_netsim.cpp)
+target_link_libraries(bench_netsim PRIVATE dmpc::app benchmark::benchmark)
+target_compile_definitions(bench_netsim PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

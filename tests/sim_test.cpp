@@ -127,3 +127,18 @@ TEST(ScenarioErrors, OverridesAreAppliedAndTheirErrorsNameTheOverride) {
   EXPECT_NE(error_of(base, {{"admm.n_max", "many"}}).find("is not a valid"), std::string::npos);
   EXPECT_NE(error_of(base, {{"faults[2].t_s", "1"}}).find("index 2 is out of range"), std::string::npos);
 }
+
+TEST(Backends, IpoptRunsTheNetworkedPaperScenarioLikeNewton) {
+  // The first 3 s (1200 warm-started local solves per backend). Expectation: no failed
+  // solve with either backend, and positions within 1e-4 m of each other: the backends
+  // agree to ~1e-7 per solve, and 30 cycles do not amplify that past 1e-4 here. (This
+  // caught ReOptimizeTNLP, which made warm-started Ipopt solves fail.)
+  const RunResult a = run_scenario(short_paper(3));
+  const RunResult b = run_scenario(short_paper(3, {{"solver.backend", "\"ipopt\""}}));
+  EXPECT_EQ(a.solve_failures, 0u);
+  EXPECT_EQ(b.solve_failures, 0u);
+  ASSERT_EQ(a.states.size(), b.states.size());
+  double worst = 0;
+  for (std::size_t k = 0; k < a.states.size(); ++k) worst = std::max(worst, (a.states[k].x - b.states[k].x).norm());
+  EXPECT_LT(worst, 1e-4);
+}

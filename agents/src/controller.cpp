@@ -60,8 +60,13 @@ void RobotController::begin_cycle(const Vec2& x_self, const std::vector<Neighbou
   theta_.resize(problem_.n());
 }
 
-SolveResult RobotController::solve() {
-  // Refresh the ADMM data (y, z change every iteration) and the warm start.
+std::pair<Problem, Eigen::VectorXd> RobotController::next_problem() {
+  refresh();
+  return {problem_, theta_};
+}
+
+void RobotController::refresh() {
+  // The ADMM data (y, z change every iteration) and the warm start.
   std::size_t k = 0;
   for (const auto& [j, p] : pairs_) {
     problem_.agents[k].y = p.y;
@@ -69,8 +74,12 @@ SolveResult RobotController::solve() {
     theta_.segment<2>(2 * static_cast<Eigen::Index>(k)) = p.theta;
     ++k;
   }
+}
+
+SolveResult RobotController::solve() {
+  refresh();
   const SolveResult r = solver_->solve(problem_, theta_);
-  k = 0;
+  std::size_t k = 0;
   for (auto& [j, p] : pairs_) p.theta = theta_.segment<2>(2 * static_cast<Eigen::Index>(k++));
   return r;
 }

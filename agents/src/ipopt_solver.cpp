@@ -134,6 +134,11 @@ class IpoptSolver final : public Solver {
     op.SetNumericValue("warm_start_bound_push", 1e-6);
     op.SetNumericValue("warm_start_mult_bound_push", 1e-6);
     op.SetNumericValue("warm_start_slack_bound_push", 1e-6);
+    // NOTE: MUMPS 5.5 does memory bookkeeping (dmumps_compute_memory_save) on every call,
+    // proportional to the workspace it reserves; the default +1000% workspace makes that
+    // dominate tiny solves. 10% is ample for <= 14 variables (Ipopt enlarges it on demand).
+    // Measured: 3.7-5.1 ms -> 2.6-3.2 ms per paper-scenario solve (docs/PERFORMANCE.md).
+    op.SetIntegerValue("mumps_mem_percent", 10);
   }
   std::string_view name() const override { return "ipopt"; }
   void setup(const Problem& p) override {
@@ -153,6 +158,8 @@ class IpoptSolver final : public Solver {
     auto& op = *app_->Options();
     op.SetStringValue("warm_start_init_point", a.have_multipliers ? "yes" : "no");
     op.SetNumericValue("mu_init", a.have_multipliers ? 1e-6 : 0.1);
+    // NOTE: ReOptimizeTNLP (which keeps the algorithm objects) was measured and rejected:
+    // in paper runs 3463 of 8000 warm-started solves then failed (docs/PERFORMANCE.md).
     const Ipopt::ApplicationReturnStatus st = app_->OptimizeTNLP(nlp_);
     if (a.x_out.size() == theta.size()) theta = a.x_out;
     r.iterations = Ipopt::IsValid(app_->Statistics()) ? app_->Statistics()->IterationCount() : 0;

@@ -40,7 +40,13 @@ void IdealTeam::step() {
   }
   for (int k = 0; k < cfg_.controller.n_max; ++k) {
     std::vector<SolveResult> sr(n);
-    for (std::size_t i = 0; i < n; ++i) sr[i] = robots_[i]->solve();  // step 8
+    for (std::size_t i = 0; i < n; ++i) {  // step 8
+      if (on_solve) {
+        const auto [p, start] = robots_[i]->next_problem();
+        on_solve(static_cast<int>(i), p, start);
+      }
+      sr[i] = robots_[i]->solve();
+    }
     std::vector<std::vector<UpdateEntry>> upd(n);                    // step 9
     for (std::size_t i = 0; i < n; ++i) upd[i] = robots_[i]->update_entries();
     std::vector<Vec2> z(n);

@@ -54,6 +54,9 @@ class RobotController {
   void begin_cycle(const Vec2& x_self, const std::vector<NeighbourInfo>& neighbours);
   // Step 8.
   SolveResult solve();
+  // The problem step 8 is about to solve (current y, z) and its warm start; for benchmarks
+  // and debugging.
+  std::pair<Problem, Eigen::VectorXd> next_problem();
   // Step 9: entries for every j in P_i, ordered by j.
   std::vector<UpdateEntry> update_entries() const;
   // Step 10 from the contributions received (any order; duplicates not allowed).
@@ -71,6 +74,7 @@ class RobotController {
   const Problem& problem() const { return problem_; }
 
  private:
+  void refresh();
   int id_;
   const Curve* curve_;
   ControllerConfig cfg_;

@@ -7,6 +7,7 @@
 // Per cycle: Xi_i = {j : |x_i - x_j| <= range} from the true positions; n_max ADMM
 // iterations (all solve; z_i from the neighbours' copies; y from the neighbours' z); every
 // robot applies its theta (ApplyRule) for dt.
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -55,6 +56,8 @@ class IdealTeam {
   const std::vector<IterationRecord>& iterations() const { return iters_; }
   const TeamConfig& config() const { return cfg_; }
   const RobotController& robot(int i) const { return *robots_[static_cast<std::size_t>(i)]; }
+  // Called before every local solve with (robot, problem, warm start); for benchmarks.
+  std::function<void(int, const Problem&, const Eigen::VectorXd&)> on_solve;
 
  private:
   void record_states(double t);

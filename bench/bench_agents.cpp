@@ -1,0 +1,92 @@
+// Controller benchmarks.
+//  BM_LocalSolve/<backend>: the local problems that actually occur in the ideal-network
+//    paper scenario (captured with their warm starts), solved in the order they occur, one
+//    solver per robot as in a run. Reports mean, p99 and max solve time as counters. Every
+//    10th problem of the 60 s run (2400 problems spanning it), so Ipopt finishes in seconds.
+//  BM_IdealPaper/<backend>: the whole ideal-network paper scenario (60 s simulated).
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <chrono>
+
+#include "dmpc/agents/metrics.hpp"
+#include "dmpc/agents/team.hpp"
+
+using namespace dmpc::agents;
+
+namespace {
+
+struct Captured {
+  int robot;
+  Problem problem;
+  Eigen::VectorXd start;
+};
+
+const std::vector<Captured>& paper_problems() {
+  static const std::vector<Captured> all = [] {
+    static auto curve = CurveRegistry::instance().make("quartic", {});
+    IdealTeam team(*curve, paper_team_config());
+    std::vector<Captured> out;
+    std::size_t n = 0;
+    team.on_solve = [&](int r, const Problem& p, const Eigen::VectorXd& s) {
+      if (n++ % 10 == 0) out.push_back({r, p, s});
+    };
+    team.run();
+    return out;
+  }();
+  return all;
+}
+
+void BM_LocalSolve(benchmark::State& state, const std::string& backend) {
+  const auto& probs = paper_problems();
+  std::vector<double> t;
+  t.reserve(probs.size());
+  int failures = 0, neighbours_max = 0;
+  for (auto _ : state) {
+    t.clear();
+    std::vector<std::unique_ptr<Solver>> solvers;
+    for (int i = 0; i < 8; ++i) solvers.push_back(make_solver(backend));
+    for (const auto& c : probs) {
+      Eigen::VectorXd th = c.start;
+      auto& s = *solvers[static_cast<std::size_t>(c.robot)];
+      const auto t0 = std::chrono::steady_clock::now();
+      s.setup(c.problem);
+      const SolveResult r = s.solve(c.problem, th);
+      t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+      failures += !r.ok();
+      neighbours_max = std::max(neighbours_max, static_cast<int>(c.problem.agents.size()) - 1);
+      benchmark::DoNotOptimize(th.data());
+    }
+  }
+  std::sort(t.begin(), t.end());
+  double sum = 0;
+  for (double x : t) sum += x;
+  state.counters["problems"] = static_cast<double>(t.size());
+  state.counters["mean_us"] = 1e6 * sum / static_cast<double>(t.size());
+  state.counters["p99_us"] = 1e6 * t[static_cast<std::size_t>(0.99 * static_cast<double>(t.size() - 1))];
+  state.counters["max_us"] = 1e6 * t.back();
+  state.counters["failures"] = failures;
+  state.counters["max_neighbours"] = neighbours_max;
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * t.size()));
+}
+BENCHMARK_CAPTURE(BM_LocalSolve, newton, std::string("newton"))->Unit(benchmark::kMillisecond)->Iterations(5);
+BENCHMARK_CAPTURE(BM_LocalSolve, ipopt, std::string("ipopt"))->Unit(benchmark::kMillisecond)->Iterations(1);
+
+void BM_IdealPaper(benchmark::State& state, const std::string& backend) {
+  auto curve = CurveRegistry::instance().make("quartic", {});
+  double min_d = 0;
+  for (auto _ : state) {
+    TeamConfig cfg = paper_team_config();
+    cfg.solver = backend;
+    IdealTeam team(*curve, cfg);
+    team.run();
+    min_d = compute_metrics(team.states(), 8, 0.3).min_distance;
+  }
+  state.counters["min_distance_m"] = min_d;
+}
+BENCHMARK_CAPTURE(BM_IdealPaper, newton, std::string("newton"))->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK_CAPTURE(BM_IdealPaper, ipopt, std::string("ipopt"))->Unit(benchmark::kMillisecond)->Iterations(1);
+
+}  // namespace
+
+BENCHMARK_MAIN();
