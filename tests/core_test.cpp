@@ -490,8 +490,8 @@ TEST(Trace, FingerprintDependsOnOrderAndRoundsFloats) {
     for (auto& r : rs) s.record(r);
     return s.value();
   };
-  TraceRecord r1{Time::from_ns(1), "a", 0, 1, 0, 0, 0, "delivered", {0.5, 0, 0, 0}, 1};
-  TraceRecord r2{Time::from_ns(2), "b", 1, 0, 0, 0, 0, "random_loss", {}, 0};
+  TraceRecord r1{Time::from_ns(1), "a", 0, 1, 0, 0, 0, 0, "delivered", {0.5, 0, 0, 0, 0, 0}, 1};
+  TraceRecord r2{Time::from_ns(2), "b", 1, 0, 0, 0, 0, 0, "random_loss", {}, 0};
   TraceRecord r1b = r1;
   r1b.v[0] = 0.5 + 1e-13;  // below the 1e-9 quantum
   TraceRecord r1c = r1;

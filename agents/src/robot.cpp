@@ -47,7 +47,7 @@ void Robot::advance_plant(Time t) {
   x_ = integrate_plant(curve_, cfg_.field, timing_.plant_integrator, x_, applied_, len, sub);
   plant_t_ = t;
   medium_.set_position(node_, {x_.x(), x_.y()});
-  trace("plant.step", 0, 0, 0, {x_.x(), x_.y(), applied_.x(), applied_.y()});
+  trace("plant.step", 0, 0, 0, {x_.x(), x_.y(), applied_.x(), applied_.y(), curve_.phi(x_)});
 }
 
 void Robot::record_state(Time t) { states_.push_back({t.seconds(), id_, x_, applied_, curve_.phi(x_)}); }
@@ -188,6 +188,7 @@ void Robot::restart() {
 
 Task<void> Robot::run() {
   const int n_max = cfg_.n_max;
+  trace("plant.step", 0, 0, 0, {x_.x(), x_.y(), applied_.x(), applied_.y(), curve_.phi(x_)});  // the initial state
   for (int c = 0; c < timing_.cycles; ++c) {
     const Time t0 = Time{} + timing_.dt * c;
     const Time t_end = t0 + timing_.dt;

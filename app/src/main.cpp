@@ -11,6 +11,7 @@
 
 #include <google/protobuf/stubs/logging.h>
 
+#include "dmpc/app/replay.hpp"
 #include "dmpc/app/runner.hpp"
 
 namespace {
@@ -24,13 +25,15 @@ usage: dmpcsim <command> [options]
 
 commands:
   run SCENARIO     run one scenario file (text-format dmpc.scenario.Scenario)
+  replay LOG       re-execute a run from its event log and compare (--verify)
+  export LOG       write a run's event log as CSV files (--csv DIR)
 
   dmpcsim <command> --help   describes the command's options.
 
 Exit status: 0 success, 1 run-time failure, 2 bad input or usage, 130 interrupted.
 )";
 
-constexpr const char* kRunHelp = R"(usage: dmpcsim run SCENARIO [--seed N] [--set PATH=VALUE]... [--summary FILE] [--quiet]
+constexpr const char* kRunHelp = R"(usage: dmpcsim run SCENARIO [--seed N] [--set PATH=VALUE]... [--summary FILE] [--db FILE] [--quiet]
 
 Runs the scenario in virtual time and prints a summary. The run is deterministic: the
 same scenario and seed give the same event stream and fingerprint.
@@ -42,11 +45,40 @@ options:
                       --set faults[0].t_s=12, --set 'network.loss={model: "bernoulli" p: 0.1}'.
                       Repeatable; applied in order.
   --summary FILE      writes the JSON summary to FILE (atomically: all or nothing)
+  --db FILE           logs every event to the SQLite file FILE (replaced if it exists);
+                      schema in docs/EVENTLOG.md. Committed every simulated second, so
+                      after a crash the file opens with every committed batch; SIGINT or
+                      SIGTERM commits what is pending, marks the run 'interrupted' and
+                      exits with status 130.
   --quiet             no progress bar and no text summary
   -h, --help          this text
 
 The progress bar (stderr) shows simulated time, speed and ETA; it is off when stderr is
 not a terminal or with --quiet. Field names of the JSON summary: docs/SUMMARY.md.
+)";
+
+constexpr const char* kReplayHelp = R"(usage: dmpcsim replay LOG --verify
+
+Re-executes the run stored in the event log LOG from its stored scenario and seed, and
+compares every logged row (events, messages, states, admm; measured solve times
+excepted) with the re-execution. Exit status 0 if identical; otherwise the first
+divergent row is printed in both versions and the exit status is 1. The log of a run
+that did not finish is compared as a prefix.
+
+options:
+  --verify     compare with a re-execution (the only mode so far)
+  -h, --help   this text
+)";
+
+constexpr const char* kExportHelp = R"(usage: dmpcsim export LOG --csv DIR
+
+Writes the event log LOG as CSV files with a header row into DIR (created if needed):
+trajectories.csv, message_fates.csv and residuals.csv (the SQL views, with units in the
+column names) and run.csv, robots.csv, topology.csv and events.csv (the tables).
+
+options:
+  --csv DIR    the output directory
+  -h, --help   this text
 )";
 
 int usage_error(const std::string& msg, const char* help) {
@@ -78,7 +110,7 @@ class Progress {
 };
 
 int cmd_run(int argc, char** argv) {
-  std::string scenario, summary;
+  std::string scenario, summary, db;
   std::vector<dmpc::app::Override> overrides;
   std::uint64_t seed = 0;
   bool have_seed = false, quiet = false;
@@ -104,6 +136,8 @@ int cmd_run(int argc, char** argv) {
       overrides.push_back(dmpc::app::parse_override(a.substr(6)));
     } else if (a == "--summary") {
       summary = value("--summary");
+    } else if (a == "--db") {
+      db = value("--db");
     } else if (a == "--quiet" || a == "-q") {
       quiet = true;
     } else if (!a.empty() && a[0] == '-') {
@@ -120,17 +154,85 @@ int cmd_run(int argc, char** argv) {
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   Progress bar(!quiet && ::isatty(STDERR_FILENO));
+  std::unique_ptr<dmpc::eventlog::EventLogWriter> log;
+  if (!db.empty()) log = std::make_unique<dmpc::eventlog::EventLogWriter>(db, dmpc::app::run_info(rc));
   dmpc::app::RunOptions opt;
-  opt.progress = [&bar](double t, double T) { bar(t, T); };
+  opt.extra_sink = log.get();
+  opt.progress = [&bar, &log](double t, double T) {
+    if (log) log->flush();  // a committed batch per simulated second
+    bar(t, T);
+  };
   opt.should_stop = [] { return g_interrupted != 0; };
-  const dmpc::app::RunResult res = dmpc::app::run_scenario(rc, opt);
+  dmpc::app::RunResult res;
+  try {
+    res = dmpc::app::run_scenario(rc, opt);
+  } catch (const std::exception& e) {
+    bar.done();
+    if (log) {
+      try {
+        log->finish("failed", e.what());
+      } catch (...) {
+      }
+    }
+    throw;
+  }
   bar.done();
   if (g_interrupted) {
-    std::fprintf(stderr, "dmpcsim: interrupted at t = %.1f s; no summary written\n", res.sim_time_s);
+    if (log) log->finish("interrupted", "", res.fingerprint, res.events);
+    std::fprintf(stderr, "dmpcsim: interrupted at t = %.1f s; %s\n", res.sim_time_s,
+                 log ? ("the log " + db + " holds every event up to then (status 'interrupted')").c_str() : "no summary written");
     return 130;
   }
+  if (log) log->finish("finished", "", res.fingerprint, res.events);
   if (!summary.empty()) dmpc::app::write_file_atomic(summary, dmpc::app::summary_json(res));
   if (!quiet) std::fputs(dmpc::app::summary_text(res).c_str(), stdout);
+  return 0;
+}
+
+int cmd_replay(int argc, char** argv) {
+  std::string logf;
+  bool verify = false;
+  for (int i = 0; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "-h" || a == "--help") {
+      std::fputs(kReplayHelp, stdout);
+      return 0;
+    } else if (a == "--verify") {
+      verify = true;
+    } else if (!a.empty() && a[0] == '-') {
+      return usage_error("replay: unknown option '" + a + "'", kReplayHelp);
+    } else if (logf.empty()) {
+      logf = a;
+    } else {
+      return usage_error("replay: more than one log given", kReplayHelp);
+    }
+  }
+  if (logf.empty()) return usage_error("replay: no event log given", kReplayHelp);
+  if (!verify) return usage_error("replay: say what to do (--verify)", kReplayHelp);
+  return dmpc::app::verify_log(logf, std::cout);
+}
+
+int cmd_export(int argc, char** argv) {
+  std::string logf, dir;
+  for (int i = 0; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "-h" || a == "--help") {
+      std::fputs(kExportHelp, stdout);
+      return 0;
+    } else if (a == "--csv") {
+      if (i + 1 >= argc) return usage_error("--csv needs a directory", kExportHelp);
+      dir = argv[++i];
+    } else if (!a.empty() && a[0] == '-') {
+      return usage_error("export: unknown option '" + a + "'", kExportHelp);
+    } else if (logf.empty()) {
+      logf = a;
+    } else {
+      return usage_error("export: more than one log given", kExportHelp);
+    }
+  }
+  if (logf.empty()) return usage_error("export: no event log given", kExportHelp);
+  if (dir.empty()) return usage_error("export: no output directory (--csv DIR)", kExportHelp);
+  dmpc::app::export_csv(logf, dir, std::cout);
   return 0;
 }
 
@@ -150,6 +252,8 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (cmd == "run") return cmd_run(argc - 2, argv + 2);
+    if (cmd == "replay") return cmd_replay(argc - 2, argv + 2);
+    if (cmd == "export") return cmd_export(argc - 2, argv + 2);
     return usage_error("unknown command '" + cmd + "'", kMainHelp);
   } catch (const dmpc::app::ScenarioError& e) {
     std::fprintf(stderr, "dmpcsim: %s\n", e.what());

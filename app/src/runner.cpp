@@ -77,14 +77,18 @@ RunResult run_scenario(const RunConfig& rc, const RunOptions& opt) {
 
   const double T = rc.timing.cycles * rc.timing.dt_s;
   const Time end = Time{} + rc.timing.dt * rc.timing.cycles;
+  bool stopped = false;
   for (int s = 1;; ++s) {
     const Time chunk = std::min(end, Time{} + Duration::from_seconds(static_cast<double>(s)));
     sim.run_until(chunk);
     if (opt.progress) opt.progress(sim.now().seconds(), T);
     if (chunk >= end) break;
-    if (opt.should_stop && opt.should_stop()) break;
+    if (opt.should_stop && opt.should_stop()) {
+      stopped = true;
+      break;
+    }
   }
-  sim.run();  // the robots' final plant step at exactly `end`
+  if (!stopped) sim.run();  // the robots' final plant step at exactly `end`
 
   RunResult res;
   res.scenario = rc.name;

@@ -19,7 +19,7 @@ const char* to_string(OpState s) {
 }
 
 void MemorySink::do_record(const TraceRecord& r) {
-  records_.push_back(Owned{r.t, std::string(r.kind), r.node, r.peer, r.a, r.b, r.c, std::string(r.cause), r.v, r.nv, r.wall});
+  records_.push_back(Owned{r.t, std::string(r.kind), r.node, r.peer, r.a, r.b, r.c, r.d, std::string(r.cause), r.v, r.nv, r.wall});
 }
 
 std::size_t MemorySink::count(std::string_view kind) const {
@@ -42,6 +42,7 @@ void FingerprintSink::do_record(const TraceRecord& r) {
   h = hash_combine(h, static_cast<std::uint64_t>(r.a));
   h = hash_combine(h, static_cast<std::uint64_t>(r.b));
   h = hash_combine(h, static_cast<std::uint64_t>(r.c));
+  h = hash_combine(h, static_cast<std::uint64_t>(r.d));
   h = hash_combine(h, hash_label(r.cause));
   for (std::uint8_t i = 0; i < r.nv; ++i) {
     const double q = r.v[i] * inv_quantum_;

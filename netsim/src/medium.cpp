@@ -71,7 +71,7 @@ bool Medium::link_up(NodeId a, NodeId b) const {
 }
 
 void Medium::trace_rx(Time t, NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, std::size_t bytes, Fate f,
-                      double delay) {
+                      double delay, Time t_sent) {
   ++stats_.fate[static_cast<std::size_t>(f)];
   ++stats_.offered;
   TraceRecord r;
@@ -82,6 +82,7 @@ void Medium::trace_rx(Time t, NodeId src, NodeId dst, std::uint64_t id, MessageM
   r.a = static_cast<std::int64_t>(id);
   r.b = meta.packed();
   r.c = static_cast<std::int64_t>(bytes);
+  r.d = t_sent.ns();
   r.cause = to_string(f);
   if (f == Fate::delivered) {
     r.v[0] = delay;
@@ -98,16 +99,16 @@ void Medium::report(NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, 
     --stats_.offered;
     stats_.bytes_delivered -= bytes;
   }
-  trace_rx(sim_.now(), src, dst, id, meta, bytes, f, 0);
+  trace_rx(sim_.now(), src, dst, id, meta, bytes, f, 0, sim_.now());
 }
 
 void Medium::deliver(NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, const Bytes& b, Time t_sent, double delay) {
   Node& rn = nodes_[static_cast<std::size_t>(dst)];
   if (!rn.up) {
-    trace_rx(sim_.now(), src, dst, id, meta, b->size(), Fate::node_down, 0);
+    trace_rx(sim_.now(), src, dst, id, meta, b->size(), Fate::node_down, 0, t_sent);
     return;
   }
-  trace_rx(sim_.now(), src, dst, id, meta, b->size(), Fate::delivered, delay);
+  trace_rx(sim_.now(), src, dst, id, meta, b->size(), Fate::delivered, delay, t_sent);
   rn.rx->on_receive(Delivery{src, dst, id, meta, *b, t_sent});
 }
 
@@ -134,6 +135,7 @@ std::uint64_t Medium::broadcast(NodeId src, Bytes bytes, MessageMeta meta) {
     r.a = static_cast<std::int64_t>(id);
     r.b = meta.packed();
     r.c = static_cast<std::int64_t>(size);
+    r.blob = *bytes;
     trace_.record(r);
   }
 
@@ -177,7 +179,7 @@ std::uint64_t Medium::broadcast(NodeId src, Bytes bytes, MessageMeta meta) {
     else if (queue_full) f = Fate::queue_full;
     else f = loss_->drops(k);
     if (f != Fate::delivered) {
-      trace_rx(now, src, dst, id, meta, size, f, 0);
+      trace_rx(now, src, dst, id, meta, size, f, 0, now);
       continue;
     }
     const Duration lat = latency_->delay(k);

@@ -15,6 +15,24 @@
 
 namespace dmpc {
 
+// Labels of a message as carried in trace records: kind (8 bits) << 56 | cycle (32 bits)
+// << 16 | iteration (16 bits), in TraceRecord::b of "msg.*" records. Defined here so that
+// the log writer (which sees only core) and the medium agree on it.
+struct MessageLabel {
+  std::uint32_t kind = 0;
+  std::uint32_t cycle = 0;
+  std::uint32_t iteration = 0;
+  std::int64_t packed() const {
+    return static_cast<std::int64_t>((static_cast<std::uint64_t>(kind & 0xff) << 56) |
+                                     (static_cast<std::uint64_t>(cycle) << 16) | (iteration & 0xffff));
+  }
+  static MessageLabel unpack(std::int64_t w) {
+    const auto u = static_cast<std::uint64_t>(w);
+    return {static_cast<std::uint32_t>(u >> 56), static_cast<std::uint32_t>((u >> 16) & 0xffffffffu),
+            static_cast<std::uint32_t>(u & 0xffff)};
+  }
+};
+
 struct TraceRecord {
   Time t;
   std::string_view kind;   // e.g. "msg.rx", "plant.step"
@@ -23,11 +41,14 @@ struct TraceRecord {
   std::int64_t a = 0;      // integer payload (meaning depends on kind, documented there)
   std::int64_t b = 0;
   std::int64_t c = 0;
+  std::int64_t d = 0;
   std::string_view cause;  // e.g. "delivered", "random_loss"; may be empty
-  std::array<double, 4> v{};
+  std::array<double, 6> v{};
   std::uint8_t nv = 0;     // how many of v are meaningful
   double wall = -1;        // a measured wall-clock quantity [s] (e.g. solve time), -1 if none;
                            // never part of the fingerprint
+  std::string_view blob;   // bytes that the record refers to (a message's encoding), valid
+                           // only during record(); not hashed (it is derived from the rest)
 };
 
 class TraceSink {
@@ -50,9 +71,9 @@ class MemorySink final : public TraceSink {
     Time t;
     std::string kind;
     std::int32_t node, peer;
-    std::int64_t a, b, c;
+    std::int64_t a, b, c, d;
     std::string cause;
-    std::array<double, 4> v;
+    std::array<double, 6> v;
     std::uint8_t nv;
     double wall;
   };

@@ -16,8 +16,9 @@
 //
 // Every decision is traced: "msg.tx" once per broadcast (node = src, a = message id,
 // b = MessageMeta::packed(), c = bytes), "msg.rx" per receiver (node = src, peer = dst,
-// same a/b/c, cause = fate, v[0] = delay in s when delivered; t = decision time: arrival
-// for delivered, send time otherwise). Nodes beyond the trace radius are not receivers.
+// same a/b/c, d = send time in ns, cause = fate, v[0] = delay in s when delivered; t =
+// decision time: arrival for delivered, send time otherwise). Nodes beyond the trace
+// radius are not receivers.
 //
 // Positions are whatever the owner last set; the medium samples them at send time.
 // Receivers are found with a uniform grid of cell = trace radius; candidates are sorted
@@ -127,7 +128,8 @@ class Medium {
   };
   static void arrive(void* p, bool run);
   std::int64_t cell_of(Point p) const;
-  void trace_rx(Time t, NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, std::size_t bytes, Fate f, double delay);
+  void trace_rx(Time t, NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, std::size_t bytes, Fate f, double delay,
+                Time t_sent);
   void deliver(NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, const Bytes& b, Time t_sent, double delay);
   bool link_up(NodeId a, NodeId b) const;
 

@@ -4,6 +4,8 @@
 #include <cstdint>
 #include <string_view>
 
+#include "dmpc/core/trace.hpp"
+
 namespace dmpc::netsim {
 
 using NodeId = std::int32_t;
@@ -17,22 +19,8 @@ inline double distance(Point a, Point b) {
 }
 
 // Labels a sender attaches to a message so that traces and logs can name it. The medium
-// never interprets them (it moves opaque bytes).
-struct MessageMeta {
-  std::uint32_t kind = 0;
-  std::uint32_t cycle = 0;
-  std::uint32_t iteration = 0;
-  // Packed into one trace word: kind (8 bits) << 56 | cycle (32 bits) << 16 | iteration (16 bits).
-  std::int64_t packed() const {
-    return static_cast<std::int64_t>((static_cast<std::uint64_t>(kind & 0xff) << 56) |
-                                     (static_cast<std::uint64_t>(cycle) << 16) | (iteration & 0xffff));
-  }
-  static MessageMeta unpack(std::int64_t w) {
-    const auto u = static_cast<std::uint64_t>(w);
-    return {static_cast<std::uint32_t>(u >> 56), static_cast<std::uint32_t>((u >> 16) & 0xffffffffu),
-            static_cast<std::uint32_t>(u & 0xffff)};
-  }
-};
+// never interprets them (it moves opaque bytes). Packed into trace records as core defines.
+using MessageMeta = dmpc::MessageLabel;
 
 // The fate of one message at one receiver; every decision is traced with one of these.
 enum class Fate : std::uint8_t {

@@ -1,0 +1,24 @@
+#pragma once
+// Working with a run's event log after the run: verification by re-execution, CSV export.
+#include <iosfwd>
+#include <string>
+
+#include "dmpc/app/runner.hpp"
+#include "dmpc/eventlog/writer.hpp"
+
+namespace dmpc::app {
+
+// The run metadata the log writer records for a scenario.
+eventlog::RunInfo run_info(const RunConfig& rc);
+
+// Re-executes the run stored in `db_path` (its scenario text and seed) and compares every
+// row of events, messages, states and admm (measured solve times excepted) with the
+// re-execution. Returns 0 if identical, 1 otherwise, after printing the first divergent
+// row (both versions) to `out`. A log of an interrupted run is compared as a prefix.
+int verify_log(const std::string& db_path, std::ostream& out);
+
+// Writes the views trajectories, message_fates, residuals and the tables run, robots,
+// topology and events as CSV files (with a header row) into `dir`.
+void export_csv(const std::string& db_path, const std::string& dir, std::ostream& out);
+
+}  // namespace dmpc::app

@@ -1,0 +1,149 @@
+#include "dmpc/eventlog/sqlite.hpp"
+
+#include <sqlite3.h>
+
+#include <cstdio>
+#include <filesystem>
+
+namespace dmpc::eventlog {
+
+Database::Database(std::string path, Mode mode) : path_(std::move(path)) {
+  int flags = SQLITE_OPEN_READWRITE;
+  if (mode == Mode::read_only) flags = SQLITE_OPEN_READONLY;
+  if (mode == Mode::create && std::filesystem::exists(path_)) {
+    // Replace an old log only if nobody is using it: take its write lock first.
+    sqlite3* old = nullptr;
+    if (sqlite3_open_v2(path_.c_str(), &old, SQLITE_OPEN_READWRITE, nullptr) == SQLITE_OK) {
+      sqlite3_busy_timeout(old, 0);
+      const int rc = sqlite3_exec(old, "BEGIN EXCLUSIVE; ROLLBACK;", nullptr, nullptr, nullptr);
+      const std::string msg = sqlite3_errmsg(old);
+      sqlite3_close(old);
+      if ((rc & 0xff) == SQLITE_BUSY || (rc & 0xff) == SQLITE_LOCKED)
+        throw SqliteError(path_ + ": cannot replace the database: it is locked by another connection (" + msg + ")");
+    } else {
+      sqlite3_close(old);
+    }
+  }
+  if (mode == Mode::create) {
+    std::error_code ec;
+    for (const char* suffix : {"", "-wal", "-shm", "-journal"}) std::filesystem::remove(path_ + suffix, ec);
+    flags |= SQLITE_OPEN_CREATE;
+  }
+  const int rc = sqlite3_open_v2(path_.c_str(), &db_, flags, nullptr);
+  if (rc != SQLITE_OK) {
+    const std::string msg = db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
+    sqlite3_close(db_);
+    db_ = nullptr;
+    throw SqliteError(path_ + ": cannot open database: " + msg);
+  }
+  sqlite3_extended_result_codes(db_, 1);
+}
+
+Database::~Database() {
+  if (db_) sqlite3_close_v2(db_);
+}
+
+void Database::fail(const std::string& what) const {
+  throw SqliteError(path_ + ": " + what + ": " + sqlite3_errmsg(db_));
+}
+
+void Database::exec(std::string_view sql) {
+  char* err = nullptr;
+  const std::string s(sql);
+  if (sqlite3_exec(db_, s.c_str(), nullptr, nullptr, &err) != SQLITE_OK) {
+    const std::string msg = err ? err : "unknown error";
+    sqlite3_free(err);
+    throw SqliteError(path_ + ": " + msg);
+  }
+}
+
+Statement::Statement(Database& db, std::string_view sql) : db_(db) {
+  if (sqlite3_prepare_v3(db.handle(), sql.data(), static_cast<int>(sql.size()), SQLITE_PREPARE_PERSISTENT, &st_, nullptr) !=
+      SQLITE_OK)
+    db.fail("cannot prepare '" + std::string(sql.substr(0, 60)) + "'");
+}
+
+Statement::~Statement() { sqlite3_finalize(st_); }
+
+Statement& Statement::bind(int i, std::int64_t v) {
+  sqlite3_bind_int64(st_, i, v);
+  return *this;
+}
+Statement& Statement::bind(int i, double v) {
+  sqlite3_bind_double(st_, i, v);
+  return *this;
+}
+Statement& Statement::bind(int i, std::string_view t) {
+  sqlite3_bind_text(st_, i, t.data(), static_cast<int>(t.size()), SQLITE_TRANSIENT);
+  return *this;
+}
+Statement& Statement::bind_blob(int i, std::string_view b) {
+  sqlite3_bind_blob(st_, i, b.data(), static_cast<int>(b.size()), SQLITE_TRANSIENT);
+  return *this;
+}
+Statement& Statement::bind_null(int i) {
+  sqlite3_bind_null(st_, i);
+  return *this;
+}
+
+void Statement::run() {
+  const int rc = sqlite3_step(st_);
+  if (rc != SQLITE_DONE && rc != SQLITE_ROW) {
+    sqlite3_reset(st_);
+    db_.fail("write failed");
+  }
+  sqlite3_reset(st_);
+}
+
+bool Statement::step() {
+  const int rc = sqlite3_step(st_);
+  if (rc == SQLITE_ROW) return true;
+  if (rc == SQLITE_DONE) return false;
+  db_.fail("query failed");
+}
+
+void Statement::reset() { sqlite3_reset(st_); }
+int Statement::columns() const { return sqlite3_column_count(st_); }
+bool Statement::is_null(int i) const { return sqlite3_column_type(st_, i) == SQLITE_NULL; }
+std::int64_t Statement::get_int(int i) const { return sqlite3_column_int64(st_, i); }
+double Statement::get_double(int i) const { return sqlite3_column_double(st_, i); }
+std::string Statement::get_text(int i) const {
+  const auto* p = sqlite3_column_text(st_, i);
+  return p ? std::string(reinterpret_cast<const char*>(p), static_cast<std::size_t>(sqlite3_column_bytes(st_, i))) : std::string();
+}
+std::string Statement::column_name(int i) const { return sqlite3_column_name(st_, i); }
+
+std::string Statement::describe(int i) const {
+  switch (sqlite3_column_type(st_, i)) {
+    case SQLITE_NULL: return "NULL";
+    case SQLITE_INTEGER: return std::to_string(get_int(i));
+    case SQLITE_FLOAT: {
+      char b[40];
+      std::snprintf(b, sizeof b, "%.17g", get_double(i));
+      return b;
+    }
+    case SQLITE_BLOB: {
+      const auto* p = static_cast<const unsigned char*>(sqlite3_column_blob(st_, i));
+      const int n = sqlite3_column_bytes(st_, i);
+      std::string s = "x'";
+      char b[3];
+      for (int k = 0; k < n && k < 32; ++k) {
+        std::snprintf(b, sizeof b, "%02x", p[k]);
+        s += b;
+      }
+      return s + (n > 32 ? "...'" : "'");
+    }
+    default: return "'" + get_text(i) + "'";
+  }
+}
+
+Transaction::Transaction(Database& db) : db_(db) { db_.exec("BEGIN IMMEDIATE"); }
+Transaction::~Transaction() {
+  if (!done_) sqlite3_exec(db_.handle(), "ROLLBACK", nullptr, nullptr, nullptr);  // never throws
+}
+void Transaction::commit() {
+  db_.exec("COMMIT");
+  done_ = true;
+}
+
+}  // namespace dmpc::eventlog

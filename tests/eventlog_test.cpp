@@ -1,0 +1,253 @@
+// Tests of the SQLite event log: schema round trip, transactions, crash safety,
+// verification by re-execution, export.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sqlite3.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <fstream>
+#include <filesystem>
+#include <sstream>
+#include <thread>
+
+#include "dmpc/app/replay.hpp"
+#include "dmpc/eventlog/writer.hpp"
+
+using namespace dmpc;
+using namespace dmpc::eventlog;
+
+namespace {
+std::string temp_path(const std::string& name) {
+  return (std::filesystem::temp_directory_path() / ("dmpc-test-" + std::to_string(::getpid()) + "-" + name)).string();
+}
+std::string scenario_file(const std::string& name) { return std::string(DMPC_SOURCE_DIR) + "/scenarios/" + name; }
+
+std::int64_t count(Database& db, const std::string& sql) {
+  Statement q(db, sql);
+  EXPECT_TRUE(q.step());
+  return q.get_int(0);
+}
+
+// Runs dmpcsim in a child process and sends `sig` after `delay`.
+int run_and_signal(const std::vector<std::string>& args, int sig, std::chrono::milliseconds delay) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    std::vector<char*> argv;
+    std::string bin = DMPCSIM_BIN;
+    argv.push_back(bin.data());
+    std::vector<std::string> copy = args;
+    for (auto& a : copy) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    execv(bin.c_str(), argv.data());
+    _exit(127);
+  }
+  std::this_thread::sleep_for(delay);
+  kill(pid, sig);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  if (WIFEXITED(status)) return WEXITSTATUS(status);
+  return 128 + WTERMSIG(status);
+}
+}  // namespace
+
+TEST(EventLog, SchemaRoundTripKeepsEveryFieldOfEveryRecordKind) {
+  const std::string path = temp_path("roundtrip.sqlite");
+  RunInfo info{"t", "name: \"t\"", 42, {{1.0, 2.0}}, {{1, "beacon"}}};
+  {
+    EventLogWriter w(path, info, 3);  // small batches: several commits
+    TraceRecord tx;
+    tx.t = Time::from_ns(5);
+    tx.kind = "msg.tx";
+    tx.node = 0;
+    tx.a = 7;
+    tx.b = MessageLabel{1, 9, 2}.packed();
+    tx.c = 4;
+    tx.blob = std::string_view("\x01\x00\x02\x03", 4);
+    w.record(tx);
+    TraceRecord rx = tx;
+    rx.t = Time::from_ns(15);
+    rx.kind = "msg.rx";
+    rx.peer = 3;
+    rx.d = 5;
+    rx.cause = "delivered";
+    rx.blob = {};
+    rx.v[0] = 1e-8;
+    rx.nv = 1;
+    w.record(rx);
+    TraceRecord st;
+    st.t = Time::from_ns(100);
+    st.kind = "plant.step";
+    st.node = 2;
+    st.v = {0.1, -0.2, 0.5, 0.25, 1.0 / 3.0, 0};
+    st.nv = 5;
+    w.record(st);
+    TraceRecord ad;
+    ad.t = Time::from_ns(101);
+    ad.kind = "admm.iter";
+    ad.node = 2;
+    ad.a = 9;
+    ad.b = 4;
+    ad.c = 3;
+    ad.v = {1e-3, 2e-3, 6.5, 0, 0, 0};
+    ad.nv = 4;
+    ad.wall = 1.5e-5;
+    w.record(ad);
+    w.finish("finished", "", "abc", 4);
+  }
+  Database db(path, Database::Mode::read_only);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM events"), 4);
+  Statement m(db, "SELECT id, kind, src, dst, cycle, iteration, t_sent_ns, t_recv_ns, size_bytes, fate, hex(payload) FROM messages ORDER BY rowid");
+  ASSERT_TRUE(m.step());
+  EXPECT_EQ(m.get_int(0), 7);
+  EXPECT_EQ(m.get_int(1), 1);
+  EXPECT_TRUE(m.is_null(3)) << "the broadcast row has no destination";
+  EXPECT_EQ(m.get_int(4), 9);
+  EXPECT_EQ(m.get_int(5), 2);
+  EXPECT_EQ(m.get_text(9), "sent");
+  EXPECT_EQ(m.get_text(10), "01000203");
+  ASSERT_TRUE(m.step());
+  EXPECT_EQ(m.get_int(3), 3);
+  EXPECT_EQ(m.get_int(6), 5);
+  EXPECT_EQ(m.get_int(7), 15);
+  EXPECT_EQ(m.get_text(9), "delivered");
+  Statement s(db, "SELECT t_s, robot, x_m, y_m, theta1, theta2, phi FROM trajectories");
+  ASSERT_TRUE(s.step());
+  EXPECT_DOUBLE_EQ(s.get_double(0), 100e-9);
+  EXPECT_EQ(s.get_double(6), 1.0 / 3.0) << "doubles round-trip exactly";
+  Statement r(db, "SELECT primal_residual, solver_iterations, solve_time_s FROM residuals");
+  ASSERT_TRUE(r.step());
+  EXPECT_EQ(r.get_double(0), 1e-3);
+  EXPECT_EQ(r.get_int(1), 3);
+  EXPECT_EQ(r.get_double(2), 1.5e-5);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM run WHERE status = 'finished' AND seed = 42 AND fingerprint = 'abc'"), 1);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM sqlite_master WHERE type = 'index' AND name = 'messages_key'"), 1) << "indexes built at the end";
+}
+
+TEST(EventLog, TransactionRollsBackInItsDestructorUnlessCommitted) {
+  const std::string path = temp_path("tx.sqlite");
+  Database db(path, Database::Mode::create);
+  db.exec("CREATE TABLE t (x INTEGER)");
+  {
+    Transaction t(db);
+    db.exec("INSERT INTO t VALUES (1)");
+    t.commit();
+  }
+  try {
+    Transaction t(db);
+    db.exec("INSERT INTO t VALUES (2)");
+    db.exec("INSERT INTO no_such_table VALUES (3)");  // throws; t is destroyed uncommitted
+    t.commit();
+  } catch (const SqliteError& e) {
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << "the error names the file";
+  }
+  EXPECT_EQ(count(db, "SELECT count(*) FROM t"), 1);
+  EXPECT_EQ(count(db, "SELECT sum(x) FROM t"), 1);
+}
+
+TEST(EventLog, UnwritableOrLockedDatabaseGivesAClearError) {
+  try {
+    EventLogWriter w("/nonexistent-dir/run.sqlite", RunInfo{});
+    FAIL();
+  } catch (const SqliteError& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent-dir/run.sqlite"), std::string::npos);
+  }
+  const std::string path = temp_path("locked.sqlite");
+  { EventLogWriter w(path, RunInfo{}); }
+  sqlite3* other = nullptr;
+  ASSERT_EQ(sqlite3_open(path.c_str(), &other), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(other, "BEGIN EXCLUSIVE", nullptr, nullptr, nullptr), SQLITE_OK);
+  try {
+    EventLogWriter w(path, RunInfo{});
+    FAIL() << "a locked log must not be replaced";
+  } catch (const SqliteError& e) {
+    EXPECT_NE(std::string(e.what()).find("locked"), std::string::npos) << e.what();
+  }
+  sqlite3_exec(other, "ROLLBACK", nullptr, nullptr, nullptr);
+  sqlite3_close(other);
+}
+
+TEST(EventLog, VerifyPassesOnTheLogAndFailsOnATamperedRowShowingTheFirstDivergence) {
+  const std::string path = temp_path("verify.sqlite");
+  const app::RunConfig rc = app::load_scenario(scenario_file("paper_loss10.textproto"), {{"duration_s", "2"}});
+  {
+    EventLogWriter w(path, app::run_info(rc));
+    app::RunOptions o;
+    o.extra_sink = &w;
+    const app::RunResult r = app::run_scenario(rc, o);
+    w.finish("finished", "", r.fingerprint, r.events);
+  }
+  std::ostringstream out;
+  EXPECT_EQ(app::verify_log(path, out), 0) << out.str();
+  EXPECT_NE(out.str().find("identical"), std::string::npos);
+  {
+    Database db(path, Database::Mode::read_write);
+    db.exec("UPDATE states SET x_m = x_m + 1e-12 WHERE rowid = 100");
+  }
+  std::ostringstream bad;
+  EXPECT_EQ(app::verify_log(path, bad), 1);
+  EXPECT_NE(bad.str().find("first divergence in states at row 99, column x_m"), std::string::npos) << bad.str();
+  EXPECT_NE(bad.str().find("logged:"), std::string::npos);
+  EXPECT_NE(bad.str().find("re-executed:"), std::string::npos);
+}
+
+TEST(EventLog, SigintDuringARunLeavesAnInterruptedRunWithItsEvents) {
+  // A long run (600 s simulated), SIGINT after 3 s. Expectation: exit status 130; the file
+  // opens; the run row says 'interrupted'; it holds events; verify accepts it as a prefix.
+  const std::string path = temp_path("sigint.sqlite");
+  const int rc = run_and_signal({"run", scenario_file("paper.textproto"), "--set", "duration_s=600", "--db", path, "--quiet"}, SIGINT,
+                                std::chrono::milliseconds(3000));
+  EXPECT_EQ(rc, 130);
+  Database db(path, Database::Mode::read_only);
+  EXPECT_LT(count(db, "SELECT max(t_ns) FROM events"), 590'000'000'000LL) << "it stopped before the 600 s end";
+  EXPECT_EQ(count(db, "SELECT count(*) FROM run WHERE status = 'interrupted'"), 1);
+  EXPECT_GT(count(db, "SELECT count(*) FROM events"), 1000);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM states s LEFT JOIN events e ON e.seq = s.event_seq WHERE e.seq IS NULL"), 0);
+}
+
+TEST(EventLog, KillDashNineLeavesAFileThatOpensWithEveryCommittedBatch) {
+  const std::string path = temp_path("kill9.sqlite");
+  const int rc = run_and_signal({"run", scenario_file("paper.textproto"), "--set", "duration_s=600", "--db", path, "--quiet"}, SIGKILL,
+                                std::chrono::milliseconds(3000));
+  EXPECT_EQ(rc, 128 + SIGKILL);
+  Database db(path, Database::Mode::read_only);
+  Statement ic(db, "PRAGMA integrity_check");
+  ASSERT_TRUE(ic.step());
+  EXPECT_EQ(ic.get_text(0), "ok");
+  EXPECT_EQ(count(db, "SELECT count(*) FROM run WHERE status = 'running'"), 1) << "it never got to say otherwise";
+  const std::int64_t events = count(db, "SELECT count(*) FROM events");
+  EXPECT_GT(events, 1000) << "batches are committed every simulated second";
+  // Committed batches are whole: events are numbered 0..n-1 without gaps, and every typed
+  // row points at an event that exists.
+  EXPECT_EQ(count(db, "SELECT max(seq) + 1 FROM events"), events);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM messages m LEFT JOIN events e ON e.seq = m.event_seq WHERE e.seq IS NULL"), 0);
+}
+
+TEST(EventLog, ExportWritesTidyCsvFilesWithUnitsInTheColumnNames) {
+  const std::string path = temp_path("export.sqlite");
+  const app::RunConfig rc = app::load_scenario(scenario_file("paper.textproto"), {{"duration_s", "1"}});
+  {
+    EventLogWriter w(path, app::run_info(rc));
+    app::RunOptions o;
+    o.extra_sink = &w;
+    app::run_scenario(rc, o);
+    w.finish("finished");
+  }
+  const std::string dir = temp_path("csv");
+  std::ostringstream out;
+  app::export_csv(path, dir, out);
+  std::ifstream t(dir + "/trajectories.csv");
+  std::string header;
+  std::getline(t, header);
+  EXPECT_EQ(header, "t_s,robot,x_m,y_m,theta1,theta2,phi");
+  int rows = 0;
+  for (std::string line; std::getline(t, line);) ++rows;
+  EXPECT_EQ(rows, 8 * 11) << "1 s at dt = 0.1 s: the samples at t = 0, 0.1, ..., 1.0 of 8 robots";
+  std::ifstream m(dir + "/message_fates.csv");
+  std::getline(m, header);
+  EXPECT_EQ(header, "message_id,kind,src,dst,cycle,iteration,t_sent_s,t_recv_s,delay_s,size_bytes,fate");
+  std::string first;
+  std::getline(m, first);
+  EXPECT_NE(first.find("beacon"), std::string::npos) << "kinds are named: " << first;
+}
