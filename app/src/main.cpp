@@ -58,16 +58,27 @@ not a terminal or with --quiet. Field names of the JSON summary: docs/SUMMARY.md
 )";
 
 constexpr const char* kReplayHelp = R"(usage: dmpcsim replay LOG --verify
+       dmpcsim replay LOG --network-from-log [--set PATH=VALUE]... [--summary FILE] [--db FILE] [--quiet]
 
-Re-executes the run stored in the event log LOG from its stored scenario and seed, and
-compares every logged row (events, messages, states, admm; measured solve times
-excepted) with the re-execution. Exit status 0 if identical; otherwise the first
+--verify re-executes the run stored in the event log LOG from its stored scenario and
+seed, and compares every logged row (events, messages, states, admm; measured solve
+times excepted) with the re-execution. Exit status 0 if identical; otherwise the first
 divergent row is printed in both versions and the exit status is 1. The log of a run
 that did not finish is compared as a prefix.
 
+--network-from-log re-runs the stored scenario, changed by --set (a new controller,
+say --set admm.n_max=1), under the network realisation recorded in LOG: each message
+with a recorded counterpart, keyed by (src, dst, kind, cycle, iteration), is delivered
+or dropped, with the same delay, as in the log; messages without one use the scenario's
+network model. This gives common random numbers across controller variants. With
+--set left out it reproduces the logged run exactly.
+
 options:
-  --verify     compare with a re-execution (the only mode so far)
-  -h, --help   this text
+  --verify            compare with a re-execution
+  --network-from-log  impose the recorded network on a (changed) re-run
+  --set PATH=VALUE    with --network-from-log: override a field of the stored scenario
+  --summary FILE, --db FILE, --quiet   as for dmpcsim run
+  -h, --help          this text
 )";
 
 constexpr const char* kExportHelp = R"(usage: dmpcsim export LOG --csv DIR
@@ -108,6 +119,52 @@ class Progress {
   bool on_;
   std::chrono::steady_clock::time_point start_;
 };
+
+// Runs a loaded scenario with the optional outputs; shared by run and replay.
+int execute(const dmpc::app::RunConfig& rc, const std::string& summary, const std::string& db, bool quiet,
+            const dmpc::netsim::FateOracle* oracle) {
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  Progress bar(!quiet && ::isatty(STDERR_FILENO));
+  std::unique_ptr<dmpc::eventlog::EventLogWriter> log;
+  if (!db.empty()) log = std::make_unique<dmpc::eventlog::EventLogWriter>(db, dmpc::app::run_info(rc));
+  dmpc::app::RunOptions opt;
+  opt.extra_sink = log.get();
+  opt.progress = [&bar, &log](double t, double T) {
+    if (log) log->flush();  // a committed batch per simulated second
+    bar(t, T);
+  };
+  opt.should_stop = [] { return g_interrupted != 0; };
+  opt.oracle = oracle;
+  dmpc::app::RunResult res;
+  try {
+    res = dmpc::app::run_scenario(rc, opt);
+  } catch (const std::exception& e) {
+    bar.done();
+    if (log) {
+      try {
+        log->finish("failed", e.what());
+      } catch (...) {
+      }
+    }
+    throw;
+  }
+  bar.done();
+  if (g_interrupted) {
+    if (log) log->finish("interrupted", "", res.fingerprint, res.events);
+    std::fprintf(stderr, "dmpcsim: interrupted at t = %.1f s; %s\n", res.sim_time_s,
+                 log ? ("the log " + db + " holds every event up to then (status 'interrupted')").c_str() : "no summary written");
+    return 130;
+  }
+  if (log) log->finish("finished", "", res.fingerprint, res.events);
+  if (!summary.empty()) dmpc::app::write_file_atomic(summary, dmpc::app::summary_json(res));
+  if (!quiet) {
+    std::fputs(dmpc::app::summary_text(res).c_str(), stdout);
+    if (oracle) std::printf("  replay        %llu receiver decisions imposed from the recorded network\n",
+                            static_cast<unsigned long long>(res.imposed_fates));
+  }
+  return 0;
+}
 
 int cmd_run(int argc, char** argv) {
   std::string scenario, summary, db;
@@ -151,54 +208,34 @@ int cmd_run(int argc, char** argv) {
   if (scenario.empty()) return usage_error("run: no scenario file given", kRunHelp);
 
   const dmpc::app::RunConfig rc = dmpc::app::load_scenario(scenario, overrides, have_seed ? &seed : nullptr);
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
-  Progress bar(!quiet && ::isatty(STDERR_FILENO));
-  std::unique_ptr<dmpc::eventlog::EventLogWriter> log;
-  if (!db.empty()) log = std::make_unique<dmpc::eventlog::EventLogWriter>(db, dmpc::app::run_info(rc));
-  dmpc::app::RunOptions opt;
-  opt.extra_sink = log.get();
-  opt.progress = [&bar, &log](double t, double T) {
-    if (log) log->flush();  // a committed batch per simulated second
-    bar(t, T);
-  };
-  opt.should_stop = [] { return g_interrupted != 0; };
-  dmpc::app::RunResult res;
-  try {
-    res = dmpc::app::run_scenario(rc, opt);
-  } catch (const std::exception& e) {
-    bar.done();
-    if (log) {
-      try {
-        log->finish("failed", e.what());
-      } catch (...) {
-      }
-    }
-    throw;
-  }
-  bar.done();
-  if (g_interrupted) {
-    if (log) log->finish("interrupted", "", res.fingerprint, res.events);
-    std::fprintf(stderr, "dmpcsim: interrupted at t = %.1f s; %s\n", res.sim_time_s,
-                 log ? ("the log " + db + " holds every event up to then (status 'interrupted')").c_str() : "no summary written");
-    return 130;
-  }
-  if (log) log->finish("finished", "", res.fingerprint, res.events);
-  if (!summary.empty()) dmpc::app::write_file_atomic(summary, dmpc::app::summary_json(res));
-  if (!quiet) std::fputs(dmpc::app::summary_text(res).c_str(), stdout);
-  return 0;
+  return execute(rc, summary, db, quiet, nullptr);
 }
 
 int cmd_replay(int argc, char** argv) {
-  std::string logf;
-  bool verify = false;
+  std::string logf, summary, db;
+  std::vector<dmpc::app::Override> overrides;
+  bool verify = false, from_log = false, quiet = false;
   for (int i = 0; i < argc; ++i) {
     const std::string a = argv[i];
+    auto value = [&](const char* opt) -> std::string {
+      if (i + 1 >= argc) throw std::invalid_argument(std::string(opt) + " needs a value");
+      return argv[++i];
+    };
     if (a == "-h" || a == "--help") {
       std::fputs(kReplayHelp, stdout);
       return 0;
     } else if (a == "--verify") {
       verify = true;
+    } else if (a == "--network-from-log") {
+      from_log = true;
+    } else if (a == "--set") {
+      overrides.push_back(dmpc::app::parse_override(value("--set")));
+    } else if (a == "--summary") {
+      summary = value("--summary");
+    } else if (a == "--db") {
+      db = value("--db");
+    } else if (a == "--quiet" || a == "-q") {
+      quiet = true;
     } else if (!a.empty() && a[0] == '-') {
       return usage_error("replay: unknown option '" + a + "'", kReplayHelp);
     } else if (logf.empty()) {
@@ -208,8 +245,15 @@ int cmd_replay(int argc, char** argv) {
     }
   }
   if (logf.empty()) return usage_error("replay: no event log given", kReplayHelp);
-  if (!verify) return usage_error("replay: say what to do (--verify)", kReplayHelp);
-  return dmpc::app::verify_log(logf, std::cout);
+  if (verify == from_log) return usage_error("replay: give exactly one of --verify and --network-from-log", kReplayHelp);
+  if (verify) {
+    if (!overrides.empty() || !summary.empty() || !db.empty()) return usage_error("replay --verify takes no --set, --summary or --db", kReplayHelp);
+    return dmpc::app::verify_log(logf, std::cout);
+  }
+  if (!db.empty() && db == logf) return usage_error("replay: --db must not be the log being replayed", kReplayHelp);
+  const dmpc::app::RecordedNetwork recorded(logf);
+  const dmpc::app::RunConfig rc = dmpc::app::stored_scenario(logf, overrides);
+  return execute(rc, summary, db, quiet, &recorded);
 }
 
 int cmd_export(int argc, char** argv) {

@@ -40,6 +40,7 @@ RunResult run_scenario(const RunConfig& rc, const RunOptions& opt) {
   tee.add(fp);
   if (opt.extra_sink) tee.add(*opt.extra_sink);
   netsim::Medium medium(sim, rc.medium, tee);
+  medium.set_oracle(opt.oracle);
   const std::string solver = rc.solver;
   const agents::SolverOptions so = rc.solver_options;
   std::vector<std::unique_ptr<agents::Robot>> robots;
@@ -126,6 +127,7 @@ RunResult run_scenario(const RunConfig& rc, const RunOptions& opt) {
   res.solve_s = stats_of(solve);
   res.events = sim.events_executed();
   res.trace_records = fp.records();
+  res.imposed_fates = medium.imposed();
   res.fingerprint = fp.hex();
   res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return res;

@@ -173,8 +173,12 @@ std::uint64_t Medium::broadcast(NodeId src, Bytes bytes, MessageMeta meta) {
     const Node& d = nodes_[static_cast<std::size_t>(dst)];
     const LinkDraw k{cfg_.seed, src, dst, seq};
     Fate f = Fate::delivered;
+    std::optional<RecordedFate> rec;
     if (!s.up || !d.up) f = Fate::node_down;
-    else if (!link_up(src, dst)) f = Fate::link_down;
+    else if (oracle_ && (rec = oracle_->lookup(src, dst, meta))) {
+      f = rec->fate;
+      ++imposed_;
+    } else if (!link_up(src, dst)) f = Fate::link_down;
     else if (!range_->reaches(distance(s.pos, d.pos), k)) f = Fate::out_of_range;
     else if (queue_full) f = Fate::queue_full;
     else f = loss_->drops(k);
@@ -182,8 +186,7 @@ std::uint64_t Medium::broadcast(NodeId src, Bytes bytes, MessageMeta meta) {
       trace_rx(now, src, dst, id, meta, size, f, 0, now);
       continue;
     }
-    const Duration lat = latency_->delay(k);
-    const Time arrival = tx_end + lat;
+    const Time arrival = rec ? now + rec->delay : tx_end + latency_->delay(k);
     if (arrival == now) {
       deliver(src, dst, id, meta, bytes, now, 0.0);
       continue;

@@ -1,6 +1,9 @@
 #pragma once
 // Working with a run's event log after the run: verification by re-execution, CSV export.
 #include <iosfwd>
+#include <map>
+#include <optional>
+#include <tuple>
 #include <string>
 
 #include "dmpc/app/runner.hpp"
@@ -16,6 +19,20 @@ eventlog::RunInfo run_info(const RunConfig& rc);
 // re-execution. Returns 0 if identical, 1 otherwise, after printing the first divergent
 // row (both versions) to `out`. A log of an interrupted run is compared as a prefix.
 int verify_log(const std::string& db_path, std::ostream& out);
+
+// The network realisation recorded in a log, as an oracle for the medium.
+class RecordedNetwork final : public netsim::FateOracle {
+ public:
+  explicit RecordedNetwork(const std::string& db_path);
+  std::size_t size() const { return fates_.size(); }
+
+ private:
+  std::optional<netsim::RecordedFate> do_lookup(netsim::NodeId src, netsim::NodeId dst, netsim::MessageMeta m) const override;
+  std::map<std::tuple<int, int, std::uint32_t, std::uint32_t, std::uint32_t>, netsim::RecordedFate> fates_;
+};
+
+// The scenario stored in a log, with `overrides` applied (for replays).
+RunConfig stored_scenario(const std::string& db_path, const std::vector<Override>& overrides);
 
 // Writes the views trajectories, message_fates, residuals and the tables run, robots,
 // topology and events as CSV files (with a header row) into `dir`.

@@ -28,6 +28,7 @@ struct RunResult {
   std::uint64_t stale_messages = 0;
   std::uint64_t events = 0;
   std::uint64_t trace_records = 0;
+  std::uint64_t imposed_fates = 0;  // decisions taken from a recorded network
   std::string fingerprint;
   std::vector<agents::StateRecord> states;  // by time, then robot
 };
@@ -38,6 +39,8 @@ struct RunOptions {
   std::function<void(double, double)> progress;
   // Polled between simulated seconds; returning true stops the run early (SIGINT).
   std::function<bool()> should_stop;
+  // Recorded fates to impose (replay --network-from-log), or nullptr.
+  const netsim::FateOracle* oracle = nullptr;
 };
 
 RunResult run_scenario(const RunConfig& rc, const RunOptions& opt = {});

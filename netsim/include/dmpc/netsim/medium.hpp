@@ -25,6 +25,7 @@
 // by id, so the outcome never depends on grid or hash order.
 #include <deque>
 #include <memory>
+#include <optional>
 #include <string>
 #include <unordered_map>
 #include <vector>
@@ -49,6 +50,24 @@ class Receiver {
  public:
   virtual ~Receiver() = default;
   virtual void on_receive(const Delivery& d) = 0;
+};
+
+// Imposes a recorded network realisation (dmpcsim replay --network-from-log): for a
+// message that has a recorded counterpart, keyed by (src, dst, kind, cycle, iteration),
+// the recorded fate and total delay replace the link, range, queue, loss and latency
+// stages. Node state (node_down) still comes from the run itself, and only nodes within
+// the trace radius are receivers. Messages without a counterpart use the models.
+struct RecordedFate {
+  Fate fate;
+  Duration delay;  // send to arrival, for delivered messages
+};
+class FateOracle {
+ public:
+  virtual ~FateOracle() = default;
+  std::optional<RecordedFate> lookup(NodeId src, NodeId dst, MessageMeta m) const { return do_lookup(src, dst, m); }
+
+ private:
+  virtual std::optional<RecordedFate> do_lookup(NodeId src, NodeId dst, MessageMeta m) const = 0;
 };
 
 struct MediumConfig {
@@ -91,6 +110,10 @@ class Medium {
   // group[n] = partition group of node n; nodes in different groups cannot hear each other.
   // An empty vector heals the partition.
   void set_partition(std::vector<int> group);
+
+  // Imposes recorded fates (nullptr: none). The oracle must outlive the medium's use.
+  void set_oracle(const FateOracle* o) { oracle_ = o; }
+  std::uint64_t imposed() const { return imposed_; }
 
   // Records a receiver-side decision (decode_error) so that it is counted and traced.
   void report(NodeId src, NodeId dst, std::uint64_t message_id, MessageMeta meta, std::size_t bytes, Fate f);
@@ -148,6 +171,8 @@ class Medium {
   std::vector<NodeId> candidates_;
   std::uint64_t next_id_ = 1;
   MediumStats stats_;
+  const FateOracle* oracle_ = nullptr;
+  std::uint64_t imposed_ = 0;
 };
 
 }  // namespace dmpc::netsim
