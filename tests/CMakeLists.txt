@@ -29,3 +29,9 @@ find_package(SQLite3 REQUIRED)
 dmpc_test(eventlog_test SOURCES eventlog_test.cpp LIBS dmpc::app dmpc::eventlog SQLite::SQLite3)
 target_compile_definitions(eventlog_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
 add_dependencies(eventlog_test dmpcsim)
+
+# Golden scenario tests (custom main: --update regenerates scenarios/golden/).
+add_executable(golden_test golden_test.cpp)
+target_link_libraries(golden_test PRIVATE dmpc::app GTest::gtest)
+target_compile_definitions(golden_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(golden_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
