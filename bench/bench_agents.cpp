@@ -87,6 +87,59 @@ void BM_IdealPaper(benchmark::State& state, const std::string& backend) {
 BENCHMARK_CAPTURE(BM_IdealPaper, newton, std::string("newton"))->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK_CAPTURE(BM_IdealPaper, ipopt, std::string("ipopt"))->Unit(benchmark::kMillisecond)->Iterations(1);
 
+// The price of distributing: at every cycle of the ideal paper run, the global cost (5) of
+// the theta the distributed controller applies, against the centralised optimum at the
+// same positions (solved by Newton from the distributed theta and from theta_d; the lower
+// is kept). Reports the absolute excess J(theta_dist) - J* (mean, max), and the relative
+// excess over the cycles where the robots interact (J* >= 0.1; alone on the curve at
+// theta_d, J* is ~0 and a ratio says nothing).
+void BM_PriceOfDistributing(benchmark::State& state) {
+  auto curve = CurveRegistry::instance().make("quartic", {});
+  double mean = 0, worst = 0, rel_mean = 0, rel_max = 0, interacting = 0;
+  for (auto _ : state) {
+    const TeamConfig cfg = paper_team_config();
+    IdealTeam team(*curve, cfg);
+    auto solver = make_solver("newton");
+    ProblemWorkspace ws;
+    double sum = 0, rel_sum = 0;
+    int n = 0, ni = 0;
+    worst = rel_max = 0;
+    while (team.cycle() < cfg.cycles) {
+      const std::vector<Vec2> x = team.positions();
+      team.step();
+      const Problem g = global_problem(*curve, cfg.controller, x, cfg.range);
+      Eigen::VectorXd th_d(g.n());
+      for (int i = 0; i < 8; ++i) th_d.segment<2>(2 * i) = team.robot(i).applied_theta();
+      const double Jd = evaluate(g, ws, th_d, 0);
+      double Jc = Jd;
+      for (int start = 0; start < 2; ++start) {
+        Eigen::VectorXd th = start == 0 ? th_d : Eigen::VectorXd::Constant(g.n(), 0.5);
+        solver->reset();
+        solver->setup(g);
+        if (solver->solve(g, th).ok()) Jc = std::min(Jc, evaluate(g, ws, th, 0));
+      }
+      const double d = Jd - Jc;
+      sum += d;
+      worst = std::max(worst, d);
+      ++n;
+      if (Jc >= 0.1) {
+        rel_sum += d / Jc;
+        rel_max = std::max(rel_max, d / Jc);
+        ++ni;
+      }
+    }
+    mean = sum / n;
+    rel_mean = ni ? rel_sum / ni : 0;
+    interacting = ni;
+  }
+  state.counters["mean_excess"] = mean;
+  state.counters["max_excess"] = worst;
+  state.counters["interacting_cycles"] = interacting;
+  state.counters["mean_rel_excess_interacting"] = rel_mean;
+  state.counters["max_rel_excess_interacting"] = rel_max;
+}
+BENCHMARK(BM_PriceOfDistributing)->Unit(benchmark::kMillisecond)->Iterations(1);
+
 }  // namespace
 
 BENCHMARK_MAIN();
