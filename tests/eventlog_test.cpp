@@ -52,6 +52,19 @@ int run_and_signal(const std::vector<std::string>& args, int sig, std::chrono::m
 }
 }  // namespace
 
+namespace {
+// Runs `rc` with its events logged to `path` (and recorded fates imposed, if given).
+app::RunResult run_logged(const app::RunConfig& rc, const std::string& path, const netsim::FateOracle* oracle = nullptr) {
+  EventLogWriter w(path, app::run_info(rc));
+  app::RunOptions o;
+  o.extra_sink = &w;
+  o.oracle = oracle;
+  app::RunResult r = app::run_scenario(rc, o);
+  w.finish("finished", "", r.fingerprint, r.events);
+  return r;
+}
+}  // namespace
+
 TEST(EventLog, SchemaRoundTripKeepsEveryFieldOfEveryRecordKind) {
   const std::string path = temp_path("roundtrip.sqlite");
   RunInfo info{"t", "name: \"t\"", 42, {{1.0, 2.0}}, {{1, "beacon"}}};
@@ -170,14 +183,7 @@ TEST(EventLog, UnwritableOrLockedDatabaseGivesAClearError) {
 
 TEST(EventLog, VerifyPassesOnTheLogAndFailsOnATamperedRowShowingTheFirstDivergence) {
   const std::string path = temp_path("verify.sqlite");
-  const app::RunConfig rc = app::load_scenario(scenario_file("paper_loss10.textproto"), {{"duration_s", "2"}});
-  {
-    EventLogWriter w(path, app::run_info(rc));
-    app::RunOptions o;
-    o.extra_sink = &w;
-    const app::RunResult r = app::run_scenario(rc, o);
-    w.finish("finished", "", r.fingerprint, r.events);
-  }
+  run_logged(app::load_scenario(scenario_file("paper_loss10.textproto"), {{"duration_s", "2"}}), path);
   std::ostringstream out;
   EXPECT_EQ(app::verify_log(path, out), 0) << out.str();
   EXPECT_NE(out.str().find("identical"), std::string::npos);
@@ -226,14 +232,7 @@ TEST(EventLog, KillDashNineLeavesAFileThatOpensWithEveryCommittedBatch) {
 
 TEST(EventLog, ExportWritesTidyCsvFilesWithUnitsInTheColumnNames) {
   const std::string path = temp_path("export.sqlite");
-  const app::RunConfig rc = app::load_scenario(scenario_file("paper.textproto"), {{"duration_s", "1"}});
-  {
-    EventLogWriter w(path, app::run_info(rc));
-    app::RunOptions o;
-    o.extra_sink = &w;
-    app::run_scenario(rc, o);
-    w.finish("finished");
-  }
+  run_logged(app::load_scenario(scenario_file("paper.textproto"), {{"duration_s", "1"}}), path);
   const std::string dir = temp_path("csv");
   std::ostringstream out;
   app::export_csv(path, dir, out);
@@ -252,17 +251,6 @@ TEST(EventLog, ExportWritesTidyCsvFilesWithUnitsInTheColumnNames) {
   EXPECT_NE(first.find("beacon"), std::string::npos) << "kinds are named: " << first;
 }
 
-namespace {
-app::RunResult run_logged(const app::RunConfig& rc, const std::string& path, const netsim::FateOracle* oracle = nullptr) {
-  EventLogWriter w(path, app::run_info(rc));
-  app::RunOptions o;
-  o.extra_sink = &w;
-  o.oracle = oracle;
-  app::RunResult r = app::run_scenario(rc, o);
-  w.finish("finished", "", r.fingerprint, r.events);
-  return r;
-}
-}  // namespace
 
 TEST(NetworkFromLog, UnchangedControllerReproducesTheRunExactly) {
   // Imposing the recorded fates and delays on the same controller must give the same

@@ -120,9 +120,34 @@ class Progress {
   std::chrono::steady_clock::time_point start_;
 };
 
+// Options that run and replay share: overrides and the outputs of a run.
+struct RunOutputs {
+  std::vector<dmpc::app::Override> overrides;
+  std::string summary, db;
+  bool quiet = false;
+};
+
+// Consumes argv[i] (and its value) if it is one of the shared options; returns false if not.
+bool parse_shared(int argc, char** argv, int& i, RunOutputs& o) {
+  const std::string a = argv[i];
+  auto value = [&](const char* opt) -> std::string {
+    if (i + 1 >= argc) throw std::invalid_argument(std::string(opt) + " needs a value");
+    return argv[++i];
+  };
+  if (a == "--set") o.overrides.push_back(dmpc::app::parse_override(value("--set")));
+  else if (a.rfind("--set=", 0) == 0) o.overrides.push_back(dmpc::app::parse_override(a.substr(6)));
+  else if (a == "--summary") o.summary = value("--summary");
+  else if (a == "--db") o.db = value("--db");
+  else if (a == "--quiet" || a == "-q") o.quiet = true;
+  else return false;
+  return true;
+}
+
 // Runs a loaded scenario with the optional outputs; shared by run and replay.
-int execute(const dmpc::app::RunConfig& rc, const std::string& summary, const std::string& db, bool quiet,
-            const dmpc::netsim::FateOracle* oracle) {
+int execute(const dmpc::app::RunConfig& rc, const RunOutputs& out, const dmpc::netsim::FateOracle* oracle) {
+  const std::string& summary = out.summary;
+  const std::string& db = out.db;
+  const bool quiet = out.quiet;
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   Progress bar(!quiet && ::isatty(STDERR_FILENO));
@@ -167,36 +192,24 @@ int execute(const dmpc::app::RunConfig& rc, const std::string& summary, const st
 }
 
 int cmd_run(int argc, char** argv) {
-  std::string scenario, summary, db;
-  std::vector<dmpc::app::Override> overrides;
+  std::string scenario;
+  RunOutputs out;
   std::uint64_t seed = 0;
-  bool have_seed = false, quiet = false;
+  bool have_seed = false;
   for (int i = 0; i < argc; ++i) {
     const std::string a = argv[i];
-    auto value = [&](const char* opt) -> std::string {
-      if (i + 1 >= argc) throw std::invalid_argument(std::string(opt) + " needs a value");
-      return argv[++i];
-    };
+    if (parse_shared(argc, argv, i, out)) continue;
     if (a == "-h" || a == "--help") {
       std::fputs(kRunHelp, stdout);
       return 0;
     } else if (a == "--seed") {
-      const std::string v = value("--seed");
+      if (i + 1 >= argc) throw std::invalid_argument("--seed needs a value");
+      const std::string v = argv[++i];
       char* end = nullptr;
       errno = 0;
       seed = std::strtoull(v.c_str(), &end, 10);
       if (v.empty() || *end || errno || v[0] == '-') return usage_error("--seed: '" + v + "' is not a non-negative integer", kRunHelp);
       have_seed = true;
-    } else if (a == "--set") {
-      overrides.push_back(dmpc::app::parse_override(value("--set")));
-    } else if (a.rfind("--set=", 0) == 0) {
-      overrides.push_back(dmpc::app::parse_override(a.substr(6)));
-    } else if (a == "--summary") {
-      summary = value("--summary");
-    } else if (a == "--db") {
-      db = value("--db");
-    } else if (a == "--quiet" || a == "-q") {
-      quiet = true;
     } else if (!a.empty() && a[0] == '-') {
       return usage_error("run: unknown option '" + a + "'", kRunHelp);
     } else if (scenario.empty()) {
@@ -207,20 +220,17 @@ int cmd_run(int argc, char** argv) {
   }
   if (scenario.empty()) return usage_error("run: no scenario file given", kRunHelp);
 
-  const dmpc::app::RunConfig rc = dmpc::app::load_scenario(scenario, overrides, have_seed ? &seed : nullptr);
-  return execute(rc, summary, db, quiet, nullptr);
+  const dmpc::app::RunConfig rc = dmpc::app::load_scenario(scenario, out.overrides, have_seed ? &seed : nullptr);
+  return execute(rc, out, nullptr);
 }
 
 int cmd_replay(int argc, char** argv) {
-  std::string logf, summary, db;
-  std::vector<dmpc::app::Override> overrides;
-  bool verify = false, from_log = false, quiet = false;
+  std::string logf;
+  RunOutputs out;
+  bool verify = false, from_log = false;
   for (int i = 0; i < argc; ++i) {
     const std::string a = argv[i];
-    auto value = [&](const char* opt) -> std::string {
-      if (i + 1 >= argc) throw std::invalid_argument(std::string(opt) + " needs a value");
-      return argv[++i];
-    };
+    if (parse_shared(argc, argv, i, out)) continue;
     if (a == "-h" || a == "--help") {
       std::fputs(kReplayHelp, stdout);
       return 0;
@@ -228,14 +238,6 @@ int cmd_replay(int argc, char** argv) {
       verify = true;
     } else if (a == "--network-from-log") {
       from_log = true;
-    } else if (a == "--set") {
-      overrides.push_back(dmpc::app::parse_override(value("--set")));
-    } else if (a == "--summary") {
-      summary = value("--summary");
-    } else if (a == "--db") {
-      db = value("--db");
-    } else if (a == "--quiet" || a == "-q") {
-      quiet = true;
     } else if (!a.empty() && a[0] == '-') {
       return usage_error("replay: unknown option '" + a + "'", kReplayHelp);
     } else if (logf.empty()) {
@@ -247,13 +249,14 @@ int cmd_replay(int argc, char** argv) {
   if (logf.empty()) return usage_error("replay: no event log given", kReplayHelp);
   if (verify == from_log) return usage_error("replay: give exactly one of --verify and --network-from-log", kReplayHelp);
   if (verify) {
-    if (!overrides.empty() || !summary.empty() || !db.empty()) return usage_error("replay --verify takes no --set, --summary or --db", kReplayHelp);
+    if (!out.overrides.empty() || !out.summary.empty() || !out.db.empty())
+      return usage_error("replay --verify takes no --set, --summary or --db", kReplayHelp);
     return dmpc::app::verify_log(logf, std::cout);
   }
-  if (!db.empty() && db == logf) return usage_error("replay: --db must not be the log being replayed", kReplayHelp);
+  if (!out.db.empty() && out.db == logf) return usage_error("replay: --db must not be the log being replayed", kReplayHelp);
   const dmpc::app::RecordedNetwork recorded(logf);
-  const dmpc::app::RunConfig rc = dmpc::app::stored_scenario(logf, overrides);
-  return execute(rc, summary, db, quiet, &recorded);
+  const dmpc::app::RunConfig rc = dmpc::app::stored_scenario(logf, out.overrides);
+  return execute(rc, out, &recorded);
 }
 
 int cmd_export(int argc, char** argv) {
