@@ -92,18 +92,16 @@ void Robot::absorb(const wire::Envelope& env) {
       box.beacons[from] = NeighbourInfo{from, get(env.beacon().x()), get(env.beacon().theta())};
       break;
     case wire::Envelope::UPDATE: {
-      auto& lu = box.latest_update[from];
-      if (box.latest_update.count(from) && !lu.second.empty() && lu.first > env.iteration()) break;  // older than what we have
       std::vector<UpdateEntry> entries;
       entries.reserve(static_cast<std::size_t>(env.update().entries_size()));
       for (const auto& e : env.update().entries())
         entries.push_back({static_cast<int>(e.about()), get(e.theta()), get(e.y())});
-      lu = {env.iteration(), std::move(entries)};
+      box.updates[{from, env.iteration()}] = std::move(entries);
       box.got_update.insert({env.iteration(), from});
       break;
     }
     case wire::Envelope::CONSENSUS:
-      box.latest_z[from] = get(env.consensus().z());
+      box.z[{from, env.iteration()}] = get(env.consensus().z());
       box.got_z.insert({env.iteration(), from});
       break;
     default:
@@ -246,10 +244,18 @@ Task<void> Robot::run() {
                              [&] { return have_all(cycles_[cycle_].got_update, uk); });
       if (crashed_) break;
       box = &cycles_[cycle_];
+      // Per sender, the latest update of this cycle with iteration <= k (a sender that
+      // timed out may already be at k + 1; its newer values must not enter z_i^k).
       std::vector<Contribution> contrib;
-      for (const auto& [j, lu] : box->latest_update)
-        for (const UpdateEntry& e : lu.second)
-          if (e.about == id_) contrib.push_back({j, e.theta, e.y});
+      for (auto it = box->updates.begin(); it != box->updates.end();) {
+        const int j = it->first.first;
+        const std::vector<UpdateEntry>* best = nullptr;
+        for (; it != box->updates.end() && it->first.first == j; ++it)
+          if (it->first.second <= uk) best = &it->second;
+        if (best)
+          for (const UpdateEntry& e : *best)
+            if (e.about == id_) contrib.push_back({j, e.theta, e.y});
+      }
       const Vec2 z = ctl_->compute_z(std::move(contrib));
 
       wire::Envelope ze;
@@ -262,9 +268,9 @@ Task<void> Robot::run() {
                              [&] { return have_all(cycles_[cycle_].got_z, uk); });
       if (crashed_) break;
       box = &cycles_[cycle_];
-      for (int j : xi_) {
-        auto it = box->latest_z.find(j);
-        if (it != box->latest_z.end()) ctl_->set_neighbour_z(j, it->second);
+      for (int j : xi_) {  // z_j of iteration k; if it is missing the last value stays
+        auto it = box->z.find({j, uk});
+        if (it != box->z.end()) ctl_->set_neighbour_z(j, it->second);
       }
       res = ctl_->update_duals();
       ++done;

@@ -88,9 +88,9 @@ class Robot final : public netsim::Receiver {
   };
   struct CycleInbox {
     std::map<int, NeighbourInfo> beacons;
-    std::map<int, std::pair<std::uint32_t, std::vector<UpdateEntry>>> latest_update;  // sender -> (iteration, entries)
-    std::set<std::pair<std::uint32_t, int>> got_update, got_z;                       // (iteration, sender)
-    std::map<int, Vec2> latest_z;
+    std::map<std::pair<int, std::uint32_t>, std::vector<UpdateEntry>> updates;  // (sender, iteration) -> entries
+    std::map<std::pair<int, std::uint32_t>, Vec2> z;                            // (sender, iteration) -> z
+    std::set<std::pair<std::uint32_t, int>> got_update, got_z;                 // (iteration, sender)
   };
   struct Heard {
     int cycle;
