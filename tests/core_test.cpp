@@ -521,3 +521,18 @@ TEST(Ops, DeadlineAtNowIsReachedAfterTheEventsAlreadyScheduledForNow) {
   EXPECT_EQ(got, 3);
   EXPECT_EQ(sim.now().ns(), 0);
 }
+
+TEST(Simulation, RunBeforeStopsAtTheStartOfAnInstant) {
+  // Expectation: events strictly before t run and now() becomes t, but none of the events
+  // at t has run yet, so the caller acts before all of them.
+  Simulation sim;
+  std::vector<int> order;
+  sim.schedule_at(Time::from_ns(5), [&] { order.push_back(5); });
+  sim.schedule_at(Time::from_ns(10), [&] { order.push_back(10); });
+  sim.run_before(Time::from_ns(10));
+  EXPECT_EQ(order, std::vector<int>{5});
+  EXPECT_EQ(sim.now().ns(), 10);
+  order.push_back(-1);  // the caller's action at the start of t = 10
+  sim.run();
+  EXPECT_EQ(order, (std::vector<int>{5, -1, 10}));
+}

@@ -293,3 +293,38 @@ TEST(NetworkFromLog, ChangedControllerMeetsTheRecordedFateOfEveryCorrespondingMe
   EXPECT_EQ(static_cast<std::uint64_t>(matched), b.imposed_fates);
   EXPECT_EQ(differing, 0);
 }
+
+TEST(ReplayRobot, EveryRobotReDrivenFromItsLoggedInboxMatchesTheLog) {
+  // A lossy run and a run with latency (3 s each): each robot alone, fed its logged
+  // deliveries in their logged order, must reproduce its every record, broadcasts byte
+  // for byte.
+  for (const char* s : {"paper_loss10.textproto", "paper_latency.textproto"}) {
+    const std::string path = temp_path(std::string("robot-") + s + ".sqlite");
+    run_logged(app::load_scenario(scenario_file(s), {{"duration_s", "3"}}), path);
+    for (int r = 0; r < 8; ++r) {
+      std::ostringstream out;
+      EXPECT_EQ(app::replay_robot(path, r, out), 0) << s << " robot " << r << ": " << out.str();
+    }
+  }
+}
+
+TEST(ReplayRobot, AMissingDeliveryShowsUpAsTheFirstMismatch) {
+  // Deleting the beacon robot 3 received in cycle 12 removes a neighbour from its problem:
+  // the re-drive must report the cycle.begin of cycle 12 (neighbour count) as the first
+  // mismatch, logged against re-driven.
+  const std::string path = temp_path("robot-tampered.sqlite");
+  run_logged(app::load_scenario(scenario_file("paper_loss10.textproto"), {{"duration_s", "3"}}), path);
+  {
+    Database db(path, Database::Mode::read_write);
+    const std::int64_t before = count(db, "SELECT count(*) FROM events");
+    db.exec("DELETE FROM events WHERE seq = (SELECT seq FROM events WHERE kind = 'msg.rx' AND peer = 3 AND "
+            "detail = 'delivered' AND (b >> 56) = 1 AND ((b >> 16) & 4294967295) = 12 ORDER BY seq LIMIT 1)");
+    ASSERT_EQ(count(db, "SELECT count(*) FROM events"), before - 1) << "a beacon to robot 3 in cycle 12 exists";
+  }
+  std::ostringstream out;
+  EXPECT_EQ(app::replay_robot(path, 3, out), 1);
+  EXPECT_NE(out.str().find("first mismatch"), std::string::npos) << out.str();
+  EXPECT_NE(out.str().find("cycle.begin a=12"), std::string::npos) << out.str();
+  std::ostringstream other;
+  EXPECT_EQ(app::replay_robot(path, 5, other), 0) << "other robots are unaffected: " << other.str();
+}

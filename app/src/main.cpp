@@ -59,6 +59,7 @@ not a terminal or with --quiet. Field names of the JSON summary: docs/SUMMARY.md
 
 constexpr const char* kReplayHelp = R"(usage: dmpcsim replay LOG --verify
        dmpcsim replay LOG --network-from-log [--set PATH=VALUE]... [--summary FILE] [--db FILE] [--quiet]
+       dmpcsim replay LOG --robot I
 
 --verify re-executes the run stored in the event log LOG from its stored scenario and
 seed, and compares every logged row (events, messages, states, admm; measured solve
@@ -73,9 +74,17 @@ or dropped, with the same delay, as in the log; messages without one use the sce
 network model. This gives common random numbers across controller variants. With
 --set left out it reproduces the logged run exactly.
 
+--robot I re-drives robot I alone from its logged inbox: the messages delivered to it
+are injected at their logged times, in their logged order relative to its own records,
+and everything it decides (plant steps, ADMM iterations, applied theta, its broadcasts
+byte for byte) is compared with the log. Exit status 0 if all match; otherwise the
+first mismatch is printed in both versions and the exit status is 1. For debugging one
+robot.
+
 options:
   --verify            compare with a re-execution
   --network-from-log  impose the recorded network on a (changed) re-run
+  --robot I           re-drive robot I alone from its logged inbox
   --set PATH=VALUE    with --network-from-log: override a field of the stored scenario
   --summary FILE, --db FILE, --quiet   as for dmpcsim run
   -h, --help          this text
@@ -228,12 +237,19 @@ int cmd_replay(int argc, char** argv) {
   std::string logf;
   RunOutputs out;
   bool verify = false, from_log = false;
+  int robot = -1;
   for (int i = 0; i < argc; ++i) {
     const std::string a = argv[i];
     if (parse_shared(argc, argv, i, out)) continue;
     if (a == "-h" || a == "--help") {
       std::fputs(kReplayHelp, stdout);
       return 0;
+    } else if (a == "--robot") {
+      if (i + 1 >= argc) return usage_error("--robot needs a robot number", kReplayHelp);
+      const std::string v = argv[++i];
+      if (v.empty() || v.find_first_not_of("0123456789") != std::string::npos)
+        return usage_error("--robot: '" + v + "' is not a robot number", kReplayHelp);
+      robot = std::stoi(v);
     } else if (a == "--verify") {
       verify = true;
     } else if (a == "--network-from-log") {
@@ -247,7 +263,13 @@ int cmd_replay(int argc, char** argv) {
     }
   }
   if (logf.empty()) return usage_error("replay: no event log given", kReplayHelp);
-  if (verify == from_log) return usage_error("replay: give exactly one of --verify and --network-from-log", kReplayHelp);
+  if (verify + from_log + (robot >= 0) != 1)
+    return usage_error("replay: give exactly one of --verify, --network-from-log and --robot I", kReplayHelp);
+  if (robot >= 0) {
+    if (!out.overrides.empty() || !out.summary.empty() || !out.db.empty())
+      return usage_error("replay --robot takes no --set, --summary or --db", kReplayHelp);
+    return dmpc::app::replay_robot(logf, robot, std::cout);
+  }
   if (verify) {
     if (!out.overrides.empty() || !out.summary.empty() || !out.db.empty())
       return usage_error("replay --verify takes no --set, --summary or --db", kReplayHelp);

@@ -111,6 +111,12 @@ void Simulation::run() {
   }
 }
 
+void Simulation::run_before(Time t) {
+  stop_requested_ = false;
+  while (!stop_requested_ && !queue_.empty() && queue_.top_time() < t) step();
+  if (!stop_requested_ && t > now_) now_ = t;
+}
+
 void Simulation::run_until(Time t) {
   stop_requested_ = false;
   while (!stop_requested_ && !queue_.empty() && queue_.top_time() <= t) step();

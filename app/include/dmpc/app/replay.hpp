@@ -20,6 +20,13 @@ eventlog::RunInfo run_info(const RunConfig& rc);
 // row (both versions) to `out`. A log of an interrupted run is compared as a prefix.
 int verify_log(const std::string& db_path, std::ostream& out);
 
+// Re-drives robot `robot` alone from its logged inbox: the messages delivered to it are
+// injected at their logged times and in their logged order relative to the robot's own
+// records, and every record the robot produces (plant steps, cycle starts, ADMM
+// iterations, applied theta, its broadcasts with their payloads) is compared with the
+// log. Returns 0 if all match, 1 after printing the first mismatch (both versions).
+int replay_robot(const std::string& db_path, int robot, std::ostream& out);
+
 // The network realisation recorded in a log, as an oracle for the medium.
 class RecordedNetwork final : public netsim::FateOracle {
  public:

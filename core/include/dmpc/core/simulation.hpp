@@ -73,6 +73,9 @@ class Simulation {
   void run();
   // Runs every event with time <= t, then advances now() to t (if later).
   void run_until(Time t);
+  // Runs every event with time < t, then advances now() to t without running the events
+  // at t: the caller may act "at the start of instant t", before anything else at t.
+  void run_before(Time t);
   // Runs the next event. Returns false if there was none.
   bool step();
   // Makes run()/run_until() return after the current event.
