@@ -328,3 +328,28 @@ TEST(ReplayRobot, AMissingDeliveryShowsUpAsTheFirstMismatch) {
   std::ostringstream other;
   EXPECT_EQ(app::replay_robot(path, 5, other), 0) << "other robots are unaffected: " << other.str();
 }
+
+TEST(EventLog, FullDiskGivesAClearErrorAndKeepsTheCommittedBatches) {
+  // A 2 MB tmpfs (needs root, as CI runs): the paper run's log (~45 MB) cannot fit.
+  // Expectation: dmpcsim exits with status 1 naming the file and "full"; the file opens;
+  // the batches committed before the disk filled are intact.
+  const std::string dir = temp_path("tiny");
+  std::filesystem::create_directories(dir);
+  if (::geteuid() != 0 || std::system(("mount -t tmpfs -o size=2m tmpfs " + dir + " 2>/dev/null").c_str()) != 0)
+    GTEST_SKIP() << "cannot mount a small tmpfs here (needs root)";
+  const std::string path = dir + "/run.sqlite";
+  const std::string err = temp_path("tiny.err");
+  const int rc = std::system((std::string(DMPCSIM_BIN) + " run " + scenario_file("paper.textproto") + " --quiet --db " + path +
+                              " 2> " + err).c_str());
+  std::ifstream e(err);
+  const std::string msg((std::istreambuf_iterator<char>(e)), std::istreambuf_iterator<char>());
+  {
+    Database db(path, Database::Mode::read_only);
+    EXPECT_GT(count(db, "SELECT count(*) FROM events"), 1000);
+    EXPECT_EQ(count(db, "SELECT max(seq) + 1 FROM events"), count(db, "SELECT count(*) FROM events"));
+  }
+  std::system(("umount " + dir).c_str());
+  EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 1) << rc;
+  EXPECT_NE(msg.find(path), std::string::npos) << msg;
+  EXPECT_NE(msg.find("full"), std::string::npos) << msg;
+}
