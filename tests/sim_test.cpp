@@ -111,6 +111,8 @@ TEST(ScenarioErrors, InvalidValuesNameFileLineColumnAndField) {
   EXPECT_EQ(e.rfind("bad.textproto:2:36: faults[0].a: robot 7 does not exist", 0), 0u) << e;
   e = error_of(base + "curve { name: \"spiral\" }\n");
   EXPECT_EQ(e.rfind("bad.textproto:2:9: curve.name: unknown curve 'spiral'", 0), 0u) << e;
+  e = error_of(base + "solver { tol: -1 }\n");
+  EXPECT_EQ(e.rfind("bad.textproto:2:10: solver.tol: must be > 0", 0), 0u) << e;
   e = error_of("robots { }\n");
   EXPECT_NE(e.find("robots: no robots"), std::string::npos) << e;
 }

@@ -17,7 +17,8 @@ Robot::Robot(Simulation& sim, netsim::Medium& medium, TraceSink& trace, int id, 
              const ControllerConfig& cfg, SolverFactory solver, const RobotTiming& timing, Vec2 start)
     : sim_(sim), medium_(medium), trace_(trace), id_(id), curve_(curve), cfg_(cfg), make_solver_(std::move(solver)),
       timing_(timing), ctl_(std::make_unique<RobotController>(id, curve, cfg, make_solver_())),
-      node_(medium.add_node({start.x(), start.y()}, *this)), inbox_(sim), x_(start), applied_(cfg.weights.theta_d) {
+      node_(medium.add_node({start.x(), start.y()}, *this)), inbox_(sim), x_(start), applied_(cfg.weights.theta_d),
+      phi_(curve.phi(start)) {
   if (node_ != id_) throw std::logic_error("Robot: robots must be added to the medium in id order");
 }
 
@@ -45,12 +46,15 @@ void Robot::advance_plant(Time t) {
   const int sub = full ? timing_.plant_substeps
                        : std::max(1, static_cast<int>(std::lround(timing_.plant_substeps * len / timing_.dt_s)));
   x_ = integrate_plant(curve_, cfg_.field, timing_.plant_integrator, x_, applied_, len, sub);
+  phi_ = curve_.phi(x_);
   plant_t_ = t;
   medium_.set_position(node_, {x_.x(), x_.y()});
-  trace("plant.step", 0, 0, 0, {x_.x(), x_.y(), applied_.x(), applied_.y(), curve_.phi(x_)});
+  trace_plant();
 }
 
-void Robot::record_state(Time t) { states_.push_back({t.seconds(), id_, x_, applied_, curve_.phi(x_)}); }
+void Robot::trace_plant() { trace("plant.step", 0, 0, 0, {x_.x(), x_.y(), applied_.x(), applied_.y(), phi_}); }
+
+void Robot::record_state(Time t) { states_.push_back({t.seconds(), id_, x_, applied_, phi_}); }
 
 void Robot::send(wire::Envelope& env) {
   env.set_schema_version(kSchemaVersion);
@@ -186,7 +190,7 @@ void Robot::restart() {
 
 Task<void> Robot::run() {
   const int n_max = cfg_.n_max;
-  trace("plant.step", 0, 0, 0, {x_.x(), x_.y(), applied_.x(), applied_.y(), curve_.phi(x_)});  // the initial state
+  trace_plant();  // the initial state
   for (int c = 0; c < timing_.cycles; ++c) {
     const Time t0 = Time{} + timing_.dt * c;
     const Time t_end = t0 + timing_.dt;
@@ -239,11 +243,10 @@ Task<void> Robot::run() {
         put(pe->mutable_y(), e.y);
       }
       send(up);
-      CycleInbox* box = &cycles_[cycle_];
       co_await collect_until(std::min(sim_.now() + timing_.update_window, t_end),
                              [&] { return have_all(cycles_[cycle_].got_update, uk); });
       if (crashed_) break;
-      box = &cycles_[cycle_];
+      CycleInbox* box = &cycles_[cycle_];
       // Per sender, the latest update of this cycle with iteration <= k (a sender that
       // timed out may already be at k + 1; its newer values must not enter z_i^k).
       std::vector<Contribution> contrib;

@@ -48,10 +48,6 @@ const std::vector<std::pair<std::string, std::string>> kCompared{
     {"admm", "cycle, iteration, robot, t_ns, primal_residual, dual_residual, cost, status, solver_iterations, event_seq"},
 };
 
-bool same_value(const Statement& a, const Statement& b, int i) {
-  return a.describe(i) == b.describe(i);
-}
-
 std::string row_text(const Statement& s) {
   std::string o;
   for (int i = 0; i < s.columns(); ++i) o += (i ? ", " : "") + s.column_name(i) + "=" + s.describe(i);
@@ -343,7 +339,7 @@ int verify_log(const std::string& db_path, std::ostream& out) {
         return 1;
       }
       for (int i = 0; i < a.columns(); ++i)
-        if (!same_value(a, b, i)) {
+        if (!a.same_column(i, b, i)) {
           out << "first divergence in " << table << " at row " << row << ", column " << a.column_name(i) << ":\n"
               << "  logged:      " << row_text(a) << "\n"
               << "  re-executed: " << row_text(b) << "\n";

@@ -213,13 +213,18 @@ RunConfig convert(const Scenario& sc, const Locator& L, const std::string& sourc
       if ((rc.start[i] - rc.start[j]).norm() < 1e-9)
         L.fail(P({"robots"}), "robots " + std::to_string(i) + " and " + std::to_string(j) + " start at the same position");
 
+  // A number that is given or defaulted, finite, and > 0 (or >= 0), reported as section.name.
+  auto checked = [&](const char* section, bool has, double v, double def, const char* name, bool allow_zero) {
+    const double x = has ? v : def;
+    if (!(allow_zero ? x >= 0 : x > 0) || !std::isfinite(x)) L.fail(P({section, name}), allow_zero ? "must be >= 0" : "must be > 0");
+    return x;
+  };
+
   // Controller
   const auto& c = sc.controller();
   auto& cc = rc.controller;
   auto pos = [&](bool has, double v, double def, const char* name, bool allow_zero) {
-    const double x = has ? v : def;
-    if (!(allow_zero ? x >= 0 : x > 0) || !std::isfinite(x)) L.fail(P({"controller", name}), allow_zero ? "must be >= 0" : "must be > 0");
-    return x;
+    return checked("controller", has, v, def, name, allow_zero);
   };
   cc.weights.eta1 = pos(c.has_eta1(), c.eta1(), 1, "eta1", true);
   cc.weights.eta2 = pos(c.has_eta2(), c.eta2(), 5, "eta2", true);
@@ -258,7 +263,7 @@ RunConfig convert(const Scenario& sc, const Locator& L, const std::string& sourc
   // Solver, ADMM
   rc.solver = sc.solver().backend().empty() ? "newton" : sc.solver().backend();
   if (rc.solver != "newton" && rc.solver != "ipopt") L.fail(P({"solver", "backend"}), "'" + rc.solver + "' is not one of newton, ipopt");
-  if (sc.solver().has_tol()) rc.solver_options.tol = pos(true, sc.solver().tol(), 0, "tol", false);
+  if (sc.solver().has_tol()) rc.solver_options.tol = checked("solver", true, sc.solver().tol(), 0, "tol", false);
   if (sc.solver().has_max_iterations()) {
     if (sc.solver().max_iterations() < 1) L.fail(P({"solver", "max_iterations"}), "must be >= 1");
     rc.solver_options.max_iterations = sc.solver().max_iterations();
@@ -270,9 +275,7 @@ RunConfig convert(const Scenario& sc, const Locator& L, const std::string& sourc
   const auto& t = sc.timing();
   auto& tm = rc.timing;
   auto tpos = [&](bool has, double v, double def, const char* name, bool allow_zero) {
-    const double x = has ? v : def;
-    if (!(allow_zero ? x >= 0 : x > 0) || !std::isfinite(x)) L.fail(P({"timing", name}), allow_zero ? "must be >= 0" : "must be > 0");
-    return x;
+    return checked("timing", has, v, def, name, allow_zero);
   };
   tm.dt_s = tpos(t.has_dt_s(), t.dt_s(), 0.1, "dt_s", false);
   tm.dt = Duration::from_seconds(tm.dt_s);

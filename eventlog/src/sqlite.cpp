@@ -3,6 +3,7 @@
 #include <sqlite3.h>
 
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 
 namespace dmpc::eventlog {
@@ -112,6 +113,23 @@ std::string Statement::get_text(int i) const {
   return p ? std::string(reinterpret_cast<const char*>(p), static_cast<std::size_t>(sqlite3_column_bytes(st_, i))) : std::string();
 }
 std::string Statement::column_name(int i) const { return sqlite3_column_name(st_, i); }
+
+bool Statement::same_column(int i, const Statement& o, int j) const {
+  const int t = sqlite3_column_type(st_, i);
+  if (t != sqlite3_column_type(o.st_, j)) return false;
+  switch (t) {
+    case SQLITE_NULL: return true;
+    case SQLITE_INTEGER: return get_int(i) == o.get_int(j);
+    case SQLITE_FLOAT: return get_double(i) == o.get_double(j);
+    default: {
+      const int n = sqlite3_column_bytes(st_, i);
+      if (n != sqlite3_column_bytes(o.st_, j)) return false;
+      const void* a = t == SQLITE_BLOB ? sqlite3_column_blob(st_, i) : static_cast<const void*>(sqlite3_column_text(st_, i));
+      const void* b = t == SQLITE_BLOB ? sqlite3_column_blob(o.st_, j) : static_cast<const void*>(sqlite3_column_text(o.st_, j));
+      return n == 0 || std::memcmp(a, b, static_cast<std::size_t>(n)) == 0;
+    }
+  }
+}
 
 std::string Statement::describe(int i) const {
   switch (sqlite3_column_type(st_, i)) {

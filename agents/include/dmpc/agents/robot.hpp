@@ -80,7 +80,6 @@ class Robot final : public netsim::Receiver {
   netsim::NodeId node() const { return node_; }
   const std::vector<StateRecord>& states() const { return states_; }
   const RobotStats& stats() const { return stats_; }
-  const Vec2& position() const { return x_; }
 
  private:
   struct Incoming {
@@ -98,6 +97,7 @@ class Robot final : public netsim::Receiver {
   };
 
   void advance_plant(Time t);
+  void trace_plant();
   void record_state(Time t);
   void send(wire::Envelope& env);
   void absorb(const wire::Envelope& env);
@@ -125,6 +125,7 @@ class Robot final : public netsim::Receiver {
   std::vector<int> xi_;                         // neighbours of the current cycle
   std::uint32_t cycle_ = 0;
   Vec2 x_, applied_;
+  double phi_ = 0;  // phi(x_), kept with x_
   Time plant_t_{};
   bool crashed_ = false;
   std::vector<StateRecord> states_;

@@ -75,10 +75,6 @@ class EventQueue {
     return e;
   }
 
-  // Entries in the heap, including cancelled ones not yet discarded.
-  std::size_t raw_size() const { return heap_.size(); }
-  std::uint64_t scheduled_count() const { return next_seq_ - 1; }
-
   // Discards every entry (telling each action run == false).
   void clear() {
     for (auto& e : heap_) if (e.action.fn) e.action.fn(e.action.ctx, false);

@@ -133,7 +133,6 @@ class TimerOp final : public Op {
   EventId ev_{};
 };
 
-inline TimerOp deadline(Simulation& sim, Time at) { return TimerOp(sim, at); }
 inline TimerOp timeout(Simulation& sim, Duration d) { return TimerOp(sim, sim.now() + d); }
 
 namespace detail {

@@ -88,8 +88,6 @@ class Simulation {
 
   std::uint64_t events_executed() const { return executed_; }
   std::size_t live_processes() const { return live_; }
-  bool has_pending() { return !queue_.empty(); }
-  Time next_event_time() { return queue_.empty() ? Time::max() : queue_.top_time(); }
 
   // --- plain awaitables ----------------------------------------------------------------
   struct SleepAwaiter {

@@ -60,6 +60,9 @@ class Statement {
   double get_double(int i) const;
   std::string get_text(int i) const;
   std::string column_name(int i) const;
+  // Column i of this row holds the same value, of the same storage class, as column j of
+  // `other`'s row (reals compared exactly, blobs and text byte for byte).
+  bool same_column(int i, const Statement& other, int j) const;
   // The column as text for messages (NULL, integers, reals with 17 digits, blobs as hex).
   std::string describe(int i) const;
 

@@ -1,6 +1,7 @@
 #pragma once
 // Basic netsim vocabulary: node ids, positions, message labels and fates.
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <string_view>
 
@@ -15,7 +16,7 @@ struct Point {
 };
 inline double distance(Point a, Point b) {
   const double dx = a.x - b.x, dy = a.y - b.y;
-  return __builtin_sqrt(dx * dx + dy * dy);
+  return std::sqrt(dx * dx + dy * dy);
 }
 
 // Labels a sender attaches to a message so that traces and logs can name it. The medium
