@@ -1,4 +1,4 @@
--- The dmpcsim event log: one SQLite file per run. Schema version 1.
+-- The dmpcsim event log: one SQLite file per run. Schema version 2 (2: message records only in messages; events is a view).
 -- Documented for readers in docs/EVENTLOG.md. Times are integer nanoseconds of virtual
 -- time (run.time_unit = 'ns'); the views convert to seconds and name units in columns.
 -- The writer executes the part before "-- @indexes" when it creates the file and the
@@ -34,16 +34,18 @@ CREATE TABLE message_kinds (
   name TEXT NOT NULL
 );
 
--- Every trace record, in order. kind names the record type; the typed tables below repeat
--- the records of their kind in convenient columns, with event_seq pointing back here.
-CREATE TABLE events (
-  seq    INTEGER PRIMARY KEY,   -- 0, 1, 2, ... in simulation order
+-- Every trace record that is not a message record, in order. Message records (msg.tx,
+-- msg.rx) are the bulk of a run and live only in `messages`; the `events` view below
+-- merges both back into the one record stream, in seq order. The other typed tables
+-- repeat records of their kind in convenient columns, with event_seq pointing here.
+CREATE TABLE records (
+  seq    INTEGER PRIMARY KEY,   -- 0, 1, 2, ... in simulation order (shared with messages)
   t_ns   INTEGER NOT NULL,
-  kind   TEXT NOT NULL,         -- msg.tx, msg.rx, plant.step, admm.iter, theta.apply, ...
-  robot  INTEGER,               -- the acting robot / sender
-  peer   INTEGER,               -- the other party / receiver
+  kind   TEXT NOT NULL,         -- plant.step, admm.iter, theta.apply, topology, ...
+  robot  INTEGER,               -- the acting robot
+  peer   INTEGER,               -- the other party
   a INTEGER, b INTEGER, c INTEGER, d INTEGER,
-  detail TEXT,                  -- the cause (message fate, topology event), if any
+  detail TEXT,                  -- the cause (topology event), if any
   v0 REAL, v1 REAL, v2 REAL, v3 REAL, v4 REAL, v5 REAL
 );
 
@@ -51,6 +53,8 @@ CREATE TABLE events (
 -- receiver decision (fate: delivered, out_of_range, random_loss, burst_loss, link_down,
 -- node_down, queue_full, decode_error).
 CREATE TABLE messages (
+  event_seq  INTEGER PRIMARY KEY,  -- this record's place in the record stream (events.seq)
+  t_ns       INTEGER NOT NULL,  -- when it happened: the broadcast, or the receiver decision
   id         INTEGER NOT NULL,  -- message id (one per broadcast)
   kind       INTEGER NOT NULL,  -- see message_kinds
   src        INTEGER NOT NULL,
@@ -61,8 +65,8 @@ CREATE TABLE messages (
   t_recv_ns  INTEGER,           -- delivered rows only
   size_bytes INTEGER NOT NULL,
   fate       TEXT NOT NULL,
-  payload    BLOB,              -- broadcast row only: the serialized dmpc.wire.Envelope
-  event_seq  INTEGER NOT NULL
+  delay_s    REAL,              -- delivered rows only: the delay the network imposed [s]
+  payload    BLOB               -- broadcast row only: the serialized dmpc.wire.Envelope
 );
 
 -- The plant, sampled at every step (each MPC period, and when theta changes mid-period).
@@ -101,6 +105,18 @@ CREATE TABLE topology (
   event_seq INTEGER NOT NULL
 );
 
+-- The whole record stream, as the engine emitted it (the fingerprint's input). A message
+-- record's integer fields are rebuilt from its columns: a = message id, b = label (kind <<
+-- 56 | cycle << 16 | iteration), c = size in bytes, d = send time (msg.rx), v0 = delay.
+CREATE VIEW events AS
+  SELECT seq, t_ns, kind, robot, peer, a, b, c, d, detail, v0, v1, v2, v3, v4, v5 FROM records
+  UNION ALL
+  SELECT event_seq, t_ns, CASE WHEN dst IS NULL THEN 'msg.tx' ELSE 'msg.rx' END, src, dst, id,
+         (kind << 56) | (cycle << 16) | iteration, size_bytes, CASE WHEN dst IS NULL THEN 0 ELSE t_sent_ns END,
+         CASE WHEN dst IS NULL THEN NULL ELSE fate END, delay_s, NULL, NULL, NULL, NULL, NULL
+  FROM messages
+  ORDER BY 1;
+
 CREATE VIEW trajectories AS
   SELECT t_ns * 1e-9 AS t_s, robot, x_m, y_m, theta1, theta2, phi FROM states;
 
@@ -117,8 +133,9 @@ CREATE VIEW residuals AS
   FROM admm;
 
 -- @indexes
-CREATE INDEX events_t ON events(t_ns);
-CREATE INDEX messages_key ON messages(src, dst, cycle, iteration, kind);
-CREATE INDEX messages_id ON messages(id);
+-- Only the small tables are indexed. events is in time order by seq, and messages by
+-- event_seq (both primary keys); indexes over all records and messages cost a third of
+-- the logging time (docs/PERFORMANCE.md). For keyed lookups, add one yourself, e.g.
+--   CREATE INDEX messages_key ON messages(src, dst, cycle, iteration, kind);
 CREATE INDEX states_robot ON states(robot, t_ns);
 CREATE INDEX admm_key ON admm(cycle, iteration, robot);

@@ -54,8 +54,9 @@ int run_and_signal(const std::vector<std::string>& args, int sig, std::chrono::m
 
 namespace {
 // Runs `rc` with its events logged to `path` (and recorded fates imposed, if given).
-app::RunResult run_logged(const app::RunConfig& rc, const std::string& path, const netsim::FateOracle* oracle = nullptr) {
-  EventLogWriter w(path, app::run_info(rc));
+app::RunResult run_logged(const app::RunConfig& rc, const std::string& path, const netsim::FateOracle* oracle = nullptr,
+                          EventLogWriter::Mode mode = EventLogWriter::Mode::background, std::size_t batch_rows = 50000) {
+  EventLogWriter w(path, app::run_info(rc), batch_rows, mode);
   app::RunOptions o;
   o.extra_sink = &w;
   o.oracle = oracle;
@@ -68,8 +69,17 @@ app::RunResult run_logged(const app::RunConfig& rc, const std::string& path, con
 TEST(EventLog, SchemaRoundTripKeepsEveryFieldOfEveryRecordKind) {
   const std::string path = temp_path("roundtrip.sqlite");
   RunInfo info{"t", "name: \"t\"", 42, {{1.0, 2.0}}, {{1, "beacon"}}};
+  std::vector<TraceRecord> written;
   {
     EventLogWriter w(path, info, 3);  // small batches: several commits
+    struct Keep {
+      EventLogWriter& w;
+      std::vector<TraceRecord>& out;
+      void record(const TraceRecord& r) {
+        w.record(r);
+        out.push_back(r);
+      }
+    } keep{w, written};
     TraceRecord tx;
     tx.t = Time::from_ns(5);
     tx.kind = "msg.tx";
@@ -78,7 +88,7 @@ TEST(EventLog, SchemaRoundTripKeepsEveryFieldOfEveryRecordKind) {
     tx.b = MessageLabel{1, 9, 2}.packed();
     tx.c = 4;
     tx.blob = std::string_view("\x01\x00\x02\x03", 4);
-    w.record(tx);
+    keep.record(tx);
     TraceRecord rx = tx;
     rx.t = Time::from_ns(15);
     rx.kind = "msg.rx";
@@ -88,14 +98,14 @@ TEST(EventLog, SchemaRoundTripKeepsEveryFieldOfEveryRecordKind) {
     rx.blob = {};
     rx.v[0] = 1e-8;
     rx.nv = 1;
-    w.record(rx);
+    keep.record(rx);
     TraceRecord st;
     st.t = Time::from_ns(100);
     st.kind = "plant.step";
     st.node = 2;
     st.v = {0.1, -0.2, 0.5, 0.25, 1.0 / 3.0, 0};
     st.nv = 5;
-    w.record(st);
+    keep.record(st);
     TraceRecord ad;
     ad.t = Time::from_ns(101);
     ad.kind = "admm.iter";
@@ -106,11 +116,46 @@ TEST(EventLog, SchemaRoundTripKeepsEveryFieldOfEveryRecordKind) {
     ad.v = {1e-3, 2e-3, 6.5, 0, 0, 0};
     ad.nv = 4;
     ad.wall = 1.5e-5;
-    w.record(ad);
-    w.finish("finished", "", "abc", 4);
+    keep.record(ad);
+    TraceRecord lost = rx;  // a receiver decision without delivery, high message kind (label < 0)
+    lost.t = Time::from_ns(16);
+    lost.b = MessageLabel{200, 4000000000u, 65535}.packed();
+    lost.cause = "random_loss";
+    lost.nv = 0;
+    keep.record(lost);
+    TraceRecord odd = rx;  // a message record the messages table cannot hold: kept in records
+    odd.t = Time::from_ns(17);
+    odd.v[1] = 2.5;
+    odd.nv = 2;
+    keep.record(odd);
+    w.finish("finished", "", "abc", 6);
   }
   Database db(path, Database::Mode::read_only);
-  EXPECT_EQ(count(db, "SELECT count(*) FROM events"), 4);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM events"), 6);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM messages"), 3);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM records WHERE kind = 'msg.rx'"), 1) << "the odd record";
+  // The events view gives back every field of every record, in order.
+  Statement ev(db, "SELECT seq, t_ns, kind, coalesce(robot, -1), coalesce(peer, -1), a, b, c, d, coalesce(detail, ''), "
+                   "v0, v1, v2, v3, v4, v5 FROM events");
+  for (std::size_t i = 0; i < written.size(); ++i) {
+    const TraceRecord& w = written[i];
+    ASSERT_TRUE(ev.step()) << i;
+    EXPECT_EQ(ev.get_int(0), static_cast<std::int64_t>(i));
+    EXPECT_EQ(ev.get_int(1), w.t.ns()) << i;
+    EXPECT_EQ(ev.get_text(2), w.kind) << i;
+    EXPECT_EQ(ev.get_int(3), w.node) << i;
+    EXPECT_EQ(ev.get_int(4), w.peer) << i;
+    EXPECT_EQ(ev.get_int(5), w.a) << i;
+    EXPECT_EQ(ev.get_int(6), w.b) << i;
+    EXPECT_EQ(ev.get_int(7), w.c) << i;
+    EXPECT_EQ(ev.get_int(8), w.d) << i;
+    EXPECT_EQ(ev.get_text(9), w.cause) << i;
+    for (int k = 0; k < 6; ++k) {
+      if (k < w.nv) EXPECT_EQ(ev.get_double(10 + k), w.v[static_cast<std::size_t>(k)]) << i << " v" << k;
+      else EXPECT_TRUE(ev.is_null(10 + k)) << i << " v" << k;
+    }
+  }
+  EXPECT_FALSE(ev.step());
   Statement m(db, "SELECT id, kind, src, dst, cycle, iteration, t_sent_ns, t_recv_ns, size_bytes, fate, hex(payload) FROM messages ORDER BY rowid");
   ASSERT_TRUE(m.step());
   EXPECT_EQ(m.get_int(0), 7);
@@ -135,7 +180,31 @@ TEST(EventLog, SchemaRoundTripKeepsEveryFieldOfEveryRecordKind) {
   EXPECT_EQ(r.get_int(1), 3);
   EXPECT_EQ(r.get_double(2), 1.5e-5);
   EXPECT_EQ(count(db, "SELECT count(*) FROM run WHERE status = 'finished' AND seed = 42 AND fingerprint = 'abc'"), 1);
-  EXPECT_EQ(count(db, "SELECT count(*) FROM sqlite_master WHERE type = 'index' AND name = 'messages_key'"), 1) << "indexes built at the end";
+  EXPECT_EQ(count(db, "SELECT count(*) FROM sqlite_master WHERE type = 'index' AND name = 'states_robot'"), 1) << "indexes built at the end";
+}
+
+TEST(EventLog, TheWriterThreadWritesExactlyWhatAnInlineWriterWrites) {
+  // Same run, written by the background thread (small batches, so many commits cross the
+  // thread boundary) and inline; every table must be equal row for row, order included.
+  const app::RunConfig rc = app::load_scenario(scenario_file("paper_loss10.textproto"), {{"duration_s", "2"}});
+  const std::string pa = temp_path("bg.sqlite"), pb = temp_path("inline.sqlite");
+  run_logged(rc, pa, nullptr, EventLogWriter::Mode::background, 777);
+  run_logged(rc, pb, nullptr, EventLogWriter::Mode::inline_);
+  Database db(pa, Database::Mode::read_write);
+  db.exec("ATTACH DATABASE '" + pb + "' AS b");
+  for (const std::string t : {"records", "messages", "states", "admm", "topology", "robots"}) {
+    // admm.solve_time_s is measured wall time: every other column is compared.
+    const std::string cols = t == "admm" ? "rowid, cycle, iteration, robot, t_ns, primal_residual, dual_residual, cost, "
+                                           "status, solver_iterations, event_seq"
+                                         : "rowid, *";
+    const std::int64_t n = count(db, "SELECT count(*) FROM " + t);
+    EXPECT_EQ(n, count(db, "SELECT count(*) FROM b." + t)) << t;
+    EXPECT_EQ(count(db, "SELECT count(*) FROM (SELECT " + cols + " FROM " + t + " EXCEPT SELECT " + cols + " FROM b." + t + ")"),
+              0) << t;
+    EXPECT_EQ(count(db, "SELECT count(*) FROM " + t + " x JOIN b." + t + " y ON x.rowid = y.rowid"), n) << t;
+  }
+  EXPECT_GT(count(db, "SELECT count(*) FROM events"), 5000);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM run x, b.run y WHERE x.fingerprint = y.fingerprint AND x.status = 'finished'"), 1);
 }
 
 TEST(EventLog, TransactionRollsBackInItsDestructorUnlessCommitted) {
@@ -199,14 +268,14 @@ TEST(EventLog, VerifyPassesOnTheLogAndFailsOnATamperedRowShowingTheFirstDivergen
 }
 
 TEST(EventLog, SigintDuringARunLeavesAnInterruptedRunWithItsEvents) {
-  // A long run (600 s simulated), SIGINT after 3 s. Expectation: exit status 130; the file
+  // A long run (6000 s simulated, about a minute with logging), SIGINT after 3 s. Expectation: exit status 130; the file
   // opens; the run row says 'interrupted'; it holds events; verify accepts it as a prefix.
   const std::string path = temp_path("sigint.sqlite");
-  const int rc = run_and_signal({"run", scenario_file("paper.textproto"), "--set", "duration_s=600", "--db", path, "--quiet"}, SIGINT,
+  const int rc = run_and_signal({"run", scenario_file("paper.textproto"), "--set", "duration_s=6000", "--db", path, "--quiet"}, SIGINT,
                                 std::chrono::milliseconds(3000));
   EXPECT_EQ(rc, 130);
   Database db(path, Database::Mode::read_only);
-  EXPECT_LT(count(db, "SELECT max(t_ns) FROM events"), 590'000'000'000LL) << "it stopped before the 600 s end";
+  EXPECT_LT(count(db, "SELECT max(t_ns) FROM events"), 5'900'000'000'000LL) << "it stopped before the 6000 s end";
   EXPECT_EQ(count(db, "SELECT count(*) FROM run WHERE status = 'interrupted'"), 1);
   EXPECT_GT(count(db, "SELECT count(*) FROM events"), 1000);
   EXPECT_EQ(count(db, "SELECT count(*) FROM states s LEFT JOIN events e ON e.seq = s.event_seq WHERE e.seq IS NULL"), 0);
@@ -214,7 +283,7 @@ TEST(EventLog, SigintDuringARunLeavesAnInterruptedRunWithItsEvents) {
 
 TEST(EventLog, KillDashNineLeavesAFileThatOpensWithEveryCommittedBatch) {
   const std::string path = temp_path("kill9.sqlite");
-  const int rc = run_and_signal({"run", scenario_file("paper.textproto"), "--set", "duration_s=600", "--db", path, "--quiet"}, SIGKILL,
+  const int rc = run_and_signal({"run", scenario_file("paper.textproto"), "--set", "duration_s=6000", "--db", path, "--quiet"}, SIGKILL,
                                 std::chrono::milliseconds(3000));
   EXPECT_EQ(rc, 128 + SIGKILL);
   Database db(path, Database::Mode::read_only);
@@ -227,7 +296,8 @@ TEST(EventLog, KillDashNineLeavesAFileThatOpensWithEveryCommittedBatch) {
   // Committed batches are whole: events are numbered 0..n-1 without gaps, and every typed
   // row points at an event that exists.
   EXPECT_EQ(count(db, "SELECT max(seq) + 1 FROM events"), events);
-  EXPECT_EQ(count(db, "SELECT count(*) FROM messages m LEFT JOIN events e ON e.seq = m.event_seq WHERE e.seq IS NULL"), 0);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM states s LEFT JOIN records e ON e.seq = s.event_seq WHERE e.seq IS NULL"), 0);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM admm s LEFT JOIN records e ON e.seq = s.event_seq WHERE e.seq IS NULL"), 0);
 }
 
 TEST(EventLog, ExportWritesTidyCsvFilesWithUnitsInTheColumnNames) {
@@ -317,7 +387,7 @@ TEST(ReplayRobot, AMissingDeliveryShowsUpAsTheFirstMismatch) {
   {
     Database db(path, Database::Mode::read_write);
     const std::int64_t before = count(db, "SELECT count(*) FROM events");
-    db.exec("DELETE FROM events WHERE seq = (SELECT seq FROM events WHERE kind = 'msg.rx' AND peer = 3 AND "
+    db.exec("DELETE FROM messages WHERE event_seq = (SELECT seq FROM events WHERE kind = 'msg.rx' AND peer = 3 AND "
             "detail = 'delivered' AND (b >> 56) = 1 AND ((b >> 16) & 4294967295) = 12 ORDER BY seq LIMIT 1)");
     ASSERT_EQ(count(db, "SELECT count(*) FROM events"), before - 1) << "a beacon to robot 3 in cycle 12 exists";
   }

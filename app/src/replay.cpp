@@ -1,6 +1,7 @@
 #include "dmpc/app/replay.hpp"
 
 #include <filesystem>
+#include <map>
 #include <ostream>
 #include <sstream>
 #include <unistd.h>
@@ -35,6 +36,12 @@ struct Stored {
   std::uint64_t seed = 0;
 };
 Stored read_run(Database& db) {
+  {
+    Statement v(db, "SELECT schema_version FROM run WHERE id = 1");
+    if (v.step() && v.get_int(0) != eventlog::kSchemaVersion)
+      throw eventlog::SqliteError(db.path() + ": event-log schema version " + std::to_string(v.get_int(0)) +
+                                  ", this dmpcsim reads version " + std::to_string(eventlog::kSchemaVersion));
+  }
   Statement q(db, "SELECT scenario_text, seed, status FROM run WHERE id = 1");
   if (!q.step()) throw eventlog::SqliteError(db.path() + ": no run row (not a dmpcsim event log?)");
   return {q.get_text(0), q.get_text(2), static_cast<std::uint64_t>(q.get_int(1))};
@@ -42,8 +49,8 @@ Stored read_run(Database& db) {
 
 // Columns compared per table (measured wall-clock columns are not reproducible).
 const std::vector<std::pair<std::string, std::string>> kCompared{
-    {"events", "seq, t_ns, kind, robot, peer, a, b, c, d, detail, v0, v1, v2, v3, v4, v5"},
-    {"messages", "id, kind, src, dst, cycle, iteration, t_sent_ns, t_recv_ns, size_bytes, fate, payload, event_seq"},
+    {"events", "seq, t_ns, kind, robot, peer, a, b, c, d, detail, v0, v1, v2, v3, v4, v5"},  // the view: every record, in order
+    {"messages", "event_seq, t_ns, id, kind, src, dst, cycle, iteration, t_sent_ns, t_recv_ns, size_bytes, fate, delay_s, payload"},
     {"states", "t_ns, robot, x_m, y_m, theta1, theta2, phi, event_seq"},
     {"admm", "cycle, iteration, robot, t_ns, primal_residual, dual_residual, cost, status, solver_iterations, event_seq"},
 };
@@ -166,8 +173,14 @@ std::vector<LogItem> robot_history(Database& db, int robot) {
     it.payload = own.get_text(15);
     items.push_back(std::move(it));
   }
+  // The payloads of the broadcasts, by message id (one scan; messages has no id index).
+  std::map<std::int64_t, std::string> payloads;
+  {
+    Statement p(db, "SELECT id, payload FROM messages WHERE dst IS NULL");
+    while (p.step()) payloads.emplace(p.get_int(0), p.get_text(1));
+  }
   Statement del(db,
-                "SELECT e.seq, e.t_ns, e.robot, e.a, e.b, e.d, (SELECT m.payload FROM messages m WHERE m.id = e.a AND m.dst IS NULL) "
+                "SELECT e.seq, e.t_ns, e.robot, e.a, e.b, e.d "
                 "FROM events e WHERE e.kind = 'msg.rx' AND e.peer = ? AND e.detail = 'delivered' ORDER BY e.seq");
   del.bind(1, static_cast<std::int64_t>(robot));
   while (del.step()) {
@@ -180,7 +193,7 @@ std::vector<LogItem> robot_history(Database& db, int robot) {
     it.a = del.get_int(3);
     it.b = del.get_int(4);
     it.d = del.get_int(5);
-    it.payload = del.get_text(6);
+    if (const auto p = payloads.find(it.a); p != payloads.end()) it.payload = p->second;
     items.push_back(std::move(it));
   }
   Statement flt(db, "SELECT seq, t_ns, detail FROM events WHERE kind = 'topology' AND robot = ? AND detail IN ('node_crash', 'node_restart')");
@@ -321,8 +334,9 @@ int verify_log(const std::string& db_path, std::ostream& out) {
   Database fresh(tmp, Database::Mode::read_only);
   std::uint64_t compared = 0;
   for (const auto& [table, cols] : kCompared) {
-    Statement a(logged, "SELECT " + cols + " FROM " + table + " ORDER BY rowid");
-    Statement b(fresh, "SELECT " + cols + " FROM " + table + " ORDER BY rowid");
+    const std::string order = table == "events" ? " ORDER BY seq" : " ORDER BY rowid";
+    Statement a(logged, "SELECT " + cols + " FROM " + table + order);
+    Statement b(fresh, "SELECT " + cols + " FROM " + table + order);
     for (std::uint64_t row = 0;; ++row) {
       const bool ha = a.step();
       const bool hb = ha || !prefix ? b.step() : false;
@@ -373,7 +387,9 @@ void export_csv(const std::string& db_path, const std::string& dir, std::ostream
   (void)read_run(db);
   std::filesystem::create_directories(dir);
   for (const char* what : {"trajectories", "message_fates", "residuals", "run", "robots", "topology", "events"}) {
-    Statement q(db, std::string("SELECT * FROM ") + what + (std::string(what) == "run" ? "" : " ORDER BY rowid"));
+    const std::string w = what;
+    const std::string order = w == "run" ? "" : w == "events" ? " ORDER BY seq" : w == "topology" ? " ORDER BY rowid" : "";
+    Statement q(db, "SELECT * FROM " + w + order);
     std::ostringstream csv;
     for (int i = 0; i < q.columns(); ++i) csv << (i ? "," : "") << q.column_name(i);
     csv << "\n";

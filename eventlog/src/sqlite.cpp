@@ -8,9 +8,24 @@
 
 namespace dmpc::eventlog {
 
+namespace {
+// Process-wide SQLite configuration, before its first use: no memory statistics (they take
+// a global mutex on every allocation, which the log writer's thread would contend for).
+void configure_sqlite_once() {
+  static const bool done = [] {
+    sqlite3_config(SQLITE_CONFIG_MEMSTATUS, 0);
+    return true;
+  }();
+  (void)done;
+}
+}  // namespace
+
 Database::Database(std::string path, Mode mode) : path_(std::move(path)) {
-  int flags = SQLITE_OPEN_READWRITE;
-  if (mode == Mode::read_only) flags = SQLITE_OPEN_READONLY;
+  configure_sqlite_once();
+  // One connection is used by one thread at a time (the log writer hands its connection to
+  // its writer thread once), so SQLite's own per-call mutex is not needed.
+  int flags = SQLITE_OPEN_READWRITE | SQLITE_OPEN_NOMUTEX;
+  if (mode == Mode::read_only) flags = SQLITE_OPEN_READONLY | SQLITE_OPEN_NOMUTEX;
   if (mode == Mode::create && std::filesystem::exists(path_)) {
     // Replace an old log only if nobody is using it: take its write lock first.
     sqlite3* old = nullptr;
@@ -76,6 +91,10 @@ Statement& Statement::bind(int i, double v) {
 }
 Statement& Statement::bind(int i, std::string_view t) {
   sqlite3_bind_text(st_, i, t.data(), static_cast<int>(t.size()), SQLITE_TRANSIENT);
+  return *this;
+}
+Statement& Statement::bind_static(int i, std::string_view t) {
+  sqlite3_bind_text(st_, i, t.data(), static_cast<int>(t.size()), SQLITE_STATIC);
   return *this;
 }
 Statement& Statement::bind_blob(int i, std::string_view b) {
