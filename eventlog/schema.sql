@@ -20,13 +20,26 @@ CREATE TABLE run (
   error           TEXT,
   time_unit       TEXT NOT NULL DEFAULT 'ns',
   fingerprint     TEXT,
-  events          INTEGER
+  events          INTEGER,
+  summary_json    TEXT               -- the run summary (docs/SUMMARY.md) once the run ended
 );
 
 CREATE TABLE robots (
-  robot INTEGER PRIMARY KEY,
-  x0_m  REAL NOT NULL,
-  y0_m  REAL NOT NULL
+  robot    INTEGER PRIMARY KEY,
+  x0_m     REAL NOT NULL,
+  y0_m     REAL NOT NULL,
+  radius_m REAL NOT NULL       -- r: a collision is a distance below 2r
+);
+
+-- phi on a regular grid covering the run's trajectories, written after the run, so that
+-- readers can draw the curve phi = 0 without knowing its formula (a contour at level 0).
+CREATE TABLE field_grid (
+  ix  INTEGER NOT NULL,
+  iy  INTEGER NOT NULL,
+  x_m REAL NOT NULL,
+  y_m REAL NOT NULL,
+  phi REAL NOT NULL,
+  PRIMARY KEY (ix, iy)
 );
 
 CREATE TABLE message_kinds (

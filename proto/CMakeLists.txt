@@ -1,6 +1,6 @@
-# proto: the .proto schemas, compiled into one library (wire messages and scenarios).
+# proto: the .proto schemas, compiled into one library (wire messages, scenarios and sweeps).
 find_package(Protobuf REQUIRED)
-protobuf_generate_cpp(PROTO_SRCS PROTO_HDRS wire.proto scenario.proto)
+protobuf_generate_cpp(PROTO_SRCS PROTO_HDRS wire.proto scenario.proto sweep.proto)
 add_library(dmpc_proto ${PROTO_SRCS} ${PROTO_HDRS})
 add_library(dmpc::proto ALIAS dmpc_proto)
 target_include_directories(dmpc_proto PUBLIC ${CMAKE_CURRENT_BINARY_DIR})

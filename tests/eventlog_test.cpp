@@ -68,7 +68,7 @@ app::RunResult run_logged(const app::RunConfig& rc, const std::string& path, con
 
 TEST(EventLog, SchemaRoundTripKeepsEveryFieldOfEveryRecordKind) {
   const std::string path = temp_path("roundtrip.sqlite");
-  RunInfo info{"t", "name: \"t\"", 42, {{1.0, 2.0}}, {{1, "beacon"}}};
+  RunInfo info{"t", "name: \"t\"", 42, {{1.0, 2.0}}, 0.3, {{1, "beacon"}}};
   std::vector<TraceRecord> written;
   {
     EventLogWriter w(path, info, 3);  // small batches: several commits

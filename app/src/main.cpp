@@ -4,8 +4,11 @@
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <iostream>
+#include <thread>
 #include <string>
 #include <vector>
 
@@ -13,6 +16,7 @@
 
 #include "dmpc/app/replay.hpp"
 #include "dmpc/app/runner.hpp"
+#include "dmpc/app/sweep.hpp"
 
 namespace {
 
@@ -27,6 +31,9 @@ commands:
   run SCENARIO     run one scenario file (text-format dmpc.scenario.Scenario)
   replay LOG       re-execute a run from its event log and compare (--verify)
   export LOG       write a run's event log as CSV files (--csv DIR)
+  sweep FILE       run a batch of scenarios (text-format dmpc.sweep.Sweep) in parallel
+  merge DIR...     combine the output directories of sweep shards
+  report PATH      plots and an index.html for a run log or a sweep directory
 
   dmpcsim <command> --help   describes the command's options.
 
@@ -99,6 +106,62 @@ column names) and run.csv, robots.csv, topology.csv and events.csv (the tables).
 options:
   --csv DIR    the output directory
   -h, --help   this text
+)";
+
+constexpr const char* kSweepHelp = R"(usage: dmpcsim sweep FILE --out DIR [-j N] [--shard I/N] [--db] [--retry-failed] [--quiet]
+       dmpcsim sweep FILE --out DIR --emit-slurm SHARDS [-j N]
+
+Runs every combination of the sweep's axes for each of its seeds (proto/sweep.proto,
+docs/SWEEPS.md), N runs at a time, each as its own dmpcsim process. Every run is checked
+before any starts: a bad axis value is reported with the sweep file's line and the
+scenario field, and nothing runs. Each run writes DIR/runs/rNNNNN/summary.json (and
+run.sqlite with --db); a run that fails is recorded with its error in
+DIR/runs/rNNNNN/error.txt and the sweep goes on. At the end DIR/results.sqlite and
+DIR/results.csv hold one row per run (axis values, seed, every metric) and one per
+combination (n, mean, sd and a 95% confidence interval of each metric).
+
+Running the same command again skips the runs already done, so an interrupted sweep
+resumes where it stopped. SIGINT interrupts the running runs (they run again on resume),
+writes the results of the runs done and exits with 130.
+
+options:
+  --out DIR           the output directory (created if needed)
+  -j N, --jobs N      runs at a time (default: the number of cores)
+  --shard I/N         run only shard I of N: the runs whose index modulo N is I - 1
+                      (deterministic; combine the shards' directories with dmpcsim merge)
+  --db                keep every run's event log (runs/rNNNNN/run.sqlite)
+  --retry-failed      run again the runs recorded as failed (default: keep their error)
+  --emit-slurm SHARDS write DIR/sweep.slurm (a job array of SHARDS shards, -j cores each)
+                      and DIR/merge.slurm, and run nothing
+  --quiet             no progress bar and no closing summary
+  -h, --help          this text
+
+Exit status: 0 when every run of the shard was attempted (some may have failed: see the
+status and error columns), 2 for a bad sweep file, 130 if interrupted.
+)";
+
+constexpr const char* kMergeHelp = R"(usage: dmpcsim merge DIR... --out DIR
+
+Combines the output directories of the shards of one sweep (dmpcsim sweep --shard I/N)
+into one directory with the same results.sqlite and results.csv as an unsharded sweep.
+The inputs must hold the same sweep. Exit status 1 if runs of the sweep are missing
+from every input (the results then cover the runs present).
+
+options:
+  --out DIR    the merged output directory
+  -h, --help   this text
+)";
+
+constexpr const char* kReportHelp = R"(usage: dmpcsim report PATH -o DIR
+
+Writes plots (PNG and SVG) and an index.html that shows them with a summary table, for
+PATH a run's event log (run.sqlite, from dmpcsim run --db) or a sweep directory (or its
+results.sqlite). Runs analysis/report.py with Debian's python3 and matplotlib (set
+DMPC_PYTHON to use another interpreter).
+
+options:
+  -o DIR, --out DIR   the report directory (created if needed)
+  -h, --help          this text
 )";
 
 int usage_error(const std::string& msg, const char* help) {
@@ -184,13 +247,14 @@ int execute(const dmpc::app::RunConfig& rc, const RunOutputs& out, const dmpc::n
     throw;
   }
   bar.done();
+  if (log) log->write_field(dmpc::app::field_grid(rc, res));
   if (g_interrupted) {
     if (log) log->finish("interrupted", "", res.fingerprint, res.events);
     std::fprintf(stderr, "dmpcsim: interrupted at t = %.1f s; %s\n", res.sim_time_s,
                  log ? ("the log " + db + " holds every event up to then (status 'interrupted')").c_str() : "no summary written");
     return 130;
   }
-  if (log) log->finish("finished", "", res.fingerprint, res.events);
+  if (log) log->finish("finished", "", res.fingerprint, res.events, dmpc::app::summary_json(res));
   if (!summary.empty()) dmpc::app::write_file_atomic(summary, dmpc::app::summary_json(res));
   if (!quiet) {
     std::fputs(dmpc::app::summary_text(res).c_str(), stdout);
@@ -305,6 +369,155 @@ int cmd_export(int argc, char** argv) {
   return 0;
 }
 
+std::string self_binary() {
+  std::error_code ec;
+  const auto p = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (ec) throw std::runtime_error("cannot find the dmpcsim binary (/proc/self/exe): " + ec.message());
+  return p.string();
+}
+
+unsigned parse_count(const std::string& opt, const std::string& v, const char* help) {
+  if (v.empty() || v.find_first_not_of("0123456789") != std::string::npos || v.size() > 6 || std::stoul(v) == 0)
+    throw std::invalid_argument(opt + ": '" + v + "' is not a positive integer\n\n" + help);
+  return static_cast<unsigned>(std::stoul(v));
+}
+
+int cmd_sweep(int argc, char** argv) {
+  std::string file;
+  dmpc::app::SweepOptions opt;
+  opt.jobs = std::max(1u, std::thread::hardware_concurrency());
+  bool quiet = false, jobs_given = false;
+  unsigned slurm = 0;
+  for (int i = 0; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) throw std::invalid_argument(a + " needs a value\n\n" + kSweepHelp);
+      return argv[++i];
+    };
+    if (a == "-h" || a == "--help") {
+      std::fputs(kSweepHelp, stdout);
+      return 0;
+    } else if (a == "--out" || a == "-o") {
+      opt.out_dir = value();
+    } else if (a == "-j" || a == "--jobs") {
+      opt.jobs = parse_count(a, value(), kSweepHelp);
+      jobs_given = true;
+    } else if (a.rfind("-j", 0) == 0 && a.size() > 2 && a[2] != '-') {
+      opt.jobs = parse_count("-j", a.substr(2), kSweepHelp);
+      jobs_given = true;
+    } else if (a == "--shard") {
+      opt.shard = dmpc::app::parse_shard(value());
+    } else if (a == "--db") {
+      opt.keep_logs = true;
+    } else if (a == "--retry-failed") {
+      opt.retry_failed = true;
+    } else if (a == "--emit-slurm") {
+      slurm = parse_count(a, value(), kSweepHelp);
+    } else if (a == "--quiet" || a == "-q") {
+      quiet = true;
+    } else if (!a.empty() && a[0] == '-') {
+      return usage_error("sweep: unknown option '" + a + "'", kSweepHelp);
+    } else if (file.empty()) {
+      file = a;
+    } else {
+      return usage_error("sweep: more than one sweep file given", kSweepHelp);
+    }
+  }
+  if (file.empty()) return usage_error("sweep: no sweep file given", kSweepHelp);
+  if (opt.out_dir.empty()) return usage_error("sweep: no output directory (--out DIR)", kSweepHelp);
+  const dmpc::app::SweepPlan plan = dmpc::app::load_sweep(file);
+  opt.dmpcsim = self_binary();
+  if (slurm) {
+    const auto paths = dmpc::app::write_slurm(plan, file, opt.out_dir, slurm, opt.dmpcsim, jobs_given ? opt.jobs : 1);
+    std::printf("wrote %s and %s (%zu runs in %u shards). Submit with:\n  jid=$(sbatch --parsable %s)\n  sbatch "
+                "--dependency=afterok:$jid %s\n",
+                paths[0].c_str(), paths[1].c_str(), plan.runs.size(), slurm, paths[0].c_str(), paths[1].c_str());
+    return 0;
+  }
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  opt.progress = !quiet && ::isatty(STDERR_FILENO);
+  opt.should_stop = [] { return g_interrupted != 0; };
+  const auto t0 = std::chrono::steady_clock::now();
+  const dmpc::app::SweepReport rep = dmpc::app::run_sweep(plan, opt);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!quiet || rep.interrupted) {
+    std::printf("sweep %s: %zu runs in this %s (%zu combinations x %zu seeds in all); %zu already done, %zu ran, %zu failed, "
+                "%zu not run; %.1f s on %u workers\n  results: %s/results.sqlite, %s/results.csv\n",
+                plan.name.c_str(), rep.planned, opt.shard.count > 1 ? "shard" : "sweep", plan.combinations, plan.seeds.size(),
+                rep.skipped, rep.ran, rep.failed, rep.pending, wall, opt.jobs, opt.out_dir.c_str(), opt.out_dir.c_str());
+    if (rep.failed) std::printf("  failed runs: see the status and error columns, and runs/rNNNNN/error.txt\n");
+  }
+  if (rep.interrupted) {
+    std::fprintf(stderr, "dmpcsim: sweep interrupted; run the same command again to resume\n");
+    return 130;
+  }
+  return 0;
+}
+
+int cmd_merge(int argc, char** argv) {
+  std::vector<std::string> dirs;
+  std::string out;
+  for (int i = 0; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "-h" || a == "--help") {
+      std::fputs(kMergeHelp, stdout);
+      return 0;
+    } else if (a == "--out" || a == "-o") {
+      if (i + 1 >= argc) return usage_error("--out needs a directory", kMergeHelp);
+      out = argv[++i];
+    } else if (!a.empty() && a[0] == '-') {
+      return usage_error("merge: unknown option '" + a + "'", kMergeHelp);
+    } else {
+      dirs.push_back(a);
+    }
+  }
+  if (dirs.empty()) return usage_error("merge: no sweep directories given", kMergeHelp);
+  if (out.empty()) return usage_error("merge: no output directory (--out DIR)", kMergeHelp);
+  const std::size_t missing = dmpc::app::merge_sweeps(dirs, out);
+  const dmpc::app::SweepPlan plan = dmpc::app::stored_plan(out);
+  std::printf("merged %zu directories into %s: %zu of %zu runs present\n  results: %s/results.sqlite, %s/results.csv\n",
+              dirs.size(), out.c_str(), plan.runs.size() - missing, plan.runs.size(), out.c_str(), out.c_str());
+  if (missing) {
+    std::fprintf(stderr, "dmpcsim: merge: %zu runs of the sweep are in none of the inputs (run their shards to the end)\n", missing);
+    return 1;
+  }
+  return 0;
+}
+
+int cmd_report(int argc, char** argv) {
+  std::string path, out;
+  for (int i = 0; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "-h" || a == "--help") {
+      std::fputs(kReportHelp, stdout);
+      return 0;
+    } else if (a == "-o" || a == "--out") {
+      if (i + 1 >= argc) return usage_error(a + " needs a directory", kReportHelp);
+      out = argv[++i];
+    } else if (!a.empty() && a[0] == '-') {
+      return usage_error("report: unknown option '" + a + "'", kReportHelp);
+    } else if (path.empty()) {
+      path = a;
+    } else {
+      return usage_error("report: more than one input given", kReportHelp);
+    }
+  }
+  if (path.empty()) return usage_error("report: no run log or sweep directory given", kReportHelp);
+  if (out.empty()) return usage_error("report: no output directory (-o DIR)", kReportHelp);
+  if (!std::filesystem::exists(path)) throw std::invalid_argument("report: " + path + ": no such file or directory");
+  std::string python = std::getenv("DMPC_PYTHON") ? std::getenv("DMPC_PYTHON") : "";
+  if (python.empty()) python = std::filesystem::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
+  const std::string script = std::string(DMPC_SOURCE_DIR) + "/analysis/report.py";
+  std::vector<std::string> args{python, script, path, "-o", out};
+  std::vector<char*> av;
+  for (auto& s : args) av.push_back(s.data());
+  av.push_back(nullptr);
+  std::fflush(stdout);
+  ::execvp(python.c_str(), av.data());
+  throw std::runtime_error("report: cannot run " + python + ": " + std::strerror(errno));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -323,6 +536,9 @@ int main(int argc, char** argv) {
     if (cmd == "run") return cmd_run(argc - 2, argv + 2);
     if (cmd == "replay") return cmd_replay(argc - 2, argv + 2);
     if (cmd == "export") return cmd_export(argc - 2, argv + 2);
+    if (cmd == "sweep") return cmd_sweep(argc - 2, argv + 2);
+    if (cmd == "merge") return cmd_merge(argc - 2, argv + 2);
+    if (cmd == "report") return cmd_report(argc - 2, argv + 2);
     return usage_error("unknown command '" + cmd + "'", kMainHelp);
   } catch (const dmpc::app::ScenarioError& e) {
     std::fprintf(stderr, "dmpcsim: %s\n", e.what());

@@ -43,9 +43,10 @@ EventLogWriter::EventLogWriter(const std::string& path, const RunInfo& info, std
         .bind(8, std::string_view(DMPC_COMPILER))
         .bind(9, utc_now())
         .run();
-    Statement robot(db_, "INSERT INTO robots (robot, x0_m, y0_m) VALUES (?, ?, ?)");
+    Statement robot(db_, "INSERT INTO robots (robot, x0_m, y0_m, radius_m) VALUES (?, ?, ?, ?)");
     for (std::size_t i = 0; i < info.robots.size(); ++i)
-      robot.bind(1, static_cast<std::int64_t>(i)).bind(2, info.robots[i].first).bind(3, info.robots[i].second).run();
+      robot.bind(1, static_cast<std::int64_t>(i)).bind(2, info.robots[i].first).bind(3, info.robots[i].second)
+          .bind(4, info.robot_radius).run();
     Statement kind(db_, "INSERT INTO message_kinds (kind, name) VALUES (?, ?)");
     for (const auto& [k, n] : info.message_kinds) kind.bind(1, static_cast<std::int64_t>(k)).bind(2, n).run();
     t.commit();
@@ -300,8 +301,21 @@ void EventLogWriter::write_row(const TraceRecord& r, std::string_view blob) {
   if (++pending_ >= batch_rows_) commit_batch();
 }
 
+void EventLogWriter::write_field(const FieldGrid& g) {
+  if (finished_) return;
+  wait_idle();  // the writer thread is idle and waits: this thread may use the connection
+  commit_batch();
+  Transaction t(db_);
+  Statement s(db_, "INSERT INTO field_grid (ix, iy, x_m, y_m, phi) VALUES (?, ?, ?, ?, ?)");
+  for (int iy = 0; iy < g.ny; ++iy)
+    for (int ix = 0; ix < g.nx; ++ix)
+      s.bind(1, static_cast<std::int64_t>(ix)).bind(2, static_cast<std::int64_t>(iy)).bind(3, g.x0 + ix * g.dx)
+          .bind(4, g.y0 + iy * g.dy).bind(5, g.values[static_cast<std::size_t>(iy * g.nx + ix)]).run();
+  t.commit();
+}
+
 void EventLogWriter::finish(const std::string& status, const std::string& error, const std::string& fingerprint,
-                            std::uint64_t events) {
+                            std::uint64_t events, const std::string& summary_json) {
   if (finished_) return;
   std::exception_ptr failure;
   try {
@@ -331,12 +345,14 @@ void EventLogWriter::finish(const std::string& status, const std::string& error,
   }
   tx_.reset();
   Transaction t(db_);
-  Statement up(db_, "UPDATE run SET status = ?, error = ?, ended_at = ?, fingerprint = ?, events = ? WHERE id = 1");
+  Statement up(db_, "UPDATE run SET status = ?, error = ?, ended_at = ?, fingerprint = ?, events = ?, summary_json = ? WHERE id = 1");
   up.bind(1, final_status);
   if (final_error.empty()) up.bind_null(2); else up.bind(2, final_error);
   up.bind(3, utc_now());
   if (fingerprint.empty()) up.bind_null(4); else up.bind(4, fingerprint);
-  up.bind(5, static_cast<std::int64_t>(events)).run();
+  up.bind(5, static_cast<std::int64_t>(events));
+  if (summary_json.empty()) up.bind_null(6); else up.bind(6, summary_json);
+  up.run();
   t.commit();
   if (!broken) db_.exec(schema_indexes());
   ins_event_.reset();

@@ -13,6 +13,9 @@ namespace dmpc::app {
 
 // The run metadata the log writer records for a scenario.
 eventlog::RunInfo run_info(const RunConfig& rc);
+// phi on an n x n grid covering the run's start positions and trajectories (with a
+// margin), for the log's field_grid table.
+eventlog::EventLogWriter::FieldGrid field_grid(const RunConfig& rc, const RunResult& r, int n = 81);
 
 // Re-executes the run stored in `db_path` (its scenario text and seed) and compares every
 // row of events, messages, states and admm (measured solve times excepted) with the

@@ -38,6 +38,7 @@ struct RunInfo {
   std::string scenario_text;
   std::uint64_t seed = 0;
   std::vector<std::pair<double, double>> robots;        // start positions
+  double robot_radius = 0;
   std::vector<std::pair<int, std::string>> message_kinds;  // kind code -> name
 };
 
@@ -55,10 +56,18 @@ class EventLogWriter final : public TraceSink {
   void flush();
   // Waits until every record so far is committed; rethrows a writer error.
   void wait_idle();
+  // phi sampled on a regular grid (values[iy * nx + ix] at (x0 + ix dx, y0 + iy dy)), for
+  // the field_grid table. Call after the run, before finish().
+  struct FieldGrid {
+    int nx = 0, ny = 0;
+    double x0 = 0, y0 = 0, dx = 0, dy = 0;
+    std::vector<double> values;
+  };
+  void write_field(const FieldGrid& g);
   // Commits, records the status (and error text, fingerprint and event count), builds the
   // indexes. Safe to call once; the destructor calls finish("failed") if it was not.
   void finish(const std::string& status, const std::string& error = {}, const std::string& fingerprint = {},
-              std::uint64_t events = 0);
+              std::uint64_t events = 0, const std::string& summary_json = {});
   // Rows written so far (all of them once finish() has returned).
   std::uint64_t rows() const;
   const std::string& path() const { return db_.path(); }

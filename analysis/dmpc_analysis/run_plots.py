@@ -1,0 +1,341 @@
+"""Figures of one run, from its event log (run.sqlite; docs/EVENTLOG.md).
+
+Each ``*_data`` function returns exactly what its figure plots, so that tests can check
+the figures against independent SQL queries; each ``plot_*`` function draws one figure
+and returns the data it drew.
+"""
+import json
+import math
+import sqlite3
+from collections import defaultdict
+
+import numpy as np
+
+FATE_ORDER = ["delivered", "random_loss", "burst_loss", "out_of_range", "link_down", "node_down",
+              "queue_full", "decode_error"]
+CONVERGENCE_PHI = 0.05  # the summary's convergence threshold (docs/SUMMARY.md)
+
+
+def open_log(path):
+    db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type IN ('table', 'view')")}
+    if not {"run", "records", "messages", "states"} <= tables:
+        raise ValueError(f"{path}: not a dmpcsim event log (schema version 2; docs/EVENTLOG.md)")
+    return db
+
+
+def run_info(db):
+    name, seed, status, fp, events, summary = db.execute(
+        "SELECT scenario_name, seed, status, fingerprint, events, summary_json FROM run WHERE id = 1").fetchone()
+    robots = db.execute("SELECT robot, x0_m, y0_m, radius_m FROM robots ORDER BY robot").fetchall()
+    return {
+        "scenario": name, "seed": seed, "status": status, "fingerprint": fp, "events": events,
+        "summary": json.loads(summary) if summary else None,
+        "robots": len(robots), "radius_m": robots[0][3] if robots else float("nan"),
+        "start": [(r[1], r[2]) for r in robots],
+    }
+
+
+# ---- data ----------------------------------------------------------------------------
+
+def trajectories_data(db):
+    """Per robot: arrays t_s, x_m, y_m (all plant samples, in time order)."""
+    out = defaultdict(lambda: ([], [], []))
+    for t, robot, x, y in db.execute("SELECT t_s, robot, x_m, y_m FROM trajectories ORDER BY robot, t_s"):
+        out[robot][0].append(t)
+        out[robot][1].append(x)
+        out[robot][2].append(y)
+    return {r: tuple(np.array(a) for a in v) for r, v in sorted(out.items())}
+
+
+def field_grid(db):
+    rows = db.execute("SELECT ix, iy, x_m, y_m, phi FROM field_grid ORDER BY iy, ix").fetchall()
+    if not rows:
+        return None
+    nx = max(r[0] for r in rows) + 1
+    ny = max(r[1] for r in rows) + 1
+    a = np.array(rows, dtype=float)
+    return a[:, 2].reshape(ny, nx), a[:, 3].reshape(ny, nx), a[:, 4].reshape(ny, nx)
+
+
+def common_samples(db):
+    """Sample times at which every robot has a plant sample: t_s -> {robot: (x, y, phi, th1, th2)}."""
+    n = db.execute("SELECT count(*) FROM robots").fetchone()[0]
+    by_t = defaultdict(dict)
+    for t_ns, robot, x, y, phi, th1, th2 in db.execute(
+            "SELECT t_ns, robot, x_m, y_m, phi, theta1, theta2 FROM states ORDER BY t_ns, robot"):
+        by_t[t_ns][robot] = (x, y, phi, th1, th2)
+    return {t_ns * 1e-9: s for t_ns, s in sorted(by_t.items()) if len(s) == n}
+
+
+def min_distance_data(db):
+    """(t_s, min pairwise distance [m]) at the common sample times."""
+    ts, ds = [], []
+    for t, s in common_samples(db).items():
+        p = np.array([s[r][:2] for r in sorted(s)])
+        d = np.sqrt(((p[:, None, :] - p[None, :, :]) ** 2).sum(-1))
+        d[np.diag_indices(len(p))] = np.inf
+        ts.append(t)
+        ds.append(d.min())
+    return np.array(ts), np.array(ds)
+
+
+def max_phi_data(db):
+    """(t_s, max over robots of |phi|) at the common sample times."""
+    samples = common_samples(db)
+    return np.array(list(samples)), np.array([max(abs(v[2]) for v in s.values()) for s in samples.values()])
+
+
+def theta_data(db):
+    """Per robot: (t_s, theta1, theta2) at every plant sample (applied from then on)."""
+    out = defaultdict(lambda: ([], [], []))
+    for t, robot, a, b in db.execute("SELECT t_s, robot, theta1, theta2 FROM trajectories ORDER BY robot, t_s"):
+        out[robot][0].append(t)
+        out[robot][1].append(a)
+        out[robot][2].append(b)
+    return {r: tuple(np.array(a) for a in v) for r, v in sorted(out.items())}
+
+
+def residuals_data(db):
+    """Per cycle: (t_s, max over robots of the primal and of the dual residual after the
+    robot's last completed iteration of the cycle)."""
+    rows = db.execute(
+        "SELECT a.cycle, min(a.t_s), max(a.primal_residual), max(a.dual_residual) FROM residuals a "
+        "JOIN (SELECT cycle, robot, max(iteration) AS it FROM residuals GROUP BY cycle, robot) l "
+        "ON l.cycle = a.cycle AND l.robot = a.robot AND l.it = a.iteration GROUP BY a.cycle ORDER BY a.cycle").fetchall()
+    a = np.array(rows, dtype=float) if rows else np.zeros((0, 4))
+    return a[:, 1], a[:, 2], a[:, 3]
+
+
+def fates_data(db, bin_s=1.0):
+    """Receiver decisions per fate per bin of `bin_s` seconds (by decision time):
+    (bin starts [s], {fate: counts})."""
+    rows = db.execute(
+        "SELECT CAST(t_ns / ? AS INTEGER) AS b, fate, count(*) FROM messages WHERE dst IS NOT NULL "
+        "GROUP BY b, fate ORDER BY b", (bin_s * 1e9,)).fetchall()
+    nb = (max(r[0] for r in rows) + 1) if rows else 0
+    counts = {}
+    for b, fate, n in rows:
+        counts.setdefault(fate, np.zeros(nb))[b] = n
+    fates = [f for f in FATE_ORDER if f in counts] + sorted(f for f in counts if f not in FATE_ORDER)
+    return np.arange(nb) * bin_s, {f: counts[f] for f in fates}
+
+
+def graph_data(db):
+    """The communication graph per MPC cycle: an undirected edge {i, j} when a beacon of
+    that cycle was delivered from i to j or from j to i. Returns (cycle start t_s per
+    cycle, edge count, algebraic connectivity lambda_2 of the graph Laplacian, edge sets)."""
+    n = db.execute("SELECT count(*) FROM robots").fetchone()[0]
+    beacon = db.execute("SELECT kind FROM message_kinds WHERE name = 'beacon'").fetchone()
+    if beacon is None or n == 0:
+        return np.zeros(0), np.zeros(0), np.zeros(0), []
+    rows = db.execute(
+        "SELECT cycle, min(t_sent_ns), src, dst FROM messages WHERE dst IS NOT NULL AND fate = 'delivered' AND kind = ? "
+        "GROUP BY cycle, src, dst ORDER BY cycle", (beacon[0],)).fetchall()
+    start = dict(db.execute(
+        "SELECT cycle, min(t_sent_ns) FROM messages WHERE dst IS NULL AND kind = ? GROUP BY cycle", (beacon[0],)).fetchall())
+    edges = defaultdict(set)
+    for cycle, _, i, j in rows:
+        edges[cycle].add((min(i, j), max(i, j)))
+    cycles = sorted(start)
+    ts, ne, l2, es = [], [], [], []
+    for c in cycles:
+        lap = np.zeros((n, n))
+        for i, j in edges[c]:
+            lap[i, j] = lap[j, i] = -1
+        lap[np.diag_indices(n)] = -lap.sum(1)
+        ev = np.linalg.eigvalsh(lap)
+        ts.append(start[c] * 1e-9)
+        ne.append(len(edges[c]))
+        l2.append(max(0.0, ev[1]) if n > 1 else 0.0)
+        es.append(sorted(edges[c]))
+    return np.array(ts), np.array(ne), np.array(l2), es
+
+
+# ---- figures -------------------------------------------------------------------------
+
+def _save(fig, outdir, name):
+    paths = []
+    for ext in ("png", "svg"):
+        p = outdir / f"{name}.{ext}"
+        fig.savefig(p, dpi=110 if ext == "png" else None, bbox_inches="tight")
+        paths.append(p)
+    return paths
+
+
+def _title(info, what):
+    return f"{what}: {info['scenario']} (seed {info['seed']})"
+
+
+def plot_trajectories(db, info, outdir, plt):
+    traj = trajectories_data(db)
+    grid = field_grid(db)
+    fig, ax = plt.subplots(figsize=(6.4, 6.0))
+    if grid is not None:
+        cs = ax.contour(grid[0], grid[1], grid[2], levels=[0.0], colors="k", linewidths=1.5)
+        ax.plot([], [], "k-", lw=1.5, label="curve φ(x) = 0")
+        del cs
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    r = info["radius_m"]
+    for k, (robot, (t, x, y)) in enumerate(traj.items()):
+        c = colors[k % len(colors)]
+        ax.plot(x, y, "-", color=c, lw=1, label=f"robot {robot}")
+        ax.plot(x[0], y[0], "o", color=c, ms=5)
+        ax.add_patch(plt.Circle((x[-1], y[-1]), r, fill=False, color=c, lw=1))
+    ax.plot([], [], "o", color="gray", ms=5, label="start")
+    ax.plot([], [], "o", mfc="none", color="gray", ms=9, label=f"end, with safety circle r = {r:g} m")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(_title(info, "Trajectories"))
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    paths = _save(fig, outdir, "trajectories")
+    plt.close(fig)
+    return paths, traj
+
+
+def plot_theta(db, info, outdir, plt):
+    th = theta_data(db)
+    fig, ax = plt.subplots(figsize=(7.5, 4.0))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for k, (robot, (t, a, b)) in enumerate(th.items()):
+        c = colors[k % len(colors)]
+        ax.step(t, a, where="post", color=c, lw=1, ls="-", label=f"robot {robot}")
+        ax.step(t, b, where="post", color=c, lw=1, ls="--")
+    ax.plot([], [], "k-", lw=1, label="θ1 (solid)")
+    ax.plot([], [], "k--", lw=1, label="θ2 (dashed)")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("θ (dimensionless)")
+    ax.set_title(_title(info, "Applied parameters θ1 and θ2"))
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    paths = _save(fig, outdir, "theta")
+    plt.close(fig)
+    return paths, th
+
+
+def plot_min_distance(db, info, outdir, plt):
+    t, d = min_distance_data(db)
+    fig, ax = plt.subplots(figsize=(7.5, 3.6))
+    ax.plot(t, d, lw=1.2, label="min pairwise distance")
+    ax.axhline(2 * info["radius_m"], color="r", ls="--", lw=1, label=f"2r = {2 * info['radius_m']:g} m (collision below)")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("distance [m]")
+    ax.set_title(_title(info, "Minimum distance between robots"))
+    ax.legend(fontsize=8)
+    paths = _save(fig, outdir, "min_distance")
+    plt.close(fig)
+    return paths, (t, d)
+
+
+def plot_phi(db, info, outdir, plt):
+    t, m = max_phi_data(db)
+    fig, ax = plt.subplots(figsize=(7.5, 3.6))
+    ax.semilogy(t, np.maximum(m, 1e-16), lw=1.2, label="max over robots of |φ(x_i)|")
+    ax.axhline(CONVERGENCE_PHI, color="gray", ls=":", lw=1, label=f"convergence threshold {CONVERGENCE_PHI:g}")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("max |φ| (curve units)")
+    ax.set_title(_title(info, "Distance to the curve"))
+    ax.legend(fontsize=8)
+    paths = _save(fig, outdir, "max_phi")
+    plt.close(fig)
+    return paths, (t, m)
+
+
+def plot_residuals(db, info, outdir, plt):
+    t, p, d = residuals_data(db)
+    fig, ax = plt.subplots(figsize=(7.5, 3.6))
+    ax.semilogy(t, np.maximum(p, 1e-16), lw=1, label="primal residual (max over robots)")
+    ax.semilogy(t, np.maximum(d, 1e-16), lw=1, ls="--", label="dual residual (max over robots)")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("residual after the last ADMM iteration")
+    ax.set_title(_title(info, "ADMM residuals per MPC step"))
+    ax.legend(fontsize=8)
+    paths = _save(fig, outdir, "residuals")
+    plt.close(fig)
+    return paths, (t, p, d)
+
+
+def plot_fates(db, info, outdir, plt):
+    t, counts = fates_data(db)
+    fig, ax = plt.subplots(figsize=(7.5, 3.8))
+    if counts:
+        ax.stackplot(t, *counts.values(), labels=list(counts), step="post")
+    ax.set_xlabel("t [s] (1 s bins)")
+    ax.set_ylabel("receiver decisions per second")
+    ax.set_title(_title(info, "Message fates"))
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    paths = _save(fig, outdir, "message_fates")
+    plt.close(fig)
+    return paths, (t, counts)
+
+
+def plot_graph(db, info, outdir, plt):
+    t, ne, l2, edges = graph_data(db)
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 5.0), sharex=True)
+    a1.step(t, ne, where="post", lw=1, label="edges (beacon delivered either way)")
+    a1.set_ylabel("edges")
+    a1.legend(fontsize=8)
+    a2.step(t, l2, where="post", lw=1, color="C1", label="algebraic connectivity λ₂")
+    a2.set_ylabel("λ₂ of the Laplacian")
+    a2.set_xlabel("t [s]")
+    a2.legend(fontsize=8)
+    a1.set_title(_title(info, "Communication graph per MPC step"))
+    paths = _save(fig, outdir, "comm_graph")
+    plt.close(fig)
+    return paths, (t, ne, l2, edges)
+
+
+FIGURES = [
+    ("trajectories", "Trajectories, the curve, start positions and safety circles at the end", plot_trajectories),
+    ("theta", "θ1 (solid) and θ2 (dashed) over time", plot_theta),
+    ("min_distance", "Minimum pairwise distance, with the 2r line", plot_min_distance),
+    ("max_phi", "max |φ| over time", plot_phi),
+    ("residuals", "ADMM primal and dual residuals (log scale)", plot_residuals),
+    ("message_fates", "Message fates over time, stacked by cause", plot_fates),
+    ("comm_graph", "Communication graph: edges and algebraic connectivity λ₂", plot_graph),
+]
+
+
+def summary_rows(info):
+    s = info["summary"] or {}
+    rows = [("scenario", info["scenario"]), ("seed", info["seed"]), ("status", info["status"]),
+            ("robots", info["robots"]), ("events", info["events"]), ("fingerprint", info["fingerprint"])]
+
+    def g(*keys):
+        v = s
+        for k in keys:
+            if not isinstance(v, dict) or k not in v:
+                return None
+            v = v[k]
+        return v
+
+    for label, keys in [("simulated time [s]", ("sim_time_s",)), ("min distance [m]", ("min_distance_m",)),
+                        ("colliding pairs", ("collisions",)), ("first collision [s]", ("first_collision_t",)),
+                        ("final max |φ|", ("final_max_abs_phi",)), ("convergence time [s]", ("convergence_time_s",)),
+                        ("broadcasts", ("messages", "sent")), ("deliveries", ("messages", "delivered")),
+                        ("ADMM iterations per step", ("admm", "iterations_per_cycle_mean")),
+                        ("final primal residual, mean", ("admm", "primal_residual", "mean"))]:
+        if s:
+            v = g(*keys)
+            rows.append((label, "none" if v is None else (f"{v:.6g}" if isinstance(v, float) else v)))
+    return rows
+
+
+def report(path, outdir):
+    """Writes every figure (PNG and SVG) and index.html into outdir; returns {name: data}."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from . import html
+
+    outdir.mkdir(parents=True, exist_ok=True)
+    db = open_log(path)
+    info = run_info(db)
+    data, figs = {}, []
+    for name, caption, fn in FIGURES:
+        paths, d = fn(db, info, outdir, plt)
+        data[name] = d
+        figs.append((caption, paths[0].name, paths[1].name))
+    html.write_index(outdir / "index.html", f"dmpcsim run report: {info['scenario']} (seed {info['seed']})",
+                     [("Summary", summary_rows(info))], figs, source=str(path))
+    return data

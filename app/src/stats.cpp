@@ -1,0 +1,107 @@
+#include "dmpc/app/stats.hpp"
+
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace dmpc::app {
+
+namespace {
+
+// Continued fraction for the regularized incomplete beta function (Lentz's method).
+double beta_cf(double a, double b, double x) {
+  constexpr double tiny = 1e-300, eps = 1e-16;
+  double c = 1, d = 1 - (a + b) * x / (a + 1);
+  if (std::fabs(d) < tiny) d = tiny;
+  d = 1 / d;
+  double h = d;
+  for (int m = 1; m <= 1000; ++m) {
+    const double m2 = 2.0 * m;
+    double aa = m * (b - m) * x / ((a + m2 - 1) * (a + m2));
+    d = 1 + aa * d;
+    if (std::fabs(d) < tiny) d = tiny;
+    c = 1 + aa / c;
+    if (std::fabs(c) < tiny) c = tiny;
+    d = 1 / d;
+    h *= d * c;
+    aa = -(a + m) * (a + b + m) * x / ((a + m2) * (a + m2 + 1));
+    d = 1 + aa * d;
+    if (std::fabs(d) < tiny) d = tiny;
+    c = 1 + aa / c;
+    if (std::fabs(c) < tiny) c = tiny;
+    d = 1 / d;
+    const double del = d * c;
+    h *= del;
+    if (std::fabs(del - 1) < eps) break;
+  }
+  return h;
+}
+
+// I_x(a, b).
+double incomplete_beta(double a, double b, double x) {
+  if (x <= 0) return 0;
+  if (x >= 1) return 1;
+  const double lbeta = std::lgamma(a + b) - std::lgamma(a) - std::lgamma(b);
+  const double front = std::exp(lbeta + a * std::log(x) + b * std::log1p(-x));
+  if (x < (a + 1) / (a + b + 2)) return front * beta_cf(a, b, x) / a;
+  return 1 - front * beta_cf(b, a, 1 - x) / b;
+}
+
+// P(T <= t) for Student's t with dof degrees of freedom.
+double student_t_cdf(double t, double dof) {
+  const double x = dof / (dof + t * t);
+  const double tail = 0.5 * incomplete_beta(dof / 2, 0.5, x);
+  return t >= 0 ? 1 - tail : tail;
+}
+
+}  // namespace
+
+double student_t_quantile(double p, double dof) {
+  if (!(p > 0 && p < 1) || !(dof >= 1)) throw std::invalid_argument("student_t_quantile: p in (0, 1), dof >= 1");
+  if (p == 0.5) return 0;
+  if (p < 0.5) return -student_t_quantile(1 - p, dof);
+  // Bracket, then bisect: the CDF is monotone; 200 halvings reach double precision.
+  double lo = 0, hi = 1;
+  while (student_t_cdf(hi, dof) < p) hi *= 2;
+  for (int i = 0; i < 200 && hi - lo > 1e-15 * hi; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (student_t_cdf(mid, dof) < p ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+Aggregate aggregate(const std::vector<double>& values, bool binary) {
+  Aggregate a;
+  a.n = values.size();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  a.ci_low = a.ci_high = nan;
+  if (a.n == 0) return a;
+  double sum = 0;
+  for (double v : values) sum += v;
+  a.mean = sum / static_cast<double>(a.n);
+  if (a.n >= 2) {
+    double ss = 0;
+    for (double v : values) ss += (v - a.mean) * (v - a.mean);
+    a.sd = std::sqrt(ss / static_cast<double>(a.n - 1));
+  }
+  const double n = static_cast<double>(a.n);
+  if (binary) {
+    constexpr double z = 1.959963984540054;  // the 0.975 quantile of the standard normal
+    const double p = a.mean, z2n = z * z / n;
+    const double centre = (p + z2n / 2) / (1 + z2n);
+    const double half = z / (1 + z2n) * std::sqrt(p * (1 - p) / n + z2n / (4 * n));
+    a.ci_low = std::max(0.0, centre - half);
+    a.ci_high = std::min(1.0, centre + half);
+    a.method = "wilson";
+  } else {
+    a.method = "t";
+    if (a.n >= 2) {
+      const double half = student_t_quantile(0.975, n - 1) * a.sd / std::sqrt(n);
+      a.ci_low = a.mean - half;
+      a.ci_high = a.mean + half;
+    }
+  }
+  return a;
+}
+
+}  // namespace dmpc::app
