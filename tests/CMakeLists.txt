@@ -35,3 +35,19 @@ add_executable(golden_test golden_test.cpp)
 target_link_libraries(golden_test PRIVATE dmpc::app GTest::gtest)
 target_compile_definitions(golden_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(golden_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+dmpc_test(sweep_test SOURCES sweep_test.cpp LIBS dmpc::app dmpc::eventlog SQLite::SQLite3)
+target_compile_definitions(sweep_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
+add_dependencies(sweep_test dmpcsim)
+
+# The analysis code (analysis/, Python): pytest, on logs and sweeps that the tests produce
+# with this build's dmpcsim. Debian's python3 with python3-matplotlib and python3-pytest.
+find_program(DMPC_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(DMPC_PYTHON3)
+  add_test(NAME Analysis.pytest
+    COMMAND ${DMPC_PYTHON3} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/analysis/tests)
+  set_tests_properties(Analysis.pytest PROPERTIES TIMEOUT 300
+    ENVIRONMENT "DMPCSIM=$<TARGET_FILE:dmpcsim>;DMPC_SOURCE_DIR=${PROJECT_SOURCE_DIR};MPLBACKEND=Agg")
+else()
+  message(WARNING "/usr/bin/python3 not found: the analysis tests (pytest) are not registered; run cmake/setup-debian.sh")
+endif()

@@ -134,9 +134,14 @@ class Locator {
   [[noreturn]] void fail(const std::vector<std::pair<std::string, int>>& path, const std::string& msg) const {
     std::string dotted;
     for (const auto& [n, i] : path) dotted += (dotted.empty() ? "" : ".") + n + (i >= 0 ? "[" + std::to_string(i) + "]" : "");
+    // Blame the override of this field or of an enclosing one; else every override inside
+    // it (an error about a message, e.g. network.loss, may come from any of its fields).
     for (const auto& o : overridden_)
-      if (dotted == o || dotted.rfind(o + ".", 0) == 0 || o.rfind(dotted + ".", 0) == 0)
-        throw ScenarioError("--set " + o + ": " + dotted + ": " + msg);
+      if (dotted == o || dotted.rfind(o + ".", 0) == 0) throw ScenarioError("--set " + o + ": " + dotted + ": " + msg);
+    std::string inside;
+    for (const auto& o : overridden_)
+      if (o.rfind(dotted + ".", 0) == 0) inside += (inside.empty() ? "--set " : ", --set ") + o;
+    if (!inside.empty()) throw ScenarioError(inside + ": " + dotted + ": " + msg);
     // Walk the parse-info tree as deep as the path was written.
     const pb::Descriptor* d = Scenario::descriptor();
     const pb::TextFormat::ParseInfoTree* t = tree_;

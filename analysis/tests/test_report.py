@@ -1,0 +1,200 @@
+"""Tests of the analysis code on a small run log and a small sweep that they produce with
+dmpcsim (the DMPCSIM environment variable, set by ctest; else build/app/dmpcsim). They
+check that every figure exists and is not empty, and that what is plotted matches
+independent SQL queries of the same files."""
+import math
+import os
+import pathlib
+import sqlite3
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+ROOT = pathlib.Path(os.environ.get("DMPC_SOURCE_DIR", pathlib.Path(__file__).resolve().parents[2]))
+sys.path.insert(0, str(ROOT / "analysis"))
+
+from dmpc_analysis import run_plots, stats, sweep_plots  # noqa: E402
+
+DMPCSIM = os.environ.get("DMPCSIM", str(ROOT / "build" / "app" / "dmpcsim"))
+
+
+def dmpcsim(*args):
+    r = subprocess.run([DMPCSIM, *map(str, args)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    return r
+
+
+@pytest.fixture(scope="module")
+def run_log(tmp_path_factory):
+    d = tmp_path_factory.mktemp("run")
+    log = d / "run.sqlite"
+    dmpcsim("run", ROOT / "scenarios" / "paper_loss10.textproto", "--set", "duration_s=6", "--quiet", "--db", log)
+    return log
+
+
+@pytest.fixture(scope="module")
+def run_report(run_log, tmp_path_factory):
+    out = tmp_path_factory.mktemp("run-report")
+    dmpcsim("report", run_log, "-o", out)
+    return out, run_plots.report(run_log, tmp_path_factory.mktemp("run-report-data"))
+
+
+@pytest.fixture(scope="module")
+def sweep_dir(tmp_path_factory):
+    d = tmp_path_factory.mktemp("sweep")
+    f = d / "s.textproto"
+    f.write_text(
+        f'name: "t"\nbase: "{ROOT / "scenarios" / "paper.textproto"}"\nset: "duration_s=3"\n'
+        'set: "network.loss.model=\\"bernoulli\\""\n'
+        'axes { field: "network.loss.p" values: ["0", "0.2", "0.4"] name: "loss" }\n'
+        'axes { field: "admm.n_max" values: ["1", "4"] name: "n_max" }\nseeds: 3\n')
+    dmpcsim("sweep", f, "-j", "2", "--out", d / "out", "--quiet")
+    return d / "out"
+
+
+def db(path):
+    return sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+
+
+# ---- a run ---------------------------------------------------------------------------
+
+def test_every_run_figure_exists_in_png_and_svg_and_index_shows_them(run_report):
+    out, _ = run_report
+    html = (out / "index.html").read_text()
+    for name, _, _ in run_plots.FIGURES:
+        for ext in ("png", "svg"):
+            p = out / f"{name}.{ext}"
+            assert p.exists() and p.stat().st_size > 5000, p
+        assert f"{name}.png" in html
+    assert (out / "trajectories.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "min distance [m]" in html and "fingerprint" in html
+
+
+def test_min_distance_matches_sql(run_log, run_report):
+    t, d = run_report[1]["min_distance"]
+    c = db(run_log)
+    n = c.execute("SELECT count(*) FROM robots").fetchone()[0]
+    q = c.execute(
+        "SELECT a.t_ns, min((a.x_m - b.x_m) * (a.x_m - b.x_m) + (a.y_m - b.y_m) * (a.y_m - b.y_m)) FROM states a "
+        "JOIN states b ON a.t_ns = b.t_ns AND a.robot < b.robot "
+        "WHERE a.t_ns IN (SELECT t_ns FROM states GROUP BY t_ns HAVING count(*) = ?) GROUP BY a.t_ns ORDER BY a.t_ns",
+        (n,)).fetchall()
+    assert len(q) == len(t) > 50
+    np.testing.assert_allclose(t, [r[0] * 1e-9 for r in q], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(d, [math.sqrt(r[1]) for r in q], rtol=1e-12)
+    # The summary's minimum is the minimum over the same samples.
+    summary = run_plots.run_info(c)["summary"]
+    assert summary["min_distance_m"] == pytest.approx(d.min(), rel=1e-12)
+
+
+def test_max_phi_and_theta_match_sql(run_log, run_report):
+    t, m = run_report[1]["max_phi"]
+    c = db(run_log)
+    q = dict(c.execute("SELECT t_ns, max(abs(phi)) FROM states GROUP BY t_ns").fetchall())
+    np.testing.assert_allclose(m, [q[round(x * 1e9)] for x in t], rtol=1e-15)
+    th = run_report[1]["theta"]
+    for robot, (tt, a, b) in th.items():
+        rows = c.execute("SELECT theta1, theta2 FROM states WHERE robot = ? ORDER BY t_ns", (robot,)).fetchall()
+        np.testing.assert_array_equal(a, [r[0] for r in rows])
+        np.testing.assert_array_equal(b, [r[1] for r in rows])
+
+
+def test_message_fates_match_sql(run_log, run_report):
+    t, counts = run_report[1]["message_fates"]
+    c = db(run_log)
+    for fate, n in c.execute("SELECT fate, count(*) FROM messages WHERE dst IS NOT NULL GROUP BY fate"):
+        assert counts[fate].sum() == n, fate
+    assert "random_loss" in counts, "paper_loss10 loses messages"
+    b3 = c.execute("SELECT count(*) FROM messages WHERE dst IS NOT NULL AND fate = 'delivered' AND t_ns >= 3e9 AND t_ns < 4e9")
+    assert counts["delivered"][3] == b3.fetchone()[0]
+
+
+def test_residuals_match_sql(run_log, run_report):
+    t, p, d = run_report[1]["residuals"]
+    c = db(run_log)
+    cycles = c.execute("SELECT count(DISTINCT cycle) FROM admm").fetchone()[0]
+    assert len(t) == cycles
+    # Cycle 10: the largest final primal residual over robots.
+    want = c.execute(
+        "SELECT max(primal_residual) FROM admm a WHERE cycle = 10 AND iteration = "
+        "(SELECT max(iteration) FROM admm b WHERE b.cycle = 10 AND b.robot = a.robot)").fetchone()[0]
+    first = c.execute("SELECT min(cycle) FROM admm").fetchone()[0]
+    assert p[10 - first] == want
+
+
+def test_communication_graph_matches_sql_and_lambda2_is_connectivity(run_log, run_report):
+    t, ne, l2, edges = run_report[1]["comm_graph"]
+    c = db(run_log)
+    q = dict(c.execute(
+        "SELECT cycle, count(*) FROM (SELECT DISTINCT cycle, min(src, dst), max(src, dst) FROM messages "
+        "WHERE dst IS NOT NULL AND fate = 'delivered' AND kind = 1 GROUP BY cycle, src, dst) GROUP BY cycle").fetchall())
+    cycles = [r[0] for r in c.execute("SELECT DISTINCT cycle FROM messages WHERE dst IS NULL AND kind = 1 ORDER BY cycle")]
+    assert list(ne) == [q.get(k, 0) for k in cycles]
+    n = c.execute("SELECT count(*) FROM robots").fetchone()[0]
+    for k in range(len(cycles)):
+        # lambda_2 > 0 exactly when the graph is connected (a union-find check).
+        parent = list(range(n))
+
+        def find(i):
+            while parent[i] != i:
+                i = parent[i]
+            return i
+
+        for i, j in edges[k]:
+            parent[find(i)] = find(j)
+        connected = len({find(i) for i in range(n)}) == 1
+        assert (l2[k] > 1e-9) == connected, k
+
+
+def test_report_refuses_a_file_that_is_not_a_log(tmp_path):
+    bad = tmp_path / "x.sqlite"
+    sqlite3.connect(bad).execute("CREATE TABLE t (x)")
+    r = subprocess.run([DMPCSIM, "report", str(bad), "-o", str(tmp_path / "o")], capture_output=True, text=True)
+    assert r.returncode != 0 and "neither a dmpcsim event log nor sweep results" in r.stderr
+
+
+# ---- a sweep -------------------------------------------------------------------------
+
+def test_stats_match_the_cpp_aggregates_and_the_tables(sweep_dir):
+    assert stats.t_quantile(0.975, 4) == pytest.approx(2.776445105, abs=1e-9)
+    c = db(sweep_dir / "results.sqlite")
+    rows = c.execute("SELECT combination, metric, n, mean, sd, ci95_low, ci95_high FROM aggregates").fetchall()
+    assert len(rows) > 100
+    for comb, metric, n, mean, sd, lo, hi in rows:
+        col = c.execute("SELECT column_name FROM metrics WHERE name = ?", (metric,)).fetchone()[0]
+        vals = [r[0] for r in c.execute(
+            f'SELECT "{col}" FROM runs WHERE combination = ? AND status = \'ok\' ORDER BY run', (comb,))]
+        got = stats.aggregate(vals, metric in stats.BINARY)
+        assert got[0] == n
+        for g, w in zip(got[1:], (mean, sd, lo, hi)):
+            if w is None:
+                assert math.isnan(g)
+            else:
+                assert g == pytest.approx(w, rel=1e-12, abs=1e-12), (comb, metric)
+
+
+def test_sweep_figures_exist_and_plot_the_combinations_table(sweep_dir, tmp_path):
+    out = tmp_path / "rep"
+    dmpcsim("report", sweep_dir, "-o", out)
+    html = (out / "index.html").read_text()
+    data = sweep_plots.report(sweep_dir / "results.sqlite", tmp_path / "rep2")
+    assert set(data) == {"sweep_collided_vs_loss", "sweep_min_distance_m_vs_loss", "sweep_convergence_time_s_vs_loss"}
+    for name in data:
+        for ext in ("png", "svg"):
+            assert (out / f"{name}.{ext}").stat().st_size > 5000
+        assert f"{name}.png" in html
+    c = db(sweep_dir / "results.sqlite")
+    for metric in ("collided", "min_distance_m", "convergence_time_s"):
+        series = data[f"sweep_{metric}_vs_loss"]
+        assert [str(k) for k in series] == ["1", "4"], "one line per n_max"
+        for n_max, (xlabels, pts) in series.items():
+            assert xlabels == ["0", "0.2", "0.4"]
+            for x, (n, mean, sd, lo, hi) in zip(xlabels, pts):
+                want = c.execute(
+                    f'SELECT "{metric}_n", "{metric}_mean", "{metric}_ci95_low", "{metric}_ci95_high" FROM combinations '
+                    "WHERE loss = ? AND n_max = ?", (float(x), int(n_max))).fetchone()
+                assert n == want[0]
+                for g, w in zip((mean, lo, hi), want[1:]):
+                    assert (math.isnan(g) and w is None) or g == pytest.approx(w, rel=1e-12), (metric, n_max, x)

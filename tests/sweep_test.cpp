@@ -1,0 +1,353 @@
+// Sweeps: expansion (zipped axes, ranges, seeds), bad input, the CI formulas against hand
+// computations, resume after an interruption, shard/merge equivalence, failing runs,
+// the results against the per-run summaries, and the emitted Slurm scripts.
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include "dmpc/app/stats.hpp"
+#include "dmpc/app/sweep.hpp"
+#include "dmpc/eventlog/sqlite.hpp"
+
+using namespace dmpc;
+namespace fs = std::filesystem;
+using eventlog::Database;
+using eventlog::Statement;
+
+namespace {
+
+std::string temp_dir(const std::string& name) {
+  const fs::path p = fs::temp_directory_path() / ("dmpc-sweep-test-" + std::to_string(::getpid())) / name;
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p.string();
+}
+
+std::string read(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::string base_path() { return std::string(DMPC_SOURCE_DIR) + "/scenarios/paper.textproto"; }
+
+// A small sweep (runs of 2 s): loss x n_max x 2 seeds = 8 runs.
+std::string small_sweep_text() {
+  return "name: \"small\"\n"
+         "base: \"" + base_path() + "\"\n"
+         "set: \"duration_s=2\"\n"
+         "set: \"network.loss.model=\\\"bernoulli\\\"\"\n"
+         "axes { field: \"network.loss.p\" values: [\"0\", \"0.3\"] name: \"loss\" }\n"
+         "axes { field: \"admm.n_max\" values: [\"1\", \"3\"] name: \"n_max\" }\n"
+         "seeds: 2\n";
+}
+
+std::string write_sweep(const std::string& dir, const std::string& text) {
+  const std::string p = dir + "/s.textproto";
+  std::ofstream(p) << text;
+  return p;
+}
+
+app::SweepOptions options(const std::string& out, unsigned jobs = 2) {
+  app::SweepOptions o;
+  o.out_dir = out;
+  o.dmpcsim = DMPCSIM_BIN;
+  o.jobs = jobs;
+  return o;
+}
+
+std::int64_t count(Database& db, const std::string& sql) {
+  Statement s(db, sql);
+  EXPECT_TRUE(s.step()) << sql;
+  return s.get_int(0);
+}
+
+std::string expect_error(const std::string& text) {
+  const std::string dir = temp_dir("err");
+  try {
+    app::load_sweep(write_sweep(dir, text));
+  } catch (const app::ScenarioError& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "no error for:\n" << text;
+  return {};
+}
+
+}  // namespace
+
+TEST(SweepStats, StudentTQuantilesMatchTheTables) {
+  // t(0.975, dof) from published tables (10 significant digits).
+  EXPECT_NEAR(app::student_t_quantile(0.975, 1), 12.70620474, 1e-7);
+  EXPECT_NEAR(app::student_t_quantile(0.975, 2), 4.302652730, 1e-8);
+  EXPECT_NEAR(app::student_t_quantile(0.975, 4), 2.776445105, 1e-8);
+  EXPECT_NEAR(app::student_t_quantile(0.975, 10), 2.228138852, 1e-8);
+  EXPECT_NEAR(app::student_t_quantile(0.975, 30), 2.042272456, 1e-8);
+  EXPECT_NEAR(app::student_t_quantile(0.025, 4), -2.776445105, 1e-8);
+}
+
+TEST(SweepStats, ConfidenceIntervalsMatchAHandComputation) {
+  // {1, 2, 3, 4, 5}: mean 3, sd sqrt(10 / 4) = 1.58113883, half width
+  // t(0.975, 4) sd / sqrt(5) = 2.776445105 * 0.70710678 = 1.963243161.
+  const app::Aggregate a = app::aggregate({1, 2, 3, 4, 5}, false);
+  EXPECT_EQ(a.n, 5u);
+  EXPECT_DOUBLE_EQ(a.mean, 3);
+  EXPECT_NEAR(a.sd, 1.58113883, 1e-8);
+  EXPECT_NEAR(a.ci_low, 3 - 1.963243161, 1e-8);
+  EXPECT_NEAR(a.ci_high, 3 + 1.963243161, 1e-8);
+  EXPECT_EQ(a.method, "t");
+  // Wilson, 2 of 5: z = 1.959963985, z^2 = 3.8414588207, z^2/n = 0.7682917641,
+  // centre = (0.4 + 0.3841458821) / 1.7682917641 = 0.4434482465,
+  // half = 1.959963985 / 1.7682917641 * sqrt(0.24 / 5 + 0.7682917641 / 20) = 0.3258274722.
+  const app::Aggregate w = app::aggregate({0, 1, 0, 1, 0}, true);
+  EXPECT_NEAR(w.mean, 0.4, 1e-15);
+  EXPECT_NEAR(w.ci_low, 0.4434482465 - 0.3258274722, 1e-9);
+  EXPECT_NEAR(w.ci_high, 0.4434482465 + 0.3258274722, 1e-9);
+  EXPECT_EQ(w.method, "wilson");
+  // All zeros: the Wilson interval still has width: [0, z^2 / (n + z^2)] = [0, 0.4344824648].
+  const app::Aggregate z = app::aggregate({0, 0, 0, 0, 0}, true);
+  EXPECT_EQ(z.ci_low, 0);
+  EXPECT_NEAR(z.ci_high, 0.4344824648, 1e-9);
+  // One value: no t interval.
+  EXPECT_TRUE(std::isnan(app::aggregate({2.5}, false).ci_low));
+}
+
+TEST(SweepPlan, ExpandsTheProductWithZippedAxesRangesAndSeeds) {
+  const std::string dir = temp_dir("expand");
+  const std::string text =
+      "base: \"" + base_path() + "\"\n"
+      "set: \"duration_s=1\"\n"
+      "axes { field: \"admm.n_max\" values: [\"1\", \"2\", \"3\"] name: \"n\" }\n"
+      "axes { field: \"network.range_m\" range { from: 0.8 to: 1.0 step: 0.1 } zip: \"z\" }\n"
+      "axes { field: \"network.trace_radius_m\" values: [\"1.6\", \"1.8\", \"2.0\"] zip: \"z\" labels: [\"a\", \"b\", \"c\"] }\n"
+      "seed_list: [7, 9]\n";
+  const app::SweepPlan p = app::load_sweep(write_sweep(dir, text));
+  ASSERT_EQ(p.axes.size(), 3u);
+  EXPECT_EQ(p.axes[1].name, "network_range_m");
+  EXPECT_EQ(p.axes[1].values, (std::vector<std::string>{"0.8", "0.9", "1"})) << "range values without drift";
+  EXPECT_EQ(p.combinations, 9u) << "3 n_max x 3 zipped (range, trace radius) pairs, not 3 x 3 x 3";
+  ASSERT_EQ(p.runs.size(), 18u);
+  EXPECT_EQ(p.seeds, (std::vector<std::uint64_t>{7, 9}));
+  // Order: the first axis varies slowest, seeds fastest; zipped axes move together.
+  const app::PlannedRun& r = p.runs[5];  // combination 2 (n = 1, third pair), seed 9
+  EXPECT_EQ(r.combination, 2u);
+  EXPECT_EQ(r.seed, 9u);
+  EXPECT_EQ(r.value, (std::vector<std::size_t>{0, 2, 2}));
+  EXPECT_NE(r.scenario_text.find("range_m: 1\n"), std::string::npos) << r.scenario_text;
+  EXPECT_NE(r.scenario_text.find("trace_radius_m: 2\n"), std::string::npos);
+  EXPECT_NE(r.scenario_text.find("seed: 9\n"), std::string::npos);
+  EXPECT_NE(r.scenario_text.find("n_max: 1\n"), std::string::npos);
+  const app::PlannedRun& last = p.runs.back();
+  EXPECT_EQ(last.value, (std::vector<std::size_t>{2, 2, 2}));
+  EXPECT_NE(last.scenario_text.find("n_max: 3\n"), std::string::npos);
+  // Default seeds: base.seed, base.seed + 1, ...
+  const app::SweepPlan q = app::load_sweep(write_sweep(dir, "base: \"" + base_path() + "\"\nseeds: 3\n"));
+  EXPECT_EQ(q.seeds, (std::vector<std::uint64_t>{1, 2, 3})) << "paper.textproto has seed 1";
+  EXPECT_EQ(q.combinations, 1u);
+}
+
+TEST(SweepPlan, BadInputNamesTheLineTheFieldAndTheCombination) {
+  const std::string b = "base: \"" + base_path() + "\"\n";
+  std::string e = expect_error(b + "axes { field: \"admm.n_max\" values: [\"1\", \"2\"] zip: \"g\" }\n"
+                                   "axes { field: \"network.range_m\" values: [\"1\"] zip: \"g\" }\n");
+  EXPECT_NE(e.find("s.textproto:3:"), std::string::npos) << e;
+  EXPECT_NE(e.find("zip group 'g'"), std::string::npos) << e;
+  e = expect_error(b + "metrics: \"min_distance\"\n");
+  EXPECT_NE(e.find("s.textproto:2:"), std::string::npos) << e;
+  EXPECT_NE(e.find("unknown metric 'min_distance'"), std::string::npos) << e;
+  EXPECT_NE(e.find("min_distance_m"), std::string::npos) << "it lists the metrics";
+  e = expect_error(b + "axes { field: \"network.loss.p\" values: [\"0.1\", \"1.5\"] }\n"
+                       "set: \"network.loss.model=\\\"bernoulli\\\"\"\n");
+  EXPECT_NE(e.find("combination 1 (network_loss_p=1.5"), std::string::npos) << e;
+  EXPECT_NE(e.find("network.loss.p"), std::string::npos) << e;
+  e = expect_error(b + "axes { field: \"admm.no_such\" values: [\"1\"] }\n");
+  EXPECT_NE(e.find("has no field 'no_such'"), std::string::npos) << e;
+  e = expect_error(b + "axes { field: \"admm.n_max\" values: [\"1\"] range { from: 1 to: 2 step: 1 } }\n");
+  EXPECT_NE(e.find("s.textproto:2:"), std::string::npos) << e;
+  EXPECT_NE(e.find("not both"), std::string::npos) << e;
+  e = expect_error(b + "axes { field: \"admm.n_max\" values: [\"1\"] }\naxes { field: \"admm.n_max\" values: [\"2\"] }\n");
+  EXPECT_NE(e.find("used by another axis"), std::string::npos) << e;
+  e = expect_error("base: \"nope.textproto\"\n");
+  EXPECT_NE(e.find("s.textproto:1:"), std::string::npos) << e;
+  EXPECT_NE(e.find("cannot open the scenario file"), std::string::npos) << e;
+  e = expect_error(b + "axes { field: \"admm.n_max\" valuez: [\"1\"] }\n");
+  EXPECT_NE(e.find("s.textproto:2:"), std::string::npos) << e;
+}
+
+TEST(Sweep, ResultsMatchThePerRunSummaries) {
+  const std::string dir = temp_dir("results");
+  const app::SweepPlan p = app::load_sweep(write_sweep(dir, small_sweep_text()));
+  const app::SweepReport rep = app::run_sweep(p, options(dir + "/out"));
+  EXPECT_EQ(rep.ran, 8u);
+  EXPECT_EQ(rep.failed, 0u);
+  Database db(dir + "/out/results.sqlite", Database::Mode::read_only);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM runs WHERE status = 'ok'"), 8);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM combinations"), 4);
+  // Each run row carries its summary's values exactly (the summary prints shortest round-trip doubles).
+  for (int run = 0; run < 8; ++run) {
+    char name[16];
+    std::snprintf(name, sizeof name, "r%05d", run);
+    const std::string s = read(fs::path(dir) / "out/runs" / name / "summary.json");
+    std::smatch m;
+    ASSERT_TRUE(std::regex_search(s, m, std::regex("\"min_distance_m\": ([0-9.e+-]+)")));
+    const double md = std::stod(m[1]);
+    ASSERT_TRUE(std::regex_search(s, m, std::regex("\"delivered\": ([0-9]+)")));
+    const std::int64_t delivered = std::stoll(m[1]);
+    ASSERT_TRUE(std::regex_search(s, m, std::regex("\"fingerprint\": \"([0-9a-f]+)\"")));
+    Statement q(db, "SELECT min_distance_m, messages_delivered, fingerprint, seed, loss, n_max FROM runs WHERE run = ?");
+    q.bind(1, static_cast<std::int64_t>(run));
+    ASSERT_TRUE(q.step());
+    EXPECT_EQ(q.get_double(0), md) << run;
+    EXPECT_EQ(q.get_int(1), delivered) << run;
+    EXPECT_EQ(q.get_text(2), m[1].str()) << run;
+    EXPECT_EQ(q.get_int(3), 1 + run % 2) << "seeds 1, 2 for each combination";
+  }
+  // A combination's aggregate is the aggregate of its runs.
+  Statement c(db, "SELECT min_distance_m_mean, min_distance_m_ci95_low, messages_delivered_mean FROM combinations WHERE loss = 0.3 AND n_max = 3");
+  ASSERT_TRUE(c.step());
+  std::vector<double> v, d;
+  Statement r(db, "SELECT min_distance_m, messages_delivered FROM runs WHERE loss = 0.3 AND n_max = 3 ORDER BY run");
+  while (r.step()) {
+    v.push_back(r.get_double(0));
+    d.push_back(r.get_double(1));
+  }
+  ASSERT_EQ(v.size(), 2u);
+  EXPECT_EQ(c.get_double(0), app::aggregate(v, false).mean);
+  EXPECT_EQ(c.get_double(1), app::aggregate(v, false).ci_low);
+  EXPECT_EQ(c.get_double(2), (d[0] + d[1]) / 2);
+  EXPECT_GT(count(db, "SELECT count(*) FROM runs WHERE loss = 0.3 AND messages_dropped_random_loss > 0"), 0);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM runs WHERE loss = 0 AND messages_dropped_random_loss > 0"), 0);
+  // results.csv: a header, 8 run rows, 4 combination rows.
+  std::ifstream csv(dir + "/out/results.csv");
+  std::string line;
+  int runs = 0, combos = 0, lines = 0;
+  while (std::getline(csv, line)) {
+    ++lines;
+    runs += line.rfind("run,", 0) == 0;
+    combos += line.rfind("combination,", 0) == 0;
+  }
+  EXPECT_EQ(lines, 13);
+  EXPECT_EQ(runs, 8);
+  EXPECT_EQ(combos, 4);
+}
+
+TEST(Sweep, AnInterruptedSweepResumesAndEndsWithTheSameResults) {
+  const std::string dir = temp_dir("resume");
+  const app::SweepPlan p = app::load_sweep(write_sweep(dir, small_sweep_text()));
+  const std::string ref = dir + "/ref", out = dir + "/out";
+  app::run_sweep(p, options(ref));
+  // Stop once three runs have finished (the running ones are interrupted, not recorded).
+  app::SweepOptions o = options(out);
+  o.should_stop = [&] {
+    int n = 0;
+    for (const auto& e : fs::directory_iterator(out + "/runs")) n += fs::exists(e.path() / "summary.json");
+    return n >= 3;
+  };
+  const app::SweepReport first = app::run_sweep(p, o);
+  EXPECT_TRUE(first.interrupted);
+  EXPECT_GT(first.pending, 0u);
+  EXPECT_GE(first.ran, 3u);
+  EXPECT_LT(first.ran, 8u);
+  {
+    Database db(out + "/results.sqlite", Database::Mode::read_only);
+    EXPECT_EQ(count(db, "SELECT count(*) FROM runs"), static_cast<std::int64_t>(first.ran)) << "results of the runs done";
+  }
+  const app::SweepReport second = app::run_sweep(p, options(out));
+  EXPECT_FALSE(second.interrupted);
+  EXPECT_EQ(second.skipped, first.ran) << "done runs are not run again";
+  EXPECT_EQ(second.ran, 8u - first.ran);
+  EXPECT_EQ(read(out + "/results.csv"), read(ref + "/results.csv"));
+  // A third time: nothing to do.
+  const app::SweepReport third = app::run_sweep(p, options(out));
+  EXPECT_EQ(third.skipped, 8u);
+  EXPECT_EQ(third.ran, 0u);
+}
+
+TEST(Sweep, ShardsMergedGiveExactlyTheUnshardedResults) {
+  const std::string dir = temp_dir("shards");
+  const app::SweepPlan p = app::load_sweep(write_sweep(dir, small_sweep_text()));
+  app::run_sweep(p, options(dir + "/all"));
+  std::vector<std::string> shards;
+  std::size_t total = 0;
+  for (std::size_t i = 1; i <= 3; ++i) {
+    app::SweepOptions o = options(dir + "/shard-" + std::to_string(i), 1);
+    o.shard = {i, 3};
+    const app::SweepReport r = app::run_sweep(p, o);
+    EXPECT_EQ(r.planned, i == 3 ? 2u : 3u) << "runs 0,3,6 / 1,4,7 / 2,5";
+    total += r.ran;
+    shards.push_back(o.out_dir);
+  }
+  EXPECT_EQ(total, 8u);
+  EXPECT_EQ(app::merge_sweeps(shards, dir + "/merged"), 0u);
+  EXPECT_EQ(read(dir + "/merged/results.csv"), read(dir + "/all/results.csv"));
+  Database db(dir + "/merged/results.sqlite", Database::Mode::read_write);
+  db.exec("ATTACH DATABASE '" + dir + "/all/results.sqlite' AS a");
+  for (const std::string t : {"runs", "combinations", "aggregates", "axes", "axis_values", "metrics"}) {
+    EXPECT_EQ(count(db, "SELECT count(*) FROM " + t), count(db, "SELECT count(*) FROM a." + t)) << t;
+    EXPECT_EQ(count(db, "SELECT count(*) FROM (SELECT * FROM " + t + " EXCEPT SELECT * FROM a." + t + ")"), 0) << t;
+  }
+  // A missing shard is reported.
+  EXPECT_EQ(app::merge_sweeps({shards[0], shards[1]}, dir + "/partial"), 2u);
+  // Shards of another sweep are refused.
+  const std::string other = dir + "/other";
+  app::SweepOptions o = options(other, 1);
+  o.shard = {3, 3};
+  std::string text = small_sweep_text();
+  text.replace(text.find("seeds: 2"), 8, "seeds: 1");
+  app::run_sweep(app::load_sweep(write_sweep(dir, text)), o);
+  EXPECT_THROW(app::merge_sweeps({shards[0], other}, dir + "/bad"), app::ScenarioError);
+}
+
+TEST(Sweep, AFailingRunIsRecordedAndTheSweepGoesOn) {
+  // A wrapper binary that crashes (SIGSEGV) on the runs with n_max 3 and runs the others.
+  const std::string dir = temp_dir("failing");
+  const std::string wrapper = dir + "/dmpcsim-wrapper";
+  std::ofstream(wrapper) << "#!/bin/sh\nif grep -q 'n_max: 3' \"$2\"; then echo 'about to crash' >&2; kill -SEGV $$; fi\nexec "
+                         << DMPCSIM_BIN << " \"$@\"\n";
+  fs::permissions(wrapper, fs::perms::owner_all);
+  const app::SweepPlan p = app::load_sweep(write_sweep(dir, small_sweep_text()));
+  app::SweepOptions o = options(dir + "/out");
+  o.dmpcsim = wrapper;
+  const app::SweepReport r = app::run_sweep(p, o);
+  EXPECT_EQ(r.ran, 8u);
+  EXPECT_EQ(r.failed, 4u);
+  Database db(dir + "/out/results.sqlite", Database::Mode::read_only);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM runs WHERE status = 'failed' AND n_max = 3"), 4);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM runs WHERE status = 'ok' AND n_max = 1"), 4);
+  Statement e(db, "SELECT error FROM runs WHERE status = 'failed' ORDER BY run LIMIT 1");
+  ASSERT_TRUE(e.step());
+  EXPECT_NE(e.get_text(0).find("Segmentation fault"), std::string::npos) << e.get_text(0);
+  EXPECT_NE(e.get_text(0).find("about to crash"), std::string::npos) << "the run's last output lines";
+  EXPECT_EQ(count(db, "SELECT failed FROM combinations WHERE n_max = 3 AND loss = 0"), 2);
+  EXPECT_EQ(count(db, "SELECT min_distance_m_n FROM combinations WHERE n_max = 3 AND loss = 0"), 0);
+  // Failed runs are kept on resume unless asked to retry them.
+  o.dmpcsim = DMPCSIM_BIN;
+  EXPECT_EQ(app::run_sweep(p, o).skipped, 8u);
+  o.retry_failed = true;
+  const app::SweepReport again = app::run_sweep(p, o);
+  EXPECT_EQ(again.ran, 4u);
+  EXPECT_EQ(again.failed, 0u);
+}
+
+TEST(Sweep, TheEmittedSlurmScriptsRunTheShardsAndTheMerge) {
+  // Slurm is not here; the scripts are plain bash with #SBATCH comments, so run each array
+  // task the way Slurm would (SLURM_ARRAY_TASK_ID set), then the merge script.
+  const std::string dir = temp_dir("slurm");
+  const std::string file = write_sweep(dir, small_sweep_text());
+  const app::SweepPlan p = app::load_sweep(file);
+  const auto scripts = app::write_slurm(p, file, dir + "/out", 3, DMPCSIM_BIN, 1);
+  const std::string a = read(scripts[0]);
+  EXPECT_NE(a.find("#SBATCH --array=1-3"), std::string::npos) << a;
+  EXPECT_NE(a.find("--shard ${SLURM_ARRAY_TASK_ID}/3"), std::string::npos) << a;
+  for (int i = 1; i <= 3; ++i)
+    ASSERT_EQ(std::system(("SLURM_ARRAY_TASK_ID=" + std::to_string(i) + " bash " + scripts[0] + " > /dev/null").c_str()), 0);
+  ASSERT_EQ(std::system(("bash " + scripts[1] + " > /dev/null").c_str()), 0);
+  app::run_sweep(p, options(dir + "/all"));
+  EXPECT_EQ(read(dir + "/out/merged/results.csv"), read(dir + "/all/results.csv"));
+}
