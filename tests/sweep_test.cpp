@@ -165,6 +165,7 @@ TEST(SweepPlan, BadInputNamesTheLineTheFieldAndTheCombination) {
   e = expect_error(b + "axes { field: \"network.loss.p\" values: [\"0.1\", \"1.5\"] }\n"
                        "set: \"network.loss.model=\\\"bernoulli\\\"\"\n");
   EXPECT_NE(e.find("combination 1 (network_loss_p=1.5"), std::string::npos) << e;
+  EXPECT_NE(e.find("s.textproto:2:"), std::string::npos) << "the axis value's line: " << e;
   EXPECT_NE(e.find("network.loss.p"), std::string::npos) << e;
   e = expect_error(b + "axes { field: \"admm.no_such\" values: [\"1\"] }\n");
   EXPECT_NE(e.find("has no field 'no_such'"), std::string::npos) << e;

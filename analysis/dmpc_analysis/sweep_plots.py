@@ -1,10 +1,11 @@
 """Figures of a sweep, from its results.sqlite (docs/SWEEPS.md).
 
-For each axis x other than n_max and each of the metrics below: the metric's mean against
-x with its 95% confidence band, one line per value of n_max (if the sweep has that axis).
-Runs are pooled over the axes a figure does not show; the statistics are those of
-results.sqlite's aggregates (stats.py), so for a sweep of just x and n_max the plotted
-values are the combinations table's.
+For each axis x (one per zip group) and each of the metrics below: the metric's mean
+against x with its 95% confidence band, one line per combination of the other axes, as
+long as that makes at most MAX_LINES lines; otherwise one line per n_max (or a single
+line), pooling the runs over the other axes. The statistics are those of results.sqlite's
+aggregates (stats.py), so when no axis is pooled the plotted values are the combinations
+table's.
 """
 import math
 import sqlite3
@@ -20,6 +21,7 @@ METRICS = [
     ("convergence_time_s", "convergence time", "convergence time [s] (converged runs)"),
 ]
 LINE_FIELD = "admm.n_max"
+MAX_LINES = 8
 
 
 def open_results(path):
@@ -31,12 +33,35 @@ def open_results(path):
 
 
 def axes(db):
-    """[(name, field, [labels in order])]"""
+    """[(name, field, [labels in order], zip group)]"""
     out = []
-    for pos, name, field in db.execute("SELECT position, name, field FROM axes ORDER BY position").fetchall():
+    for pos, name, field, z in db.execute("SELECT position, name, field, zip FROM axes ORDER BY position").fetchall():
         labels = [r[0] for r in db.execute("SELECT label FROM axis_values WHERE axis = ? ORDER BY position", (pos,))]
-        out.append((name, field, labels))
+        out.append((name, field, labels, z or ""))
     return out
+
+
+def dimensions(ax):
+    """The sweep's dimensions: lone axes and zip groups, each named by its first axis."""
+    dims, seen = [], set()
+    for a in ax:
+        if a[3]:
+            if a[3] in seen:
+                continue
+            seen.add(a[3])
+        dims.append(a)
+    return dims
+
+
+def line_axes(ax, x):
+    """The axes that get one line per value combination in the figures against x."""
+    others = [a for a in dimensions(ax) if a[0] != x]
+    n = 1
+    for a in others:
+        n *= len(a[2])
+    if n <= MAX_LINES:
+        return [a[0] for a in others]
+    return [a[0] for a in others if a[1] == LINE_FIELD]
 
 
 def _num(label):
@@ -46,27 +71,30 @@ def _num(label):
         return None
 
 
-def series(db, metric, x_axis, line_axis):
-    """{line label: (x labels, [(n, mean, sd, lo, hi)])} pooling the ok runs over the other axes."""
+def series(db, metric, x_axis, lines):
+    """{line key (tuple of labels of the `lines` axes): (x labels, [(n, mean, sd, lo, hi)])},
+    pooling the ok runs over the axes that are neither x nor in `lines`."""
     ax = {a[0]: a for a in axes(db)}
     xlabels = ax[x_axis][2]
-    llabels = ax[line_axis][2] if line_axis else [None]
-    cols = [x_axis] + ([line_axis] if line_axis else [])
-    sql = f'SELECT {", ".join(chr(34) + c + chr(34) for c in cols)}, "{metric}" FROM runs WHERE status = \'ok\' ORDER BY run'
+    cols = [x_axis] + list(lines)
+    quoted = ", ".join('"' + c + '"' for c in cols)
     groups = OrderedDict()
-    for row in db.execute(sql):
-        xl = str(row[0]) if not isinstance(row[0], float) else _fmt(row[0])
-        ll = (str(row[1]) if not isinstance(row[1], float) else _fmt(row[1])) if line_axis else None
-        groups.setdefault((xl, ll), []).append(row[-1])
+    for row in db.execute(f'SELECT {quoted}, "{metric}" FROM runs WHERE status = \'ok\' ORDER BY run'):
+        key = tuple(_label(v) for v in row[:-1])
+        groups.setdefault(key, []).append(row[-1])
+    keys = [()]
+    for name in lines:
+        keys = [k + (l,) for k in keys for l in ax[name][2]]
     out = OrderedDict()
     binary = metric in stats.BINARY
-    for ll in llabels:
-        pts = []
-        for xl in xlabels:
-            vals = groups.get((_norm(xl), _norm(ll) if ll is not None else None), [])
-            pts.append(stats.aggregate(vals, binary))
-        out[ll] = (xlabels, pts)
+    for k in keys:
+        pts = [stats.aggregate(groups.get((_norm(xl),) + tuple(_norm(l) for l in k), []), binary) for xl in xlabels]
+        out[k] = (xlabels, pts)
     return out
+
+
+def _label(v):
+    return _fmt(v) if isinstance(v, float) else str(v)
 
 
 def _fmt(v):
@@ -83,28 +111,29 @@ def _norm(label):
     return _fmt(v)
 
 
-def plot(db, metric, title, ylabel, x_axis, line_axis, outdir, plt, sweep_name):
-    data = series(db, metric, x_axis, line_axis)
+def plot(db, metric, title, ylabel, x_axis, lines, pooled, outdir, plt, sweep_name):
+    data = series(db, metric, x_axis, lines)
     xlabels = next(iter(data.values()))[0]
     xs = [_num(l) for l in xlabels]
     numeric = all(v is not None for v in xs)
     pos = np.array(xs if numeric else range(len(xlabels)), dtype=float)
     fig, ax = plt.subplots(figsize=(7.0, 4.2))
-    for ll, (_, pts) in data.items():
+    for k, (_, pts) in data.items():
         mean = np.array([p[1] for p in pts])
         lo = np.array([p[3] for p in pts])
         hi = np.array([p[4] for p in pts])
-        label = f"{line_axis} = {ll}" if line_axis else "all runs"
+        label = ", ".join(f"{n} = {v}" for n, v in zip(lines, k)) or "all runs"
         line, = ax.plot(pos, mean, "o-", lw=1.3, ms=4, label=label)
         ok = ~(np.isnan(lo) | np.isnan(hi))
-        ax.fill_between(pos[ok], lo[ok], hi[ok], color=line.get_color(), alpha=0.18, lw=0)
+        ax.fill_between(pos[ok], lo[ok], hi[ok], color=line.get_color(), alpha=0.15, lw=0)
     if not numeric:
         ax.set_xticks(pos)
         ax.set_xticklabels(xlabels)
     ax.set_xlabel(x_axis)
     ax.set_ylabel(ylabel)
-    ax.set_title(f"{sweep_name}: {title} against {x_axis} (mean, 95% CI band)")
-    ax.legend(fontsize=8)
+    sub = f"\n(pooled over {', '.join(pooled)})" if pooled else ""
+    ax.set_title(f"{sweep_name}: {title} against {x_axis} (mean, 95% CI band){sub}", fontsize=10)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     name = f"sweep_{metric}_vs_{x_axis}"
     paths = []
     for ext in ("png", "svg"):
@@ -126,17 +155,20 @@ def report(results_path, outdir, source=""):
     name, planned, combos, seeds, present = db.execute(
         "SELECT name, planned_runs, combinations, seeds, runs_present FROM sweep").fetchone()
     ax = axes(db)
-    line_axis = next((a[0] for a in ax if a[1] == LINE_FIELD), None)
     metric_cols = {r[0] for r in db.execute("SELECT column_name FROM metrics")}
     data, figs = {}, []
-    for x in [a[0] for a in ax if a[0] != line_axis] or ([line_axis] if line_axis else []):
-        la = line_axis if x != line_axis else None
+    for x in [a[0] for a in dimensions(ax)]:
+        lines = line_axes(ax, x)
+        pooled = [a[0] for a in dimensions(ax) if a[0] != x and a[0] not in lines]
         for metric, title, ylabel in METRICS:
             if metric not in metric_cols:
                 continue
-            fname, paths, d = plot(db, metric, title, ylabel, x, la, outdir, plt, name)
+            fname, paths, d = plot(db, metric, title, ylabel, x, lines, pooled, outdir, plt, name)
             data[fname] = d
-            figs.append((f"{title} against {x}" + (f", one line per {la}" if la else ""), paths[0].name, paths[1].name))
+            caption = f"{title} against {x}" + (f", one line per {' and '.join(lines)}" if lines else "")
+            if pooled:
+                caption += f", pooled over {', '.join(pooled)}"
+            figs.append((caption, paths[0].name, paths[1].name))
     failed = db.execute("SELECT count(*) FROM runs WHERE status = 'failed'").fetchone()[0]
     overview = [("sweep", name), ("runs planned", planned), ("runs present", present), ("failed runs", failed),
                 ("combinations", combos), ("seeds per combination", seeds),

@@ -180,7 +180,8 @@ def test_sweep_figures_exist_and_plot_the_combinations_table(sweep_dir, tmp_path
     dmpcsim("report", sweep_dir, "-o", out)
     html = (out / "index.html").read_text()
     data = sweep_plots.report(sweep_dir / "results.sqlite", tmp_path / "rep2")
-    assert set(data) == {"sweep_collided_vs_loss", "sweep_min_distance_m_vs_loss", "sweep_convergence_time_s_vs_loss"}
+    assert set(data) == {f"sweep_{m}_vs_{x}" for m in ("collided", "min_distance_m", "convergence_time_s")
+                         for x in ("loss", "n_max")}
     for name in data:
         for ext in ("png", "svg"):
             assert (out / f"{name}.{ext}").stat().st_size > 5000
@@ -188,8 +189,8 @@ def test_sweep_figures_exist_and_plot_the_combinations_table(sweep_dir, tmp_path
     c = db(sweep_dir / "results.sqlite")
     for metric in ("collided", "min_distance_m", "convergence_time_s"):
         series = data[f"sweep_{metric}_vs_loss"]
-        assert [str(k) for k in series] == ["1", "4"], "one line per n_max"
-        for n_max, (xlabels, pts) in series.items():
+        assert list(series) == [("1",), ("4",)], "one line per n_max"
+        for (n_max,), (xlabels, pts) in series.items():
             assert xlabels == ["0", "0.2", "0.4"]
             for x, (n, mean, sd, lo, hi) in zip(xlabels, pts):
                 want = c.execute(
@@ -198,3 +199,17 @@ def test_sweep_figures_exist_and_plot_the_combinations_table(sweep_dir, tmp_path
                 assert n == want[0]
                 for g, w in zip((mean, lo, hi), want[1:]):
                     assert (math.isnan(g) and w is None) or g == pytest.approx(w, rel=1e-12), (metric, n_max, x)
+        # Against n_max: one line per loss rate, the same numbers.
+        other = data[f"sweep_{metric}_vs_n_max"]
+        assert list(other) == [("0",), ("0.2",), ("0.4",)]
+        for (loss,), (xlabels, pts) in other.items():
+            for n_max, p in zip(xlabels, pts):
+                assert p[0] == dict(zip(series[(n_max,)][0], series[(n_max,)][1]))[loss][0]
+
+
+def test_sweep_plots_pool_over_axes_when_the_lines_would_be_too_many():
+    ax = [("a", "x.a", [str(i) for i in range(3)], ""), ("n_max", "admm.n_max", ["1", "2", "3"], ""),
+          ("b", "x.b", ["u", "v", "w"], "g"), ("c", "x.c", ["p", "q", "r"], "g")]
+    assert [d[0] for d in sweep_plots.dimensions(ax)] == ["a", "n_max", "b"], "c is zipped with b"
+    assert sweep_plots.line_axes(ax, "a") == ["n_max"], "3 x 3 lines would be too many: pool b"
+    assert sweep_plots.line_axes(ax[:2], "a") == ["n_max"]

@@ -427,8 +427,19 @@ SweepPlan load_sweep_text(const std::string& sweep_text, const std::string& sour
       try {
         r.scenario_text = load_scenario_text(base_text, base_source, ov, &r.seed).scenario_text;
       } catch (const ScenarioError& e) {
-        throw ScenarioError(source + ": combination " + std::to_string(c) + " (" + (desc.empty() ? "no axes" : desc) +
-                            ", seed " + std::to_string(r.seed) + "): " + e.what());
+        // Point at the value of the axis that the scenario error blames, if one does.
+        const std::string what = e.what();
+        std::string at = source + ": ";
+        for (std::size_t a = 0; a < plan.axes.size(); ++a)
+          if (what.find("--set " + plan.axes[a].field + "=") != std::string::npos ||
+              what.find("--set " + plan.axes[a].field + ":") != std::string::npos ||
+              what.find("--set " + plan.axes[a].field + ",") != std::string::npos) {
+            at = L.at_axis(static_cast<int>(a), plan.axes[a].values.size() == static_cast<std::size_t>(sw.axes(static_cast<int>(a)).values_size()) ? "values" : "range",
+                           static_cast<int>(value[a]));
+            break;
+          }
+        throw ScenarioError(at + "combination " + std::to_string(c) + " (" + (desc.empty() ? "no axes" : desc) + ", seed " +
+                            std::to_string(r.seed) + "): " + what);
       }
       plan.runs.push_back(std::move(r));
     }
