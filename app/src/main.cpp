@@ -434,8 +434,14 @@ int cmd_sweep(int argc, char** argv) {
                 paths[0].c_str(), paths[1].c_str(), plan.runs.size(), slurm, paths[0].c_str(), paths[1].c_str());
     return 0;
   }
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
+  // Without SA_RESTART, so that a signal to this process alone (kill, a batch system)
+  // interrupts its wait for the runs at once rather than when the next run ends.
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = 0;
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
   opt.progress = !quiet && ::isatty(STDERR_FILENO);
   opt.should_stop = [] { return g_interrupted != 0; };
   const auto t0 = std::chrono::steady_clock::now();
