@@ -5,11 +5,11 @@ the figures against independent SQL queries; each ``plot_*`` function draws one 
 and returns the data it drew.
 """
 import json
-import math
-import sqlite3
 from collections import defaultdict
 
 import numpy as np
+
+from .db import open_readonly, save_figure
 
 FATE_ORDER = ["delivered", "random_loss", "burst_loss", "out_of_range", "link_down", "node_down",
               "queue_full", "decode_error"]
@@ -17,11 +17,8 @@ CONVERGENCE_PHI = 0.05  # the summary's convergence threshold (docs/SUMMARY.md)
 
 
 def open_log(path):
-    db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
-    tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type IN ('table', 'view')")}
-    if not {"run", "records", "messages", "states"} <= tables:
-        raise ValueError(f"{path}: not a dmpcsim event log (schema version 2; docs/EVENTLOG.md)")
-    return db
+    return open_readonly(path, ["run", "records", "messages", "states"],
+                         "a dmpcsim event log (schema version 2; docs/EVENTLOG.md)")
 
 
 def run_info(db):
@@ -38,14 +35,18 @@ def run_info(db):
 
 # ---- data ----------------------------------------------------------------------------
 
-def trajectories_data(db):
-    """Per robot: arrays t_s, x_m, y_m (all plant samples, in time order)."""
-    out = defaultdict(lambda: ([], [], []))
-    for t, robot, x, y in db.execute("SELECT t_s, robot, x_m, y_m FROM trajectories ORDER BY robot, t_s"):
-        out[robot][0].append(t)
-        out[robot][1].append(x)
-        out[robot][2].append(y)
+def _per_robot(db, columns):
+    """Per robot: one array per column of the trajectories view (all plant samples, in time order)."""
+    out = defaultdict(lambda: tuple([] for _ in columns))
+    for row in db.execute(f"SELECT robot, {', '.join(columns)} FROM trajectories ORDER BY robot, t_s"):
+        for a, v in zip(out[row[0]], row[1:]):
+            a.append(v)
     return {r: tuple(np.array(a) for a in v) for r, v in sorted(out.items())}
+
+
+def trajectories_data(db):
+    """Per robot: arrays t_s, x_m, y_m."""
+    return _per_robot(db, ["t_s", "x_m", "y_m"])
 
 
 def field_grid(db):
@@ -88,12 +89,7 @@ def max_phi_data(db):
 
 def theta_data(db):
     """Per robot: (t_s, theta1, theta2) at every plant sample (applied from then on)."""
-    out = defaultdict(lambda: ([], [], []))
-    for t, robot, a, b in db.execute("SELECT t_s, robot, theta1, theta2 FROM trajectories ORDER BY robot, t_s"):
-        out[robot][0].append(t)
-        out[robot][1].append(a)
-        out[robot][2].append(b)
-    return {r: tuple(np.array(a) for a in v) for r, v in sorted(out.items())}
+    return _per_robot(db, ["t_s", "theta1", "theta2"])
 
 
 def residuals_data(db):
@@ -154,17 +150,22 @@ def graph_data(db):
 
 # ---- figures -------------------------------------------------------------------------
 
-def _save(fig, outdir, name):
-    paths = []
-    for ext in ("png", "svg"):
-        p = outdir / f"{name}.{ext}"
-        fig.savefig(p, dpi=110 if ext == "png" else None, bbox_inches="tight")
-        paths.append(p)
-    return paths
-
-
 def _title(info, what):
     return f"{what}: {info['scenario']} (seed {info['seed']})"
+
+
+def _finish(fig, ax, plt, info, outdir, name, title, xlabel, ylabel, legend_outside=False):
+    """Axis labels, title and legend; saves the figure as PNG and SVG; returns the paths."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(_title(info, title))
+    if legend_outside:
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    else:
+        ax.legend(fontsize=8)
+    paths = save_figure(fig, outdir, name)
+    plt.close(fig)
+    return paths
 
 
 def plot_trajectories(db, info, outdir, plt):
@@ -172,9 +173,8 @@ def plot_trajectories(db, info, outdir, plt):
     grid = field_grid(db)
     fig, ax = plt.subplots(figsize=(6.4, 6.0))
     if grid is not None:
-        cs = ax.contour(grid[0], grid[1], grid[2], levels=[0.0], colors="k", linewidths=1.5)
+        ax.contour(grid[0], grid[1], grid[2], levels=[0.0], colors="k", linewidths=1.5)
         ax.plot([], [], "k-", lw=1.5, label="curve φ(x) = 0")
-        del cs
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     r = info["radius_m"]
     for k, (robot, (t, x, y)) in enumerate(traj.items()):
@@ -185,12 +185,7 @@ def plot_trajectories(db, info, outdir, plt):
     ax.plot([], [], "o", color="gray", ms=5, label="start")
     ax.plot([], [], "o", mfc="none", color="gray", ms=9, label=f"end, with safety circle r = {r:g} m")
     ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_title(_title(info, "Trajectories"))
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
-    paths = _save(fig, outdir, "trajectories")
-    plt.close(fig)
+    paths = _finish(fig, ax, plt, info, outdir, "trajectories", "Trajectories", "x [m]", "y [m]", legend_outside=True)
     return paths, traj
 
 
@@ -204,12 +199,7 @@ def plot_theta(db, info, outdir, plt):
         ax.step(t, b, where="post", color=c, lw=1, ls="--")
     ax.plot([], [], "k-", lw=1, label="θ1 (solid)")
     ax.plot([], [], "k--", lw=1, label="θ2 (dashed)")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("θ (dimensionless)")
-    ax.set_title(_title(info, "Applied parameters θ1 and θ2"))
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
-    paths = _save(fig, outdir, "theta")
-    plt.close(fig)
+    paths = _finish(fig, ax, plt, info, outdir, "theta", "Applied parameters θ1 and θ2", "t [s]", "θ (dimensionless)", legend_outside=True)
     return paths, th
 
 
@@ -218,12 +208,7 @@ def plot_min_distance(db, info, outdir, plt):
     fig, ax = plt.subplots(figsize=(7.5, 3.6))
     ax.plot(t, d, lw=1.2, label="min pairwise distance")
     ax.axhline(2 * info["radius_m"], color="r", ls="--", lw=1, label=f"2r = {2 * info['radius_m']:g} m (collision below)")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("distance [m]")
-    ax.set_title(_title(info, "Minimum distance between robots"))
-    ax.legend(fontsize=8)
-    paths = _save(fig, outdir, "min_distance")
-    plt.close(fig)
+    paths = _finish(fig, ax, plt, info, outdir, "min_distance", "Minimum distance between robots", "t [s]", "distance [m]")
     return paths, (t, d)
 
 
@@ -232,12 +217,7 @@ def plot_phi(db, info, outdir, plt):
     fig, ax = plt.subplots(figsize=(7.5, 3.6))
     ax.semilogy(t, np.maximum(m, 1e-16), lw=1.2, label="max over robots of |φ(x_i)|")
     ax.axhline(CONVERGENCE_PHI, color="gray", ls=":", lw=1, label=f"convergence threshold {CONVERGENCE_PHI:g}")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("max |φ| (curve units)")
-    ax.set_title(_title(info, "Distance to the curve"))
-    ax.legend(fontsize=8)
-    paths = _save(fig, outdir, "max_phi")
-    plt.close(fig)
+    paths = _finish(fig, ax, plt, info, outdir, "max_phi", "Distance to the curve", "t [s]", "max |φ| (curve units)")
     return paths, (t, m)
 
 
@@ -246,12 +226,7 @@ def plot_residuals(db, info, outdir, plt):
     fig, ax = plt.subplots(figsize=(7.5, 3.6))
     ax.semilogy(t, np.maximum(p, 1e-16), lw=1, label="primal residual (max over robots)")
     ax.semilogy(t, np.maximum(d, 1e-16), lw=1, ls="--", label="dual residual (max over robots)")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("residual after the last ADMM iteration")
-    ax.set_title(_title(info, "ADMM residuals per MPC step"))
-    ax.legend(fontsize=8)
-    paths = _save(fig, outdir, "residuals")
-    plt.close(fig)
+    paths = _finish(fig, ax, plt, info, outdir, "residuals", "ADMM residuals per MPC step", "t [s]", "residual after the last ADMM iteration")
     return paths, (t, p, d)
 
 
@@ -260,12 +235,7 @@ def plot_fates(db, info, outdir, plt):
     fig, ax = plt.subplots(figsize=(7.5, 3.8))
     if counts:
         ax.stackplot(t, *counts.values(), labels=list(counts), step="post")
-    ax.set_xlabel("t [s] (1 s bins)")
-    ax.set_ylabel("receiver decisions per second")
-    ax.set_title(_title(info, "Message fates"))
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
-    paths = _save(fig, outdir, "message_fates")
-    plt.close(fig)
+    paths = _finish(fig, ax, plt, info, outdir, "message_fates", "Message fates", "t [s] (1 s bins)", "receiver decisions per second", legend_outside=True)
     return paths, (t, counts)
 
 
@@ -280,7 +250,7 @@ def plot_graph(db, info, outdir, plt):
     a2.set_xlabel("t [s]")
     a2.legend(fontsize=8)
     a1.set_title(_title(info, "Communication graph per MPC step"))
-    paths = _save(fig, outdir, "comm_graph")
+    paths = save_figure(fig, outdir, "comm_graph")
     plt.close(fig)
     return paths, (t, ne, l2, edges)
 

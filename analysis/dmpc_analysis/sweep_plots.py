@@ -7,13 +7,12 @@ line), pooling the runs over the other axes. The statistics are those of results
 aggregates (stats.py), so when no axis is pooled the plotted values are the combinations
 table's.
 """
-import math
-import sqlite3
 from collections import OrderedDict
 
 import numpy as np
 
 from . import stats
+from .db import open_readonly, save_figure
 
 METRICS = [
     ("collided", "collision rate", "runs with a collision (fraction)"),
@@ -25,11 +24,7 @@ MAX_LINES = 8
 
 
 def open_results(path):
-    db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
-    tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
-    if not {"sweep", "axes", "runs", "combinations"} <= tables:
-        raise ValueError(f"{path}: not a dmpcsim sweep results file (docs/SWEEPS.md)")
-    return db
+    return open_readonly(path, ["sweep", "axes", "runs", "combinations"], "a dmpcsim sweep results file (docs/SWEEPS.md)")
 
 
 def axes(db):
@@ -135,11 +130,7 @@ def plot(db, metric, title, ylabel, x_axis, lines, pooled, outdir, plt, sweep_na
     ax.set_title(f"{sweep_name}: {title} against {x_axis} (mean, 95% CI band){sub}", fontsize=10)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     name = f"sweep_{metric}_vs_{x_axis}"
-    paths = []
-    for ext in ("png", "svg"):
-        p = outdir / f"{name}.{ext}"
-        fig.savefig(p, dpi=110 if ext == "png" else None, bbox_inches="tight")
-        paths.append(p)
+    paths = save_figure(fig, outdir, name)
     plt.close(fig)
     return name, paths, data
 

@@ -30,6 +30,18 @@ class Collector final : public pb::io::ErrorCollector {
   std::string first_;
 };
 
+}  // namespace
+
+void parse_text_format(const std::string& text, const std::string& source, pb::Message& msg, pb::TextFormat::ParseInfoTree& tree) {
+  pb::TextFormat::Parser parser;
+  Collector errors(source);
+  parser.RecordErrorsTo(&errors);
+  parser.WriteLocationsTo(&tree);
+  if (!parser.ParseFromString(text, &msg)) throw ScenarioError(errors.first().empty() ? source + ": parse error" : errors.first());
+}
+
+namespace {
+
 // One step of a field path: name, optional [index] or map key.
 struct Step {
   std::string name;
@@ -399,12 +411,8 @@ Override parse_override(const std::string& arg) {
 RunConfig load_scenario_text(const std::string& text, const std::string& source, const std::vector<Override>& overrides,
                              const std::uint64_t* seed_override) {
   Scenario sc;
-  pb::TextFormat::Parser parser;
-  Collector errors(source);
-  parser.RecordErrorsTo(&errors);
   pb::TextFormat::ParseInfoTree tree;
-  parser.WriteLocationsTo(&tree);
-  if (!parser.ParseFromString(text, &sc)) throw ScenarioError(errors.first().empty() ? source + ": parse error" : errors.first());
+  parse_text_format(text, source, sc, tree);
   std::set<std::string> overridden;
   for (const auto& o : overrides) {
     apply_override(sc, o);

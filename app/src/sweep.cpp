@@ -6,7 +6,6 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <google/protobuf/io/tokenizer.h>
 #include <google/protobuf/text_format.h>
 
 #include <algorithm>
@@ -46,20 +45,6 @@ std::string read_file(const std::string& path, const char* what) {
   ss << in.rdbuf();
   return ss.str();
 }
-
-class Collector final : public pb::io::ErrorCollector {
- public:
-  explicit Collector(std::string source) : source_(std::move(source)) {}
-  void AddError(int line, pb::io::ColumnNumber col, const std::string& msg) override {
-    if (first_.empty()) first_ = source_ + ":" + std::to_string(line + 1) + ":" + std::to_string(col + 1) + ": " + msg;
-  }
-  void AddWarning(int, pb::io::ColumnNumber, const std::string&) override {}
-  const std::string& first() const { return first_; }
-
- private:
-  std::string source_;
-  std::string first_;
-};
 
 // "FILE:LINE:COL: " for a field of the sweep (top level, or of axes[i]); "FILE: " if the
 // field was not written.
@@ -282,12 +267,8 @@ Shard parse_shard(const std::string& text) {
 SweepPlan load_sweep_text(const std::string& sweep_text, const std::string& source, const std::string& base_text,
                           const std::string& base_source) {
   sweep::Sweep sw;
-  pb::TextFormat::Parser parser;
-  Collector errors(source);
-  parser.RecordErrorsTo(&errors);
   pb::TextFormat::ParseInfoTree tree;
-  parser.WriteLocationsTo(&tree);
-  if (!parser.ParseFromString(sweep_text, &sw)) throw ScenarioError(errors.first().empty() ? source + ": parse error" : errors.first());
+  parse_text_format(sweep_text, source, sw, tree);
   const SweepLocator L(source, &tree);
 
   SweepPlan plan;
@@ -455,12 +436,8 @@ SweepPlan load_sweep(const std::string& path) {
   const std::string text = read_file(path, "sweep file");
   // The base path, relative to the sweep file: parse just enough to find it.
   sweep::Sweep sw;
-  pb::TextFormat::Parser parser;
-  Collector errors(path);
-  parser.RecordErrorsTo(&errors);
   pb::TextFormat::ParseInfoTree tree;
-  parser.WriteLocationsTo(&tree);
-  if (!parser.ParseFromString(text, &sw)) throw ScenarioError(errors.first().empty() ? path + ": parse error" : errors.first());
+  parse_text_format(text, path, sw, tree);
   if (sw.base().empty()) throw ScenarioError(path + ": base: missing (the base scenario file, relative to the sweep file)");
   const fs::path base = fs::path(path).parent_path() / sw.base();
   std::ifstream in(base, std::ios::binary);

@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include <google/protobuf/text_format.h>
+
 #include "dmpc/agents/robot.hpp"
 #include "dmpc/netsim/medium.hpp"
 #include "scenario.pb.h"
@@ -19,6 +21,11 @@ class ScenarioError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
+
+// Parses text-format `text` into `msg`, recording field locations into `tree`; a syntax
+// error throws ScenarioError "SOURCE:LINE:COL: message".
+void parse_text_format(const std::string& text, const std::string& source, google::protobuf::Message& msg,
+                       google::protobuf::TextFormat::ParseInfoTree& tree);
 
 struct Override {
   std::string path;   // e.g. network.loss.p, faults[0].t_s, curve.params.a

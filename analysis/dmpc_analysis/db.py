@@ -1,0 +1,21 @@
+"""Opening dmpcsim's SQLite files read-only, and saving figures."""
+import sqlite3
+
+
+def open_readonly(path, required, what):
+    """A read-only connection to `path`, which must hold the tables/views `required`."""
+    db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    names = {r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type IN ('table', 'view')")}
+    if not set(required) <= names:
+        raise ValueError(f"{path}: not {what}")
+    return db
+
+
+def save_figure(fig, outdir, name):
+    """Writes outdir/name.png and outdir/name.svg; returns their paths."""
+    paths = []
+    for ext in ("png", "svg"):
+        p = outdir / f"{name}.{ext}"
+        fig.savefig(p, dpi=110 if ext == "png" else None, bbox_inches="tight")
+        paths.append(p)
+    return paths
