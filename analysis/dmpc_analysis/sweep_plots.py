@@ -28,12 +28,17 @@ def open_results(path):
 
 
 def axes(db):
-    """[(name, field, [labels in order], zip group)]"""
+    """[(name, field, [labels in order], zip group, unit)]"""
     out = []
-    for pos, name, field, z in db.execute("SELECT position, name, field, zip FROM axes ORDER BY position").fetchall():
+    for pos, name, field, z, unit in db.execute("SELECT position, name, field, zip, unit FROM axes ORDER BY position").fetchall():
         labels = [r[0] for r in db.execute("SELECT label FROM axis_values WHERE axis = ? ORDER BY position", (pos,))]
-        out.append((name, field, labels, z or ""))
+        out.append((name, field, labels, z or "", unit or ""))
     return out
+
+
+def axis_label(a):
+    """The x label of an axis: its name, the scenario field, and the unit if the sweep gave one."""
+    return f"{a[0]} ({a[1]})" + (f" [{a[4]}]" if a[4] else "")
 
 
 def dimensions(ax):
@@ -124,7 +129,7 @@ def plot(db, metric, title, ylabel, x_axis, lines, pooled, outdir, plt, sweep_na
     if not numeric:
         ax.set_xticks(pos)
         ax.set_xticklabels(xlabels)
-    ax.set_xlabel(x_axis)
+    ax.set_xlabel(axis_label(next(a for a in axes(db) if a[0] == x_axis)))
     ax.set_ylabel(ylabel)
     sub = f"\n(pooled over {', '.join(pooled)})" if pooled else ""
     ax.set_title(f"{sweep_name}: {title} against {x_axis} (mean, 95% CI band){sub}", fontsize=10)

@@ -208,8 +208,10 @@ def test_sweep_figures_exist_and_plot_the_combinations_table(sweep_dir, tmp_path
 
 
 def test_sweep_plots_pool_over_axes_when_the_lines_would_be_too_many():
-    ax = [("a", "x.a", [str(i) for i in range(3)], ""), ("n_max", "admm.n_max", ["1", "2", "3"], ""),
-          ("b", "x.b", ["u", "v", "w"], "g"), ("c", "x.c", ["p", "q", "r"], "g")]
+    ax = [("a", "x.a", [str(i) for i in range(3)], "", "s"), ("n_max", "admm.n_max", ["1", "2", "3"], "", ""),
+          ("b", "x.b", ["u", "v", "w"], "g", ""), ("c", "x.c", ["p", "q", "r"], "g", "")]
+    assert sweep_plots.axis_label(ax[0]) == "a (x.a) [s]"
+    assert sweep_plots.axis_label(ax[1]) == "n_max (admm.n_max)"
     assert [d[0] for d in sweep_plots.dimensions(ax)] == ["a", "n_max", "b"], "c is zipped with b"
     assert sweep_plots.line_axes(ax, "a") == ["n_max"], "3 x 3 lines would be too many: pool b"
     assert sweep_plots.line_axes(ax[:2], "a") == ["n_max"]

@@ -311,6 +311,7 @@ SweepPlan load_sweep_text(const std::string& sweep_text, const std::string& sour
     if (!names.insert(ax.name).second)
       throw ScenarioError(L.at_axis(i, "name") + at + ".name: '" + ax.name + "' is used by another axis; name one of them");
     ax.zip = a.zip();
+    ax.unit = a.unit();
     plan.axes.push_back(std::move(ax));
   }
   for (const auto& m : sweep_metric_names())
@@ -715,7 +716,7 @@ std::size_t aggregate_sweep(const SweepPlan& plan, const std::string& dir) {
     db.exec(
         "CREATE TABLE sweep (name TEXT, source TEXT, sweep_text TEXT, base_source TEXT, base_text TEXT, planned_runs INTEGER, "
         "combinations INTEGER, seeds INTEGER, runs_present INTEGER, dmpcsim_version TEXT);"
-        "CREATE TABLE axes (position INTEGER PRIMARY KEY, name TEXT, field TEXT, zip TEXT);"
+        "CREATE TABLE axes (position INTEGER PRIMARY KEY, name TEXT, field TEXT, zip TEXT, unit TEXT);"
         "CREATE TABLE axis_values (axis INTEGER, position INTEGER, label TEXT, value TEXT, PRIMARY KEY (axis, position));"
         "CREATE TABLE metrics (position INTEGER PRIMARY KEY, name TEXT, column_name TEXT, ci_method TEXT);");
     {
@@ -725,11 +726,11 @@ std::size_t aggregate_sweep(const SweepPlan& plan, const std::string& dir) {
       s.bind(6, static_cast<std::int64_t>(plan.runs.size())).bind(7, static_cast<std::int64_t>(plan.combinations));
       s.bind(8, static_cast<std::int64_t>(plan.seeds.size())).bind(9, static_cast<std::int64_t>(rows.size()));
       s.bind(10, std::string_view(DMPC_VERSION)).run();
-      Statement a(db, "INSERT INTO axes VALUES (?, ?, ?, ?)");
+      Statement a(db, "INSERT INTO axes VALUES (?, ?, ?, ?, ?)");
       Statement v(db, "INSERT INTO axis_values VALUES (?, ?, ?, ?)");
       for (std::size_t i = 0; i < plan.axes.size(); ++i) {
         const auto& ax = plan.axes[i];
-        a.bind(1, static_cast<std::int64_t>(i)).bind(2, ax.name).bind(3, ax.field).bind(4, ax.zip).run();
+        a.bind(1, static_cast<std::int64_t>(i)).bind(2, ax.name).bind(3, ax.field).bind(4, ax.zip).bind(5, ax.unit).run();
         for (std::size_t k = 0; k < ax.values.size(); ++k)
           v.bind(1, static_cast<std::int64_t>(i)).bind(2, static_cast<std::int64_t>(k)).bind(3, ax.labels[k]).bind(4, ax.values[k]).run();
       }

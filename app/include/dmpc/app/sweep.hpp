@@ -27,6 +27,7 @@ struct SweepAxis {
   std::vector<std::string> values;  // text-format values
   std::vector<std::string> labels;  // one per value (the value text unless given)
   std::string zip;    // zip group, "" if none
+  std::string unit;   // for plot labels, "" if none
 };
 
 struct PlannedRun {
