@@ -289,7 +289,7 @@ TEST(Sweep, ShardsMergedGiveExactlyTheUnshardedResults) {
   EXPECT_EQ(read(dir + "/merged/results.csv"), read(dir + "/all/results.csv"));
   Database db(dir + "/merged/results.sqlite", Database::Mode::read_write);
   db.exec("ATTACH DATABASE '" + dir + "/all/results.sqlite' AS a");
-  for (const std::string t : {"runs", "combinations", "aggregates", "axes", "axis_values", "metrics"}) {
+  for (const std::string t : {"runs", "combinations", "aggregates", "axes", "axis_values", "metrics", "sweep"}) {
     EXPECT_EQ(count(db, "SELECT count(*) FROM " + t), count(db, "SELECT count(*) FROM a." + t)) << t;
     EXPECT_EQ(count(db, "SELECT count(*) FROM (SELECT * FROM " + t + " EXCEPT SELECT * FROM a." + t + ")"), 0) << t;
   }

@@ -452,8 +452,13 @@ SweepPlan stored_plan(const std::string& dir) {
   const std::string s = (fs::path(dir) / "sweep.textproto").string();
   const std::string b = (fs::path(dir) / "base.textproto").string();
   if (!fs::exists(s) || !fs::exists(b)) throw ScenarioError(dir + ": not a sweep directory (no sweep.textproto and base.textproto)");
-  // Stored under their own names, with the original names kept for messages.
-  return load_sweep_text(read_file(s, "sweep file"), s, read_file(b, "scenario file"), b);
+  // The files' original names (for the default sweep name, the results' provenance and
+  // messages), so that a merged directory's results equal the unsharded ones.
+  std::string source = s, base_source = b;
+  std::ifstream names(fs::path(dir) / "sources.txt");
+  std::string a, c;
+  if (std::getline(names, a) && std::getline(names, c)) source = a, base_source = c;
+  return load_sweep_text(read_file(s, "sweep file"), source, read_file(b, "scenario file"), base_source);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -473,6 +478,7 @@ void write_plan_files(const SweepPlan& plan, const std::string& dir) {
   }
   write_file_atomic(s, plan.sweep_text);
   write_file_atomic(b, plan.base_text);
+  write_file_atomic((fs::path(dir) / "sources.txt").string(), plan.source + "\n" + plan.base_source + "\n");
 }
 
 enum class RunState { ok, failed, none };

@@ -4,6 +4,7 @@
 //
 // A sweep directory holds
 //   sweep.textproto, base.textproto   the sweep and its base scenario, as given
+//   sources.txt                       their original file names
 //   runs/rNNNNN/                      one per planned run of this directory's share:
 //       scenario.textproto            the effective scenario (seed included)
 //       summary.json                  when it finished; error.txt when it failed
