@@ -352,3 +352,27 @@ TEST(Sweep, TheEmittedSlurmScriptsRunTheShardsAndTheMerge) {
   app::run_sweep(p, options(dir + "/all"));
   EXPECT_EQ(read(dir + "/out/merged/results.csv"), read(dir + "/all/results.csv"));
 }
+
+TEST(Sweep, WithDbEveryRunKeepsItsEventLog) {
+  const std::string dir = temp_dir("db");
+  std::string text = small_sweep_text();
+  text.replace(text.find("seeds: 2"), 8, "seeds: 1");
+  const app::SweepPlan p = app::load_sweep(write_sweep(dir, text));
+  app::SweepOptions o = options(dir + "/out");
+  o.keep_logs = true;
+  EXPECT_EQ(app::run_sweep(p, o).ran, 4u);
+  Database results(dir + "/out/results.sqlite", Database::Mode::read_only);
+  for (int run = 0; run < 4; ++run) {
+    char name[16];
+    std::snprintf(name, sizeof name, "r%05d", run);
+    Database log((fs::path(dir) / "out/runs" / name / "run.sqlite").string(), Database::Mode::read_only);
+    Statement a(log, "SELECT status, fingerprint, seed FROM run");
+    ASSERT_TRUE(a.step()) << run;
+    Statement b(results, "SELECT fingerprint, seed FROM runs WHERE run = ?");
+    b.bind(1, static_cast<std::int64_t>(run));
+    ASSERT_TRUE(b.step());
+    EXPECT_EQ(a.get_text(0), "finished");
+    EXPECT_EQ(a.get_text(1), b.get_text(0)) << "the log is of the same run as the results row";
+    EXPECT_EQ(a.get_int(2), b.get_int(1));
+  }
+}
