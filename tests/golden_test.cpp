@@ -13,7 +13,6 @@
 #include <gtest/gtest.h>
 
 #include <deque>
-#include <unistd.h>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -110,9 +109,8 @@ void describe_divergence(std::ostream& msg, std::uint64_t first_index, const std
 
 std::string golden_path(const std::string& name) { return std::string(DMPC_SOURCE_DIR) + "/scenarios/golden/" + name + ".golden"; }
 
-bool read_golden(const std::string& path, Golden& g) {
-  std::ifstream in(path);
-  if (!in) return false;
+Golden parse_golden(std::istream& in) {
+  Golden g;
   for (std::string line; std::getline(in, line);) {
     if (line.empty() || line[0] == '#') continue;
     std::istringstream ls(line);
@@ -129,6 +127,13 @@ bool read_golden(const std::string& path, Golden& g) {
       g.digests.push_back(d);
     }
   }
+  return g;
+}
+
+bool read_golden(const std::string& path, Golden& g) {
+  std::ifstream in(path);
+  if (!in) return false;
+  g = parse_golden(in);
   return true;
 }
 
@@ -175,14 +180,6 @@ Outcome run_against(const app::RunConfig& rc, const Golden* g, const std::string
   return out;
 }
 
-Golden parse_golden(const std::string& text) {
-  const std::string path = (std::filesystem::temp_directory_path() / ("dmpc-golden-" + std::to_string(::getpid()))).string();
-  app::write_file_atomic(path, text);
-  Golden g;
-  read_golden(path, g);
-  std::filesystem::remove(path);
-  return g;
-}
 
 class GoldenScenario : public ::testing::TestWithParam<std::string> {};
 
@@ -231,7 +228,8 @@ std::size_t first_difference(const app::RunConfig& a, const app::RunConfig& b) {
 TEST(GoldenReport, NamesTheFirstDivergentRecord) {
   const std::string file = std::string(DMPC_SOURCE_DIR) + "/scenarios/paper_crash.textproto";
   const app::RunConfig base = app::load_scenario(file, {{"duration_s", "2"}, {"faults[0].t_s", "1.5"}});
-  const Golden g = parse_golden(run_against(base, nullptr, "t").golden_text);
+  std::istringstream text(run_against(base, nullptr, "t").golden_text);
+  const Golden g = parse_golden(text);
   EXPECT_TRUE(run_against(base, &g, "t").report.empty()) << "a run matches its own golden";
   // Robot 3 crashes at 1.23 s instead of 1.5 s: the streams agree until then.
   const app::RunConfig other = app::load_scenario(file, {{"duration_s", "2"}, {"faults[0].t_s", "1.23"}});

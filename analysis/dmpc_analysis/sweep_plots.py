@@ -71,10 +71,10 @@ def _num(label):
         return None
 
 
-def series(db, metric, x_axis, lines):
+def series(db, ax, metric, x_axis, lines):
     """{line key (tuple of labels of the `lines` axes): (x labels, [(n, mean, sd, lo, hi)])},
-    pooling the ok runs over the axes that are neither x nor in `lines`."""
-    ax = {a[0]: a for a in axes(db)}
+    pooling the ok runs over the axes that are neither x nor in `lines`. `ax`: axes(db)."""
+    ax = {a[0]: a for a in ax}
     xlabels = ax[x_axis][2]
     cols = [x_axis] + list(lines)
     quoted = ", ".join('"' + c + '"' for c in cols)
@@ -111,8 +111,8 @@ def _norm(label):
     return _fmt(v)
 
 
-def plot(db, metric, title, ylabel, x_axis, lines, pooled, outdir, plt, sweep_name):
-    data = series(db, metric, x_axis, lines)
+def plot(db, ax_list, metric, title, ylabel, x_axis, lines, pooled, outdir, plt, sweep_name):
+    data = series(db, ax_list, metric, x_axis, lines)
     xlabels = next(iter(data.values()))[0]
     xs = [_num(l) for l in xlabels]
     numeric = all(v is not None for v in xs)
@@ -129,7 +129,7 @@ def plot(db, metric, title, ylabel, x_axis, lines, pooled, outdir, plt, sweep_na
     if not numeric:
         ax.set_xticks(pos)
         ax.set_xticklabels(xlabels)
-    ax.set_xlabel(axis_label(next(a for a in axes(db) if a[0] == x_axis)))
+    ax.set_xlabel(axis_label(next(a for a in ax_list if a[0] == x_axis)))
     ax.set_ylabel(ylabel)
     sub = f"\n(pooled over {', '.join(pooled)})" if pooled else ""
     ax.set_title(f"{sweep_name}: {title} against {x_axis} (mean, 95% CI band){sub}", fontsize=10)
@@ -159,7 +159,7 @@ def report(results_path, outdir, source=""):
         for metric, title, ylabel in METRICS:
             if metric not in metric_cols:
                 continue
-            fname, paths, d = plot(db, metric, title, ylabel, x, lines, pooled, outdir, plt, name)
+            fname, paths, d = plot(db, ax, metric, title, ylabel, x, lines, pooled, outdir, plt, name)
             data[fname] = d
             caption = f"{title} against {x}" + (f", one line per {' and '.join(lines)}" if lines else "")
             if pooled:

@@ -425,12 +425,16 @@ RunConfig load_scenario_text(const std::string& text, const std::string& source,
   return rc;
 }
 
-RunConfig load_scenario(const std::string& path, const std::vector<Override>& overrides, const std::uint64_t* seed_override) {
+std::string read_text_file(const std::string& path, const std::string& what) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw ScenarioError(path + ": cannot open the scenario file");
+  if (!in) throw ScenarioError(path + ": cannot open the " + what);
   std::ostringstream ss;
   ss << in.rdbuf();
-  return load_scenario_text(ss.str(), path, overrides, seed_override);
+  return ss.str();
+}
+
+RunConfig load_scenario(const std::string& path, const std::vector<Override>& overrides, const std::uint64_t* seed_override) {
+  return load_scenario_text(read_text_file(path, "scenario file"), path, overrides, seed_override);
 }
 
 agents::TeamConfig team_config(const RunConfig& rc) {

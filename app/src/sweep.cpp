@@ -38,14 +38,6 @@ using eventlog::Transaction;
 
 namespace {
 
-std::string read_file(const std::string& path, const char* what) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ScenarioError(path + ": cannot open the " + std::string(what));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 // "FILE:LINE:COL: " for a field of the sweep (top level, or of axes[i]); "FILE: " if the
 // field was not written.
 class SweepLocator {
@@ -208,17 +200,20 @@ const std::set<std::string> kNotMetrics{"scenario", "seed", "fingerprint", "angu
 // 0/1 metrics (rates): Wilson intervals.
 const std::set<std::string> kBinary{"collided", "converged"};
 
-// Metric values of one summary, by metric name (NaN for null).
-std::map<std::string, double> summary_metrics(const std::string& json, const std::string& source, std::string& fingerprint) {
-  std::map<std::string, double> m;
+// The metrics of one summary, in summary order (NaN for null), each derived 0/1 metric
+// right after the field it derives from.
+std::vector<std::pair<std::string, double>> summary_metrics(const std::string& json, const std::string& source,
+                                                            std::string& fingerprint) {
+  std::vector<std::pair<std::string, double>> m;
   for (const JsonLeaf& l : JsonFlattener(json, source).flatten()) {
     if (l.name == "fingerprint") fingerprint = l.text;
     if (kWallClock.count(l.name) || kNotMetrics.count(l.name)) continue;
-    if (l.type == JsonLeaf::Type::number) m[l.name] = l.number;
-    else if (l.type == JsonLeaf::Type::null) m[l.name] = std::nan("");
+    if (l.type != JsonLeaf::Type::number && l.type != JsonLeaf::Type::null) continue;
+    const double v = l.type == JsonLeaf::Type::number ? l.number : std::nan("");
+    m.emplace_back(l.name, v);
+    if (l.name == "collisions") m.emplace_back("collided", v > 0 ? 1 : 0);
+    if (l.name == "convergence_time_s") m.emplace_back("converged", std::isnan(v) ? 0 : 1);
   }
-  if (m.count("collisions")) m["collided"] = m["collisions"] > 0 ? 1 : 0;
-  if (m.count("convergence_time_s")) m["converged"] = std::isnan(m["convergence_time_s"]) ? 0 : 1;
   return m;
 }
 
@@ -234,14 +229,8 @@ std::string run_dir_name(std::size_t index) {
 const std::vector<std::string>& sweep_metric_names() {
   static const std::vector<std::string> names = [] {
     std::vector<std::string> out;
-    RunResult r;
-    r.metrics.convergence_time = 1;  // present (not null) so that it is listed as a number
-    for (const JsonLeaf& l : JsonFlattener(summary_json(r), "summary").flatten()) {
-      if (kWallClock.count(l.name) || kNotMetrics.count(l.name)) continue;
-      if (l.type == JsonLeaf::Type::number || l.type == JsonLeaf::Type::null) out.push_back(l.name);
-      if (l.name == "collisions") out.push_back("collided");
-      if (l.name == "convergence_time_s") out.push_back("converged");
-    }
+    std::string fingerprint;
+    for (const auto& [name, value] : summary_metrics(summary_json(RunResult{}), "summary", fingerprint)) out.push_back(name);
     return out;
   }();
   return names;
@@ -264,11 +253,11 @@ Shard parse_shard(const std::string& text) {
   return s;
 }
 
-SweepPlan load_sweep_text(const std::string& sweep_text, const std::string& source, const std::string& base_text,
-                          const std::string& base_source) {
-  sweep::Sweep sw;
-  pb::TextFormat::ParseInfoTree tree;
-  parse_text_format(sweep_text, source, sw, tree);
+namespace {
+
+// The plan of a parsed sweep (`tree`: where its fields were written).
+SweepPlan build_plan(const sweep::Sweep& sw, const pb::TextFormat::ParseInfoTree& tree, const std::string& sweep_text,
+                     const std::string& source, const std::string& base_text, const std::string& base_source) {
   const SweepLocator L(source, &tree);
 
   SweepPlan plan;
@@ -433,19 +422,26 @@ SweepPlan load_sweep_text(const std::string& sweep_text, const std::string& sour
   return plan;
 }
 
+}  // namespace
+
+SweepPlan load_sweep_text(const std::string& sweep_text, const std::string& source, const std::string& base_text,
+                          const std::string& base_source) {
+  sweep::Sweep sw;
+  pb::TextFormat::ParseInfoTree tree;
+  parse_text_format(sweep_text, source, sw, tree);
+  return build_plan(sw, tree, sweep_text, source, base_text, base_source);
+}
+
 SweepPlan load_sweep(const std::string& path) {
-  const std::string text = read_file(path, "sweep file");
-  // The base path, relative to the sweep file: parse just enough to find it.
+  const std::string text = read_text_file(path, "sweep file");
   sweep::Sweep sw;
   pb::TextFormat::ParseInfoTree tree;
   parse_text_format(text, path, sw, tree);
   if (sw.base().empty()) throw ScenarioError(path + ": base: missing (the base scenario file, relative to the sweep file)");
-  const fs::path base = fs::path(path).parent_path() / sw.base();
-  std::ifstream in(base, std::ios::binary);
-  if (!in) throw ScenarioError(SweepLocator(path, &tree).at("base") + "base: cannot open the scenario file " + base.string());
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return load_sweep_text(text, path, ss.str(), base.string());
+  const fs::path base = fs::path(path).parent_path() / sw.base();  // relative to the sweep file
+  if (!fs::is_regular_file(base))
+    throw ScenarioError(SweepLocator(path, &tree).at("base") + "base: cannot open the scenario file " + base.string());
+  return build_plan(sw, tree, text, path, read_text_file(base.string(), "scenario file"), base.string());
 }
 
 SweepPlan stored_plan(const std::string& dir) {
@@ -458,7 +454,7 @@ SweepPlan stored_plan(const std::string& dir) {
   std::ifstream names(fs::path(dir) / "sources.txt");
   std::string a, c;
   if (std::getline(names, a) && std::getline(names, c)) source = a, base_source = c;
-  return load_sweep_text(read_file(s, "sweep file"), source, read_file(b, "scenario file"), base_source);
+  return load_sweep_text(read_text_file(s, "sweep file"), source, read_text_file(b, "scenario file"), base_source);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -471,7 +467,7 @@ void write_plan_files(const SweepPlan& plan, const std::string& dir) {
   const std::string s = (fs::path(dir) / "sweep.textproto").string();
   const std::string b = (fs::path(dir) / "base.textproto").string();
   if (fs::exists(s) && fs::exists(b)) {
-    const bool same = read_file(s, "sweep file") == plan.sweep_text && read_file(b, "scenario file") == plan.base_text;
+    const bool same = read_text_file(s, "sweep file") == plan.sweep_text && read_text_file(b, "scenario file") == plan.base_text;
     if (same) return;
     std::fprintf(stderr, "dmpcsim: %s holds another version of this sweep; runs whose scenario changed will run again\n",
                  dir.c_str());
@@ -486,10 +482,7 @@ enum class RunState { ok, failed, none };
 RunState run_state(const fs::path& rd, const std::string& scenario_text) {
   const fs::path sc = rd / "scenario.textproto";
   if (!fs::exists(sc)) return RunState::none;
-  std::ifstream in(sc, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (ss.str() != scenario_text) return RunState::none;  // another version of the sweep
+  if (read_text_file(sc.string(), "run scenario") != scenario_text) return RunState::none;  // another version of the sweep
   if (fs::exists(rd / "summary.json")) return RunState::ok;
   if (fs::exists(rd / "error.txt")) return RunState::failed;
   return RunState::none;
@@ -692,9 +685,9 @@ std::size_t aggregate_sweep(const SweepPlan& plan, const std::string& dir) {
     row.ok = st == RunState::ok;
     if (row.ok) {
       const std::string f = (rd / "summary.json").string();
-      row.metrics = summary_metrics(read_file(f, "run summary"), f, row.fingerprint);
+      for (auto& [name, value] : summary_metrics(read_text_file(f, "run summary"), f, row.fingerprint)) row.metrics.emplace(name, value);
     } else {
-      row.error = read_file((rd / "error.txt").string(), "error file");
+      row.error = read_text_file((rd / "error.txt").string(), "error file");
       while (!row.error.empty() && row.error.back() == '\n') row.error.pop_back();
     }
     rows.push_back(std::move(row));

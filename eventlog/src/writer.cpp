@@ -90,8 +90,6 @@ EventLogWriter::~EventLogWriter() {
   }
 }
 
-std::uint64_t EventLogWriter::rows() const { return rows_.load(std::memory_order_relaxed); }
-
 void EventLogWriter::do_record(const TraceRecord& r) {
   if (finished_) return;
   Chunk& c = current_;
@@ -217,7 +215,6 @@ void EventLogWriter::write_messages() {
     bind_message(*ins_msg_, 0, msg_rows_[i]);
     ins_msg_->run();
   }
-  rows_.fetch_add(msg_rows_.size(), std::memory_order_relaxed);
   msg_rows_.clear();
 }
 
@@ -260,9 +257,8 @@ void EventLogWriter::write_row(const TraceRecord& r, std::string_view blob) {
   if (!tx_) tx_ = std::make_unique<Transaction>(db_);
   const auto seq = static_cast<std::int64_t>(seq_++);
   const std::int64_t t = r.t.ns();
-  std::uint64_t rows = 1;
   if (fits_messages(r)) {
-    msg_rows_.push_back({&r, seq, std::string(blob)});
+    msg_rows_.push_back({&r, seq, blob});
     if (msg_rows_.size() == kMessageRowsPerInsert) write_messages();
     if (++pending_ >= batch_rows_) commit_batch();
     return;
@@ -281,23 +277,19 @@ void EventLogWriter::write_row(const TraceRecord& r, std::string_view blob) {
   if (r.kind == "plant.step" && r.nv >= 5) {
     ins_state_->bind(1, t).bind(2, static_cast<std::int64_t>(r.node)).bind(3, r.v[0]).bind(4, r.v[1]).bind(5, r.v[2])
         .bind(6, r.v[3]).bind(7, r.v[4]).bind(8, seq).run();
-    ++rows;
   } else if (r.kind == "admm.iter" && r.nv >= 4) {
     Statement& s = *ins_admm_;
     s.bind(1, r.a).bind(2, r.b).bind(3, static_cast<std::int64_t>(r.node)).bind(4, t).bind(5, r.v[0]).bind(6, r.v[1]);
     s.bind(7, r.v[2]).bind(8, static_cast<std::int64_t>(r.v[3])).bind(9, r.c);
     if (r.wall >= 0) s.bind(10, r.wall); else s.bind_null(10);
     s.bind(11, seq).run();
-    ++rows;
   } else if (r.kind == "topology") {
     Statement& s = *ins_topo_;
     s.bind(1, t).bind_static(2, r.cause);
     if (r.node >= 0) s.bind(3, static_cast<std::int64_t>(r.node)); else s.bind_null(3);
     if (r.peer >= 0) s.bind(4, static_cast<std::int64_t>(r.peer)); else s.bind_null(4);
     s.bind(5, seq).run();
-    ++rows;
   }
-  rows_.fetch_add(rows, std::memory_order_relaxed);
   if (++pending_ >= batch_rows_) commit_batch();
 }
 

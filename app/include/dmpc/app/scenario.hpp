@@ -22,6 +22,9 @@ class ScenarioError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// The whole file; throws ScenarioError "PATH: cannot open the WHAT".
+std::string read_text_file(const std::string& path, const std::string& what);
+
 // Parses text-format `text` into `msg`, recording field locations into `tree`; a syntax
 // error throws ScenarioError "SOURCE:LINE:COL: message".
 void parse_text_format(const std::string& text, const std::string& source, google::protobuf::Message& msg,

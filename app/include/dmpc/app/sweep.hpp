@@ -14,7 +14,6 @@
 // take the sweep with it.
 #include <cstdint>
 #include <functional>
-#include <optional>
 #include <string>
 #include <vector>
 

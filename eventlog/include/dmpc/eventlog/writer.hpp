@@ -12,7 +12,6 @@
 // locked) throw SqliteError naming the file: from the constructor, or from the first
 // record(), flush() or finish() after the writer thread met them; after an error the
 // writer refuses further rows.
-#include <atomic>
 #include <condition_variable>
 #include <deque>
 #include <exception>
@@ -68,8 +67,6 @@ class EventLogWriter final : public TraceSink {
   // indexes. Safe to call once; the destructor calls finish("failed") if it was not.
   void finish(const std::string& status, const std::string& error = {}, const std::string& fingerprint = {},
               std::uint64_t events = 0, const std::string& summary_json = {});
-  // Rows written so far (all of them once finish() has returned).
-  std::uint64_t rows() const;
   const std::string& path() const { return db_.path(); }
 
  private:
@@ -89,10 +86,10 @@ class EventLogWriter final : public TraceSink {
   void write_chunk(const Chunk& c);
   void write_row(const TraceRecord& r, std::string_view blob);
   void commit_batch();
-  struct MessageRow {
-    const TraceRecord* r;  // in the chunk being written
+  struct MessageRow {  // points into the chunk being written (rows are written before it is released)
+    const TraceRecord* r;
     std::int64_t seq;
-    std::string blob;
+    std::string_view blob;
   };
   static constexpr std::size_t kMessageRowsPerInsert = 32;
   static void bind_message(Statement& s, int offset, const MessageRow& row);
@@ -104,7 +101,6 @@ class EventLogWriter final : public TraceSink {
   std::unique_ptr<Transaction> tx_;
   std::size_t batch_rows_, pending_ = 0;  // writer side
   std::uint64_t seq_ = 0;                 // writer side
-  std::atomic<std::uint64_t> rows_{0};
   Mode mode_;
   Chunk current_;                         // recording side
   bool finished_ = false;
