@@ -1,4 +1,5 @@
--- The dmpcsim event log: one SQLite file per run. Schema version 2 (2: message records only in messages; events is a view).
+-- The dmpcsim event log: one SQLite file per run. Schema version 3 (3: every record stored once, in the
+-- table of its kind; messages and events are views).
 -- Documented for readers in docs/EVENTLOG.md. Times are integer nanoseconds of virtual
 -- time (run.time_unit = 'ns'); the views convert to seconds and name units in columns.
 -- The writer executes the part before "-- @indexes" when it creates the file and the
@@ -39,22 +40,31 @@ CREATE TABLE field_grid (
   x_m REAL NOT NULL,
   y_m REAL NOT NULL,
   phi REAL NOT NULL,
-  PRIMARY KEY (ix, iy)
-);
+  PRIMARY KEY (iy, ix)
+) WITHOUT ROWID;
 
 CREATE TABLE message_kinds (
   kind INTEGER PRIMARY KEY,
   name TEXT NOT NULL
 );
 
--- Every trace record that is not a message record, in order. Message records (msg.tx,
--- msg.rx) are the bulk of a run and live only in `messages`; the `events` view below
--- merges both back into the one record stream, in seq order. The other typed tables
--- repeat records of their kind in convenient columns, with event_seq pointing here.
+-- Receiver decisions, by code (receptions.fate).
+CREATE TABLE fates (
+  fate INTEGER PRIMARY KEY,     -- 0 delivered, 1 out_of_range, 2 random_loss, ...
+  name TEXT NOT NULL
+);
+
+-- Storage. Each trace record is stored once, in the table of its kind: broadcasts
+-- (msg.tx), receptions (msg.rx), states (plant.step), admm (admm.iter), or records (every
+-- other kind, and any record whose fields do not fit its typed table). All share one
+-- sequence number (seq / event_seq: 0, 1, 2, ... in simulation order), the primary key of
+-- each. The views below join them back: `events` is the whole record stream, exactly as
+-- the engine emitted it, and `messages` one row per broadcast and per receiver decision.
+
 CREATE TABLE records (
-  seq    INTEGER PRIMARY KEY,   -- 0, 1, 2, ... in simulation order (shared with messages)
+  seq    INTEGER PRIMARY KEY,
   t_ns   INTEGER NOT NULL,
-  kind   TEXT NOT NULL,         -- plant.step, admm.iter, theta.apply, topology, ...
+  kind   TEXT NOT NULL,         -- cycle.begin, theta.apply, topology, msg.stale, ...
   robot  INTEGER,               -- the acting robot
   peer   INTEGER,               -- the other party
   a INTEGER, b INTEGER, c INTEGER, d INTEGER,
@@ -62,40 +72,43 @@ CREATE TABLE records (
   v0 REAL, v1 REAL, v2 REAL, v3 REAL, v4 REAL, v5 REAL
 );
 
--- One row per broadcast (dst NULL, fate 'sent', with the encoded payload) and one per
--- receiver decision (fate: delivered, out_of_range, random_loss, burst_loss, link_down,
--- node_down, queue_full, decode_error).
-CREATE TABLE messages (
-  event_seq  INTEGER PRIMARY KEY,  -- this record's place in the record stream (events.seq)
-  t_ns       INTEGER NOT NULL,  -- when it happened: the broadcast, or the receiver decision
-  id         INTEGER NOT NULL,  -- message id (one per broadcast)
-  kind       INTEGER NOT NULL,  -- see message_kinds
+-- One row per broadcast, with its encoding.
+CREATE TABLE broadcasts (
+  event_seq  INTEGER PRIMARY KEY,
+  id         INTEGER NOT NULL,     -- message id (0, 1, ... in send order)
+  t_ns       INTEGER NOT NULL,     -- send time
+  kind       INTEGER NOT NULL,     -- see message_kinds
   src        INTEGER NOT NULL,
-  dst        INTEGER,           -- NULL for the broadcast row
   cycle      INTEGER NOT NULL,
   iteration  INTEGER NOT NULL,
-  t_sent_ns  INTEGER NOT NULL,
-  t_recv_ns  INTEGER,           -- delivered rows only
   size_bytes INTEGER NOT NULL,
-  fate       TEXT NOT NULL,
-  delay_s    REAL,              -- delivered rows only: the delay the network imposed [s]
-  payload    BLOB               -- broadcast row only: the serialized dmpc.wire.Envelope
+  payload    BLOB                  -- the serialized dmpc.wire.Envelope
+);
+
+-- One row per receiver decision on a broadcast: the rest of its fields are the broadcast's.
+CREATE TABLE receptions (
+  event_seq INTEGER PRIMARY KEY,
+  tx_seq    INTEGER NOT NULL,      -- the broadcast: broadcasts.event_seq
+  dst       INTEGER NOT NULL,
+  fate      INTEGER NOT NULL,      -- see fates
+  delay_ns  INTEGER NOT NULL       -- decision time - send time (the network's delay, if delivered)
 );
 
 -- The plant, sampled at every step (each MPC period, and when theta changes mid-period).
 CREATE TABLE states (
+  event_seq INTEGER PRIMARY KEY,
   t_ns      INTEGER NOT NULL,
   robot     INTEGER NOT NULL,
   x_m       REAL NOT NULL,
   y_m       REAL NOT NULL,
   theta1    REAL NOT NULL,      -- applied until the next row of this robot
   theta2    REAL NOT NULL,
-  phi       REAL NOT NULL,
-  event_seq INTEGER NOT NULL
+  phi       REAL NOT NULL
 );
 
 -- One row per robot per completed ADMM iteration.
 CREATE TABLE admm (
+  event_seq         INTEGER PRIMARY KEY,
   cycle             INTEGER NOT NULL,
   iteration         INTEGER NOT NULL,
   robot             INTEGER NOT NULL,
@@ -105,11 +118,10 @@ CREATE TABLE admm (
   cost              REAL NOT NULL,
   status            INTEGER NOT NULL,  -- 0 optimal, 1 max_iterations, 2 numerical_error, 3 invalid_problem
   solver_iterations INTEGER NOT NULL,
-  solve_time_s      REAL,              -- measured wall time (not reproducible)
-  event_seq         INTEGER NOT NULL
+  solve_time_s      REAL               -- measured wall time (not reproducible)
 );
 
--- Scripted topology changes.
+-- Scripted topology changes (also in records, as kind 'topology').
 CREATE TABLE topology (
   t_ns      INTEGER NOT NULL,
   kind      TEXT NOT NULL,   -- link_down, link_up, node_crash, node_restart, partition, heal
@@ -118,27 +130,51 @@ CREATE TABLE topology (
   event_seq INTEGER NOT NULL
 );
 
--- The whole record stream, as the engine emitted it (the fingerprint's input). A message
--- record's integer fields are rebuilt from its columns: a = message id, b = label (kind <<
--- 56 | cycle << 16 | iteration), c = size in bytes, d = send time (msg.rx), v0 = delay.
+-- Every message record: a broadcast (dst NULL, fate 'sent', with the payload) or a
+-- receiver decision (fate: delivered, out_of_range, random_loss, burst_loss, link_down,
+-- node_down, queue_full, decode_error).
+CREATE VIEW messages AS
+  SELECT event_seq, t_ns, id, kind, src, NULL AS dst, cycle, iteration, t_ns AS t_sent_ns, NULL AS t_recv_ns,
+         size_bytes, 'sent' AS fate, NULL AS delay_s, payload
+  FROM broadcasts
+  UNION ALL
+  SELECT r.event_seq, b.t_ns + r.delay_ns, b.id, b.kind, b.src, r.dst, b.cycle, b.iteration, b.t_ns,
+         CASE WHEN r.fate = 0 THEN b.t_ns + r.delay_ns END, b.size_bytes, f.name,
+         CASE WHEN r.fate = 0 THEN r.delay_ns * 1e-9 END, NULL
+  FROM receptions r JOIN broadcasts b ON b.event_seq = r.tx_seq JOIN fates f ON f.fate = r.fate;
+
+-- The whole record stream, as the engine emitted it (the fingerprint's input), in seq
+-- order. A message record's integer fields are rebuilt from its columns: a = message id,
+-- b = label (kind << 56 | cycle << 16 | iteration), c = size in bytes, d = send time
+-- (msg.rx), v0 = delay [s] (delivered).
 CREATE VIEW events AS
   SELECT seq, t_ns, kind, robot, peer, a, b, c, d, detail, v0, v1, v2, v3, v4, v5 FROM records
   UNION ALL
-  SELECT event_seq, t_ns, CASE WHEN dst IS NULL THEN 'msg.tx' ELSE 'msg.rx' END, src, dst, id,
-         (kind << 56) | (cycle << 16) | iteration, size_bytes, CASE WHEN dst IS NULL THEN 0 ELSE t_sent_ns END,
-         CASE WHEN dst IS NULL THEN NULL ELSE fate END, delay_s, NULL, NULL, NULL, NULL, NULL
-  FROM messages
+  SELECT event_seq, t_ns, 'msg.tx', src, NULL, id, (kind << 56) | (cycle << 16) | iteration, size_bytes, 0,
+         NULL, NULL, NULL, NULL, NULL, NULL, NULL
+  FROM broadcasts
+  UNION ALL
+  SELECT r.event_seq, b.t_ns + r.delay_ns, 'msg.rx', b.src, r.dst, b.id, (b.kind << 56) | (b.cycle << 16) | b.iteration,
+         b.size_bytes, b.t_ns, f.name, CASE WHEN r.fate = 0 THEN r.delay_ns * 1e-9 END, NULL, NULL, NULL, NULL, NULL
+  FROM receptions r JOIN broadcasts b ON b.event_seq = r.tx_seq JOIN fates f ON f.fate = r.fate
+  UNION ALL
+  SELECT event_seq, t_ns, 'plant.step', robot, NULL, 0, 0, 0, 0, NULL, x_m, y_m, theta1, theta2, phi, NULL FROM states
+  UNION ALL
+  SELECT event_seq, t_ns, 'admm.iter', robot, NULL, cycle, iteration, solver_iterations, 0, NULL,
+         primal_residual, dual_residual, cost, CAST(status AS REAL), NULL, NULL
+  FROM admm
   ORDER BY 1;
 
 CREATE VIEW trajectories AS
   SELECT t_ns * 1e-9 AS t_s, robot, x_m, y_m, theta1, theta2, phi FROM states;
 
 CREATE VIEW message_fates AS
-  SELECT m.id AS message_id, k.name AS kind, m.src, m.dst, m.cycle, m.iteration,
-         m.t_sent_ns * 1e-9 AS t_sent_s, m.t_recv_ns * 1e-9 AS t_recv_s,
-         (m.t_recv_ns - m.t_sent_ns) * 1e-9 AS delay_s, m.size_bytes, m.fate
-  FROM messages m LEFT JOIN message_kinds k ON k.kind = m.kind
-  WHERE m.dst IS NOT NULL;
+  SELECT b.id AS message_id, k.name AS kind, b.src, r.dst, b.cycle, b.iteration,
+         b.t_ns * 1e-9 AS t_sent_s, CASE WHEN r.fate = 0 THEN (b.t_ns + r.delay_ns) * 1e-9 END AS t_recv_s,
+         CASE WHEN r.fate = 0 THEN r.delay_ns * 1e-9 END AS delay_s, b.size_bytes, f.name AS fate
+  FROM receptions r JOIN broadcasts b ON b.event_seq = r.tx_seq JOIN fates f ON f.fate = r.fate
+       LEFT JOIN message_kinds k ON k.kind = b.kind
+  ORDER BY r.event_seq;
 
 CREATE VIEW residuals AS
   SELECT cycle, iteration, robot, t_ns * 1e-9 AS t_s, primal_residual, dual_residual,
@@ -146,9 +182,8 @@ CREATE VIEW residuals AS
   FROM admm;
 
 -- @indexes
--- Only the small tables are indexed. events is in time order by seq, and messages by
--- event_seq (both primary keys); indexes over all records and messages cost a third of
--- the logging time (docs/PERFORMANCE.md). For keyed lookups, add one yourself, e.g.
---   CREATE INDEX messages_key ON messages(src, dst, cycle, iteration, kind);
+-- Every table is in simulation order by its primary key. After the run: the keys of the
+-- small typed tables. For keyed lookups over the message tables, add one yourself, e.g.
+--   CREATE INDEX receptions_dst ON receptions(dst, fate);
 CREATE INDEX states_robot ON states(robot, t_ns);
 CREATE INDEX admm_key ON admm(cycle, iteration, robot);

@@ -1,5 +1,6 @@
 // Tests of the SQLite event log: schema round trip, transactions, crash safety,
 // verification by re-execution, export.
+#include <cmath>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sqlite3.h>
@@ -68,7 +69,7 @@ app::RunResult run_logged(const app::RunConfig& rc, const std::string& path, con
 
 TEST(EventLog, SchemaRoundTripKeepsEveryFieldOfEveryRecordKind) {
   const std::string path = temp_path("roundtrip.sqlite");
-  RunInfo info{"t", "name: \"t\"", 42, {{1.0, 2.0}}, 0.3, {{1, "beacon"}}};
+  RunInfo info{"t", "name: \"t\"", 42, {{1.0, 2.0}}, 0.3, {{1, "beacon"}}, {"delivered", "out_of_range", "random_loss"}};
   std::vector<TraceRecord> written;
   {
     EventLogWriter w(path, info, 3);  // small batches: several commits
@@ -117,23 +118,57 @@ TEST(EventLog, SchemaRoundTripKeepsEveryFieldOfEveryRecordKind) {
     ad.nv = 4;
     ad.wall = 1.5e-5;
     keep.record(ad);
-    TraceRecord lost = rx;  // a receiver decision without delivery, high message kind (label < 0)
+    TraceRecord tx2 = tx;  // high message kind, cycle and iteration (label < 0)
+    tx2.t = Time::from_ns(6);
+    tx2.a = 9;
+    tx2.b = MessageLabel{200, 4000000000u, 65535}.packed();
+    keep.record(tx2);
+    TraceRecord lost = rx;  // a receiver decision without delivery
     lost.t = Time::from_ns(16);
-    lost.b = MessageLabel{200, 4000000000u, 65535}.packed();
+    lost.a = 9;
+    lost.b = tx2.b;
+    lost.d = 6;
     lost.cause = "random_loss";
     lost.nv = 0;
     keep.record(lost);
-    TraceRecord odd = rx;  // a message record the messages table cannot hold: kept in records
+    // Records that their typed tables cannot hold exactly: each is kept whole in records.
+    TraceRecord odd = rx;  // a delivery with a second value
     odd.t = Time::from_ns(17);
     odd.v[1] = 2.5;
     odd.nv = 2;
     keep.record(odd);
-    w.finish("finished", "", "abc", 6);
+    TraceRecord unknown = lost;  // a decision on a message that was never broadcast
+    unknown.a = 8;
+    keep.record(unknown);
+    TraceRecord strange = rx;  // a cause that is not a known fate
+    strange.nv = 0;
+    strange.cause = "eaten_by_grue";
+    keep.record(strange);
+    TraceRecord late = rx;  // sent-time disagrees with the broadcast
+    late.d = 6;
+    late.v[0] = 9e-9;
+    keep.record(late);
+    TraceRecord short_admm = ad;  // fewer values than an ADMM row holds
+    short_admm.nv = 3;
+    keep.record(short_admm);
+    TraceRecord odd_state = st;  // a plant step with a peer
+    odd_state.peer = 1;
+    keep.record(odd_state);
+    TraceRecord nan_state = st;  // SQLite would store NaN as NULL
+    nan_state.v[2] = std::nan("");
+    nan_state.nv = 5;
+    keep.record(nan_state);
+    w.finish("finished", "", "abc", 13);
   }
   Database db(path, Database::Mode::read_only);
-  EXPECT_EQ(count(db, "SELECT count(*) FROM events"), 6);
-  EXPECT_EQ(count(db, "SELECT count(*) FROM messages"), 3);
-  EXPECT_EQ(count(db, "SELECT count(*) FROM records WHERE kind = 'msg.rx'"), 1) << "the odd record";
+  EXPECT_EQ(count(db, "SELECT count(*) FROM events"), 13);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM broadcasts"), 2);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM receptions"), 2);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM states"), 1);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM admm"), 1);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM messages"), 4);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM records WHERE kind = 'msg.rx'"), 4) << "the odd message records";
+  EXPECT_EQ(count(db, "SELECT count(*) FROM records WHERE kind IN ('admm.iter', 'plant.step')"), 3);
   // The events view gives back every field of every record, in order.
   Statement ev(db, "SELECT seq, t_ns, kind, coalesce(robot, -1), coalesce(peer, -1), a, b, c, d, coalesce(detail, ''), "
                    "v0, v1, v2, v3, v4, v5 FROM events");
@@ -151,12 +186,12 @@ TEST(EventLog, SchemaRoundTripKeepsEveryFieldOfEveryRecordKind) {
     EXPECT_EQ(ev.get_int(8), w.d) << i;
     EXPECT_EQ(ev.get_text(9), w.cause) << i;
     for (int k = 0; k < 6; ++k) {
-      if (k < w.nv) EXPECT_EQ(ev.get_double(10 + k), w.v[static_cast<std::size_t>(k)]) << i << " v" << k;
-      else EXPECT_TRUE(ev.is_null(10 + k)) << i << " v" << k;
+      if (k < w.nv && !std::isnan(w.v[static_cast<std::size_t>(k)])) EXPECT_EQ(ev.get_double(10 + k), w.v[static_cast<std::size_t>(k)]) << i << " v" << k;
+      else EXPECT_TRUE(ev.is_null(10 + k)) << i << " v" << k;  // NaN is stored as NULL
     }
   }
   EXPECT_FALSE(ev.step());
-  Statement m(db, "SELECT id, kind, src, dst, cycle, iteration, t_sent_ns, t_recv_ns, size_bytes, fate, hex(payload) FROM messages ORDER BY rowid");
+  Statement m(db, "SELECT id, kind, src, dst, cycle, iteration, t_sent_ns, t_recv_ns, size_bytes, fate, hex(payload) FROM messages ORDER BY event_seq");
   ASSERT_TRUE(m.step());
   EXPECT_EQ(m.get_int(0), 7);
   EXPECT_EQ(m.get_int(1), 1);
@@ -170,6 +205,18 @@ TEST(EventLog, SchemaRoundTripKeepsEveryFieldOfEveryRecordKind) {
   EXPECT_EQ(m.get_int(6), 5);
   EXPECT_EQ(m.get_int(7), 15);
   EXPECT_EQ(m.get_text(9), "delivered");
+  ASSERT_TRUE(m.step());
+  EXPECT_EQ(m.get_int(0), 9);
+  EXPECT_EQ(m.get_int(1), 200);
+  EXPECT_EQ(m.get_int(4), 4000000000LL);
+  EXPECT_EQ(m.get_int(5), 65535);
+  ASSERT_TRUE(m.step());
+  EXPECT_EQ(m.get_int(0), 9);
+  EXPECT_EQ(m.get_int(3), 3);
+  EXPECT_EQ(m.get_int(6), 6);
+  EXPECT_TRUE(m.is_null(7)) << "no receive time: not delivered";
+  EXPECT_EQ(m.get_text(9), "random_loss");
+  EXPECT_FALSE(m.step()) << "the odd message records are not in messages (they are in events)";
   Statement s(db, "SELECT t_s, robot, x_m, y_m, theta1, theta2, phi FROM trajectories");
   ASSERT_TRUE(s.step());
   EXPECT_DOUBLE_EQ(s.get_double(0), 100e-9);
@@ -192,7 +239,7 @@ TEST(EventLog, TheWriterThreadWritesExactlyWhatAnInlineWriterWrites) {
   run_logged(rc, pb, nullptr, EventLogWriter::Mode::inline_);
   Database db(pa, Database::Mode::read_write);
   db.exec("ATTACH DATABASE '" + pb + "' AS b");
-  for (const std::string t : {"records", "messages", "states", "admm", "topology", "robots"}) {
+  for (const std::string t : {"records", "broadcasts", "receptions", "states", "admm", "topology", "robots", "fates"}) {
     // admm.solve_time_s is measured wall time: every other column is compared.
     const std::string cols = t == "admm" ? "rowid, cycle, iteration, robot, t_ns, primal_residual, dual_residual, cost, "
                                            "status, solver_iterations, event_seq"
@@ -258,11 +305,19 @@ TEST(EventLog, VerifyPassesOnTheLogAndFailsOnATamperedRowShowingTheFirstDivergen
   EXPECT_NE(out.str().find("identical"), std::string::npos);
   {
     Database db(path, Database::Mode::read_write);
-    db.exec("UPDATE states SET x_m = x_m + 1e-12 WHERE rowid = 100");
+    db.exec("UPDATE states SET x_m = x_m + 1e-12 WHERE event_seq = (SELECT event_seq FROM states ORDER BY event_seq "
+            "LIMIT 1 OFFSET 99)");
   }
+  const std::int64_t seq = [&] {
+    Database db(path, Database::Mode::read_only);
+    return count(db, "SELECT event_seq FROM states ORDER BY event_seq LIMIT 1 OFFSET 99");
+  }();
   std::ostringstream bad;
   EXPECT_EQ(app::verify_log(path, bad), 1);
-  EXPECT_NE(bad.str().find("first divergence in states at row 99, column x_m"), std::string::npos) << bad.str();
+  // The events view is compared first: the plant step's x (v0) is the first difference.
+  EXPECT_NE(bad.str().find("first divergence in events at row " + std::to_string(seq) + ", column v0"), std::string::npos)
+      << bad.str();
+  EXPECT_NE(bad.str().find("kind='plant.step'"), std::string::npos) << bad.str();
   EXPECT_NE(bad.str().find("logged:"), std::string::npos);
   EXPECT_NE(bad.str().find("re-executed:"), std::string::npos);
 }
@@ -296,8 +351,10 @@ TEST(EventLog, KillDashNineLeavesAFileThatOpensWithEveryCommittedBatch) {
   // Committed batches are whole: events are numbered 0..n-1 without gaps, and every typed
   // row points at an event that exists.
   EXPECT_EQ(count(db, "SELECT max(seq) + 1 FROM events"), events);
-  EXPECT_EQ(count(db, "SELECT count(*) FROM states s LEFT JOIN records e ON e.seq = s.event_seq WHERE e.seq IS NULL"), 0);
-  EXPECT_EQ(count(db, "SELECT count(*) FROM admm s LEFT JOIN records e ON e.seq = s.event_seq WHERE e.seq IS NULL"), 0);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM states s LEFT JOIN events e ON e.seq = s.event_seq WHERE e.seq IS NULL"), 0);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM admm s LEFT JOIN events e ON e.seq = s.event_seq WHERE e.seq IS NULL"), 0);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM receptions r LEFT JOIN broadcasts b ON b.event_seq = r.tx_seq WHERE b.id IS NULL"), 0)
+      << "every committed reception has its broadcast";
 }
 
 TEST(EventLog, ExportWritesTidyCsvFilesWithUnitsInTheColumnNames) {
@@ -387,7 +444,7 @@ TEST(ReplayRobot, AMissingDeliveryShowsUpAsTheFirstMismatch) {
   {
     Database db(path, Database::Mode::read_write);
     const std::int64_t before = count(db, "SELECT count(*) FROM events");
-    db.exec("DELETE FROM messages WHERE event_seq = (SELECT seq FROM events WHERE kind = 'msg.rx' AND peer = 3 AND "
+    db.exec("DELETE FROM receptions WHERE event_seq = (SELECT seq FROM events WHERE kind = 'msg.rx' AND peer = 3 AND "
             "detail = 'delivered' AND (b >> 56) = 1 AND ((b >> 16) & 4294967295) = 12 ORDER BY seq LIMIT 1)");
     ASSERT_EQ(count(db, "SELECT count(*) FROM events"), before - 1) << "a beacon to robot 3 in cycle 12 exists";
   }

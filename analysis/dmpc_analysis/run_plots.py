@@ -18,7 +18,7 @@ CONVERGENCE_PHI = 0.05  # the summary's convergence threshold (docs/SUMMARY.md)
 
 def open_log(path):
     return open_readonly(path, ["run", "records", "messages", "states"],
-                         "a dmpcsim event log (schema version 2; docs/EVENTLOG.md)")
+                         "a dmpcsim event log (schema version 3; docs/EVENTLOG.md)")
 
 
 def run_info(db):

@@ -57,6 +57,7 @@ eventlog::RunInfo run_info(const RunConfig& rc) {
     for (auto& ch : n) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
     info.message_kinds.emplace_back(d->value(i)->number(), n);
   }
+  for (const auto f : netsim::kFateNames) info.fates.emplace_back(f);
   return info;
 }
 
@@ -98,7 +99,8 @@ RecordedNetwork::RecordedNetwork(const std::string& db_path) {
   if (!std::filesystem::exists(db_path)) throw eventlog::SqliteError(db_path + ": no such file");
   Database db(db_path, Database::Mode::read_only);
   (void)read_run(db);
-  Statement q(db, "SELECT src, dst, kind, cycle, iteration, fate, t_sent_ns, t_recv_ns FROM messages WHERE dst IS NOT NULL");
+  Statement q(db, "SELECT src, dst, kind, cycle, iteration, fate, t_sent_ns, t_recv_ns FROM messages WHERE dst IS NOT NULL "
+                  "ORDER BY event_seq");
   while (q.step()) {
     const std::string fate = q.get_text(5);
     netsim::Fate f = netsim::Fate::delivered;
@@ -186,7 +188,7 @@ std::vector<LogItem> robot_history(Database& db, int robot) {
   std::vector<LogItem> items;
   Statement own(db,
                 "SELECT e.seq, e.t_ns, e.kind, coalesce(e.peer, -1), e.a, e.b, e.c, e.d, coalesce(e.detail, ''), e.v0, e.v1, e.v2, e.v3, "
-                "e.v4, e.v5, (SELECT m.payload FROM messages m WHERE m.event_seq = e.seq AND m.dst IS NULL) "
+                "e.v4, e.v5, CASE WHEN e.kind = 'msg.tx' THEN (SELECT b.payload FROM broadcasts b WHERE b.event_seq = e.seq) END "
                 "FROM events e WHERE e.robot = ? AND e.kind NOT IN ('msg.rx', 'topology') ORDER BY e.seq");
   own.bind(1, static_cast<std::int64_t>(robot));
   while (own.step()) {
@@ -204,10 +206,10 @@ std::vector<LogItem> robot_history(Database& db, int robot) {
     it.payload = own.get_text(15);
     items.push_back(std::move(it));
   }
-  // The payloads of the broadcasts, by message id (one scan; messages has no id index).
+  // The payloads of the broadcasts, by message id.
   std::map<std::int64_t, std::string> payloads;
   {
-    Statement p(db, "SELECT id, payload FROM messages WHERE dst IS NULL");
+    Statement p(db, "SELECT id, payload FROM broadcasts");
     while (p.step()) payloads.emplace(p.get_int(0), p.get_text(1));
   }
   Statement del(db,
@@ -365,7 +367,7 @@ int verify_log(const std::string& db_path, std::ostream& out) {
   Database fresh(tmp, Database::Mode::read_only);
   std::uint64_t compared = 0;
   for (const auto& [table, cols] : kCompared) {
-    const std::string order = table == "events" ? " ORDER BY seq" : " ORDER BY rowid";
+    const std::string order = table == "events" ? " ORDER BY seq" : " ORDER BY event_seq";
     Statement a(logged, "SELECT " + cols + " FROM " + table + order);
     Statement b(fresh, "SELECT " + cols + " FROM " + table + order);
     for (std::uint64_t row = 0;; ++row) {

@@ -20,6 +20,96 @@ void configure_sqlite_once() {
 }
 }  // namespace
 
+// The virtual table behind Database::attach_rows: a forward scan over a RowSource.
+namespace rows_vtab {
+struct Aux {
+  std::string schema;
+  const RowSource* source;
+};
+struct Table {
+  sqlite3_vtab base{};
+  const RowSource* source = nullptr;
+};
+struct Cursor {
+  sqlite3_vtab_cursor base{};
+  std::size_t row = 0;
+};
+int connect(sqlite3* db, void* aux, int, const char* const*, sqlite3_vtab** out, char**) {
+  const auto* a = static_cast<const Aux*>(aux);
+  const int rc = sqlite3_declare_vtab(db, a->schema.c_str());
+  if (rc != SQLITE_OK) return rc;
+  auto* t = new Table;
+  t->source = a->source;
+  *out = &t->base;
+  return SQLITE_OK;
+}
+int disconnect(sqlite3_vtab* t) {
+  delete reinterpret_cast<Table*>(t);
+  return SQLITE_OK;
+}
+int best_index(sqlite3_vtab* t, sqlite3_index_info* info) {
+  const auto n = static_cast<double>(reinterpret_cast<Table*>(t)->source->size());
+  info->estimatedCost = n + 1;
+  info->estimatedRows = static_cast<sqlite3_int64>(n) + 1;
+  return SQLITE_OK;
+}
+int open(sqlite3_vtab*, sqlite3_vtab_cursor** out) {
+  *out = &(new Cursor)->base;
+  return SQLITE_OK;
+}
+int close(sqlite3_vtab_cursor* c) {
+  delete reinterpret_cast<Cursor*>(c);
+  return SQLITE_OK;
+}
+int filter(sqlite3_vtab_cursor* c, int, const char*, int, sqlite3_value**) {
+  reinterpret_cast<Cursor*>(c)->row = 0;
+  return SQLITE_OK;
+}
+int next(sqlite3_vtab_cursor* c) {
+  ++reinterpret_cast<Cursor*>(c)->row;
+  return SQLITE_OK;
+}
+int eof(sqlite3_vtab_cursor* c) {
+  return reinterpret_cast<Cursor*>(c)->row >= reinterpret_cast<Table*>(c->pVtab)->source->size();
+}
+int column(sqlite3_vtab_cursor* c, sqlite3_context* ctx, int i) {
+  Cell cell(ctx);
+  reinterpret_cast<Table*>(c->pVtab)->source->column(reinterpret_cast<Cursor*>(c)->row, i, cell);
+  return SQLITE_OK;
+}
+int rowid(sqlite3_vtab_cursor* c, sqlite3_int64* out) {
+  *out = static_cast<sqlite3_int64>(reinterpret_cast<Cursor*>(c)->row);
+  return SQLITE_OK;
+}
+const sqlite3_module kModule = [] {
+  sqlite3_module m{};  // iVersion 0; no xCreate: eponymous only
+  m.xConnect = connect;
+  m.xBestIndex = best_index;
+  m.xDisconnect = disconnect;
+  m.xOpen = open;
+  m.xClose = close;
+  m.xFilter = filter;
+  m.xNext = next;
+  m.xEof = eof;
+  m.xColumn = column;
+  m.xRowid = rowid;
+  return m;
+}();
+}  // namespace rows_vtab
+
+void Cell::set(std::int64_t v) { sqlite3_result_int64(ctx_, v); }
+void Cell::set(double v) { sqlite3_result_double(ctx_, v); }
+void Cell::set_null() { sqlite3_result_null(ctx_); }
+void Cell::set_static_text(std::string_view t) { sqlite3_result_text(ctx_, t.data(), static_cast<int>(t.size()), SQLITE_STATIC); }
+void Cell::set_static_blob(std::string_view b) { sqlite3_result_blob(ctx_, b.data(), static_cast<int>(b.size()), SQLITE_STATIC); }
+
+void Database::attach_rows(const std::string& name, const std::string& columns, const RowSource* source) {
+  auto* aux = new rows_vtab::Aux{"CREATE TABLE x(" + columns + ")", source};
+  if (sqlite3_create_module_v2(db_, name.c_str(), &rows_vtab::kModule, aux,
+                               [](void* p) { delete static_cast<rows_vtab::Aux*>(p); }) != SQLITE_OK)
+    fail("cannot register the row source " + name);
+}
+
 Database::Database(std::string path, Mode mode) : path_(std::move(path)) {
   configure_sqlite_once();
   // One connection is used by one thread at a time (the log writer hands its connection to
@@ -41,8 +131,12 @@ Database::Database(std::string path, Mode mode) : path_(std::move(path)) {
     }
   }
   if (mode == Mode::create) {
+    // The old file is moved aside and deleted later (remove_replaced()): freeing a large
+    // file's blocks takes milliseconds that need not delay the run.
     std::error_code ec;
-    for (const char* suffix : {"", "-wal", "-shm", "-journal"}) std::filesystem::remove(path_ + suffix, ec);
+    if (std::filesystem::exists(path_, ec)) std::filesystem::rename(path_, path_ + ".replaced", ec);
+    if (ec) std::filesystem::remove(path_, ec);
+    for (const char* suffix : {"-wal", "-shm", "-journal"}) std::filesystem::remove(path_ + suffix, ec);
     flags |= SQLITE_OPEN_CREATE;
   }
   const int rc = sqlite3_open_v2(path_.c_str(), &db_, flags, nullptr);
@@ -53,6 +147,11 @@ Database::Database(std::string path, Mode mode) : path_(std::move(path)) {
     throw SqliteError(path_ + ": cannot open database: " + msg);
   }
   sqlite3_extended_result_codes(db_, 1);
+}
+
+void Database::remove_replaced() const {
+  std::error_code ec;
+  std::filesystem::remove(path_ + ".replaced", ec);
 }
 
 Database::~Database() {
@@ -97,6 +196,11 @@ Statement& Statement::bind_static(int i, std::string_view t) {
   sqlite3_bind_text(st_, i, t.data(), static_cast<int>(t.size()), SQLITE_STATIC);
   return *this;
 }
+Statement& Statement::bind_static_blob(int i, std::string_view b) {
+  sqlite3_bind_blob(st_, i, b.data(), static_cast<int>(b.size()), SQLITE_STATIC);
+  return *this;
+}
+
 Statement& Statement::bind_blob(int i, std::string_view b) {
   sqlite3_bind_blob(st_, i, b.data(), static_cast<int>(b.size()), SQLITE_TRANSIENT);
   return *this;

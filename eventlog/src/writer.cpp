@@ -1,6 +1,11 @@
 #include "dmpc/eventlog/writer.hpp"
 
 #include <chrono>
+#include <cstdlib>
+#include <cmath>
+#include <cstdint>
+#include <new>
+#include <type_traits>
 #include <utility>
 #include <ctime>
 
@@ -24,9 +29,43 @@ const std::size_t kIndexesAt = kSchema.find("\n-- @indexes\n");  // the marker o
 std::string_view schema_tables() { return kSchema.substr(0, kIndexesAt); }
 std::string_view schema_indexes() { return kSchema.substr(kIndexesAt); }
 
+void EventLogWriter::Free::operator()(void* p) const { std::free(p); }
+
 EventLogWriter::EventLogWriter(const std::string& path, const RunInfo& info, std::size_t batch_rows, Mode mode)
     : db_(path, Database::Mode::create), batch_rows_(batch_rows), mode_(mode) {
-  db_.exec("PRAGMA page_size=16384; PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL; PRAGMA foreign_keys=OFF;");
+  fates_ = info.fates;
+  sent_.reset(static_cast<SentMessage*>(std::calloc(kSentCache, sizeof(SentMessage))));
+  if (!sent_) throw std::bad_alloc();
+  if (mode_ == Mode::inline_) {
+    setup(info);
+    return;
+  }
+  // The file was opened (or refused) above; the schema and the run's metadata are written
+  // by the writer thread while the run starts. An error there reaches the next record(),
+  // flush() or finish().
+  busy_ = true;
+  thread_ = std::thread([this, info] {
+    try {
+      setup(info);
+    } catch (...) {
+      std::lock_guard lk(mu_);
+      error_ = std::current_exception();
+      busy_ = false;
+      cv_.notify_all();
+      return;
+    }
+    {
+      std::lock_guard lk(mu_);
+      busy_ = false;
+    }
+    cv_.notify_all();
+    writer_loop();
+  });
+}
+
+void EventLogWriter::setup(const RunInfo& info) {
+  db_.exec("PRAGMA page_size=16384; PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL; PRAGMA foreign_keys=OFF; "
+           "PRAGMA wal_autocheckpoint=128;");
   {
     Transaction t(db_);
     db_.exec(schema_tables());
@@ -49,27 +88,20 @@ EventLogWriter::EventLogWriter(const std::string& path, const RunInfo& info, std
           .bind(4, info.robot_radius).run();
     Statement kind(db_, "INSERT INTO message_kinds (kind, name) VALUES (?, ?)");
     for (const auto& [k, n] : info.message_kinds) kind.bind(1, static_cast<std::int64_t>(k)).bind(2, n).run();
+    Statement fate(db_, "INSERT INTO fates (fate, name) VALUES (?, ?)");
+    for (std::size_t i = 0; i < info.fates.size(); ++i) fate.bind(1, static_cast<std::int64_t>(i)).bind(2, info.fates[i]).run();
     t.commit();
   }
-  ins_event_ = std::make_unique<Statement>(
-      db_, "INSERT INTO records (seq, t_ns, kind, robot, peer, a, b, c, d, detail, v0, v1, v2, v3, v4, v5) "
-           "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
-  ins_msg_ = std::make_unique<Statement>(
-      db_, "INSERT INTO messages (event_seq, t_ns, id, kind, src, dst, cycle, iteration, t_sent_ns, t_recv_ns, size_bytes, "
-           "fate, delay_s, payload) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
-  {
-    std::string sql = "INSERT INTO messages (event_seq, t_ns, id, kind, src, dst, cycle, iteration, t_sent_ns, t_recv_ns, "
-                      "size_bytes, fate, delay_s, payload) VALUES ";
-    for (std::size_t k = 0; k < kMessageRowsPerInsert; ++k) sql += k ? ", (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)" : "(?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)";
-    ins_msgs_ = std::make_unique<Statement>(db_, sql);
-  }
-  ins_state_ = std::make_unique<Statement>(
-      db_, "INSERT INTO states (t_ns, robot, x_m, y_m, theta1, theta2, phi, event_seq) VALUES (?, ?, ?, ?, ?, ?, ?, ?)");
-  ins_admm_ = std::make_unique<Statement>(
-      db_, "INSERT INTO admm (cycle, iteration, robot, t_ns, primal_residual, dual_residual, cost, status, "
-           "solver_iterations, solve_time_s, event_seq) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+  attach(records_, "records", "seq, t_ns, kind, robot, peer, a, b, c, d, detail, v0, v1, v2, v3, v4, v5");
+  attach(broadcasts_, "broadcasts", "event_seq, id, t_ns, kind, src, cycle, iteration, size_bytes, payload");
+  attach(receptions_, "receptions", "event_seq, tx_seq, dst, fate, delay_ns");
+  attach(states_, "states", "event_seq, t_ns, robot, x_m, y_m, theta1, theta2, phi");
+  attach(admm_, "admm", "event_seq, cycle, iteration, robot, t_ns, primal_residual, dual_residual, cost, status, "
+                        "solver_iterations, solve_time_s");
+  attach(field_, "field_grid", "ix, iy, x_m, y_m, phi");
   ins_topo_ = std::make_unique<Statement>(db_, "INSERT INTO topology (t_ns, kind, a, b, event_seq) VALUES (?, ?, ?, ?, ?)");
-  if (mode_ == Mode::background) thread_ = std::thread([this] { writer_loop(); });
+  set_up_ = true;
+  db_.remove_replaced();
 }
 
 EventLogWriter::~EventLogWriter() {
@@ -165,7 +197,7 @@ void EventLogWriter::writer_loop() {
     {
       std::lock_guard lk(mu_);
       busy_ = false;
-      if (spare_.size() < 4) spare_.push_back(std::move(c));
+      spare_.push_back(std::move(c));  // at most kMaxQueuedChunks + 2 chunks exist
     }
     cv_.notify_all();
   }
@@ -184,42 +216,116 @@ void EventLogWriter::wait_idle() {
   if (error_) std::rethrow_exception(error_);
 }
 
-// Binds one message row at parameter offset `o` (14 parameters).
-void EventLogWriter::bind_message(Statement& s, int o, const MessageRow& row) {
-  const TraceRecord& r = *row.r;
-  const MessageLabel m = MessageLabel::unpack(r.b);
-  const std::int64_t t = r.t.ns();
-  s.bind(o + 1, row.seq).bind(o + 2, t).bind(o + 3, r.a).bind(o + 4, static_cast<std::int64_t>(m.kind));
-  s.bind(o + 5, static_cast<std::int64_t>(r.node)).bind(o + 7, static_cast<std::int64_t>(m.cycle));
-  s.bind(o + 8, static_cast<std::int64_t>(m.iteration)).bind(o + 11, r.c);
-  if (r.kind == "msg.tx") {
-    s.bind_null(o + 6).bind(o + 9, t).bind_null(o + 10).bind_static(o + 12, std::string_view("sent")).bind_null(o + 13);
-    s.bind_blob(o + 14, row.blob);
-  } else {
-    s.bind(o + 6, static_cast<std::int64_t>(r.peer)).bind(o + 9, r.d);
-    if (r.nv == 1) s.bind(o + 10, t).bind(o + 13, r.v[0]); else s.bind_null(o + 10).bind_null(o + 13);
-    s.bind_static(o + 12, r.cause).bind_null(o + 14);
+template <class Row>
+void EventLogWriter::attach(Buffer<Row>& b, const std::string& table, const std::string& columns) {
+  const std::string source = "dmpc_rows_" + table;
+  db_.attach_rows(source, columns, &b);
+  b.insert = std::make_unique<Statement>(db_, "INSERT INTO " + table + " (" + columns + ") SELECT * FROM " + source);
+  b.rows.reserve(kChunkRecords);
+}
+
+template <>
+void EventLogWriter::Buffer<EventLogWriter::RecordRow>::column(std::size_t i, int c, Cell& o) const {
+  const TraceRecord& r = *rows[i].r;
+  switch (c) {
+    case 0: o.set(rows[i].seq); break;
+    case 1: o.set(r.t.ns()); break;
+    case 2: o.set_static_text(r.kind); break;
+    case 3: if (r.node >= 0) o.set(static_cast<std::int64_t>(r.node)); else o.set_null(); break;
+    case 4: if (r.peer >= 0) o.set(static_cast<std::int64_t>(r.peer)); else o.set_null(); break;
+    case 5: o.set(r.a); break;
+    case 6: o.set(r.b); break;
+    case 7: o.set(r.c); break;
+    case 8: o.set(r.d); break;
+    case 9: if (r.cause.empty()) o.set_null(); else o.set_static_text(r.cause); break;
+    default: if (c - 10 < r.nv) o.set(r.v[static_cast<std::size_t>(c - 10)]); else o.set_null();
   }
 }
 
-// Writes the buffered message rows: whole groups through the multi-row INSERT (one
-// statement execution per kMessageRowsPerInsert rows is markedly cheaper than one per row),
-// the rest one by one. Row order does not matter: event_seq is the primary key.
-void EventLogWriter::write_messages() {
-  std::size_t i = 0;
-  for (; i + kMessageRowsPerInsert <= msg_rows_.size(); i += kMessageRowsPerInsert) {
-    for (std::size_t k = 0; k < kMessageRowsPerInsert; ++k) bind_message(*ins_msgs_, static_cast<int>(14 * k), msg_rows_[i + k]);
-    ins_msgs_->run();
+template <>
+void EventLogWriter::Buffer<EventLogWriter::BroadcastRow>::column(std::size_t i, int c, Cell& o) const {
+  const BroadcastRow& r = rows[i];
+  switch (c) {
+    case 0: o.set(r.seq); break;
+    case 1: o.set(r.id); break;
+    case 2: o.set(r.t_ns); break;
+    case 3: o.set(static_cast<std::int64_t>(r.label.kind)); break;
+    case 4: o.set(static_cast<std::int64_t>(r.src)); break;
+    case 5: o.set(static_cast<std::int64_t>(r.label.cycle)); break;
+    case 6: o.set(static_cast<std::int64_t>(r.label.iteration)); break;
+    case 7: o.set(r.size); break;
+    default: o.set_static_blob(r.payload);
   }
-  for (; i < msg_rows_.size(); ++i) {
-    bind_message(*ins_msg_, 0, msg_rows_[i]);
-    ins_msg_->run();
+}
+
+template <>
+void EventLogWriter::Buffer<EventLogWriter::ReceptionRow>::column(std::size_t i, int c, Cell& o) const {
+  const ReceptionRow& r = rows[i];
+  switch (c) {
+    case 0: o.set(r.seq); break;
+    case 1: o.set(r.tx_seq); break;
+    case 2: o.set(static_cast<std::int64_t>(r.dst)); break;
+    case 3: o.set(static_cast<std::int64_t>(r.fate)); break;
+    default: o.set(r.delay_ns);
   }
-  msg_rows_.clear();
+}
+
+template <>
+void EventLogWriter::Buffer<EventLogWriter::StateRow>::column(std::size_t i, int c, Cell& o) const {
+  const StateRow& r = rows[i];
+  switch (c) {
+    case 0: o.set(r.seq); break;
+    case 1: o.set(r.t_ns); break;
+    case 2: o.set(static_cast<std::int64_t>(r.robot)); break;
+    default: o.set(r.v[c - 3]);
+  }
+}
+
+template <>
+void EventLogWriter::Buffer<EventLogWriter::AdmmRow>::column(std::size_t i, int c, Cell& o) const {
+  const AdmmRow& r = rows[i];
+  switch (c) {
+    case 0: o.set(r.seq); break;
+    case 1: o.set(r.cycle); break;
+    case 2: o.set(r.iteration); break;
+    case 3: o.set(static_cast<std::int64_t>(r.robot)); break;
+    case 4: o.set(r.t_ns); break;
+    case 5: o.set(r.primal); break;
+    case 6: o.set(r.dual); break;
+    case 7: o.set(r.cost); break;
+    case 8: o.set(r.status); break;
+    case 9: o.set(r.solver_iterations); break;
+    default: if (r.wall >= 0) o.set(r.wall); else o.set_null();
+  }
+}
+
+// Inserts a buffer's rows with one statement. Row order does not matter: every table's
+// primary key is the record's sequence number.
+template <class Row>
+void EventLogWriter::drain(Buffer<Row>& b) {
+  if (b.rows.empty()) return;
+  b.insert->run();
+  b.rows.clear();
+}
+
+void EventLogWriter::drain_all() {
+  drain(records_);
+  drain(broadcasts_);
+  drain(receptions_);
+  drain(states_);
+  drain(admm_);
+}
+
+void EventLogWriter::clear_buffers() {
+  records_.rows.clear();
+  broadcasts_.rows.clear();
+  receptions_.rows.clear();
+  states_.rows.clear();
+  admm_.rows.clear();
 }
 
 void EventLogWriter::commit_batch() {
-  write_messages();
+  drain_all();
   if (tx_) {
     tx_->commit();
     tx_.reset();
@@ -233,64 +339,83 @@ void EventLogWriter::write_chunk(const Chunk& c) {
       const auto [off, size] = c.blobs[i];
       write_row(c.records[i], std::string_view(c.bytes).substr(off, size));
     }
-    write_messages();  // the buffered rows point into this chunk
+    drain_all();  // the buffered rows point into this chunk
     if (c.commit) commit_batch();
   } catch (...) {
-    msg_rows_.clear();
+    clear_buffers();
     tx_.reset();  // rolls back the partial batch
     throw;
   }
 }
 
 namespace {
-// Whether the messages table holds every field of a message record, so that the events
-// view rebuilds it exactly; a record that does not fit goes to records like any other.
-bool fits_messages(const TraceRecord& r) {
-  if (MessageLabel::unpack(r.b).packed() != r.b || r.node < 0) return false;
-  if (r.kind == "msg.tx") return r.peer < 0 && r.d == 0 && r.cause.empty() && r.nv == 0;
-  if (r.kind == "msg.rx") return r.peer >= 0 && !r.cause.empty() && r.nv == (r.cause == "delivered" ? 1 : 0);
-  return false;
+bool finite(const TraceRecord& r) {
+  for (int i = 0; i < r.nv; ++i)
+    if (!std::isfinite(r.v[static_cast<std::size_t>(i)])) return false;  // SQLite stores NaN as NULL
+  return true;
 }
 }  // namespace
+
+// A message record goes to broadcasts or receptions if those tables hold every one of its
+// fields, so that the views rebuild it exactly; returns false if it does not fit.
+bool EventLogWriter::route_message(std::int64_t seq, const TraceRecord& r, std::string_view blob) {
+  if (MessageLabel::unpack(r.b).packed() != r.b || r.node < 0 || r.a < 0) return false;
+  const std::int64_t t = r.t.ns();
+  if (r.kind == "msg.tx") {
+    if (r.peer >= 0 || r.d != 0 || !r.cause.empty() || r.nv != 0 || r.a <= last_id_ || r.a == INT64_MAX) return false;
+    if (r.c < 0 || r.c > INT32_MAX) return false;
+    last_id_ = r.a;
+    sent_[static_cast<std::size_t>(r.a) % kSentCache] = {r.a + 1, seq, t, r.b, static_cast<std::int32_t>(r.c), r.node};
+    broadcasts_.rows.push_back({seq, t, r.a, r.c, r.node, MessageLabel::unpack(r.b), blob});
+    return true;
+  }
+  if (r.kind != "msg.rx" || r.peer < 0) return false;
+  const SentMessage& m = sent_[static_cast<std::size_t>(r.a) % kSentCache];
+  if (m.id_plus_1 != r.a + 1 || m.src != r.node || m.label != r.b || m.size != r.c || m.t_ns != r.d || t < r.d) return false;
+  std::size_t fate = 0;
+  while (fate < fates_.size() && fates_[fate] != r.cause) ++fate;
+  if (fate == fates_.size()) return false;
+  const std::int64_t delay = t - r.d;
+  if (fate == 0 ? r.nv != 1 || r.v[0] != Duration::nanoseconds(delay).seconds() || std::signbit(r.v[0]) : r.nv != 0)
+    return false;
+  receptions_.rows.push_back({seq, m.seq, delay, r.peer, static_cast<std::int32_t>(fate)});
+  return true;
+}
 
 void EventLogWriter::write_row(const TraceRecord& r, std::string_view blob) {
   if (!tx_) tx_ = std::make_unique<Transaction>(db_);
   const auto seq = static_cast<std::int64_t>(seq_++);
   const std::int64_t t = r.t.ns();
-  if (fits_messages(r)) {
-    msg_rows_.push_back({&r, seq, blob});
-    if (msg_rows_.size() == kMessageRowsPerInsert) write_messages();
-    if (++pending_ >= batch_rows_) commit_batch();
-    return;
-  }
-  Statement& e = *ins_event_;
-  e.bind(1, seq).bind(2, t).bind_static(3, r.kind);
-  if (r.node >= 0) e.bind(4, static_cast<std::int64_t>(r.node)); else e.bind_null(4);
-  if (r.peer >= 0) e.bind(5, static_cast<std::int64_t>(r.peer)); else e.bind_null(5);
-  e.bind(6, r.a).bind(7, r.b).bind(8, r.c).bind(9, r.d);
-  if (r.cause.empty()) e.bind_null(10); else e.bind_static(10, r.cause);
-  for (int i = 0; i < 6; ++i) {
-    if (i < r.nv) e.bind(11 + i, r.v[static_cast<std::size_t>(i)]);
-    else e.bind_null(11 + i);
-  }
-  e.run();
-  if (r.kind == "plant.step" && r.nv >= 5) {
-    ins_state_->bind(1, t).bind(2, static_cast<std::int64_t>(r.node)).bind(3, r.v[0]).bind(4, r.v[1]).bind(5, r.v[2])
-        .bind(6, r.v[3]).bind(7, r.v[4]).bind(8, seq).run();
-  } else if (r.kind == "admm.iter" && r.nv >= 4) {
-    Statement& s = *ins_admm_;
-    s.bind(1, r.a).bind(2, r.b).bind(3, static_cast<std::int64_t>(r.node)).bind(4, t).bind(5, r.v[0]).bind(6, r.v[1]);
-    s.bind(7, r.v[2]).bind(8, static_cast<std::int64_t>(r.v[3])).bind(9, r.c);
-    if (r.wall >= 0) s.bind(10, r.wall); else s.bind_null(10);
-    s.bind(11, seq).run();
-  } else if (r.kind == "topology") {
-    Statement& s = *ins_topo_;
-    s.bind(1, t).bind_static(2, r.cause);
-    if (r.node >= 0) s.bind(3, static_cast<std::int64_t>(r.node)); else s.bind_null(3);
-    if (r.peer >= 0) s.bind(4, static_cast<std::int64_t>(r.peer)); else s.bind_null(4);
-    s.bind(5, seq).run();
+  const bool plain = r.peer < 0 && r.d == 0 && r.cause.empty() && r.node >= 0 && finite(r);
+  if (r.kind.starts_with("msg.") && route_message(seq, r, blob)) {
+  } else if (r.kind == "plant.step" && plain && r.a == 0 && r.b == 0 && r.c == 0 && r.nv == 5) {
+    states_.rows.push_back({seq, t, r.node, {r.v[0], r.v[1], r.v[2], r.v[3], r.v[4]}});
+  } else if (r.kind == "admm.iter" && plain && r.nv == 4 && r.v[3] >= 0 && r.v[3] < 1e9 &&
+             r.v[3] == static_cast<double>(static_cast<std::int64_t>(r.v[3])) && !std::signbit(r.v[3])) {
+    admm_.rows.push_back({seq, t, r.a, r.b, r.c, static_cast<std::int64_t>(r.v[3]), r.node, r.v[0], r.v[1], r.v[2], r.wall});
+  } else {
+    records_.rows.push_back({seq, &r});
+    if (r.kind == "topology") {
+      Statement& s = *ins_topo_;
+      s.bind(1, t).bind_static(2, r.cause);
+      if (r.node >= 0) s.bind(3, static_cast<std::int64_t>(r.node)); else s.bind_null(3);
+      if (r.peer >= 0) s.bind(4, static_cast<std::int64_t>(r.peer)); else s.bind_null(4);
+      s.bind(5, seq).run();
+    }
   }
   if (++pending_ >= batch_rows_) commit_batch();
+}
+
+template <>
+void EventLogWriter::Buffer<EventLogWriter::FieldRow>::column(std::size_t i, int c, Cell& o) const {
+  const FieldRow& r = rows[i];
+  switch (c) {
+    case 0: o.set(static_cast<std::int64_t>(r.ix)); break;
+    case 1: o.set(static_cast<std::int64_t>(r.iy)); break;
+    case 2: o.set(r.x); break;
+    case 3: o.set(r.y); break;
+    default: o.set(r.phi);
+  }
 }
 
 void EventLogWriter::write_field(const FieldGrid& g) {
@@ -298,11 +423,11 @@ void EventLogWriter::write_field(const FieldGrid& g) {
   wait_idle();  // the writer thread is idle and waits: this thread may use the connection
   commit_batch();
   Transaction t(db_);
-  Statement s(db_, "INSERT INTO field_grid (ix, iy, x_m, y_m, phi) VALUES (?, ?, ?, ?, ?)");
+  field_.rows.clear();
   for (int iy = 0; iy < g.ny; ++iy)
     for (int ix = 0; ix < g.nx; ++ix)
-      s.bind(1, static_cast<std::int64_t>(ix)).bind(2, static_cast<std::int64_t>(iy)).bind(3, g.x0 + ix * g.dx)
-          .bind(4, g.y0 + iy * g.dy).bind(5, g.values[static_cast<std::size_t>(iy * g.nx + ix)]).run();
+      field_.rows.push_back({ix, iy, g.x0 + ix * g.dx, g.y0 + iy * g.dy, g.values[static_cast<std::size_t>(iy * g.nx + ix)]});
+  drain(field_);
   t.commit();
 }
 
@@ -323,6 +448,10 @@ void EventLogWriter::finish(const std::string& status, const std::string& error,
     }
     cv_.notify_all();
     thread_.join();
+  }
+  if (!set_up_) {  // not even the run row exists
+    if (failure) std::rethrow_exception(failure);
+    return;
   }
   const bool broken = failure != nullptr;
   std::string final_status = status, final_error = error;
@@ -347,12 +476,13 @@ void EventLogWriter::finish(const std::string& status, const std::string& error,
   up.run();
   t.commit();
   if (!broken) db_.exec(schema_indexes());
-  ins_event_.reset();
-  ins_msg_.reset();
-  ins_msgs_.reset();
-  ins_state_.reset();
-  ins_admm_.reset();
   ins_topo_.reset();
+  field_.insert.reset();
+  records_.insert.reset();
+  broadcasts_.insert.reset();
+  receptions_.insert.reset();
+  states_.insert.reset();
+  admm_.insert.reset();
   db_.exec("PRAGMA wal_checkpoint(TRUNCATE)");
   if (failure) std::rethrow_exception(failure);
 }

@@ -26,7 +26,7 @@
 
 namespace dmpc::eventlog {
 
-inline constexpr int kSchemaVersion = 2;
+inline constexpr int kSchemaVersion = 3;
 
 // The schema's SQL: tables and views, and the indexes built after the run.
 std::string_view schema_tables();
@@ -39,6 +39,10 @@ struct RunInfo {
   std::vector<std::pair<double, double>> robots;        // start positions
   double robot_radius = 0;
   std::vector<std::pair<int, std::string>> message_kinds;  // kind code -> name
+  // The receiver decisions that msg.rx records carry as their cause, by code; code 0 is
+  // 'delivered' (the only decision with a delay). A msg.rx record with another cause is
+  // kept in the records table.
+  std::vector<std::string> fates;
 };
 
 class EventLogWriter final : public TraceSink {
@@ -77,27 +81,88 @@ class EventLogWriter final : public TraceSink {
     std::string bytes;
     bool commit = false;  // commit after this chunk
   };
-  static constexpr std::size_t kChunkRecords = 4096, kMaxQueuedChunks = 64;
+  static constexpr std::size_t kChunkRecords = 1024, kMaxQueuedChunks = 64;
 
   void do_record(const TraceRecord& r) override;
   void submit(bool commit);
   void rethrow_if_failed();
   void writer_loop();
+  void setup(const RunInfo& info);  // schema, metadata, prepared statements
   void write_chunk(const Chunk& c);
   void write_row(const TraceRecord& r, std::string_view blob);
   void commit_batch();
-  struct MessageRow {  // points into the chunk being written (rows are written before it is released)
-    const TraceRecord* r;
+
+  // Rows wait in these buffers, one per table, and go in through one
+  // INSERT ... SELECT from the buffer (Database::attach_rows) per chunk: no parameter is
+  // bound, one statement runs per table and chunk. Rows point into the chunk being written
+  // (its records, its payload bytes): write_chunk() empties the buffers before the chunk is
+  // released.
+  struct RecordRow {
     std::int64_t seq;
-    std::string_view blob;
+    const TraceRecord* r;
   };
-  static constexpr std::size_t kMessageRowsPerInsert = 32;
-  static void bind_message(Statement& s, int offset, const MessageRow& row);
-  void write_messages();
+  struct BroadcastRow {
+    std::int64_t seq, t_ns, id, size;
+    std::int32_t src;
+    MessageLabel label;
+    std::string_view payload;
+  };
+  struct ReceptionRow {
+    std::int64_t seq, tx_seq, delay_ns;
+    std::int32_t dst, fate;
+  };
+  struct StateRow {
+    std::int64_t seq, t_ns;
+    std::int32_t robot;
+    double v[5];
+  };
+  struct AdmmRow {
+    std::int64_t seq, t_ns, cycle, iteration, solver_iterations, status;
+    std::int32_t robot;
+    double primal, dual, cost, wall;
+  };
+  struct FieldRow {
+    int ix, iy;
+    double x, y, phi;
+  };
+  template <class Row>
+  struct Buffer final : RowSource {
+    std::vector<Row> rows;
+    std::unique_ptr<Statement> insert;
+    std::size_t size() const override { return rows.size(); }
+    void column(std::size_t row, int col, Cell& out) const override;
+  };
+  template <class Row>
+  void attach(Buffer<Row>& b, const std::string& table, const std::string& columns);
+  template <class Row>
+  static void drain(Buffer<Row>& b);
+  void drain_all();
+  void clear_buffers();
+  bool route_message(std::int64_t seq, const TraceRecord& r, std::string_view blob);
+
+  // The latest broadcasts by id (a direct-mapped cache): a msg.rx record goes to
+  // receptions only if its broadcast is here and it repeats the broadcast's fields.
+  struct SentMessage {
+    std::int64_t id_plus_1, seq, t_ns, label;  // all zero: an empty slot
+    std::int32_t size, src;
+  };
+  static constexpr std::size_t kSentCache = 1 << 13;
+  struct Free {
+    void operator()(void* p) const;
+  };
+  std::unique_ptr<SentMessage[], Free> sent_;  // calloc'ed: its pages are mapped as they are first used
+  std::int64_t last_id_ = -1;
+  std::vector<std::string> fates_;
 
   Database db_;
-  std::unique_ptr<Statement> ins_event_, ins_msg_, ins_msgs_, ins_state_, ins_admm_, ins_topo_;
-  std::vector<MessageRow> msg_rows_;  // writer side: message rows not yet inserted
+  std::unique_ptr<Statement> ins_topo_;
+  Buffer<RecordRow> records_;        // writer side, as the rest of this block
+  Buffer<BroadcastRow> broadcasts_;
+  Buffer<ReceptionRow> receptions_;
+  Buffer<StateRow> states_;
+  Buffer<AdmmRow> admm_;
+  Buffer<FieldRow> field_;
+  bool set_up_ = false;  // setup() completed
   std::unique_ptr<Transaction> tx_;
   std::size_t batch_rows_, pending_ = 0;  // writer side
   std::uint64_t seq_ = 0;                 // writer side
@@ -109,7 +174,7 @@ class EventLogWriter final : public TraceSink {
   mutable std::mutex mu_;
   std::condition_variable cv_;
   std::deque<Chunk> queue_;
-  std::vector<Chunk> spare_;  // written chunks, cleared, for reuse
+  std::vector<Chunk> spare_;  // written chunks, cleared, for reuse (first use of fresh memory is costly)
   bool busy_ = false, stop_ = false;
   std::exception_ptr error_;
   std::thread thread_;
