@@ -106,20 +106,23 @@ CREATE TABLE states (
   phi       REAL NOT NULL
 );
 
--- One row per robot per completed ADMM iteration.
+-- One row per robot per completed ADMM iteration, clustered by (cycle, iteration, robot):
+-- keyed lookups need no index, and rows arrive nearly in key order, so that keeping the
+-- order costs the writer about as little as appending.
 CREATE TABLE admm (
-  event_seq         INTEGER PRIMARY KEY,
   cycle             INTEGER NOT NULL,
   iteration         INTEGER NOT NULL,
   robot             INTEGER NOT NULL,
+  event_seq         INTEGER NOT NULL,
   t_ns              INTEGER NOT NULL,
   primal_residual   REAL NOT NULL,
   dual_residual     REAL NOT NULL,
   cost              REAL NOT NULL,
   status            INTEGER NOT NULL,  -- 0 optimal, 1 max_iterations, 2 numerical_error, 3 invalid_problem
   solver_iterations INTEGER NOT NULL,
-  solve_time_s      REAL               -- measured wall time (not reproducible)
-);
+  solve_time_s      REAL,              -- measured wall time (not reproducible)
+  PRIMARY KEY (cycle, iteration, robot, event_seq)
+) WITHOUT ROWID;
 
 -- Scripted topology changes (also in records, as kind 'topology').
 CREATE TABLE topology (
@@ -182,8 +185,7 @@ CREATE VIEW residuals AS
   FROM admm;
 
 -- @indexes
--- Every table is in simulation order by its primary key. After the run: the keys of the
--- small typed tables. For keyed lookups over the message tables, add one yourself, e.g.
+-- Every table but admm is in simulation order by its primary key. After the run: states
+-- by robot (trajectories). For keyed lookups over the message tables, add one yourself:
 --   CREATE INDEX receptions_dst ON receptions(dst, fate);
 CREATE INDEX states_robot ON states(robot, t_ns);
-CREATE INDEX admm_key ON admm(cycle, iteration, robot);

@@ -240,15 +240,18 @@ TEST(EventLog, TheWriterThreadWritesExactlyWhatAnInlineWriterWrites) {
   Database db(pa, Database::Mode::read_write);
   db.exec("ATTACH DATABASE '" + pb + "' AS b");
   for (const std::string t : {"records", "broadcasts", "receptions", "states", "admm", "topology", "robots", "fates"}) {
-    // admm.solve_time_s is measured wall time: every other column is compared.
-    const std::string cols = t == "admm" ? "rowid, cycle, iteration, robot, t_ns, primal_residual, dual_residual, cost, "
-                                           "status, solver_iterations, event_seq"
-                                         : "rowid, *";
+    // admm.solve_time_s is measured wall time: every other column is compared. admm is
+    // clustered by its key (no rowid): its rows are matched by event_seq.
+    const bool admm = t == "admm";
+    const std::string key = admm ? "event_seq" : "rowid";
+    const std::string cols = admm ? "cycle, iteration, robot, event_seq, t_ns, primal_residual, dual_residual, cost, "
+                                    "status, solver_iterations"
+                                  : "rowid, *";
     const std::int64_t n = count(db, "SELECT count(*) FROM " + t);
     EXPECT_EQ(n, count(db, "SELECT count(*) FROM b." + t)) << t;
     EXPECT_EQ(count(db, "SELECT count(*) FROM (SELECT " + cols + " FROM " + t + " EXCEPT SELECT " + cols + " FROM b." + t + ")"),
               0) << t;
-    EXPECT_EQ(count(db, "SELECT count(*) FROM " + t + " x JOIN b." + t + " y ON x.rowid = y.rowid"), n) << t;
+    EXPECT_EQ(count(db, "SELECT count(*) FROM " + t + " x JOIN b." + t + " y ON x." + key + " = y." + key), n) << t;
   }
   EXPECT_GT(count(db, "SELECT count(*) FROM events"), 5000);
   EXPECT_EQ(count(db, "SELECT count(*) FROM run x, b.run y WHERE x.fingerprint = y.fingerprint AND x.status = 'finished'"), 1);

@@ -2,7 +2,9 @@
 
 #include <chrono>
 #include <cstdlib>
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <cstdint>
 #include <new>
 #include <type_traits>
@@ -51,21 +53,21 @@ EventLogWriter::EventLogWriter(const std::string& path, const RunInfo& info, std
       std::lock_guard lk(mu_);
       error_ = std::current_exception();
       busy_ = false;
-      cv_.notify_all();
+      done_cv_.notify_all();
       return;
     }
     {
       std::lock_guard lk(mu_);
       busy_ = false;
     }
-    cv_.notify_all();
+    done_cv_.notify_all();
     writer_loop();
   });
 }
 
 void EventLogWriter::setup(const RunInfo& info) {
   db_.exec("PRAGMA page_size=16384; PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL; PRAGMA foreign_keys=OFF; "
-           "PRAGMA wal_autocheckpoint=128;");
+           "PRAGMA wal_autocheckpoint=16;");
   {
     Transaction t(db_);
     db_.exec(schema_tables());
@@ -96,7 +98,7 @@ void EventLogWriter::setup(const RunInfo& info) {
   attach(broadcasts_, "broadcasts", "event_seq, id, t_ns, kind, src, cycle, iteration, size_bytes, payload");
   attach(receptions_, "receptions", "event_seq, tx_seq, dst, fate, delay_ns");
   attach(states_, "states", "event_seq, t_ns, robot, x_m, y_m, theta1, theta2, phi");
-  attach(admm_, "admm", "event_seq, cycle, iteration, robot, t_ns, primal_residual, dual_residual, cost, status, "
+  attach(admm_, "admm", "cycle, iteration, robot, event_seq, t_ns, primal_residual, dual_residual, cost, status, "
                         "solver_iterations, solve_time_s");
   attach(field_, "field_grid", "ix, iy, x_m, y_m, phi");
   ins_topo_ = std::make_unique<Statement>(db_, "INSERT INTO topology (t_ns, kind, a, b, event_seq) VALUES (?, ?, ?, ?, ?)");
@@ -117,23 +119,95 @@ EventLogWriter::~EventLogWriter() {
       stop_ = true;
       queue_.clear();
     }
-    cv_.notify_all();
+    work_cv_.notify_all();
     thread_.join();
   }
 }
 
+namespace {
+// The encoding of a record in a chunk: kind, cause (label numbers, or kInline: a
+// string_view follows at the end; cause kEmpty), flags, nv, then t and the fields the
+// flags name, nv values, the wall time, the blob (size and bytes), the inline labels.
+enum : std::uint8_t { kNode = 1, kPeer = 2, kA = 4, kB = 8, kC = 16, kD = 32, kWall = 64, kBlob = 128 };
+constexpr std::uint8_t kInline = 254, kEmpty = 255;
+template <class T>
+char* put(char* p, const T& v) {
+  std::memcpy(p, &v, sizeof v);
+  return p + sizeof v;
+}
+template <class T>
+const char* get(const char* p, T& v) {
+  std::memcpy(&v, p, sizeof v);
+  return p + sizeof v;
+}
+}  // namespace
+
+std::uint8_t EventLogWriter::label_id(std::string_view s) {
+  for (std::size_t i = 0; i < nlabels_; ++i)
+    if (labels_[i].data() == s.data() && labels_[i].size() == s.size()) return static_cast<std::uint8_t>(i);
+  if (nlabels_ == kLabels) return kInline;
+  labels_[nlabels_] = s;
+  return static_cast<std::uint8_t>(nlabels_++);
+}
+
+void EventLogWriter::encode(const TraceRecord& r) {
+  char buf[4 + 8 + 2 * 4 + 4 * 8 + 6 * 8 + 8 + 4 + 2 * 16];
+  const std::uint8_t kind = label_id(r.kind), cause = r.cause.empty() ? kEmpty : label_id(r.cause);
+  std::uint8_t flags = 0;
+  char* p = buf + 4;
+  p = put(p, r.t.ns());
+  if (r.node != -1) flags |= kNode, p = put(p, r.node);
+  if (r.peer != -1) flags |= kPeer, p = put(p, r.peer);
+  if (r.a) flags |= kA, p = put(p, r.a);
+  if (r.b) flags |= kB, p = put(p, r.b);
+  if (r.c) flags |= kC, p = put(p, r.c);
+  if (r.d) flags |= kD, p = put(p, r.d);
+  const std::uint8_t nv = std::min<std::uint8_t>(r.nv, 6);
+  for (std::size_t i = 0; i < nv; ++i) p = put(p, r.v[i]);
+  if (r.wall >= 0) flags |= kWall, p = put(p, r.wall);
+  if (!r.blob.empty()) flags |= kBlob, p = put(p, static_cast<std::uint32_t>(r.blob.size()));
+  if (kind == kInline) p = put(p, r.kind);
+  if (cause == kInline) p = put(p, r.cause);
+  buf[0] = static_cast<char>(kind);
+  buf[1] = static_cast<char>(cause);
+  buf[2] = static_cast<char>(flags);
+  buf[3] = static_cast<char>(nv);
+  Chunk& c = current_;
+  c.bytes.append(buf, static_cast<std::size_t>(p - buf));
+  c.bytes.append(r.blob);
+  ++c.records;
+}
+
+const char* EventLogWriter::decode(const char* p, TraceRecord& r) const {
+  const auto kind = static_cast<std::uint8_t>(p[0]), cause = static_cast<std::uint8_t>(p[1]);
+  const auto flags = static_cast<std::uint8_t>(p[2]);
+  r = TraceRecord{};
+  r.nv = static_cast<std::uint8_t>(p[3]);
+  p += 4;
+  std::int64_t t = 0;
+  p = get(p, t);
+  r.t = Time::from_ns(t);
+  if (flags & kNode) p = get(p, r.node);
+  if (flags & kPeer) p = get(p, r.peer);
+  if (flags & kA) p = get(p, r.a);
+  if (flags & kB) p = get(p, r.b);
+  if (flags & kC) p = get(p, r.c);
+  if (flags & kD) p = get(p, r.d);
+  for (std::size_t i = 0; i < r.nv; ++i) p = get(p, r.v[i]);
+  if (flags & kWall) p = get(p, r.wall);
+  std::uint32_t blob = 0;
+  if (flags & kBlob) p = get(p, blob);
+  if (kind == kInline) p = get(p, r.kind); else r.kind = labels_[kind];
+  if (cause == kInline) p = get(p, r.cause); else if (cause != kEmpty) r.cause = labels_[cause];
+  r.blob = std::string_view(p, blob);
+  return p + blob;
+}
+
 void EventLogWriter::do_record(const TraceRecord& r) {
   if (finished_) return;
-  Chunk& c = current_;
-  if (c.records.empty()) {
-    c.records.reserve(kChunkRecords);
-    c.blobs.reserve(kChunkRecords);
-  }
-  c.records.push_back(r);
-  c.blobs.emplace_back(static_cast<std::uint32_t>(c.bytes.size()), static_cast<std::uint32_t>(r.blob.size()));
-  c.records.back().blob = {};  // r.blob is valid only during this call; the copy lives in c.bytes
-  c.bytes.append(r.blob);
-  if (c.records.size() >= kChunkRecords) submit(false);
+  if (current_.bytes.capacity() < kChunkBytes) current_.bytes.reserve(kChunkBytes + 1024);
+  encode(r);
+  if (current_.bytes.size() >= kChunkBytes || current_.records >= kChunkRecords) submit(false);
 }
 
 void EventLogWriter::rethrow_if_failed() {
@@ -155,18 +229,21 @@ void EventLogWriter::submit(bool commit) {
     current_ = Chunk{};
     return;
   }
+  bool wake = false;
   {
     std::unique_lock lk(mu_);
-    cv_.wait(lk, [this] { return queue_.size() < kMaxQueuedChunks || error_; });
+    done_cv_.wait(lk, [this] { return queue_.size() < kMaxQueuedChunks || error_; });
     if (error_) std::rethrow_exception(error_);
     queue_.push_back(std::move(current_));
+    wake = queue_.size() >= kMaxQueuedChunks / 2;
     current_ = Chunk{};
     if (!spare_.empty()) {  // a chunk the writer is done with: its memory is already mapped
       current_ = std::move(spare_.back());
       spare_.pop_back();
     }
   }
-  cv_.notify_all();
+  // No wake-up: the writer polls (see writer_loop), unless the queue fills.
+  if (wake) work_cv_.notify_one();
 }
 
 void EventLogWriter::writer_loop() {
@@ -174,7 +251,9 @@ void EventLogWriter::writer_loop() {
     Chunk c;
     {
       std::unique_lock lk(mu_);
-      cv_.wait(lk, [this] { return !queue_.empty() || stop_; });
+      // Polling every kPoll instead of a wake-up per chunk: on a virtual machine, waking a
+      // thread on the other CPU costs the simulation thread tens of microseconds per chunk.
+      while (queue_.empty() && !stop_) work_cv_.wait_for(lk, kPoll);
       if (queue_.empty()) return;  // stop_ and drained
       c = std::move(queue_.front());
       queue_.pop_front();
@@ -187,19 +266,18 @@ void EventLogWriter::writer_loop() {
       error_ = std::current_exception();
       queue_.clear();
       busy_ = false;
-      cv_.notify_all();
+      done_cv_.notify_all();
       return;
     }
-    c.records.clear();
-    c.blobs.clear();
     c.bytes.clear();
+    c.records = 0;
     c.commit = false;
     {
       std::lock_guard lk(mu_);
       busy_ = false;
       spare_.push_back(std::move(c));  // at most kMaxQueuedChunks + 2 chunks exist
     }
-    cv_.notify_all();
+    done_cv_.notify_all();  // no system call unless someone waits
   }
 }
 
@@ -211,8 +289,9 @@ void EventLogWriter::flush() {
 void EventLogWriter::wait_idle() {
   flush();
   if (mode_ == Mode::inline_) return;
+  work_cv_.notify_one();
   std::unique_lock lk(mu_);
-  cv_.wait(lk, [this] { return (queue_.empty() && !busy_) || error_; });
+  done_cv_.wait(lk, [this] { return (queue_.empty() && !busy_) || error_; });
   if (error_) std::rethrow_exception(error_);
 }
 
@@ -226,7 +305,7 @@ void EventLogWriter::attach(Buffer<Row>& b, const std::string& table, const std:
 
 template <>
 void EventLogWriter::Buffer<EventLogWriter::RecordRow>::column(std::size_t i, int c, Cell& o) const {
-  const TraceRecord& r = *rows[i].r;
+  const TraceRecord& r = rows[i].r;
   switch (c) {
     case 0: o.set(rows[i].seq); break;
     case 1: o.set(r.t.ns()); break;
@@ -285,10 +364,10 @@ template <>
 void EventLogWriter::Buffer<EventLogWriter::AdmmRow>::column(std::size_t i, int c, Cell& o) const {
   const AdmmRow& r = rows[i];
   switch (c) {
-    case 0: o.set(r.seq); break;
-    case 1: o.set(r.cycle); break;
-    case 2: o.set(r.iteration); break;
-    case 3: o.set(static_cast<std::int64_t>(r.robot)); break;
+    case 0: o.set(r.cycle); break;
+    case 1: o.set(r.iteration); break;
+    case 2: o.set(static_cast<std::int64_t>(r.robot)); break;
+    case 3: o.set(r.seq); break;
     case 4: o.set(r.t_ns); break;
     case 5: o.set(r.primal); break;
     case 6: o.set(r.dual); break;
@@ -335,9 +414,11 @@ void EventLogWriter::commit_batch() {
 
 void EventLogWriter::write_chunk(const Chunk& c) {
   try {
-    for (std::size_t i = 0; i < c.records.size(); ++i) {
-      const auto [off, size] = c.blobs[i];
-      write_row(c.records[i], std::string_view(c.bytes).substr(off, size));
+    const char* p = c.bytes.data();
+    TraceRecord r;
+    for (std::size_t i = 0; i < c.records; ++i) {
+      p = decode(p, r);
+      write_row(r, r.blob);
     }
     drain_all();  // the buffered rows point into this chunk
     if (c.commit) commit_batch();
@@ -394,7 +475,7 @@ void EventLogWriter::write_row(const TraceRecord& r, std::string_view blob) {
              r.v[3] == static_cast<double>(static_cast<std::int64_t>(r.v[3])) && !std::signbit(r.v[3])) {
     admm_.rows.push_back({seq, t, r.a, r.b, r.c, static_cast<std::int64_t>(r.v[3]), r.node, r.v[0], r.v[1], r.v[2], r.wall});
   } else {
-    records_.rows.push_back({seq, &r});
+    records_.rows.push_back({seq, r});
     if (r.kind == "topology") {
       Statement& s = *ins_topo_;
       s.bind(1, t).bind_static(2, r.cause);
@@ -422,6 +503,7 @@ void EventLogWriter::write_field(const FieldGrid& g) {
   if (finished_) return;
   wait_idle();  // the writer thread is idle and waits: this thread may use the connection
   commit_batch();
+  db_.exec("PRAGMA wal_autocheckpoint=0");  // one checkpoint at the end: finish()
   Transaction t(db_);
   field_.rows.clear();
   for (int iy = 0; iy < g.ny; ++iy)
@@ -446,7 +528,7 @@ void EventLogWriter::finish(const std::string& status, const std::string& error,
       std::lock_guard lk(mu_);
       stop_ = true;
     }
-    cv_.notify_all();
+    work_cv_.notify_all();
     thread_.join();
   }
   if (!set_up_) {  // not even the run row exists
@@ -465,6 +547,7 @@ void EventLogWriter::finish(const std::string& status, const std::string& error,
     }
   }
   tx_.reset();
+  db_.exec("PRAGMA wal_autocheckpoint=0");  // one checkpoint, after the indexes
   Transaction t(db_);
   Statement up(db_, "UPDATE run SET status = ?, error = ?, ended_at = ?, fingerprint = ?, events = ?, summary_json = ? WHERE id = 1");
   up.bind(1, final_status);

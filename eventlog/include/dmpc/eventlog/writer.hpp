@@ -12,6 +12,8 @@
 // locked) throw SqliteError naming the file: from the constructor, or from the first
 // record(), flush() or finish() after the writer thread met them; after an error the
 // writer refuses further rows.
+#include <array>
+#include <chrono>
 #include <condition_variable>
 #include <deque>
 #include <exception>
@@ -74,14 +76,15 @@ class EventLogWriter final : public TraceSink {
   const std::string& path() const { return db_.path(); }
 
  private:
-  // Records as recorded, with their message bytes copied into `bytes`.
+  // Records as recorded, encoded compactly (encode()/decode(): about 55 bytes a record
+  // instead of a 160-byte TraceRecord; every byte goes from one CPU's cache to the other's).
   struct Chunk {
-    std::vector<TraceRecord> records;
-    std::vector<std::pair<std::uint32_t, std::uint32_t>> blobs;  // (offset, size) in bytes, per record
     std::string bytes;
+    std::size_t records = 0;
     bool commit = false;  // commit after this chunk
   };
-  static constexpr std::size_t kChunkRecords = 1024, kMaxQueuedChunks = 64;
+  static constexpr std::size_t kChunkBytes = 64 * 1024, kChunkRecords = 2048, kMaxQueuedChunks = 64;
+  static constexpr std::size_t kCacheLine = 128;  // two lines: the adjacent-line prefetcher pairs them
 
   void do_record(const TraceRecord& r) override;
   void submit(bool commit);
@@ -99,7 +102,7 @@ class EventLogWriter final : public TraceSink {
   // released.
   struct RecordRow {
     std::int64_t seq;
-    const TraceRecord* r;
+    TraceRecord r;
   };
   struct BroadcastRow {
     std::int64_t seq, t_ns, id, size;
@@ -150,7 +153,9 @@ class EventLogWriter final : public TraceSink {
   struct Free {
     void operator()(void* p) const;
   };
-  std::unique_ptr<SentMessage[], Free> sent_;  // calloc'ed: its pages are mapped as they are first used
+  // Writer side from here (the recording side reads the object's first line, its vtable
+  // pointer, on every record: no writer-side field may share that line).
+  alignas(kCacheLine) std::unique_ptr<SentMessage[], Free> sent_;  // calloc'ed: pages mapped as first used
   std::int64_t last_id_ = -1;
   std::vector<std::string> fates_;
 
@@ -166,13 +171,27 @@ class EventLogWriter final : public TraceSink {
   std::unique_ptr<Transaction> tx_;
   std::size_t batch_rows_, pending_ = 0;  // writer side
   std::uint64_t seq_ = 0;                 // writer side
+
+  // Recording side, on cache lines of its own: the writer thread updates its counters
+  // above once per record, and sharing a line with them (false sharing) made every
+  // record() a cross-CPU cache miss: about a tenth of the run time.
+  alignas(kCacheLine) Chunk current_;
   Mode mode_;
-  Chunk current_;                         // recording side
   bool finished_ = false;
+  // Labels (kind, cause) by number, so that a record carries one byte for each. Written by
+  // the recording side before the first record that uses a number; read by the writer.
+  static constexpr std::size_t kLabels = 250;
+  std::array<std::string_view, kLabels> labels_{};
+  std::size_t nlabels_ = 0;
+  std::uint8_t label_id(std::string_view s);
+  void encode(const TraceRecord& r);
+  const char* decode(const char* p, TraceRecord& r) const;
 
   // Between the two sides.
-  mutable std::mutex mu_;
-  std::condition_variable cv_;
+  alignas(kCacheLine) mutable std::mutex mu_;
+  std::condition_variable work_cv_;  // the writer waits for chunks (and polls: kPoll)
+  std::condition_variable done_cv_;  // the recording side waits for room, or for the writer to be idle
+  static constexpr std::chrono::milliseconds kPoll{2};
   std::deque<Chunk> queue_;
   std::vector<Chunk> spare_;  // written chunks, cleared, for reuse (first use of fresh memory is costly)
   bool busy_ = false, stop_ = false;
