@@ -1,27 +1,37 @@
 #!/usr/bin/env bash
-# Logging overhead: the paper scenario without and with --db, N alternating runs each,
-# minimum and median wall seconds, and median CPU (user + sys) seconds. This machine's
-# neighbours make single runs vary by ±30%; the minimum is the least disturbed run. Usage: bench/logging_overhead.sh [N] [--set ...]
+# Logging overhead: the paper scenario without and with --db, N alternating runs each.
+# Prints the minimum and median wall seconds (to the millisecond) and the median CPU
+# seconds (user + sys, both threads). This machine's neighbours make single runs vary by
+# ±30%; the minimum is the least disturbed run. Usage: bench/logging_overhead.sh [N] [--set ...]
 set -euo pipefail
 bin=${DMPCSIM:-./build/app/dmpcsim}
-n=${1:-11}
+n=${1:-21}
 shift || true
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
+timed() {  # timed FILE CMD...: appends "wall user sys" to FILE
+  local out=$1
+  shift
+  local t0=$EPOCHREALTIME
+  /usr/bin/time -o "$tmp/cpu" -f "%U %S" "$@"
+  local t1=$EPOCHREALTIME
+  echo "$(awk -v a="$t0" -v b="$t1" 'BEGIN{printf "%.4f", b - a}') $(cat "$tmp/cpu")" >> "$out"
+}
 for ((i = 0; i < n; i++)); do
-  /usr/bin/time -a -o "$tmp/off" -f "%e %U %S" "$bin" run scenarios/paper.textproto --quiet "$@"
-  /usr/bin/time -a -o "$tmp/on" -f "%e %U %S" "$bin" run scenarios/paper.textproto --quiet --db "$tmp/p.sqlite" "$@"
+  timed "$tmp/off" "$bin" run scenarios/paper.textproto --quiet "$@"
+  timed "$tmp/on" "$bin" run scenarios/paper.textproto --quiet --db "$tmp/p.sqlite" "$@"
 done
 minimum() { awk -v c="$2" '{print $c}' "$1" | sort -g | head -1; }
 median() { awk -v c="$2" '{print ($c == "" ? 0 : $c)}' "$1" | sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
 cpu() { awk '{print $2 + $3}' "$1" > "$1.cpu"; median "$1.cpu" 1; }
+pct() { awk -v a="$1" -v b="$2" 'BEGIN{printf "%.0f", 100*(b-a)/a}'; }
 w0=$(median "$tmp/off" 1); w1=$(median "$tmp/on" 1); c0=$(cpu "$tmp/off"); c1=$(cpu "$tmp/on")
-rows=$(sqlite3 "$tmp/p.sqlite" "select (select count(*) from records)+(select count(*) from messages)+(select count(*) from states)+(select count(*) from admm)")
+m0=$(minimum "$tmp/off" 1); m1=$(minimum "$tmp/on" 1)
+rows=$(sqlite3 "$tmp/p.sqlite" "select (select count(*) from records)+(select count(*) from broadcasts)+(select count(*) from receptions)+(select count(*) from states)+(select count(*) from admm)")
 events=$(sqlite3 "$tmp/p.sqlite" "select count(*) from events")
 bytes=$(stat -c %s "$tmp/p.sqlite")
 echo "runs: $n each, alternating"
-m0=$(minimum "$tmp/off" 1); m1=$(minimum "$tmp/on" 1)
-echo "wall minimum: without --db ${m0} s, with --db ${m1} s, overhead $(awk -v a="$m0" -v b="$m1" 'BEGIN{printf "%.0f", 100*(b-a)/a}')%"
-echo "wall median: without --db ${w0} s, with --db ${w1} s, overhead $(awk -v a="$w0" -v b="$w1" 'BEGIN{printf "%.0f", 100*(b-a)/a}')%"
-echo "CPU median:  without --db ${c0} s, with --db ${c1} s"
+echo "wall minimum: without --db ${m0} s, with --db ${m1} s, overhead $(pct "$m0" "$m1")%"
+echo "wall median:  without --db ${w0} s, with --db ${w1} s, overhead $(pct "$w0" "$w1")%"
+echo "CPU median:   without --db ${c0} s, with --db ${c1} s"
 echo "log: $events events, $rows rows, $bytes bytes, $(awk -v b="$bytes" -v e="$events" 'BEGIN{printf "%.0f", b/e}') bytes/event"

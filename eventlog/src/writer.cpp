@@ -67,7 +67,7 @@ EventLogWriter::EventLogWriter(const std::string& path, const RunInfo& info, std
 
 void EventLogWriter::setup(const RunInfo& info) {
   db_.exec("PRAGMA page_size=16384; PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL; PRAGMA foreign_keys=OFF; "
-           "PRAGMA wal_autocheckpoint=16;");
+           "PRAGMA wal_autocheckpoint=64;");
   {
     Transaction t(db_);
     db_.exec(schema_tables());
@@ -226,7 +226,9 @@ void EventLogWriter::submit(bool commit) {
       error_ = std::current_exception();
       throw;
     }
-    current_ = Chunk{};
+    current_.bytes.clear();
+    current_.records = 0;
+    current_.commit = false;
     return;
   }
   bool wake = false;
