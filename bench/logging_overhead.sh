@@ -27,11 +27,11 @@ cpu() { awk '{print $2 + $3}' "$1" > "$1.cpu"; median "$1.cpu" 1; }
 pct() { awk -v a="$1" -v b="$2" 'BEGIN{printf "%.0f", 100*(b-a)/a}'; }
 w0=$(median "$tmp/off" 1); w1=$(median "$tmp/on" 1); c0=$(cpu "$tmp/off"); c1=$(cpu "$tmp/on")
 m0=$(minimum "$tmp/off" 1); m1=$(minimum "$tmp/on" 1)
-rows=$(sqlite3 "$tmp/p.sqlite" "select (select count(*) from records)+(select count(*) from broadcasts)+(select count(*) from receptions)+(select count(*) from states)+(select count(*) from admm)")
+rows=$(sqlite3 "$tmp/p.sqlite" "select (select count(*) from records)+(select count(*) from broadcasts)+(select count(*) from arrivals)+(select count(*) from states)+(select count(*) from admm)")
 events=$(sqlite3 "$tmp/p.sqlite" "select count(*) from events")
 bytes=$(stat -c %s "$tmp/p.sqlite")
 echo "runs: $n each, alternating"
 echo "wall minimum: without --db ${m0} s, with --db ${m1} s, overhead $(pct "$m0" "$m1")%"
 echo "wall median:  without --db ${w0} s, with --db ${w1} s, overhead $(pct "$w0" "$w1")%"
 echo "CPU median:   without --db ${c0} s, with --db ${c1} s"
-echo "log: $events events, $rows rows, $bytes bytes, $(awk -v b="$bytes" -v e="$events" 'BEGIN{printf "%.0f", b/e}') bytes/event"
+echo "log: $events events in $rows table rows (decisions stored with their broadcast are not rows), $bytes bytes, $(awk -v b="$bytes" -v e="$events" 'BEGIN{printf "%.0f", b/e}') bytes/event"

@@ -55,7 +55,8 @@ CREATE TABLE fates (
 );
 
 -- Storage. Each trace record is stored once, in the table of its kind: broadcasts
--- (msg.tx), receptions (msg.rx), states (plant.step), admm (admm.iter), or records (every
+-- (msg.tx, and the msg.rx right after), arrivals (other msg.rx), states (plant.step),
+-- admm (admm.iter), or records (every
 -- other kind, and any record whose fields do not fit its typed table). All share one
 -- sequence number (seq / event_seq: 0, 1, 2, ... in simulation order), the primary key of
 -- each. The views below join them back: `events` is the whole record stream, exactly as
@@ -72,7 +73,10 @@ CREATE TABLE records (
   v0 REAL, v1 REAL, v2 REAL, v3 REAL, v4 REAL, v5 REAL
 );
 
--- One row per broadcast, with its encoding.
+-- One row per broadcast, with its encoding, and the receiver decisions made right after
+-- it at the same instant (in the paper scenario, all of them): their sequence numbers
+-- are event_seq + 1, + 2, ... in order, and they are stored here, as JSON, because one
+-- row per decision would be most of the writing. The view `receptions` lists them.
 CREATE TABLE broadcasts (
   event_seq  INTEGER PRIMARY KEY,
   id         INTEGER NOT NULL,     -- message id (0, 1, ... in send order)
@@ -82,17 +86,25 @@ CREATE TABLE broadcasts (
   cycle      INTEGER NOT NULL,
   iteration  INTEGER NOT NULL,
   size_bytes INTEGER NOT NULL,
-  payload    BLOB                  -- the serialized dmpc.wire.Envelope
+  payload    BLOB,                 -- the serialized dmpc.wire.Envelope
+  decisions  TEXT                  -- [[dst, fate], ...] of the decisions event_seq + 1, + 2, ..., or NULL
 );
 
--- One row per receiver decision on a broadcast: the rest of its fields are the broadcast's.
-CREATE TABLE receptions (
+-- Every other receiver decision on a broadcast (after a delay, or not right after it).
+CREATE TABLE arrivals (
   event_seq INTEGER PRIMARY KEY,
   tx_seq    INTEGER NOT NULL,      -- the broadcast: broadcasts.event_seq
   dst       INTEGER NOT NULL,
   fate      INTEGER NOT NULL,      -- see fates
   delay_ns  INTEGER NOT NULL       -- decision time - send time (the network's delay, if delivered)
 );
+
+-- Every receiver decision on a broadcast: arrivals and the decisions of broadcasts.
+CREATE VIEW receptions AS
+  SELECT event_seq, tx_seq, dst, fate, delay_ns FROM arrivals
+  UNION ALL
+  SELECT b.event_seq + 1 + j.key, b.event_seq, json_extract(j.value, '$[0]'), json_extract(j.value, '$[1]'), 0
+  FROM broadcasts b, json_each(b.decisions) j;
 
 -- The plant, sampled at every step (each MPC period, and when theta changes mid-period).
 CREATE TABLE states (
@@ -187,5 +199,5 @@ CREATE VIEW residuals AS
 -- @indexes
 -- Every table but admm is in simulation order by its primary key. After the run: states
 -- by robot (trajectories). For keyed lookups over the message tables, add one yourself:
---   CREATE INDEX receptions_dst ON receptions(dst, fate);
+--   CREATE INDEX arrivals_dst ON arrivals(dst, fate);
 CREATE INDEX states_robot ON states(robot, t_ns);

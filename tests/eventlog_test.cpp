@@ -447,8 +447,13 @@ TEST(ReplayRobot, AMissingDeliveryShowsUpAsTheFirstMismatch) {
   {
     Database db(path, Database::Mode::read_write);
     const std::int64_t before = count(db, "SELECT count(*) FROM events");
-    db.exec("DELETE FROM receptions WHERE event_seq = (SELECT seq FROM events WHERE kind = 'msg.rx' AND peer = 3 AND "
-            "detail = 'delivered' AND (b >> 56) = 1 AND ((b >> 16) & 4294967295) = 12 ORDER BY seq LIMIT 1)");
+    // The decision is a row of arrivals, or an element of its broadcast's decisions.
+    const std::int64_t seq = count(db, "SELECT seq FROM events WHERE kind = 'msg.rx' AND peer = 3 AND detail = 'delivered' "
+                                       "AND (b >> 56) = 1 AND ((b >> 16) & 4294967295) = 12 ORDER BY seq LIMIT 1");
+    db.exec("DELETE FROM arrivals WHERE event_seq = " + std::to_string(seq));
+    db.exec("UPDATE broadcasts SET decisions = json_remove(decisions, '$[' || (" + std::to_string(seq) +
+            " - event_seq - 1) || ']') WHERE event_seq = (SELECT tx_seq FROM receptions WHERE event_seq = " + std::to_string(seq) +
+            ") AND " + std::to_string(seq) + " - event_seq - 1 < json_array_length(decisions)");
     ASSERT_EQ(count(db, "SELECT count(*) FROM events"), before - 1) << "a beacon to robot 3 in cycle 12 exists";
   }
   std::ostringstream out;

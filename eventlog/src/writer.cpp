@@ -4,9 +4,11 @@
 #include <cstdlib>
 #include <algorithm>
 #include <cmath>
+#include <charconv>
 #include <cstring>
 #include <cstdint>
 #include <new>
+#include <optional>
 #include <type_traits>
 #include <utility>
 #include <ctime>
@@ -95,8 +97,8 @@ void EventLogWriter::setup(const RunInfo& info) {
     t.commit();
   }
   attach(records_, "records", "seq, t_ns, kind, robot, peer, a, b, c, d, detail, v0, v1, v2, v3, v4, v5");
-  attach(broadcasts_, "broadcasts", "event_seq, id, t_ns, kind, src, cycle, iteration, size_bytes, payload");
-  attach(receptions_, "receptions", "event_seq, tx_seq, dst, fate, delay_ns");
+  attach(broadcasts_, "broadcasts", "event_seq, id, t_ns, kind, src, cycle, iteration, size_bytes, payload, decisions");
+  attach(arrivals_, "arrivals", "event_seq, tx_seq, dst, fate, delay_ns");
   attach(states_, "states", "event_seq, t_ns, robot, x_m, y_m, theta1, theta2, phi");
   attach(admm_, "admm", "cycle, iteration, robot, event_seq, t_ns, primal_residual, dual_residual, cost, status, "
                         "solver_iterations, solve_time_s");
@@ -300,6 +302,7 @@ void EventLogWriter::wait_idle() {
 template <class Row>
 void EventLogWriter::attach(Buffer<Row>& b, const std::string& table, const std::string& columns) {
   const std::string source = "dmpc_rows_" + table;
+  b.w = this;
   db_.attach_rows(source, columns, &b);
   b.insert = std::make_unique<Statement>(db_, "INSERT INTO " + table + " (" + columns + ") SELECT * FROM " + source);
   b.rows.reserve(kChunkRecords);
@@ -335,7 +338,10 @@ void EventLogWriter::Buffer<EventLogWriter::BroadcastRow>::column(std::size_t i,
     case 5: o.set(static_cast<std::int64_t>(r.label.cycle)); break;
     case 6: o.set(static_cast<std::int64_t>(r.label.iteration)); break;
     case 7: o.set(r.size); break;
-    default: o.set_static_blob(r.payload);
+    case 8: o.set_static_blob(r.payload); break;
+    default:
+      if (r.decisions_size == 0) o.set_null();
+      else o.set_static_text(std::string_view(w->decisions_).substr(r.decisions_at, r.decisions_size));
   }
 }
 
@@ -389,18 +395,51 @@ void EventLogWriter::drain(Buffer<Row>& b) {
   b.rows.clear();
 }
 
+void EventLogWriter::close_broadcast() {
+  if (!open_) return;
+  open_ = false;
+  BroadcastRow& b = broadcasts_.rows.back();
+  if (b.decisions_size == 0) return;
+  decisions_ += ']';
+  ++b.decisions_size;
+}
+
+// Writes every buffered row but an open broadcast's, which is carried over (its payload
+// and decisions copied out of the chunk), so that where the decisions are stored does not
+// depend on where chunks and batches end. end_of_run() closes it.
 void EventLogWriter::drain_all() {
+  std::optional<BroadcastRow> carry;
+  if (open_) {
+    carry = broadcasts_.rows.back();
+    broadcasts_.rows.pop_back();
+    open_decisions_.assign(decisions_, carry->decisions_at, carry->decisions_size);
+  }
   drain(records_);
-  drain(broadcasts_);
-  drain(receptions_);
+  drain(broadcasts_);  // may read open_payload_ (a row carried before): only now may it change
+  decisions_.clear();
+  drain(arrivals_);
   drain(states_);
   drain(admm_);
+  if (carry) {
+    if (carry->payload.data() != open_payload_.data()) open_payload_.assign(carry->payload);  // out of the chunk
+    carry->payload = open_payload_;
+    carry->decisions_at = 0;
+    decisions_ = open_decisions_;
+    broadcasts_.rows.push_back(*carry);
+  }
+}
+
+void EventLogWriter::end_of_run() {
+  close_broadcast();
+  commit_batch();
 }
 
 void EventLogWriter::clear_buffers() {
   records_.rows.clear();
   broadcasts_.rows.clear();
-  receptions_.rows.clear();
+  decisions_.clear();
+  open_ = false;
+  arrivals_.rows.clear();
   states_.rows.clear();
   admm_.rows.clear();
 }
@@ -449,7 +488,10 @@ bool EventLogWriter::route_message(std::int64_t seq, const TraceRecord& r, std::
     if (r.c < 0 || r.c > INT32_MAX) return false;
     last_id_ = r.a;
     sent_[static_cast<std::size_t>(r.a) % kSentCache] = {r.a + 1, seq, t, r.b, static_cast<std::int32_t>(r.c), r.node};
+    close_broadcast();
     broadcasts_.rows.push_back({seq, t, r.a, r.c, r.node, MessageLabel::unpack(r.b), blob});
+    open_ = true;
+    open_next_ = seq + 1;
     return true;
   }
   if (r.kind != "msg.rx" || r.peer < 0) return false;
@@ -461,7 +503,23 @@ bool EventLogWriter::route_message(std::int64_t seq, const TraceRecord& r, std::
   const std::int64_t delay = t - r.d;
   if (fate == 0 ? r.nv != 1 || r.v[0] != Duration::nanoseconds(delay).seconds() || std::signbit(r.v[0]) : r.nv != 0)
     return false;
-  receptions_.rows.push_back({seq, m.seq, delay, r.peer, static_cast<std::int32_t>(fate)});
+  if (open_ && delay == 0 && seq == open_next_ && m.seq == broadcasts_.rows.back().seq) {
+    // The next decision right after its broadcast: into the broadcast's JSON.
+    BroadcastRow& b = broadcasts_.rows.back();
+    const std::size_t before = decisions_.size();
+    if (b.decisions_size == 0) b.decisions_at = static_cast<std::uint32_t>(before);
+    decisions_ += b.decisions_size == 0 ? "[[" : ",[";
+    char num[24];
+    decisions_.append(num, static_cast<std::size_t>(std::to_chars(num, num + sizeof num, r.peer).ptr - num));
+    decisions_ += ',';
+    decisions_.append(num, static_cast<std::size_t>(std::to_chars(num, num + sizeof num, fate).ptr - num));
+    decisions_ += ']';
+    b.decisions_size += static_cast<std::uint32_t>(decisions_.size() - before);
+    ++open_next_;
+    return true;
+  }
+  close_broadcast();
+  arrivals_.rows.push_back({seq, m.seq, delay, r.peer, static_cast<std::int32_t>(fate)});
   return true;
 }
 
@@ -471,19 +529,23 @@ void EventLogWriter::write_row(const TraceRecord& r, std::string_view blob) {
   const std::int64_t t = r.t.ns();
   const bool plain = r.peer < 0 && r.d == 0 && r.cause.empty() && r.node >= 0 && finite(r);
   if (r.kind.starts_with("msg.") && route_message(seq, r, blob)) {
-  } else if (r.kind == "plant.step" && plain && r.a == 0 && r.b == 0 && r.c == 0 && r.nv == 5) {
-    states_.rows.push_back({seq, t, r.node, {r.v[0], r.v[1], r.v[2], r.v[3], r.v[4]}});
-  } else if (r.kind == "admm.iter" && plain && r.nv == 4 && r.v[3] >= 0 && r.v[3] < 1e9 &&
-             r.v[3] == static_cast<double>(static_cast<std::int64_t>(r.v[3])) && !std::signbit(r.v[3])) {
-    admm_.rows.push_back({seq, t, r.a, r.b, r.c, static_cast<std::int64_t>(r.v[3]), r.node, r.v[0], r.v[1], r.v[2], r.wall});
+    // route_message() kept or closed the open broadcast
   } else {
-    records_.rows.push_back({seq, r});
-    if (r.kind == "topology") {
-      Statement& s = *ins_topo_;
-      s.bind(1, t).bind_static(2, r.cause);
-      if (r.node >= 0) s.bind(3, static_cast<std::int64_t>(r.node)); else s.bind_null(3);
-      if (r.peer >= 0) s.bind(4, static_cast<std::int64_t>(r.peer)); else s.bind_null(4);
-      s.bind(5, seq).run();
+    close_broadcast();  // its decisions are over
+    if (r.kind == "plant.step" && plain && r.a == 0 && r.b == 0 && r.c == 0 && r.nv == 5) {
+      states_.rows.push_back({seq, t, r.node, {r.v[0], r.v[1], r.v[2], r.v[3], r.v[4]}});
+    } else if (r.kind == "admm.iter" && plain && r.nv == 4 && r.v[3] >= 0 && r.v[3] < 1e9 &&
+               r.v[3] == static_cast<double>(static_cast<std::int64_t>(r.v[3])) && !std::signbit(r.v[3])) {
+      admm_.rows.push_back({seq, t, r.a, r.b, r.c, static_cast<std::int64_t>(r.v[3]), r.node, r.v[0], r.v[1], r.v[2], r.wall});
+    } else {
+      records_.rows.push_back({seq, r});
+      if (r.kind == "topology") {
+        Statement& s = *ins_topo_;
+        s.bind(1, t).bind_static(2, r.cause);
+        if (r.node >= 0) s.bind(3, static_cast<std::int64_t>(r.node)); else s.bind_null(3);
+        if (r.peer >= 0) s.bind(4, static_cast<std::int64_t>(r.peer)); else s.bind_null(4);
+        s.bind(5, seq).run();
+      }
     }
   }
   if (++pending_ >= batch_rows_) commit_batch();
@@ -504,7 +566,7 @@ void EventLogWriter::Buffer<EventLogWriter::FieldRow>::column(std::size_t i, int
 void EventLogWriter::write_field(const FieldGrid& g) {
   if (finished_) return;
   wait_idle();  // the writer thread is idle and waits: this thread may use the connection
-  commit_batch();
+  end_of_run();
   db_.exec("PRAGMA wal_autocheckpoint=0");  // one checkpoint at the end: finish()
   Transaction t(db_);
   field_.rows.clear();
@@ -537,6 +599,13 @@ void EventLogWriter::finish(const std::string& status, const std::string& error,
     if (failure) std::rethrow_exception(failure);
     return;
   }
+  if (!failure) {
+    try {
+      end_of_run();
+    } catch (...) {
+      failure = std::current_exception();
+    }
+  }
   const bool broken = failure != nullptr;
   std::string final_status = status, final_error = error;
   if (broken) {  // the log is incomplete whatever the run did
@@ -565,7 +634,7 @@ void EventLogWriter::finish(const std::string& status, const std::string& error,
   field_.insert.reset();
   records_.insert.reset();
   broadcasts_.insert.reset();
-  receptions_.insert.reset();
+  arrivals_.insert.reset();
   states_.insert.reset();
   admm_.insert.reset();
   db_.exec("PRAGMA wal_checkpoint(TRUNCATE)");

@@ -109,6 +109,7 @@ class EventLogWriter final : public TraceSink {
     std::int32_t src;
     MessageLabel label;
     std::string_view payload;
+    std::uint32_t decisions_at = 0, decisions_size = 0;  // its JSON in decisions_ (empty: NULL)
   };
   struct ReceptionRow {
     std::int64_t seq, tx_seq, delay_ns;
@@ -130,6 +131,7 @@ class EventLogWriter final : public TraceSink {
   };
   template <class Row>
   struct Buffer final : RowSource {
+    const EventLogWriter* w = nullptr;
     std::vector<Row> rows;
     std::unique_ptr<Statement> insert;
     std::size_t size() const override { return rows.size(); }
@@ -163,7 +165,16 @@ class EventLogWriter final : public TraceSink {
   std::unique_ptr<Statement> ins_topo_;
   Buffer<RecordRow> records_;        // writer side, as the rest of this block
   Buffer<BroadcastRow> broadcasts_;
-  Buffer<ReceptionRow> receptions_;
+  Buffer<ReceptionRow> arrivals_;
+  // The decisions of the buffered broadcasts (BroadcastRow::decisions_*), as JSON text.
+  // The last broadcast row is open (takes the decisions that follow it at once) until any
+  // other record, or the end of the chunk.
+  std::string decisions_;
+  bool open_ = false;
+  std::int64_t open_next_ = 0;  // the sequence number its next decision must have
+  std::string open_payload_, open_decisions_;  // an open broadcast's, carried over a chunk's end
+  void close_broadcast();
+  void end_of_run();  // writes and commits every row
   Buffer<StateRow> states_;
   Buffer<AdmmRow> admm_;
   Buffer<FieldRow> field_;
