@@ -1,6 +1,7 @@
 // Tests of the SQLite event log: schema round trip, transactions, crash safety,
 // verification by re-execution, export.
 #include <cmath>
+#include <tuple>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sqlite3.h>
@@ -131,6 +132,28 @@ TEST(EventLog, SchemaRoundTripKeepsEveryFieldOfEveryRecordKind) {
     lost.cause = "random_loss";
     lost.nv = 0;
     keep.record(lost);
+    // Decisions right after their broadcast, at its instant: stored with it (JSON); one
+    // later, after a delay: in arrivals.
+    TraceRecord tx3 = tx;
+    tx3.t = Time::from_ns(20);
+    tx3.a = 10;
+    keep.record(tx3);
+    TraceRecord now1 = rx;
+    now1.t = tx3.t;
+    now1.a = 10;
+    now1.d = 20;
+    now1.v[0] = 0.0;
+    keep.record(now1);
+    TraceRecord now2 = now1;
+    now2.peer = 4;
+    now2.cause = "out_of_range";
+    now2.nv = 0;
+    keep.record(now2);
+    TraceRecord later = now1;
+    later.t = Time::from_ns(25);
+    later.peer = 5;
+    later.v[0] = 5e-9;
+    keep.record(later);
     // Records that their typed tables cannot hold exactly: each is kept whole in records.
     TraceRecord odd = rx;  // a delivery with a second value
     odd.t = Time::from_ns(17);
@@ -158,15 +181,22 @@ TEST(EventLog, SchemaRoundTripKeepsEveryFieldOfEveryRecordKind) {
     nan_state.v[2] = std::nan("");
     nan_state.nv = 5;
     keep.record(nan_state);
-    w.finish("finished", "", "abc", 13);
+    w.finish("finished", "", "abc", 17);
   }
   Database db(path, Database::Mode::read_only);
-  EXPECT_EQ(count(db, "SELECT count(*) FROM events"), 13);
-  EXPECT_EQ(count(db, "SELECT count(*) FROM broadcasts"), 2);
-  EXPECT_EQ(count(db, "SELECT count(*) FROM receptions"), 2);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM events"), 17);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM broadcasts"), 3);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM arrivals"), 3);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM receptions"), 5);
+  {
+    Statement d(db, "SELECT decisions FROM broadcasts WHERE id = 10");
+    ASSERT_TRUE(d.step());
+    EXPECT_EQ(d.get_text(0), "[[3,0],[4,1]]") << "the two decisions right after the broadcast";
+  }
+  EXPECT_EQ(count(db, "SELECT count(*) FROM broadcasts WHERE decisions IS NULL"), 2);
   EXPECT_EQ(count(db, "SELECT count(*) FROM states"), 1);
   EXPECT_EQ(count(db, "SELECT count(*) FROM admm"), 1);
-  EXPECT_EQ(count(db, "SELECT count(*) FROM messages"), 4);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM messages"), 8);
   EXPECT_EQ(count(db, "SELECT count(*) FROM records WHERE kind = 'msg.rx'"), 4) << "the odd message records";
   EXPECT_EQ(count(db, "SELECT count(*) FROM records WHERE kind IN ('admm.iter', 'plant.step')"), 3);
   // The events view gives back every field of every record, in order.
@@ -216,6 +246,17 @@ TEST(EventLog, SchemaRoundTripKeepsEveryFieldOfEveryRecordKind) {
   EXPECT_EQ(m.get_int(6), 6);
   EXPECT_TRUE(m.is_null(7)) << "no receive time: not delivered";
   EXPECT_EQ(m.get_text(9), "random_loss");
+  ASSERT_TRUE(m.step());
+  EXPECT_EQ(m.get_int(0), 10);
+  EXPECT_EQ(m.get_text(9), "sent");
+  for (const auto& [dst, fate, recv] : {std::tuple{3, "delivered", 20}, std::tuple{4, "out_of_range", -1}, std::tuple{5, "delivered", 25}}) {
+    ASSERT_TRUE(m.step()) << dst;
+    EXPECT_EQ(m.get_int(0), 10) << dst;
+    EXPECT_EQ(m.get_int(3), dst);
+    EXPECT_EQ(m.get_int(6), 20) << dst;
+    if (recv < 0) EXPECT_TRUE(m.is_null(7)) << dst; else EXPECT_EQ(m.get_int(7), recv) << dst;
+    EXPECT_EQ(m.get_text(9), fate) << dst;
+  }
   EXPECT_FALSE(m.step()) << "the odd message records are not in messages (they are in events)";
   Statement s(db, "SELECT t_s, robot, x_m, y_m, theta1, theta2, phi FROM trajectories");
   ASSERT_TRUE(s.step());
