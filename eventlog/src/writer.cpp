@@ -304,7 +304,11 @@ void EventLogWriter::attach(Buffer<Row>& b, const std::string& table, const std:
   const std::string source = "dmpc_rows_" + table;
   b.w = this;
   db_.attach_rows(source, columns, &b);
-  b.insert = std::make_unique<Statement>(db_, "INSERT INTO " + table + " (" + columns + ") SELECT * FROM " + source);
+  // OR ROLLBACK: a failing row ends the whole transaction (as any error does here), so
+  // SQLite keeps no statement journal to undo the statement alone. With the default (OR
+  // ABORT) it copied every page it changed to a temporary file first: 35 MB of writes
+  // for the paper run's 9 MB log.
+  b.insert = std::make_unique<Statement>(db_, "INSERT OR ROLLBACK INTO " + table + " (" + columns + ") SELECT * FROM " + source);
   b.rows.reserve(kChunkRecords);
 }
 
