@@ -206,10 +206,18 @@ const char* EventLogWriter::decode(const char* p, TraceRecord& r) const {
 }
 
 void EventLogWriter::do_record(const TraceRecord& r) {
-  if (finished_) return;
+  if (finished_ || broken_) return;
   if (current_.bytes.capacity() < kChunkBytes) current_.bytes.reserve(kChunkBytes + 1024);
   encode(r);
-  if (current_.bytes.size() >= kChunkBytes || current_.records >= kChunkRecords) submit(false);
+  if (current_.bytes.size() >= kChunkBytes || current_.records >= kChunkRecords) {
+    // A writer error is not thrown from here, inside whatever simulation process emitted
+    // the record: recording stops, and the next flush() or finish() throws it.
+    try {
+      submit(false);
+    } catch (const std::exception&) {
+      broken_ = true;
+    }
+  }
 }
 
 void EventLogWriter::rethrow_if_failed() {
@@ -287,6 +295,7 @@ void EventLogWriter::writer_loop() {
 
 void EventLogWriter::flush() {
   if (finished_) return;
+  if (broken_) rethrow_if_failed();
   submit(true);
 }
 

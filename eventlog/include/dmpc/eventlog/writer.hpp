@@ -2,16 +2,18 @@
 // EventLogWriter: a TraceSink that writes every trace record of a run to a SQLite file
 // (schema: eventlog/schema.sql, documented in docs/EVENTLOG.md).
 //
-// record() only copies the record into a chunk; a writer thread (Mode::background, the
-// default) or record() itself (Mode::inline) turns the chunks into rows, through reused
-// prepared statements in batched transactions (COMMIT every `batch_rows` rows and at each
-// flush()). The record stream is written in order, so the log is the same either way.
-// The file is in WAL mode, so after a crash or kill -9 it still opens and every committed
-// batch is intact; the run row says 'running' until finish() records 'finished',
-// 'interrupted' or 'failed'. Indexes are built by finish(). Errors (disk full, read-only,
-// locked) throw SqliteError naming the file: from the constructor, or from the first
-// record(), flush() or finish() after the writer thread met them; after an error the
-// writer refuses further rows.
+// record() only appends the record, compactly encoded, to a chunk; a writer thread
+// (Mode::background, the default) or record() itself (Mode::inline_) turns the chunks into
+// rows of the table of each record's kind, through one reused INSERT ... SELECT per table
+// and chunk, in batched transactions (COMMIT every `batch_rows` rows and at each flush()).
+// The record stream is written in order, so the log is the same either way. In background
+// mode the writer thread also creates the tables, while the run starts. The file is in WAL
+// mode, so after a crash or kill -9 it still opens and every committed batch is intact;
+// the run row says 'running' until finish() records 'finished', 'interrupted' or
+// 'failed'. finish() builds the index. Errors (disk full, read-only, locked) throw
+// SqliteError naming the file: from the constructor (a missing directory, a log locked by
+// another connection), or from the next flush() or finish() after the writer met them
+// (record() then drops records instead of throwing inside the simulation).
 #include <array>
 #include <chrono>
 #include <condition_variable>
@@ -189,6 +191,7 @@ class EventLogWriter final : public TraceSink {
   alignas(kCacheLine) Chunk current_;
   Mode mode_;
   bool finished_ = false;
+  bool broken_ = false;  // the writer failed: record() drops records, flush() and finish() throw
   // Labels (kind, cause) by number, so that a record carries one byte for each. Written by
   // the recording side before the first record that uses a number; read by the writer.
   static constexpr std::size_t kLabels = 250;
