@@ -528,4 +528,5 @@ TEST(EventLog, FullDiskGivesAClearErrorAndKeepsTheCommittedBatches) {
   EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 1) << rc;
   EXPECT_NE(msg.find(path), std::string::npos) << msg;
   EXPECT_NE(msg.find("full"), std::string::npos) << msg;
+  EXPECT_EQ(msg.find("process '"), std::string::npos) << "reported by the run, not from inside a robot: " << msg;
 }
