@@ -464,6 +464,7 @@ void EventLogWriter::commit_batch() {
     tx_.reset();
   }
   pending_ = 0;
+  last_commit_ = std::chrono::steady_clock::now();
 }
 
 void EventLogWriter::write_chunk(const Chunk& c) {
@@ -475,7 +476,11 @@ void EventLogWriter::write_chunk(const Chunk& c) {
       write_row(r, r.blob);
     }
     drain_all();  // the buffered rows point into this chunk
-    if (c.commit) commit_batch();
+    // A flush asks for a commit, granted at most every kMinCommitInterval of wall time:
+    // each commit rewrites the partly filled last page of every table, and a simulated
+    // second can take a millisecond. (When commits happen changes only which prefix of
+    // the log a crash leaves, never the log.)
+    if (c.commit && std::chrono::steady_clock::now() - last_commit_ >= kMinCommitInterval) commit_batch();
   } catch (...) {
     clear_buffers();
     tx_.reset();  // rolls back the partial batch

@@ -5,7 +5,8 @@
 // record() only appends the record, compactly encoded, to a chunk; a writer thread
 // (Mode::background, the default) or record() itself (Mode::inline_) turns the chunks into
 // rows of the table of each record's kind, through one reused INSERT ... SELECT per table
-// and chunk, in batched transactions (COMMIT every `batch_rows` rows and at each flush()).
+// and chunk, in batched transactions (COMMIT every `batch_rows` rows, and at a flush() if
+// the last commit is 100 ms of wall time old or more).
 // The record stream is written in order, so the log is the same either way. In background
 // mode the writer thread also creates the tables, while the run starts. The file is in WAL
 // mode, so after a crash or kill -9 it still opens and every committed batch is intact;
@@ -184,6 +185,8 @@ class EventLogWriter final : public TraceSink {
   std::unique_ptr<Transaction> tx_;
   std::size_t batch_rows_, pending_ = 0;  // writer side
   std::uint64_t seq_ = 0;                 // writer side
+  std::chrono::steady_clock::time_point last_commit_{};
+  static constexpr std::chrono::milliseconds kMinCommitInterval{100};
 
   // Recording side, on cache lines of its own: the writer thread updates its counters
   // above once per record, and sharing a line with them (false sharing) made every
