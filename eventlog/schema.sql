@@ -104,7 +104,8 @@ CREATE VIEW receptions AS
   SELECT event_seq, tx_seq, dst, fate, delay_ns FROM arrivals
   UNION ALL
   SELECT b.event_seq + 1 + j.key, b.event_seq, json_extract(j.value, '$[0]'), json_extract(j.value, '$[1]'), 0
-  FROM broadcasts b, json_each(b.decisions) j;
+  FROM broadcasts b, json_each(b.decisions) j
+  ORDER BY 1;
 
 -- The plant, sampled at every step (each MPC period, and when theta changes mid-period).
 CREATE TABLE states (
@@ -156,7 +157,8 @@ CREATE VIEW messages AS
   SELECT r.event_seq, b.t_ns + r.delay_ns, b.id, b.kind, b.src, r.dst, b.cycle, b.iteration, b.t_ns,
          CASE WHEN r.fate = 0 THEN b.t_ns + r.delay_ns END, b.size_bytes, f.name,
          CASE WHEN r.fate = 0 THEN r.delay_ns * 1e-9 END, NULL
-  FROM receptions r JOIN broadcasts b ON b.event_seq = r.tx_seq JOIN fates f ON f.fate = r.fate;
+  FROM receptions r JOIN broadcasts b ON b.event_seq = r.tx_seq JOIN fates f ON f.fate = r.fate
+  ORDER BY 1;
 
 -- The whole record stream, as the engine emitted it (the fingerprint's input), in seq
 -- order. A message record's integer fields are rebuilt from its columns: a = message id,

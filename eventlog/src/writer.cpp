@@ -45,8 +45,8 @@ EventLogWriter::EventLogWriter(const std::string& path, const RunInfo& info, std
     return;
   }
   // The file was opened (or refused) above; the schema and the run's metadata are written
-  // by the writer thread while the run starts. An error there reaches the next record(),
-  // flush() or finish().
+  // by the writer thread while the run starts. An error there reaches the next flush() or
+  // finish().
   busy_ = true;
   thread_ = std::thread([this, info] {
     try {
