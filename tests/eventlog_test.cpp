@@ -271,6 +271,37 @@ TEST(EventLog, SchemaRoundTripKeepsEveryFieldOfEveryRecordKind) {
   EXPECT_EQ(count(db, "SELECT count(*) FROM sqlite_master WHERE type = 'index' AND name = 'states_robot'"), 1) << "indexes built at the end";
 }
 
+TEST(EventLog, PayloadsLargerThanAChunkRoundTrip) {
+  // A record's bytes may exceed the 64 KiB chunk: the chunk grows for it.
+  const std::string path = temp_path("big.sqlite");
+  std::string big(300 * 1024, '\0');
+  for (std::size_t i = 0; i < big.size(); ++i) big[i] = static_cast<char>(i * 7 + i / 251);
+  {
+    RunInfo info;
+    info.fates = {"delivered"};
+    EventLogWriter w(path, info);
+    for (int k = 0; k < 3; ++k) {
+      TraceRecord tx;
+      tx.t = Time::from_ns(k);
+      tx.kind = "msg.tx";
+      tx.node = 0;
+      tx.a = k;
+      tx.c = static_cast<std::int64_t>(big.size());
+      tx.blob = k == 1 ? std::string_view(big) : std::string_view("ab");
+      w.record(tx);
+    }
+    w.finish("finished");
+  }
+  Database db(path, Database::Mode::read_only);
+  Statement q(db, "SELECT id, payload FROM broadcasts ORDER BY event_seq");
+  for (int k = 0; k < 3; ++k) {
+    ASSERT_TRUE(q.step());
+    EXPECT_EQ(q.get_int(0), k);
+    EXPECT_EQ(q.get_text(1), k == 1 ? big : std::string("ab")) << k;
+  }
+  EXPECT_FALSE(q.step());
+}
+
 TEST(EventLog, TheWriterThreadWritesExactlyWhatAnInlineWriterWrites) {
   // Same run, written by the background thread (small batches, so many commits cross the
   // thread boundary) and inline; every table must be equal row for row, order included.

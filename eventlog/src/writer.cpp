@@ -145,15 +145,34 @@ const char* get(const char* p, T& v) {
 }  // namespace
 
 std::uint8_t EventLogWriter::label_id(std::string_view s) {
-  for (std::size_t i = 0; i < nlabels_; ++i)
-    if (labels_[i].data() == s.data() && labels_[i].size() == s.size()) return static_cast<std::uint8_t>(i);
-  if (nlabels_ == kLabels) return kInline;
-  labels_[nlabels_] = s;
-  return static_cast<std::uint8_t>(nlabels_++);
+  LabelSlot& slot = label_slots_[(reinterpret_cast<std::uintptr_t>(s.data()) >> 3) % label_slots_.size()];
+  if (slot.text == s.data() && slot.size == s.size()) return slot.id;
+  std::uint8_t id = kInline;
+  for (std::size_t i = 0; i < nlabels_ && id == kInline; ++i)
+    if (labels_[i].data() == s.data() && labels_[i].size() == s.size()) id = static_cast<std::uint8_t>(i);
+  if (id == kInline && nlabels_ < kLabels) {
+    labels_[nlabels_] = s;
+    id = static_cast<std::uint8_t>(nlabels_++);
+  }
+  if (id != kInline) slot = {s.data(), s.size(), id};
+  return id;
+}
+
+char* EventLogWriter::Chunk::tail(std::size_t n) {
+  if (size + n > capacity) {
+    const std::size_t cap = std::max(size + n, std::max<std::size_t>(2 * capacity, kChunkBytes + 1024));
+    auto grown = std::make_unique_for_overwrite<char[]>(cap);
+    if (size) std::memcpy(grown.get(), bytes.get(), size);
+    bytes = std::move(grown);
+    capacity = cap;
+  }
+  return bytes.get() + size;
 }
 
 void EventLogWriter::encode(const TraceRecord& r) {
-  char buf[4 + 8 + 2 * 4 + 4 * 8 + 6 * 8 + 8 + 4 + 2 * 16];
+  constexpr std::size_t kMaxFixed = 4 + 8 + 2 * 4 + 4 * 8 + 6 * 8 + 8 + 4 + 2 * 16;
+  Chunk& c = current_;
+  char* const buf = c.tail(kMaxFixed + r.blob.size());
   const std::uint8_t kind = label_id(r.kind), cause = r.cause.empty() ? kEmpty : label_id(r.cause);
   std::uint8_t flags = 0;
   char* p = buf + 4;
@@ -174,9 +193,8 @@ void EventLogWriter::encode(const TraceRecord& r) {
   buf[1] = static_cast<char>(cause);
   buf[2] = static_cast<char>(flags);
   buf[3] = static_cast<char>(nv);
-  Chunk& c = current_;
-  c.bytes.append(buf, static_cast<std::size_t>(p - buf));
-  c.bytes.append(r.blob);
+  if (!r.blob.empty()) std::memcpy(p, r.blob.data(), r.blob.size());
+  c.size += static_cast<std::size_t>(p - buf) + r.blob.size();
   ++c.records;
 }
 
@@ -207,9 +225,8 @@ const char* EventLogWriter::decode(const char* p, TraceRecord& r) const {
 
 void EventLogWriter::do_record(const TraceRecord& r) {
   if (finished_ || broken_) return;
-  if (current_.bytes.capacity() < kChunkBytes) current_.bytes.reserve(kChunkBytes + 1024);
   encode(r);
-  if (current_.bytes.size() >= kChunkBytes || current_.records >= kChunkRecords) {
+  if (current_.size >= kChunkBytes || current_.records >= kChunkRecords) {
     // A writer error is not thrown from here, inside whatever simulation process emitted
     // the record: recording stops, and the next flush() or finish() throws it.
     try {
@@ -236,7 +253,7 @@ void EventLogWriter::submit(bool commit) {
       error_ = std::current_exception();
       throw;
     }
-    current_.bytes.clear();
+    current_.size = 0;
     current_.records = 0;
     current_.commit = false;
     return;
@@ -281,7 +298,7 @@ void EventLogWriter::writer_loop() {
       done_cv_.notify_all();
       return;
     }
-    c.bytes.clear();
+    c.size = 0;
     c.records = 0;
     c.commit = false;
     {
@@ -469,7 +486,7 @@ void EventLogWriter::commit_batch() {
 
 void EventLogWriter::write_chunk(const Chunk& c) {
   try {
-    const char* p = c.bytes.data();
+    const char* p = c.bytes.get();
     TraceRecord r;
     for (std::size_t i = 0; i < c.records; ++i) {
       p = decode(p, r);

@@ -82,9 +82,11 @@ class EventLogWriter final : public TraceSink {
   // Records as recorded, encoded compactly (encode()/decode(): about 55 bytes a record
   // instead of a 160-byte TraceRecord; every byte goes from one CPU's cache to the other's).
   struct Chunk {
-    std::string bytes;
+    std::unique_ptr<char[]> bytes;  // written without the zero-filling a std::string would do
+    std::size_t size = 0, capacity = 0;
     std::size_t records = 0;
     bool commit = false;  // commit after this chunk
+    char* tail(std::size_t n);  // room for n more bytes at bytes[size]
   };
   static constexpr std::size_t kChunkBytes = 64 * 1024, kChunkRecords = 2048, kMaxQueuedChunks = 64;
   static constexpr std::size_t kCacheLine = 128;  // two lines: the adjacent-line prefetcher pairs them
@@ -200,6 +202,12 @@ class EventLogWriter final : public TraceSink {
   static constexpr std::size_t kLabels = 250;
   std::array<std::string_view, kLabels> labels_{};
   std::size_t nlabels_ = 0;
+  struct LabelSlot {  // labels_ by the address of their text: the fast path of label_id()
+    const char* text = nullptr;
+    std::size_t size = 0;
+    std::uint8_t id = 0;
+  };
+  std::array<LabelSlot, 64> label_slots_{};
   std::uint8_t label_id(std::string_view s);
   void encode(const TraceRecord& r);
   const char* decode(const char* p, TraceRecord& r) const;
