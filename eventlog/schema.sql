@@ -148,8 +148,9 @@ CREATE TABLE topology (
 
 -- Every message record: a broadcast (dst NULL, fate 'sent', with the payload) or a
 -- receiver decision (fate: delivered, out_of_range, random_loss, burst_loss, link_down,
--- node_down, queue_full, decode_error).
-CREATE VIEW messages AS
+-- node_down, queue_full, decode_error). message_rows is the same, unordered: the one
+-- definition of a message record that messages, events and message_fates read.
+CREATE VIEW message_rows AS
   SELECT event_seq, t_ns, id, kind, src, NULL AS dst, cycle, iteration, t_ns AS t_sent_ns, NULL AS t_recv_ns,
          size_bytes, 'sent' AS fate, NULL AS delay_s, payload
   FROM broadcasts
@@ -157,8 +158,9 @@ CREATE VIEW messages AS
   SELECT r.event_seq, b.t_ns + r.delay_ns, b.id, b.kind, b.src, r.dst, b.cycle, b.iteration, b.t_ns,
          CASE WHEN r.fate = 0 THEN b.t_ns + r.delay_ns END, b.size_bytes, f.name,
          CASE WHEN r.fate = 0 THEN r.delay_ns * 1e-9 END, NULL
-  FROM receptions r JOIN broadcasts b ON b.event_seq = r.tx_seq JOIN fates f ON f.fate = r.fate
-  ORDER BY 1;
+  FROM receptions r JOIN broadcasts b ON b.event_seq = r.tx_seq JOIN fates f ON f.fate = r.fate;
+
+CREATE VIEW messages AS SELECT * FROM message_rows ORDER BY event_seq;
 
 -- The whole record stream, as the engine emitted it (the fingerprint's input), in seq
 -- order. A message record's integer fields are rebuilt from its columns: a = message id,
@@ -167,13 +169,10 @@ CREATE VIEW messages AS
 CREATE VIEW events AS
   SELECT seq, t_ns, kind, robot, peer, a, b, c, d, detail, v0, v1, v2, v3, v4, v5 FROM records
   UNION ALL
-  SELECT event_seq, t_ns, 'msg.tx', src, NULL, id, (kind << 56) | (cycle << 16) | iteration, size_bytes, 0,
-         NULL, NULL, NULL, NULL, NULL, NULL, NULL
-  FROM broadcasts
-  UNION ALL
-  SELECT r.event_seq, b.t_ns + r.delay_ns, 'msg.rx', b.src, r.dst, b.id, (b.kind << 56) | (b.cycle << 16) | b.iteration,
-         b.size_bytes, b.t_ns, f.name, CASE WHEN r.fate = 0 THEN r.delay_ns * 1e-9 END, NULL, NULL, NULL, NULL, NULL
-  FROM receptions r JOIN broadcasts b ON b.event_seq = r.tx_seq JOIN fates f ON f.fate = r.fate
+  SELECT event_seq, t_ns, CASE WHEN dst IS NULL THEN 'msg.tx' ELSE 'msg.rx' END, src, dst, id,
+         (kind << 56) | (cycle << 16) | iteration, size_bytes, CASE WHEN dst IS NULL THEN 0 ELSE t_sent_ns END,
+         CASE WHEN dst IS NULL THEN NULL ELSE fate END, delay_s, NULL, NULL, NULL, NULL, NULL
+  FROM message_rows
   UNION ALL
   SELECT event_seq, t_ns, 'plant.step', robot, NULL, 0, 0, 0, 0, NULL, x_m, y_m, theta1, theta2, phi, NULL FROM states
   UNION ALL
@@ -186,12 +185,11 @@ CREATE VIEW trajectories AS
   SELECT t_ns * 1e-9 AS t_s, robot, x_m, y_m, theta1, theta2, phi FROM states;
 
 CREATE VIEW message_fates AS
-  SELECT b.id AS message_id, k.name AS kind, b.src, r.dst, b.cycle, b.iteration,
-         b.t_ns * 1e-9 AS t_sent_s, CASE WHEN r.fate = 0 THEN (b.t_ns + r.delay_ns) * 1e-9 END AS t_recv_s,
-         CASE WHEN r.fate = 0 THEN r.delay_ns * 1e-9 END AS delay_s, b.size_bytes, f.name AS fate
-  FROM receptions r JOIN broadcasts b ON b.event_seq = r.tx_seq JOIN fates f ON f.fate = r.fate
-       LEFT JOIN message_kinds k ON k.kind = b.kind
-  ORDER BY r.event_seq;
+  SELECT m.id AS message_id, k.name AS kind, m.src, m.dst, m.cycle, m.iteration,
+         m.t_sent_ns * 1e-9 AS t_sent_s, m.t_recv_ns * 1e-9 AS t_recv_s, m.delay_s, m.size_bytes, m.fate
+  FROM message_rows m LEFT JOIN message_kinds k ON k.kind = m.kind
+  WHERE m.dst IS NOT NULL
+  ORDER BY m.event_seq;
 
 CREATE VIEW residuals AS
   SELECT cycle, iteration, robot, t_ns * 1e-9 AS t_s, primal_residual, dual_residual,

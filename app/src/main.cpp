@@ -1,6 +1,7 @@
 // dmpcsim: the command. The only target that sees every module.
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -345,26 +346,43 @@ int cmd_replay(int argc, char** argv) {
   return execute(rc, out, &recorded);
 }
 
-int cmd_export(int argc, char** argv) {
-  std::string logf, dir;
+// The arguments of a command that reads one input and writes a directory (export,
+// report): -h, the directory option, the input. Returns -1 when they parse, or else the
+// exit status (0 after -h).
+struct InputAndDir {
+  const char* cmd;
+  std::vector<std::string> dir_options;  // the first one is named in the error
+  const char* input;                     // "log": "more than one log given"
+  const char* missing;                   // "event log": "no event log given"
+  const char* help;
+};
+int parse_input_and_dir(int argc, char** argv, const InputAndDir& spec, std::string& input, std::string& dir) {
+  const std::string cmd = spec.cmd;
   for (int i = 0; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "-h" || a == "--help") {
-      std::fputs(kExportHelp, stdout);
+      std::fputs(spec.help, stdout);
       return 0;
-    } else if (a == "--csv") {
-      if (i + 1 >= argc) return usage_error("--csv needs a directory", kExportHelp);
+    } else if (std::find(spec.dir_options.begin(), spec.dir_options.end(), a) != spec.dir_options.end()) {
+      if (i + 1 >= argc) return usage_error(a + " needs a directory", spec.help);
       dir = argv[++i];
     } else if (!a.empty() && a[0] == '-') {
-      return usage_error("export: unknown option '" + a + "'", kExportHelp);
-    } else if (logf.empty()) {
-      logf = a;
+      return usage_error(cmd + ": unknown option '" + a + "'", spec.help);
+    } else if (input.empty()) {
+      input = a;
     } else {
-      return usage_error("export: more than one log given", kExportHelp);
+      return usage_error(cmd + ": more than one " + spec.input + " given", spec.help);
     }
   }
-  if (logf.empty()) return usage_error("export: no event log given", kExportHelp);
-  if (dir.empty()) return usage_error("export: no output directory (--csv DIR)", kExportHelp);
+  if (input.empty()) return usage_error(cmd + ": no " + spec.missing + " given", spec.help);
+  if (dir.empty()) return usage_error(cmd + ": no output directory (" + spec.dir_options.front() + " DIR)", spec.help);
+  return -1;
+}
+
+int cmd_export(int argc, char** argv) {
+  std::string logf, dir;
+  if (const int rc = parse_input_and_dir(argc, argv, {"export", {"--csv"}, "log", "event log", kExportHelp}, logf, dir); rc >= 0)
+    return rc;
   dmpc::app::export_csv(logf, dir, std::cout);
   return 0;
 }
@@ -493,24 +511,10 @@ int cmd_merge(int argc, char** argv) {
 
 int cmd_report(int argc, char** argv) {
   std::string path, out;
-  for (int i = 0; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "-h" || a == "--help") {
-      std::fputs(kReportHelp, stdout);
-      return 0;
-    } else if (a == "-o" || a == "--out") {
-      if (i + 1 >= argc) return usage_error(a + " needs a directory", kReportHelp);
-      out = argv[++i];
-    } else if (!a.empty() && a[0] == '-') {
-      return usage_error("report: unknown option '" + a + "'", kReportHelp);
-    } else if (path.empty()) {
-      path = a;
-    } else {
-      return usage_error("report: more than one input given", kReportHelp);
-    }
-  }
-  if (path.empty()) return usage_error("report: no run log or sweep directory given", kReportHelp);
-  if (out.empty()) return usage_error("report: no output directory (-o DIR)", kReportHelp);
+  if (const int rc = parse_input_and_dir(argc, argv, {"report", {"-o", "--out"}, "input", "run log or sweep directory", kReportHelp},
+                                         path, out);
+      rc >= 0)
+    return rc;
   if (!std::filesystem::exists(path)) throw std::invalid_argument("report: " + path + ": no such file or directory");
   std::string python = std::getenv("DMPC_PYTHON") ? std::getenv("DMPC_PYTHON") : "";
   if (python.empty()) python = std::filesystem::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";

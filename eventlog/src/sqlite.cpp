@@ -196,10 +196,6 @@ Statement& Statement::bind_static(int i, std::string_view t) {
   sqlite3_bind_text(st_, i, t.data(), static_cast<int>(t.size()), SQLITE_STATIC);
   return *this;
 }
-Statement& Statement::bind_static_blob(int i, std::string_view b) {
-  sqlite3_bind_blob(st_, i, b.data(), static_cast<int>(b.size()), SQLITE_STATIC);
-  return *this;
-}
 
 Statement& Statement::bind_blob(int i, std::string_view b) {
   sqlite3_bind_blob(st_, i, b.data(), static_cast<int>(b.size()), SQLITE_TRANSIENT);

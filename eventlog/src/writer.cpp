@@ -52,10 +52,7 @@ EventLogWriter::EventLogWriter(const std::string& path, const RunInfo& info, std
     try {
       setup(info);
     } catch (...) {
-      std::lock_guard lk(mu_);
-      error_ = std::current_exception();
-      busy_ = false;
-      done_cv_.notify_all();
+      writer_failed();
       return;
     }
     {
@@ -65,6 +62,17 @@ EventLogWriter::EventLogWriter(const std::string& path, const RunInfo& info, std
     done_cv_.notify_all();
     writer_loop();
   });
+}
+
+// On the writer thread, in a catch block: keeps the error for the recording side and stops.
+void EventLogWriter::writer_failed() {
+  {
+    std::lock_guard lk(mu_);
+    error_ = std::current_exception();
+    queue_.clear();
+    busy_ = false;
+  }
+  done_cv_.notify_all();
 }
 
 void EventLogWriter::setup(const RunInfo& info) {
@@ -291,11 +299,7 @@ void EventLogWriter::writer_loop() {
     try {
       write_chunk(c);
     } catch (...) {
-      std::lock_guard lk(mu_);
-      error_ = std::current_exception();
-      queue_.clear();
-      busy_ = false;
-      done_cv_.notify_all();
+      writer_failed();
       return;
     }
     c.size = 0;
@@ -505,13 +509,6 @@ void EventLogWriter::write_chunk(const Chunk& c) {
   }
 }
 
-namespace {
-bool finite(const TraceRecord& r) {
-  for (int i = 0; i < r.nv; ++i)
-    if (!std::isfinite(r.v[static_cast<std::size_t>(i)])) return false;  // SQLite stores NaN as NULL
-  return true;
-}
-}  // namespace
 
 // A message record goes to broadcasts or receptions if those tables hold every one of its
 // fields, so that the views rebuild it exactly; returns false if it does not fit.
@@ -562,14 +559,21 @@ void EventLogWriter::write_row(const TraceRecord& r, std::string_view blob) {
   if (!tx_) tx_ = std::make_unique<Transaction>(db_);
   const auto seq = static_cast<std::int64_t>(seq_++);
   const std::int64_t t = r.t.ns();
-  const bool plain = r.peer < 0 && r.d == 0 && r.cause.empty() && r.node >= 0 && finite(r);
+  // A plant step or ADMM iteration fits its table if it has no field that table lacks, and
+  // no NaN (SQLite would store it as NULL).
+  const auto plain = [&r] {
+    if (r.peer >= 0 || r.d != 0 || !r.cause.empty() || r.node < 0) return false;
+    for (int i = 0; i < r.nv; ++i)
+      if (!std::isfinite(r.v[static_cast<std::size_t>(i)])) return false;
+    return true;
+  };
   if (r.kind.starts_with("msg.") && route_message(seq, r, blob)) {
     // route_message() kept or closed the open broadcast
   } else {
     close_broadcast();  // its decisions are over
-    if (r.kind == "plant.step" && plain && r.a == 0 && r.b == 0 && r.c == 0 && r.nv == 5) {
+    if (r.kind == "plant.step" && r.a == 0 && r.b == 0 && r.c == 0 && r.nv == 5 && plain()) {
       states_.rows.push_back({seq, t, r.node, {r.v[0], r.v[1], r.v[2], r.v[3], r.v[4]}});
-    } else if (r.kind == "admm.iter" && plain && r.nv == 4 && r.v[3] >= 0 && r.v[3] < 1e9 &&
+    } else if (r.kind == "admm.iter" && r.nv == 4 && plain() && r.v[3] >= 0 && r.v[3] < 1e9 &&
                r.v[3] == static_cast<double>(static_cast<std::int64_t>(r.v[3])) && !std::signbit(r.v[3])) {
       admm_.rows.push_back({seq, t, r.a, r.b, r.c, static_cast<std::int64_t>(r.v[3]), r.node, r.v[0], r.v[1], r.v[2], r.wall});
     } else {

@@ -82,7 +82,6 @@ class Statement {
   Statement& bind_blob(int i, std::string_view bytes);
   // Binds text that outlives the statement's use of it (a literal): no copy.
   Statement& bind_static(int i, std::string_view text);
-  Statement& bind_static_blob(int i, std::string_view bytes);
   Statement& bind_null(int i);
   // Runs a statement that returns no rows, then resets it for reuse.
   void run();

@@ -95,6 +95,7 @@ class EventLogWriter final : public TraceSink {
   void submit(bool commit);
   void rethrow_if_failed();
   void writer_loop();
+  void writer_failed();
   void setup(const RunInfo& info);  // schema, metadata, prepared statements
   void write_chunk(const Chunk& c);
   void write_row(const TraceRecord& r, std::string_view blob);
@@ -102,9 +103,9 @@ class EventLogWriter final : public TraceSink {
 
   // Rows wait in these buffers, one per table, and go in through one
   // INSERT ... SELECT from the buffer (Database::attach_rows) per chunk: no parameter is
-  // bound, one statement runs per table and chunk. Rows point into the chunk being written
-  // (its records, its payload bytes): write_chunk() empties the buffers before the chunk is
-  // released.
+  // bound, one statement runs per table and chunk. Broadcast payloads point into the chunk
+  // being written: write_chunk() empties the buffers before the chunk is released, but for
+  // an open broadcast, whose payload drain_all() copies out.
   struct RecordRow {
     std::int64_t seq;
     TraceRecord r;
@@ -150,8 +151,9 @@ class EventLogWriter final : public TraceSink {
   void clear_buffers();
   bool route_message(std::int64_t seq, const TraceRecord& r, std::string_view blob);
 
-  // The latest broadcasts by id (a direct-mapped cache): a msg.rx record goes to
-  // receptions only if its broadcast is here and it repeats the broadcast's fields.
+  // The latest broadcasts by id (a direct-mapped cache): a msg.rx record is stored as a
+  // decision (in its broadcast's row, or in arrivals) only if its broadcast is here and it
+  // repeats the broadcast's fields; otherwise it goes whole to records.
   struct SentMessage {
     std::int64_t id_plus_1, seq, t_ns, label;  // all zero: an empty slot
     std::int32_t size, src;
