@@ -8,7 +8,10 @@ pkgs=(
   libprotobuf-dev protobuf-compiler
   libsqlite3-dev sqlite3
   libgtest-dev libgmock-dev libbenchmark-dev
+  libcli11-dev
+  clang libclang-rt-14-dev
   python3 python3-numpy python3-matplotlib python3-pytest
+  chromium chromium-driver python3-selenium
 )
 missing=()
 for p in "${pkgs[@]}"; do
