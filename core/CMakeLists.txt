@@ -2,7 +2,8 @@
 add_library(dmpc_core
   src/simulation.cpp
   src/rng.cpp
-  src/trace.cpp)
+  src/trace.cpp
+  src/trace_kinds.cpp)
 add_library(dmpc::core ALIAS dmpc_core)
 target_include_directories(dmpc_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_features(dmpc_core PUBLIC cxx_std_20)

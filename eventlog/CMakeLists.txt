@@ -13,7 +13,14 @@ if(NOT dmpc_git_rev)
   set(dmpc_git_rev "unknown")
 endif()
 
-add_library(dmpc_eventlog src/sqlite.cpp src/writer.cpp)
+add_library(dmpc_eventlog
+  src/sqlite.cpp
+  src/writer.cpp
+  src/codec.cpp
+  src/pipe.cpp
+  src/router.cpp
+  src/row_buffers.cpp
+  src/run_metadata.cpp)
 add_library(dmpc::eventlog ALIAS dmpc_eventlog)
 target_include_directories(dmpc_eventlog PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)

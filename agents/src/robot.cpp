@@ -22,18 +22,9 @@ Robot::Robot(Simulation& sim, netsim::Medium& medium, TraceSink& trace, int id, 
   if (node_ != id_) throw std::logic_error("Robot: robots must be added to the medium in id order");
 }
 
-void Robot::trace(std::string_view kind, std::int64_t a, std::int64_t b, std::int64_t c, std::initializer_list<double> v,
-                  double wall) {
-  TraceRecord r;
-  r.t = sim_.now();
-  r.kind = kind;
-  r.node = id_;
-  r.a = a;
-  r.b = b;
-  r.c = c;
-  for (double d : v) r.v[r.nv++] = d;
-  r.wall = wall;
-  trace_.record(r);
+template <class Kind>
+void Robot::emit(const Kind& k) {
+  trace_.record(trace::to_record(k, sim_.now()));
 }
 
 void Robot::advance_plant(Time t) {
@@ -52,7 +43,9 @@ void Robot::advance_plant(Time t) {
   trace_plant();
 }
 
-void Robot::trace_plant() { trace("plant.step", 0, 0, 0, {x_.x(), x_.y(), applied_.x(), applied_.y(), phi_}); }
+void Robot::trace_plant() {
+  emit(trace::PlantStep{.robot = id_, .x = x_.x(), .y = x_.y(), .theta1 = applied_.x(), .theta2 = applied_.y(), .phi = phi_});
+}
 
 void Robot::record_state(Time t) { states_.push_back({t.seconds(), id_, x_, applied_, phi_}); }
 
@@ -79,14 +72,8 @@ void Robot::on_receive(const netsim::Delivery& d) {
 void Robot::absorb(const wire::Envelope& env) {
   if (env.cycle() < cycle_) {
     ++stats_.stale_messages;
-    TraceRecord r;
-    r.t = sim_.now();
-    r.kind = "msg.stale";
-    r.node = id_;
-    r.peer = static_cast<std::int32_t>(env.sender());
-    r.a = env.cycle();
-    r.b = env.iteration();
-    trace_.record(r);
+    emit(trace::MsgStale{.robot = id_, .sender = static_cast<std::int32_t>(env.sender()), .cycle = env.cycle(),
+                         .iteration = env.iteration()});
     return;
   }
   CycleInbox& box = cycles_[env.cycle()];
@@ -178,18 +165,19 @@ void Robot::crash() {
   inbox_.clear();
   cycles_.clear();
   heard_.clear();
-  trace("robot.crash", 0, 0, 0, {x_.x(), x_.y()});
+  emit(trace::RobotCrash{.robot = id_, .x = x_.x(), .y = x_.y()});
 }
 
 void Robot::restart() {
   crashed_ = false;
   medium_.set_node_up(node_, true);
   ctl_ = std::make_unique<RobotController>(id_, curve_, cfg_, make_solver_());
-  trace("robot.restart", 0, 0, 0, {x_.x(), x_.y()});
+  emit(trace::RobotRestart{.robot = id_, .x = x_.x(), .y = x_.y()});
 }
 
+// One MPC cycle per period: plant sampled at t0, beacon phase, ADMM iterations, apply.
+// A crash at any suspension point ends the cycle's remaining phases.
 Task<void> Robot::run() {
-  const int n_max = cfg_.n_max;
   trace_plant();  // the initial state
   for (int c = 0; c < timing_.cycles; ++c) {
     const Time t0 = Time{} + timing_.dt * c;
@@ -203,93 +191,126 @@ Task<void> Robot::run() {
     if (crashed_) continue;
     cycle_ = static_cast<std::uint32_t>(c);
     cycles_.erase(cycles_.begin(), cycles_.lower_bound(cycle_));
-
-    wire::Envelope beacon;
-    beacon.set_kind(wire::Envelope::BEACON);
-    beacon.set_cycle(cycle_);
-    put(beacon.mutable_beacon()->mutable_x(), x_);
-    put(beacon.mutable_beacon()->mutable_theta(), ctl_->theta_self());
-    send(beacon);
-    co_await collect_until(std::min(t0 + timing_.beacon_window, t_end), [] { return false; });
+    co_await beacon_phase(t0, t_end);
     if (crashed_) continue;
-
-    const std::vector<NeighbourInfo> nbrs = neighbour_set(c);
-    xi_.clear();
-    for (const auto& n : nbrs) xi_.push_back(n.id);
-    ctl_->begin_cycle(x_, nbrs);
-    trace("cycle.begin", c, static_cast<std::int64_t>(xi_.size()), 0, {});
-
-    int done = 0;
-    Residuals res{};
-    for (int k = 0; k < n_max && sim_.now() < t_end && !crashed_; ++k) {
-      const auto w0 = std::chrono::steady_clock::now();
-      const SolveResult sr = ctl_->solve();
-      const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
-      stats_.solve_wall_s.push_back(wall);
-      stats_.solve_failures += !sr.ok();
-      const Duration cd = compute_delay(wall);
-      if (cd.ns() > 0) co_await sim_.sleep_for(cd);
-      if (sim_.now() >= t_end || crashed_) break;  // the solve overran the cycle
-
-      const auto uk = static_cast<std::uint32_t>(k);
-      wire::Envelope up;
-      up.set_kind(wire::Envelope::UPDATE);
-      up.set_cycle(cycle_);
-      up.set_iteration(uk);
-      for (const UpdateEntry& e : ctl_->update_entries()) {
-        auto* pe = up.mutable_update()->add_entries();
-        pe->set_about(static_cast<std::uint32_t>(e.about));
-        put(pe->mutable_theta(), e.theta);
-        put(pe->mutable_y(), e.y);
-      }
-      send(up);
-      co_await collect_until(std::min(sim_.now() + timing_.update_window, t_end),
-                             [&] { return have_all(cycles_[cycle_].got_update, uk); });
-      if (crashed_) break;
-      CycleInbox* box = &cycles_[cycle_];
-      // Per sender, the latest update of this cycle with iteration <= k (a sender that
-      // timed out may already be at k + 1; its newer values must not enter z_i^k).
-      std::vector<Contribution> contrib;
-      for (auto it = box->updates.begin(); it != box->updates.end();) {
-        const int j = it->first.first;
-        const std::vector<UpdateEntry>* best = nullptr;
-        for (; it != box->updates.end() && it->first.first == j; ++it)
-          if (it->first.second <= uk) best = &it->second;
-        if (best)
-          for (const UpdateEntry& e : *best)
-            if (e.about == id_) contrib.push_back({j, e.theta, e.y});
-      }
-      const Vec2 z = ctl_->compute_z(std::move(contrib));
-
-      wire::Envelope ze;
-      ze.set_kind(wire::Envelope::CONSENSUS);
-      ze.set_cycle(cycle_);
-      ze.set_iteration(uk);
-      put(ze.mutable_consensus()->mutable_z(), z);
-      send(ze);
-      co_await collect_until(std::min(sim_.now() + timing_.z_window, t_end),
-                             [&] { return have_all(cycles_[cycle_].got_z, uk); });
-      if (crashed_) break;
-      box = &cycles_[cycle_];
-      for (int j : xi_) {  // z_j of iteration k; if it is missing the last value stays
-        auto it = box->z.find({j, uk});
-        if (it != box->z.end()) ctl_->set_neighbour_z(j, it->second);
-      }
-      res = ctl_->update_duals();
-      ++done;
-      trace("admm.iter", c, k, sr.iterations, {res.primal, res.dual, sr.cost, static_cast<double>(sr.status)}, wall);
-    }
+    begin_cycle(c);
+    const CycleOutcome out = co_await iterate(c, t_end);
     if (crashed_) continue;
-    advance_plant(sim_.now());  // the old theta until now
-    applied_ = ctl_->applied_theta();
-    states_.back().theta = applied_;
-    stats_.iterations_completed.push_back(done);
-    if (done > 0) stats_.final_residuals.push_back(res);
-    trace("theta.apply", c, done, 0, {applied_.x(), applied_.y()});
+    apply(c, out);
   }
   co_await sim_.sleep_until(Time{} + timing_.dt * timing_.cycles);
   advance_plant(sim_.now());
   record_state(sim_.now());
+}
+
+// Broadcasts (x_i(t0), theta_ii) and collects the neighbours' beacons until the window ends.
+Task<void> Robot::beacon_phase(Time t0, Time t_end) {
+  wire::Envelope beacon;
+  beacon.set_kind(wire::Envelope::BEACON);
+  beacon.set_cycle(cycle_);
+  put(beacon.mutable_beacon()->mutable_x(), x_);
+  put(beacon.mutable_beacon()->mutable_theta(), ctl_->theta_self());
+  send(beacon);
+  co_await collect_until(std::min(t0 + timing_.beacon_window, t_end), [] { return false; });
+}
+
+// Xi_i(c) from the beacons heard (and held), and the controller's cycle set-up.
+void Robot::begin_cycle(int c) {
+  const std::vector<NeighbourInfo> nbrs = neighbour_set(c);
+  xi_.clear();
+  for (const auto& n : nbrs) xi_.push_back(n.id);
+  ctl_->begin_cycle(x_, nbrs);
+  emit(trace::CycleBegin{.robot = id_, .cycle = c, .neighbours = static_cast<std::int64_t>(xi_.size())});
+}
+
+// ADMM iterations while time remains before t_end (and n_max is not reached).
+Task<Robot::CycleOutcome> Robot::iterate(int c, Time t_end) {
+  CycleOutcome out;
+  for (int k = 0; k < cfg_.n_max && sim_.now() < t_end && !crashed_; ++k) {
+    const auto w0 = std::chrono::steady_clock::now();
+    const SolveResult sr = ctl_->solve();
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+    stats_.solve_wall_s.push_back(wall);
+    stats_.solve_failures += !sr.ok();
+    const Duration cd = compute_delay(wall);
+    if (cd.ns() > 0) co_await sim_.sleep_for(cd);
+    if (sim_.now() >= t_end || crashed_) break;  // the solve overran the cycle
+    const auto uk = static_cast<std::uint32_t>(k);
+    co_await exchange_updates(uk, t_end);
+    if (crashed_) break;
+    co_await exchange_z(uk, t_end);
+    if (crashed_) break;
+    out.residuals = ctl_->update_duals();
+    ++out.iterations;
+    emit(trace::AdmmIter{.robot = id_, .cycle = c, .iteration = k, .solver_iterations = sr.iterations,
+                         .primal_residual = out.residuals.primal, .dual_residual = out.residuals.dual, .cost = sr.cost,
+                         .status = static_cast<std::int64_t>(sr.status), .solve_time_s = wall});
+  }
+  co_return out;
+}
+
+// Broadcasts the update (theta_ij, y_ij) of iteration k and waits for the neighbours'
+// updates until all arrived, the update window passed, or t_end.
+Task<void> Robot::exchange_updates(std::uint32_t k, Time t_end) {
+  wire::Envelope up;
+  up.set_kind(wire::Envelope::UPDATE);
+  up.set_cycle(cycle_);
+  up.set_iteration(k);
+  for (const UpdateEntry& e : ctl_->update_entries()) {
+    auto* pe = up.mutable_update()->add_entries();
+    pe->set_about(static_cast<std::uint32_t>(e.about));
+    put(pe->mutable_theta(), e.theta);
+    put(pe->mutable_y(), e.y);
+  }
+  send(up);
+  co_await collect_until(std::min(sim_.now() + timing_.update_window, t_end),
+                         [&] { return have_all(cycles_[cycle_].got_update, k); });
+}
+
+// Computes z_i from the updates received, broadcasts it, and takes the neighbours' z of
+// iteration k as they arrive (until the z window passed, or t_end).
+Task<void> Robot::exchange_z(std::uint32_t k, Time t_end) {
+  wire::Envelope ze;
+  ze.set_kind(wire::Envelope::CONSENSUS);
+  ze.set_cycle(cycle_);
+  ze.set_iteration(k);
+  put(ze.mutable_consensus()->mutable_z(), ctl_->compute_z(contributions(k)));
+  send(ze);
+  co_await collect_until(std::min(sim_.now() + timing_.z_window, t_end),
+                         [&] { return have_all(cycles_[cycle_].got_z, k); });
+  if (crashed_) co_return;
+  const CycleInbox& box = cycles_[cycle_];
+  for (int j : xi_) {  // z_j of iteration k; if it is missing the last value stays
+    auto it = box.z.find({j, k});
+    if (it != box.z.end()) ctl_->set_neighbour_z(j, it->second);
+  }
+}
+
+// Per sender, the latest update of this cycle with iteration <= k (a sender that timed
+// out may already be at k + 1; its newer values must not enter z_i^k), its entries about i.
+std::vector<Contribution> Robot::contributions(std::uint32_t k) {
+  const CycleInbox& box = cycles_[cycle_];
+  std::vector<Contribution> contrib;
+  for (auto it = box.updates.begin(); it != box.updates.end();) {
+    const int j = it->first.first;
+    const std::vector<UpdateEntry>* best = nullptr;
+    for (; it != box.updates.end() && it->first.first == j; ++it)
+      if (it->first.second <= k) best = &it->second;
+    if (best)
+      for (const UpdateEntry& e : *best)
+        if (e.about == id_) contrib.push_back({j, e.theta, e.y});
+  }
+  return contrib;
+}
+
+// Applies theta at once; the plant integrates the old theta until now.
+void Robot::apply(int c, const CycleOutcome& out) {
+  advance_plant(sim_.now());
+  applied_ = ctl_->applied_theta();
+  states_.back().theta = applied_;
+  stats_.iterations_completed.push_back(out.iterations);
+  if (out.iterations > 0) stats_.final_residuals.push_back(out.residuals);
+  emit(trace::ThetaApply{.robot = id_, .cycle = c, .iterations = out.iterations, .theta1 = applied_.x(), .theta2 = applied_.y()});
 }
 
 }  // namespace dmpc::agents

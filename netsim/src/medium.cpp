@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "dmpc/core/trace_kinds.hpp"
+
 namespace dmpc::netsim {
 
 namespace {
@@ -74,22 +76,13 @@ void Medium::trace_rx(Time t, NodeId src, NodeId dst, std::uint64_t id, MessageM
                       double delay, Time t_sent) {
   ++stats_.fate[static_cast<std::size_t>(f)];
   ++stats_.offered;
-  TraceRecord r;
-  r.t = t;
-  r.kind = "msg.rx";
-  r.node = src;
-  r.peer = dst;
-  r.a = static_cast<std::int64_t>(id);
-  r.b = meta.packed();
-  r.c = static_cast<std::int64_t>(bytes);
-  r.d = t_sent.ns();
-  r.cause = to_string(f);
+  trace::MsgRx rx{.src = src, .dst = dst, .id = static_cast<std::int64_t>(id), .label = meta,
+                  .size_bytes = static_cast<std::int64_t>(bytes), .t_sent = t_sent, .fate = to_string(f), .delay_s = {}};
   if (f == Fate::delivered) {
-    r.v[0] = delay;
-    r.nv = 1;
+    rx.delay_s = delay;
     stats_.bytes_delivered += bytes;
   }
-  trace_.record(r);
+  trace_.record(trace::to_record(rx, t));
 }
 
 void Medium::report(NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, std::size_t bytes, Fate f) {
@@ -127,17 +120,10 @@ std::uint64_t Medium::broadcast(NodeId src, Bytes bytes, MessageMeta meta) {
   const std::size_t size = bytes->size();
   ++stats_.sent;
   stats_.bytes_sent += size;
-  {
-    TraceRecord r;
-    r.t = now;
-    r.kind = "msg.tx";
-    r.node = src;
-    r.a = static_cast<std::int64_t>(id);
-    r.b = meta.packed();
-    r.c = static_cast<std::int64_t>(size);
-    r.blob = *bytes;
-    trace_.record(r);
-  }
+  trace_.record(trace::to_record(
+      trace::MsgTx{.src = src, .id = static_cast<std::int64_t>(id), .label = meta, .size_bytes = static_cast<std::int64_t>(size),
+                   .payload = *bytes},
+      now));
 
   // Transmitter: FIFO queue with an optional limit.
   Duration ser{};

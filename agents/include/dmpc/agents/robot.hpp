@@ -33,6 +33,7 @@
 #include "dmpc/agents/team.hpp"
 #include "dmpc/core/mailbox.hpp"
 #include "dmpc/core/trace.hpp"
+#include "dmpc/core/trace_kinds.hpp"
 #include "dmpc/netsim/medium.hpp"
 #include "wire.pb.h"
 
@@ -106,8 +107,20 @@ class Robot final : public netsim::Receiver {
   Task<void> collect_until(Time deadline, Pred done);
   std::vector<NeighbourInfo> neighbour_set(int c);
   Duration compute_delay(double wall_s) const;
-  void trace(std::string_view kind, std::int64_t a, std::int64_t b, std::int64_t c, std::initializer_list<double> v,
-             double wall = -1);
+  // The phases of a cycle (see the class comment).
+  struct CycleOutcome {
+    int iterations = 0;  // ADMM iterations completed
+    Residuals residuals{};  // after the last of them
+  };
+  Task<void> beacon_phase(Time t0, Time t_end);
+  void begin_cycle(int c);
+  Task<CycleOutcome> iterate(int c, Time t_end);
+  Task<void> exchange_updates(std::uint32_t k, Time t_end);
+  Task<void> exchange_z(std::uint32_t k, Time t_end);
+  std::vector<Contribution> contributions(std::uint32_t k);
+  void apply(int c, const CycleOutcome& out);
+  template <class Kind>
+  void emit(const Kind& k);  // a trace record of a kind of core/trace_kinds.hpp, at now()
 
   Simulation& sim_;
   netsim::Medium& medium_;

@@ -1,0 +1,56 @@
+#include "codec.hpp"
+
+namespace dmpc::eventlog {
+
+char* Chunk::tail(std::size_t n) {
+  if (size + n > capacity) {
+    const std::size_t cap = std::max(size + n, std::max<std::size_t>(2 * capacity, kBytes + 1024));
+    auto grown = std::make_unique_for_overwrite<char[]>(cap);
+    if (size) std::memcpy(grown.get(), bytes.get(), size);
+    bytes = std::move(grown);
+    capacity = cap;
+  }
+  return bytes.get() + size;
+}
+
+// A label not in its address slot: found in the table by address, or numbered; kInline
+// once the table is full.
+std::uint8_t Codec::new_label_id(std::string_view s) {
+  LabelSlot& slot = label_slots_[(reinterpret_cast<std::uintptr_t>(s.data()) >> 3) % label_slots_.size()];
+  std::uint8_t id = kInline;
+  for (std::size_t i = 0; i < nlabels_ && id == kInline; ++i)
+    if (labels_[i].data() == s.data() && labels_[i].size() == s.size()) id = static_cast<std::uint8_t>(i);
+  if (id == kInline && nlabels_ < kLabels) {
+    labels_[nlabels_] = s;
+    id = static_cast<std::uint8_t>(nlabels_++);
+  }
+  if (id != kInline) slot = {s.data(), s.size(), id};
+  return id;
+}
+
+const char* Codec::decode(const char* p, TraceRecord& r) const {
+  const auto kind = static_cast<std::uint8_t>(p[0]), cause = static_cast<std::uint8_t>(p[1]);
+  const auto flags = static_cast<std::uint8_t>(p[2]);
+  r = TraceRecord{};
+  r.nv = static_cast<std::uint8_t>(p[3]);
+  p += 4;
+  std::int64_t t = 0;
+  p = get(p, t);
+  r.t = Time::from_ns(t);
+  if (flags & kNode) p = get(p, r.node);
+  if (flags & kPeer) p = get(p, r.peer);
+  if (flags & kA) p = get(p, r.a);
+  if (flags & kB) p = get(p, r.b);
+  if (flags & kC) p = get(p, r.c);
+  if (flags & kD) p = get(p, r.d);
+  for (std::size_t i = 0; i < r.nv; ++i) p = get(p, r.v[i]);
+  if (flags & kWall) p = get(p, r.wall);
+  std::uint32_t blob = 0;
+  if (flags & kBlob) p = get(p, blob);
+  if (kind == kInline) p = get(p, r.kind); else r.kind = labels_[kind];
+  if (cause == kInline) p = get(p, r.cause); else if (cause != kEmpty) r.cause = labels_[cause];
+  r.blob = std::string_view(p, blob);
+  return p + blob;
+}
+
+}  // namespace dmpc::eventlog

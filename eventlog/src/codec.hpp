@@ -1,0 +1,107 @@
+#pragma once
+// The record codec: a TraceRecord encoded compactly in a Chunk (about 55 bytes a record
+// instead of a 160-byte TraceRecord), so that the recording thread hands the writer thread
+// few bytes. Labels (kind, cause) travel as one-byte numbers from a label table that the
+// recording side fills before the first record that uses a number, and the writer side
+// only reads. A record's encoding: kind, cause (label numbers; kInline: the string_view
+// follows at the end; cause kEmpty), flags, nv, then t and the fields the flags name, nv
+// values, the wall time, the blob's size, the inline labels, the blob's bytes. Decoded
+// labels and blobs point into the label table or the chunk.
+#include <algorithm>
+#include <array>
+#include <cstdint>
+#include <cstring>
+#include <memory>
+#include <string_view>
+
+#include "dmpc/core/trace.hpp"
+
+namespace dmpc::eventlog {
+
+// Encoded records, written in place (no zero-filling: the first use of fresh memory is
+// costly, and a std::string would fill it).
+struct Chunk {
+  static constexpr std::size_t kBytes = 64 * 1024, kRecords = 2048;
+  std::unique_ptr<char[]> bytes;
+  std::size_t size = 0, capacity = 0;
+  std::size_t records = 0;
+  bool commit = false;  // commit after this chunk
+  char* tail(std::size_t n);  // room for n more bytes at bytes[size]
+  bool full() const { return size >= kBytes || records >= kRecords; }
+  void clear() {
+    size = 0;
+    records = 0;
+    commit = false;
+  }
+};
+
+class Codec {
+ public:
+  // Appends r to c. Recording side.
+  void encode(const TraceRecord& r, Chunk& c);
+  // Decodes the record at p into r; returns the next record's position. Writer side.
+  const char* decode(const char* p, TraceRecord& r) const;
+
+ private:
+  enum : std::uint8_t { kNode = 1, kPeer = 2, kA = 4, kB = 8, kC = 16, kD = 32, kWall = 64, kBlob = 128 };
+  static constexpr std::uint8_t kInline = 254, kEmpty = 255;
+  static constexpr std::size_t kLabels = 250;
+  template <class T>
+  static char* put(char* p, const T& v) {
+    std::memcpy(p, &v, sizeof v);
+    return p + sizeof v;
+  }
+  template <class T>
+  static const char* get(const char* p, T& v) {
+    std::memcpy(&v, p, sizeof v);
+    return p + sizeof v;
+  }
+  std::uint8_t label_id(std::string_view s);
+  std::uint8_t new_label_id(std::string_view s);
+
+  std::array<std::string_view, kLabels> labels_{};  // by number
+  std::size_t nlabels_ = 0;
+  struct LabelSlot {  // labels_ by the address of their text: the fast path of label_id()
+    const char* text = nullptr;
+    std::size_t size = 0;
+    std::uint8_t id = 0;
+  };
+  std::array<LabelSlot, 64> label_slots_{};
+};
+
+// Inline: record() runs this for every record of the simulation.
+inline std::uint8_t Codec::label_id(std::string_view s) {
+  const LabelSlot& slot = label_slots_[(reinterpret_cast<std::uintptr_t>(s.data()) >> 3) % label_slots_.size()];
+  if (slot.text == s.data() && slot.size == s.size()) return slot.id;
+  return new_label_id(s);
+}
+
+inline void Codec::encode(const TraceRecord& r, Chunk& c) {
+  constexpr std::size_t kMaxFixed = 4 + 8 + 2 * 4 + 4 * 8 + 6 * 8 + 8 + 4 + 2 * 16;
+  char* const buf = c.tail(kMaxFixed + r.blob.size());
+  const std::uint8_t kind = label_id(r.kind), cause = r.cause.empty() ? kEmpty : label_id(r.cause);
+  std::uint8_t flags = 0;
+  char* p = buf + 4;
+  p = put(p, r.t.ns());
+  if (r.node != -1) flags |= kNode, p = put(p, r.node);
+  if (r.peer != -1) flags |= kPeer, p = put(p, r.peer);
+  if (r.a) flags |= kA, p = put(p, r.a);
+  if (r.b) flags |= kB, p = put(p, r.b);
+  if (r.c) flags |= kC, p = put(p, r.c);
+  if (r.d) flags |= kD, p = put(p, r.d);
+  const std::uint8_t nv = std::min<std::uint8_t>(r.nv, 6);
+  for (std::size_t i = 0; i < nv; ++i) p = put(p, r.v[i]);
+  if (r.wall >= 0) flags |= kWall, p = put(p, r.wall);
+  if (!r.blob.empty()) flags |= kBlob, p = put(p, static_cast<std::uint32_t>(r.blob.size()));
+  if (kind == kInline) p = put(p, r.kind);
+  if (cause == kInline) p = put(p, r.cause);
+  buf[0] = static_cast<char>(kind);
+  buf[1] = static_cast<char>(cause);
+  buf[2] = static_cast<char>(flags);
+  buf[3] = static_cast<char>(nv);
+  if (!r.blob.empty()) std::memcpy(p, r.blob.data(), r.blob.size());
+  c.size += static_cast<std::size_t>(p - buf) + r.blob.size();
+  ++c.records;
+}
+
+}  // namespace dmpc::eventlog

@@ -1,0 +1,69 @@
+#include "run_metadata.hpp"
+
+#include <chrono>
+#include <ctime>
+
+namespace dmpc::eventlog {
+
+namespace {
+#include "schema_sql.inc"  // const char kSchemaSql[] (generated from eventlog/schema.sql)
+
+const std::string_view kSchema(kSchemaSql);
+const std::size_t kIndexesAt = kSchema.find("\n-- @indexes\n");  // the marker on a line of its own
+
+std::string utc_now() {
+  const std::time_t t = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char b[32];
+  std::strftime(b, sizeof b, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return b;
+}
+}  // namespace
+
+std::string_view schema_tables() { return kSchema.substr(0, kIndexesAt); }
+std::string_view schema_indexes() { return kSchema.substr(kIndexesAt); }
+
+void write_run_start(Database& db, const RunInfo& info) {
+  db.exec("PRAGMA page_size=16384; PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL; PRAGMA foreign_keys=OFF; "
+          "PRAGMA wal_autocheckpoint=64;");
+  Transaction t(db);
+  db.exec(schema_tables());
+  Statement run(db,
+                "INSERT INTO run (id, schema_version, scenario_name, scenario_text, seed, dmpcsim_version, git_revision, "
+                "build_type, compiler, started_at, status, time_unit) VALUES (1, ?, ?, ?, ?, ?, ?, ?, ?, ?, 'running', 'ns')");
+  run.bind(1, static_cast<std::int64_t>(kSchemaVersion))
+      .bind(2, info.scenario_name)
+      .bind(3, info.scenario_text)
+      .bind(4, static_cast<std::int64_t>(info.seed))
+      .bind(5, std::string_view(DMPC_VERSION))
+      .bind(6, std::string_view(DMPC_GIT_REVISION))
+      .bind(7, std::string_view(DMPC_BUILD_TYPE))
+      .bind(8, std::string_view(DMPC_COMPILER))
+      .bind(9, utc_now())
+      .run();
+  Statement robot(db, "INSERT INTO robots (robot, x0_m, y0_m, radius_m) VALUES (?, ?, ?, ?)");
+  for (std::size_t i = 0; i < info.robots.size(); ++i)
+    robot.bind(1, static_cast<std::int64_t>(i)).bind(2, info.robots[i].first).bind(3, info.robots[i].second)
+        .bind(4, info.robot_radius).run();
+  Statement kind(db, "INSERT INTO message_kinds (kind, name) VALUES (?, ?)");
+  for (const auto& [k, n] : info.message_kinds) kind.bind(1, static_cast<std::int64_t>(k)).bind(2, n).run();
+  Statement fate(db, "INSERT INTO fates (fate, name) VALUES (?, ?)");
+  for (std::size_t i = 0; i < info.fates.size(); ++i) fate.bind(1, static_cast<std::int64_t>(i)).bind(2, info.fates[i]).run();
+  t.commit();
+}
+
+void write_run_end(Database& db, const RunEnd& end) {
+  Transaction t(db);
+  Statement up(db, "UPDATE run SET status = ?, error = ?, ended_at = ?, fingerprint = ?, events = ?, summary_json = ? WHERE id = 1");
+  up.bind(1, end.status);
+  if (end.error.empty()) up.bind_null(2); else up.bind(2, end.error);
+  up.bind(3, utc_now());
+  if (end.fingerprint.empty()) up.bind_null(4); else up.bind(4, end.fingerprint);
+  up.bind(5, static_cast<std::int64_t>(end.events));
+  if (end.summary_json.empty()) up.bind_null(6); else up.bind(6, end.summary_json);
+  up.run();
+  t.commit();
+}
+
+}  // namespace dmpc::eventlog
