@@ -2,6 +2,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <set>
+#include <tuple>
+#include <variant>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -11,6 +14,7 @@
 #include "dmpc/core/rng.hpp"
 #include "dmpc/core/simulation.hpp"
 #include "dmpc/core/trace.hpp"
+#include "dmpc/core/trace_kinds.hpp"
 
 using namespace dmpc;
 using namespace dmpc::literals;
@@ -504,6 +508,141 @@ TEST(Trace, FingerprintDependsOnOrderAndRoundsFloats) {
   m.record(r2);
   EXPECT_EQ(m.count("a"), 1u);
   EXPECT_EQ(m.count("b", "random_loss"), 1u);
+}
+
+// ---- trace kinds -----------------------------------------------------------------------
+
+namespace {
+// Every field of k set to a value of its own (field i: 10 + i, 100 + i, 0.5 + i, ...).
+template <class K>
+K distinct_values() {
+  static const std::string_view texts[] = {"f0", "f1", "f2", "f3", "f4", "f5", "f6", "f7", "f8", "f9"};
+  K k;
+  for (std::size_t i = 0; i < K::kFields.size(); ++i) {
+    const auto n = static_cast<std::int32_t>(i);
+    std::visit(
+        [&](auto m) {
+          using V = std::remove_reference_t<decltype(k.*m)>;
+          if constexpr (std::is_same_v<V, std::string_view>) k.*m = texts[i];
+          else if constexpr (std::is_same_v<V, MessageLabel>) k.*m = MessageLabel{1, 2 + static_cast<std::uint32_t>(n), 3};
+          else if constexpr (std::is_same_v<V, Time>) k.*m = Time::from_ns(1000 + n);
+          else if constexpr (std::is_same_v<V, std::optional<double>>) k.*m = 0.25 + n;
+          else if constexpr (std::is_same_v<V, double>) k.*m = 0.5 + n;
+          else k.*m = static_cast<V>(10 + n);
+        },
+        K::kFields[i].member);
+  }
+  return k;
+}
+bool none(const TraceRecord& r, trace::Slot s) {
+  using trace::Slot;
+  switch (s) {
+    case Slot::node: return r.node == -1;
+    case Slot::peer: return r.peer == -1;
+    case Slot::a: return r.a == 0;
+    case Slot::b: return r.b == 0;
+    case Slot::c: return r.c == 0;
+    case Slot::d: return r.d == 0;
+    case Slot::cause: return r.cause.empty();
+    case Slot::wall: return r.wall == -1;
+    case Slot::blob: return r.blob.empty();
+    default: return static_cast<int>(s) - static_cast<int>(Slot::v0) >= r.nv;
+  }
+}
+}  // namespace
+
+TEST(TraceKinds, EveryKindHasItsOwnNameAndEveryFieldItsOwnNameAndSlot) {
+  std::set<std::string_view> kinds;
+  trace::for_each_kind([&]<class K>(std::type_identity<K>) {
+    EXPECT_TRUE(kinds.insert(K::kName).second) << K::kName;
+    std::set<std::string_view> names;
+    std::set<trace::Slot> slots;
+    for (const auto& f : K::kFields) {
+      EXPECT_TRUE(names.insert(f.name).second) << K::kName << "." << f.name;
+      EXPECT_TRUE(slots.insert(f.slot).second) << K::kName << "." << f.name;
+      // A kind with a table of its own (or a second one) names each field's column there;
+      // a kind stored only in records is stored slot by slot and names none.
+      const bool own_table = K::kTable != trace::LogTable::records || K::kAlso != trace::LogTable::none;
+      EXPECT_EQ(f.column.empty(), !own_table) << K::kName << "." << f.name;
+    }
+  });
+  EXPECT_EQ(kinds.size(), 10u);
+}
+
+TEST(TraceKinds, ToRecordPutsEveryFieldInItsDeclaredSlotAndFromReadsItBack) {
+  trace::for_each_kind([&]<class K>(std::type_identity<K>) {
+    const K k = distinct_values<K>();
+    const TraceRecord r = trace::to_record(k, Time::from_ns(7));
+    EXPECT_EQ(r.kind, K::kName);
+    EXPECT_EQ(r.t, Time::from_ns(7));
+    std::set<trace::Slot> declared;
+    for (const auto& f : K::kFields) {
+      declared.insert(f.slot);
+      EXPECT_FALSE(none(r, f.slot)) << K::kName << "." << f.name << " is not in its slot";
+    }
+    for (int s = 0; s <= static_cast<int>(trace::Slot::blob); ++s)
+      if (!declared.count(static_cast<trace::Slot>(s)))
+        EXPECT_TRUE(none(r, static_cast<trace::Slot>(s))) << K::kName << ": slot " << s << " is written but not declared";
+    EXPECT_TRUE(trace::same_bits(r, trace::to_record(trace::from<K>(r), r.t))) << K::kName;
+    EXPECT_TRUE(trace::fits<K>(r)) << K::kName;
+  });
+}
+
+TEST(TraceKinds, NamedFieldsLandInTheSlotsTheLogAndTheFingerprintHaveAlwaysRead) {
+  // plant.step: node = robot, v = (x, y, theta1, theta2, phi); admm.iter: a = cycle,
+  // b = iteration, c = solver iterations, v = (primal, dual, cost, status), wall = solve
+  // time; msg.rx: v0 = delay only when delivered.
+  const TraceRecord p = trace::to_record(trace::PlantStep{.robot = 3, .x = 1, .y = 2, .theta1 = 0.5, .theta2 = 0.25, .phi = -1},
+                                         Time::from_ns(5));
+  EXPECT_EQ(p.node, 3);
+  EXPECT_EQ(p.nv, 5);
+  EXPECT_EQ(p.v[0], 1);
+  EXPECT_EQ(p.v[3], 0.25);
+  EXPECT_EQ(p.v[4], -1);
+  const TraceRecord a = trace::to_record(trace::AdmmIter{.robot = 1, .cycle = 4, .iteration = 2, .solver_iterations = 9,
+                                                         .primal_residual = 0.1, .dual_residual = 0.2, .cost = 3, .status = 1,
+                                                         .solve_time_s = 1e-5},
+                                         Time{});
+  EXPECT_EQ(std::make_tuple(a.a, a.b, a.c, a.nv), std::make_tuple(4, 2, 9, 4));
+  EXPECT_EQ(a.v[3], 1.0);
+  EXPECT_EQ(a.wall, 1e-5);
+  trace::MsgRx rx{.src = 0, .dst = 1, .id = 8, .label = {2, 3, 4}, .size_bytes = 60, .t_sent = Time::from_ns(9), .fate = "random_loss",
+                  .delay_s = {}};
+  EXPECT_EQ(trace::to_record(rx, Time::from_ns(9)).nv, 0);
+  rx.delay_s = 0.01;
+  const TraceRecord d = trace::to_record(rx, Time::from_ns(10));
+  EXPECT_EQ(std::make_tuple(d.node, d.peer, d.a, d.b, d.c, d.d, d.nv), std::make_tuple(0, 1, 8, MessageLabel{2, 3, 4}.packed(), 60, 9, 1));
+  EXPECT_EQ(trace::from<trace::MsgRx>(d).delay_s, 0.01);
+}
+
+TEST(TraceKinds, ARecordWithAFieldItsKindDoesNotDeclareOrCannotHoldDoesNotFit) {
+  const TraceRecord p = trace::to_record(trace::PlantStep{.robot = 3}, Time{});
+  TraceRecord with_peer = p, with_v5 = p, with_wall = p;
+  with_peer.peer = 2;
+  with_v5.nv = 6;
+  with_wall.wall = 0.5;
+  EXPECT_TRUE(trace::fits<trace::PlantStep>(p));
+  EXPECT_FALSE(trace::fits<trace::PlantStep>(with_peer));
+  EXPECT_FALSE(trace::fits<trace::PlantStep>(with_v5));
+  EXPECT_FALSE(trace::fits<trace::PlantStep>(with_wall));
+  EXPECT_FALSE(trace::fits<trace::AdmmIter>(p));  // another kind
+  TraceRecord a = trace::to_record(trace::AdmmIter{.robot = 0}, Time{});
+  a.v[3] = 1.5;  // status is an integer
+  EXPECT_FALSE(trace::fits<trace::AdmmIter>(a));
+  a.v[3] = -0.0;  // would come back as +0
+  EXPECT_FALSE(trace::fits<trace::AdmmIter>(a));
+  a.v[3] = 1e300;  // out of range of an integer field: no undefined behaviour, no fit
+  EXPECT_FALSE(trace::fits<trace::AdmmIter>(a));
+}
+
+TEST(TraceKinds, TableOfNamesTheLogTableOfEachKind) {
+  EXPECT_EQ(trace::table_of("msg.tx"), trace::LogTable::broadcasts);
+  EXPECT_EQ(trace::table_of("msg.rx"), trace::LogTable::receptions);
+  EXPECT_EQ(trace::table_of("plant.step"), trace::LogTable::states);
+  EXPECT_EQ(trace::table_of("admm.iter"), trace::LogTable::admm);
+  EXPECT_EQ(trace::table_of("topology"), trace::LogTable::records);
+  EXPECT_EQ(trace::table_of("no.such.kind"), trace::LogTable::records);
+  static_assert(trace::table_of("plant.step") == trace::LogTable::states);
 }
 
 TEST(Ops, DeadlineAtNowIsReachedAfterTheEventsAlreadyScheduledForNow) {

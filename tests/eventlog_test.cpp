@@ -1,6 +1,7 @@
 // Tests of the SQLite event log: schema round trip, transactions, crash safety,
 // verification by re-execution, export.
 #include <cmath>
+#include <set>
 #include <tuple>
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -15,6 +16,7 @@
 #include <thread>
 
 #include "dmpc/app/replay.hpp"
+#include "dmpc/core/trace_kinds.hpp"
 #include "dmpc/eventlog/writer.hpp"
 
 using namespace dmpc;
@@ -67,6 +69,55 @@ app::RunResult run_logged(const app::RunConfig& rc, const std::string& path, con
   return r;
 }
 }  // namespace
+
+namespace {
+std::set<std::string> columns_of(Database& db, const std::string& table) {
+  std::set<std::string> out;
+  Statement q(db, "PRAGMA table_info(" + table + ")");
+  while (q.step()) out.insert(q.get_text(1));
+  return out;
+}
+}  // namespace
+
+TEST(EventLog, TheTypedTablesHaveTheColumnsTheTraceKindsDeclare) {
+  // core/trace_kinds.hpp names each field's column: states and admm hold exactly
+  // event_seq, t_ns and the declared columns; the message kinds' columns are those of the
+  // view messages, and topology's those of the table topology.
+  const std::string path = temp_path("columns.sqlite");
+  { EventLogWriter w(path, RunInfo{}, 50000, EventLogWriter::Mode::inline_); }
+  Database db(path, Database::Mode::read_only);
+  const auto table_of = [](trace::LogTable t) -> std::string {
+    switch (t) {
+      case trace::LogTable::states: return "states";
+      case trace::LogTable::admm: return "admm";
+      case trace::LogTable::broadcasts:
+      case trace::LogTable::receptions: return "messages";
+      case trace::LogTable::topology: return "topology";
+      default: return "";
+    }
+  };
+  int checked = 0;
+  trace::for_each_kind([&]<class K>(std::type_identity<K>) {
+    const std::string table = table_of(K::kTable == trace::LogTable::records ? K::kAlso : K::kTable);
+    if (table.empty()) return;
+    const std::set<std::string> have = columns_of(db, table);
+    std::set<std::string> declared{"event_seq", "t_ns"};
+    for (const auto& f : K::kFields) {
+      std::string_view cols = f.column;
+      while (!cols.empty()) {  // "kind, cycle, iteration"
+        const std::size_t comma = cols.find(", ");
+        const std::string col(cols.substr(0, comma));
+        declared.insert(col);
+        EXPECT_TRUE(have.count(col)) << K::kName << "." << f.name << ": " << table << " has no column " << col;
+        ++checked;
+        cols = comma == std::string_view::npos ? std::string_view{} : cols.substr(comma + 2);
+      }
+    }
+    if (table == "states" || table == "admm") EXPECT_EQ(have, declared) << table;
+  });
+  EXPECT_GE(checked, 30);
+  std::filesystem::remove(path);
+}
 
 TEST(EventLog, SchemaRoundTripKeepsEveryFieldOfEveryRecordKind) {
   const std::string path = temp_path("roundtrip.sqlite");

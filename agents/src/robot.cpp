@@ -3,6 +3,8 @@
 #include <chrono>
 #include <cmath>
 
+#include "dmpc/core/trace_kinds.hpp"
+
 namespace dmpc::agents {
 
 namespace {

@@ -33,7 +33,6 @@
 #include "dmpc/agents/team.hpp"
 #include "dmpc/core/mailbox.hpp"
 #include "dmpc/core/trace.hpp"
-#include "dmpc/core/trace_kinds.hpp"
 #include "dmpc/netsim/medium.hpp"
 #include "wire.pb.h"
 

@@ -57,7 +57,9 @@ struct Field {
   std::string_view unit;    // SI unit; "" for ids, counts, codes, labels and dimensionless values
   Slot slot;                // where it travels in a TraceRecord
   Member<K> member;         // the struct's member
-  std::string_view column;  // its column in the kind's own table; "" for records-table kinds
+  // Its column(s) in the kind's own table (msg.*: in the view messages; Topology: in the
+  // table topology); "" for a kind stored only in records, slot by slot.
+  std::string_view column;
 };
 
 // ---------------------------------------------------------------------------------------
@@ -100,7 +102,7 @@ struct MsgRx {
       {"size_bytes", "B", Slot::c, &MsgRx::size_bytes, "size_bytes"},
       {"t_sent", "ns", Slot::d, &MsgRx::t_sent, "t_sent_ns"},
       {"fate", "", Slot::cause, &MsgRx::fate, "fate"},
-      {"delay_s", "s", Slot::v0, &MsgRx::delay_s, "delay_ns"},
+      {"delay_s", "s", Slot::v0, &MsgRx::delay_s, "delay_s"},
   }};
 };
 
