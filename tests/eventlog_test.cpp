@@ -1,5 +1,6 @@
 // Tests of the SQLite event log: schema round trip, transactions, crash safety,
 // verification by re-execution, export.
+#include <algorithm>
 #include <cmath>
 #include <set>
 #include <tuple>
@@ -117,6 +118,30 @@ TEST(EventLog, TheTypedTablesHaveTheColumnsTheTraceKindsDeclare) {
   });
   EXPECT_GE(checked, 30);
   std::filesystem::remove(path);
+}
+
+TEST(EventLog, DocsListEveryTraceKindWithEveryFieldAndUnit) {
+  // docs/EVENTLOG.md, "events (a view) by kind": one row per kind (robot.crash and
+  // robot.restart share one) naming each declared field as `name` [unit].
+  std::ifstream in(std::string(DMPC_SOURCE_DIR) + "/docs/EVENTLOG.md");
+  std::vector<std::string> rows;
+  bool section = false;
+  for (std::string line; std::getline(in, line);) {
+    if (line.starts_with("#")) section = line == "### `events` (a view) by kind";
+    if (section && line.starts_with("| `")) rows.push_back(line);
+  }
+  trace::for_each_kind([&]<class K>(std::type_identity<K>) {
+    const std::string name = "`" + std::string(K::kName) + "`";
+    const auto row = std::find_if(rows.begin(), rows.end(), [&](const std::string& r) {
+      return r.find(name) != std::string::npos && r.find(name) < r.find(" | ", 2);
+    });
+    ASSERT_NE(row, rows.end()) << K::kName << " is not documented";
+    for (const auto& f : K::kFields) {
+      std::string doc = "`" + std::string(f.name) + "`";
+      if (!f.unit.empty()) doc += " [" + std::string(f.unit) + "]";
+      EXPECT_NE(row->find(doc), std::string::npos) << K::kName << ": docs do not list " << doc;
+    }
+  });
 }
 
 TEST(EventLog, SchemaRoundTripKeepsEveryFieldOfEveryRecordKind) {

@@ -1,12 +1,12 @@
 #pragma once
-// The record codec: a TraceRecord encoded compactly in a Chunk (about 55 bytes a record
-// instead of a 160-byte TraceRecord), so that the recording thread hands the writer thread
-// few bytes. Labels (kind, cause) travel as one-byte numbers from a label table that the
-// recording side fills before the first record that uses a number, and the writer side
-// only reads. A record's encoding: kind, cause (label numbers; kInline: the string_view
-// follows at the end; cause kEmpty), flags, nv, then t and the fields the flags name, nv
-// values, the wall time, the blob's size, the inline labels, the blob's bytes. Decoded
-// labels and blobs point into the label table or the chunk.
+// The record codec: a TraceRecord encoded compactly in a Chunk, so that the recording
+// thread hands the writer thread few bytes (docs/PERFORMANCE.md, "The event log").
+// Labels (kind, cause) travel as one-byte numbers from a label table that the recording
+// side fills before the first record that uses a number, and the writer side only reads.
+// A record's encoding: kind, cause (label numbers; kInline: the string_view follows at the
+// end; cause kEmpty), flags, nv, then t and the fields the flags name, nv values, the wall
+// time, the blob's size, the inline labels, the blob's bytes. Decoded labels and blobs
+// point into the label table or the chunk.
 #include <algorithm>
 #include <array>
 #include <cstdint>
@@ -18,8 +18,7 @@
 
 namespace dmpc::eventlog {
 
-// Encoded records, written in place (no zero-filling: the first use of fresh memory is
-// costly, and a std::string would fill it).
+// Encoded records, written in place (a std::string would zero-fill its memory first).
 struct Chunk {
   static constexpr std::size_t kBytes = 64 * 1024, kRecords = 2048;
   std::unique_ptr<char[]> bytes;

@@ -9,7 +9,7 @@
 // (or from the setup the thread runs first) stops the writer: it is kept and rethrown by
 // the next submit(), wait_idle() or rethrow_if_failed() on the recording side.
 // Invariant: the recording side's fields and the shared ones sit on cache lines of their
-// own, apart from the writer's (false sharing cost a tenth of the run time).
+// own, apart from the writer's: no false sharing (docs/PERFORMANCE.md).
 #include <chrono>
 #include <condition_variable>
 #include <deque>
@@ -61,7 +61,7 @@ class Pipe {
   std::condition_variable work_cv_;  // the writer waits for chunks (and polls: kPoll)
   std::condition_variable done_cv_;  // the recording side waits for room, or for the writer to be idle
   std::deque<Chunk> queue_;
-  std::vector<Chunk> spare_;  // written chunks, cleared, for reuse (first use of fresh memory is costly)
+  std::vector<Chunk> spare_;  // written chunks, cleared, for reuse (their memory is mapped already)
   bool busy_ = false, stop_ = false;
   std::exception_ptr error_;
   Write write_;

@@ -38,7 +38,7 @@ void TableRouter::write(const TraceRecord& r) {
   if (!tx_) tx_ = std::make_unique<Transaction>(db_);
   const auto seq = static_cast<std::int64_t>(seq_++);
   bool stored = false;
-  switch (trace::table_of(r.kind)) {
+  switch (table_for(r.kind)) {
     case trace::LogTable::broadcasts: stored = write_broadcast(seq, r); break;    // keeps or closes
     case trace::LogTable::receptions: stored = write_reception(seq, r); break;    // the open broadcast
     case trace::LogTable::states: stored = write_state(seq, r); break;
@@ -47,6 +47,14 @@ void TableRouter::write(const TraceRecord& r) {
   }
   if (!stored) write_record(seq, r);
   if (++pending_ >= batch_rows_) commit_batch();
+}
+
+trace::LogTable TableRouter::table_for(std::string_view kind) {
+  if (kind != last_kind_) {
+    last_kind_ = kind;
+    last_table_ = trace::table_of(kind);
+  }
+  return last_table_;
 }
 
 // A broadcast fits broadcasts if that table holds every one of its fields, so that the

@@ -46,6 +46,7 @@ class TableRouter {
   bool write_admm(std::int64_t seq, const TraceRecord& r);
   void write_record(std::int64_t seq, const TraceRecord& r);
   void append_decision(std::int32_t dst, std::size_t fate);
+  trace::LogTable table_for(std::string_view kind);
   void close_broadcast();
   void drain_all();
   void commit_batch();
@@ -81,6 +82,9 @@ class TableRouter {
   std::size_t batch_rows_, pending_ = 0;
   std::uint64_t seq_ = 0;
   std::chrono::steady_clock::time_point last_commit_{};
+  // The last kind and its table (runs of one kind are common: a broadcast's decisions).
+  std::string last_kind_;
+  trace::LogTable last_table_ = trace::LogTable::records;
 };
 
 }  // namespace dmpc::eventlog
