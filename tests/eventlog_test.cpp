@@ -144,121 +144,115 @@ TEST(EventLog, DocsListEveryTraceKindWithEveryFieldAndUnit) {
   });
 }
 
-TEST(EventLog, SchemaRoundTripKeepsEveryFieldOfEveryRecordKind) {
-  const std::string path = temp_path("roundtrip.sqlite");
-  RunInfo info{"t", "name: \"t\"", 42, {{1.0, 2.0}}, 0.3, {{1, "beacon"}}, {"delivered", "out_of_range", "random_loss"}};
-  std::vector<TraceRecord> written;
-  {
-    EventLogWriter w(path, info, 3);  // small batches: several commits
-    struct Keep {
-      EventLogWriter& w;
-      std::vector<TraceRecord>& out;
-      void record(const TraceRecord& r) {
-        w.record(r);
-        out.push_back(r);
-      }
-    } keep{w, written};
-    TraceRecord tx;
-    tx.t = Time::from_ns(5);
-    tx.kind = "msg.tx";
-    tx.node = 0;
-    tx.a = 7;
-    tx.b = MessageLabel{1, 9, 2}.packed();
-    tx.c = 4;
-    tx.blob = std::string_view("\x01\x00\x02\x03", 4);
-    keep.record(tx);
-    TraceRecord rx = tx;
-    rx.t = Time::from_ns(15);
-    rx.kind = "msg.rx";
-    rx.peer = 3;
-    rx.d = 5;
-    rx.cause = "delivered";
-    rx.blob = {};
-    rx.v[0] = 1e-8;
-    rx.nv = 1;
-    keep.record(rx);
-    TraceRecord st;
-    st.t = Time::from_ns(100);
-    st.kind = "plant.step";
-    st.node = 2;
-    st.v = {0.1, -0.2, 0.5, 0.25, 1.0 / 3.0, 0};
-    st.nv = 5;
-    keep.record(st);
-    TraceRecord ad;
-    ad.t = Time::from_ns(101);
-    ad.kind = "admm.iter";
-    ad.node = 2;
-    ad.a = 9;
-    ad.b = 4;
-    ad.c = 3;
-    ad.v = {1e-3, 2e-3, 6.5, 0, 0, 0};
-    ad.nv = 4;
-    ad.wall = 1.5e-5;
-    keep.record(ad);
-    TraceRecord tx2 = tx;  // high message kind, cycle and iteration (label < 0)
-    tx2.t = Time::from_ns(6);
-    tx2.a = 9;
-    tx2.b = MessageLabel{200, 4000000000u, 65535}.packed();
-    keep.record(tx2);
-    TraceRecord lost = rx;  // a receiver decision without delivery
-    lost.t = Time::from_ns(16);
-    lost.a = 9;
-    lost.b = tx2.b;
-    lost.d = 6;
-    lost.cause = "random_loss";
-    lost.nv = 0;
-    keep.record(lost);
-    // Decisions right after their broadcast, at its instant: stored with it (JSON); one
-    // later, after a delay: in arrivals.
-    TraceRecord tx3 = tx;
-    tx3.t = Time::from_ns(20);
-    tx3.a = 10;
-    keep.record(tx3);
-    TraceRecord now1 = rx;
-    now1.t = tx3.t;
-    now1.a = 10;
-    now1.d = 20;
-    now1.v[0] = 0.0;
-    keep.record(now1);
-    TraceRecord now2 = now1;
-    now2.peer = 4;
-    now2.cause = "out_of_range";
-    now2.nv = 0;
-    keep.record(now2);
-    TraceRecord later = now1;
-    later.t = Time::from_ns(25);
-    later.peer = 5;
-    later.v[0] = 5e-9;
-    keep.record(later);
-    // Records that their typed tables cannot hold exactly: each is kept whole in records.
-    TraceRecord odd = rx;  // a delivery with a second value
-    odd.t = Time::from_ns(17);
-    odd.v[1] = 2.5;
-    odd.nv = 2;
-    keep.record(odd);
-    TraceRecord unknown = lost;  // a decision on a message that was never broadcast
-    unknown.a = 8;
-    keep.record(unknown);
-    TraceRecord strange = rx;  // a cause that is not a known fate
-    strange.nv = 0;
-    strange.cause = "eaten_by_grue";
-    keep.record(strange);
-    TraceRecord late = rx;  // sent-time disagrees with the broadcast
-    late.d = 6;
-    late.v[0] = 9e-9;
-    keep.record(late);
-    TraceRecord short_admm = ad;  // fewer values than an ADMM row holds
-    short_admm.nv = 3;
-    keep.record(short_admm);
-    TraceRecord odd_state = st;  // a plant step with a peer
-    odd_state.peer = 1;
-    keep.record(odd_state);
-    TraceRecord nan_state = st;  // SQLite would store NaN as NULL
-    nan_state.v[2] = std::nan("");
-    nan_state.nv = 5;
-    keep.record(nan_state);
-    w.finish("finished", "", "abc", 17);
-  }
+namespace {
+// Records that their typed tables cannot hold exactly: each is kept whole in records.
+void append_unfit_records(std::vector<TraceRecord>& out, const TraceRecord& rx, const TraceRecord& lost,
+                          const TraceRecord& st, const TraceRecord& ad) {
+  const auto keep = [&out](const TraceRecord& r) { out.push_back(r); };
+  TraceRecord odd = rx;  // a delivery with a second value
+  odd.t = Time::from_ns(17);
+  odd.v[1] = 2.5;
+  odd.nv = 2;
+  keep(odd);
+  TraceRecord unknown = lost;  // a decision on a message that was never broadcast
+  unknown.a = 8;
+  keep(unknown);
+  TraceRecord strange = rx;  // a cause that is not a known fate
+  strange.nv = 0;
+  strange.cause = "eaten_by_grue";
+  keep(strange);
+  TraceRecord late = rx;  // sent-time disagrees with the broadcast
+  late.d = 6;
+  late.v[0] = 9e-9;
+  keep(late);
+  TraceRecord short_admm = ad;  // fewer values than an ADMM row holds
+  short_admm.nv = 3;
+  keep(short_admm);
+  TraceRecord odd_state = st;  // a plant step with a peer
+  odd_state.peer = 1;
+  keep(odd_state);
+  TraceRecord nan_state = st;  // SQLite would store NaN as NULL
+  nan_state.v[2] = std::nan("");
+  nan_state.nv = 5;
+  keep(nan_state);
+}
+
+// One record of every kind and every way of storing it: the typed tables, the decisions
+// stored with their broadcast, arrivals, and records that their typed table cannot hold.
+std::vector<TraceRecord> round_trip_records() {
+  std::vector<TraceRecord> out;
+  const auto keep = [&out](const TraceRecord& r) { out.push_back(r); };
+  const TraceRecord tx = trace::to_record(trace::MsgTx{.src = 0, .id = 7, .label = {1, 9, 2}, .size_bytes = 4,
+                                                       .payload = std::string_view("\x01\x00\x02\x03", 4)},
+                                          Time::from_ns(5));
+  keep(tx);
+  const TraceRecord rx = trace::to_record(trace::MsgRx{.src = 0, .dst = 3, .id = 7, .label = {1, 9, 2}, .size_bytes = 4,
+                                                       .t_sent = Time::from_ns(5), .fate = "delivered", .delay_s = 1e-8},
+                                          Time::from_ns(15));
+  keep(rx);
+  const TraceRecord st = trace::to_record(
+      trace::PlantStep{.robot = 2, .x = 0.1, .y = -0.2, .theta1 = 0.5, .theta2 = 0.25, .phi = 1.0 / 3.0}, Time::from_ns(100));
+  keep(st);
+  const TraceRecord ad = trace::to_record(trace::AdmmIter{.robot = 2, .cycle = 9, .iteration = 4, .solver_iterations = 3,
+                                                          .primal_residual = 1e-3, .dual_residual = 2e-3, .cost = 6.5,
+                                                          .status = 0, .solve_time_s = 1.5e-5},
+                                          Time::from_ns(101));
+  keep(ad);
+  // The variations below change slots on purpose (records that fit, and records that
+  // do not), so they name slots.
+  TraceRecord tx2 = tx;  // high message kind, cycle and iteration (label < 0)
+  tx2.t = Time::from_ns(6);
+  tx2.a = 9;
+  tx2.b = MessageLabel{200, 4000000000u, 65535}.packed();
+  keep(tx2);
+  TraceRecord lost = rx;  // a receiver decision without delivery
+  lost.t = Time::from_ns(16);
+  lost.a = 9;
+  lost.b = tx2.b;
+  lost.d = 6;
+  lost.cause = "random_loss";
+  lost.nv = 0;
+  keep(lost);
+  // Decisions right after their broadcast, at its instant: stored with it (JSON); one
+  // later, after a delay: in arrivals.
+  TraceRecord tx3 = tx;
+  tx3.t = Time::from_ns(20);
+  tx3.a = 10;
+  keep(tx3);
+  TraceRecord now1 = rx;
+  now1.t = tx3.t;
+  now1.a = 10;
+  now1.d = 20;
+  now1.v[0] = 0.0;
+  keep(now1);
+  TraceRecord now2 = now1;
+  now2.peer = 4;
+  now2.cause = "out_of_range";
+  now2.nv = 0;
+  keep(now2);
+  TraceRecord later = now1;
+  later.t = Time::from_ns(25);
+  later.peer = 5;
+  later.v[0] = 5e-9;
+  keep(later);
+  append_unfit_records(out, rx, lost, st, ad);
+  return out;
+}
+
+// Writes the records to a fresh log (small batches: several commits) and opens it.
+std::vector<TraceRecord> write_round_trip(const std::string& path) {
+  const RunInfo info{"t", "name: \"t\"", 42, {{1.0, 2.0}}, 0.3, {{1, "beacon"}}, {"delivered", "out_of_range", "random_loss"}};
+  std::vector<TraceRecord> written = round_trip_records();
+  EventLogWriter w(path, info, 3);
+  for (const TraceRecord& r : written) w.record(r);
+  w.finish("finished", "", "abc", 17);
+  return written;
+}
+}  // namespace
+
+TEST(EventLog, SchemaRoundTripStoresEachRecordInTheTableOfItsKind) {
+  const std::string path = temp_path("roundtrip-tables.sqlite");
+  write_round_trip(path);
   Database db(path, Database::Mode::read_only);
   EXPECT_EQ(count(db, "SELECT count(*) FROM events"), 17);
   EXPECT_EQ(count(db, "SELECT count(*) FROM broadcasts"), 3);
@@ -275,6 +269,12 @@ TEST(EventLog, SchemaRoundTripKeepsEveryFieldOfEveryRecordKind) {
   EXPECT_EQ(count(db, "SELECT count(*) FROM messages"), 8);
   EXPECT_EQ(count(db, "SELECT count(*) FROM records WHERE kind = 'msg.rx'"), 4) << "the odd message records";
   EXPECT_EQ(count(db, "SELECT count(*) FROM records WHERE kind IN ('admm.iter', 'plant.step')"), 3);
+}
+
+TEST(EventLog, SchemaRoundTripKeepsEveryFieldOfEveryRecordKind) {
+  const std::string path = temp_path("roundtrip.sqlite");
+  const std::vector<TraceRecord> written = write_round_trip(path);
+  Database db(path, Database::Mode::read_only);
   // The events view gives back every field of every record, in order.
   Statement ev(db, "SELECT seq, t_ns, kind, coalesce(robot, -1), coalesce(peer, -1), a, b, c, d, coalesce(detail, ''), "
                    "v0, v1, v2, v3, v4, v5 FROM events");
@@ -297,6 +297,12 @@ TEST(EventLog, SchemaRoundTripKeepsEveryFieldOfEveryRecordKind) {
     }
   }
   EXPECT_FALSE(ev.step());
+}
+
+TEST(EventLog, SchemaRoundTripRebuildsEveryBroadcastAndDecisionInMessages) {
+  const std::string path = temp_path("roundtrip-messages.sqlite");
+  write_round_trip(path);
+  Database db(path, Database::Mode::read_only);
   Statement m(db, "SELECT id, kind, src, dst, cycle, iteration, t_sent_ns, t_recv_ns, size_bytes, fate, hex(payload) FROM messages ORDER BY event_seq");
   ASSERT_TRUE(m.step());
   EXPECT_EQ(m.get_int(0), 7);
@@ -334,6 +340,12 @@ TEST(EventLog, SchemaRoundTripKeepsEveryFieldOfEveryRecordKind) {
     EXPECT_EQ(m.get_text(9), fate) << dst;
   }
   EXPECT_FALSE(m.step()) << "the odd message records are not in messages (they are in events)";
+}
+
+TEST(EventLog, SchemaRoundTripKeepsStatesResidualsAndTheRunRow) {
+  const std::string path = temp_path("roundtrip-run.sqlite");
+  write_round_trip(path);
+  Database db(path, Database::Mode::read_only);
   Statement s(db, "SELECT t_s, robot, x_m, y_m, theta1, theta2, phi FROM trajectories");
   ASSERT_TRUE(s.step());
   EXPECT_DOUBLE_EQ(s.get_double(0), 100e-9);

@@ -4,7 +4,9 @@
 // (discard, keep in memory for tests, hash into a fingerprint, write to SQLite).
 //
 // `kind` and `cause` must point to storage that outlives the run (string literals): they
-// are labels, compared and hashed by content.
+// are labels, compared and hashed by content. What each slot of a record means is declared
+// per kind, once, in dmpc/core/trace_kinds.hpp: build and read records through it
+// (trace::to_record, trace::from) rather than by slot.
 #include <array>
 #include <cstdint>
 #include <string>
@@ -16,7 +18,7 @@
 namespace dmpc {
 
 // Labels of a message as carried in trace records: kind (8 bits) << 56 | cycle (32 bits)
-// << 16 | iteration (16 bits), in TraceRecord::b of "msg.*" records. Defined here so that
+// << 16 | iteration (16 bits), in the label of msg.tx and msg.rx records. Defined here so that
 // the log writer (which sees only core) and the medium agree on it.
 struct MessageLabel {
   std::uint32_t kind = 0;
@@ -38,7 +40,7 @@ struct TraceRecord {
   std::string_view kind;   // e.g. "msg.rx", "plant.step"
   std::int32_t node = -1;  // the acting node/robot, -1 if none
   std::int32_t peer = -1;  // the other party, -1 if none
-  std::int64_t a = 0;      // integer payload (meaning depends on kind, documented there)
+  std::int64_t a = 0;      // integer slots: their meaning is the kind's (trace_kinds.hpp)
   std::int64_t b = 0;
   std::int64_t c = 0;
   std::int64_t d = 0;
