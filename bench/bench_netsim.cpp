@@ -49,7 +49,7 @@ void BM_Medium(benchmark::State& state) {
     MediumConfig cfg;
     cfg.range.range = 1.0;
     cfg.trace_radius = 1.0;  // receivers are the nodes within 1 m, as in the peer
-    cfg.loss.model = "bernoulli";
+    cfg.loss.model = LossKind::bernoulli;
     cfg.loss.p = 0.1;
     cfg.latency.base_s = 10e-6;
     cfg.bandwidth_bps = 1e6;

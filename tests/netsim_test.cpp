@@ -63,7 +63,7 @@ TEST(Loss, BernoulliRateMatchesPWithinFiveSigma) {
   // n = 100000 independent trials with p = 0.1: the loss fraction has sd sqrt(p(1-p)/n)
   // ~ 9.5e-4; we accept 5 sd. The fixed seed makes the test deterministic.
   MediumConfig c = base();
-  c.loss.model = "bernoulli";
+  c.loss.model = LossKind::bernoulli;
   c.loss.p = 0.1;
   Net n(c, {{0, 0}, {0.5, 0}});
   const int N = 100000;
@@ -108,7 +108,7 @@ TEST(Loss, GilbertElliottHasTheStationaryLossAndMeanBurstLength) {
   EXPECT_NEAR(static_cast<double>(burst_total) / bursts, 5.0, 5 * std::sqrt(20.0 / bursts));
 }
 
-class LatencyStats : public ::testing::TestWithParam<std::tuple<std::string, double, double>> {};
+class LatencyStats : public ::testing::TestWithParam<std::tuple<JitterKind, double, double>> {};
 
 TEST_P(LatencyStats, DelayHasTheModelsMeanAndVariance) {
   // base 20 ms, jitter j = 4 ms. Expected (mean, variance):
@@ -137,9 +137,9 @@ TEST_P(LatencyStats, DelayHasTheModelsMeanAndVariance) {
   EXPECT_GE(lo, 0.0);
 }
 INSTANTIATE_TEST_SUITE_P(Models, LatencyStats,
-                         ::testing::Values(std::make_tuple("uniform", 0.020, 0.004 * 0.004 / 3),
-                                           std::make_tuple("normal", 0.020, 0.97334 * 0.004 * 0.004),
-                                           std::make_tuple("exponential", 0.024, 0.004 * 0.004)));
+                         ::testing::Values(std::make_tuple(JitterKind::uniform, 0.020, 0.004 * 0.004 / 3),
+                                           std::make_tuple(JitterKind::normal, 0.020, 0.97334 * 0.004 * 0.004),
+                                           std::make_tuple(JitterKind::exponential, 0.024, 0.004 * 0.004)));
 
 TEST(Range, UnitDiskDeliversWithinRangeOnly) {
   Net n(base(), {{0, 0}, {0.99, 0}, {1.01, 0}, {5, 0}});
@@ -153,7 +153,7 @@ TEST(Range, LinearFalloffDeliversWithTheStatedProbability) {
   // full = 0.5, edge = 0.2, range 1: at d = 0.75 the delivery probability is
   // 1 - 0.8 * 0.25/0.5 = 0.6. n = 40000, 5 sd = 5 sqrt(0.24 / n).
   MediumConfig c = base();
-  c.range = {"linear", 1.0, 0.5, 0.2};
+  c.range = {RangeKind::linear, 1.0, 0.5, 0.2};
   Net n(c, {{0, 0}, {0.75, 0}, {0.4, 0}});
   const int N = 40000;
   pump(n, N);
@@ -232,13 +232,13 @@ TEST(Draws, FatesOnALinkDoNotShiftWhenOtherTrafficIsAdded) {
   // Same seed; in the second run node 2 also transmits, interleaved with node 0, and node 3
   // is an extra receiver of node 0. Expectation: the fates and delays on link 0 -> 1 are
   // identical message by message, for Bernoulli, Gilbert-Elliott and jittered latency.
-  for (const char* model : {"bernoulli", "gilbert_elliott"}) {
+  for (const LossKind model : {LossKind::bernoulli, LossKind::gilbert_elliott}) {
     MediumConfig c = base();
     c.loss.model = model;
     c.loss.p = 0.3;
     c.loss.p_good_to_bad = 0.1;
     c.loss.p_bad_to_good = 0.3;
-    c.latency = {0.001, "exponential", 0.002};
+    c.latency = {0.001, JitterKind::exponential, 0.002};
     auto run = [&](bool extra) {
       Net n(c, {{0, 0}, {0.5, 0}, {0.2, 0.2}, {0, 0.6}});
       for (int i = 0; i < 2000; ++i) {
@@ -253,13 +253,13 @@ TEST(Draws, FatesOnALinkDoNotShiftWhenOtherTrafficIsAdded) {
     };
     const auto a = run(false), b = run(true);
     ASSERT_EQ(a.size(), 2000u);
-    EXPECT_EQ(a, b) << model;
+    EXPECT_EQ(a, b) << to_string(model);
   }
 }
 
 TEST(Trace, EveryBroadcastAndEveryDecisionIsRecordedWithItsCause) {
   MediumConfig c = base();
-  c.loss.model = "bernoulli";
+  c.loss.model = LossKind::bernoulli;
   c.loss.p = 0.5;
   Net n(c, {{0, 0}, {0.5, 0}, {1.5, 0}});
   n.medium->broadcast(0, n.bytes(33), {2, 7, 3});

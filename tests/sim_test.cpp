@@ -103,8 +103,7 @@ TEST(ScenarioErrors, SyntaxErrorsNameFileLineAndColumn) {
 TEST(ScenarioErrors, InvalidValuesNameFileLineColumnAndField) {
   const std::string base = "robots { count: 2 line_from { x: 3 } line_step { y: 1 } }\n";
   std::string e = error_of(base + "network {\n  range_m: 1\n  loss { model: \"bernoulli\" p: 1.5 }\n}\n");
-  EXPECT_EQ(e.rfind("bad.textproto:4:3: network.loss:", 0), 0u) << e;
-  EXPECT_NE(e.find("loss.p must be in [0, 1]"), std::string::npos) << e;
+  EXPECT_EQ(e.rfind("bad.textproto:4:29: network.loss.p: must be <= 1", 0), 0u) << e;
   e = error_of(base + "admm { n_max: 0 }\n");
   EXPECT_EQ(e.rfind("bad.textproto:2:8: admm.n_max: must be >= 1", 0), 0u) << e;
   e = error_of(base + "faults { t_s: 1 kind: \"node_crash\" a: 7 }\n");

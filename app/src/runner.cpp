@@ -41,36 +41,31 @@ RunResult run_scenario(const RunConfig& rc, const RunOptions& opt) {
   if (opt.extra_sink) tee.add(*opt.extra_sink);
   netsim::Medium medium(sim, rc.medium, tee);
   medium.set_oracle(opt.oracle);
-  const std::string solver = rc.solver;
-  const agents::SolverOptions so = rc.solver_options;
+  const auto make_solver = solver_factory(rc);
   std::vector<std::unique_ptr<agents::Robot>> robots;
   for (std::size_t i = 0; i < rc.start.size(); ++i)
-    robots.push_back(std::make_unique<agents::Robot>(sim, medium, tee, static_cast<int>(i), *curve, rc.controller,
-                                                     [solver, so] { return agents::make_solver(solver, so); }, rc.timing,
-                                                     rc.start[i]));
+    robots.push_back(std::make_unique<agents::Robot>(sim, medium, tee, static_cast<int>(i), *curve, rc.controller, make_solver,
+                                                     rc.timing, rc.start[i]));
   // Faults first, so that a fault at t runs before the robots' events at t.
   for (const auto& f : rc.faults) {
-    const Time t = Time{} + Duration::from_seconds(f.t_s);
-    sim.schedule_at(t, [&medium, &robots, &tee, &sim, f] {
+    sim.schedule_at(Time{} + f.t, [&medium, &robots, &tee, &sim, f] {
       TraceRecord r;
       r.t = sim.now();
       r.kind = "topology";
-      r.cause = f.kind == "link_down" ? "link_down" : f.kind == "link_up" ? "link_up" : f.kind == "node_crash" ? "node_crash"
-              : f.kind == "node_restart" ? "node_restart" : f.kind == "partition" ? "partition" : "heal";
+      r.cause = to_string(f.kind);  // a string literal, as TraceRecord requires
       r.node = f.a;
       r.peer = f.b;
       tee.record(r);
-      if (f.kind == "link_down" || f.kind == "link_up") {
-        medium.set_link_up(f.a, f.b, f.kind == "link_up");
-        if (!f.one_way) medium.set_link_up(f.b, f.a, f.kind == "link_up");
-      } else if (f.kind == "node_crash") {
-        robots[static_cast<std::size_t>(f.a)]->crash();
-      } else if (f.kind == "node_restart") {
-        robots[static_cast<std::size_t>(f.a)]->restart();
-      } else if (f.kind == "partition") {
-        medium.set_partition(f.group);
-      } else {
-        medium.set_partition({});
+      switch (f.kind) {
+        case FaultKind::link_down:
+        case FaultKind::link_up:
+          medium.set_link_up(f.a, f.b, f.kind == FaultKind::link_up);
+          if (!f.one_way) medium.set_link_up(f.b, f.a, f.kind == FaultKind::link_up);
+          break;
+        case FaultKind::node_crash: robots[static_cast<std::size_t>(f.a)]->crash(); break;
+        case FaultKind::node_restart: robots[static_cast<std::size_t>(f.a)]->restart(); break;
+        case FaultKind::partition: medium.set_partition(f.group); break;
+        case FaultKind::heal: medium.set_partition({}); break;
       }
     });
   }

@@ -10,14 +10,26 @@ namespace {
 std::uint64_t link_key(NodeId a, NodeId b) {
   return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(a)) << 32) | static_cast<std::uint32_t>(b);
 }
+// A grid coordinate, clamped so that the cast is defined for any position (also a NaN or
+// one far outside the grid): clamped nodes share an edge cell, and since candidates are
+// filtered by their true distance, clamping only costs time, never a wrong receiver set.
+std::int64_t grid_coord(double v, double cell) {
+  constexpr double lim = 1 << 30;
+  const double c = std::floor(v / cell);
+  if (!(c > -lim)) return -static_cast<std::int64_t>(lim);
+  if (!(c < lim)) return static_cast<std::int64_t>(lim);
+  return static_cast<std::int64_t>(c);
+}
 }  // namespace
 
 Medium::Medium(Simulation& sim, const MediumConfig& cfg, TraceSink& trace)
     : sim_(sim), cfg_(cfg), trace_(trace), range_(make_range_gate(cfg.range)), loss_(make_loss_model(cfg.loss)),
       latency_(make_latency_model(cfg.latency)) {
   if (cfg_.trace_radius <= 0) cfg_.trace_radius = 2 * cfg_.range.range;
-  if (cfg_.trace_radius < cfg_.range.range) throw std::invalid_argument("trace_radius_m must be >= range_m");
-  if (cfg_.bandwidth_bps < 0) throw std::invalid_argument("bandwidth_bps must be >= 0");
+  // Contract checks only: the scenario loader refuses these with the field's location.
+  if (!(cfg_.trace_radius >= cfg_.range.range) || !std::isfinite(cfg_.trace_radius))
+    throw std::invalid_argument("trace_radius_m must be finite and >= range_m");
+  if (!(cfg_.bandwidth_bps >= 0) || !std::isfinite(cfg_.bandwidth_bps)) throw std::invalid_argument("bandwidth_bps must be finite and >= 0");
   cell_size_ = cfg_.trace_radius;
   pool_ = std::make_shared<Pool>();
   sim_.keep_alive(pool_);
@@ -26,8 +38,8 @@ Medium::Medium(Simulation& sim, const MediumConfig& cfg, TraceSink& trace)
 Medium::~Medium() = default;
 
 std::int64_t Medium::cell_of(Point p) const {
-  const auto cx = static_cast<std::int64_t>(std::floor(p.x / cell_size_));
-  const auto cy = static_cast<std::int64_t>(std::floor(p.y / cell_size_));
+  const auto cx = grid_coord(p.x, cell_size_);
+  const auto cy = grid_coord(p.y, cell_size_);
   return (cx << 32) ^ (cy & 0xffffffff);
 }
 
@@ -158,8 +170,8 @@ std::uint64_t Medium::broadcast(NodeId src, Bytes bytes, MessageMeta meta) {
 
   // Receivers: nodes within the trace radius, in id order.
   candidates_.clear();
-  const auto cx = static_cast<std::int64_t>(std::floor(s.pos.x / cell_size_));
-  const auto cy = static_cast<std::int64_t>(std::floor(s.pos.y / cell_size_));
+  const auto cx = grid_coord(s.pos.x, cell_size_);
+  const auto cy = grid_coord(s.pos.y, cell_size_);
   for (std::int64_t dx = -1; dx <= 1; ++dx)
     for (std::int64_t dy = -1; dy <= 1; ++dy) {
       auto it = grid_.find(((cx + dx) << 32) ^ ((cy + dy) & 0xffffffff));

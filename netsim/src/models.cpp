@@ -1,6 +1,7 @@
 #include "dmpc/netsim/models.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 namespace dmpc::netsim {
@@ -79,11 +80,11 @@ class Latency final : public LatencyModel {
 
  private:
   Duration do_delay(const LinkDraw& k) const override {
-    if (c_.jitter == "none" || c_.jitter_s == 0) return base_;
+    if (c_.jitter == JitterKind::none || c_.jitter_s == 0) return base_;
     RngStream s = k.stream("net.latency");
     double j = 0;
-    if (c_.jitter == "uniform") j = s.uniform(-c_.jitter_s, c_.jitter_s);
-    else if (c_.jitter == "normal") j = s.truncated_normal(0, c_.jitter_s, -std::min(c_.base_s, 3 * c_.jitter_s), 3 * c_.jitter_s);
+    if (c_.jitter == JitterKind::uniform) j = s.uniform(-c_.jitter_s, c_.jitter_s);
+    else if (c_.jitter == JitterKind::normal) j = s.truncated_normal(0, c_.jitter_s, -std::min(c_.base_s, 3 * c_.jitter_s), 3 * c_.jitter_s);
     else j = s.exponential(c_.jitter_s);
     return Duration::from_seconds(std::max(0.0, c_.base_s + j));
   }
@@ -97,7 +98,7 @@ LossConfig LossConfig::gilbert_elliott_from_mean(double L, double b) {
   if (!(L > 0 && L < 1)) throw std::invalid_argument("mean_loss must be in (0, 1)");
   if (!(b >= 1)) throw std::invalid_argument("mean_burst must be >= 1 (messages)");
   LossConfig c;
-  c.model = "gilbert_elliott";
+  c.model = LossKind::gilbert_elliott;
   c.p_bad_to_good = 1.0 / b;
   c.p_good_to_bad = L * c.p_bad_to_good / (1 - L);
   if (c.p_good_to_bad > 1) throw std::invalid_argument("mean_loss and mean_burst give p_good_to_bad > 1");
@@ -105,51 +106,73 @@ LossConfig LossConfig::gilbert_elliott_from_mean(double L, double b) {
 }
 
 double LossConfig::stationary_loss() const {
-  if (model == "bernoulli") return p;
-  if (model != "gilbert_elliott") return 0;
+  if (model == LossKind::bernoulli) return p;
+  if (model != LossKind::gilbert_elliott) return 0;
   const double pb = p_good_to_bad / (p_good_to_bad + p_bad_to_good);
   return (1 - pb) * loss_in_good + pb * loss_in_bad;
 }
 
-std::unique_ptr<RangeGate> make_range_gate(const RangeConfig& c) {
-  if (!(c.range > 0)) throw std::invalid_argument("range_m must be > 0");
-  if (c.kind == "unit_disk" || c.kind.empty()) return std::make_unique<UnitDisk>(c.range);
-  if (c.kind == "linear") {
-    if (!(c.full >= 0 && c.full < c.range)) throw std::invalid_argument("range_model.full_m must be in [0, range_m)");
-    if (!(c.edge_probability >= 0 && c.edge_probability <= 1)) throw std::invalid_argument("range_model.edge_probability must be in [0, 1]");
-    return std::make_unique<LinearFalloff>(c.range, c.full, c.edge_probability);
+std::string_view to_string(RangeKind k) {
+  switch (k) {
+    case RangeKind::unit_disk: return "unit_disk";
+    case RangeKind::linear: return "linear";
   }
-  throw std::invalid_argument("range_model.kind '" + c.kind + "' is not one of unit_disk, linear");
+  return "?";
+}
+std::string_view to_string(LossKind k) {
+  switch (k) {
+    case LossKind::none: return "none";
+    case LossKind::bernoulli: return "bernoulli";
+    case LossKind::gilbert_elliott: return "gilbert_elliott";
+  }
+  return "?";
+}
+std::string_view to_string(JitterKind k) {
+  switch (k) {
+    case JitterKind::none: return "none";
+    case JitterKind::uniform: return "uniform";
+    case JitterKind::normal: return "normal";
+    case JitterKind::exponential: return "exponential";
+  }
+  return "?";
+}
+
+std::unique_ptr<RangeGate> make_range_gate(const RangeConfig& c) {
+  if (!(c.range > 0) || !std::isfinite(c.range)) throw std::invalid_argument("range_m must be finite and > 0");
+  switch (c.kind) {
+    case RangeKind::unit_disk: return std::make_unique<UnitDisk>(c.range);
+    case RangeKind::linear:
+      if (!(c.full >= 0 && c.full < c.range)) throw std::invalid_argument("range_model.full_m must be in [0, range_m)");
+      if (!(c.edge_probability >= 0 && c.edge_probability <= 1)) throw std::invalid_argument("range_model.edge_probability must be in [0, 1]");
+      return std::make_unique<LinearFalloff>(c.range, c.full, c.edge_probability);
+  }
+  throw std::invalid_argument("range_model.kind: unknown kind");
 }
 
 std::unique_ptr<LossModel> make_loss_model(const LossConfig& c) {
-  if (c.model == "none" || c.model.empty()) return std::make_unique<NoLoss>();
-  if (c.model == "bernoulli") {
-    if (!(c.p >= 0 && c.p <= 1)) throw std::invalid_argument("loss.p must be in [0, 1]");
-    return std::make_unique<Bernoulli>(c.p);
+  auto prob = [](double v, const char* name) {
+    if (!(v >= 0 && v <= 1)) throw std::invalid_argument(std::string("loss.") + name + " must be in [0, 1]");
+  };
+  switch (c.model) {
+    case LossKind::none: return std::make_unique<NoLoss>();
+    case LossKind::bernoulli:
+      prob(c.p, "p");
+      return std::make_unique<Bernoulli>(c.p);
+    case LossKind::gilbert_elliott:
+      prob(c.p_good_to_bad, "p_good_to_bad");
+      prob(c.p_bad_to_good, "p_bad_to_good");
+      prob(c.loss_in_good, "loss_in_good");
+      prob(c.loss_in_bad, "loss_in_bad");
+      if (c.p_good_to_bad + c.p_bad_to_good <= 0) throw std::invalid_argument("loss: p_good_to_bad + p_bad_to_good must be > 0");
+      return std::make_unique<GilbertElliott>(c);
   }
-  if (c.model == "gilbert_elliott") {
-    auto prob = [](double v, const char* name) {
-      if (!(v >= 0 && v <= 1)) throw std::invalid_argument(std::string("loss.") + name + " must be in [0, 1]");
-    };
-    prob(c.p_good_to_bad, "p_good_to_bad");
-    prob(c.p_bad_to_good, "p_bad_to_good");
-    prob(c.loss_in_good, "loss_in_good");
-    prob(c.loss_in_bad, "loss_in_bad");
-    if (c.p_good_to_bad + c.p_bad_to_good <= 0) throw std::invalid_argument("loss: p_good_to_bad + p_bad_to_good must be > 0");
-    return std::make_unique<GilbertElliott>(c);
-  }
-  throw std::invalid_argument("loss.model '" + c.model + "' is not one of none, bernoulli, gilbert_elliott");
+  throw std::invalid_argument("loss.model: unknown model");
 }
 
 std::unique_ptr<LatencyModel> make_latency_model(const LatencyConfig& c) {
-  if (!(c.base_s >= 0)) throw std::invalid_argument("latency.base_s must be >= 0");
-  if (!(c.jitter_s >= 0)) throw std::invalid_argument("latency.jitter_s must be >= 0");
-  if (c.jitter != "none" && c.jitter != "uniform" && c.jitter != "normal" && c.jitter != "exponential" && !c.jitter.empty())
-    throw std::invalid_argument("latency.jitter '" + c.jitter + "' is not one of none, uniform, normal, exponential");
-  LatencyConfig cc = c;
-  if (cc.jitter.empty()) cc.jitter = "none";
-  return std::make_unique<Latency>(cc);
+  if (!(c.base_s >= 0) || !std::isfinite(c.base_s)) throw std::invalid_argument("latency.base_s must be finite and >= 0");
+  if (!(c.jitter_s >= 0) || !std::isfinite(c.jitter_s)) throw std::invalid_argument("latency.jitter_s must be finite and >= 0");
+  return std::make_unique<Latency>(c);
 }
 
 }  // namespace dmpc::netsim

@@ -10,6 +10,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <string_view>
 
 #include "dmpc/core/rng.hpp"
 #include "dmpc/core/time.hpp"
@@ -65,14 +66,25 @@ class LatencyModel {
   virtual Duration do_delay(const LinkDraw& k) const = 0;
 };
 
+// The configurations are typed: a model is an enum, never a string, and a config that
+// reaches these types has been validated at the boundary (dmpc::app's scenario loader,
+// docs/SCENARIOS.md). The factories below still refuse a config that breaks a model's
+// invariant (std::invalid_argument), as a contract check for programmatic callers.
+enum class RangeKind { unit_disk, linear };
+enum class LossKind { none, bernoulli, gilbert_elliott };
+enum class JitterKind { none, uniform, normal, exponential };
+std::string_view to_string(RangeKind k);
+std::string_view to_string(LossKind k);
+std::string_view to_string(JitterKind k);
+
 struct RangeConfig {
-  std::string kind = "unit_disk";  // unit_disk, linear
+  RangeKind kind = RangeKind::unit_disk;
   double range = 1.0;
   double full = 0.0;               // linear: probability 1 up to here
   double edge_probability = 1.0;   // linear: probability at `range`
 };
 struct LossConfig {
-  std::string model = "none";      // none, bernoulli, gilbert_elliott
+  LossKind model = LossKind::none;
   double p = 0;                    // bernoulli
   double p_good_to_bad = 0, p_bad_to_good = 1;  // gilbert_elliott transitions
   double loss_in_good = 0, loss_in_bad = 1;
@@ -83,8 +95,8 @@ struct LossConfig {
 };
 struct LatencyConfig {
   double base_s = 0;
-  std::string jitter = "none";     // none, uniform, normal, exponential
-  double jitter_s = 0;
+  JitterKind jitter = JitterKind::none;
+  double jitter_s = 0;             // uniform: +-jitter_s; normal: sd; exponential: mean
 };
 
 // Throw std::invalid_argument naming the offending field.
