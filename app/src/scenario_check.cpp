@@ -34,6 +34,7 @@ Limits limits(bool allow_large) {
 }
 
 std::string num(double v) {
+  if (std::isfinite(v) && v == std::floor(v) && std::abs(v) < 1e18) return std::to_string(static_cast<long long>(v));
   char buf[32];
   const auto r = std::to_chars(buf, buf + sizeof buf, v);
   return std::string(buf, r.ptr);
