@@ -51,3 +51,7 @@ if(DMPC_PYTHON3)
 else()
   message(WARNING "/usr/bin/python3 not found: the analysis tests (pytest) are not registered; run cmake/setup-debian.sh")
 endif()
+
+dmpc_test(scenario_test SOURCES scenario_test.cpp LIBS dmpc::app)
+target_compile_definitions(scenario_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
+add_dependencies(scenario_test dmpcsim)
