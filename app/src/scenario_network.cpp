@@ -129,7 +129,8 @@ void convert_network(const scenario::Network& n, const Check& C, RunConfig& rc) 
   convert_loss(n.loss(), C, rc);
   convert_latency(n.latency(), C, rc);
   m.bandwidth_bps = n.bandwidth_bps();
-  if (m.bandwidth_bps != 0) C.real(P({"network", "bandwidth_bps"}), m.bandwidth_bps, 1, 1e15, "bit/s (or 0: unlimited)");
+  // At least 100 bit/s: a transmit queue of 1e7 kB messages then ends within the int64 clock.
+  if (m.bandwidth_bps != 0) C.real(P({"network", "bandwidth_bps"}), m.bandwidth_bps, 100, 1e15, "bit/s (or 0: unlimited)");
   m.queue_limit = static_cast<std::uint32_t>(C.count(P({"network", "queue_limit"}), n.queue_limit(), 0, 1e6, "messages", false));
   if (m.bandwidth_bps == 0)
     C.unused(P({"network", "queue_limit"}), m.queue_limit != 0, "with bandwidth_bps 0 (unlimited: nothing ever queues)",
