@@ -149,6 +149,17 @@ TEST(Range, UnitDiskDeliversWithinRangeOnly) {
   EXPECT_TRUE(n.fates(0, 3).empty()) << "beyond the trace radius (2 x range) a node is no receiver";
 }
 
+TEST(Range, NodesFarOutsideTheGridShareAnEdgeCellAndStillGetTheirTrueFates) {
+  // Positions whose cell index does not fit the grid (1e300 m, and beyond 2^30 cells of
+  // 2 m) are clamped to an edge cell: the receiver set still follows the true distance.
+  // Two nodes far out but 0.5 m apart hear each other; the origin hears neither.
+  Net n(base(), {{0, 0}, {1e300, 0}, {3e9, 0}, {3e9 + 0.5, 0}});
+  pump(n, 3, 2);
+  EXPECT_EQ(n.fates(2, 3), std::vector<std::string>(3, "delivered"));
+  EXPECT_TRUE(n.fates(2, 0).empty());
+  EXPECT_TRUE(n.fates(2, 1).empty());
+}
+
 TEST(Range, LinearFalloffDeliversWithTheStatedProbability) {
   // full = 0.5, edge = 0.2, range 1: at d = 0.75 the delivery probability is
   // 1 - 0.8 * 0.25/0.5 = 0.6. n = 40000, 5 sd = 5 sqrt(0.24 / n).
