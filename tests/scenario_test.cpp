@@ -10,9 +10,12 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 
+#include "dmpc/app/runner.hpp"
 #include "dmpc/app/scenario.hpp"
+#include "dmpc/app/sweep.hpp"
 
 using namespace dmpc;
 using namespace dmpc::app;
@@ -350,6 +353,40 @@ TEST(Placement, AnUnreachableSeparationIsAClearError) {
   EXPECT_NE(r.what.find("cannot fit"), std::string::npos) << r.what;
   // Feasible by area but too dense for rejection sampling: refused after bounded work.
   EXPECT_THROW(place(BoxPlacement{{0, 0}, {10, 10}, 1.0, 1}, 100), PlacementError);
+}
+
+namespace {
+// The fingerprints of the first combination's runs of a sweep file (loss 0 in the
+// placement sweeps), each shortened to 2 s.
+std::vector<std::string> first_combination_fingerprints(const std::string& sweep_file) {
+  const SweepPlan plan = load_sweep(std::string(DMPC_SOURCE_DIR) + "/scenarios/" + sweep_file);
+  std::vector<std::string> out;
+  for (const auto& r : plan.runs)
+    if (r.combination == 0) out.push_back(run_scenario(load_scenario_text(r.scenario_text, "run", {{"duration_s", "2"}})).fingerprint);
+  return out;
+}
+}  // namespace
+
+TEST(Placement, SeedsOfARandomPlacementAtLossZeroGiveDistinctRuns) {
+  // Loss 0: the network draws nothing, so the runs of a combination differ only by their
+  // placement. Five seeds: five placements, five fingerprints.
+  const auto fp = first_combination_fingerprints("sweep_placement.textproto");
+  ASSERT_EQ(fp.size(), 5u);
+  EXPECT_EQ(std::set<std::string>(fp.begin(), fp.end()).size(), 5u);
+}
+
+TEST(Placement, WithThePlacementSeedHeldTheLossZeroRunsAreIdentical) {
+  // The same placement and no random network: the five seeds give one run, five times.
+  const auto fp = first_combination_fingerprints("sweep_placement_fixed.textproto");
+  ASSERT_EQ(fp.size(), 5u);
+  EXPECT_EQ(std::set<std::string>(fp.begin(), fp.end()).size(), 1u);
+}
+
+TEST(ScenarioFiles, EverySweepInTheTreePlans) {
+  for (const auto& e : std::filesystem::directory_iterator(std::string(DMPC_SOURCE_DIR) + "/scenarios")) {
+    if (e.path().extension() != ".textproto" || e.path().stem().string().rfind("sweep", 0) != 0) continue;
+    EXPECT_NO_THROW(load_sweep(e.path().string())) << e.path();
+  }
 }
 
 TEST(Placement, RingAndGridPutRobotsWhereTheirFormulasSay) {
