@@ -51,3 +51,5 @@ if(DMPC_PYTHON3)
 else()
   message(WARNING "/usr/bin/python3 not found: the analysis tests (pytest) are not registered; run cmake/setup-debian.sh")
 endif()
+
+dmpc_test(agents_metrics_test SOURCES agents_metrics_test.cpp LIBS dmpc::agents)

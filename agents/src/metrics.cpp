@@ -5,6 +5,8 @@
 #include <numbers>
 #include <set>
 
+#include "dmpc/agents/spatial_grid.hpp"
+
 namespace dmpc::agents {
 
 RunMetrics compute_metrics(const std::vector<StateRecord>& s, int robots, double r, double phi_tol, double window) {
@@ -16,18 +18,22 @@ RunMetrics compute_metrics(const std::vector<StateRecord>& s, int robots, double
   std::set<std::pair<int, int>> collided;
   double last_bad = -1;
   bool ever_bad_at_end = false;
+  std::vector<Vec2> pos(n);
   for (std::size_t k = 0; k < steps; ++k) {
     const StateRecord* row = &s[k * n];
     double maxphi = 0;
     for (std::size_t i = 0; i < n; ++i) {
       maxphi = std::max(maxphi, std::abs(row[i].phi));
-      for (std::size_t j = i + 1; j < n; ++j) {
-        const double d = (row[i].x - row[j].x).norm();
-        m.min_distance = std::min(m.min_distance, d);
-        if (d < 2 * r && collided.insert({static_cast<int>(i), static_cast<int>(j)}).second) {
-          ++m.collisions;
-          if (m.first_collision_t < 0) m.first_collision_t = row[i].t;
-        }
+      pos[i] = row[i].x;
+    }
+    // The grid visits a subset of the pairs that provably holds the minimum and every
+    // pair closer than 2 r, with the all-pairs expression: the same bits (spatial_grid.hpp).
+    const PairScan scan = scan_pairs(pos, 2 * r);
+    m.min_distance = std::min(m.min_distance, scan.min_distance);
+    for (const auto& [i, j] : scan.close) {
+      if (collided.insert({i, j}).second) {
+        ++m.collisions;
+        if (m.first_collision_t < 0) m.first_collision_t = row[i].t;
       }
     }
     if (maxphi >= phi_tol) last_bad = row[0].t;
