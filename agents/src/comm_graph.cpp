@@ -72,9 +72,64 @@ int component_count(int n, std::span<const GraphEdge> edges) {
   return c;
 }
 
-AlgebraicConnectivity algebraic_connectivity(int n, std::span<const GraphEdge> edges, double rel_tol) {
+namespace {
+
+// Lanczos with full reorthogonalization in 1-perp (the complement of L's kernel) on the
+// symmetric operator `op`, which maps 1-perp to itself. At geometric intervals the Ritz
+// vector v of the extreme Ritz value (largest when `largest`, else smallest) is formed and
+// judged on L itself: lambda = v'Lv (v unit, v _|_ 1, so lambda >= lambda_2) and the
+// residual ||L v - lambda v||, which bounds the distance from lambda to an eigenvalue of L
+// whatever `op` is and however accurately it was applied.
+template <class Op>
+AlgebraicConnectivity lanczos(const Eigen::SparseMatrix<double>& L, Op op, bool largest, double tol) {
   AlgebraicConnectivity out;
-  if (n < 2 || component_count(n, edges) > 1) return out;
+  const Eigen::Index N = L.rows(), kmax = N - 1;  // dimension of 1-perp
+  Eigen::MatrixXd Q(N, std::min<Eigen::Index>(kmax, 32));
+  std::vector<double> alpha, beta;  // T's diagonal and off-diagonal
+  Eigen::VectorXd q(N), w(N), v(N), lv(N);
+  for (Eigen::Index i = 0; i < N; ++i) q[i] = start_entry(static_cast<std::uint64_t>(i));
+  q.array() -= q.mean();
+  q.normalize();
+  const auto orthogonalize = [&](Eigen::VectorXd& x, Eigen::Index cols) {
+    for (int pass = 0; pass < 2; ++pass) {  // twice is enough (Kahan-Parlett)
+      x.array() -= x.mean();
+      x -= Q.leftCols(cols) * (Q.leftCols(cols).transpose() * x);
+    }
+  };
+  Eigen::Index next_check = 4;
+  for (Eigen::Index k = 0; k < kmax; ++k) {
+    if (k == Q.cols()) Q.conservativeResize(Eigen::NoChange, std::min(kmax, 2 * Q.cols()));
+    Q.col(k) = q;
+    op(q, w);
+    alpha.push_back(q.dot(w));
+    orthogonalize(w, k + 1);
+    const double b = w.norm();
+    const auto m = static_cast<Eigen::Index>(alpha.size());
+    const bool exhausted = m == kmax || !(b > 1e-13 * std::abs(alpha.back()) + 1e-300);
+    if (exhausted || m >= next_check) {
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es;
+      es.computeFromTridiagonal(Eigen::Map<const Eigen::VectorXd>(alpha.data(), m),
+                                Eigen::Map<const Eigen::VectorXd>(beta.data(), m - 1), Eigen::ComputeEigenvectors);
+      v.noalias() = Q.leftCols(m) * es.eigenvectors().col(largest ? m - 1 : 0);
+      v.array() -= v.mean();
+      v.normalize();
+      lv.noalias() = L * v;
+      out.lambda2 = std::max(0.0, v.dot(lv));
+      out.residual = (lv - out.lambda2 * v).norm();
+      out.steps = static_cast<int>(m);
+      if (exhausted || out.residual <= tol) return out;
+      next_check = m + std::max<Eigen::Index>(4, m / 4);
+    }
+    beta.push_back(b);
+    q = w / b;
+  }
+  return out;
+}
+
+}  // namespace
+
+AlgebraicConnectivity algebraic_connectivity(int n, std::span<const GraphEdge> edges, double rel_tol) {
+  if (n < 2 || component_count(n, edges) > 1) return {};
   const auto e = edge_set(edges);
   const auto N = static_cast<Eigen::Index>(n);
   std::vector<Eigen::Triplet<double>> trip;
@@ -86,52 +141,23 @@ AlgebraicConnectivity algebraic_connectivity(int n, std::span<const GraphEdge> e
     deg[a] += 1;
     deg[b] += 1;
   }
-  for (Eigen::Index i = 0; i < N; ++i) trip.emplace_back(i, i, deg[i]);
   Eigen::SparseMatrix<double> L(N, N);
+  for (Eigen::Index i = 0; i < N; ++i) trip.emplace_back(i, i, deg[i]);
   L.setFromTriplets(trip.begin(), trip.end());
   const double norm_inf = 2 * deg.maxCoeff();  // ||L||_inf >= ||L||_2
   const double tol = rel_tol * norm_inf;
-
-  // Lanczos in 1-perp: Q's columns are orthonormal and orthogonal to the constant vector.
-  const Eigen::Index kmax = N - 1;  // dimension of 1-perp
-  Eigen::MatrixXd Q(N, std::min<Eigen::Index>(kmax, 64));
-  std::vector<double> alpha, beta;  // T's diagonal and off-diagonal
-  Eigen::VectorXd q(N), w(N);
-  for (Eigen::Index i = 0; i < N; ++i) q[i] = start_entry(static_cast<std::uint64_t>(i));
-  q.array() -= q.mean();
-  q.normalize();
-  const auto orthogonalize = [&](Eigen::VectorXd& v, Eigen::Index cols) {
-    for (int pass = 0; pass < 2; ++pass) {  // twice is enough (Kahan-Parlett)
-      v.array() -= v.mean();
-      if (cols > 0) v -= Q.leftCols(cols) * (Q.leftCols(cols).transpose() * v);
-    }
-  };
-  Eigen::Index next_check = 8;
-  for (Eigen::Index k = 0; k < kmax; ++k) {
-    if (k == Q.cols()) Q.conservativeResize(Eigen::NoChange, std::min(kmax, 2 * Q.cols()));
-    Q.col(k) = q;
-    w.noalias() = L * q;
-    alpha.push_back(q.dot(w));
-    orthogonalize(w, k + 1);
-    const double b = w.norm();
-    const bool exhausted = k + 1 == kmax || b <= tol;
-    if (exhausted || k + 1 >= next_check) {
-      const auto m = static_cast<Eigen::Index>(alpha.size());
-      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es;
-      es.computeFromTridiagonal(Eigen::Map<const Eigen::VectorXd>(alpha.data(), m),
-                                Eigen::Map<const Eigen::VectorXd>(beta.data(), m - 1), Eigen::ComputeEigenvectors);
-      // The smallest Ritz value; its residual is b |s_m| for the eigenvector s of T.
-      const double res = b * std::abs(es.eigenvectors()(m - 1, 0));
-      out.lambda2 = std::max(0.0, es.eigenvalues()[0]);
-      out.residual = res;
-      out.steps = static_cast<int>(m);
-      if (exhausted || res <= tol) return out;
-      next_check = std::max(k + 9, k + 1 + (k + 1) / 5);
-    }
-    beta.push_back(b);
-    q = w / b;
-  }
-  return out;
+  // Shift-invert: the largest eigenvalue of (L + sigma I)^-1 on 1-perp is 1/(lambda_2 +
+  // sigma), well separated from the next even when lambda_2 is tiny next to ||L|| (long
+  // rings and chains, where plain Lanczos needs hundreds of steps). sigma > 0 keeps the
+  // matrix definite; its kernel direction (eigenvalue sigma) is projected out every step.
+  const double sigma = 1e-6 * norm_inf;
+  Eigen::SparseMatrix<double> shifted = L;
+  for (Eigen::Index i = 0; i < N; ++i) shifted.coeffRef(i, i) += sigma;
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(shifted);
+  if (ldlt.info() == Eigen::Success)
+    return lanczos(L, [&](const Eigen::VectorXd& x, Eigen::VectorXd& y) { y = ldlt.solve(x); }, true, tol);
+  // NOTE: not expected for a Laplacian plus sigma I (definite); plain Lanczos still works.
+  return lanczos(L, [&](const Eigen::VectorXd& x, Eigen::VectorXd& y) { y.noalias() = L * x; }, false, tol);
 }
 
 }  // namespace dmpc::agents
