@@ -5,6 +5,7 @@
 //    0.89 m across, so each robot has 4 neighbours within the 1 m range at any N (constant
 //    density). Ideal network, newton backend, 5 s simulated, no event log. Counters:
 //    wall_s and cpu_s per simulated second (process CPU time: every thread).
+//    `bench_swarm --print-scenario N [SECONDS]` prints that scenario as a .textproto.
 //  BM_SwarmMetrics/<N>: compute_metrics (grid pair scan) on the states of that run.
 //  BM_Lambda2/<N>: algebraic connectivity of the swarm's communication graph (the
 //    staggered rings, 2 N edges) by sparse Lanczos; BM_Lambda2Dense/<N> the dense
@@ -14,6 +15,8 @@
 #include <Eigen/Dense>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <map>
 #include <numbers>
@@ -27,7 +30,7 @@ using namespace dmpc;
 
 namespace {
 
-constexpr double kSimSeconds = 5.0;
+double kSimSeconds = 5.0;  // the benchmark's; --print-scenario may set another
 
 double cpu_seconds() {
   timespec ts{};
@@ -144,4 +147,22 @@ BENCHMARK(BM_Lambda2Dense)->Arg(100)->Arg(1000)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+// `bench_swarm --print-scenario N [SECONDS]` prints the generated scenario (for dmpcsim
+// run, profiling and the 10,000-robot command); otherwise the benchmarks run.
+int main(int argc, char** argv) {
+  if (argc >= 3 && std::string(argv[1]) == "--print-scenario") {
+    const int n = std::atoi(argv[2]);
+    if (n < 2) {
+      std::fprintf(stderr, "bench_swarm: --print-scenario N needs N >= 2 robots\n");
+      return 2;
+    }
+    if (argc >= 4) kSimSeconds = std::atof(argv[3]);
+    std::fputs(swarm_scenario(n).c_str(), stdout);
+    return 0;
+  }
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
