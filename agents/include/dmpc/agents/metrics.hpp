@@ -6,6 +6,8 @@
 //   convergence_time: earliest t after which max_i |phi| stays below `phi_tol` (-1 if never);
 //   angular_speed[i]: mean rate of the unwrapped polar angle about the origin over the last
 //   `window` seconds [rad/s] (> 0 counter-clockwise).
+// The pair metrics use a uniform grid (spatial_grid.hpp), O(n log n) per step, with the
+// same values, to the bit, as the all-pairs loop that defines them.
 #include <vector>
 
 #include "dmpc/agents/team.hpp"
