@@ -55,3 +55,5 @@ endif()
 dmpc_test(scenario_test SOURCES scenario_test.cpp LIBS dmpc::app)
 target_compile_definitions(scenario_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
 add_dependencies(scenario_test dmpcsim)
+
+dmpc_test(agents_metrics_test SOURCES agents_metrics_test.cpp LIBS dmpc::agents)
