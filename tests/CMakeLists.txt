@@ -51,3 +51,6 @@ if(DMPC_PYTHON3)
 else()
   message(WARNING "/usr/bin/python3 not found: the analysis tests (pytest) are not registered; run cmake/setup-debian.sh")
 endif()
+
+dmpc_test(network_from_log_test SOURCES network_from_log_test.cpp LIBS dmpc::app dmpc::eventlog)
+target_compile_definitions(network_from_log_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

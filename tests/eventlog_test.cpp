@@ -454,47 +454,7 @@ TEST(EventLog, ExportWritesTidyCsvFilesWithUnitsInTheColumnNames) {
 }
 
 
-TEST(NetworkFromLog, UnchangedControllerReproducesTheRunExactly) {
-  // Imposing the recorded fates and delays on the same controller must give the same
-  // event stream: identical fingerprint and event count.
-  const std::string path = temp_path("nfl.sqlite");
-  const app::RunConfig rc = app::load_scenario(scenario_file("paper_burst.textproto"), {{"duration_s", "3"}});
-  const app::RunResult a = run_logged(rc, path);
-  const app::RecordedNetwork rec(path);
-  EXPECT_GT(rec.size(), 1000u);
-  const app::RunResult b = app::run_scenario(app::stored_scenario(path, {}), [&] {
-    app::RunOptions o;
-    o.oracle = &rec;
-    return o;
-  }());
-  EXPECT_EQ(a.fingerprint, b.fingerprint);
-  EXPECT_EQ(a.events, b.events);
-  EXPECT_EQ(b.imposed_fates, a.messages.offered) << "every decision had a counterpart";
-}
-
-TEST(NetworkFromLog, ChangedControllerMeetsTheRecordedFateOfEveryCorrespondingMessage) {
-  // Run A (n_max = 5) is logged; run B (n_max = 2) replays A's network. Expectation: every
-  // receiver decision in B whose key (src, dst, kind, cycle, iteration) exists in A has
-  // A's fate and, if delivered, A's delay; and B differs from A (it is another controller).
-  const std::string pa = temp_path("nfl-a.sqlite"), pb = temp_path("nfl-b.sqlite");
-  const app::RunConfig rc = app::load_scenario(scenario_file("paper_loss10.textproto"), {{"duration_s", "3"}});
-  const app::RunResult a = run_logged(rc, pa);
-  const app::RecordedNetwork rec(pa);
-  const app::RunResult b = run_logged(app::stored_scenario(pa, {{"admm.n_max", "2"}}), pb, &rec);
-  EXPECT_NE(a.fingerprint, b.fingerprint);
-  EXPECT_GT(b.imposed_fates, 1000u);
-  Database db(pb, Database::Mode::read_write);
-  db.exec("ATTACH DATABASE '" + pa + "' AS a");
-  const std::int64_t matched = count(db,
-      "SELECT count(*) FROM messages m JOIN a.messages o USING (src, dst, kind, cycle, iteration) "
-      "WHERE m.dst IS NOT NULL AND m.fate <> 'node_down'");
-  const std::int64_t differing = count(db,
-      "SELECT count(*) FROM messages m JOIN a.messages o USING (src, dst, kind, cycle, iteration) "
-      "WHERE m.dst IS NOT NULL AND m.fate <> 'node_down' AND (m.fate <> o.fate OR "
-      "(m.fate = 'delivered' AND m.t_recv_ns - m.t_sent_ns <> o.t_recv_ns - o.t_sent_ns))");
-  EXPECT_EQ(static_cast<std::uint64_t>(matched), b.imposed_fates);
-  EXPECT_EQ(differing, 0);
-}
+// replay --network-from-log: tests/network_from_log_test.cpp.
 
 TEST(ReplayRobot, EveryRobotReDrivenFromItsLoggedInboxMatchesTheLog) {
   // A lossy run and a run with latency (3 s each): each robot alone, fed its logged

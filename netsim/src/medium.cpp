@@ -140,21 +140,9 @@ std::uint64_t Medium::broadcast(NodeId src, Bytes bytes, MessageMeta meta) {
   }
 
   // Transmitter: FIFO queue with an optional limit.
-  Duration ser{};
-  bool queue_full = false;
-  Time tx_end = now;
-  if (cfg_.bandwidth_bps > 0) {
-    while (!s.waiting.empty() && s.waiting.front() <= now) s.waiting.pop_front();
-    if (cfg_.queue_limit > 0 && s.waiting.size() >= cfg_.queue_limit) {
-      queue_full = true;
-    } else {
-      ser = Duration::from_seconds(static_cast<double>(size) * 8.0 / cfg_.bandwidth_bps);
-      const Time start = s.tx_free > now ? s.tx_free : now;
-      if (start > now) s.waiting.push_back(start);
-      tx_end = start + ser;
-      s.tx_free = tx_end;
-    }
-  }
+  const Transmitter::Slot slot_tx = s.tx.offer(now, size, cfg_.bandwidth_bps, cfg_.queue_limit);
+  const bool queue_full = slot_tx.queue_full;
+  const Time tx_end = slot_tx.end;
 
   // Receivers: nodes within the trace radius, in id order.
   candidates_.clear();
@@ -172,21 +160,24 @@ std::uint64_t Medium::broadcast(NodeId src, Bytes bytes, MessageMeta meta) {
   for (NodeId dst : candidates_) {
     const Node& d = nodes_[static_cast<std::size_t>(dst)];
     const LinkDraw k{cfg_.seed, src, dst, seq};
+    // The deterministic stages are evaluated against this run; a recorded network
+    // (replay --network-from-log) supplies only what was random: the loss decision and
+    // the latency draw of the corresponding message.
     Fate f = Fate::delivered;
     std::optional<RecordedFate> rec;
     if (!s.up || !d.up) f = Fate::node_down;
-    else if (oracle_ && (rec = oracle_->lookup(src, dst, meta))) {
-      f = rec->fate;
-      ++imposed_;
-    } else if (!link_up(src, dst)) f = Fate::link_down;
+    else if (!link_up(src, dst)) f = Fate::link_down;
     else if (!range_->reaches(distance(s.pos, d.pos), k)) f = Fate::out_of_range;
     else if (queue_full) f = Fate::queue_full;
-    else f = loss_->drops(k);
+    else if (oracle_ && (rec = oracle_->lookup(src, dst, meta)) && rec->loss) {
+      f = *rec->loss;
+      ++imposed_;
+    } else f = loss_->drops(k);
     if (f != Fate::delivered) {
       trace_rx(now, src, dst, id, meta, size, f, 0, now);
       continue;
     }
-    const Time arrival = rec ? now + rec->delay : tx_end + latency_->delay(k);
+    const Time arrival = tx_end + (rec && rec->latency ? *rec->latency : latency_->delay(k));
     if (arrival == now) {
       deliver(src, dst, id, meta, bytes, now, 0.0);
       continue;

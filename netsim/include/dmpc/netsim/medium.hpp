@@ -33,6 +33,7 @@
 #include "dmpc/core/simulation.hpp"
 #include "dmpc/core/trace.hpp"
 #include "dmpc/netsim/models.hpp"
+#include "dmpc/netsim/transmitter.hpp"
 
 namespace dmpc::netsim {
 
@@ -52,14 +53,20 @@ class Receiver {
   virtual void on_receive(const Delivery& d) = 0;
 };
 
-// Imposes a recorded network realisation (dmpcsim replay --network-from-log): for a
-// message that has a recorded counterpart, keyed by (src, dst, kind, cycle, iteration),
-// the recorded fate and total delay replace the link, range, queue, loss and latency
-// stages. Node state (node_down) still comes from the run itself, and only nodes within
-// the trace radius are receivers. Messages without a counterpart use the models.
+// Imposes the randomness of a recorded network realisation (dmpcsim replay
+// --network-from-log) on a run whose controller may differ. Only what was random is
+// imposed, for the message with the same key (src, dst, kind, cycle, iteration):
+//   - `loss`: the loss model's decision (delivered, random_loss or burst_loss), present
+//     when the recorded message reached the loss stage;
+//   - `latency`: the latency draw (arrival minus end of transmission), present when the
+//     recorded message was delivered.
+// Node state, links, partitions, range, the transmit queue and bandwidth are evaluated
+// against the new run, at the new positions. A message that passes them but has no
+// recorded loss decision is decided by the scenario's models, keyed as usual. An imposed
+// decision does not advance a stateful loss model (Gilbert-Elliott): see docs/EVENTLOG.md.
 struct RecordedFate {
-  Fate fate;
-  Duration delay;  // send to arrival, for delivered messages
+  std::optional<Fate> loss;
+  std::optional<Duration> latency;
 };
 class FateOracle {
  public:
@@ -111,7 +118,8 @@ class Medium {
   // An empty vector heals the partition.
   void set_partition(std::vector<int> group);
 
-  // Imposes recorded fates (nullptr: none). The oracle must outlive the medium's use.
+  // Imposes recorded loss decisions and latency draws (nullptr: none). The oracle must
+  // outlive the medium's use. imposed() counts the loss decisions taken from it.
   void set_oracle(const FateOracle* o) { oracle_ = o; }
   std::uint64_t imposed() const { return imposed_; }
 
@@ -128,8 +136,7 @@ class Medium {
     bool up = true;
     std::uint64_t seq = 0;     // messages sent, the key of its draws
     std::int64_t cell = 0;
-    Time tx_free{};            // transmitter busy until
-    std::deque<Time> waiting;  // start times of queued broadcasts (for the queue limit)
+    Transmitter tx;
   };
   struct Pool;
   struct Pending {

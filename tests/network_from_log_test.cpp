@@ -1,0 +1,165 @@
+// replay --network-from-log: a recorded network's randomness (loss decisions, latency
+// draws) is imposed on a re-run; its geometry is not. The deterministic stages (node
+// state, links, range, queue) are evaluated against the re-run's own positions.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <map>
+#include <tuple>
+
+#include "dmpc/app/replay.hpp"
+#include "dmpc/eventlog/sqlite.hpp"
+#include "dmpc/eventlog/writer.hpp"
+#include "dmpc/netsim/models.hpp"
+
+using namespace dmpc;
+using eventlog::Database;
+using eventlog::Statement;
+
+namespace {
+
+std::string temp_path(const std::string& name) {
+  return (std::filesystem::temp_directory_path() / ("dmpc-nfl-" + std::to_string(::getpid()) + "-" + name)).string();
+}
+std::string scenario_file(const std::string& name) { return std::string(DMPC_SOURCE_DIR) + "/scenarios/" + name; }
+
+app::RunResult run_logged(const app::RunConfig& rc, const std::string& path, const netsim::FateOracle* oracle = nullptr) {
+  std::filesystem::remove(path);
+  eventlog::EventLogWriter w(path, app::run_info(rc));
+  app::RunOptions o;
+  o.extra_sink = &w;
+  o.oracle = oracle;
+  app::RunResult r = app::run_scenario(rc, o);
+  w.finish("finished", "", r.fingerprint, r.events);
+  return r;
+}
+
+// One receiver decision of a log, with both robots' positions as the medium saw them at
+// send time: the last plant.step of each robot logged before the broadcast.
+struct Decision {
+  int src, dst, kind, cycle, iteration;
+  std::string fate;
+  std::int64_t delay_ns;  // delivered only
+  double distance;        // at send time
+  std::int64_t seq;       // the sender's message counter (0, 1, ...) at this broadcast
+};
+
+std::vector<Decision> decisions(const std::string& path) {
+  Database db(path, Database::Mode::read_only);
+  // Positions by robot, in record order.
+  std::map<int, std::vector<std::tuple<std::int64_t, double, double>>> pos;
+  {
+    Statement q(db, "SELECT robot, event_seq, x_m, y_m FROM states ORDER BY event_seq");
+    while (q.step()) pos[static_cast<int>(q.get_int(0))].emplace_back(q.get_int(1), q.get_double(2), q.get_double(3));
+  }
+  auto at = [&](int robot, std::int64_t seq) {
+    const auto& v = pos.at(robot);
+    auto it = std::lower_bound(v.begin(), v.end(), seq, [](const auto& e, std::int64_t s) { return std::get<0>(e) < s; });
+    EXPECT_NE(it, v.begin()) << "robot " << robot << " has no state before record " << seq;
+    --it;
+    return netsim::Point{std::get<1>(*it), std::get<2>(*it)};
+  };
+  std::map<std::int64_t, std::pair<std::int64_t, std::int64_t>> tx;  // id -> (broadcast record, sender counter)
+  std::map<int, std::int64_t> sent;
+  std::vector<Decision> out;
+  Statement q(db, "SELECT id, src, dst, kind, cycle, iteration, fate, t_sent_ns, t_recv_ns, event_seq FROM messages ORDER BY event_seq");
+  while (q.step()) {
+    const std::int64_t id = q.get_int(0);
+    const int src = static_cast<int>(q.get_int(1));
+    if (q.is_null(2)) {
+      tx[id] = {q.get_int(9), sent[src]++};
+      continue;
+    }
+    const int dst = static_cast<int>(q.get_int(2));
+    const auto [tx_seq, counter] = tx.at(id);
+    Decision d{src, dst, static_cast<int>(q.get_int(3)), static_cast<int>(q.get_int(4)), static_cast<int>(q.get_int(5)),
+               q.get_text(6), q.is_null(8) ? -1 : q.get_int(8) - q.get_int(7), netsim::distance(at(src, tx_seq), at(dst, tx_seq)),
+               counter};
+    out.push_back(d);
+  }
+  return out;
+}
+
+using Key = std::tuple<int, int, int, int, int>;
+Key key(const Decision& d) { return {d.src, d.dst, d.kind, d.cycle, d.iteration}; }
+bool reached_loss_stage(const std::string& fate) {
+  return fate == "delivered" || fate == "random_loss" || fate == "burst_loss";
+}
+
+}  // namespace
+
+TEST(NetworkFromLog, UnchangedControllerReproducesTheRunExactlyUnderEveryNetworkModel) {
+  // With the same controller the re-run meets the same geometry, so imposing the recorded
+  // loss decisions and latency draws must give the identical event stream. Bursty loss
+  // (stateful), jitter, and a bandwidth limit with a queue (the recorded delay must be
+  // split into transmission time and latency draw exactly) each get a run.
+  const std::vector<std::pair<std::string, std::vector<app::Override>>> cases{
+      {"paper_burst.textproto", {{"duration_s", "3"}}},
+      {"paper_latency.textproto", {{"duration_s", "3"}}},
+      {"paper_loss10.textproto",
+       {{"duration_s", "3"}, {"network.bandwidth_bps", "40000"}, {"network.queue_limit", "4"},
+        {"network.latency", "{base_s: 0.002 jitter: \"uniform\" jitter_s: 0.001}"}}},
+  };
+  for (const auto& [file, ov] : cases) {
+    const std::string path = temp_path("same.sqlite");
+    const app::RunResult a = run_logged(app::load_scenario(scenario_file(file), ov), path);
+    const app::RecordedNetwork rec(path);
+    app::RunOptions o;
+    o.oracle = &rec;
+    const app::RunResult b = app::run_scenario(app::stored_scenario(path, {}), o);
+    EXPECT_EQ(a.fingerprint, b.fingerprint) << file;
+    EXPECT_EQ(a.events, b.events) << file;
+    const std::uint64_t loss_stage = a.messages.fate[0] + a.messages.fate[2] + a.messages.fate[3] +
+                                     a.messages.fate[static_cast<std::size_t>(netsim::Fate::node_down)];
+    EXPECT_LE(b.imposed_fates, loss_stage) << file << ": only loss-stage decisions are imposed";
+    EXPECT_GT(b.imposed_fates, 0u) << file;
+    std::filesystem::remove(path);
+  }
+}
+
+TEST(NetworkFromLog, ChangedControllerKeepsTheRangeOfItsOwnGeometryAndTheRecordedRandomness) {
+  // Run A (n_max = 5, 10% loss) is logged; run B (n_max = 1) replays A's network. B's
+  // robots move elsewhere, so with unit-disk range delta = 1 m:
+  //  - no message of B is delivered between robots farther apart than delta at send time;
+  //  - no message of B between robots within delta is dropped as out_of_range;
+  //  - a decision of B whose counterpart in A reached the loss stage has A's loss decision,
+  //    and, delivered in both, A's delay (no bandwidth limit: delay = latency draw);
+  //  - a decision of B that reached the loss stage without such a counterpart is B's own
+  //    keyed Bernoulli draw (seed, src, dst, sender counter) < p.
+  const std::string pa = temp_path("a.sqlite"), pb = temp_path("b.sqlite");
+  const app::RunConfig rc = app::load_scenario(scenario_file("paper_loss10.textproto"), {{"duration_s", "20"}});
+  const app::RunResult a = run_logged(rc, pa);
+  const app::RecordedNetwork rec(pa);
+  const app::RunConfig rb = app::stored_scenario(pa, {{"admm.n_max", "1"}});
+  const app::RunResult b = run_logged(rb, pb, &rec);
+  ASSERT_NE(a.fingerprint, b.fingerprint) << "another controller";
+
+  std::map<Key, Decision> recorded;
+  for (const Decision& d : decisions(pa)) recorded.emplace(key(d), d);
+  const double range = rb.medium.range.range;
+  const double p = rb.medium.loss.p;
+  std::size_t imposed = 0, own_draws = 0, geometry_differs = 0;
+  for (const Decision& d : decisions(pb)) {
+    if (d.fate == "delivered") EXPECT_LE(d.distance, range) << d.src << "->" << d.dst << " cycle " << d.cycle;
+    if (d.fate == "out_of_range") EXPECT_GT(d.distance, range) << d.src << "->" << d.dst << " cycle " << d.cycle;
+    if (!reached_loss_stage(d.fate)) continue;
+    const auto it = recorded.find(key(d));
+    if (it != recorded.end() && (it->second.distance <= range) != (d.distance <= range)) ++geometry_differs;
+    if (it != recorded.end() && reached_loss_stage(it->second.fate)) {
+      ++imposed;
+      EXPECT_EQ(d.fate, it->second.fate);
+      if (d.fate == "delivered") EXPECT_EQ(d.delay_ns, it->second.delay_ns);
+    } else {
+      ++own_draws;
+      const netsim::LinkDraw k{rb.medium.seed, d.src, d.dst, static_cast<std::uint64_t>(d.seq)};
+      EXPECT_EQ(d.fate, k.uniform("net.loss") < p ? "random_loss" : "delivered") << d.src << "->" << d.dst;
+    }
+  }
+  EXPECT_EQ(imposed, b.imposed_fates);
+  EXPECT_GT(imposed, 1000u);
+  EXPECT_GT(own_draws, 0u) << "some of B's links were not in range in A";
+  EXPECT_GT(geometry_differs, 0u) << "the test must exercise pairs whose range differs between A and B";
+  std::filesystem::remove(pa);
+  std::filesystem::remove(pb);
+}
