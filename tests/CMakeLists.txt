@@ -57,3 +57,6 @@ target_compile_definitions(scenario_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOUR
 add_dependencies(scenario_test dmpcsim)
 
 dmpc_test(agents_metrics_test SOURCES agents_metrics_test.cpp LIBS dmpc::agents)
+
+dmpc_test(network_from_log_test SOURCES network_from_log_test.cpp LIBS dmpc::app dmpc::eventlog)
+target_compile_definitions(network_from_log_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
