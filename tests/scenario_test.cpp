@@ -459,6 +459,7 @@ int run_binary(const std::string& args, std::string& err) {
   std::stringstream ss;
   ss << in.rdbuf();
   err = ss.str();
+  std::filesystem::remove(errf);
   return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
 }
 }  // namespace
