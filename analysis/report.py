@@ -8,6 +8,7 @@
 `dmpcsim report PATH -o DIR` runs this script. Reads only the SQLite files.
 """
 import argparse
+import os
 import pathlib
 import sqlite3
 import sys
@@ -34,6 +35,12 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("path", help="run.sqlite, a sweep directory or its results.sqlite")
     ap.add_argument("-o", "--out", required=True, help="the report directory")
+    ap.add_argument("--replay-mode", choices=["auto", "detail", "aggregated"],
+                    default=os.environ.get("DMPC_REPLAY_MODE", "auto"),
+                    help="replay.html: message detail, aggregates per cycle and edge, or auto (aggregated above "
+                         "the size budget; docs/VIEWER.md). Default: $DMPC_REPLAY_MODE or auto")
+    ap.add_argument("--replay-budget-mb", type=float, default=float(os.environ.get("DMPC_REPLAY_BUDGET_MB", "5")),
+                    help="replay.html's size budget in MB (default: $DMPC_REPLAY_BUDGET_MB or 5)")
     a = ap.parse_args(argv)
     p = pathlib.Path(a.path)
     if p.is_dir():
@@ -43,10 +50,13 @@ def main(argv=None):
     out = pathlib.Path(a.out)
     kind = kind_of(p)
     if kind == "run":
-        data = run_plots.report(p, out)
+        data = run_plots.report(p, out, a.replay_mode, int(a.replay_budget_mb * 1e6))
     else:
         data = sweep_plots.report(p, out, source=a.path)
+    replay = data.pop("replay", None)
     print(f"wrote {len(data)} figures (PNG and SVG) and {out / 'index.html'}")
+    if replay:
+        print(f"wrote {out / 'replay.html'} ({replay[0] / 1e6:.2f} MB, {replay[1]} mode)")
     return 0
 
 

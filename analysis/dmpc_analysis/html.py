@@ -2,7 +2,7 @@
 import html
 
 
-def write_index(path, title, tables, figures, source=""):
+def write_index(path, title, tables, figures, source="", links=()):
     """tables: [(heading, rows)] with rows [(cells...)] (first row of a wide table may be a
     header given as ("__header__", cells)); figures: [(caption, png, svg)]."""
     out = ["<!DOCTYPE html>", "<html lang='en'><head><meta charset='utf-8'>", f"<title>{html.escape(title)}</title>",
@@ -12,6 +12,8 @@ def write_index(path, title, tables, figures, source=""):
            "</head><body>", f"<h1>{html.escape(title)}</h1>"]
     if source:
         out.append(f"<p>From <code>{html.escape(source)}</code>.</p>")
+    for href, text in links:
+        out.append(f"<p><a href='{html.escape(href)}'><b>{html.escape(text)}</b></a></p>")
     for heading, rows in tables:
         out.append(f"<h2>{html.escape(heading)}</h2><table>")
         for row in rows:

@@ -291,8 +291,9 @@ def summary_rows(info):
     return rows
 
 
-def report(path, outdir):
-    """Writes every figure (PNG and SVG) and index.html into outdir; returns {name: data}."""
+def report(path, outdir, replay_mode="auto", replay_budget=None):
+    """Writes every figure (PNG and SVG), replay.html (docs/VIEWER.md) and index.html into
+    outdir; returns {name: data}."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -306,6 +307,10 @@ def report(path, outdir):
         paths, d = fn(db, info, outdir, plt)
         data[name] = d
         figs.append((caption, paths[0].name, paths[1].name))
+    from . import replay
+    size, mode = replay.write_replay(db, outdir / "replay.html", replay_mode, replay_budget or replay.BUDGET_BYTES)
+    data["replay"] = (size, mode)
     html.write_index(outdir / "index.html", f"dmpcsim run report: {info['scenario']} (seed {info['seed']})",
-                     [("Summary", summary_rows(info))], figs, source=str(path))
+                     [("Summary", summary_rows(info))], figs, source=str(path),
+                     links=[("replay.html", f"Interactive replay ({mode} mode, {size / 1e6:.1f} MB)")])
     return data

@@ -1,0 +1,297 @@
+"""replay.html: an interactive replay of one run, made from its event log alone.
+
+One self-contained HTML file (the page, its script and the data inline; no network), so
+it opens from file:// on an offline machine. The data are typed arrays, base64-encoded,
+in one JSON object; docs/VIEWER.md describes the encoding, the size budget and what the
+aggregated mode keeps. Everything comes from the log's tables and views
+(docs/EVENTLOG.md): robots, field_grid, states, admm, records, messages.
+"""
+import base64
+import html
+import json
+import pathlib
+from collections import defaultdict
+
+import numpy as np
+
+from .run_plots import field_grid, open_log, run_info
+
+# The default budget for replay.html, in bytes (docs/VIEWER.md). Above it the message
+# detail is replaced by aggregates per MPC cycle and directed edge.
+BUDGET_BYTES = 5_000_000
+FATES = ["delivered", "out_of_range", "random_loss", "burst_loss", "link_down", "node_down", "queue_full",
+         "decode_error"]
+KINDS = ["unspecified", "beacon", "update", "consensus"]
+NEAR_MISS_FACTOR = 1.1  # a near miss: 2r <= distance < 1.1 * 2r (a collision: below 2r)
+SPECIAL_FATE = 255       # a fate code that the fates table does not name
+
+
+def _b64(a):
+    return base64.b64encode(np.ascontiguousarray(a).tobytes()).decode("ascii")
+
+
+def enc(a, dtype):
+    """An array as {"t": type, "b": base64 of its little-endian bytes[, "o": offset, "s": scale]}.
+    Types: f8, f4, i4, u4, u2, u1; q2 is Uint16 quantization (value = o + s * q, NaN as 65535)."""
+    a = np.asarray(a)
+    if dtype == "q2":
+        f = a.astype(np.float64)
+        ok = np.isfinite(f)
+        lo = float(f[ok].min()) if ok.any() else 0.0
+        hi = float(f[ok].max()) if ok.any() else 0.0
+        s = (hi - lo) / 65534 if hi > lo else 1.0
+        q = np.full(f.shape, 65535, dtype="<u2")
+        q[ok] = np.round((f[ok] - lo) / s).astype("<u2")
+        return {"t": "q2", "b": _b64(q), "o": lo, "s": s}
+    return {"t": dtype, "b": _b64(a.astype("<" + dtype))}
+
+
+def _curve(grid):
+    """The curve phi = 0 as polylines [[x0, y0, x1, y1, ...], ...] from the logged grid."""
+    if grid is None:
+        return []
+    x, y, phi = grid
+    try:
+        import contourpy
+        lines = contourpy.contour_generator(x, y, phi).lines(0.0)
+    except ImportError:  # older matplotlib: its own contour code
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig, ax = plt.subplots()
+        lines = ax.contour(x, y, phi, levels=[0.0]).allsegs[0]
+        plt.close(fig)
+    return [[round(float(v), 5) for v in np.asarray(seg).ravel()] for seg in lines if len(seg) > 1]
+
+
+def _states(db, n):
+    """Sample times (s) and dense [sample, robot] arrays x, y, theta1, theta2, phi; a robot
+    without a sample at a time holds its previous one (NaN before its first)."""
+    rows = db.execute("SELECT t_ns, robot, x_m, y_m, theta1, theta2, phi FROM states ORDER BY t_ns, robot").fetchall()
+    times = sorted({r[0] for r in rows})
+    idx = {t: k for k, t in enumerate(times)}
+    cols = np.full((5, len(times), n), np.nan)
+    for t, robot, *v in rows:
+        cols[:, idx[t], robot] = [np.nan if a is None else a for a in v]
+    for k in range(1, len(times)):  # hold
+        m = np.isnan(cols[0, k])
+        cols[:, k, m] = cols[:, k - 1, m]
+    return np.array(times, dtype=np.int64), cols
+
+
+def _proximity(times, x, y, radius):
+    """Collisions and near misses at the sample times: (sample index, i, j, distance) for
+    every pair i < j closer than NEAR_MISS_FACTOR * 2r."""
+    out = []
+    lim = NEAR_MISS_FACTOR * 2 * radius
+    n = x.shape[1]
+    for k in range(len(times)):
+        p = np.stack([x[k], y[k]], 1)
+        if n > 400:  # sort by x and compare only neighbours within lim: O(n log n) instead of n^2
+            order = np.argsort(p[:, 0])
+            ps = p[order]
+            for a in range(n):
+                b = a + 1
+                while b < n and ps[b, 0] - ps[a, 0] < lim:
+                    d = float(np.hypot(*(ps[b] - ps[a])))
+                    if d < lim:
+                        i, j = sorted((int(order[a]), int(order[b])))
+                        out.append((k, i, j, d))
+                    b += 1
+            continue
+        d = np.sqrt(((p[:, None, :] - p[None, :, :]) ** 2).sum(-1))
+        i, j = np.nonzero(np.triu(d < lim, 1))
+        out.extend((k, int(a), int(b), float(d[a, b])) for a, b in zip(i, j))
+    out.sort()
+    return out
+
+
+def _messages(db, cycle_index):
+    """Broadcasts in (cycle, send order), each with its receiver decisions in record order.
+    Returns (broadcast columns, decision columns, orphan decision count)."""
+    fate_code = {name: code for code, name in db.execute("SELECT fate, name FROM fates")}
+    bc = defaultdict(list)
+    dec = defaultdict(list)
+    orphans = 0
+    current = None
+    for seq, t_ns, mid, kind, src, dst, cycle, it, fate, delay_s in db.execute(
+            "SELECT event_seq, t_ns, id, kind, src, dst, cycle, iteration, fate, delay_s FROM messages "
+            "ORDER BY cycle, id, dst IS NOT NULL, event_seq"):
+        if dst is None:
+            if cycle not in cycle_index:
+                current = None
+                continue
+            current = mid
+            bc["cycle"].append(cycle_index[cycle])
+            bc["kind"].append(kind)
+            bc["iter"].append(it)
+            bc["src"].append(src)
+            bc["t"].append(t_ns)
+            bc["ndec"].append(0)
+            continue
+        if current != mid:
+            orphans += 1
+            continue
+        bc["ndec"][-1] += 1
+        dec["dst"].append(dst)
+        dec["fate"].append(fate_code.get(fate, SPECIAL_FATE))
+        dec["delay"].append(np.nan if delay_s is None else delay_s)
+    return bc, dec, orphans
+
+
+def _aggregate(bc, dec, ncycles):
+    """Per cycle and directed edge (src, dst): decision counts per fate code, for the edges
+    with at least one decision other than out_of_range; and the out_of_range count per cycle."""
+    src = np.repeat(np.asarray(bc["src"], dtype=np.int64), np.asarray(bc["ndec"], dtype=np.int64))
+    cyc = np.repeat(np.asarray(bc["cycle"], dtype=np.int64), np.asarray(bc["ndec"], dtype=np.int64))
+    dst = np.asarray(dec["dst"], dtype=np.int64)
+    fate = np.asarray(dec["fate"], dtype=np.int64)
+    oor = np.bincount(cyc[fate == 1], minlength=ncycles)
+    counts = defaultdict(lambda: np.zeros(len(FATES), dtype=np.int64))
+    keep = set()
+    for c, s, d, f in zip(cyc.tolist(), src.tolist(), dst.tolist(), fate.tolist()):
+        counts[(c, s, d)][min(f, len(FATES) - 1) if f != SPECIAL_FATE else len(FATES) - 1] += 1
+        if f != 1:
+            keep.add((c, s, d))
+    keys = sorted(keep)
+    offsets = np.zeros(ncycles + 1, dtype=np.int64)
+    for c, _, _ in keys:
+        offsets[c + 1] += 1
+    offsets = np.cumsum(offsets)
+    rows = np.array([counts[k] for k in keys], dtype=np.int64).reshape(-1, len(FATES))
+    return {
+        "off": enc(offsets, "u4"),
+        "src": enc([k[1] for k in keys], "u2"),
+        "dst": enc([k[2] for k in keys], "u2"),
+        "counts": enc(np.minimum(rows, 65535).ravel(), "u2"),  # [row, fate]
+        "oor": enc(oor, "u4"),
+    }
+
+
+def replay_data(db, mode="auto", budget_bytes=BUDGET_BYTES):
+    """The viewer's data (a JSON-able dict). mode: auto (aggregated above the budget),
+    detail or aggregated."""
+    info = run_info(db)
+    n = info["robots"]
+    radius = info["radius_m"]
+    robots = db.execute("SELECT robot, x0_m, y0_m FROM robots ORDER BY robot").fetchall()
+    times_ns, cols = _states(db, n)
+    x, y, th1, th2, phi = cols
+    grid = field_grid(db)
+    cyc = db.execute("SELECT a, min(t_ns) FROM records WHERE kind = 'cycle.begin' GROUP BY a ORDER BY a").fetchall()
+    cycle_numbers = [c for c, _ in cyc]
+    cycle_index = {c: k for k, c in enumerate(cycle_numbers)}
+    C = len(cyc)
+    nb = np.full((C, n), 65535, dtype=np.int64)
+    for c, robot, k in db.execute("SELECT a, robot, b FROM records WHERE kind = 'cycle.begin'"):
+        nb[cycle_index[c], robot] = k
+    iters = np.zeros((C, n), dtype=np.int64)
+    for c, robot, k in db.execute("SELECT a, robot, b FROM records WHERE kind = 'theta.apply'"):
+        if c in cycle_index:
+            iters[cycle_index[c], robot] = k
+    n_max = max(1, db.execute("SELECT coalesce(max(iteration) + 1, 1) FROM admm").fetchone()[0])
+    primal = np.full((C, n, n_max), np.nan)
+    dual = np.full((C, n, n_max), np.nan)
+    for c, it, robot, p, d in db.execute("SELECT cycle, iteration, robot, primal_residual, dual_residual FROM admm"):
+        if c in cycle_index:
+            primal[cycle_index[c], robot, it] = np.nan if p is None else p
+            dual[cycle_index[c], robot, it] = np.nan if d is None else d
+    stale = [(cycle_index[c], r, p, b) for r, p, c, b in db.execute(
+        "SELECT robot, peer, a, b FROM records WHERE kind = 'msg.stale' ORDER BY seq") if c in cycle_index]
+    prox = _proximity(times_ns, x, y, radius)
+    bc, dec, orphans = _messages(db, cycle_index)
+    topo = [(t * 1e-9, k, a, b) for t, k, a, b in db.execute("SELECT t_ns, kind, a, b FROM topology ORDER BY t_ns")]
+
+    xs = [v for v in (x[np.isfinite(x)].tolist() + [r[1] for r in robots]) if np.isfinite(v)]
+    ys = [v for v in (y[np.isfinite(y)].tolist() + [r[2] for r in robots]) if np.isfinite(v)]
+    bbox = [min(xs) - 2 * radius, min(ys) - 2 * radius, max(xs) + 2 * radius, max(ys) + 2 * radius]
+    if grid is not None:
+        bbox = [min(bbox[0], float(grid[0].min())), min(bbox[1], float(grid[1].min())),
+                max(bbox[2], float(grid[0].max())), max(bbox[3], float(grid[1].max()))]
+
+    def build(detail):
+        d = {
+            "meta": {"scenario": info["scenario"], "seed": info["seed"], "status": info["status"],
+                     "fingerprint": info["fingerprint"], "robots": n, "radius_m": radius, "n_max": n_max,
+                     "mode": "detail" if detail else "aggregated", "budget_bytes": budget_bytes,
+                     "fates": FATES, "kinds": KINDS, "near_miss_factor": NEAR_MISS_FACTOR, "bbox": bbox,
+                     "orphan_decisions": orphans, "summary": info["summary"]},
+            "start": [[r[1], r[2]] for r in robots],
+            "curve": _curve(grid),
+            "times": enc(times_ns * 1e-9, "f8"),
+            "x": enc(x, "f4" if detail else "q2"),
+            "y": enc(y, "f4" if detail else "q2"),
+            "th1": enc(th1, "f4" if detail else "q2"),
+            "th2": enc(th2, "f4" if detail else "q2"),
+            "cycles": enc(cycle_numbers, "i4"),
+            "cycle_t": enc([t * 1e-9 for _, t in cyc], "f8"),
+            "nb": enc(nb, "u2"),
+            "iters": enc(iters, "u1"),
+            "prox": {"k": enc([p[0] for p in prox], "u4"), "i": enc([p[1] for p in prox], "u2"),
+                     "j": enc([p[2] for p in prox], "u2"), "d": enc([p[3] for p in prox], "f4")},
+            "topology": topo,
+        }
+        if grid is not None:
+            gx, gy, gphi = grid
+            d["field"] = {"nx": gx.shape[1], "ny": gx.shape[0], "x0": float(gx[0, 0]), "y0": float(gy[0, 0]),
+                          "x1": float(gx[0, -1]), "y1": float(gy[-1, 0]), "phi": enc(gphi, "f4")}
+        if detail:
+            d["phi"] = enc(phi, "f4")
+            d["primal"] = enc(primal, "f4")
+            d["dual"] = enc(dual, "f4")
+            d["stale"] = {k: enc([s[i] for s in stale], t) for i, (k, t) in
+                          enumerate([("c", "u4"), ("dst", "u2"), ("src", "u2"), ("it", "u2")])}
+            delay = np.asarray(dec["delay"], dtype=np.float64)
+            d["msg"] = {
+                "cycle": enc(bc["cycle"], "u4"), "kind": enc(bc["kind"], "u1"), "iter": enc(bc["iter"], "u2"),
+                "src": enc(bc["src"], "u2"), "t": enc(np.asarray(bc["t"], dtype=np.float64) * 1e-9, "f8"),
+                "ndec": enc(bc["ndec"], "u2"), "dst": enc(dec["dst"], "u2"), "fate": enc(dec["fate"], "u1"),
+            }
+            if np.nanmax(np.append(delay, 0.0)) > 0:
+                d["msg"]["delay"] = enc(delay, "f4")
+        else:
+            last = np.maximum(iters, 1) - 1
+            d["primal"] = enc(np.take_along_axis(primal, last[:, :, None], 2)[:, :, 0], "f4")
+            d["dual"] = enc(np.take_along_axis(dual, last[:, :, None], 2)[:, :, 0], "f4")
+            d["agg"] = _aggregate(bc, dec, C)
+        return d
+
+    if mode == "aggregated":
+        return build(False)
+    d = build(True)
+    if mode == "detail" or len(json.dumps(d)) <= budget_bytes - TEMPLATE_BYTES:
+        return d
+    return build(False)
+
+
+HERE = pathlib.Path(__file__).resolve().parent
+TEMPLATE_BYTES = 60_000  # an upper bound on the page without its data
+
+
+def write_replay(db, outfile, mode="auto", budget_bytes=BUDGET_BYTES):
+    """Writes the self-contained replay page; returns (its size in bytes, the data's mode)."""
+    d = replay_data(db, mode, budget_bytes)
+    page = (HERE / "replay.html").read_text(encoding="utf-8")
+    script = (HERE / "replay.js").read_text(encoding="utf-8")
+    data = json.dumps(d, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
+    title = html.escape(f"dmpcsim replay: {d['meta']['scenario']} (seed {d['meta']['seed']})")
+    page = (page.replace("__TITLE__", title)
+            .replace("/*__SCRIPT__*/", script.replace("</script", "<\\/script"))
+            .replace("/*__DATA__*/", data))
+    outfile = pathlib.Path(outfile)
+    tmp = outfile.with_suffix(".html.tmp")
+    tmp.write_text(page, encoding="utf-8")
+    tmp.replace(outfile)
+    return outfile.stat().st_size, d["meta"]["mode"]
+
+
+def main(argv=None):
+    import argparse
+    ap = argparse.ArgumentParser(description="Writes replay.html for a run log.")
+    ap.add_argument("log")
+    ap.add_argument("-o", "--out", required=True, help="the HTML file")
+    ap.add_argument("--mode", choices=["auto", "detail", "aggregated"], default="auto")
+    ap.add_argument("--budget-bytes", type=int, default=BUDGET_BYTES)
+    a = ap.parse_args(argv)
+    size, mode = write_replay(open_log(a.log), a.out, a.mode, a.budget_bytes)
+    print(f"wrote {a.out}: {size} bytes, {mode} mode")
