@@ -1,0 +1,343 @@
+"""Browser tests of replay.html (docs/VIEWER.md): the page is opened in headless Chromium
+through Selenium, driven through its controls and its window.replay API, and what it
+shows is compared with SQL queries of the same log. Any JavaScript error in the browser's
+console fails the test. Skipped only when Chromium, ChromeDriver or Selenium is absent
+(cmake/setup-debian.sh installs them)."""
+import io
+import os
+import pathlib
+import shutil
+import sqlite3
+import subprocess
+import sys
+import tempfile
+import time
+from collections import Counter, defaultdict
+
+import pytest
+
+ROOT = pathlib.Path(os.environ.get("DMPC_SOURCE_DIR", pathlib.Path(__file__).resolve().parents[2]))
+sys.path.insert(0, str(ROOT / "analysis"))
+
+from dmpc_analysis import replay  # noqa: E402
+
+DMPCSIM = os.environ.get("DMPCSIM", str(ROOT / "build" / "app" / "dmpcsim"))
+CHROMIUM = next((p for p in (shutil.which(n) for n in ("chromium", "chromium-browser", "google-chrome")) if p), None)
+CHROMEDRIVER = shutil.which("chromedriver") or ("/usr/bin/chromedriver" if os.path.exists("/usr/bin/chromedriver") else None)
+try:
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.by import By
+except ImportError:  # pragma: no cover
+    webdriver = None
+
+pytestmark = pytest.mark.skipif(
+    webdriver is None or CHROMIUM is None or CHROMEDRIVER is None,
+    reason="the browser tests need chromium, chromedriver and python3-selenium (cmake/setup-debian.sh)")
+
+FLOAT32_TOL = 1e-5  # positions are stored as float32 in detail mode (about 7 digits; |x| < 10 m)
+
+
+def make_log(directory, scenario, *sets):
+    log = directory / f"{scenario}.sqlite"
+    args = [DMPCSIM, "run", ROOT / "scenarios" / f"{scenario}.textproto", "--quiet", "--db", log]
+    for s in sets:
+        args += ["--set", s]
+    r = subprocess.run(list(map(str, args)), capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    return log
+
+
+@pytest.fixture(scope="module")
+def work(tmp_path_factory):
+    return tmp_path_factory.mktemp("replay")
+
+
+@pytest.fixture(scope="module")
+def loss_log(work):
+    return make_log(work, "paper_loss10", "duration_s=6")
+
+
+@pytest.fixture(scope="module")
+def loss_page(loss_log, work):
+    """replay.html as `dmpcsim report` writes it."""
+    out = work / "report"
+    r = subprocess.run([DMPCSIM, "report", str(loss_log), "-o", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    return out / "replay.html"
+
+
+@pytest.fixture(scope="module")
+def browser():
+    o = webdriver.ChromeOptions()
+    for a in ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+              "--disable-background-networking", "--disable-component-update", "--disable-sync",
+              "--force-device-scale-factor=1", "--window-size=1400,1000"):
+        o.add_argument(a)
+    profile = tempfile.mkdtemp(prefix="dmpc-chromium-")
+    o.add_argument(f"--user-data-dir={profile}")
+    o.binary_location = CHROMIUM
+    o.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    d = webdriver.Chrome(service=Service(CHROMEDRIVER), options=o)
+    try:
+        yield d
+    finally:
+        d.quit()
+        shutil.rmtree(profile, ignore_errors=True)
+
+
+@pytest.fixture
+def page(browser):
+    """Opens a page; after the test, fails on any error in the browser's console."""
+    def open_(path):
+        browser.get(pathlib.Path(path).resolve().as_uri())
+        assert browser.execute_script("return !!(window.replay && window.replay.ready)"), console_errors(browser)
+        return browser
+
+    yield open_
+    errors = console_errors(browser)
+    assert not errors, f"JavaScript errors in the browser console: {errors}"
+
+
+def console_errors(browser):
+    return [e for e in browser.get_log("browser") if e["level"] == "SEVERE"]
+
+
+def db(path):
+    return sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+
+
+def sql_positions(c, t_s):
+    t_ns = round(t_s * 1e9)
+    rows = c.execute("SELECT robot, x_m, y_m, theta1, theta2, max(t_ns) FROM states WHERE t_ns <= ? GROUP BY robot "
+                     "ORDER BY robot", (t_ns,)).fetchall()
+    return {r[0]: r[1:5] for r in rows}
+
+
+def sql_cycle(c, t_s):
+    return c.execute("SELECT max(a) FROM (SELECT a, min(t_ns) AS t FROM records WHERE kind = 'cycle.begin' GROUP BY a) "
+                     "WHERE t <= ?", (round(t_s * 1e9),)).fetchone()[0]
+
+
+def sql_edges(c, cycle, where=""):
+    """{(src, dst): {fate: count}} of the receiver decisions on the cycle's messages."""
+    out = defaultdict(dict)
+    for s, d, f, n in c.execute("SELECT src, dst, fate, count(*) FROM messages WHERE dst IS NOT NULL AND cycle = ? "
+                                f"{where} GROUP BY src, dst, fate", (cycle,)):
+        out[(s, d)][f] = n
+    return dict(out)
+
+
+def page_edges(st):
+    return {(e["src"], e["dst"]): e["fates"] for e in st["edges"]}
+
+
+def move_slider(browser, value):
+    """Moves the slider as a user does: sets its value and fires the input event."""
+    browser.execute_script(
+        "const s = document.getElementById('slider'); s.value = arguments[0];"
+        "s.dispatchEvent(new Event('input'));", value)
+    return browser.execute_script("return window.replay.current()")
+
+
+# ---- the page ----------------------------------------------------------------------------
+
+def test_report_writes_one_self_contained_replay_page(loss_page):
+    text = loss_page.read_text(encoding="utf-8")
+    assert text.startswith("<!DOCTYPE html>")
+    import re
+    assert not re.search(r"""(src|href)\s*=\s*["']?\s*(https?:|//)""", text, re.I), "no network resources"
+    assert "<link" not in text.lower() and "<script src" not in text.lower()
+    assert "replay.html" in (loss_page.parent / "index.html").read_text(), "index.html links to it"
+
+
+def test_slider_positions_show_the_logged_positions_and_message_fates(page, loss_page, loss_log):
+    b = page(loss_page)
+    c = db(loss_log)
+    n_cycles = c.execute("SELECT count(DISTINCT a) FROM records WHERE kind = 'cycle.begin'").fetchone()[0]
+    assert int(b.find_element(By.ID, "slider").get_attribute("max")) == n_cycles - 1
+    checked_loss = False
+    for value in (0, 7, 31, 44, n_cycles - 1):
+        cur = move_slider(b, value)
+        st = b.execute_script("return window.replay.state(arguments[0])", cur["t"])
+        assert st["cycle"] == cur["cycle"] == sql_cycle(c, cur["t"])
+        want = sql_positions(c, cur["t"])
+        assert len(st["positions"]) == len(want)
+        for p in st["positions"]:
+            x, y, th1, th2 = want[p["robot"]]
+            assert p["x"] == pytest.approx(x, abs=FLOAT32_TOL) and p["y"] == pytest.approx(y, abs=FLOAT32_TOL)
+            assert p["theta1"] == pytest.approx(th1, abs=FLOAT32_TOL) and p["theta2"] == pytest.approx(th2, abs=FLOAT32_TOL)
+        edges = sql_edges(c, st["cycle"])
+        assert page_edges(st) == edges and edges
+        checked_loss |= any("random_loss" in f for f in edges.values())
+        # Within the cycle: the beacons, and each ADMM iteration's update and consensus messages.
+        beacons = b.execute_script("return window.replay.state(arguments[0], {iteration: -1})", cur["t"])
+        assert page_edges(beacons) == sql_edges(c, st["cycle"], "AND kind = 1")
+        it2 = b.execute_script("return window.replay.state(arguments[0], {iteration: 2})", cur["t"])
+        assert page_edges(it2) == sql_edges(c, st["cycle"], "AND kind IN (2, 3) AND iteration = 2")
+    assert checked_loss, "some checked cycle has a random loss"
+    # A time between two plant samples shows the earlier sample.
+    st = b.execute_script("return window.replay.seek(3.04)")
+    assert st["sample_t"] == pytest.approx(3.0) and st["positions"][0]["x"] == pytest.approx(
+        sql_positions(c, 3.04)[0][0], abs=FLOAT32_TOL)
+
+
+def test_the_step_buttons_go_through_the_phases_of_a_cycle(page, loss_page, loss_log):
+    b = page(loss_page)
+    n_max = db(loss_log).execute("SELECT max(iteration) + 1 FROM admm").fetchone()[0]
+    b.execute_script("window.replay.seekCycle(10)")
+    seen = []
+    for _ in range(n_max + 2):
+        b.find_element(By.ID, "b-inext").click()
+        cur = b.execute_script("return window.replay.current()")
+        seen.append((cur["cycle"], cur["iteration"]))
+    assert seen == [(10, -1)] + [(10, k) for k in range(n_max)] + [(11, None)]
+    b.find_element(By.ID, "b-cnext").click()
+    assert b.execute_script("return window.replay.current()")["cycle"] == 12
+    b.find_element(By.ID, "b-iprev").click()
+    assert b.execute_script("return window.replay.current()")["cycle"] == 11
+    assert "ADMM iteration" in b.find_element(By.ID, "clock").text
+
+
+def test_playing_advances_time_and_pause_stops_it(page, loss_page):
+    b = page(loss_page)
+    b.execute_script("window.replay.seek(1.0); window.replay.setSpeed(10); window.replay.play()")
+    time.sleep(0.5)
+    b.execute_script("window.replay.pause()")
+    t = b.execute_script("return window.replay.current().t")
+    assert 1.5 < t <= 6.0
+    time.sleep(0.2)
+    assert b.execute_script("return window.replay.current().t") == t
+
+
+def test_clicking_a_robot_shows_its_panel_with_its_neighbours_and_inbox(page, loss_page, loss_log):
+    b = page(loss_page)
+    c = db(loss_log)
+    st = b.execute_script("return window.replay.seek(4.0)")
+    cycle = st["cycle"]
+    # The robot with most neighbours this cycle, so that the panel has something to show.
+    robot = c.execute("SELECT dst FROM messages WHERE cycle = ? AND kind = 1 AND fate = 'delivered' GROUP BY dst "
+                      "ORDER BY count(*) DESC, dst LIMIT 1", (cycle,)).fetchone()[0]
+    assert b.execute_script("return window.replay.current().selected") != robot or robot == 0
+    canvas = b.find_element(By.ID, "view")
+    x, y = b.execute_script("const p = window.replay.state(4.0).positions[arguments[0]];"
+                            "return window.replay.project(p.x, p.y)", robot)
+    size = canvas.size
+    ActionChains(b).move_to_element_with_offset(canvas, round(x - size["width"] / 2), round(y - size["height"] / 2)).click().perform()
+    assert b.execute_script("return window.replay.current().selected") == robot
+    assert b.find_element(By.ID, "robot-pick").get_attribute("value") == str(robot)
+    neighbours = [r[0] for r in c.execute(
+        "SELECT DISTINCT src FROM messages WHERE cycle = ? AND dst = ? AND kind = 1 AND fate = 'delivered' ORDER BY src",
+        (cycle, robot))]
+    assert neighbours
+    nb_text = b.find_element(By.ID, "nb-list").text
+    assert nb_text.startswith(", ".join(map(str, neighbours)) + " ")
+    counted = c.execute("SELECT b FROM records WHERE kind = 'cycle.begin' AND a = ? AND robot = ?", (cycle, robot)).fetchone()[0]
+    assert f"the robot counted {counted}" in nb_text
+    # The inbox: one row per sender, a delivered mark per delivered message.
+    rows = b.find_elements(By.CSS_SELECTOR, "#inbox-table tr[data-src]")
+    senders = {int(r.get_attribute("data-src")) for r in rows}
+    want = {r[0] for r in c.execute("SELECT DISTINCT src FROM messages WHERE cycle = ? AND dst = ? AND fate <> 'out_of_range'",
+                                    (cycle, robot))}
+    assert senders == want | set(neighbours)
+    for r in rows:
+        j = int(r.get_attribute("data-src"))
+        delivered = c.execute("SELECT count(*) FROM messages WHERE cycle = ? AND src = ? AND dst = ? AND fate = 'delivered'",
+                              (cycle, j, robot)).fetchone()[0]
+        assert len(r.find_elements(By.CSS_SELECTOR, "td.f-delivered")) == delivered, j
+        lost = c.execute("SELECT count(*) FROM messages WHERE cycle = ? AND src = ? AND dst = ? AND fate NOT IN "
+                         "('delivered', 'out_of_range')", (cycle, j, robot)).fetchone()[0]
+        assert len(r.find_elements(By.CSS_SELECTOR, "td.f-lost")) == lost, j
+    arrived = c.execute(
+        f"SELECT count(*) FROM messages WHERE cycle = ? AND dst = ? AND kind IN (2, 3) AND fate = 'delivered' "
+        f"AND src IN ({','.join(map(str, neighbours))})", (cycle, robot)).fetchone()[0]
+    assert b.find_element(By.ID, "inbox-arrived").text == str(arrived)
+    # The sequence chart: an arrow per decision between the robot and its lanes.
+    lines = b.find_elements(By.CSS_SELECTOR, "#seq-svg line[data-fate]")
+    fates = Counter(l.get_attribute("data-fate") for l in lines)
+    sent_to = {r[0] for r in c.execute("SELECT DISTINCT dst FROM messages WHERE cycle = ? AND src = ? AND dst IS NOT NULL "
+                                       "AND fate <> 'out_of_range'", (cycle, robot))}
+    lanes = {robot} | set(neighbours) | want | sent_to
+    assert len(lanes) <= 12, "the chart shows them all"
+    lane_list = ",".join(map(str, sorted(lanes)))
+    q = c.execute(f"SELECT fate, count(*) FROM messages WHERE cycle = ? AND dst IS NOT NULL AND "
+                  f"((src = ? AND dst IN ({lane_list})) OR (dst = ? AND src IN ({lane_list}))) GROUP BY fate",
+                  (cycle, robot, robot))
+    assert fates == Counter(dict(q.fetchall()))
+
+
+def _pixels(browser):
+    from PIL import Image
+    img = Image.open(io.BytesIO(browser.get_screenshot_as_png())).convert("RGB")
+    rect = browser.execute_script("const r = document.getElementById('view').getBoundingClientRect(); return [r.left, r.top]")
+    return img, rect
+
+
+def _rgb(hexcolor):
+    return tuple(int(hexcolor[k:k + 2], 16) for k in (1, 3, 5))
+
+
+def test_the_screenshot_shows_each_robot_where_the_state_says(page, loss_page):
+    b = page(loss_page)
+    for t in (0.0, 2.5, 5.9):
+        st = b.execute_script("return window.replay.seek(arguments[0])", t)
+        img, (left, top) = _pixels(b)
+        colors = set()
+        for p in st["positions"]:
+            x, y = b.execute_script("return window.replay.project(arguments[0], arguments[1])", p["x"], p["y"])
+            want = _rgb(b.execute_script("return window.replay.robotColor(arguments[0])", p["robot"]))
+            colors.add(want)
+            got = img.getpixel((round(left + x), round(top + y)))
+            assert max(abs(g - w) for g, w in zip(got, want)) <= 12, (t, p["robot"], got, want)
+        # A point away from every robot is not drawn in any robot's colour.
+        bx0, by0 = st and b.execute_script("return window.replay.meta.bbox.slice(0, 2)")
+        x, y = b.execute_script("return window.replay.project(arguments[0], arguments[1])", bx0 + 0.05, by0 + 0.05)
+        assert img.getpixel((round(left + x), round(top + y))) not in colors
+
+
+# ---- the aggregated mode and other scenarios ------------------------------------------
+
+def test_above_the_budget_the_page_aggregates_per_cycle_and_edge_and_still_matches_sql(page, loss_log, work):
+    out = work / "aggregated.html"
+    size, mode = replay.write_replay(replay.open_log(loss_log), out, "auto", budget_bytes=200_000)
+    assert mode == "aggregated" and size == out.stat().st_size
+    b = page(out)
+    c = db(loss_log)
+    assert b.execute_script("return window.replay.meta.mode") == "aggregated"
+    for t in (0.5, 3.0, 5.5):
+        st = b.execute_script("return window.replay.seek(arguments[0])", t)
+        edges = sql_edges(c, st["cycle"])
+        kept = {k: v for k, v in edges.items() if set(v) != {"out_of_range"}}
+        assert page_edges(st) == kept and kept
+        oor = c.execute("SELECT count(*) FROM messages WHERE cycle = ? AND fate = 'out_of_range'", (st["cycle"],)).fetchone()[0]
+        assert st["out_of_range_total"] == oor
+        # Positions are quantized to 16 bits over their range.
+        for p in st["positions"]:
+            x, y, _, _ = sql_positions(c, t)[p["robot"]]
+            assert p["x"] == pytest.approx(x, abs=2e-4) and p["y"] == pytest.approx(y, abs=2e-4)
+    b.execute_script("window.replay.select(3)")
+    assert b.find_elements(By.CSS_SELECTOR, "#inbox-table tr[data-src]")
+    assert "aggregated" in b.find_element(By.ID, "seq").text
+
+
+@pytest.mark.parametrize("scenario,duration", [("paper_burst", 8), ("paper_crash", 17), ("paper_latency", 8),
+                                               ("paper_linkfail", 21)])
+def test_every_cycle_of_other_scenarios_shows_the_logged_fates_without_errors(page, work, scenario, duration):
+    log = make_log(work, scenario, f"duration_s={duration}")
+    out = work / f"{scenario}.html"
+    replay.write_replay(replay.open_log(log), out)
+    b = page(out)
+    totals = b.execute_script("""
+        const r = window.replay, tot = {};
+        for (const cy of r.cycles()) {
+          const st = r.seekCycle(cy);
+          for (const e of st.edges) for (const f in e.fates) tot[f] = (tot[f] || 0) + e.fates[f];
+          r.stepIteration(1); r.stepIteration(1);
+        }
+        for (let i = 0; i < r.meta.robots; i++) r.select(i);
+        return tot;""")
+    c = db(log)
+    want = dict(c.execute("SELECT fate, count(*) FROM messages WHERE dst IS NOT NULL AND cycle IN "
+                          "(SELECT a FROM records WHERE kind = 'cycle.begin') GROUP BY fate").fetchall())
+    assert totals == want
