@@ -168,20 +168,61 @@ def _finish(fig, ax, plt, info, outdir, name, title, xlabel, ylabel, legend_outs
     return paths
 
 
+# Robots' lines differ in colour, line style and marker, so that paths lying on top of one
+# another (all robots end on the curve) stay distinguishable in print and for colour-blind readers.
+LINE_STYLES = ["-", "--", "-.", ":"]
+MARKERS = ["o", "s", "^", "v", "D", "P", "X", "*", "<", ">"]
+FATE_COLORS = {"delivered": "#2e9e3e", "out_of_range": "#a0a0a0", "random_loss": "#e0201b", "burst_loss": "#b0179c",
+               "link_down": "#7a4a12", "node_down": "#ff6f00", "queue_full": "#d4a000", "decode_error": "#00838f"}
+
+
+def line_style(k, colors):
+    """(colour, line style, marker) of the k-th line."""
+    return colors[k % len(colors)], LINE_STYLES[(k // len(colors) + k) % len(LINE_STYLES)], MARKERS[k % len(MARKERS)]
+
+
+def log_limits(*arrays, quantile=1.0):
+    """Limits of a log axis over the meaningful range of the data: from the `quantile`
+    percent quantile of the positive finite values (so that a few values at or near zero,
+    e.g. a residual that is exactly 0 once, do not stretch the axis over ten decades) to
+    the maximum, each rounded out to a decade. (None, None) if nothing is positive."""
+    v = np.concatenate([np.asarray(a, dtype=float).ravel() for a in arrays]) if arrays else np.zeros(0)
+    v = v[np.isfinite(v) & (v > 0)]
+    if not len(v):
+        return None, None
+    lo = 10.0 ** np.floor(np.log10(np.percentile(v, quantile)))
+    hi = 10.0 ** np.ceil(np.log10(v.max()))
+    return lo, (hi if hi > lo else lo * 10)
+
+
+def plot_log_clipped(ax, t, y, lo, **kw):
+    """A line on a log axis whose values below `lo` are drawn at `lo`, with a marker at each
+    clipped sample, so that they are visible as "below the axis" rather than off the plot."""
+    y = np.asarray(y, dtype=float)
+    line, = ax.semilogy(t, np.maximum(y, lo), **kw)
+    below = np.isfinite(y) & (y < lo)
+    if below.any():
+        ax.plot(np.asarray(t)[below], np.full(below.sum(), lo), "v", color=line.get_color(), ms=5, clip_on=False)
+    return below
+
+
 def plot_trajectories(db, info, outdir, plt):
     traj = trajectories_data(db)
     grid = field_grid(db)
     fig, ax = plt.subplots(figsize=(6.4, 6.0))
-    if grid is not None:
-        ax.contour(grid[0], grid[1], grid[2], levels=[0.0], colors="k", linewidths=1.5)
-        ax.plot([], [], "k-", lw=1.5, label="curve φ(x) = 0")
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     r = info["radius_m"]
     for k, (robot, (t, x, y)) in enumerate(traj.items()):
-        c = colors[k % len(colors)]
-        ax.plot(x, y, "-", color=c, lw=1, label=f"robot {robot}")
-        ax.plot(x[0], y[0], "o", color=c, ms=5)
-        ax.add_patch(plt.Circle((x[-1], y[-1]), r, fill=False, color=c, lw=1))
+        c, ls, mk = line_style(k, colors)
+        every = max(1, len(x) // 8)
+        ax.plot(x, y, ls=ls, color=c, lw=1, alpha=0.85, marker=mk, ms=4, mfc="none",
+                markevery=(k * every // max(1, len(traj)), every), label=f"robot {robot}", zorder=2)
+        ax.plot(x[0], y[0], "o", color=c, ms=5, zorder=3)
+        ax.add_patch(plt.Circle((x[-1], y[-1]), r, fill=False, color=c, lw=1, zorder=3))
+    if grid is not None:  # on top of the paths, with a white halo
+        ax.contour(grid[0], grid[1], grid[2], levels=[0.0], colors="w", linewidths=3.5, zorder=4)
+        ax.contour(grid[0], grid[1], grid[2], levels=[0.0], colors="k", linewidths=1.4, zorder=5)
+        ax.plot([], [], "k-", lw=1.4, label="curve φ(x) = 0")
     ax.plot([], [], "o", color="gray", ms=5, label="start")
     ax.plot([], [], "o", mfc="none", color="gray", ms=9, label=f"end, with safety circle r = {r:g} m")
     ax.set_aspect("equal")
@@ -194,9 +235,14 @@ def plot_theta(db, info, outdir, plt):
     fig, ax = plt.subplots(figsize=(7.5, 4.0))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for k, (robot, (t, a, b)) in enumerate(th.items()):
-        c = colors[k % len(colors)]
-        ax.step(t, a, where="post", color=c, lw=1, ls="-", label=f"robot {robot}")
+        c, _, mk = line_style(k, colors)
+        every = max(1, len(t) // 10)
+        off = k * every // max(1, len(th))
+        ax.step(t, a, where="post", color=c, lw=1, ls="-")
         ax.step(t, b, where="post", color=c, lw=1, ls="--")
+        ax.plot(t[off::every], a[off::every], mk, color=c, ms=4, mfc="none", ls="none")
+        ax.plot(t[off::every], b[off::every], mk, color=c, ms=4, mfc="none", ls="none")
+        ax.plot([], [], ls="-", marker=mk, mfc="none", ms=4, color=c, lw=1, label=f"robot {robot}")
     ax.plot([], [], "k-", lw=1, label="θ1 (solid)")
     ax.plot([], [], "k--", lw=1, label="θ2 (dashed)")
     paths = _finish(fig, ax, plt, info, outdir, "theta", "Applied parameters θ1 and θ2", "t [s]", "θ (dimensionless)", legend_outside=True)
@@ -215,7 +261,10 @@ def plot_min_distance(db, info, outdir, plt):
 def plot_phi(db, info, outdir, plt):
     t, m = max_phi_data(db)
     fig, ax = plt.subplots(figsize=(7.5, 3.6))
-    ax.semilogy(t, np.maximum(m, 1e-16), lw=1.2, label="max over robots of |φ(x_i)|")
+    lo, hi = log_limits(m, [CONVERGENCE_PHI])
+    if lo is not None:
+        plot_log_clipped(ax, t, m, lo, lw=1.2, label="max over robots of |φ(x_i)|")
+        ax.set_ylim(lo, hi)
     ax.axhline(CONVERGENCE_PHI, color="gray", ls=":", lw=1, label=f"convergence threshold {CONVERGENCE_PHI:g}")
     paths = _finish(fig, ax, plt, info, outdir, "max_phi", "Distance to the curve", "t [s]", "max |φ| (curve units)")
     return paths, (t, m)
@@ -224,18 +273,39 @@ def plot_phi(db, info, outdir, plt):
 def plot_residuals(db, info, outdir, plt):
     t, p, d = residuals_data(db)
     fig, ax = plt.subplots(figsize=(7.5, 3.6))
-    ax.semilogy(t, np.maximum(p, 1e-16), lw=1, label="primal residual (max over robots)")
-    ax.semilogy(t, np.maximum(d, 1e-16), lw=1, ls="--", label="dual residual (max over robots)")
+    lo, hi = log_limits(p, d)
+    clipped = 0
+    if lo is not None:
+        clipped += plot_log_clipped(ax, t, p, lo, lw=1, label="primal residual (max over robots)").sum()
+        clipped += plot_log_clipped(ax, t, d, lo, lw=1, ls="--", label="dual residual (max over robots)").sum()
+        ax.set_ylim(lo, hi)
+    if clipped:
+        ax.plot([], [], "v", color="gray", ms=5, label=f"below the axis ({clipped} steps)")
     paths = _finish(fig, ax, plt, info, outdir, "residuals", "ADMM residuals per MPC step", "t [s]", "residual after the last ADMM iteration")
     return paths, (t, p, d)
 
 
 def plot_fates(db, info, outdir, plt):
+    """Delivered and lost decisions stacked by cause; out-of-range decisions (a receiver
+    beyond the range: not a loss) in their own panel below."""
     t, counts = fates_data(db)
-    fig, ax = plt.subplots(figsize=(7.5, 3.8))
-    if counts:
-        ax.stackplot(t, *counts.values(), labels=list(counts), step="post")
-    paths = _finish(fig, ax, plt, info, outdir, "message_fates", "Message fates", "t [s] (1 s bins)", "receiver decisions per second", legend_outside=True)
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 5.0), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
+    offered = {f: v for f, v in counts.items() if f != "out_of_range"}
+    if offered:
+        a1.stackplot(t, *offered.values(), labels=list(offered), step="post",
+                     colors=[FATE_COLORS.get(f, "k") for f in offered])
+    a1.set_ylabel("decisions per second")
+    a1.set_title(_title(info, "Message fates: delivered and lost (by cause)"))
+    a1.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    if "out_of_range" in counts:
+        a2.step(t, counts["out_of_range"], where="post", color=FATE_COLORS["out_of_range"], lw=1.2,
+                label="out_of_range (not a loss)")
+        a2.fill_between(t, counts["out_of_range"], step="post", color=FATE_COLORS["out_of_range"], alpha=0.3, lw=0)
+        a2.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    a2.set_ylabel("out of range\nper second")
+    a2.set_xlabel("t [s] (1 s bins)")
+    paths = save_figure(fig, outdir, "message_fates")
+    plt.close(fig)
     return paths, (t, counts)
 
 
@@ -261,7 +331,7 @@ FIGURES = [
     ("min_distance", "Minimum pairwise distance, with the 2r line", plot_min_distance),
     ("max_phi", "max |φ| over time", plot_phi),
     ("residuals", "ADMM primal and dual residuals (log scale)", plot_residuals),
-    ("message_fates", "Message fates over time, stacked by cause", plot_fates),
+    ("message_fates", "Message fates over time: delivered and lost, stacked by cause; out of range (not a loss) apart", plot_fates),
     ("comm_graph", "Communication graph: edges and algebraic connectivity λ₂", plot_graph),
 ]
 
@@ -283,11 +353,16 @@ def summary_rows(info):
                         ("colliding pairs", ("collisions",)), ("first collision [s]", ("first_collision_t",)),
                         ("final max |φ|", ("final_max_abs_phi",)), ("convergence time [s]", ("convergence_time_s",)),
                         ("broadcasts", ("messages", "sent")), ("deliveries", ("messages", "delivered")),
+                        ("out of range (not counted as lost)", ("messages", "dropped", "out_of_range")),
                         ("ADMM iterations per step", ("admm", "iterations_per_cycle_mean")),
                         ("final primal residual, mean", ("admm", "primal_residual", "mean"))]:
         if s:
             v = g(*keys)
             rows.append((label, "none" if v is None else (f"{v:.6g}" if isinstance(v, float) else v)))
+            if keys == ("messages", "delivered") and isinstance(g("messages", "dropped"), dict):
+                lost = {k: n for k, n in g("messages", "dropped").items() if k != "out_of_range" and n}
+                rows.append(("lost (by cause)", f"{sum(lost.values())}" + (
+                    " (" + ", ".join(f"{k} {n}" for k, n in lost.items()) + ")" if lost else "")))
     return rows
 
 

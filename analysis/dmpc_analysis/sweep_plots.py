@@ -20,6 +20,8 @@ METRICS = [
     ("convergence_time_s", "convergence time", "convergence time [s] (converged runs)"),
 ]
 LINE_FIELD = "admm.n_max"
+LINE_STYLES = ["-", "--", "-.", ":"]
+MARKERS = ["o", "s", "^", "D", "v", "P", "X", "*"]
 MAX_LINES = 8
 
 
@@ -118,14 +120,23 @@ def plot(db, ax_list, metric, title, ylabel, x_axis, lines, pooled, outdir, plt,
     numeric = all(v is not None for v in xs)
     pos = np.array(xs if numeric else range(len(xlabels)), dtype=float)
     fig, ax = plt.subplots(figsize=(7.0, 4.2))
-    for k, (_, pts) in data.items():
+    # Lines that coincide (e.g. n_max = 3 and n_max = 5 when both converge) stay visible:
+    # each has its own marker and line style, earlier lines have larger open markers, and the
+    # points are dodged sideways by a small fraction of the axis (the data are not changed).
+    span = (pos.max() - pos.min()) if len(pos) > 1 else 1.0
+    count = len(data)
+    for idx, (k, (_, pts)) in enumerate(data.items()):
         mean = np.array([p[1] for p in pts])
         lo = np.array([p[3] for p in pts])
         hi = np.array([p[4] for p in pts])
         label = ", ".join(f"{n} = {v}" for n, v in zip(lines, k)) or "all runs"
-        line, = ax.plot(pos, mean, "o-", lw=1.3, ms=4, label=label)
+        shift = pos + (idx - (count - 1) / 2) * 0.012 * span
+        line, = ax.plot(shift, mean, ls=LINE_STYLES[idx % len(LINE_STYLES)], marker=MARKERS[idx % len(MARKERS)],
+                        lw=1.3, ms=max(3.0, 8.0 - 1.2 * idx), mfc="none", mew=1.3, label=label, zorder=3 + idx)
         ok = ~(np.isnan(lo) | np.isnan(hi))
-        ax.fill_between(pos[ok], lo[ok], hi[ok], color=line.get_color(), alpha=0.15, lw=0)
+        ax.fill_between(shift[ok], lo[ok], hi[ok], color=line.get_color(), alpha=0.12, lw=0)
+        ax.errorbar(shift[ok], mean[ok], yerr=[mean[ok] - lo[ok], hi[ok] - mean[ok]], fmt="none",
+                    ecolor=line.get_color(), elinewidth=0.8, capsize=2, alpha=0.7, zorder=2 + idx)
     if not numeric:
         ax.set_xticks(pos)
         ax.set_xticklabels(xlabels)
