@@ -98,6 +98,9 @@
     return Array.from(map.values()).sort((a, b) => a.src - b.src || a.dst - b.dst);
   }
 
+  const DOWN = D.down || [];  // [robot, crashed at, restarted at or null]
+  const isDown = (i, t) => DOWN.some(d => d[0] === i && d[1] <= t + 1e-9 && (d[2] === null || t + 1e-9 < d[2]));
+
   function state(t, opts) {
     opts = opts || {};
     const k = sampleAt(t), c = cycleAt(t);
@@ -106,7 +109,7 @@
     for (let i = 0; i < N; i++) {
       const o = k * N + i;
       positions.push({ robot: i, x: num(X[o]), y: num(Y[o]), theta1: num(TH1[o]), theta2: num(TH2[o]),
-                       phi: PHI ? num(PHI[o]) : null });
+                       phi: PHI ? num(PHI[o]) : null, down: isDown(i, t) });
     }
     const collisions = [], near_misses = [];
     for (let r = proxOff[k]; r < proxOff[k + 1]; r++) {
@@ -114,7 +117,7 @@
       (PROX.d[r] < 2 * R ? collisions : near_misses).push(p);
     }
     return { t: t, sample_t: T[k], cycle: C ? CYC[c] : null, cycle_t: C ? CT[c] : null, iteration: phase,
-             mode: M.mode, positions: positions, edges: C ? edgesOf(c, phase) : [],
+             mode: M.mode, cycle_stride: M.cycle_stride, positions: positions, edges: C ? edgesOf(c, phase) : [],
              out_of_range_total: AGG ? AGG.oor[c] : undefined, collisions: collisions, near_misses: near_misses };
   }
 
@@ -148,9 +151,14 @@
   const scale = Math.min((CSS_W - 2 * PAD) / (bx1 - bx0), (CSS_H - 2 * PAD) / (by1 - by0));
   const ox = PAD + ((CSS_W - 2 * PAD) - scale * (bx1 - bx0)) / 2;
   const oy = PAD + ((CSS_H - 2 * PAD) - scale * (by1 - by0)) / 2;
-  const px = x => ox + (x - bx0) * scale;
-  const py = y => CSS_H - (oy + (y - by0) * scale);
-  const discR = Math.max(3, Math.min(9, 0.4 * R * scale));
+  // Zoom (wheel, about the cursor) and pan (drag) on top of the fitted view.
+  const zoom = { z: 1, x: 0, y: 0 };
+  const px = x => (ox + (x - bx0) * scale - CSS_W / 2) * zoom.z + CSS_W / 2 + zoom.x;
+  const py = y => (CSS_H - (oy + (y - by0) * scale) - CSS_H / 2) * zoom.z + CSS_H / 2 + zoom.y;
+  const wx = sx => bx0 + (((sx - CSS_W / 2 - zoom.x) / zoom.z + CSS_W / 2) - ox) / scale;  // inverse of px
+  const wy = sy => by0 + (CSS_H - ((sy - CSS_H / 2 - zoom.y) / zoom.z + CSS_H / 2) - oy) / scale;
+  const S_ = () => scale * zoom.z;  // pixels per metre
+  const discRadius = () => Math.max(3, Math.min(9, 0.4 * R * S_()));
 
   // The field phi as a faint background (sign and size), from the logged grid.
   let fieldImg = null;
@@ -177,6 +185,8 @@
   const TRAIL_S = 10;
   const SHOW_OOR = N <= 60;
 
+  // A half-edge's look: the share of the decisions delivered (out_of_range aside), the colour
+  // of the most frequent loss cause, and whether it is only out of range.
   function edgeStyle(f) {
     let lost = 0, best = null, bestN = 0;
     for (const name in f) {
@@ -184,9 +194,9 @@
       lost += f[name];
       if (f[name] > bestN) { best = name; bestN = f[name]; }
     }
-    if (lost) return { color: FATE_COLOR[best] || '#000', width: 2.6, dash: (f.delivered ? [6, 3] : []), kind: best };
-    if (f.delivered) return { color: FATE_COLOR.delivered, width: 1.8, dash: [], kind: 'delivered' };
-    return { color: FATE_COLOR.out_of_range, width: 1, dash: [2, 4], kind: 'out_of_range' };
+    const del = f.delivered || 0;
+    if (!lost && !del) return { kind: 'out_of_range', share: 0 };
+    return { kind: lost ? best : 'delivered', share: del / (del + lost), loss: FATE_COLOR[best] || '#000' };
   }
 
   function draw() {
@@ -197,8 +207,8 @@
     g.fillRect(0, 0, CSS_W, CSS_H);
     if (fieldImg) {
       g.imageSmoothingEnabled = true;
-      g.drawImage(fieldImg.c, px(fieldImg.x0), py(fieldImg.y1), (fieldImg.x1 - fieldImg.x0) * scale,
-                  (fieldImg.y1 - fieldImg.y0) * scale);
+      g.drawImage(fieldImg.c, px(fieldImg.x0), py(fieldImg.y1), (fieldImg.x1 - fieldImg.x0) * S_(),
+                  (fieldImg.y1 - fieldImg.y0) * S_());
     }
     drawAxes(g);
     // trails
@@ -206,12 +216,13 @@
     const k0 = Math.max(0, sampleAt(cur.t - TRAIL_S));
     for (let i = 0; i < N; i++) {
       g.strokeStyle = robotColor(i); g.globalAlpha = 0.12; g.lineWidth = 1;
-      pathOf(g, i, 0, k); g.stroke();
+      if (N <= 200) { pathOf(g, i, 0, k); g.stroke(); }
       g.globalAlpha = 0.75; g.lineWidth = 1.6;
       pathOf(g, i, k0, k); g.stroke();
     }
     g.globalAlpha = 1;
     const pos = st.positions;
+    const discR = discRadius();
     // the curve over the field and the paths (only the current graph and the robots go over it)
     for (const w of [[4, 'rgba(255,255,255,0.85)'], [2, '#111']]) {
       g.lineWidth = w[0]; g.strokeStyle = w[1];
@@ -227,8 +238,23 @@
       if (s.kind === 'out_of_range' && !SHOW_OOR) continue;
       const a = pos[e.src], b = pos[e.dst];
       if (a.x === null || b.x === null) continue;
-      g.strokeStyle = s.color; g.lineWidth = s.width; g.setLineDash(s.dash);
-      g.beginPath(); g.moveTo(px(a.x), py(a.y)); g.lineTo(px((a.x + b.x) / 2), py((a.y + b.y) / 2)); g.stroke();
+      const x0 = px(a.x), y0 = py(a.y), xm = px((a.x + b.x) / 2), ym = py((a.y + b.y) / 2);
+      if (s.kind === 'out_of_range') {
+        g.strokeStyle = FATE_COLOR.out_of_range; g.lineWidth = 1; g.setLineDash([2, 4]);
+        g.beginPath(); g.moveTo(x0, y0); g.lineTo(xm, ym); g.stroke();
+        continue;
+      }
+      // from the sender: the delivered share in green, then the lost share in its cause's colour
+      g.setLineDash([]);
+      const xs = x0 + (xm - x0) * s.share, ys = y0 + (ym - y0) * s.share;
+      if (s.share > 0) {
+        g.strokeStyle = FATE_COLOR.delivered; g.lineWidth = 2;
+        g.beginPath(); g.moveTo(x0, y0); g.lineTo(xs, ys); g.stroke();
+      }
+      if (s.share < 1) {
+        g.strokeStyle = s.loss; g.lineWidth = 3;
+        g.beginPath(); g.moveTo(xs, ys); g.lineTo(xm, ym); g.stroke();
+      }
     }
     g.setLineDash([]);
     // collisions and near misses
@@ -247,7 +273,7 @@
       const p = pos[i];
       if (p.x === null) continue;
       const cx = px(p.x), cy = py(p.y);
-      g.beginPath(); g.arc(cx, cy, R * scale, 0, 2 * Math.PI);
+      g.beginPath(); g.arc(cx, cy, R * S_(), 0, 2 * Math.PI);
       if (hit[i] === 2) { g.fillStyle = 'rgba(200,0,0,0.22)'; g.fill(); }
       g.strokeStyle = hit[i] === 2 ? '#c00000' : hit[i] === 1 ? '#ff9800' : robotColor(i);
       g.lineWidth = hit[i] ? 2.5 : 1;
@@ -262,7 +288,12 @@
         g.strokeStyle = '#000'; g.lineWidth = 2; g.stroke();
       }
       g.beginPath(); g.arc(cx, cy, discR, 0, 2 * Math.PI);
-      g.fillStyle = robotColor(i); g.fill();
+      g.fillStyle = p.down ? '#bdbdbd' : robotColor(i); g.fill();
+      if (p.down) {  // a crashed robot: grey, crossed
+        g.strokeStyle = '#000'; g.lineWidth = 1.5; g.beginPath();
+        g.moveTo(cx - discR, cy - discR); g.lineTo(cx + discR, cy + discR);
+        g.moveTo(cx + discR, cy - discR); g.lineTo(cx - discR, cy + discR); g.stroke();
+      }
       if (N <= 50) {
         g.fillStyle = '#000'; g.font = '11px sans-serif';
         g.fillText(String(i), cx + discR + 2, cy - discR - 1);
@@ -290,21 +321,22 @@
     return p * (m < 1.5 ? 1 : m < 3.5 ? 2 : m < 7.5 ? 5 : 10);
   }
   function drawAxes(g) {
-    const st = niceStep(Math.max(bx1 - bx0, by1 - by0));
+    const X0 = wx(0), X1 = wx(CSS_W), Y0 = wy(CSS_H), Y1 = wy(0);
+    const st = niceStep(Math.max(X1 - X0, Y1 - Y0));
     g.strokeStyle = 'rgba(0,0,0,0.07)'; g.lineWidth = 1; g.fillStyle = '#888'; g.font = '10px sans-serif';
-    for (let x = Math.ceil(bx0 / st) * st; x <= bx1; x += st) {
+    for (let x = Math.ceil(X0 / st) * st; x <= X1; x += st) {
       g.beginPath(); g.moveTo(px(x), 0); g.lineTo(px(x), CSS_H); g.stroke();
       g.fillText(+x.toFixed(6) + ' m', px(x) + 2, CSS_H - 4);
     }
-    for (let y = Math.ceil(by0 / st) * st; y <= by1; y += st) {
+    for (let y = Math.ceil(Y0 / st) * st; y <= Y1; y += st) {
       g.beginPath(); g.moveTo(0, py(y)); g.lineTo(CSS_W, py(y)); g.stroke();
       g.fillText(+y.toFixed(6) + ' m', 3, py(y) - 2);
     }
   }
   function drawScaleBar(g) {
-    const len = niceStep(bx1 - bx0) / 2, x = CSS_W - 20 - len * scale, y = 18;
+    const len = niceStep(wx(CSS_W) - wx(0)) / 2, x = CSS_W - 20 - len * S_(), y = 18;
     g.strokeStyle = '#333'; g.lineWidth = 2;
-    g.beginPath(); g.moveTo(x, y); g.lineTo(x + len * scale, y); g.stroke();
+    g.beginPath(); g.moveTo(x, y); g.lineTo(x + len * S_(), y); g.stroke();
     g.fillStyle = '#333'; g.font = '11px sans-serif';
     g.fillText(+len.toFixed(6) + ' m', x, y - 4);
   }
@@ -370,7 +402,8 @@
   function phaseLabel(p) { return p === null ? 'whole cycle' : p === -1 ? 'beacons' : 'ADMM iteration ' + p; }
   function updateClock(st) {
     document.getElementById('clock').textContent =
-      't = ' + st.t.toFixed(2) + ' s  cycle ' + st.cycle + '/' + (C ? CYC[C - 1] : 0) + '  ' + phaseLabel(cur.phase) +
+      't = ' + st.t.toFixed(2) + ' s  cycle ' + st.cycle + '/' + (C ? CYC[C - 1] : 0) +
+      (M.cycle_stride > 1 ? ' (+' + (M.cycle_stride - 1) + ' aggregated)' : '') + '  ' + phaseLabel(cur.phase) +
       (cur.playing ? '  (playing ' + cur.speed + '\u00d7)' : '');
     slider.value = cur.c;
   }
@@ -390,6 +423,7 @@
   // Steps through the phases of a cycle (whole cycle, beacons, iteration 0 .. n-1) and on
   // into the next or previous cycle.
   function stepIteration(delta) {
+    if (!DETAIL) return seekCycleIndex(cur.c + delta, null);  // aggregates have no phases
     const last = Math.max(0, NMAX - 1);
     let c = cur.c, p = cur.phase === null ? -2 : cur.phase;
     p += delta;
@@ -402,6 +436,7 @@
   slider.addEventListener('input', () => seekCycleIndex(+slider.value, null));
   document.getElementById('b-cprev').onclick = () => seekCycleIndex(cur.c - 1, null);
   document.getElementById('b-cnext').onclick = () => seekCycleIndex(cur.c + 1, null);
+  document.getElementById('b-focus').onclick = () => focus(cur.selected, Math.max(8 * R, 6));
   document.getElementById('b-iprev').onclick = () => stepIteration(-1);
   document.getElementById('b-inext').onclick = () => stepIteration(1);
   const playBtn = document.getElementById('b-play');
@@ -432,7 +467,36 @@
   function pause() { cur.playing = false; playBtn.textContent = 'play'; draw(); }
 
   // ---- selection and the robot panel -------------------------------------------------------
+  let drag = null;
+  view.addEventListener('mousedown', ev => { drag = { x: ev.clientX, y: ev.clientY, zx: zoom.x, zy: zoom.y, moved: false }; });
+  window.addEventListener('mousemove', ev => {
+    if (!drag) return;
+    const dx = ev.clientX - drag.x, dy = ev.clientY - drag.y;
+    if (Math.abs(dx) + Math.abs(dy) > 3) drag.moved = true;
+    if (drag.moved) { zoom.x = drag.zx + dx; zoom.y = drag.zy + dy; draw(); }
+  });
+  window.addEventListener('mouseup', () => { setTimeout(() => { drag = null; }, 0); });
+  view.addEventListener('wheel', ev => {
+    ev.preventDefault();
+    const r = view.getBoundingClientRect(), mx = ev.clientX - r.left, my = ev.clientY - r.top;
+    const f = Math.exp(-ev.deltaY * 0.0015), z = Math.max(0.5, Math.min(2000, zoom.z * f)), g = z / zoom.z;
+    zoom.x = mx - CSS_W / 2 - (mx - CSS_W / 2 - zoom.x) * g;
+    zoom.y = my - CSS_H / 2 - (my - CSS_H / 2 - zoom.y) * g;
+    zoom.z = z;
+    draw();
+  }, { passive: false });
+  view.addEventListener('dblclick', () => { zoom.z = 1; zoom.x = 0; zoom.y = 0; draw(); });
+  // Centres the view on robot i, `metres` across.
+  function focus(i, metres) {
+    const k = sampleAt(cur.t), x = X[k * N + i], y = Y[k * N + i];
+    if (!Number.isFinite(x)) return;
+    zoom.z = Math.max(1, Math.min(2000, (CSS_W - 2 * PAD) / (metres * scale)));
+    zoom.x = 0; zoom.y = 0;
+    zoom.x = CSS_W / 2 - px(x); zoom.y = CSS_H / 2 - py(y);
+    draw();
+  }
   view.addEventListener('click', ev => {
+    if (drag && drag.moved) return;
     const r = view.getBoundingClientRect();
     const mx = ev.clientX - r.left, my = ev.clientY - r.top;
     const k = sampleAt(cur.t);
@@ -636,7 +700,8 @@
   }
 
   // OMNeT++-style sequence chart of one cycle: one lane per robot (the selected one and its
-  // neighbours), x the order of the messages in the log; an arrow per receiver decision.
+  // neighbours), x the phase (beacons, ADMM iterations) and within it the order of the messages
+  // in the log; an arrow per receiver decision.
   const SVGNS = 'http://www.w3.org/2000/svg';
   function el(name, attrs, parent, text) {
     const e = document.createElementNS(SVGNS, name);
@@ -669,11 +734,11 @@
       byB.get(r.b).dec.push({ dst: i, fate: r.fate });
     }
     for (const v of byB.values()) items.push(v);
-    items.sort((a, b) => a.b - b.b);
+    items.sort((a, b) => phaseOf(a.b) - phaseOf(b.b) || a.b - b.b);  // by phase, then as logged
     const W = 600, lh = 26, top = 26, left = 58, H = top + shown.length * lh + 10;
     const dx = items.length ? Math.min(22, (W - left - 16) / items.length) : 10;
     title.textContent = 'Sequence chart: cycle ' + p.cycle + ' (t = ' + (C ? CT[cur.c].toFixed(2) : '–') + ' s), robot ' + i +
-      ' and its neighbours; x: order in the log';
+      ' and its neighbours; x: phase, then order in the log';
     const svg = el('svg', { width: W, height: H, viewBox: '0 0 ' + W + ' ' + H, id: 'seq-svg' }, host);
     const defs = el('defs', {}, svg);
     for (const [name, col] of Object.entries(FATE_COLOR)) {
@@ -716,16 +781,17 @@
   }
 
   // ---- header and legend -----------------------------------------------------------------------
-  document.getElementById('mode').textContent = DETAIL ? 'message detail' : 'aggregated per cycle and edge';
+  document.getElementById('mode').textContent = DETAIL ? 'message detail' :
+    M.cycle_stride > 1 ? 'aggregated per ' + M.cycle_stride + ' MPC cycles and edge' : 'aggregated per cycle and edge';
   document.getElementById('runinfo').textContent = N + ' robots, ' + C + ' MPC cycles, r = ' + R + ' m, status ' + M.status +
-    (M.orphan_decisions ? ', ' + M.orphan_decisions + ' decisions without a logged broadcast not shown' : '');
+    (DOWN.length ? ', crashed robots grey and crossed' : '') + (M.orphan_decisions ? ', ' + M.orphan_decisions + ' decisions without a logged broadcast not shown' : '');
   const legend = document.getElementById('legend');
   const li = (color, text, dash) => '<span><span class="k" style="border-top-color:' + color + ';' + (dash ? 'border-top-style:dashed' : '') + '"></span>' + esc(text) + '</span>';
   legend.innerHTML = li('#111', 'curve \u03c6 = 0') + li(FATE_COLOR.delivered, 'delivered (half-line from the sender)') +
     ['random_loss', 'burst_loss', 'link_down', 'node_down', 'queue_full', 'decode_error'].map(f => li(FATE_COLOR[f], f.replace('_', ' '))).join('') +
     li(FATE_COLOR.out_of_range, 'out of range (not a loss)' + (SHOW_OOR ? '' : ': hidden above 60 robots'), true) +
     li('#c00000', 'collision (< 2r)') + li('#ff9800', 'near miss (safety circle; < ' + M.near_miss_factor + '\u00b72r)') +
-    '<span class="muted">dashed loss colour: some of the messages got through; circles: safety radius r; trails: last ' + TRAIL_S + ' s</span>';
+    '<span class="muted">each robot draws the half of an edge next to it: its messages to the other robot, the delivered share in green from the sender, then the lost share in the colour of the most frequent cause; circles: safety radius r; trails: last ' + TRAIL_S + ' s; wheel zooms, drag pans, double-click resets</span>';
 
   // ---- the test and scripting API ------------------------------------------------------------
   window.replay = {
@@ -745,8 +811,11 @@
     play: play, pause: pause,
     setSpeed: s => { cur.speed = s; },
     project: (x, y) => [px(x), py(y)],
+    focus: focus,
+    resetView: () => { zoom.z = 1; zoom.x = 0; zoom.y = 0; draw(); },
     robotColor: robotColor,
     cycles: () => Array.from(CYC),
+    cycleTimes: () => Array.from(CT),
   };
   draw();
   window.replay.ready = true;

@@ -16,6 +16,9 @@ import numpy as np
 
 from .run_plots import field_grid, open_log, run_info
 
+HERE = pathlib.Path(__file__).resolve().parent
+# The page without its data: the template and the script, and a margin for the title.
+TEMPLATE_BYTES = len((HERE / "replay.html").read_bytes()) + len((HERE / "replay.js").read_bytes()) + 1024
 # The default budget for replay.html, in bytes (docs/VIEWER.md). Above it the message
 # detail is replaced by aggregates per MPC cycle and directed edge.
 BUDGET_BYTES = 5_000_000
@@ -106,6 +109,19 @@ def _proximity(times, x, y, radius):
     return out
 
 
+def _kept_samples(times_ns, kept_t_ns):
+    """The indices of the last sample at or before each kept cycle's start (or the first)."""
+    return np.unique(np.maximum(0, np.searchsorted(times_ns, np.asarray(kept_t_ns, dtype=np.int64), side="right") - 1))
+
+
+def _prox_arrays(prox, ks):
+    """The collisions and near misses at the kept samples `ks`, renumbered."""
+    where = {int(k): q for q, k in enumerate(ks)}
+    rows = [(where[p[0]],) + tuple(p[1:]) for p in prox if p[0] in where]
+    return {"k": enc([p[0] for p in rows], "u4"), "i": enc([p[1] for p in rows], "u2"),
+            "j": enc([p[2] for p in rows], "u2"), "d": enc([p[3] for p in rows], "f4")}
+
+
 def _messages(db, cycle_index):
     """Broadcasts in (cycle, send order), each with its receiver decisions in record order.
     Returns (broadcast columns, decision columns, orphan decision count)."""
@@ -139,33 +155,35 @@ def _messages(db, cycle_index):
     return bc, dec, orphans
 
 
-def _aggregate(bc, dec, ncycles):
-    """Per cycle and directed edge (src, dst): decision counts per fate code, for the edges
-    with at least one decision other than out_of_range; and the out_of_range count per cycle."""
-    src = np.repeat(np.asarray(bc["src"], dtype=np.int64), np.asarray(bc["ndec"], dtype=np.int64))
-    cyc = np.repeat(np.asarray(bc["cycle"], dtype=np.int64), np.asarray(bc["ndec"], dtype=np.int64))
+def _aggregate(bc, dec, kept, n):
+    """Per kept cycle and directed edge (src, dst): decision counts per fate code (saturated
+    at 255), over the cycles from that kept cycle up to the next one, for the edges with at
+    least one decision other than out_of_range; and the out_of_range count per kept cycle.
+    `kept`: the indices of the kept cycles, ascending, starting at 0."""
+    ndec = np.asarray(bc["ndec"], dtype=np.int64)
+    src = np.repeat(np.asarray(bc["src"], dtype=np.int64), ndec)
+    block = np.searchsorted(np.asarray(kept), np.repeat(np.asarray(bc["cycle"], dtype=np.int64), ndec), side="right") - 1
     dst = np.asarray(dec["dst"], dtype=np.int64)
-    fate = np.asarray(dec["fate"], dtype=np.int64)
-    oor = np.bincount(cyc[fate == 1], minlength=ncycles)
-    counts = defaultdict(lambda: np.zeros(len(FATES), dtype=np.int64))
-    keep = set()
-    for c, s, d, f in zip(cyc.tolist(), src.tolist(), dst.tolist(), fate.tolist()):
-        counts[(c, s, d)][min(f, len(FATES) - 1) if f != SPECIAL_FATE else len(FATES) - 1] += 1
-        if f != 1:
-            keep.add((c, s, d))
-    keys = sorted(keep)
-    offsets = np.zeros(ncycles + 1, dtype=np.int64)
-    for c, _, _ in keys:
-        offsets[c + 1] += 1
-    offsets = np.cumsum(offsets)
-    rows = np.array([counts[k] for k in keys], dtype=np.int64).reshape(-1, len(FATES))
+    fate = np.minimum(np.asarray(dec["fate"], dtype=np.int64), len(FATES) - 1)  # unnamed codes count as the last
+    nk = len(kept)
+    oor = np.bincount(block[fate == 1], minlength=nk)
+    key = (block * n + src) * n + dst
+    keys, inverse = np.unique(key, return_inverse=True)
+    counts = np.bincount(inverse * len(FATES) + fate, minlength=len(keys) * len(FATES)).reshape(-1, len(FATES))
+    keep = counts.sum(1) > counts[:, 1]
+    keys, counts = keys[keep], counts[keep]
+    kb, ks, kd = keys // (n * n), (keys // n) % n, keys % n
+    offsets = np.concatenate([[0], np.cumsum(np.bincount(kb, minlength=nk))])
     return {
         "off": enc(offsets, "u4"),
-        "src": enc([k[1] for k in keys], "u2"),
-        "dst": enc([k[2] for k in keys], "u2"),
-        "counts": enc(np.minimum(rows, 65535).ravel(), "u2"),  # [row, fate]
+        "src": enc(ks, "u2"),
+        "dst": enc(kd, "u2"),
+        "counts": enc(np.minimum(counts, 255).ravel(), "u1"),  # [row, fate]
         "oor": enc(oor, "u4"),
     }
+
+
+STRIDES = [1, 2, 5, 10, 20, 50, 100]
 
 
 def replay_data(db, mode="auto", budget_bytes=BUDGET_BYTES):
@@ -200,6 +218,14 @@ def replay_data(db, mode="auto", budget_bytes=BUDGET_BYTES):
         "SELECT robot, peer, a, b FROM records WHERE kind = 'msg.stale' ORDER BY seq") if c in cycle_index]
     prox = _proximity(times_ns, x, y, radius)
     bc, dec, orphans = _messages(db, cycle_index)
+    down, since = [], {}
+    for t_ns, kind, robot in db.execute(
+            "SELECT t_ns, kind, robot FROM records WHERE kind IN ('robot.crash', 'robot.restart') ORDER BY seq"):
+        if kind == "robot.crash":
+            since.setdefault(robot, t_ns)
+        elif robot in since:
+            down.append([robot, since.pop(robot) * 1e-9, t_ns * 1e-9])
+    down += [[r, t * 1e-9, None] for r, t in sorted(since.items())]
     topo = [(t * 1e-9, k, a, b) for t, k, a, b in db.execute("SELECT t_ns, kind, a, b FROM topology ORDER BY t_ns")]
 
     xs = [v for v in (x[np.isfinite(x)].tolist() + [r[1] for r in robots]) if np.isfinite(v)]
@@ -209,27 +235,30 @@ def replay_data(db, mode="auto", budget_bytes=BUDGET_BYTES):
         bbox = [min(bbox[0], float(grid[0].min())), min(bbox[1], float(grid[1].min())),
                 max(bbox[2], float(grid[0].max())), max(bbox[3], float(grid[1].max()))]
 
-    def build(detail):
+    def build(detail, stride=1):
+        kept = np.arange(0, C, stride)
+        ks = _kept_samples(times_ns, [cyc[k][1] for k in kept]) if stride > 1 else np.arange(len(times_ns))
         d = {
             "meta": {"scenario": info["scenario"], "seed": info["seed"], "status": info["status"],
                      "fingerprint": info["fingerprint"], "robots": n, "radius_m": radius, "n_max": n_max,
                      "mode": "detail" if detail else "aggregated", "budget_bytes": budget_bytes,
+                     "cycle_stride": stride,
                      "fates": FATES, "kinds": KINDS, "near_miss_factor": NEAR_MISS_FACTOR, "bbox": bbox,
                      "orphan_decisions": orphans, "summary": info["summary"]},
             "start": [[r[1], r[2]] for r in robots],
             "curve": _curve(grid),
-            "times": enc(times_ns * 1e-9, "f8"),
-            "x": enc(x, "f4" if detail else "q2"),
-            "y": enc(y, "f4" if detail else "q2"),
-            "th1": enc(th1, "f4" if detail else "q2"),
-            "th2": enc(th2, "f4" if detail else "q2"),
-            "cycles": enc(cycle_numbers, "i4"),
-            "cycle_t": enc([t * 1e-9 for _, t in cyc], "f8"),
-            "nb": enc(nb, "u2"),
-            "iters": enc(iters, "u1"),
-            "prox": {"k": enc([p[0] for p in prox], "u4"), "i": enc([p[1] for p in prox], "u2"),
-                     "j": enc([p[2] for p in prox], "u2"), "d": enc([p[3] for p in prox], "f4")},
+            "times": enc(times_ns[ks] * 1e-9, "f8"),
+            "x": enc(x[ks], "f4" if detail else "q2"),
+            "y": enc(y[ks], "f4" if detail else "q2"),
+            "th1": enc(th1[ks], "f4" if detail else "q2"),
+            "th2": enc(th2[ks], "f4" if detail else "q2"),
+            "cycles": enc([cycle_numbers[k] for k in kept], "i4"),
+            "cycle_t": enc([cyc[k][1] * 1e-9 for k in kept], "f8"),
+            "nb": enc(nb[kept], "u2"),
+            "iters": enc(iters[kept], "u1"),
+            "prox": _prox_arrays(prox, ks),
             "topology": topo,
+            "down": down,
         }
         if grid is not None:
             gx, gy, gphi = grid
@@ -250,22 +279,25 @@ def replay_data(db, mode="auto", budget_bytes=BUDGET_BYTES):
             if np.nanmax(np.append(delay, 0.0)) > 0:
                 d["msg"]["delay"] = enc(delay, "f4")
         else:
-            last = np.maximum(iters, 1) - 1
-            d["primal"] = enc(np.take_along_axis(primal, last[:, :, None], 2)[:, :, 0], "f4")
-            d["dual"] = enc(np.take_along_axis(dual, last[:, :, None], 2)[:, :, 0], "f4")
-            d["agg"] = _aggregate(bc, dec, C)
+            last = (np.maximum(iters, 1) - 1)[kept]
+            d["primal"] = enc(np.take_along_axis(primal[kept], last[:, :, None], 2)[:, :, 0], "f4")
+            d["dual"] = enc(np.take_along_axis(dual[kept], last[:, :, None], 2)[:, :, 0], "f4")
+            d["agg"] = _aggregate(bc, dec, kept, n)
         return d
 
-    if mode == "aggregated":
-        return build(False)
-    d = build(True)
-    if mode == "detail" or len(json.dumps(d)) <= budget_bytes - TEMPLATE_BYTES:
-        return d
-    return build(False)
+    fits = lambda d: len(json.dumps(d)) <= budget_bytes - TEMPLATE_BYTES  # noqa: E731
+    if mode == "detail":
+        return build(True)
+    if mode == "auto":
+        d = build(True)
+        if fits(d):
+            return d
+    for stride in STRIDES:
+        d = build(False, stride)
+        if fits(d) or stride == STRIDES[-1]:
+            return d
 
 
-HERE = pathlib.Path(__file__).resolve().parent
-TEMPLATE_BYTES = 60_000  # an upper bound on the page without its data
 
 
 def write_replay(db, outfile, mode="auto", budget_bytes=BUDGET_BYTES):

@@ -290,6 +290,16 @@ def test_the_screenshot_shows_each_robot_where_the_state_says(page, loss_page):
             colors.add(want)
             got = img.getpixel((round(left + x), round(top + y)))
             assert max(abs(g - w) for g, w in zip(got, want)) <= 12, (t, p["robot"], got, want)
+        # Zoomed in on one robot, it is still drawn where the projection says.
+        r = st["positions"][3]
+        x, y = b.execute_script("window.replay.focus(3, 2.0); return window.replay.project(arguments[0], arguments[1])",
+                                r["x"], r["y"])
+        img, (left, top) = _pixels(b)
+        want = _rgb(b.execute_script("return window.replay.robotColor(3)"))
+        got = img.getpixel((round(left + x), round(top + y)))
+        assert abs(x - 360) < 2 and max(abs(g - w) for g, w in zip(got, want)) <= 12, (got, want)
+        b.execute_script("window.replay.resetView()")
+        img, (left, top) = _pixels(b)
         # A point away from every robot is not drawn in any robot's colour.
         bx0, by0 = st and b.execute_script("return window.replay.meta.bbox.slice(0, 2)")
         x, y = b.execute_script("return window.replay.project(arguments[0], arguments[1])", bx0 + 0.05, by0 + 0.05)
@@ -321,6 +331,32 @@ def test_above_the_budget_the_page_aggregates_per_cycle_and_edge_and_still_match
     assert "aggregated" in b.find_element(By.ID, "seq").text
 
 
+def test_a_tighter_budget_aggregates_over_several_cycles(page, loss_log, work):
+    out = work / "strided.html"
+    size, mode = replay.write_replay(replay.open_log(loss_log), out, "auto", budget_bytes=replay.TEMPLATE_BYTES + 60_000)
+    assert mode == "aggregated" and size <= replay.TEMPLATE_BYTES + 60_000
+    b = page(out)
+    c = db(loss_log)
+    stride = b.execute_script("return window.replay.meta.cycle_stride")
+    assert stride > 1
+    cycles = b.execute_script("return window.replay.cycles()")
+    assert cycles[:2] == [0, stride]
+    st = b.execute_script("return window.replay.seekCycle(arguments[0])", cycles[1])
+    edges = defaultdict(dict)
+    for s, d, f, n in c.execute("SELECT src, dst, fate, count(*) FROM messages WHERE dst IS NOT NULL AND cycle >= ? "
+                                "AND cycle < ? GROUP BY src, dst, fate", (cycles[1], cycles[2])):
+        edges[(s, d)][f] = n
+    assert page_edges(st) == {k: v for k, v in edges.items() if set(v) != {"out_of_range"}}
+
+
+def test_the_console_check_catches_a_javascript_error(browser, work):
+    bad = work / "bad.html"
+    bad.write_text("<!DOCTYPE html><html><body><script>null.x = 1;</script></body></html>")
+    browser.get(bad.as_uri())
+    errors = console_errors(browser)
+    assert errors and "TypeError" in errors[0]["message"]
+
+
 @pytest.mark.parametrize("scenario,duration", [("paper_burst", 8), ("paper_crash", 17), ("paper_latency", 8),
                                                ("paper_linkfail", 21)])
 def test_every_cycle_of_other_scenarios_shows_the_logged_fates_without_errors(page, work, scenario, duration):
@@ -329,15 +365,18 @@ def test_every_cycle_of_other_scenarios_shows_the_logged_fates_without_errors(pa
     replay.write_replay(replay.open_log(log), out)
     b = page(out)
     totals = b.execute_script("""
-        const r = window.replay, tot = {};
-        for (const cy of r.cycles()) {
-          const st = r.seekCycle(cy);
+        const r = window.replay, tot = {}, cycles = r.cycles(), times = r.cycleTimes();
+        cycles.forEach((cy, k) => {
+          const st = r.state(times[k]);
           for (const e of st.edges) for (const f in e.fates) tot[f] = (tot[f] || 0) + e.fates[f];
-          r.stepIteration(1); r.stepIteration(1);
-        }
+          if (k % 10 === 0) { r.seekCycle(cy); r.stepIteration(1); r.stepIteration(1); }
+        });
         for (let i = 0; i < r.meta.robots; i++) r.select(i);
         return tot;""")
     c = db(log)
+    for robot, t_ns in c.execute("SELECT robot, t_ns FROM records WHERE kind = 'robot.crash'"):
+        st = b.execute_script("return window.replay.seek(arguments[0])", t_ns * 1e-9 + 0.5)
+        assert st["positions"][robot]["down"] and not st["positions"][(robot + 1) % len(st["positions"])]["down"]
     want = dict(c.execute("SELECT fate, count(*) FROM messages WHERE dst IS NOT NULL AND cycle IN "
                           "(SELECT a FROM records WHERE kind = 'cycle.begin') GROUP BY fate").fetchall())
     assert totals == want
