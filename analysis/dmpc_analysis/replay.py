@@ -84,27 +84,20 @@ def _states(db, n):
 
 def _proximity(times, x, y, radius):
     """Collisions and near misses at the sample times: (sample index, i, j, distance) for
-    every pair i < j closer than NEAR_MISS_FACTOR * 2r."""
+    every pair i < j closer than NEAR_MISS_FACTOR * 2r (distance matrices in blocks of rows)."""
     out = []
     lim = NEAR_MISS_FACTOR * 2 * radius
     n = x.shape[1]
+    block = max(1, 2_000_000 // max(1, n))
     for k in range(len(times)):
-        p = np.stack([x[k], y[k]], 1)
-        if n > 400:  # sort by x and compare only neighbours within lim: O(n log n) instead of n^2
-            order = np.argsort(p[:, 0])
-            ps = p[order]
-            for a in range(n):
-                b = a + 1
-                while b < n and ps[b, 0] - ps[a, 0] < lim:
-                    d = float(np.hypot(*(ps[b] - ps[a])))
-                    if d < lim:
-                        i, j = sorted((int(order[a]), int(order[b])))
-                        out.append((k, i, j, d))
-                    b += 1
-            continue
-        d = np.sqrt(((p[:, None, :] - p[None, :, :]) ** 2).sum(-1))
-        i, j = np.nonzero(np.triu(d < lim, 1))
-        out.extend((k, int(a), int(b), float(d[a, b])) for a, b in zip(i, j))
+        px, py = x[k], y[k]
+        for a0 in range(0, n, block):
+            rows = slice(a0, min(n, a0 + block))
+            d = np.hypot(px[rows, None] - px[None, :], py[rows, None] - py[None, :])
+            i, j = np.nonzero(d < lim)
+            i += a0
+            keep = i < j
+            out.extend(zip([k] * int(keep.sum()), i[keep].tolist(), j[keep].tolist(), d[i[keep] - a0, j[keep]].tolist()))
     out.sort()
     return out
 
@@ -327,3 +320,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     size, mode = write_replay(open_log(a.log), a.out, a.mode, a.budget_bytes)
     print(f"wrote {a.out}: {size} bytes, {mode} mode")
+
+
+if __name__ == "__main__":
+    main()

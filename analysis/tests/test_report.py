@@ -148,6 +148,34 @@ def test_communication_graph_matches_sql_and_lambda2_is_connectivity(run_log, ru
         assert (l2[k] > 1e-9) == connected, k
 
 
+def test_summary_lists_losses_by_cause_apart_from_out_of_range(run_log, run_report):
+    html = (run_report[0] / "index.html").read_text()
+    c = db(run_log)
+    fates = dict(c.execute("SELECT fate, count(*) FROM messages WHERE dst IS NOT NULL GROUP BY fate").fetchall())
+    lost = {f: n for f, n in fates.items() if f not in ("delivered", "out_of_range")}
+    assert lost, "paper_loss10 loses messages"
+    cell = html.split("<th>lost (by cause)</th><td>")[1].split("</td>")[0]
+    total, causes = cell.split(" (")
+    assert int(total) == sum(lost.values())
+    assert sorted(causes.rstrip(")").split(", ")) == sorted(f"{f} {n}" for f, n in lost.items())
+    assert f"<th>out of range (not counted as lost)</th><td>{fates['out_of_range']}</td>" in html
+
+
+def test_log_axes_span_the_meaningful_range_and_mark_what_lies_below():
+    # 200 values spread over [1e-3, 1], one exact 0 and one 1e-16: the 1st percentile of the
+    # positive values is about 1.1e-3, so the axis runs from 1e-3 to 1, not from 1e-16.
+    v = np.concatenate([[0.0, 1e-16], np.logspace(-3, 0, 200)])
+    assert run_plots.log_limits(v) == (1e-3, 1.0)
+    assert run_plots.log_limits([0.0, -1.0]) == (None, None)
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots()
+    below = run_plots.plot_log_clipped(ax, np.arange(len(v)), v, 1e-3)
+    plt.close(fig)
+    assert list(np.nonzero(below)[0]) == [0, 1], "the 0 and the 1e-16 are drawn on the axis and marked"
+
+
 def test_report_refuses_a_file_that_is_not_a_log(tmp_path):
     bad = tmp_path / "x.sqlite"
     sqlite3.connect(bad).execute("CREATE TABLE t (x)")
