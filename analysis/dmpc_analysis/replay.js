@@ -384,8 +384,10 @@
       g.fillStyle = 'rgba(224,32,27,0.65)'; g.fillRect(x0, H - h, w, h);
       if (proxMark[c]) { g.fillStyle = proxMark[c] === 2 ? '#8b0000' : '#ff9800'; g.fillRect(x0, 0, w, 8); }
     }
-    g.fillStyle = '#555'; g.font = '10px sans-serif';
-    g.fillText('lost share (max ' + (100 * maxShare).toFixed(0) + '%)', 4, 20);
+    g.font = '10px sans-serif';
+    const label = 'share of decisions lost per cycle, out of range aside (max ' + (100 * maxShare).toFixed(0) + '%)';
+    g.fillStyle = 'rgba(255,255,255,0.8)'; g.fillRect(2, 10, g.measureText(label).width + 4, 12);
+    g.fillStyle = '#333'; g.fillText(label, 4, 20);
   })();
   function drawStrip() {
     sctx.drawImage(stripBase, 0, 0);
@@ -626,6 +628,7 @@
         }
         h += '</tr>';
       }
+      if (!senders.length) h += '<tr><td colspan="' + (cols.length + 1) + '" class="muted">no robot within range this cycle: nothing expected, nothing received</td></tr>';
       box.innerHTML = h + '</table><div class="muted">\u2713 delivered, \u2717 lost (RL random, BL burst, LD link down, ND node down, QF queue full, DE decode error), \u00b7 out of range, ? expected but not sent</div>';
     } else {
       sum.innerHTML = '<b>Inbox</b> (aggregated over the cycle: decisions per sender and fate)';
@@ -735,7 +738,7 @@
     }
     for (const v of byB.values()) items.push(v);
     items.sort((a, b) => phaseOf(a.b) - phaseOf(b.b) || a.b - b.b);  // by phase, then as logged
-    const W = 600, lh = 26, top = 26, left = 58, H = top + shown.length * lh + 10;
+    const W = 600, lh = 26, top = 26, left = 58, H = top + shown.length * lh + 22;
     const dx = items.length ? Math.min(22, (W - left - 16) / items.length) : 10;
     title.textContent = 'Sequence chart: cycle ' + p.cycle + ' (t = ' + (C ? CT[cur.c].toFixed(2) : '–') + ' s), robot ' + i +
       ' and its neighbours; x: phase, then order in the log';
@@ -777,6 +780,8 @@
         }
       }
     });
+    if (!items.length) el('text', { x: left, y: H - 2, fill: '#777' }, svg, 'no message to or from another robot this cycle');
+    else if (shown.length === 1) el('text', { x: left, y: H - 2, fill: '#777' }, svg, 'its broadcasts reached no robot in range');
     if (lanes.length > shown.length) el('text', { x: left, y: H - 2, fill: '#777' }, svg, (lanes.length - shown.length) + ' more peers not shown');
   }
 
