@@ -411,6 +411,7 @@
   }
 
   function seekCycleIndex(c, phase) {
+    if (!C) return draw();  // a log without MPC cycles (stopped at once): positions only
     cur.c = Math.max(0, Math.min(C - 1, c));
     cur.t = CT[cur.c];
     cur.phase = phase;
