@@ -4,6 +4,8 @@ shows is compared with SQL queries of the same log. Any JavaScript error in the 
 console fails the test. Skipped only when Chromium, ChromeDriver or Selenium is absent
 (cmake/setup-debian.sh installs them)."""
 import io
+import json
+import math
 import os
 import pathlib
 import shutil
@@ -40,7 +42,8 @@ FLOAT32_TOL = 1e-5  # positions are stored as float32 in detail mode (about 7 di
 
 
 def make_log(directory, scenario, *sets):
-    log = directory / f"{scenario}.sqlite"
+    log = directory / ("-".join([scenario, *sets]).replace("=", "_").replace("/", "_") + ".sqlite")
+    assert not log.exists(), f"{log}: each log is made once"
     args = [DMPCSIM, "run", ROOT / "scenarios" / f"{scenario}.textproto", "--quiet", "--db", log]
     for s in sets:
         args += ["--set", s]
@@ -168,6 +171,12 @@ def test_slider_positions_show_the_logged_positions_and_message_fates(page, loss
             x, y, th1, th2 = want[p["robot"]]
             assert p["x"] == pytest.approx(x, abs=FLOAT32_TOL) and p["y"] == pytest.approx(y, abs=FLOAT32_TOL)
             assert p["theta1"] == pytest.approx(th1, abs=FLOAT32_TOL) and p["theta2"] == pytest.approx(th2, abs=FLOAT32_TOL)
+        # Collisions and near misses: the pairs closer than 1.1 * 2r at the sample.
+        r = c.execute("SELECT radius_m FROM robots").fetchone()[0]
+        close = {(i, j) for i in want for j in want if i < j and
+                 math.dist(want[i][:2], want[j][:2]) < replay.NEAR_MISS_FACTOR * 2 * r}
+        assert {(p[0], p[1]) for p in st["collisions"] + st["near_misses"]} == close
+        assert all(p[2] < 2 * r for p in st["collisions"]) and all(p[2] >= 2 * r for p in st["near_misses"])
         edges = sql_edges(c, st["cycle"])
         assert page_edges(st) == edges and edges
         checked_loss |= any("random_loss" in f for f in edges.values())
@@ -201,14 +210,18 @@ def test_the_step_buttons_go_through_the_phases_of_a_cycle(page, loss_page, loss
 
 
 def test_playing_advances_time_and_pause_stops_it(page, loss_page):
+    from selenium.webdriver.support.ui import Select
     b = page(loss_page)
-    b.execute_script("window.replay.seek(1.0); window.replay.setSpeed(10); window.replay.play()")
+    b.execute_script("window.replay.seek(1.0)")
+    Select(b.find_element(By.ID, "speed")).select_by_value("10")
+    b.find_element(By.ID, "b-play").click()
+    assert b.execute_script("return window.replay.current().playing")
     time.sleep(0.5)
-    b.execute_script("window.replay.pause()")
-    t = b.execute_script("return window.replay.current().t")
-    assert 1.5 < t <= 6.0
+    b.find_element(By.ID, "b-play").click()
+    cur = b.execute_script("return window.replay.current()")
+    assert not cur["playing"] and 1.5 < cur["t"] <= 6.0, "at 10x, 0.5 s of wall time is several simulated seconds"
     time.sleep(0.2)
-    assert b.execute_script("return window.replay.current().t") == t
+    assert b.execute_script("return window.replay.current().t") == cur["t"]
 
 
 def test_clicking_a_robot_shows_its_panel_with_its_neighbours_and_inbox(page, loss_page, loss_log):
@@ -306,12 +319,55 @@ def test_the_screenshot_shows_each_robot_where_the_state_says(page, loss_page):
         assert img.getpixel((round(left + x), round(top + y))) not in colors
 
 
+def test_collisions_and_near_misses_are_the_close_pairs_of_the_log_and_drawn_red(page, work):
+    # Heavy loss and one ADMM iteration per cycle: this run has collisions from t = 0.1 s.
+    log = make_log(work, "paper_loss10", "network.loss.p=0.4", "admm.n_max=1", "duration_s=4")
+    out = work / "collisions.html"
+    replay.write_replay(replay.open_log(log), out)
+    b = page(out)
+    c = db(log)
+    r = c.execute("SELECT radius_m FROM robots").fetchone()[0]
+    lim = replay.NEAR_MISS_FACTOR * 2 * r
+    want = defaultdict(dict)
+    for t_ns, i, j, d2 in c.execute(
+            "SELECT a.t_ns, a.robot, b.robot, (a.x_m - b.x_m) * (a.x_m - b.x_m) + (a.y_m - b.y_m) * (a.y_m - b.y_m) "
+            "FROM states a JOIN states b ON a.t_ns = b.t_ns AND a.robot < b.robot"):
+        if d2 < lim * lim:
+            want[t_ns][(i, j)] = math.sqrt(d2)
+    assert any(d < 2 * r for pairs in want.values() for d in pairs.values()), "the run has collisions"
+    times = [t for (t,) in c.execute("SELECT DISTINCT t_ns FROM states ORDER BY t_ns")]
+    got = b.execute_script("""
+        return arguments[0].map(t => { const st = window.replay.state(t * 1e-9);
+                                       return [st.collisions, st.near_misses]; });""", times)
+    for t_ns, (col, near) in zip(times, got):
+        pairs = want.get(t_ns, {})
+        assert {(p[0], p[1]) for p in col} == {k for k, d in pairs.items() if d < 2 * r}, t_ns
+        assert {(p[0], p[1]) for p in near} == {k for k, d in pairs.items() if d >= 2 * r}, t_ns
+    # On screen: the safety circles of a colliding pair are filled red.
+    t_ns = next(t for t in times if any(d < 2 * r for d in want.get(t, {}).values()))
+    i, j = next(k for k, d in want[t_ns].items() if d < 2 * r)
+    st = b.execute_script("return window.replay.seek(arguments[0])", t_ns * 1e-9)
+    img, (left, top) = _pixels(b)
+    for robot, other in ((i, j), (j, i)):
+        p, q = st["positions"][robot], st["positions"][other]
+        # a point inside the circle, away from the disc and from the other robot
+        dx, dy = p["x"] - q["x"], p["y"] - q["y"]
+        n = math.hypot(dx, dy) or 1.0
+        x, y = b.execute_script("return window.replay.project(arguments[0], arguments[1])",
+                                p["x"] + 0.8 * r * dx / n, p["y"] + 0.8 * r * dy / n)
+        red, green, blue = img.getpixel((round(left + x), round(top + y)))
+        assert red > green + 25 and red > blue + 25, (robot, (red, green, blue))
+
+
 # ---- the aggregated mode and other scenarios ------------------------------------------
 
 def test_above_the_budget_the_page_aggregates_per_cycle_and_edge_and_still_matches_sql(page, loss_log, work):
     out = work / "aggregated.html"
-    size, mode = replay.write_replay(replay.open_log(loss_log), out, "auto", budget_bytes=200_000)
+    # A budget just below the size of the page with message detail.
+    detail = len(json.dumps(replay.replay_data(replay.open_log(loss_log), "detail")))
+    size, mode = replay.write_replay(replay.open_log(loss_log), out, "auto", budget_bytes=replay.TEMPLATE_BYTES + detail - 100)
     assert mode == "aggregated" and size == out.stat().st_size
+    assert b"cycle_stride\":1" in out.read_bytes(), "aggregates per cycle fit"
     b = page(out)
     c = db(loss_log)
     assert b.execute_script("return window.replay.meta.mode") == "aggregated"
@@ -333,8 +389,11 @@ def test_above_the_budget_the_page_aggregates_per_cycle_and_edge_and_still_match
 
 def test_a_tighter_budget_aggregates_over_several_cycles(page, loss_log, work):
     out = work / "strided.html"
-    size, mode = replay.write_replay(replay.open_log(loss_log), out, "auto", budget_bytes=replay.TEMPLATE_BYTES + 60_000)
-    assert mode == "aggregated" and size <= replay.TEMPLATE_BYTES + 60_000
+    # A budget just below the size of the aggregates per cycle.
+    per_cycle = len(json.dumps(replay.replay_data(replay.open_log(loss_log), "aggregated")))
+    budget = replay.TEMPLATE_BYTES + per_cycle - 100
+    size, mode = replay.write_replay(replay.open_log(loss_log), out, "auto", budget_bytes=budget)
+    assert mode == "aggregated" and size <= budget
     b = page(out)
     c = db(loss_log)
     stride = b.execute_script("return window.replay.meta.cycle_stride")
