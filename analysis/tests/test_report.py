@@ -243,3 +243,52 @@ def test_sweep_plots_pool_over_axes_when_the_lines_would_be_too_many():
     assert [d[0] for d in sweep_plots.dimensions(ax)] == ["a", "n_max", "b"], "c is zipped with b"
     assert sweep_plots.line_axes(ax, "a") == ["n_max"], "3 x 3 lines would be too many: pool b"
     assert sweep_plots.line_axes(ax[:2], "a") == ["n_max"]
+
+
+# ---- figure styling ------------------------------------------------------------------
+
+def _capture(monkeypatch, module):
+    """Keeps every figure that `module` saves, by name, before it is closed."""
+    figs = {}
+    orig = module.save_figure
+
+    def keep(fig, outdir, name):
+        figs[name] = fig
+        return orig(fig, outdir, name)
+
+    monkeypatch.setattr(module, "save_figure", keep)
+    return figs
+
+
+def test_run_figures_draw_the_curve_over_the_paths_and_out_of_range_apart(run_log, tmp_path, monkeypatch):
+    figs = _capture(monkeypatch, run_plots)
+    run_plots.report(run_log, tmp_path)
+    ax = figs["trajectories"].axes[0]
+    paths = [l for l in ax.get_lines() if l.get_label().startswith("robot ")]
+    assert len(paths) == 8
+    styles = {(l.get_linestyle(), l.get_marker()) for l in paths}
+    assert len(styles) == len(paths), "every robot's path has its own line style and marker"
+    # The only collections are the contour's lines (its class depends on matplotlib's version).
+    assert len(ax.collections) >= 1
+    curve_z = min(c.get_zorder() for c in ax.collections)
+    assert curve_z > max(l.get_zorder() for l in paths), "the curve is drawn over the paths"
+    upper, lower = figs["message_fates"].axes[:2]
+    assert "out_of_range" not in upper.get_legend_handles_labels()[1]
+    assert any("out_of_range" in lab for lab in lower.get_legend_handles_labels()[1])
+    # Log axes: from the decade below the 1st percentile of the plotted residuals.
+    t, p, d = run_plots.residuals_data(db(run_log))
+    lo, hi = figs["residuals"].axes[0].get_ylim()
+    assert (lo, hi) == run_plots.log_limits(p, d)
+    assert lo > 1e-15, "not stretched down to 1e-16"
+
+
+def test_sweep_lines_that_coincide_stay_distinguishable(sweep_dir, tmp_path, monkeypatch):
+    figs = _capture(monkeypatch, sweep_plots)
+    sweep_plots.report(sweep_dir / "results.sqlite", tmp_path)
+    ax = figs["sweep_collided_vs_loss"].axes[0]
+    lines = [l for l in ax.get_lines() if l.get_label().startswith("n_max")]
+    assert [l.get_label() for l in lines] == ["n_max = 1", "n_max = 4"]
+    assert len({(l.get_linestyle(), l.get_marker()) for l in lines}) == 2
+    assert lines[0].get_markersize() > lines[1].get_markersize(), "the line drawn first has the larger markers"
+    x0, x1 = (l.get_xdata() for l in lines)
+    assert all(a < b for a, b in zip(x0, x1)), "dodged sideways"
