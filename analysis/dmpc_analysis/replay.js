@@ -632,7 +632,8 @@
       if (!senders.length) h += '<tr><td colspan="' + (cols.length + 1) + '" class="muted">no robot within range this cycle: nothing expected, nothing received</td></tr>';
       box.innerHTML = h + '</table><div class="muted">\u2713 delivered, \u2717 lost (RL random, BL burst, LD link down, ND node down, QF queue full, DE decode error), \u00b7 out of range, ? expected but not sent</div>';
     } else {
-      sum.innerHTML = '<b>Inbox</b> (aggregated over the cycle: decisions per sender and fate)';
+      sum.innerHTML = '<b>Inbox</b> (aggregated over ' + (M.cycle_stride > 1 ? M.cycle_stride + ' cycles' : 'the cycle') +
+        ': decisions per sender and fate)';
       let h = '<table class="inbox" id="inbox-table"><tr><th>from</th>' + FATES.map(f => '<th>' + esc(f) + '</th>').join('') + '</tr>';
       for (const r of p.inbox)
         h += '<tr data-src="' + r.src + '"><th>' + r.src + '</th>' + FATES.map(f => '<td>' + (r.fates[f] || '') + '</td>').join('') + '</tr>';
@@ -789,7 +790,10 @@
   // ---- header and legend -----------------------------------------------------------------------
   document.getElementById('mode').textContent = DETAIL ? 'message detail' :
     M.cycle_stride > 1 ? 'aggregated per ' + M.cycle_stride + ' MPC cycles and edge' : 'aggregated per cycle and edge';
-  document.getElementById('runinfo').textContent = N + ' robots, ' + C + ' MPC cycles, r = ' + R + ' m, status ' + M.status +
+  if (!DETAIL) document.getElementById('nb-what').textContent =
+    '(any message delivered in ' + (M.cycle_stride > 1 ? 'these ' + M.cycle_stride + ' cycles' : 'this cycle') + ')';
+  document.getElementById('runinfo').textContent = N + ' robots, ' +
+    (M.cycle_stride > 1 ? C + ' blocks of ' + M.cycle_stride + ' MPC cycles' : C + ' MPC cycles') + ', r = ' + R + ' m, status ' + M.status +
     (DOWN.length ? ', crashed robots grey and crossed' : '') + (M.orphan_decisions ? ', ' + M.orphan_decisions + ' decisions without a logged broadcast not shown' : '');
   const legend = document.getElementById('legend');
   const li = (color, text, dash) => '<span><span class="k" style="border-top-color:' + color + ';' + (dash ? 'border-top-style:dashed' : '') + '"></span>' + esc(text) + '</span>';
