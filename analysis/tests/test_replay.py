@@ -213,13 +213,15 @@ def test_playing_advances_time_and_pause_stops_it(page, loss_page):
     from selenium.webdriver.support.ui import Select
     b = page(loss_page)
     b.execute_script("window.replay.seek(1.0)")
-    Select(b.find_element(By.ID, "speed")).select_by_value("10")
+    Select(b.find_element(By.ID, "speed")).select_by_value("2")
     b.find_element(By.ID, "b-play").click()
     assert b.execute_script("return window.replay.current().playing")
     time.sleep(0.5)
     b.find_element(By.ID, "b-play").click()
     cur = b.execute_script("return window.replay.current()")
-    assert not cur["playing"] and 1.5 < cur["t"] <= 6.0, "at 10x, 0.5 s of wall time is several simulated seconds"
+    # At 2x, 0.5 s of wall time is about 1 simulated second; the log ends at 5.9 s, which
+    # leaves a slow machine 2 s of wall time before playing stops by itself.
+    assert not cur["playing"] and 1.3 < cur["t"] < 5.9, cur
     time.sleep(0.2)
     assert b.execute_script("return window.replay.current().t") == cur["t"]
 
