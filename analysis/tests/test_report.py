@@ -148,6 +148,34 @@ def test_communication_graph_matches_sql_and_lambda2_is_connectivity(run_log, ru
         assert (l2[k] > 1e-9) == connected, k
 
 
+def test_summary_lists_losses_by_cause_apart_from_out_of_range(run_log, run_report):
+    html = (run_report[0] / "index.html").read_text()
+    c = db(run_log)
+    fates = dict(c.execute("SELECT fate, count(*) FROM messages WHERE dst IS NOT NULL GROUP BY fate").fetchall())
+    lost = {f: n for f, n in fates.items() if f not in ("delivered", "out_of_range")}
+    assert lost, "paper_loss10 loses messages"
+    cell = html.split("<th>lost (by cause)</th><td>")[1].split("</td>")[0]
+    total, causes = cell.split(" (")
+    assert int(total) == sum(lost.values())
+    assert sorted(causes.rstrip(")").split(", ")) == sorted(f"{f} {n}" for f, n in lost.items())
+    assert f"<th>out of range (not counted as lost)</th><td>{fates['out_of_range']}</td>" in html
+
+
+def test_log_axes_span_the_meaningful_range_and_mark_what_lies_below():
+    # 200 values spread over [1e-3, 1], one exact 0 and one 1e-16: the 1st percentile of the
+    # positive values is about 1.1e-3, so the axis runs from 1e-3 to 1, not from 1e-16.
+    v = np.concatenate([[0.0, 1e-16], np.logspace(-3, 0, 200)])
+    assert run_plots.log_limits(v) == (1e-3, 1.0)
+    assert run_plots.log_limits([0.0, -1.0]) == (None, None)
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots()
+    below = run_plots.plot_log_clipped(ax, np.arange(len(v)), v, 1e-3)
+    plt.close(fig)
+    assert list(np.nonzero(below)[0]) == [0, 1], "the 0 and the 1e-16 are drawn on the axis and marked"
+
+
 def test_report_refuses_a_file_that_is_not_a_log(tmp_path):
     bad = tmp_path / "x.sqlite"
     sqlite3.connect(bad).execute("CREATE TABLE t (x)")
@@ -215,3 +243,52 @@ def test_sweep_plots_pool_over_axes_when_the_lines_would_be_too_many():
     assert [d[0] for d in sweep_plots.dimensions(ax)] == ["a", "n_max", "b"], "c is zipped with b"
     assert sweep_plots.line_axes(ax, "a") == ["n_max"], "3 x 3 lines would be too many: pool b"
     assert sweep_plots.line_axes(ax[:2], "a") == ["n_max"]
+
+
+# ---- figure styling ------------------------------------------------------------------
+
+def _capture(monkeypatch, module):
+    """Keeps every figure that `module` saves, by name, before it is closed."""
+    figs = {}
+    orig = module.save_figure
+
+    def keep(fig, outdir, name):
+        figs[name] = fig
+        return orig(fig, outdir, name)
+
+    monkeypatch.setattr(module, "save_figure", keep)
+    return figs
+
+
+def test_run_figures_draw_the_curve_over_the_paths_and_out_of_range_apart(run_log, tmp_path, monkeypatch):
+    figs = _capture(monkeypatch, run_plots)
+    run_plots.report(run_log, tmp_path)
+    ax = figs["trajectories"].axes[0]
+    paths = [l for l in ax.get_lines() if l.get_label().startswith("robot ")]
+    assert len(paths) == 8
+    styles = {(l.get_linestyle(), l.get_marker()) for l in paths}
+    assert len(styles) == len(paths), "every robot's path has its own line style and marker"
+    # The only collections are the contour's lines (its class depends on matplotlib's version).
+    assert len(ax.collections) >= 1
+    curve_z = min(c.get_zorder() for c in ax.collections)
+    assert curve_z > max(l.get_zorder() for l in paths), "the curve is drawn over the paths"
+    upper, lower = figs["message_fates"].axes[:2]
+    assert "out_of_range" not in upper.get_legend_handles_labels()[1]
+    assert any("out_of_range" in lab for lab in lower.get_legend_handles_labels()[1])
+    # Log axes: from the decade below the 1st percentile of the plotted residuals.
+    t, p, d = run_plots.residuals_data(db(run_log))
+    lo, hi = figs["residuals"].axes[0].get_ylim()
+    assert (lo, hi) == run_plots.log_limits(p, d)
+    assert lo > 1e-15, "not stretched down to 1e-16"
+
+
+def test_sweep_lines_that_coincide_stay_distinguishable(sweep_dir, tmp_path, monkeypatch):
+    figs = _capture(monkeypatch, sweep_plots)
+    sweep_plots.report(sweep_dir / "results.sqlite", tmp_path)
+    ax = figs["sweep_collided_vs_loss"].axes[0]
+    lines = [l for l in ax.get_lines() if l.get_label().startswith("n_max")]
+    assert [l.get_label() for l in lines] == ["n_max = 1", "n_max = 4"]
+    assert len({(l.get_linestyle(), l.get_marker()) for l in lines}) == 2
+    assert lines[0].get_markersize() > lines[1].get_markersize(), "the line drawn first has the larger markers"
+    x0, x1 = (l.get_xdata() for l in lines)
+    assert all(a < b for a, b in zip(x0, x1)), "dodged sideways"
