@@ -1,13 +1,42 @@
 # app: the dmpcsim command, the only target that sees every module. Its logic is a library
-# (dmpc::app) so that tests can drive scenarios without a subprocess.
-add_library(dmpc_app src/scenario.cpp src/runner.cpp src/replay.cpp src/stats.cpp src/sweep.cpp)
+# (dmpc::app) so that tests can drive scenarios without a subprocess; the command line
+# (one file per command under src/commands/) is the executable.
+find_package(CLI11 CONFIG QUIET)
+if(NOT TARGET CLI11::CLI11)
+  # NOTE: a CLI11 without its CMake package (header-only): use the header where it is.
+  find_path(CLI11_INCLUDE_DIR CLI/CLI.hpp REQUIRED)
+  add_library(CLI11::CLI11 INTERFACE IMPORTED)
+  target_include_directories(CLI11::CLI11 INTERFACE ${CLI11_INCLUDE_DIR})
+endif()
+
+add_library(dmpc_app
+  src/scenario.cpp
+  src/runner.cpp src/wiring.cpp src/summary.cpp src/progress.cpp src/csv.cpp src/stats.cpp
+  src/log_file.cpp src/run_info.cpp src/replay_verify.cpp src/replay_redrive.cpp src/replay_oracle.cpp src/replay_export.cpp
+  src/sweep_dir.cpp src/sweep_plan.cpp src/sweep_pool.cpp src/sweep_results.cpp src/sweep_merge.cpp src/sweep_slurm.cpp)
 add_library(dmpc::app ALIAS dmpc_app)
 target_include_directories(dmpc_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dmpc_app PUBLIC dmpc::agents dmpc::netsim dmpc::proto dmpc::core dmpc::eventlog)
 dmpc_warnings(dmpc_app)
-
-add_executable(dmpcsim src/main.cpp)
-target_link_libraries(dmpcsim PRIVATE dmpc::app)
-dmpc_warnings(dmpcsim)
 target_compile_definitions(dmpc_app PRIVATE DMPC_VERSION="${PROJECT_VERSION}")
-target_compile_definitions(dmpcsim PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# The git revision, for --version: found at configure time (re-run cmake after commits to
+# refresh it; "unknown" outside a git checkout).
+execute_process(COMMAND git describe --always --dirty --abbrev=12
+                WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} OUTPUT_VARIABLE DMPC_GIT_REVISION
+                OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET RESULT_VARIABLE _git_rc)
+if(NOT _git_rc EQUAL 0 OR DMPC_GIT_REVISION STREQUAL "")
+  set(DMPC_GIT_REVISION "unknown")
+endif()
+if(CMAKE_BUILD_TYPE)
+  set(DMPC_BUILD_TYPE_NAME ${CMAKE_BUILD_TYPE})
+else()
+  set(DMPC_BUILD_TYPE_NAME "$<CONFIG>")
+endif()
+
+add_executable(dmpcsim src/main.cpp src/commands/common.cpp src/commands/run.cpp src/commands/replay.cpp
+  src/commands/export.cpp src/commands/sweep.cpp src/commands/merge.cpp src/commands/report.cpp)
+target_link_libraries(dmpcsim PRIVATE dmpc::app CLI11::CLI11)
+dmpc_warnings(dmpcsim)
+target_compile_definitions(dmpcsim PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPC_VERSION="${PROJECT_VERSION}"
+  DMPC_GIT_REVISION="${DMPC_GIT_REVISION}" DMPC_BUILD_TYPE="${DMPC_BUILD_TYPE_NAME}")

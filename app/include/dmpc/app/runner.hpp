@@ -30,6 +30,7 @@ struct RunResult {
   std::uint64_t trace_records = 0;
   std::uint64_t imposed_fates = 0;  // decisions taken from a recorded network
   std::string fingerprint;
+  std::vector<std::string> warnings;  // the scenario's warnings (from the run configuration)
   std::vector<agents::StateRecord> states;  // by time, then robot
 };
 
@@ -45,10 +46,7 @@ struct RunOptions {
 
 RunResult run_scenario(const RunConfig& rc, const RunOptions& opt = {});
 
-// The JSON summary (docs/SUMMARY.md names every field).
-std::string summary_json(const RunResult& r);
-// A readable summary for the terminal.
-std::string summary_text(const RunResult& r);
+// The run summary (JSON, text): dmpc/app/summary.hpp.
 
 // Writes `content` to `path` atomically (temporary file + rename): readers see the old
 // file or the whole new one, never half. Throws std::runtime_error naming the file.

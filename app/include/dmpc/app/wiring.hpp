@@ -1,0 +1,22 @@
+#pragma once
+// The robot wiring of a run, shared by `run` (runner.cpp) and the replays: the scenario's
+// curve, its solver factory and a robot built from them. Both build their robots here,
+// so that a replayed robot is the robot that ran.
+#include <memory>
+
+#include "dmpc/agents/robot.hpp"
+#include "dmpc/app/scenario.hpp"
+
+namespace dmpc::app {
+
+// The scenario's curve (the registry's model with the scenario's parameters).
+std::unique_ptr<agents::Curve> make_curve(const RunConfig& rc);
+
+// A factory for the scenario's local solver (one per robot, called at start and restart).
+agents::Robot::SolverFactory solver_factory(const RunConfig& rc);
+
+// Robot `id` of the scenario, at its start position, on `medium`, tracing into `trace`.
+std::unique_ptr<agents::Robot> make_robot(Simulation& sim, netsim::Medium& medium, TraceSink& trace,
+                                          const agents::Curve& curve, const RunConfig& rc, int id);
+
+}  // namespace dmpc::app

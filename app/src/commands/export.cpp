@@ -1,0 +1,43 @@
+// dmpcsim export: a run's event log as CSV files.
+#include <iostream>
+#include <memory>
+
+#include "command.hpp"
+#include "dmpc/app/replay.hpp"
+
+namespace dmpc::cli {
+
+namespace {
+
+constexpr const char* kExportHelp = R"(
+Writes the event log LOG as CSV files with a header row into DIR (created if needed):
+trajectories.csv, message_fates.csv and residuals.csv (the SQL views, with units in the
+column names) and run.csv, robots.csv, topology.csv and events.csv (the tables). Numbers
+are written in the shortest form that reads back as the same double.
+
+examples:
+  dmpcsim run scenarios/paper.textproto --set duration_s=2 --db export.sqlite --quiet
+  dmpcsim export export.sqlite --csv export_csv
+
+Exit status: 0 ok, 1 a failure reading or writing, 2 bad input or usage.
+)";
+
+struct ExportArgs {
+  std::string log, dir;
+};
+
+}  // namespace
+
+Runner add_export_command(CLI::App& root) {
+  auto a = std::make_shared<ExportArgs>();
+  CLI::App* sub = root.add_subcommand("export", "write a run's event log as CSV files (--csv DIR)");
+  sub->add_option("LOG", a->log, "the event log (dmpcsim run --db)")->required();
+  sub->add_option("--csv", a->dir, "the output directory")->type_name("DIR")->required();
+  sub->footer(kExportHelp);
+  return [a] {
+    app::export_csv(a->log, a->dir, std::cout);
+    return static_cast<int>(kOk);
+  };
+}
+
+}  // namespace dmpc::cli

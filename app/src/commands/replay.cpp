@@ -1,0 +1,86 @@
+// dmpcsim replay: a logged run re-executed and compared, re-run under its recorded
+// network, or one robot re-driven from its logged inbox.
+#include <iostream>
+#include <memory>
+
+#include "command.hpp"
+#include "dmpc/app/replay.hpp"
+#include "run_outputs.hpp"
+
+namespace dmpc::cli {
+
+namespace {
+
+constexpr const char* kReplayHelp = R"(
+Give exactly one of --verify, --network-from-log and --robot I.
+
+--verify re-executes the run stored in the event log LOG from its stored scenario and
+seed, and compares every logged row (events, messages, states, admm; measured solve
+times excepted) with the re-execution. Exit status 0 if identical; otherwise the first
+divergent row is printed in both versions and the exit status is 1. The log of a run
+that did not finish is compared as a prefix. Takes no --set, --summary or --db.
+
+--network-from-log re-runs the stored scenario, changed by --set (a new controller,
+say --set admm.n_max=1), under the network realisation recorded in LOG: each message
+with a recorded counterpart, keyed by (src, dst, kind, cycle, iteration), is delivered
+or dropped, with the same delay, as in the log; messages without one use the scenario's
+network model. This gives common random numbers across controller variants. With
+--set left out it reproduces the logged run exactly. --summary, --db and --quiet as for
+dmpcsim run (--db must not be LOG).
+
+--robot I re-drives robot I alone from its logged inbox: the messages delivered to it
+are injected at their logged times, in their logged order relative to its own records,
+and everything it decides (plant steps, ADMM iterations, applied theta, its broadcasts
+byte for byte) is compared with the log. Exit status 0 if all match; otherwise the
+first mismatch is printed in both versions and the exit status is 1. For debugging one
+robot. Takes no --set, --summary or --db.
+
+examples:
+  dmpcsim run scenarios/paper_loss10.textproto --set duration_s=3 --db replay.sqlite --quiet
+  dmpcsim replay replay.sqlite --verify
+  dmpcsim replay replay.sqlite --network-from-log --set admm.n_max=1 --summary replay.json --quiet
+  dmpcsim replay replay.sqlite --robot 3
+
+Exit status: 0 identical (or the re-run finished), 1 a mismatch or a failed run, 2 bad
+input or usage, 130 interrupted.
+)";
+
+struct ReplayArgs {
+  std::string log, robot;
+  bool verify = false, from_log = false;
+  RunOutputs out;
+};
+
+int replay_main(const ReplayArgs& a) {
+  const int modes = a.verify + a.from_log + !a.robot.empty();
+  if (modes != 1) throw UsageError("give exactly one of --verify, --network-from-log and --robot I");
+  const bool outputs = !a.out.sets.empty() || !a.out.summary.empty() || !a.out.db.empty();
+  if (!a.robot.empty()) {
+    if (outputs) throw UsageError("--robot takes no --set, --summary or --db");
+    return app::replay_robot(a.log, static_cast<int>(parse_unsigned("--robot", a.robot, "a robot number")), std::cout);
+  }
+  if (a.verify) {
+    if (outputs) throw UsageError("--verify takes no --set, --summary or --db");
+    return app::verify_log(a.log, std::cout);
+  }
+  if (!a.out.db.empty() && a.out.db == a.log) throw UsageError("--db must not be the log being replayed");
+  const app::RecordedNetwork recorded(a.log);
+  const app::RunConfig rc = app::stored_scenario(a.log, a.out.overrides());
+  return execute(rc, a.out, &recorded);
+}
+
+}  // namespace
+
+Runner add_replay_command(CLI::App& root) {
+  auto a = std::make_shared<ReplayArgs>();
+  CLI::App* sub = root.add_subcommand("replay", "re-execute a run from its event log and compare (--verify)");
+  sub->add_option("LOG", a->log, "the event log (dmpcsim run --db)")->required();
+  sub->add_flag("--verify", a->verify, "compare with a re-execution");
+  sub->add_flag("--network-from-log", a->from_log, "impose the recorded network on a (changed) re-run");
+  sub->add_option("--robot", a->robot, "re-drive robot I alone from its logged inbox")->type_name("I");
+  add_run_outputs(*sub, a->out);
+  sub->footer(kReplayHelp);
+  return [a] { return replay_main(*a); };
+}
+
+}  // namespace dmpc::cli

@@ -1,0 +1,133 @@
+// dmpcsim run: one scenario in virtual time.
+#include <unistd.h>
+
+#include <cstdio>
+#include <memory>
+
+#include "command.hpp"
+#include "dmpc/app/progress.hpp"
+#include "dmpc/app/replay.hpp"
+#include "dmpc/app/runner.hpp"
+#include "dmpc/app/summary.hpp"
+#include "run_outputs.hpp"
+
+namespace dmpc::cli {
+
+namespace {
+
+constexpr const char* kRunHelp = R"(
+Runs the scenario in virtual time and prints a summary. The run is deterministic: the
+same scenario and seed give the same event stream and fingerprint.
+
+--db FILE logs every event to the SQLite file FILE (replaced if it exists; schema in
+docs/EVENTLOG.md). It is committed every simulated second, so after a crash the file
+opens with every committed batch; SIGINT or SIGTERM commits what is pending, marks the
+run 'interrupted' and exits with status 130.
+
+The progress bar (stderr) shows simulated time, speed and ETA; it is off when stderr is
+not a terminal or with --quiet. Field names of the JSON summary: docs/SUMMARY.md.
+
+examples:
+  dmpcsim run scenarios/paper.textproto --seed=7 --quiet
+  dmpcsim run scenarios/paper_loss10.textproto --set duration_s=5 --summary out.json --quiet
+  dmpcsim run scenarios/paper.textproto --set admm.n_max=3 --set 'network.loss={model: "bernoulli" p: 0.1}' --set duration_s=5 --db run.sqlite --quiet
+
+Exit status: 0 ok, 1 the run failed, 2 bad scenario or usage, 130 interrupted.
+)";
+
+struct RunArgs {
+  std::string scenario, seed;
+  RunOutputs out;
+};
+
+int run_main(const RunArgs& a) {
+  std::uint64_t seed = 0;
+  if (!a.seed.empty()) seed = parse_unsigned("--seed", a.seed, "a non-negative integer");
+  const app::RunConfig rc = app::load_scenario(a.scenario, a.out.overrides(), a.seed.empty() ? nullptr : &seed);
+  return execute(rc, a.out, nullptr);
+}
+
+// The log's finishing touches after the run, and the run's outputs.
+int finish_run(const app::RunConfig& rc, const app::RunResult& res, const RunOutputs& out, eventlog::EventLogWriter* log,
+               const netsim::FateOracle* oracle) {
+  if (log) log->write_field(app::field_grid(rc, res));
+  if (interrupted()) {
+    if (log) log->finish("interrupted", "", res.fingerprint, res.events);
+    std::fprintf(stderr, "dmpcsim: interrupted at t = %.1f s; %s\n", res.sim_time_s,
+                 log ? ("the log " + out.db + " holds every event up to then (status 'interrupted')").c_str() : "no summary written");
+    return kInterrupted;
+  }
+  const std::string json = app::summary_json(res);
+  if (log) log->finish("finished", "", res.fingerprint, res.events, json);
+  if (!out.summary.empty()) app::write_file_atomic(out.summary, json);
+  if (!out.quiet) {
+    std::fputs(app::summary_text(res).c_str(), stdout);
+    if (oracle)
+      std::printf("  replay        %llu receiver decisions imposed from the recorded network\n",
+                  static_cast<unsigned long long>(res.imposed_fates));
+  }
+  return kOk;
+}
+
+}  // namespace
+
+std::vector<app::Override> RunOutputs::overrides() const {
+  std::vector<app::Override> o;
+  for (const auto& s : sets) o.push_back(app::parse_override(s));
+  return o;
+}
+
+void add_run_outputs(CLI::App& sub, RunOutputs& o) {
+  sub.add_option("--set", o.sets,
+                 "overrides one scenario field (PATH=VALUE), e.g. --set network.loss.p=0.2, --set admm.n_max=3, "
+                 "--set curve.params.a=0.05, --set faults[0].t_s=12, --set 'network.loss={model: \"bernoulli\" p: 0.1}'. "
+                 "Repeatable; applied in order")
+      ->allow_extra_args(false);
+  sub.add_option("--summary", o.summary, "writes the JSON summary to FILE (atomically: all or nothing)")->type_name("FILE");
+  sub.add_option("--db", o.db, "logs every event to the SQLite file FILE (replaced if it exists)")->type_name("FILE");
+  sub.add_flag("-q,--quiet", o.quiet, "no progress bar and no text summary");
+}
+
+int execute(const app::RunConfig& rc, const RunOutputs& out, const netsim::FateOracle* oracle) {
+  catch_interrupts(true);
+  app::ProgressBar bar(!out.quiet && ::isatty(STDERR_FILENO));
+  std::unique_ptr<eventlog::EventLogWriter> log;
+  if (!out.db.empty()) log = std::make_unique<eventlog::EventLogWriter>(out.db, app::run_info(rc));
+  app::RunOptions opt;
+  opt.extra_sink = log.get();
+  opt.progress = [&bar, &log](double t, double T) {
+    if (log) log->flush();  // a committed batch per simulated second
+    char b[96];
+    std::snprintf(b, sizeof b, "%6.1f / %.1f s simulated  %7.1fx real time", t, T, bar.elapsed_s() > 0 ? t / bar.elapsed_s() : 0.0);
+    bar.show(t, T, b);
+  };
+  opt.should_stop = [] { return interrupted(); };
+  opt.oracle = oracle;
+  app::RunResult res;
+  try {
+    res = app::run_scenario(rc, opt);
+  } catch (const std::exception& e) {
+    bar.finish();
+    if (log) {
+      try {
+        log->finish("failed", e.what());
+      } catch (...) {  // NOTE: the run's own error is the one to report
+      }
+    }
+    throw;
+  }
+  bar.finish();
+  return finish_run(rc, res, out, log.get(), oracle);
+}
+
+Runner add_run_command(CLI::App& root) {
+  auto a = std::make_shared<RunArgs>();
+  CLI::App* sub = root.add_subcommand("run", "run one scenario file (text-format dmpc.scenario.Scenario)");
+  sub->add_option("SCENARIO", a->scenario, "the scenario file")->required();
+  sub->add_option("--seed", a->seed, "overrides the scenario's seed (every random draw derives from it)")->type_name("N");
+  add_run_outputs(*sub, a->out);
+  sub->footer(kRunHelp);
+  return [a] { return run_main(*a); };
+}
+
+}  // namespace dmpc::cli

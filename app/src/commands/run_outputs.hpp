@@ -1,0 +1,27 @@
+#pragma once
+// What `run` and `replay --network-from-log` share: the scenario overrides, the outputs of
+// a run (summary, event log, terminal) and running a loaded scenario with them.
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "dmpc/app/scenario.hpp"
+
+namespace dmpc::cli {
+
+struct RunOutputs {
+  std::vector<std::string> sets;  // --set PATH=VALUE, in order
+  std::string summary, db;
+  bool quiet = false;
+  std::vector<app::Override> overrides() const;
+};
+
+// Declares --set, --summary, --db and --quiet on `sub`.
+void add_run_outputs(CLI::App& sub, RunOutputs& o);
+
+// Runs `rc` with the outputs; `oracle`: recorded fates to impose, or nullptr. Returns the
+// exit status (0, or 130 when interrupted).
+int execute(const app::RunConfig& rc, const RunOutputs& out, const netsim::FateOracle* oracle);
+
+}  // namespace dmpc::cli

@@ -1,0 +1,28 @@
+#pragma once
+// A run's event log opened for reading, its schema version checked: the one way replay,
+// verification and export open a log.
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "dmpc/app/scenario.hpp"
+#include "dmpc/eventlog/sqlite.hpp"
+
+namespace dmpc::app {
+
+struct LogFile {
+  explicit LogFile(const std::string& path);
+  eventlog::Database db;      // read-only
+  std::string scenario_text;  // the run's effective scenario
+  std::string status;         // finished, interrupted, failed, running
+  std::uint64_t seed = 0;
+
+  // The stored scenario with `overrides` applied.
+  RunConfig config(const std::vector<Override>& overrides = {}) const;
+};
+
+// Opens the log at `path`; throws eventlog::SqliteError naming the file if it does not
+// exist, is not a dmpcsim event log, or has another schema version than this dmpcsim's.
+std::unique_ptr<LogFile> open_log(const std::string& path);
+
+}  // namespace dmpc::app

@@ -1,0 +1,53 @@
+// A log's views and tables as CSV files (dmpcsim export).
+#include <charconv>
+#include <filesystem>
+#include <ostream>
+
+#include "dmpc/app/csv.hpp"
+#include "dmpc/app/replay.hpp"
+#include "log_file.hpp"
+
+namespace dmpc::app {
+
+using eventlog::Statement;
+
+namespace {
+
+// Column i of the row as CSV text: NULL empty, text as is, an integer in full and a real
+// in the CSV writer's number format (shortest round trip). Statement::describe() prints
+// a real with %.17g, which reads back exactly, so it is re-formatted from its value.
+std::string csv_cell(const Statement& s, int i) {
+  if (s.is_null(i)) return "";
+  const std::string v = s.describe(i);
+  if (v.size() >= 2 && v.front() == '\'' && v.back() == '\'') return s.get_text(i);
+  if (v.find_first_not_of("-0123456789") == std::string::npos) return v;  // an integer
+  double x = 0;
+  const auto r = std::from_chars(v.data(), v.data() + v.size(), x);
+  return r.ec == std::errc() && r.ptr == v.data() + v.size() ? csv_number(x) : v;
+}
+
+}  // namespace
+
+void export_csv(const std::string& db_path, const std::string& dir, std::ostream& out) {
+  const auto log = open_log(db_path);
+  eventlog::Database& db = log->db;
+  std::filesystem::create_directories(dir);
+  for (const char* what : {"trajectories", "message_fates", "residuals", "run", "robots", "topology", "events"}) {
+    const std::string w = what;
+    const std::string order = w == "run" ? "" : w == "events" ? " ORDER BY seq" : w == "topology" ? " ORDER BY rowid" : "";
+    Statement q(db, "SELECT * FROM " + w + order);
+    std::vector<std::string> header;
+    for (int i = 0; i < q.columns(); ++i) header.push_back(q.column_name(i));
+    CsvWriter csv(header);
+    while (q.step()) {
+      std::vector<std::string> fields;
+      for (int i = 0; i < q.columns(); ++i) fields.push_back(csv_cell(q, i));
+      csv.row(fields);
+    }
+    const std::string path = (std::filesystem::path(dir) / (w + ".csv")).string();
+    write_file_atomic(path, csv.text());
+    out << path << ": " << csv.rows() << " rows\n";
+  }
+}
+
+}  // namespace dmpc::app

@@ -1,0 +1,187 @@
+// The process pool of a sweep: every run is a child process of the dmpcsim binary
+// (`dmpcsim run`), at most `jobs` at a time, so that a crashing run cannot take the sweep
+// with it; a signal stops launching and interrupts the runs (they run again on resume).
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <map>
+
+#include "dmpc/app/progress.hpp"
+#include "dmpc/app/runner.hpp"
+#include "dmpc/app/sweep.hpp"
+#include "sweep_dir.hpp"
+
+extern char** environ;
+
+namespace dmpc::app {
+
+namespace fs = std::filesystem;
+using sweep_dir::run_dir_name;
+using sweep_dir::RunState;
+
+namespace {
+
+std::string tail_lines(const fs::path& file, std::size_t n) {
+  std::ifstream in(file);
+  std::deque<std::string> lines;
+  for (std::string l; std::getline(in, l);) {
+    const auto cr = l.rfind('\r');  // progress bars rewrite a line
+    if (cr != std::string::npos) l = l.substr(cr + 1);
+    if (l.empty()) continue;
+    lines.push_back(l);
+    if (lines.size() > n) lines.pop_front();
+  }
+  std::string o;
+  for (const auto& l : lines) o += l + "\n";
+  return o;
+}
+
+pid_t spawn_run(const std::string& binary, const fs::path& rd, bool keep_logs) {
+  std::vector<std::string> args{binary, "run", (rd / "scenario.textproto").string(), "--quiet", "--summary",
+                                (rd / "summary.json").string()};
+  if (keep_logs) {
+    args.push_back("--db");
+    args.push_back((rd / "run.sqlite").string());
+  }
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  const std::string out = (rd / "output.txt").string();
+  posix_spawn_file_actions_addopen(&fa, 1, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&fa, 1, 2);
+  posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, binary.c_str(), &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  if (rc != 0) throw std::runtime_error(binary + ": cannot start a run (" + std::string(std::strerror(rc)) + ")");
+  return pid;
+}
+
+
+// The shard's runs that are not done yet (counting the others in `rep`).
+std::vector<const PlannedRun*> runs_to_do(const SweepPlan& plan, const SweepOptions& opt, const fs::path& runs, SweepReport& rep) {
+  std::vector<const PlannedRun*> todo;
+  for (const PlannedRun& r : plan.runs) {
+    if (r.index % opt.shard.count != opt.shard.index - 1) continue;
+    ++rep.planned;
+    const RunState st = sweep_dir::run_state(runs / run_dir_name(r.index), r.scenario_text);
+    if (st == RunState::ok || (st == RunState::failed && !opt.retry_failed)) {
+      ++rep.skipped;
+      continue;
+    }
+    todo.push_back(&r);
+  }
+  return todo;
+}
+
+// The runs of one sweep invocation: launched, waited for and accounted.
+class Pool {
+ public:
+  Pool(const SweepOptions& opt, fs::path runs, std::size_t total, SweepReport& rep)
+      : opt_(opt), runs_(std::move(runs)), total_(total), rep_(rep), bar_(opt.progress) {}
+
+  void launch(const PlannedRun& r) {
+    const fs::path rd = runs_ / run_dir_name(r.index);
+    fs::create_directories(rd);
+    std::error_code ec;
+    for (const char* f : {"summary.json", "error.txt", "run.sqlite", "run.sqlite-wal", "run.sqlite-shm"}) fs::remove(rd / f, ec);
+    write_file_atomic((rd / "scenario.textproto").string(), r.scenario_text);
+    running_[spawn_run(opt_.dmpcsim, rd, opt_.keep_logs)] = &r;
+    show();
+  }
+  std::size_t running() const { return running_.size(); }
+  bool stop_requested() const { return opt_.should_stop && opt_.should_stop(); }
+  bool stopping() const { return stopping_; }
+  void stop() {
+    stopping_ = true;
+    for (const auto& [pid, r] : running_) ::kill(pid, SIGINT);
+  }
+
+  // Waits for one run to end and records its outcome.
+  void wait_one() {
+    int status = 0;
+    const pid_t pid = ::waitpid(-1, &status, 0);
+    if (pid < 0) {
+      if (errno == EINTR) return;  // a signal (SIGINT): the caller loops to notice it
+      throw std::runtime_error(std::string("sweep: waitpid: ") + std::strerror(errno));
+    }
+    const auto it = running_.find(pid);
+    if (it == running_.end()) return;
+    const PlannedRun& r = *it->second;
+    running_.erase(it);
+    record(r, status);
+    ++done_;
+    show();
+  }
+  void show() {
+    char b[160];
+    std::snprintf(b, sizeof b, "%zu/%zu runs  %zu running  %zu failed  %.0f s elapsed", done_, total_, running_.size(),
+                  rep_.failed, bar_.elapsed_s());
+    bar_.show(static_cast<double>(done_), static_cast<double>(total_), b);
+  }
+  void finish() { bar_.finish(); }
+
+ private:
+  void record(const PlannedRun& r, int status) {
+    const fs::path rd = runs_ / run_dir_name(r.index);
+    const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0 && fs::exists(rd / "summary.json");
+    const bool interrupted = (WIFEXITED(status) && WEXITSTATUS(status) == 130) || (WIFSIGNALED(status) && WTERMSIG(status) == SIGINT);
+    if (ok) {
+      ++rep_.ran;
+    } else if (interrupted && (stopping_ || stop_requested())) {
+      ++rep_.pending;  // not done: a resumed sweep runs it again
+    } else {
+      ++rep_.ran;
+      ++rep_.failed;
+      std::string why = WIFEXITED(status) ? "exit status " + std::to_string(WEXITSTATUS(status))
+                                           : "killed by signal " + std::to_string(WTERMSIG(status)) + " (" + strsignal(WTERMSIG(status)) + ")";
+      write_file_atomic((rd / "error.txt").string(), why + "\n" + tail_lines(rd / "output.txt", 20));
+    }
+  }
+
+  const SweepOptions& opt_;
+  fs::path runs_;
+  std::size_t total_, done_ = 0;
+  SweepReport& rep_;
+  ProgressBar bar_;
+  std::map<pid_t, const PlannedRun*> running_;  // ordered by pid; only looked up, never output in this order
+  bool stopping_ = false;
+};
+
+}  // namespace
+
+SweepReport run_sweep(const SweepPlan& plan, const SweepOptions& opt) {
+  if (opt.out_dir.empty()) throw std::invalid_argument("sweep: no output directory (--out DIR)");
+  if (opt.jobs < 1) throw std::invalid_argument("sweep: -j must be at least 1");
+  sweep_dir::write_plan_files(plan, opt.out_dir);
+  const fs::path runs = fs::path(opt.out_dir) / "runs";
+
+  SweepReport rep;
+  const std::vector<const PlannedRun*> todo = runs_to_do(plan, opt, runs, rep);
+  Pool pool(opt, runs, todo.size(), rep);
+  std::size_t next = 0;
+  pool.show();
+  while (next < todo.size() || pool.running() > 0) {
+    if (!pool.stopping() && pool.stop_requested()) pool.stop();
+    while (!pool.stopping() && next < todo.size() && pool.running() < opt.jobs) pool.launch(*todo[next++]);
+    if (pool.running() == 0) break;
+    pool.wait_one();
+  }
+  rep.pending += todo.size() - next;
+  rep.interrupted = pool.stopping();
+  pool.finish();
+  aggregate_sweep(plan, opt.out_dir);
+  return rep;
+}
+
+}  // namespace dmpc::app

@@ -1,0 +1,51 @@
+// Slurm scripts for a sweep: a job array of shards and the merge job after it.
+#include <filesystem>
+#include <sstream>
+
+#include "dmpc/app/runner.hpp"
+#include "dmpc/app/sweep.hpp"
+#include "sweep_dir.hpp"
+
+namespace dmpc::app {
+
+namespace fs = std::filesystem;
+
+std::vector<std::string> write_slurm(const SweepPlan& plan, const std::string& sweep_file, const std::string& out_dir,
+                                     std::size_t shards, const std::string& dmpcsim, unsigned jobs_per_task) {
+  if (shards < 1) throw std::invalid_argument("--emit-slurm: at least 1 shard");
+  fs::create_directories(out_dir);
+  const std::string abs_out = fs::absolute(out_dir).string();
+  const std::string abs_sweep = fs::absolute(sweep_file).string();
+  const std::string abs_bin = fs::absolute(dmpcsim).string();
+  std::ostringstream a;
+  a << "#!/bin/bash\n"
+    << "# Slurm job array for the sweep '" << plan.name << "' (" << plan.runs.size() << " runs in " << shards << " shards).\n"
+    << "# Submit with the merge job after it:\n"
+    << "#   jid=$(sbatch --parsable " << abs_out << "/sweep.slurm)\n"
+    << "#   sbatch --dependency=afterok:$jid " << abs_out << "/merge.slurm\n"
+    << "# Each task runs one deterministic shard; re-submitting resumes (finished runs are skipped).\n"
+    << "#SBATCH --job-name=dmpc-" << plan.name << "\n"
+    << "#SBATCH --array=1-" << shards << "\n"
+    << "#SBATCH --cpus-per-task=" << jobs_per_task << "\n"
+    << "#SBATCH --output=" << abs_out << "/slurm-%A_%a.out\n"
+    << "set -euo pipefail\n"
+    << "exec " << abs_bin << " sweep " << abs_sweep << " --shard ${SLURM_ARRAY_TASK_ID}/" << shards << " -j "
+    << "${SLURM_CPUS_PER_TASK:-" << jobs_per_task << "} --out " << abs_out << "/shard-${SLURM_ARRAY_TASK_ID}\n";
+  std::ostringstream m;
+  m << "#!/bin/bash\n"
+    << "# Merges the shards of the sweep '" << plan.name << "' into " << abs_out << "/merged.\n"
+    << "#SBATCH --job-name=dmpc-" << plan.name << "-merge\n"
+    << "#SBATCH --output=" << abs_out << "/slurm-merge-%j.out\n"
+    << "set -euo pipefail\n"
+    << "exec " << abs_bin << " merge";
+  for (std::size_t i = 1; i <= shards; ++i) m << " " << abs_out << "/shard-" << i;
+  m << " --out " << abs_out << "/merged\n";
+  const std::string pa = (fs::path(out_dir) / "sweep.slurm").string(), pm = (fs::path(out_dir) / "merge.slurm").string();
+  write_file_atomic(pa, a.str());
+  write_file_atomic(pm, m.str());
+  fs::permissions(pa, fs::perms::owner_exec | fs::perms::group_exec, fs::perm_options::add);
+  fs::permissions(pm, fs::perms::owner_exec | fs::perms::group_exec, fs::perm_options::add);
+  return {pa, pm};
+}
+
+}  // namespace dmpc::app

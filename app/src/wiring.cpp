@@ -1,0 +1,19 @@
+#include "dmpc/app/wiring.hpp"
+
+namespace dmpc::app {
+
+std::unique_ptr<agents::Curve> make_curve(const RunConfig& rc) {
+  return agents::CurveRegistry::instance().make(rc.curve_name, rc.curve_params);
+}
+
+agents::Robot::SolverFactory solver_factory(const RunConfig& rc) {
+  return [solver = rc.solver, options = rc.solver_options] { return agents::make_solver(solver, options); };
+}
+
+std::unique_ptr<agents::Robot> make_robot(Simulation& sim, netsim::Medium& medium, TraceSink& trace,
+                                          const agents::Curve& curve, const RunConfig& rc, int id) {
+  return std::make_unique<agents::Robot>(sim, medium, trace, id, curve, rc.controller, solver_factory(rc), rc.timing,
+                                         rc.start[static_cast<std::size_t>(id)]);
+}
+
+}  // namespace dmpc::app
