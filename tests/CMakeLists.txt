@@ -36,6 +36,9 @@ target_link_libraries(golden_test PRIVATE dmpc::app GTest::gtest)
 target_compile_definitions(golden_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(golden_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
+dmpc_test(summary_test SOURCES summary_test.cpp LIBS dmpc::app)
+target_compile_definitions(summary_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
 dmpc_test(sweep_test SOURCES sweep_test.cpp LIBS dmpc::app dmpc::eventlog SQLite::SQLite3)
 target_compile_definitions(sweep_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
 add_dependencies(sweep_test dmpcsim)

@@ -2,82 +2,38 @@
 
 Student t for general metrics, Wilson score for 0/1 metrics (rates). The sweep plots pool
 runs over the axes they do not show, so they compute these themselves; for a pooled group
-that is one combination the result equals results.sqlite's aggregates (tested).
+that is one combination the result equals results.sqlite's aggregates (tested). The
+Student-t quantiles are not computed here: they are read from results.sqlite's t975
+table, which the C++ side writes with the quantiles its own aggregates used
+(docs/SWEEPS.md), so that one piece of code computes them.
 """
 import math
 
-Z975 = 1.959963984540054
+Z975 = 1.959963984540054  # the 0.975 quantile of the standard normal
 BINARY = {"collided", "converged"}
 
 
-def _beta_cf(a, b, x):
-    tiny, eps = 1e-300, 1e-16
-    c, d = 1.0, 1.0 - (a + b) * x / (a + 1.0)
-    d = 1.0 / (d if abs(d) >= tiny else tiny)
-    h = d
-    for m in range(1, 1001):
-        m2 = 2.0 * m
-        aa = m * (b - m) * x / ((a + m2 - 1) * (a + m2))
-        d = 1 + aa * d
-        d = tiny if abs(d) < tiny else d
-        c = 1 + aa / c
-        c = tiny if abs(c) < tiny else c
-        d = 1 / d
-        h *= d * c
-        aa = -(a + m) * (a + b + m) * x / ((a + m2) * (a + m2 + 1))
-        d = 1 + aa * d
-        d = tiny if abs(d) < tiny else d
-        c = 1 + aa / c
-        c = tiny if abs(c) < tiny else c
-        d = 1 / d
-        delta = d * c
-        h *= delta
-        if abs(delta - 1) < eps:
-            break
-    return h
+def t975(db):
+    """The 0.975 quantile of Student's t by degrees of freedom, from results.sqlite's t975
+    table (a function dof -> t). Beyond the table's last dof (10000) it is the normal
+    quantile, within 1.3e-4 of the interval's width."""
+    table = dict(db.execute("SELECT dof, t FROM t975"))
+    top = max(table) if table else 0
+
+    def quantile(dof):
+        if dof < 1:
+            raise ValueError("dof >= 1")
+        if dof in table:
+            return table[dof]
+        if dof > top >= 10000:
+            return Z975
+        raise ValueError(f"results.sqlite has no t975 row for {dof} degrees of freedom")
+    return quantile
 
 
-def _incomplete_beta(a, b, x):
-    if x <= 0:
-        return 0.0
-    if x >= 1:
-        return 1.0
-    lbeta = math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b)
-    front = math.exp(lbeta + a * math.log(x) + b * math.log1p(-x))
-    if x < (a + 1) / (a + b + 2):
-        return front * _beta_cf(a, b, x) / a
-    return 1 - front * _beta_cf(b, a, 1 - x) / b
-
-
-def _t_cdf(t, dof):
-    tail = 0.5 * _incomplete_beta(dof / 2, 0.5, dof / (dof + t * t))
-    return 1 - tail if t >= 0 else tail
-
-
-def t_quantile(p, dof):
-    """The p-quantile of Student's t with dof degrees of freedom."""
-    if not (0 < p < 1) or dof < 1:
-        raise ValueError("p in (0, 1), dof >= 1")
-    if p == 0.5:
-        return 0.0
-    if p < 0.5:
-        return -t_quantile(1 - p, dof)
-    lo, hi = 0.0, 1.0
-    while _t_cdf(hi, dof) < p:
-        hi *= 2
-    for _ in range(200):
-        if hi - lo <= 1e-15 * hi:
-            break
-        mid = 0.5 * (lo + hi)
-        if _t_cdf(mid, dof) < p:
-            lo = mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
-
-
-def aggregate(values, binary):
-    """(n, mean, sd, ci_low, ci_high) over the non-None values, in order."""
+def aggregate(values, binary, t_quantile):
+    """(n, mean, sd, ci_low, ci_high) over the non-None values, in order; t_quantile:
+    t975(db) of the sweep's results.sqlite."""
     v = [x for x in values if x is not None and not (isinstance(x, float) and math.isnan(x))]
     n = len(v)
     nan = float("nan")
@@ -92,5 +48,5 @@ def aggregate(values, binary):
         return n, mean, sd, max(0.0, centre - half), min(1.0, centre + half)
     if n < 2:
         return n, mean, sd, nan, nan
-    half = t_quantile(0.975, n - 1) * sd / math.sqrt(n)
+    half = t_quantile(n - 1) * sd / math.sqrt(n)
     return n, mean, sd, mean - half, mean + half

@@ -87,8 +87,9 @@ def series(db, ax, metric, x_axis, lines):
         keys = [k + (l,) for k in keys for l in ax[name][2]]
     out = OrderedDict()
     binary = metric in stats.BINARY
+    t = stats.t975(db)
     for k in keys:
-        pts = [stats.aggregate(groups.get((_norm(xl),) + tuple(_norm(l) for l in k), []), binary) for xl in xlabels]
+        pts = [stats.aggregate(groups.get((_norm(xl),) + tuple(_norm(l) for l in k), []), binary, t) for xl in xlabels]
         out[k] = (xlabels, pts)
     return out
 

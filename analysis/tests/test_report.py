@@ -158,15 +158,16 @@ def test_report_refuses_a_file_that_is_not_a_log(tmp_path):
 # ---- a sweep -------------------------------------------------------------------------
 
 def test_stats_match_the_cpp_aggregates_and_the_tables(sweep_dir):
-    assert stats.t_quantile(0.975, 4) == pytest.approx(2.776445105, abs=1e-9)
     c = db(sweep_dir / "results.sqlite")
+    t = stats.t975(c)
+    assert t(4) == pytest.approx(2.776445105, abs=1e-9)
     rows = c.execute("SELECT combination, metric, n, mean, sd, ci95_low, ci95_high FROM aggregates").fetchall()
     assert len(rows) > 100
     for comb, metric, n, mean, sd, lo, hi in rows:
         col = c.execute("SELECT column_name FROM metrics WHERE name = ?", (metric,)).fetchone()[0]
         vals = [r[0] for r in c.execute(
             f'SELECT "{col}" FROM runs WHERE combination = ? AND status = \'ok\' ORDER BY run', (comb,))]
-        got = stats.aggregate(vals, metric in stats.BINARY)
+        got = stats.aggregate(vals, metric in stats.BINARY, t)
         assert got[0] == n
         for g, w in zip(got[1:], (mean, sd, lo, hi)):
             if w is None:

@@ -37,7 +37,8 @@ int parse_failure(const CLI::App& root, const CLI::ParseError& e, const std::str
   if (e.get_exit_code() == 0) return root.exit(e);
   std::string what = e.what();
   if (dynamic_cast<const CLI::RequiredError*>(&e) && what.find("subcommand") != std::string::npos)
-    what = cmd == "dmpcsim" && !first.empty() && first[0] != '-' ? "unknown command '" + first + "'" : "no command given";
+    what = cmd == "dmpcsim" && !first.empty() && first[0] != '-' ? "unknown command '" + first + "'"
+          : !first.empty() ? "unknown option '" + first + "'" : "no command given";
   std::fprintf(stderr, "%s: error: %s; see %s --help\n", cmd.c_str(), what.c_str(), cmd.c_str());
   return kBadInput;
 }

@@ -1,0 +1,162 @@
+// The run summary: its one declaration (proto/summary.proto), the JSON written and read
+// with protobuf's utilities, the metrics a sweep reads from it by descriptor, and its
+// documentation (docs/SUMMARY.md) checked against the descriptor.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "dmpc/app/summary.hpp"
+
+namespace app = dmpc::app;
+namespace pb = google::protobuf;
+
+namespace {
+
+std::string read(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// Every field that is not a message (a leaf), by dotted path, with its descriptor.
+void leaves(const pb::Descriptor& d, const std::string& prefix, std::vector<std::pair<std::string, const pb::FieldDescriptor*>>& out) {
+  for (int i = 0; i < d.field_count(); ++i) {
+    const pb::FieldDescriptor* f = d.field(i);
+    if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_MESSAGE) leaves(*f->message_type(), prefix + f->name() + ".", out);
+    else out.emplace_back(prefix + f->name(), f);
+  }
+}
+
+// The table row of docs/SUMMARY.md whose first cell names `path` (in backquotes).
+std::string doc_row(const std::string& doc, const std::string& path) {
+  std::istringstream in(doc);
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("| ", 0) != 0) continue;
+    const std::string first = line.substr(0, line.find(" | ", 1));
+    if (first.find("`" + path + "`") != std::string::npos) return line;
+  }
+  return "";
+}
+
+app::RunResult sample_result() {
+  app::RunResult r;
+  r.scenario = "paper";
+  r.seed = 7;
+  r.robots = 2;
+  r.sim_time_s = 60;
+  r.metrics.min_distance = 0.5;
+  r.metrics.collisions = 1;
+  r.metrics.first_collision_t = 12.25;
+  r.metrics.convergence_time = -1;  // never
+  r.metrics.angular_speed = {0.1, -0.2};
+  r.messages.sent = 10;
+  r.messages.fate[2] = 3;  // random_loss
+  r.events = (std::uint64_t{1} << 60) + 1;  // above 2^53: must survive JSON
+  r.primal.mean = 0.1;
+  r.fingerprint = "0123456789abcdef";
+  r.warnings = {"a warning"};
+  return r;
+}
+
+}  // namespace
+
+TEST(SummaryDocs, EveryFieldOfTheProtoIsDocumentedWithItsUnit) {
+  // Expectation: for every leaf field of dmpc.summary.Summary, docs/SUMMARY.md has a table
+  // row naming it; a numeric field declares a unit in the proto and the row shows it as
+  // "[unit]".
+  const std::string doc = read(std::string(DMPC_SOURCE_DIR) + "/docs/SUMMARY.md");
+  ASSERT_FALSE(doc.empty());
+  std::vector<std::pair<std::string, const pb::FieldDescriptor*>> fields;
+  leaves(*dmpc::summary::Summary::descriptor(), "", fields);
+  ASSERT_GT(fields.size(), 30u);
+  for (const auto& [path, f] : fields) {
+    const std::string row = doc_row(doc, path);
+    EXPECT_FALSE(row.empty()) << path << " is not documented in docs/SUMMARY.md";
+    const std::string unit = f->options().GetExtension(dmpc::summary::unit);
+    if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_STRING) continue;
+    EXPECT_FALSE(unit.empty()) << path << " has no (dmpc.summary.unit) in proto/summary.proto";
+    EXPECT_NE(row.find("[" + unit + "]"), std::string::npos) << path << ": docs/SUMMARY.md does not give its unit [" << unit << "]";
+  }
+}
+
+TEST(Summary, JsonRoundTripsEveryValueExactly) {
+  // Expectation: parse(write(s)) == s, including a uint64 above 2^53 and a double with 17
+  // significant digits; an absent optional stays absent.
+  app::RunResult r = sample_result();
+  r.metrics.min_distance = 0.1 + 0.2;  // 0.30000000000000004
+  const dmpc::summary::Summary s = app::to_summary(r);
+  const dmpc::summary::Summary back = app::parse_summary_json(app::summary_json(s), "test");
+  EXPECT_EQ(back.SerializeAsString(), s.SerializeAsString());
+  EXPECT_EQ(back.events(), (std::uint64_t{1} << 60) + 1);
+  EXPECT_EQ(back.min_distance_m(), 0.1 + 0.2);
+  EXPECT_TRUE(back.has_first_collision_t());
+  EXPECT_FALSE(back.has_convergence_time_s());
+  ASSERT_EQ(back.warnings_size(), 1);
+  EXPECT_EQ(back.warnings(0), "a warning");
+}
+
+TEST(Summary, NonFiniteNumbersAreWrittenAsProtobufStringsAndReadBack) {
+  // Expectation (docs/SUMMARY.md): protobuf's JSON mapping writes NaN and infinity as the
+  // strings "NaN" and "Infinity", not null, and reads them back; a "none" is an absent key.
+  app::RunResult r = sample_result();
+  r.metrics.final_max_abs_phi = std::numeric_limits<double>::infinity();
+  r.primal.p99 = std::nan("");
+  const std::string json = app::summary_json(r);
+  EXPECT_NE(json.find("\"final_max_abs_phi\": \"Infinity\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"p99\": \"NaN\""), std::string::npos) << json;
+  EXPECT_EQ(json.find("convergence_time_s"), std::string::npos) << json;
+  EXPECT_EQ(json.find("null"), std::string::npos) << json;
+  const auto back = app::parse_summary_json(json, "test");
+  EXPECT_TRUE(std::isinf(back.final_max_abs_phi()));
+  EXPECT_TRUE(std::isnan(back.admm().primal_residual().p99()));
+}
+
+TEST(Summary, NullReadsAsAbsentAsTheOldWriterWroteIt) {
+  // Expectation: a summary from before the proto ("convergence_time_s": null) still reads.
+  const auto s = app::parse_summary_json(R"({"scenario": "x", "seed": 3, "convergence_time_s": null})", "old");
+  EXPECT_EQ(s.seed(), 3u);
+  EXPECT_FALSE(s.has_convergence_time_s());
+}
+
+TEST(Summary, MalformedJsonIsAnErrorNamingTheSource) {
+  try {
+    app::parse_summary_json(R"({"scenario": "x", "no_such_field": 1})", "runs/r00001/summary.json");
+    FAIL() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("runs/r00001/summary.json: not a run summary"), std::string::npos) << e.what();
+  }
+}
+
+TEST(SummaryMetrics, AreTheNumericFieldsInOrderWithoutWallClockOrIdentification) {
+  // Expectation: the sweep's metric names follow the proto's field order; wall-clock
+  // fields (wall_s, solves.*_s), identification (scenario, seed, fingerprint) and lists
+  // are left out; collided follows collisions and converged follows convergence_time_s.
+  const auto& n = app::summary_metric_names();
+  const std::vector<std::string> head{"robots", "sim_time_s", "min_distance_m", "collisions", "collided", "first_collision_t",
+                                      "final_max_abs_phi", "convergence_time_s", "converged", "messages.sent"};
+  ASSERT_GE(n.size(), head.size());
+  EXPECT_EQ(std::vector<std::string>(n.begin(), n.begin() + static_cast<long>(head.size())), head);
+  for (const char* gone : {"wall_s", "solves.mean_s", "solves.p99_s", "solves.max_s", "scenario", "seed", "fingerprint",
+                           "angular_speed", "warnings"})
+    EXPECT_EQ(std::find(n.begin(), n.end(), gone), n.end()) << gone;
+  EXPECT_NE(std::find(n.begin(), n.end(), "messages.dropped.random_loss"), n.end());
+  EXPECT_EQ(n.back(), "trace_records");
+}
+
+TEST(SummaryMetrics, AbsentAndNonFiniteValuesAreMissing) {
+  // Expectation: convergence_time_s absent -> NaN and converged 0; first_collision_t
+  // present -> its value and collided 1; an infinite value -> NaN (missing).
+  app::RunResult r = sample_result();
+  r.metrics.final_max_abs_phi = std::numeric_limits<double>::infinity();
+  std::map<std::string, double> m;
+  for (const auto& [k, v] : app::summary_metrics(app::to_summary(r))) m[k] = v;
+  EXPECT_TRUE(std::isnan(m.at("convergence_time_s")));
+  EXPECT_EQ(m.at("converged"), 0);
+  EXPECT_EQ(m.at("first_collision_t"), 12.25);
+  EXPECT_EQ(m.at("collided"), 1);
+  EXPECT_TRUE(std::isnan(m.at("final_max_abs_phi")));
+  EXPECT_EQ(m.at("messages.dropped.random_loss"), 3);
+}
