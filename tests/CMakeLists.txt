@@ -54,3 +54,12 @@ if(DMPC_PYTHON3)
 else()
   message(WARNING "/usr/bin/python3 not found: the analysis tests (pytest) are not registered; run cmake/setup-debian.sh")
 endif()
+
+# Every example command in README.md and in the --help texts runs and does what it says
+# (tests/examples_test.py); the README's sweep is the full 120-run loss sweep.
+if(DMPC_PYTHON3)
+  add_test(NAME Examples.EveryExampleInTheReadmeAndTheHelpTextsRuns
+    COMMAND ${DMPC_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/examples_test.py --bin $<TARGET_FILE:dmpcsim> --source ${PROJECT_SOURCE_DIR})
+  set_tests_properties(Examples.EveryExampleInTheReadmeAndTheHelpTextsRuns PROPERTIES TIMEOUT 900
+    ENVIRONMENT "MPLBACKEND=Agg")
+endif()

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "dmpc/app/stats.hpp"
+#include "dmpc/app/summary.hpp"
 #include "dmpc/app/sweep.hpp"
 #include "dmpc/eventlog/sqlite.hpp"
 
@@ -190,23 +191,21 @@ TEST(Sweep, ResultsMatchThePerRunSummaries) {
   Database db(dir + "/out/results.sqlite", Database::Mode::read_only);
   EXPECT_EQ(count(db, "SELECT count(*) FROM runs WHERE status = 'ok'"), 8);
   EXPECT_EQ(count(db, "SELECT count(*) FROM combinations"), 4);
-  // Each run row carries its summary's values exactly (the summary prints shortest round-trip doubles).
+  // Each run row carries its summary's values exactly (the summary's doubles round-trip).
   for (int run = 0; run < 8; ++run) {
     char name[16];
     std::snprintf(name, sizeof name, "r%05d", run);
-    const std::string s = read(fs::path(dir) / "out/runs" / name / "summary.json");
-    std::smatch m;
-    ASSERT_TRUE(std::regex_search(s, m, std::regex("\"min_distance_m\": ([0-9.e+-]+)")));
-    const double md = std::stod(m[1]);
-    ASSERT_TRUE(std::regex_search(s, m, std::regex("\"delivered\": ([0-9]+)")));
-    const std::int64_t delivered = std::stoll(m[1]);
-    ASSERT_TRUE(std::regex_search(s, m, std::regex("\"fingerprint\": \"([0-9a-f]+)\"")));
+    const std::string f = (fs::path(dir) / "out/runs" / name / "summary.json").string();
+    const dmpc::summary::Summary sum = app::parse_summary_json(read(f), f);
+    const double md = sum.min_distance_m();
+    const auto delivered = static_cast<std::int64_t>(sum.messages().delivered());
+    ASSERT_EQ(sum.fingerprint().size(), 16u);
     Statement q(db, "SELECT min_distance_m, messages_delivered, fingerprint, seed, loss, n_max FROM runs WHERE run = ?");
     q.bind(1, static_cast<std::int64_t>(run));
     ASSERT_TRUE(q.step());
     EXPECT_EQ(q.get_double(0), md) << run;
     EXPECT_EQ(q.get_int(1), delivered) << run;
-    EXPECT_EQ(q.get_text(2), m[1].str()) << run;
+    EXPECT_EQ(q.get_text(2), sum.fingerprint()) << run;
     EXPECT_EQ(q.get_int(3), 1 + run % 2) << "seeds 1, 2 for each combination";
   }
   // A combination's aggregate is the aggregate of its runs.
