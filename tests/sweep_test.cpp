@@ -191,6 +191,12 @@ TEST(Sweep, ResultsMatchThePerRunSummaries) {
   Database db(dir + "/out/results.sqlite", Database::Mode::read_only);
   EXPECT_EQ(count(db, "SELECT count(*) FROM runs WHERE status = 'ok'"), 8);
   EXPECT_EQ(count(db, "SELECT count(*) FROM combinations"), 4);
+  // t975 holds the quantiles the aggregates use, for dof 1 .. runs - 1 (analysis/ pools with them).
+  EXPECT_EQ(count(db, "SELECT count(*) FROM t975"), 7);
+  {
+    Statement t(db, "SELECT dof, t FROM t975 ORDER BY dof");
+    while (t.step()) EXPECT_EQ(t.get_double(1), app::student_t_quantile(0.975, static_cast<double>(t.get_int(0))));
+  }
   // Each run row carries its summary's values exactly (the summary's doubles round-trip).
   for (int run = 0; run < 8; ++run) {
     char name[16];
