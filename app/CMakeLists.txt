@@ -20,14 +20,12 @@ target_link_libraries(dmpc_app PUBLIC dmpc::agents dmpc::netsim dmpc::proto dmpc
 dmpc_warnings(dmpc_app)
 target_compile_definitions(dmpc_app PRIVATE DMPC_VERSION="${PROJECT_VERSION}")
 
-# The git revision, for --version: found at configure time (re-run cmake after commits to
-# refresh it; "unknown" outside a git checkout).
-execute_process(COMMAND git describe --always --dirty --abbrev=12
-                WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} OUTPUT_VARIABLE DMPC_GIT_REVISION
-                OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET RESULT_VARIABLE _git_rc)
-if(NOT _git_rc EQUAL 0 OR DMPC_GIT_REVISION STREQUAL "")
-  set(DMPC_GIT_REVISION "unknown")
-endif()
+# The git revision, for --version: written at every build (app/cmake/git_revision.cmake).
+set(DMPC_GIT_REVISION_CPP ${CMAKE_CURRENT_BINARY_DIR}/git_revision.cpp)
+add_custom_target(dmpc_git_revision
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${DMPC_GIT_REVISION_CPP} -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/git_revision.cmake
+  BYPRODUCTS ${DMPC_GIT_REVISION_CPP}
+  COMMENT "git revision for dmpcsim --version")
 if(CMAKE_BUILD_TYPE)
   set(DMPC_BUILD_TYPE_NAME ${CMAKE_BUILD_TYPE})
 else()
@@ -35,8 +33,9 @@ else()
 endif()
 
 add_executable(dmpcsim src/main.cpp src/commands/common.cpp src/commands/run.cpp src/commands/replay.cpp
-  src/commands/export.cpp src/commands/sweep.cpp src/commands/merge.cpp src/commands/report.cpp)
+  src/commands/export.cpp src/commands/sweep.cpp src/commands/merge.cpp src/commands/report.cpp ${DMPC_GIT_REVISION_CPP})
+add_dependencies(dmpcsim dmpc_git_revision)
 target_link_libraries(dmpcsim PRIVATE dmpc::app CLI11::CLI11)
 dmpc_warnings(dmpcsim)
 target_compile_definitions(dmpcsim PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPC_VERSION="${PROJECT_VERSION}"
-  DMPC_GIT_REVISION="${DMPC_GIT_REVISION}" DMPC_BUILD_TYPE="${DMPC_BUILD_TYPE_NAME}")
+  DMPC_BUILD_TYPE="${DMPC_BUILD_TYPE_NAME}")

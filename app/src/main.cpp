@@ -10,6 +10,8 @@
 #include "commands/command.hpp"
 #include "dmpc/app/scenario.hpp"
 
+extern const char* const dmpc_git_revision;  // generated at build time (app/cmake/git_revision.cmake)
+
 namespace {
 
 using namespace dmpc::cli;
@@ -21,7 +23,7 @@ Exit status: 0 success, 1 run failed or mismatch, 2 bad input or usage, 130 inte
 )";
 
 std::string version_text() {
-  return std::string("dmpcsim ") + DMPC_VERSION + " (git " + DMPC_GIT_REVISION + ", " + DMPC_BUILD_TYPE + " build)";
+  return std::string("dmpcsim ") + DMPC_VERSION + " (git " + dmpc_git_revision + ", " + DMPC_BUILD_TYPE + " build)";
 }
 
 // "dmpcsim run" for the command being run, "dmpcsim" before one is known.

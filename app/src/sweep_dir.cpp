@@ -32,7 +32,7 @@ void write_plan_files(const SweepPlan& plan, const std::string& dir) {
   if (fs::exists(s) && fs::exists(b)) {
     const bool same = read_text_file(s, "sweep file") == plan.sweep_text && read_text_file(b, "scenario file") == plan.base_text;
     if (same) return;
-    std::fprintf(stderr, "dmpcsim: %s holds another version of this sweep; runs whose scenario changed will run again\n",
+    std::fprintf(stderr, "dmpcsim sweep: warning: %s holds another version of this sweep; runs whose scenario changed will run again\n",
                  dir.c_str());
   }
   write_file_atomic(s, plan.sweep_text);

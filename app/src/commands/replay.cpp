@@ -73,6 +73,7 @@ int replay_main(const ReplayArgs& a) {
 
 Runner add_replay_command(CLI::App& root) {
   auto a = std::make_shared<ReplayArgs>();
+  a->out.cmd = "dmpcsim replay";
   CLI::App* sub = root.add_subcommand("replay", "re-execute a run from its event log and compare (--verify)");
   sub->add_option("LOG", a->log, "the event log (dmpcsim run --db)")->required();
   sub->add_flag("--verify", a->verify, "compare with a re-execution");

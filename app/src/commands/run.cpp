@@ -53,7 +53,7 @@ int finish_run(const app::RunConfig& rc, const app::RunResult& res, const RunOut
   if (log) log->write_field(app::field_grid(rc, res));
   if (interrupted()) {
     if (log) log->finish("interrupted", "", res.fingerprint, res.events);
-    std::fprintf(stderr, "dmpcsim: interrupted at t = %.1f s; %s\n", res.sim_time_s,
+    std::fprintf(stderr, "%s: error: interrupted at t = %.1f s; %s\n", out.cmd.c_str(), res.sim_time_s,
                  log ? ("the log " + out.db + " holds every event up to then (status 'interrupted')").c_str() : "no summary written");
     return kInterrupted;
   }

@@ -14,6 +14,7 @@ struct RunOutputs {
   std::vector<std::string> sets;  // --set PATH=VALUE, in order
   std::string summary, db;
   bool quiet = false;
+  std::string cmd = "dmpcsim run";  // names the command in messages
   std::vector<app::Override> overrides() const;
 };
 
