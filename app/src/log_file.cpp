@@ -1,6 +1,7 @@
 #include "log_file.hpp"
 
 #include <filesystem>
+#include <stdexcept>
 
 #include "dmpc/app/replay.hpp"
 #include "dmpc/eventlog/writer.hpp"
@@ -9,7 +10,8 @@ namespace dmpc::app {
 
 namespace {
 std::string existing(const std::string& path) {
-  if (!std::filesystem::exists(path)) throw eventlog::SqliteError(path + ": no such file");
+  // A missing log is bad input (exit status 2); an unreadable one is an SqliteError (1).
+  if (!std::filesystem::exists(path)) throw std::invalid_argument(path + ": no such file");
   return path;
 }
 }  // namespace

@@ -21,8 +21,9 @@ struct LogFile {
   RunConfig config(const std::vector<Override>& overrides = {}) const;
 };
 
-// Opens the log at `path`; throws eventlog::SqliteError naming the file if it does not
-// exist, is not a dmpcsim event log, or has another schema version than this dmpcsim's.
+// Opens the log at `path`; throws std::invalid_argument if it does not exist, and
+// eventlog::SqliteError naming the file if it is not a dmpcsim event log or has another
+// schema version than this dmpcsim's.
 std::unique_ptr<LogFile> open_log(const std::string& path);
 
 }  // namespace dmpc::app

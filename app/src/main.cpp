@@ -38,6 +38,10 @@ std::string who(int argc, char** argv, const CLI::App& root) {
 int parse_failure(const CLI::App& root, const CLI::ParseError& e, const std::string& cmd, const std::string& first) {
   if (e.get_exit_code() == 0) return root.exit(e);
   std::string what = e.what();
+  if (dynamic_cast<const CLI::ExtrasError*>(&e)) {  // "The following argument(s) was/were not expected: A B"
+    const std::string extras = what.substr(what.find(": ") + 2);
+    what = (extras[0] == '-' ? "unknown option '" : "unexpected argument '") + extras.substr(0, extras.find(' ')) + "'";
+  }
   if (dynamic_cast<const CLI::RequiredError*>(&e) && what.find("subcommand") != std::string::npos)
     what = cmd == "dmpcsim" && !first.empty() && first[0] != '-' ? "unknown command '" + first + "'"
           : !first.empty() ? "unknown option '" + first + "'" : "no command given";
