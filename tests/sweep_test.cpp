@@ -11,6 +11,7 @@
 #include <regex>
 #include <sstream>
 
+#include "dmpc/app/csv.hpp"
 #include "dmpc/app/stats.hpp"
 #include "dmpc/app/summary.hpp"
 #include "dmpc/app/sweep.hpp"
@@ -380,4 +381,23 @@ TEST(Sweep, WithDbEveryRunKeepsItsEventLog) {
     EXPECT_EQ(a.get_text(1), b.get_text(0)) << "the log is of the same run as the results row";
     EXPECT_EQ(a.get_int(2), b.get_int(1));
   }
+}
+
+TEST(Csv, NumbersAreTheShortestDecimalThatReadsBackAsTheSameDouble) {
+  // Expectation: 0.1 + 0.2 is 0.30000000000000004 (17 digits needed), 0.3 is "0.3", 1e21
+  // stays exact, NaN is an empty field.
+  EXPECT_EQ(dmpc::app::csv_number(0.1 + 0.2), "0.30000000000000004");
+  EXPECT_EQ(dmpc::app::csv_number(0.3), "0.3");
+  EXPECT_EQ(dmpc::app::csv_number(-2.45), "-2.45");
+  EXPECT_EQ(std::stod(dmpc::app::csv_number(1e21)), 1e21);
+  EXPECT_EQ(dmpc::app::csv_number(std::nan("")), "");
+}
+
+TEST(Csv, FieldsWithCommasQuotesOrLineBreaksAreQuotedAndRowsKeepTheHeaderWidth) {
+  dmpc::app::CsvWriter w({"a", "b"});
+  w.row({"plain", "with, comma"});
+  w.row({"say \"hi\"", "two\nlines"});
+  EXPECT_EQ(w.text(), "a,b\nplain,\"with, comma\"\n\"say \"\"hi\"\"\",\"two\nlines\"\n");
+  EXPECT_EQ(w.rows(), 2u);
+  EXPECT_THROW(w.row({"only one"}), std::logic_error);
 }
