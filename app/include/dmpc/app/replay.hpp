@@ -1,5 +1,8 @@
 #pragma once
-// Working with a run's event log after the run: verification by re-execution, CSV export.
+// Working with a run's event log after the run, one file each: verification by
+// re-execution (replay_verify.cpp), one robot re-driven (replay_redrive.cpp), the
+// recorded network as an oracle (replay_oracle.cpp), CSV export (replay_export.cpp), the
+// run metadata (run_info.cpp). Every one opens the log with open_log() (log_file.hpp).
 #include <iosfwd>
 #include <map>
 #include <optional>

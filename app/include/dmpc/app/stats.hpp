@@ -4,7 +4,8 @@
 //  - Student t: mean +- t(0.975, n-1) * sd / sqrt(n), for n >= 2;
 //  - Wilson score, for 0/1 metrics (rates such as `collided`), which stays inside [0, 1]
 //    and is not degenerate at a rate of 0 or 1.
-// analysis/dmpc_analysis/stats.py implements the same formulas for pooled plots.
+// analysis/dmpc_analysis/stats.py repeats the arithmetic for pooled plots, with the t
+// quantiles computed here (results.sqlite's t975 table), not a second implementation.
 #include <cstddef>
 #include <string>
 #include <vector>
