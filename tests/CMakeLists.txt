@@ -36,6 +36,9 @@ target_link_libraries(golden_test PRIVATE dmpc::app GTest::gtest)
 target_compile_definitions(golden_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(golden_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
+dmpc_test(summary_test SOURCES summary_test.cpp LIBS dmpc::app)
+target_compile_definitions(summary_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
 dmpc_test(sweep_test SOURCES sweep_test.cpp LIBS dmpc::app dmpc::eventlog SQLite::SQLite3)
 target_compile_definitions(sweep_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
 add_dependencies(sweep_test dmpcsim)
@@ -60,3 +63,12 @@ dmpc_test(agents_metrics_test SOURCES agents_metrics_test.cpp LIBS dmpc::agents)
 
 dmpc_test(network_from_log_test SOURCES network_from_log_test.cpp LIBS dmpc::app dmpc::eventlog)
 target_compile_definitions(network_from_log_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Every example command in README.md and in the --help texts runs and does what it says
+# (tests/examples_test.py); the README's sweep is the full 120-run loss sweep.
+if(DMPC_PYTHON3)
+  add_test(NAME Examples.EveryExampleInTheReadmeAndTheHelpTextsRuns
+    COMMAND ${DMPC_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/examples_test.py --bin $<TARGET_FILE:dmpcsim> --source ${PROJECT_SOURCE_DIR})
+  set_tests_properties(Examples.EveryExampleInTheReadmeAndTheHelpTextsRuns PROPERTIES TIMEOUT 900
+    ENVIRONMENT "MPLBACKEND=Agg")
+endif()

@@ -11,7 +11,9 @@
 #include <regex>
 #include <sstream>
 
+#include "dmpc/app/csv.hpp"
 #include "dmpc/app/stats.hpp"
+#include "dmpc/app/summary.hpp"
 #include "dmpc/app/sweep.hpp"
 #include "dmpc/eventlog/sqlite.hpp"
 
@@ -190,23 +192,27 @@ TEST(Sweep, ResultsMatchThePerRunSummaries) {
   Database db(dir + "/out/results.sqlite", Database::Mode::read_only);
   EXPECT_EQ(count(db, "SELECT count(*) FROM runs WHERE status = 'ok'"), 8);
   EXPECT_EQ(count(db, "SELECT count(*) FROM combinations"), 4);
-  // Each run row carries its summary's values exactly (the summary prints shortest round-trip doubles).
+  // t975 holds the quantiles the aggregates use, for dof 1 .. runs - 1 (analysis/ pools with them).
+  EXPECT_EQ(count(db, "SELECT count(*) FROM t975"), 7);
+  {
+    Statement t(db, "SELECT dof, t FROM t975 ORDER BY dof");
+    while (t.step()) EXPECT_EQ(t.get_double(1), app::student_t_quantile(0.975, static_cast<double>(t.get_int(0))));
+  }
+  // Each run row carries its summary's values exactly (the summary's doubles round-trip).
   for (int run = 0; run < 8; ++run) {
     char name[16];
     std::snprintf(name, sizeof name, "r%05d", run);
-    const std::string s = read(fs::path(dir) / "out/runs" / name / "summary.json");
-    std::smatch m;
-    ASSERT_TRUE(std::regex_search(s, m, std::regex("\"min_distance_m\": ([0-9.e+-]+)")));
-    const double md = std::stod(m[1]);
-    ASSERT_TRUE(std::regex_search(s, m, std::regex("\"delivered\": ([0-9]+)")));
-    const std::int64_t delivered = std::stoll(m[1]);
-    ASSERT_TRUE(std::regex_search(s, m, std::regex("\"fingerprint\": \"([0-9a-f]+)\"")));
+    const std::string f = (fs::path(dir) / "out/runs" / name / "summary.json").string();
+    const dmpc::summary::Summary sum = app::parse_summary_json(read(f), f);
+    const double md = sum.min_distance_m();
+    const auto delivered = static_cast<std::int64_t>(sum.messages().delivered());
+    ASSERT_EQ(sum.fingerprint().size(), 16u);
     Statement q(db, "SELECT min_distance_m, messages_delivered, fingerprint, seed, loss, n_max FROM runs WHERE run = ?");
     q.bind(1, static_cast<std::int64_t>(run));
     ASSERT_TRUE(q.step());
     EXPECT_EQ(q.get_double(0), md) << run;
     EXPECT_EQ(q.get_int(1), delivered) << run;
-    EXPECT_EQ(q.get_text(2), m[1].str()) << run;
+    EXPECT_EQ(q.get_text(2), sum.fingerprint()) << run;
     EXPECT_EQ(q.get_int(3), 1 + run % 2) << "seeds 1, 2 for each combination";
   }
   // A combination's aggregate is the aggregate of its runs.
@@ -375,4 +381,23 @@ TEST(Sweep, WithDbEveryRunKeepsItsEventLog) {
     EXPECT_EQ(a.get_text(1), b.get_text(0)) << "the log is of the same run as the results row";
     EXPECT_EQ(a.get_int(2), b.get_int(1));
   }
+}
+
+TEST(Csv, NumbersAreTheShortestDecimalThatReadsBackAsTheSameDouble) {
+  // Expectation: 0.1 + 0.2 is 0.30000000000000004 (17 digits needed), 0.3 is "0.3", 1e21
+  // stays exact, NaN is an empty field.
+  EXPECT_EQ(dmpc::app::csv_number(0.1 + 0.2), "0.30000000000000004");
+  EXPECT_EQ(dmpc::app::csv_number(0.3), "0.3");
+  EXPECT_EQ(dmpc::app::csv_number(-2.45), "-2.45");
+  EXPECT_EQ(std::stod(dmpc::app::csv_number(1e21)), 1e21);
+  EXPECT_EQ(dmpc::app::csv_number(std::nan("")), "");
+}
+
+TEST(Csv, FieldsWithCommasQuotesOrLineBreaksAreQuotedAndRowsKeepTheHeaderWidth) {
+  dmpc::app::CsvWriter w({"a", "b"});
+  w.row({"plain", "with, comma"});
+  w.row({"say \"hi\"", "two\nlines"});
+  EXPECT_EQ(w.text(), "a,b\nplain,\"with, comma\"\n\"say \"\"hi\"\"\",\"two\nlines\"\n");
+  EXPECT_EQ(w.rows(), 2u);
+  EXPECT_THROW(w.row({"only one"}), std::logic_error);
 }
