@@ -21,13 +21,27 @@ def open_log(path):
                          "a dmpcsim event log (schema version 3; docs/EVENTLOG.md)")
 
 
+
+# The summary is protobuf's JSON mapping of proto/summary.proto (docs/SUMMARY.md), which
+# writes 64-bit integers as strings ("sent": "52800"). Counts come back as ints here; the
+# string fields (names, the hex fingerprint, warnings) stay strings.
+_SUMMARY_STRINGS = {"scenario", "fingerprint", "warnings"}
+
+
+def load_summary(text):
+    def fix(obj):
+        return {k: (int(v) if k not in _SUMMARY_STRINGS and isinstance(v, str) and v.lstrip("-").isdigit() else v)
+                for k, v in obj.items()}
+    return json.loads(text, object_hook=fix)
+
+
 def run_info(db):
     name, seed, status, fp, events, summary = db.execute(
         "SELECT scenario_name, seed, status, fingerprint, events, summary_json FROM run WHERE id = 1").fetchone()
     robots = db.execute("SELECT robot, x0_m, y0_m, radius_m FROM robots ORDER BY robot").fetchall()
     return {
         "scenario": name, "seed": seed, "status": status, "fingerprint": fp, "events": events,
-        "summary": json.loads(summary) if summary else None,
+        "summary": load_summary(summary) if summary else None,
         "robots": len(robots), "radius_m": robots[0][3] if robots else float("nan"),
         "start": [(r[1], r[2]) for r in robots],
     }

@@ -30,14 +30,14 @@ LogFile::LogFile(const std::string& path) : db(existing(path), eventlog::Databas
   status = q.get_text(2);
 }
 
-RunConfig LogFile::config(const std::vector<Override>& overrides) const {
-  return load_scenario_text(scenario_text, db.path() + " (stored scenario)", overrides, &seed);
+RunConfig LogFile::config(const std::vector<Override>& overrides, const LoadOptions& options) const {
+  return load_scenario_text(scenario_text, db.path() + " (stored scenario)", overrides, &seed, options);
 }
 
 std::unique_ptr<LogFile> open_log(const std::string& path) { return std::make_unique<LogFile>(path); }
 
-RunConfig stored_scenario(const std::string& db_path, const std::vector<Override>& overrides) {
-  return open_log(db_path)->config(overrides);
+RunConfig stored_scenario(const std::string& db_path, const std::vector<Override>& overrides, const LoadOptions& options) {
+  return open_log(db_path)->config(overrides, options);
 }
 
 }  // namespace dmpc::app

@@ -17,8 +17,10 @@ struct LogFile {
   std::string status;         // finished, interrupted, failed, running
   std::uint64_t seed = 0;
 
-  // The stored scenario with `overrides` applied.
-  RunConfig config(const std::vector<Override>& overrides = {}) const;
+  // The stored scenario with `overrides` applied. The stored scenario itself already ran,
+  // so the reproductions (verify, re-drive, the recorded network) load it with the size
+  // limits lifted; a changed replay passes the user's options.
+  RunConfig config(const std::vector<Override>& overrides = {}, const LoadOptions& options = {true}) const;
 };
 
 // Opens the log at `path`; throws std::invalid_argument if it does not exist, and

@@ -134,6 +134,7 @@ RunResult run_scenario(const RunConfig& rc, const RunOptions& opt) {
   res.events = sim.events_executed();
   res.trace_records = fp.records();
   res.imposed_fates = medium.imposed();
+  res.warnings = rc.warnings;
   res.fingerprint = fp.hex();
   res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return res;

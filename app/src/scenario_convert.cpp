@@ -288,7 +288,6 @@ void convert_controller(const scenario::Controller& c, const Check& C, const Lim
 void convert_solver(const scenario::Scenario& sc, const Check& C, const Limits& lim, RunConfig& rc) {
   rc.solver_backend = choose<SolverBackend>(C, P({"solver", "backend"}), sc.solver().backend(),
                                             {{"newton", SolverBackend::newton}, {"ipopt", SolverBackend::ipopt}});
-  rc.solver = std::string(to_string(rc.solver_backend));
   if (sc.solver().has_tol()) rc.solver_options.tol = C.real(P({"solver", "tol"}), sc.solver().tol(), 0, 1, "", Check::open);
   if (sc.solver().has_max_iterations())
     rc.solver_options.max_iterations =

@@ -180,12 +180,13 @@ void read_metrics(SweepPlan& plan, const sweep::Sweep& sw, const SweepLocator& L
 
 // Where a run's scenario error points: at the value of the axis that the error blames,
 // if one does (the error names the override "--set FIELD=..."), else at the sweep file.
-std::string blamed_location(const std::string& what, const SweepPlan& plan, const sweep::Sweep& sw, const SweepLocator& L,
+// Where a refused run's error points in the sweep file: the axis whose --set the
+// scenario error blames (ScenarioError::blamed_sets), else the sweep file itself.
+std::string blamed_location(const ScenarioError& e, const SweepPlan& plan, const sweep::Sweep& sw, const SweepLocator& L,
                             const std::vector<std::size_t>& value) {
   for (std::size_t a = 0; a < plan.axes.size(); ++a) {
     const std::string& f = plan.axes[a].field;
-    if (what.find("--set " + f + "=") != std::string::npos || what.find("--set " + f + ":") != std::string::npos ||
-        what.find("--set " + f + ",") != std::string::npos) {
+    if (std::find(e.blamed_sets().begin(), e.blamed_sets().end(), f) != e.blamed_sets().end()) {
       const bool listed = plan.axes[a].values.size() == static_cast<std::size_t>(sw.axes(static_cast<int>(a)).values_size());
       return L.at_axis(static_cast<int>(a), listed ? "values" : "range", static_cast<int>(value[a]));
     }
@@ -205,7 +206,7 @@ void add_runs(SweepPlan& plan, std::size_t c, const std::vector<std::size_t>& va
     try {
       r.scenario_text = load_scenario_text(plan.base_text, plan.base_source, ov, &r.seed).scenario_text;
     } catch (const ScenarioError& e) {
-      throw ScenarioError(blamed_location(e.what(), plan, sw, L, value) + "combination " + std::to_string(c) + " (" +
+      throw ScenarioError(blamed_location(e, plan, sw, L, value) + "combination " + std::to_string(c) + " (" +
                           (desc.empty() ? "no axes" : desc) + ", seed " + std::to_string(r.seed) + "): " + e.what());
     }
     plan.runs.push_back(std::move(r));

@@ -21,10 +21,12 @@ divergent row is printed in both versions and the exit status is 1. The log of a
 that did not finish is compared as a prefix. Takes no --set, --summary or --db.
 
 --network-from-log re-runs the stored scenario, changed by --set (a new controller,
-say --set admm.n_max=1), under the network realisation recorded in LOG: each message
-with a recorded counterpart, keyed by (src, dst, kind, cycle, iteration), is delivered
-or dropped, with the same delay, as in the log; messages without one use the scenario's
-network model. This gives common random numbers across controller variants. With
+say --set admm.n_max=1), under the randomness of the network recorded in LOG: for each
+message with a recorded counterpart, keyed by (src, dst, kind, cycle, iteration), the
+recorded loss decision and latency draw are imposed. Node state, links, partitions,
+range, queues and bandwidth are evaluated afresh at the re-run's own positions, and
+messages without a recorded loss decision get the scenario's keyed draws
+(docs/REPLAY.md). This gives common random numbers across controller variants. With
 --set left out it reproduces the logged run exactly. --summary, --db and --quiet as for
 dmpcsim run (--db must not be LOG).
 
@@ -65,7 +67,7 @@ int replay_main(const ReplayArgs& a) {
   }
   if (!a.out.db.empty() && a.out.db == a.log) throw UsageError("--db must not be the log being replayed");
   const app::RecordedNetwork recorded(a.log);
-  const app::RunConfig rc = app::stored_scenario(a.log, a.out.overrides());
+  const app::RunConfig rc = app::stored_scenario(a.log, a.out.overrides(), a.out.load_options());
   return execute(rc, a.out, &recorded);
 }
 

@@ -43,7 +43,8 @@ struct RunArgs {
 int run_main(const RunArgs& a) {
   std::uint64_t seed = 0;
   if (!a.seed.empty()) seed = parse_unsigned("--seed", a.seed, "a non-negative integer");
-  const app::RunConfig rc = app::load_scenario(a.scenario, a.out.overrides(), a.seed.empty() ? nullptr : &seed);
+  const app::RunConfig rc =
+      app::load_scenario(a.scenario, a.out.overrides(), a.seed.empty() ? nullptr : &seed, a.out.load_options());
   return execute(rc, a.out, nullptr);
 }
 
@@ -77,18 +78,28 @@ std::vector<app::Override> RunOutputs::overrides() const {
   return o;
 }
 
+app::LoadOptions RunOutputs::load_options() const {
+  app::LoadOptions o;
+  o.allow_large = allow_large;
+  return o;
+}
+
 void add_run_outputs(CLI::App& sub, RunOutputs& o) {
   sub.add_option("--set", o.sets,
-                 "overrides one scenario field (PATH=VALUE), e.g. --set network.loss.p=0.2, --set admm.n_max=3, "
+                 "overrides one scenario field (PATH=VALUE), e.g. --set network.loss.model=bernoulli --set network.loss.p=0.2, --set admm.n_max=3, "
                  "--set curve.params.a=0.05, --set faults[0].t_s=12, --set 'network.loss={model: \"bernoulli\" p: 0.1}'. "
                  "Repeatable; applied in order")
       ->allow_extra_args(false);
+  sub.add_flag("--allow-large", o.allow_large,
+               "lifts the limits on robots, n_max, duration, cycles and steps (docs/SCENARIOS.md), where memory permits");
   sub.add_option("--summary", o.summary, "writes the JSON summary to FILE (atomically: all or nothing)")->type_name("FILE");
   sub.add_option("--db", o.db, "logs every event to the SQLite file FILE (replaced if it exists)")->type_name("FILE");
   sub.add_flag("-q,--quiet", o.quiet, "no progress bar and no text summary");
 }
 
 int execute(const app::RunConfig& rc, const RunOutputs& out, const netsim::FateOracle* oracle) {
+  // Valid but suspicious combinations (docs/SCENARIOS.md, "Warnings"); also in the summary.
+  for (const auto& w : rc.warnings) std::fprintf(stderr, "%s: warning: %s\n", out.cmd.c_str(), w.c_str());
   catch_interrupts(true);
   app::ProgressBar bar(!out.quiet && ::isatty(STDERR_FILENO));
   std::unique_ptr<eventlog::EventLogWriter> log;

@@ -14,11 +14,13 @@ struct RunOutputs {
   std::vector<std::string> sets;  // --set PATH=VALUE, in order
   std::string summary, db;
   bool quiet = false;
+  bool allow_large = false;  // --allow-large: lift the scenario limits (docs/SCENARIOS.md)
   std::string cmd = "dmpcsim run";  // names the command in messages
   std::vector<app::Override> overrides() const;
+  app::LoadOptions load_options() const;
 };
 
-// Declares --set, --summary, --db and --quiet on `sub`.
+// Declares --set, --allow-large, --summary, --db and --quiet on `sub`.
 void add_run_outputs(CLI::App& sub, RunOutputs& o);
 
 // Runs `rc` with the outputs; `oracle`: recorded fates to impose, or nullptr. Returns the

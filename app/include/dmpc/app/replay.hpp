@@ -45,7 +45,8 @@ class RecordedNetwork final : public netsim::FateOracle {
 };
 
 // The scenario stored in a log, with `overrides` applied (for replays).
-RunConfig stored_scenario(const std::string& db_path, const std::vector<Override>& overrides);
+RunConfig stored_scenario(const std::string& db_path, const std::vector<Override>& overrides,
+                          const LoadOptions& options = {});
 
 // Writes the views trajectories, message_fates, residuals and the tables run, robots,
 // topology and events as CSV files (with a header row) into `dir`.

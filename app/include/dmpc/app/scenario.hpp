@@ -92,9 +92,6 @@ struct RunConfig {
   double robot_radius = 0.3;
   agents::ControllerConfig controller;
   SolverBackend solver_backend = SolverBackend::newton;
-  // NOTE: the backend's registered name, as agents::make_solver takes it; derived from
-  // solver_backend, never parsed again. Kept while replay.cpp still reads it.
-  std::string solver = "newton";
   agents::SolverOptions solver_options;
   agents::RobotTiming timing;
   netsim::MediumConfig medium;
