@@ -7,6 +7,7 @@
 
 #include "dmpc/app/replay.hpp"
 #include "dmpc/app/wiring.hpp"
+#include "dmpc/core/trace_kinds.hpp"
 #include "log_file.hpp"
 
 namespace dmpc::app {
@@ -58,9 +59,9 @@ LogItem from_record(const TraceRecord& r) {
 // whole run and are not compared (the robot runs alone here).
 bool same(const LogItem& logged, const LogItem& now) {
   if (logged.kind != now.kind || logged.t_ns != now.t_ns || logged.detail != now.detail || logged.nv != now.nv) return false;
-  if (logged.kind != "msg.tx" && logged.a != now.a) return false;
+  if (logged.kind != trace::MsgTx::kName && logged.a != now.a) return false;
   if (logged.b != now.b || logged.c != now.c || logged.d != now.d) return false;
-  if (logged.kind == "msg.tx" && logged.payload != now.payload) return false;
+  if (logged.kind == trace::MsgTx::kName && logged.payload != now.payload) return false;
   for (int i = 0; i < logged.nv; ++i)
     if (logged.v[static_cast<std::size_t>(i)] != now.v[static_cast<std::size_t>(i)]) return false;
   return true;
@@ -94,9 +95,10 @@ std::vector<LogItem> robot_history(Database& db, int robot) {
     Statement p(db, "SELECT id, payload FROM broadcasts");
     while (p.step()) payloads.emplace(p.get_int(0), p.get_text(1));
   }
+  // Deliveries to the robot, by column (the messages view), as the medium handed them over.
   Statement del(db,
-                "SELECT e.seq, e.t_ns, e.robot, e.a, e.b, e.d "
-                "FROM events e WHERE e.kind = 'msg.rx' AND e.peer = ? AND e.detail = 'delivered' ORDER BY e.seq");
+                "SELECT event_seq, t_ns, src, id, kind, cycle, iteration, t_sent_ns FROM messages "
+                "WHERE dst = ? AND fate = 'delivered' ORDER BY event_seq");
   del.bind(1, static_cast<std::int64_t>(robot));
   while (del.step()) {
     LogItem it;
@@ -105,9 +107,11 @@ std::vector<LogItem> robot_history(Database& db, int robot) {
     it.seq = del.get_int(0);
     it.t_ns = del.get_int(1);
     it.src = static_cast<int>(del.get_int(2));
-    it.a = del.get_int(3);
-    it.b = del.get_int(4);
-    it.d = del.get_int(5);
+    it.a = del.get_int(3);  // message id
+    it.b = MessageLabel{static_cast<std::uint32_t>(del.get_int(4)), static_cast<std::uint32_t>(del.get_int(5)),
+                        static_cast<std::uint32_t>(del.get_int(6))}
+               .packed();
+    it.d = del.get_int(7);  // send time
     if (const auto p = payloads.find(it.a); p != payloads.end()) it.payload = p->second;
     items.push_back(std::move(it));
   }
@@ -154,7 +158,7 @@ class Redrive final : public TraceSink {
 
  private:
   void do_record(const TraceRecord& rec) override {
-    if (diverged || rec.node != robot_ || rec.kind == "msg.rx" || rec.kind == "topology") return;
+    if (diverged || rec.node != robot_ || rec.kind == trace::MsgRx::kName || rec.kind == trace::Topology::kName) return;
     LogItem now = from_record(rec);
     if (ptr >= items_.size() || items_[ptr].type != LogItem::Type::own || !same(items_[ptr], now)) {
       diverged = true;

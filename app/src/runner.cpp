@@ -1,5 +1,7 @@
 #include "dmpc/app/runner.hpp"
 
+#include "dmpc/core/trace_kinds.hpp"
+
 #include "dmpc/app/wiring.hpp"
 
 #include <algorithm>
@@ -100,13 +102,8 @@ RunResult run_scenario(const RunConfig& rc, const RunOptions& opt) {
   // Faults first, so that a fault at t runs before the robots' events at t.
   for (const auto& f : rc.faults) {
     sim.schedule_at(Time{} + f.t, [&medium, &robots, &tee, &sim, f] {
-      TraceRecord r;
-      r.t = sim.now();
-      r.kind = "topology";
-      r.cause = to_string(f.kind);  // a string literal, as TraceRecord requires
-      r.node = f.a;
-      r.peer = f.b;
-      tee.record(r);
+      // to_string gives a string literal, as a record's labels require.
+      tee.record(trace::to_record(trace::Topology{.change = to_string(f.kind), .a = f.a, .b = f.b}, sim.now()));
       switch (f.kind) {
         case FaultKind::link_down:
         case FaultKind::link_up:
