@@ -13,13 +13,31 @@ endif()
 option(DMPC_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(DMPC_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(DMPC_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+option(DMPC_FUZZ "Build the libFuzzer targets of fuzz/ (clang only; implies DMPC_SANITIZE)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(DmpcWarnings)
 
+if(DMPC_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "DMPC_FUZZ needs clang with libFuzzer: CC=clang CXX=clang++ cmake -DDMPC_FUZZ=ON ...")
+  endif()
+  set(DMPC_SANITIZE ON)
+  # Coverage instrumentation for every library; the fuzz executables add -fsanitize=fuzzer
+  # (libFuzzer's main) themselves (fuzz/CMakeLists.txt).
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+
 if(DMPC_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    # NOTE: clang's -fsanitize=function (part of "undefined") reports every coroutine
+    # resumption through std::coroutine_handle as a call through a function pointer of the
+    # wrong type; it is not about our code.
+    add_compile_options(-fno-sanitize=function)
+    add_link_options(-fno-sanitize=function)
+  endif()
 endif()
 
 # Modules, lowest first. Each is a library target with a dmpc:: alias.
@@ -32,6 +50,11 @@ endforeach()
 if(DMPC_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+# fuzz/: with DMPC_FUZZ the libFuzzer executables; otherwise (tests on) each target's
+# corpus and regressions replayed by a plain main, as ctest tests.
+if(DMPC_FUZZ OR DMPC_BUILD_TESTS)
+  add_subdirectory(fuzz)
 endif()
 if(DMPC_BUILD_BENCH)
   add_subdirectory(bench)

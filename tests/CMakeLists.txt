@@ -51,3 +51,7 @@ if(DMPC_PYTHON3)
 else()
   message(WARNING "/usr/bin/python3 not found: the analysis tests (pytest) are not registered; run cmake/setup-debian.sh")
 endif()
+
+# I/O fault injection for the event log (a fault VFS; tests/vfs_fault_test.cpp).
+dmpc_test(vfs_fault_test SOURCES vfs_fault_test.cpp LIBS dmpc::app dmpc::eventlog SQLite::SQLite3)
+target_compile_definitions(vfs_fault_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -50,7 +50,9 @@ void RobotController::begin_cycle(const Vec2& x_self, const std::vector<Neighbou
       a.x0 = x_self;
       self_index = static_cast<int>(problem_.agents.size());
     } else {
-      a.x0 = std::find_if(nbrs.begin(), nbrs.end(), [j](const NeighbourInfo& n) { return n.id == j; })->x;
+      // NOTE: a copy, not the structured binding: clang before 16 cannot capture a binding.
+      const int id = j;
+      a.x0 = std::find_if(nbrs.begin(), nbrs.end(), [id](const NeighbourInfo& n) { return n.id == id; })->x;
     }
     problem_.agents.push_back(a);
   }

@@ -1,0 +1,47 @@
+// The fuzz targets without libFuzzer (gcc, or any build without -DDMPC_FUZZ=ON): runs
+// LLVMFuzzerTestOneInput once on every file of the directories (and files) given, in name
+// order, so that the seed corpus and every past finding (fuzz/regressions/) are a ctest
+// test of every build, sanitizer builds included. Fails if no input was found: a test
+// that replays nothing proves nothing.
+#include <algorithm>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size);
+extern "C" __attribute__((weak)) int LLVMFuzzerInitialize(int* argc, char*** argv);
+
+int main(int argc, char** argv) {
+  if (LLVMFuzzerInitialize) LLVMFuzzerInitialize(&argc, &argv);
+  std::vector<std::filesystem::path> files;
+  for (int i = 1; i < argc; ++i) {
+    const std::filesystem::path p = argv[i];
+    if (std::filesystem::is_directory(p)) {
+      for (const auto& e : std::filesystem::directory_iterator(p))
+        if (e.is_regular_file() && e.path().filename().string()[0] != '.' && e.path().filename() != "README.md")
+          files.push_back(e.path());
+    } else if (std::filesystem::is_regular_file(p)) {
+      files.push_back(p);
+    } else if (!std::filesystem::exists(p)) {
+      std::fprintf(stderr, "%s: no such file or directory (skipped)\n", p.c_str());
+    }
+  }
+  std::sort(files.begin(), files.end());
+  if (files.empty()) {
+    std::fprintf(stderr, "no inputs found\n");
+    return 1;
+  }
+  for (const auto& f : files) {
+    std::ifstream in(f, std::ios::binary);
+    const std::vector<char> bytes{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+    std::printf("%s (%zu bytes)\n", f.c_str(), bytes.size());
+    std::fflush(stdout);
+    LLVMFuzzerTestOneInput(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size());
+  }
+  std::printf("%zu inputs ran without a finding\n", files.size());
+  return 0;
+}

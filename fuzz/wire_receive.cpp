@@ -1,0 +1,116 @@
+// Fuzz target: wire bytes into a robot's receive path (Robot::on_receive, then the ADMM
+// rounds that absorb them), the bytes a live-mode robot would take from anyone on its
+// socket. A team of three robots on the paper curve runs three MPC cycles over an ideal
+// medium, with a stand-in solver (a projection, no NLP: the target is the message
+// handling, not the optimiser, and must run thousands of times a second). The input is a
+// list of messages delivered on top of the team's own traffic:
+//
+//   repeated { u8 route; u8 when; u16 length (LE); length bytes }
+//
+// route % 3 is the receiving robot, the sender is one of the two others ((route / 3) % 2),
+// as the medium never delivers a robot its own broadcast; the message arrives at
+// (when % 48) * dt / 16, i.e. anywhere in the three cycles. At most 16 messages.
+// Contract: the robots absorb or drop anything (decode errors, stale or hostile
+// messages) and the run completes; an exception out of the simulation is a finding (a
+// message must never stop a robot), as are the sanitizers' reports.
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <google/protobuf/stubs/logging.h>
+
+#include "dmpc/agents/robot.hpp"
+#include "dmpc/app/scenario.hpp"
+#include "fuzz_support.hpp"
+
+namespace {
+
+using namespace dmpc;
+
+// theta projected on the box: a fixed point of the solver's contract, at no cost.
+class StandInSolver final : public agents::Solver {
+ public:
+  std::string_view name() const override { return "stand-in"; }
+  void setup(const agents::Problem&) override {}
+  agents::SolveResult solve(const agents::Problem& p, Eigen::Ref<Eigen::VectorXd> theta) override {
+    theta = theta.cwiseMax(-p.theta_max).cwiseMin(p.theta_max);
+    agents::SolveResult r;
+    r.status = agents::SolveStatus::optimal;
+    r.iterations = 1;
+    return r;
+  }
+  void reset() override {}
+};
+
+constexpr const char* kTeam = R"(
+name: "wire-fuzz"
+seed: 1
+duration_s: 0.3
+curve { name: "quartic" params { key: "a" value: 0.0625 } params { key: "b" value: -0.4 } params { key: "c" value: 1 } }
+robots { count: 3 line_from { x: 4.0 y: -0.7 } line_step { x: 0 y: 0.7 } radius_m: 0.3 }
+controller { eta1: 1 eta2: 5 eta3: 5 zeta: 10 eps: 0.36 theta_d1: 0.5 theta_d2: 0.5 theta_max: 1 rho: 4
+             horizon_s: 0.2 prediction_step_s: 0.1 }
+admm { n_max: 2 }
+timing { dt_s: 0.1 }
+network { range_m: 1.0 }
+)";
+
+struct Team {
+  app::RunConfig rc;
+  std::unique_ptr<agents::Curve> curve;
+};
+const Team& team() {
+  static const Team t = [] {
+    google::protobuf::SetLogHandler(nullptr);
+    Team x;
+    x.rc = app::load_scenario_text(kTeam, "wire-fuzz");
+    x.curve = agents::CurveRegistry::instance().make(x.rc.curve_name, x.rc.curve_params);
+    return x;
+  }();
+  return t;
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  const Team& t = team();
+  const app::RunConfig& rc = t.rc;
+  Simulation sim;
+  NullSink sink;
+  netsim::Medium medium(sim, rc.medium, sink);
+  std::vector<std::unique_ptr<agents::Robot>> robots;
+  for (std::size_t i = 0; i < rc.start.size(); ++i)
+    robots.push_back(std::make_unique<agents::Robot>(sim, medium, sink, static_cast<int>(i), *t.curve, rc.controller,
+                                                     [] { return std::make_unique<StandInSolver>(); }, rc.timing,
+                                                     rc.start[i]));
+  const int n = static_cast<int>(robots.size());
+  std::vector<std::string> messages;  // owned here: a Delivery refers to its bytes
+  messages.reserve(16);
+  fuzz::Reader in(data, size);
+  std::uint64_t id = 1u << 40;  // far from the medium's own message ids
+  while (!in.empty() && messages.size() < 16) {
+    const std::uint8_t route = in.u8();
+    const std::uint8_t when = in.u8();
+    const std::uint16_t length = in.u16();
+    messages.emplace_back(in.bytes(length));
+    const int dst = route % n;
+    const int src = (dst + 1 + (route / n) % (n - 1)) % n;
+    const Time at = Time{} + Duration::nanoseconds(rc.timing.dt.ns() / 16 * (when % 48));
+    const std::string* bytes = &messages.back();
+    agents::Robot* r = robots[static_cast<std::size_t>(dst)].get();
+    sim.schedule_at(at, [r, src, dst, bytes, at, mid = id++] {
+      r->on_receive(netsim::Delivery{src, dst, mid, netsim::MessageMeta{}, *bytes, at});
+    });
+  }
+  for (auto& r : robots) sim.spawn(r->run(), "robot " + std::to_string(r->id()));
+  try {
+    sim.run();
+  } catch (const std::exception& e) {
+    fuzz::finding("wire_receive", std::string("the run stopped: ") + e.what());
+  }
+  for (auto& r : robots)
+    if (r->states().size() != static_cast<std::size_t>(rc.timing.cycles) + 1)
+      fuzz::finding("wire_receive", "robot " + std::to_string(r->id()) + " did not finish its cycles");
+  return 0;
+}
