@@ -88,7 +88,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   std::vector<std::string> messages;  // owned here: a Delivery refers to its bytes
   messages.reserve(16);
   fuzz::Reader in(data, size);
-  std::uint64_t id = 1u << 40;  // far from the medium's own message ids
+  std::uint64_t id = std::uint64_t{1} << 40;  // far from the medium's own message ids
   while (!in.empty() && messages.size() < 16) {
     const std::uint8_t route = in.u8();
     const std::uint8_t when = in.u8();

@@ -6,11 +6,17 @@
 // `dmpcsim run --db` does, through the app library), the run must
 //   - stop with an error that names the log file (dmpcsim prints it and exits 1), or, if
 //     SQLite absorbed the fault, finish with a complete log;
+//   - leave the status 'failed' or 'running', or 'finished' if the fault came after that
+//     status was committed (the indexes, the final checkpoint), and then a log that
+//     verifies in full;
 //   - leave a database that passes PRAGMA integrity_check;
 //   - leave a committed prefix that `replay --verify` (verify_log) accepts: the log is a
 //     prefix of the re-execution, or, if the fault came before anything was committed, a
 //     file with no tables (or none at all).
 #include <sqlite3.h>
+
+#include <stdlib.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <cstring>
@@ -179,14 +185,17 @@ void install_fault_vfs() {
 // flushes: about every simulated second, so here once at the end.
 dmpc::app::RunConfig short_run() {
   return dmpc::app::load_scenario(std::string(DMPC_SOURCE_DIR) + "/scenarios/paper.textproto",
-                                  {{"duration_s", "0.5"}, {"robots.count", "3"}});
+                                  {{"duration_s", "2"}, {"robots.count", "3"}});
 }
 
 // What `dmpcsim run --db PATH` does with its log (app/src/main.cpp, execute()): a writer
 // error comes out of flush() or finish() as an exception, after which the run is
-// recorded as failed if that is still possible.
+// recorded as failed if that is still possible. One difference: a commit every
+// kBatchRows rows instead of 50000, so that this short run commits several times and a
+// fault can fall between commits (a committed prefix, then the failure).
+constexpr std::size_t kBatchRows = 500;
 void run_with_log(const dmpc::app::RunConfig& rc, const std::string& path) {
-  auto log = std::make_unique<dmpc::eventlog::EventLogWriter>(path, dmpc::app::run_info(rc));
+  auto log = std::make_unique<dmpc::eventlog::EventLogWriter>(path, dmpc::app::run_info(rc), kBatchRows);
   dmpc::app::RunOptions opt;
   opt.extra_sink = log.get();
   opt.progress = [&log](double, double) { log->flush(); };
@@ -220,7 +229,7 @@ struct Sqlite {
 };
 
 struct LoopStats {
-  long faults = 0, errors = 0, absorbed = 0, empty = 0;
+  long faults = 0, errors = 0, absorbed = 0, empty = 0, after_finished = 0;
 };
 
 // One run with the Nth operation `op` failing; checks the outcome as the file comment says.
@@ -266,6 +275,10 @@ void run_with_fault(const dmpc::app::RunConfig& rc, const std::string& path, Op 
   if (!threw) {
     ++s.absorbed;
     EXPECT_EQ(status, "finished") << "no error, but the log is not of a finished run";
+  } else if (status == "finished") {
+    // The fault came after the status was committed (building the indexes, or the final
+    // checkpoint): the log is complete, so it must verify in full, not as a prefix.
+    ++s.after_finished;
   } else {
     EXPECT_TRUE(status == "failed" || status == "running") << "status '" << status << "' after an error";
   }
@@ -284,6 +297,10 @@ void run_with_fault(const dmpc::app::RunConfig& rc, const std::string& path, Op 
 LoopStats fault_loop(Op op) {
   install_fault_vfs();
   const dmpc::app::RunConfig rc = short_run();
+  // NOTE: on tmpfs when there is one: the loop's hundreds of runs and verifications would
+  // otherwise spend most of their time in fsync. verify_log's own temporary log follows
+  // TMPDIR.
+  if (fs::is_directory("/dev/shm")) ::setenv("TMPDIR", "/dev/shm", 1);
   const std::string path = (fs::temp_directory_path() / ("dmpc-vfs-fault-" + std::to_string(::getpid()) + ".sqlite")).string();
   g_vfs.arm(op, 0, false);  // count only
   run_with_log(rc, path);
@@ -294,9 +311,9 @@ LoopStats fault_loop(Op op) {
     for (long n = 1; n <= total; ++n) run_with_fault(rc, path, op, n, persistent, s);
   std::error_code ec;
   for (const char* suffix : {"", "-wal", "-shm", "-journal", ".replaced"}) fs::remove(path + suffix, ec);
-  std::printf("%s: %ld operations in the clean run; %ld faults injected: %ld errors (%ld before anything was committed), "
-              "%ld absorbed by SQLite with a complete log\n",
-              kOpNames[op], total, s.faults, s.errors, s.empty, s.absorbed);
+  std::printf("%s: %ld operations in the clean run; %ld faults injected: %ld errors (%ld before anything was committed, "
+              "%ld after the log was complete), %ld absorbed by SQLite with a complete log\n",
+              kOpNames[op], total, s.faults, s.errors, s.empty, s.after_finished, s.absorbed);
   return s;
 }
 
