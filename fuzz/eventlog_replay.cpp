@@ -15,6 +15,7 @@
 // duration_s: 9e9), and the time is then the simulator's, not the reader's; such inputs
 // skip the verification (a bound on the stored scenario's size, below) and are exported
 // only. The scenario target covers the limits themselves.
+#include <stdlib.h>
 #include <sys/types.h>
 #include <unistd.h>
 
@@ -65,6 +66,9 @@ struct Base {
 const Base& base() {
   static const Base b = [] {
     google::protobuf::SetLogHandler(nullptr);
+    // NOTE: on tmpfs when there is one (verify_log's temporary log follows TMPDIR): every
+    // execution writes two small databases, and fsync on a disk would dominate.
+    if (fs::is_directory("/dev/shm")) ::setenv("TMPDIR", "/dev/shm", 1);
     Base x;
     x.dir = fs::temp_directory_path() / ("dmpc-fuzz-eventlog-" + std::to_string(::getpid()));
     fs::create_directories(x.dir);
