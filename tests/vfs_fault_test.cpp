@@ -181,11 +181,11 @@ void install_fault_vfs() {
   ASSERT_TRUE(done) << "cannot register the fault VFS";
 }
 
-// A short paper run: three robots, half a second (five MPC cycles), flushed as dmpcsim
+// A short paper run: three robots, one second (ten MPC cycles), flushed as dmpcsim
 // flushes: about every simulated second, so here once at the end.
 dmpc::app::RunConfig short_run() {
   return dmpc::app::load_scenario(std::string(DMPC_SOURCE_DIR) + "/scenarios/paper.textproto",
-                                  {{"duration_s", "2"}, {"robots.count", "3"}});
+                                  {{"duration_s", "1"}, {"robots.count", "3"}});
 }
 
 // What `dmpcsim run --db PATH` does with its log (app/src/main.cpp, execute()): a writer
@@ -193,7 +193,7 @@ dmpc::app::RunConfig short_run() {
 // recorded as failed if that is still possible. One difference: a commit every
 // kBatchRows rows instead of 50000, so that this short run commits several times and a
 // fault can fall between commits (a committed prefix, then the failure).
-constexpr std::size_t kBatchRows = 500;
+constexpr std::size_t kBatchRows = 250;
 void run_with_log(const dmpc::app::RunConfig& rc, const std::string& path) {
   auto log = std::make_unique<dmpc::eventlog::EventLogWriter>(path, dmpc::app::run_info(rc), kBatchRows);
   dmpc::app::RunOptions opt;
