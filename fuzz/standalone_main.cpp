@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -31,6 +32,9 @@ int main(int argc, char** argv) {
     }
   }
   std::sort(files.begin(), files.end());
+  // DMPC_FUZZ_REPEAT=N runs each input N times (to time a target without libFuzzer).
+  const char* rep = std::getenv("DMPC_FUZZ_REPEAT");
+  const long repeat = rep ? std::max(1L, std::atol(rep)) : 1;
   if (files.empty()) {
     std::fprintf(stderr, "no inputs found\n");
     return 1;
@@ -40,7 +44,8 @@ int main(int argc, char** argv) {
     const std::vector<char> bytes{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
     std::printf("%s (%zu bytes)\n", f.c_str(), bytes.size());
     std::fflush(stdout);
-    LLVMFuzzerTestOneInput(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size());
+    for (long k = 0; k < repeat; ++k)
+      LLVMFuzzerTestOneInput(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size());
   }
   std::printf("%zu inputs ran without a finding\n", files.size());
   return 0;

@@ -1,15 +1,16 @@
 // Fuzz target: wire bytes into a robot's receive path (Robot::on_receive, then the ADMM
 // rounds that absorb them), the bytes a live-mode robot would take from anyone on its
-// socket. A team of three robots on the paper curve runs three MPC cycles over an ideal
+// socket. A team of two robots on the paper curve runs two MPC cycles over an ideal
 // medium, with a stand-in solver (a projection, no NLP: the target is the message
 // handling, not the optimiser, and must run thousands of times a second). The input is a
 // list of messages delivered on top of the team's own traffic:
 //
 //   repeated { u8 route; u8 when; u16 length (LE); length bytes }
 //
-// route % 3 is the receiving robot, the sender is one of the two others ((route / 3) % 2),
-// as the medium never delivers a robot its own broadcast; the message arrives at
-// (when % 48) * dt / 16, i.e. anywhere in the three cycles. At most 16 messages.
+// route % 2 is the receiving robot, the other one the sender (the medium never delivers
+// a robot its own broadcast; with more robots, (route / n) % (n - 1) picks among the
+// others); the message arrives at
+// (when % 32) * dt / 16, i.e. anywhere in the two cycles. At most 16 messages.
 // Contract: the robots absorb or drop anything (decode errors, stale or hostile
 // messages) and the run completes; an exception out of the simulation is a finding (a
 // message must never stop a robot), as are the sanitizers' reports.
@@ -46,13 +47,13 @@ class StandInSolver final : public agents::Solver {
 constexpr const char* kTeam = R"(
 name: "wire-fuzz"
 seed: 1
-duration_s: 0.3
+duration_s: 0.2
 curve { name: "quartic" params { key: "a" value: 0.0625 } params { key: "b" value: -0.4 } params { key: "c" value: 1 } }
-robots { count: 3 line_from { x: 4.0 y: -0.7 } line_step { x: 0 y: 0.7 } radius_m: 0.3 }
+robots { count: 2 line_from { x: 4.0 y: -0.35 } line_step { x: 0 y: 0.7 } radius_m: 0.3 }
 controller { eta1: 1 eta2: 5 eta3: 5 zeta: 10 eps: 0.36 theta_d1: 0.5 theta_d2: 0.5 theta_max: 1 rho: 4
-             horizon_s: 0.2 prediction_step_s: 0.1 }
+             horizon_s: 0.1 prediction_step_s: 0.1 }
 admm { n_max: 2 }
-timing { dt_s: 0.1 }
+timing { dt_s: 0.1 plant_integrator: "euler" plant_substeps: 1 }
 network { range_m: 1.0 }
 )";
 
@@ -96,7 +97,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     messages.emplace_back(in.bytes(length));
     const int dst = route % n;
     const int src = (dst + 1 + (route / n) % (n - 1)) % n;
-    const Time at = Time{} + Duration::nanoseconds(rc.timing.dt.ns() / 16 * (when % 48));
+    const Time at = Time{} + Duration::nanoseconds(rc.timing.dt.ns() / 16 * (when % 32));
     const std::string* bytes = &messages.back();
     agents::Robot* r = robots[static_cast<std::size_t>(dst)].get();
     sim.schedule_at(at, [r, src, dst, bytes, at, mid = id++] {

@@ -54,8 +54,8 @@ std::string consensus(std::uint32_t sender, std::uint32_t cycle, std::uint32_t i
   return e.SerializeAsString();
 }
 
-// route: receiver = route % 3, sender = (receiver + 1 + (route / 3) % 2) % 3.
-std::uint8_t route(int dst, int src) { return static_cast<std::uint8_t>(dst + 3 * ((src - dst + 2) % 3)); }
+// route: receiver = route % 2, the other robot the sender (wire_receive.cpp's team).
+std::uint8_t route(int dst, int) { return static_cast<std::uint8_t>(dst); }
 
 void write(const std::string& dir, const std::string& name, const std::vector<Message>& ms) {
   std::string out;
@@ -78,19 +78,19 @@ int main(int argc, char** argv) {
   }
   const std::string d = argv[1];
   write(d, "beacon", {{route(0, 1), 16, beacon(1, 1, 4.0, 0.0)}});
-  write(d, "update", {{route(1, 2), 17, update(2, 1, 0, {0, 1, 2})}});
-  write(d, "consensus", {{route(1, 0), 34, consensus(0, 2, 1)}});
-  write(d, "future_cycle", {{route(2, 1), 5, beacon(1, 1000000, 4.0, 0.7)}});
-  write(d, "stale", {{route(0, 2), 40, update(2, 0, 0, {0})}});
+  write(d, "update", {{route(1, 0), 17, update(0, 1, 0, {0, 1})}});
+  write(d, "consensus", {{route(1, 0), 24, consensus(0, 1, 1)}});
+  write(d, "future_cycle", {{route(0, 1), 5, beacon(1, 1000000, 4.0, 0.7)}});
+  write(d, "stale", {{route(0, 1), 30, update(1, 0, 0, {0})}});
   std::string bad_version = beacon(1, 1, 4.0, 0.0);
   bad_version[1] = 9;  // schema_version 9
   write(d, "bad_schema", {{route(0, 1), 16, bad_version}});
-  write(d, "wrong_sender", {{route(0, 1), 16, beacon(2, 1, 4.0, 0.0)}});
+  write(d, "wrong_sender", {{route(0, 1), 16, beacon(0, 1, 4.0, 0.0)}});
   write(d, "odd_entries", {{route(0, 1), 17, update(1, 1, 1, {0, 0, 7, 4000000000u})}});
   write(d, "mixed", {{route(0, 1), 16, beacon(1, 1, 4.0, 0.1)},
                      {route(0, 1), 17, update(1, 1, 0, {0, 1})},
                      {route(0, 1), 18, consensus(1, 1, 0)},
-                     {route(2, 0), 33, consensus(0, 2, 7)}});
-  write(d, "garbage", {{route(1, 2), 20, std::string("\xff\xff\xff\xff\x0f\x32\x80", 7)}});
+                     {route(1, 0), 31, consensus(0, 2, 7)}});
+  write(d, "garbage", {{route(1, 0), 20, std::string("\xff\xff\xff\xff\x0f\x32\x80", 7)}});
   return 0;
 }
