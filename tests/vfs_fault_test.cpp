@@ -181,11 +181,11 @@ void install_fault_vfs() {
   ASSERT_TRUE(done) << "cannot register the fault VFS";
 }
 
-// A short paper run: three robots, one second (ten MPC cycles), flushed as dmpcsim
+// A short paper run: two robots, one second (ten MPC cycles), flushed as dmpcsim
 // flushes: about every simulated second, so here once at the end.
 dmpc::app::RunConfig short_run() {
   return dmpc::app::load_scenario(std::string(DMPC_SOURCE_DIR) + "/scenarios/paper.textproto",
-                                  {{"duration_s", "1"}, {"robots.count", "3"}});
+                                  {{"duration_s", "1"}, {"robots.count", "2"}});
 }
 
 // What `dmpcsim run --db PATH` does with its log (app/src/main.cpp, execute()): a writer
