@@ -72,3 +72,7 @@ if(DMPC_PYTHON3)
   set_tests_properties(Examples.EveryExampleInTheReadmeAndTheHelpTextsRuns PROPERTIES TIMEOUT 900
     ENVIRONMENT "MPLBACKEND=Agg")
 endif()
+
+# I/O fault injection for the event log (a fault VFS; tests/vfs_fault_test.cpp).
+dmpc_test(vfs_fault_test SOURCES vfs_fault_test.cpp LIBS dmpc::app dmpc::eventlog SQLite::SQLite3)
+target_compile_definitions(vfs_fault_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
