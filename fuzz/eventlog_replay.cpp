@@ -31,6 +31,7 @@
 
 #include "dmpc/app/replay.hpp"
 #include "dmpc/app/runner.hpp"
+#include "dmpc/app/summary.hpp"
 #include "dmpc/eventlog/sqlite.hpp"
 #include "fuzz_support.hpp"
 
@@ -105,7 +106,7 @@ bool small_enough(const std::string& path) {
   const app::RunConfig rc = app::stored_scenario(path, {});
   return rc.timing.cycles <= 4 && rc.start.size() <= 3 && rc.controller.n_max <= 4 && rc.timing.plant_substeps <= 16 &&
          rc.controller.prediction.steps <= 10 && rc.solver_options.max_iterations <= 100 && rc.faults.size() <= 4 &&
-         rc.solver == "newton";
+         rc.solver_backend == app::SolverBackend::newton;
 }
 
 void expect_names_file(const std::exception& e, const std::string& path, const char* what) {

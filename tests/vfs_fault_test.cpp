@@ -29,6 +29,7 @@
 
 #include "dmpc/app/replay.hpp"
 #include "dmpc/app/runner.hpp"
+#include "dmpc/app/summary.hpp"
 #include "dmpc/app/scenario.hpp"
 #include "dmpc/eventlog/writer.hpp"
 
