@@ -20,6 +20,13 @@ PATH a run's event log (run.sqlite, from dmpcsim run --db) or a sweep directory 
 results.sqlite). Runs analysis/report.py with Debian's python3 and matplotlib (set
 DMPC_PYTHON to use another interpreter).
 
+For a run log it also writes DIR/replay.html, an interactive replay of the run (robots,
+the communication graph with each cycle's message fates, collisions, a timeline by
+cycle and ADMM iteration, a robot panel and a sequence chart): one self-contained file
+that opens from file:// with no network (docs/VIEWER.md). It keeps every message while
+the page stays under 5 MB and aggregates per cycle and edge above that; the environment
+variables DMPC_REPLAY_MODE (auto, detail, aggregated) and DMPC_REPLAY_BUDGET_MB change that.
+
 examples:
   dmpcsim run scenarios/paper.textproto --set duration_s=3 --db report.sqlite --quiet
   dmpcsim report report.sqlite -o report_run
