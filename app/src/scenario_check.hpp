@@ -91,4 +91,16 @@ RunConfig convert(const scenario::Scenario& sc, const Locator& L, const LoadOpti
 // The value formatted for a message, shortest round trip ("0.1", "nan", "1e+300").
 std::string num(double v);
 
+// One enum from its names; "" is the default (the first). Refuses others, listing them.
+template <class E>
+E choose(const Check& C, const Path& p, const std::string& v, std::initializer_list<std::pair<const char*, E>> names) {
+  if (v.empty()) return names.begin()->second;
+  std::string list;
+  for (const auto& [n, e] : names) {
+    if (v == n) return e;
+    list += (list.empty() ? "" : ", ") + std::string(n);
+  }
+  C.loc().fail(p, "'" + v + "' is not one of " + list);
+}
+
 }  // namespace dmpc::app::detail

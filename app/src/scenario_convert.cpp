@@ -47,17 +47,6 @@ agents::Vec2 point(const Check& C, const Path& p, const scenario::Vec2& v) {
   return {C.real(at(p, "x"), v.x(), -kMaxCoord, kMaxCoord, "m"), C.real(at(p, "y"), v.y(), -kMaxCoord, kMaxCoord, "m")};
 }
 
-// One enum from its names; "" is the default (the first).
-template <class E>
-E choose(const Check& C, const Path& p, const std::string& v, std::initializer_list<std::pair<const char*, E>> names) {
-  if (v.empty()) return names.begin()->second;
-  std::string list;
-  for (const auto& [n, e] : names) {
-    if (v == n) return e;
-    list += (list.empty() ? "" : ", ") + std::string(n);
-  }
-  C.loc().fail(p, "'" + v + "' is not one of " + list);
-}
 
 }  // namespace
 

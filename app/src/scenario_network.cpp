@@ -8,17 +8,6 @@ namespace dmpc::app::detail {
 
 namespace {
 
-template <class E>
-E choose(const Check& C, const Path& p, const std::string& v, std::initializer_list<std::pair<const char*, E>> names) {
-  if (v.empty()) return names.begin()->second;
-  std::string list;
-  for (const auto& [n, e] : names) {
-    if (v == n) return e;
-    list += (list.empty() ? "" : ", ") + std::string(n);
-  }
-  C.loc().fail(p, "'" + v + "' is not one of " + list);
-}
-
 void convert_range(const scenario::Network& n, const Check& C, netsim::RangeConfig& r) {
   const Path rm = P({"network", "range_model"});
   r.range = n.has_range_m() ? C.real(P({"network", "range_m"}), n.range_m(), 1e-3, 1e6, "m") : 1.0;
