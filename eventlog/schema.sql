@@ -79,7 +79,7 @@ CREATE TABLE records (
 -- row per decision would be most of the writing. The view `receptions` lists them.
 CREATE TABLE broadcasts (
   event_seq  INTEGER PRIMARY KEY,
-  id         INTEGER NOT NULL,     -- message id (0, 1, ... in send order)
+  id         INTEGER NOT NULL,     -- message id (1, 2, ... in send order)
   t_ns       INTEGER NOT NULL,     -- send time
   kind       INTEGER NOT NULL,     -- see message_kinds
   src        INTEGER NOT NULL,
@@ -182,19 +182,80 @@ CREATE VIEW events AS
   ORDER BY 1;
 
 CREATE VIEW trajectories AS
-  SELECT t_ns * 1e-9 AS t_s, robot, x_m, y_m, theta1, theta2, phi FROM states;
+  SELECT t_ns / 1e9 AS t_s, robot, x_m, y_m, theta1, theta2, phi FROM states;
 
 CREATE VIEW message_fates AS
   SELECT m.id AS message_id, k.name AS kind, m.src, m.dst, m.cycle, m.iteration,
-         m.t_sent_ns * 1e-9 AS t_sent_s, m.t_recv_ns * 1e-9 AS t_recv_s, m.delay_s, m.size_bytes, m.fate
+         m.t_sent_ns / 1e9 AS t_sent_s, m.t_recv_ns / 1e9 AS t_recv_s, m.delay_s, m.size_bytes, m.fate
   FROM message_rows m LEFT JOIN message_kinds k ON k.kind = m.kind
   WHERE m.dst IS NOT NULL
   ORDER BY m.event_seq;
 
+-- status: the solver status by name (agents::SolveStatus; admm.status is its code).
 CREATE VIEW residuals AS
-  SELECT cycle, iteration, robot, t_ns * 1e-9 AS t_s, primal_residual, dual_residual,
-         cost, status, solver_iterations, solve_time_s
+  SELECT cycle, iteration, robot, t_ns / 1e9 AS t_s, primal_residual, dual_residual,
+         cost, CASE status WHEN 0 THEN 'optimal' WHEN 1 THEN 'max_iterations' WHEN 2 THEN 'numerical_error'
+                           WHEN 3 THEN 'invalid_problem' ELSE 'unknown_' || status END AS status,
+         solver_iterations, solve_time_s
   FROM admm;
+
+-- Per robot and MPC cycle (docs/EVENTLOG.md, "Per-robot views"), from the records as
+-- logged: one row per cycle.begin. A message is "expected" by a robot when the network
+-- decided on it for that robot within range (any fate but out_of_range: the sender was a
+-- neighbour); "received" when it was delivered; "lost" is the difference. Messages are
+-- counted by the cycle they belong to. stale_received: delivered too late (msg.stale).
+-- admm_iterations: admm.iter records of the cycle; hit_deadline: 1 if the cycle's last
+-- phase ended at the cycle's end (the windows or a solve ran into the deadline, so that
+-- the cycle was cut short or just fit), 0 if it ended before, NULL if no theta was applied
+-- (the robot crashed). The period is read from the cycle.begin times, which are
+-- cycle * dt + beacon window exactly (integer nanoseconds).
+CREATE VIEW robot_cycles AS
+  WITH rx AS (
+    SELECT r.dst AS robot, b.cycle AS cycle, k.name AS kind, f.name AS fate
+    FROM receptions r JOIN broadcasts b ON b.event_seq = r.tx_seq
+    JOIN message_kinds k ON k.kind = b.kind JOIN fates f ON f.fate = r.fate
+  ), counts AS (
+    SELECT robot, cycle,
+           sum(kind = 'beacon' AND fate <> 'out_of_range') AS beacons_expected,
+           sum(kind = 'beacon' AND fate = 'delivered') AS beacons_received,
+           sum(kind = 'update' AND fate <> 'out_of_range') AS updates_expected,
+           sum(kind = 'update' AND fate = 'delivered') AS updates_received,
+           sum(kind = 'consensus' AND fate <> 'out_of_range') AS z_expected,
+           sum(kind = 'consensus' AND fate = 'delivered') AS z_received
+    FROM rx GROUP BY robot, cycle
+  ), begins AS (
+    SELECT robot, a AS cycle, b AS neighbours, t_ns FROM records WHERE kind = 'cycle.begin'
+  ), period AS (
+    SELECT CASE WHEN max(cycle) > min(cycle) THEN (max(t_ns) - min(t_ns)) / (max(cycle) - min(cycle)) END AS dt_ns
+    FROM begins WHERE robot = (SELECT min(robot) FROM begins)
+  ), iters AS (
+    SELECT robot, cycle, count(*) AS n FROM admm GROUP BY robot, cycle
+  ), applied AS (
+    SELECT robot, a AS cycle, t_ns FROM records WHERE kind = 'theta.apply'
+  ), stale AS (
+    SELECT robot, a AS cycle, count(*) AS n FROM records WHERE kind = 'msg.stale' GROUP BY robot, a
+  )
+  SELECT g.robot, g.cycle, g.t_ns / 1e9 AS t_neighbours_s, g.neighbours,
+         coalesce(c.beacons_expected, 0) AS beacons_expected, coalesce(c.beacons_received, 0) AS beacons_received,
+         coalesce(c.updates_expected, 0) AS updates_expected, coalesce(c.updates_received, 0) AS updates_received,
+         coalesce(c.z_expected, 0) AS z_expected, coalesce(c.z_received, 0) AS z_received,
+         coalesce(c.beacons_expected - c.beacons_received + c.updates_expected - c.updates_received
+                  + c.z_expected - c.z_received, 0) AS messages_lost,
+         coalesce(st.n, 0) AS stale_received, coalesce(i.n, 0) AS admm_iterations,
+         CASE WHEN a.t_ns IS NULL OR p.dt_ns IS NULL THEN NULL ELSE a.t_ns >= (g.cycle + 1) * p.dt_ns END AS hit_deadline
+  FROM begins g
+  LEFT JOIN counts c ON c.robot = g.robot AND c.cycle = g.cycle
+  LEFT JOIN iters i ON i.robot = g.robot AND i.cycle = g.cycle
+  LEFT JOIN applied a ON a.robot = g.robot AND a.cycle = g.cycle
+  LEFT JOIN stale st ON st.robot = g.robot AND st.cycle = g.cycle
+  CROSS JOIN period p
+  ORDER BY g.robot, g.cycle;
+
+-- Per robot: its convergence time, from the run summary (per_robot, docs/SUMMARY.md);
+-- empty until the run ended.
+CREATE VIEW robot_convergence AS
+  SELECT json_extract(p.value, '$.robot') AS robot, json_extract(p.value, '$.convergence_time_s') AS convergence_time_s
+  FROM run, json_each(run.summary_json, '$.per_robot') p;
 
 -- @indexes
 -- Every table but admm is in simulation order by its primary key. After the run: states

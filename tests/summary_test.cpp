@@ -92,10 +92,45 @@ TEST(Summary, JsonRoundTripsEveryValueExactly) {
   EXPECT_EQ(back.SerializeAsString(), s.SerializeAsString());
   EXPECT_EQ(back.events(), (std::uint64_t{1} << 60) + 1);
   EXPECT_EQ(back.min_distance_m(), 0.1 + 0.2);
-  EXPECT_TRUE(back.has_first_collision_t());
+  EXPECT_TRUE(back.has_first_collision_t_s());
   EXPECT_FALSE(back.has_convergence_time_s());
   ASSERT_EQ(back.warnings_size(), 1);
   EXPECT_EQ(back.warnings(0), "a warning");
+}
+
+TEST(Summary, EachRobotHasItsConvergenceTimeAbsentIfItNeverConverged) {
+  app::RunResult r = sample_result();
+  r.metrics.robot_convergence_time = {3.5, -1};
+  const dmpc::summary::Summary s = app::parse_summary_json(app::summary_json(r), "test");
+  ASSERT_EQ(s.per_robot_size(), 2);
+  EXPECT_EQ(s.per_robot(0).robot(), 0);
+  EXPECT_EQ(s.per_robot(0).convergence_time_s(), 3.5);
+  EXPECT_EQ(s.per_robot(1).robot(), 1);
+  EXPECT_FALSE(s.per_robot(1).has_convergence_time_s());
+}
+
+TEST(Summary, SimTimeIsTheIntegerClocksSecondsExactly) {
+  // Time::seconds() of 60 s of nanoseconds is 60.00000000000001; the summary says 60.
+  app::RunResult r = sample_result();
+  r.sim_time_s = static_cast<double>(60'000'000'000LL) * 1e-9;
+  ASSERT_NE(r.sim_time_s, 60.0);
+  EXPECT_EQ(app::to_summary(r).sim_time_s(), 60.0);
+  r.sim_time_s = static_cast<double>(12'345'678'901LL) * 1e-9;
+  EXPECT_EQ(app::to_summary(r).sim_time_s(), 12345678901.0 / 1e9);
+}
+
+TEST(SummaryText, SaysOutOfRangeApartFromLoss) {
+  // On the ideal network every drop is out of range: that is "not a neighbour", not loss.
+  app::RunResult r = sample_result();
+  r.messages.fate = {};
+  r.messages.fate[0] = 10;
+  r.messages.fate[1] = 124190;
+  std::string t = app::summary_text(r);
+  EXPECT_NE(t.find("0 lost, 124190 to receivers out of range (not neighbours)"), std::string::npos) << t;
+  EXPECT_EQ(t.find("dropped"), std::string::npos) << t;
+  r.messages.fate[2] = 7;
+  t = app::summary_text(r);
+  EXPECT_NE(t.find("7 lost (random_loss=7), 124190 to receivers out of range"), std::string::npos) << t;
 }
 
 TEST(Summary, NonFiniteNumbersAreWrittenAsProtobufStringsAndReadBack) {
@@ -135,19 +170,19 @@ TEST(SummaryMetrics, AreTheNumericFieldsInOrderWithoutWallClockOrIdentification)
   // fields (wall_s, solves.*_s), identification (scenario, seed, fingerprint) and lists
   // are left out; collided follows collisions and converged follows convergence_time_s.
   const auto& n = app::summary_metric_names();
-  const std::vector<std::string> head{"robots", "sim_time_s", "min_distance_m", "collisions", "collided", "first_collision_t",
+  const std::vector<std::string> head{"robots", "sim_time_s", "min_distance_m", "collisions", "collided", "first_collision_t_s",
                                       "final_max_abs_phi", "convergence_time_s", "converged", "messages.sent"};
   ASSERT_GE(n.size(), head.size());
   EXPECT_EQ(std::vector<std::string>(n.begin(), n.begin() + static_cast<long>(head.size())), head);
   for (const char* gone : {"wall_s", "solves.mean_s", "solves.p99_s", "solves.max_s", "scenario", "seed", "fingerprint",
-                           "angular_speed", "warnings"})
+                           "angular_speed", "warnings", "per_robot", "per_robot.convergence_time_s", "per_robot.robot"})
     EXPECT_EQ(std::find(n.begin(), n.end(), gone), n.end()) << gone;
   EXPECT_NE(std::find(n.begin(), n.end(), "messages.dropped.random_loss"), n.end());
   EXPECT_EQ(n.back(), "trace_records");
 }
 
 TEST(SummaryMetrics, AbsentAndNonFiniteValuesAreMissing) {
-  // Expectation: convergence_time_s absent -> NaN and converged 0; first_collision_t
+  // Expectation: convergence_time_s absent -> NaN and converged 0; first_collision_t_s
   // present -> its value and collided 1; an infinite value -> NaN (missing).
   app::RunResult r = sample_result();
   r.metrics.final_max_abs_phi = std::numeric_limits<double>::infinity();
@@ -155,7 +190,7 @@ TEST(SummaryMetrics, AbsentAndNonFiniteValuesAreMissing) {
   for (const auto& [k, v] : app::summary_metrics(app::to_summary(r))) m[k] = v;
   EXPECT_TRUE(std::isnan(m.at("convergence_time_s")));
   EXPECT_EQ(m.at("converged"), 0);
-  EXPECT_EQ(m.at("first_collision_t"), 12.25);
+  EXPECT_EQ(m.at("first_collision_t_s"), 12.25);
   EXPECT_EQ(m.at("collided"), 1);
   EXPECT_TRUE(std::isnan(m.at("final_max_abs_phi")));
   EXPECT_EQ(m.at("messages.dropped.random_loss"), 3);

@@ -5,6 +5,8 @@
 #include <sqlite3.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <bit>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -12,6 +14,7 @@
 #include <sstream>
 
 #include "dmpc/app/csv.hpp"
+#include "dmpc/core/rng.hpp"
 #include "dmpc/app/stats.hpp"
 #include "dmpc/app/summary.hpp"
 #include "dmpc/app/sweep.hpp"
@@ -95,15 +98,17 @@ TEST(SweepStats, StudentTQuantilesMatchTheTables) {
 }
 
 TEST(SweepStats, ConfidenceIntervalsMatchAHandComputation) {
-  // {1, 2, 3, 4, 5}: mean 3, sd sqrt(10 / 4) = 1.58113883, half width
-  // t(0.975, 4) sd / sqrt(5) = 2.776445105 * 0.70710678 = 1.963243161.
+  // {1, 2, 3, 4, 5}: mean 3, sd sqrt(10 / 4) = 1.58113883.
   const app::Aggregate a = app::aggregate({1, 2, 3, 4, 5}, false);
   EXPECT_EQ(a.n, 5u);
   EXPECT_DOUBLE_EQ(a.mean, 3);
   EXPECT_NEAR(a.sd, 1.58113883, 1e-8);
-  EXPECT_NEAR(a.ci_low, 3 - 1.963243161, 1e-8);
-  EXPECT_NEAR(a.ci_high, 3 + 1.963243161, 1e-8);
-  EXPECT_EQ(a.method, "t");
+  EXPECT_EQ(a.method, "bootstrap");
+  // The bootstrap distribution of the mean of {1, ..., 5} has sd sqrt(2 / 5) = 0.632 and
+  // is nearly normal: the percentile interval is close to 3 -/+ 1.96 * 0.632 = [1.76, 4.24]
+  // (its exact 2.5% and 97.5% points are 1.8 and 4.2: the mean moves in steps of 0.2).
+  EXPECT_NEAR(a.ci_low, 1.8, 0.21);
+  EXPECT_NEAR(a.ci_high, 4.2, 0.21);
   // Wilson, 2 of 5: z = 1.959963985, z^2 = 3.8414588207, z^2/n = 0.7682917641,
   // centre = (0.4 + 0.3841458821) / 1.7682917641 = 0.4434482465,
   // half = 1.959963985 / 1.7682917641 * sqrt(0.24 / 5 + 0.7682917641 / 20) = 0.3258274722.
@@ -116,8 +121,76 @@ TEST(SweepStats, ConfidenceIntervalsMatchAHandComputation) {
   const app::Aggregate z = app::aggregate({0, 0, 0, 0, 0}, true);
   EXPECT_EQ(z.ci_low, 0);
   EXPECT_NEAR(z.ci_high, 0.4344824648, 1e-9);
-  // One value: no t interval.
+  // One value: no interval; equal values: the point.
   EXPECT_TRUE(std::isnan(app::aggregate({2.5}, false).ci_low));
+  const app::Aggregate same = app::aggregate({0.1, 0.1, 0.1}, false);
+  EXPECT_EQ(same.ci_low, 0.1);
+  EXPECT_EQ(same.ci_high, 0.1);
+}
+
+TEST(SweepStats, BootstrapOfTwoValuesCountsTheResamplesByHand) {
+  // {0, 1}: a resample's mean is 0, 0.5 or 1 (no 1, one 1, two 1s drawn), with
+  // probabilities 1/4, 1/2, 1/4. Counting the seeded stream's resamples by hand: about
+  // 1000 of the 4000 are all zeros and 1000 all ones, so the sorted means are 0 up to
+  // position ~1000 and 1 from ~3000 on, and the type-7 quantiles at 2.5% (position
+  // 0.025 * 3999 = 99.975) and 97.5% (3899.025) are exactly 0 and 1.
+  const std::vector<double> v{0, 1};
+  std::size_t zeros = 0, ones = 0;
+  RngStream rng(app::kBootstrapSeed, stream_key("sweep.bootstrap", 2));
+  for (std::size_t b = 0; b < app::kBootstrapResamples; ++b) {
+    std::size_t k = 0;  // the number of 1s drawn: index = floor(u * 2) = the draw's top bit
+    for (int i = 0; i < 2; ++i) k += static_cast<std::size_t>(rng.next_u64() >> 63);
+    zeros += k == 0;
+    ones += k == 2;
+  }
+  EXPECT_NEAR(static_cast<double>(zeros) / app::kBootstrapResamples, 0.25, 0.03);
+  EXPECT_NEAR(static_cast<double>(ones) / app::kBootstrapResamples, 0.25, 0.03);
+  ASSERT_GT(zeros, 101u);
+  ASSERT_GT(ones, 101u);
+  const auto [lo, hi] = app::bootstrap_interval(v, app::kBootstrapSeed, app::kBootstrapResamples);
+  EXPECT_EQ(lo, 0.0);
+  EXPECT_EQ(hi, 1.0);
+  // With 3 resamples the quantiles interpolate between the sorted means: by hand.
+  RngStream r3(app::kBootstrapSeed, stream_key("sweep.bootstrap", 2));
+  std::vector<double> means;
+  for (int b = 0; b < 3; ++b) {
+    double k = 0;
+    for (int i = 0; i < 2; ++i) k += static_cast<double>(r3.next_u64() >> 63);
+    means.push_back(k / 2);
+  }
+  std::sort(means.begin(), means.end());
+  const auto [lo3, hi3] = app::bootstrap_interval(v, app::kBootstrapSeed, 3);
+  EXPECT_DOUBLE_EQ(lo3, means[0] + 0.05 * (means[1] - means[0])) << "position 0.025 * 2 = 0.05";
+  EXPECT_DOUBLE_EQ(hi3, means[1] + 0.95 * (means[2] - means[1])) << "position 0.975 * 2 = 1.95";
+}
+
+TEST(SweepStats, BootstrapIntervalsStayWithinTheValuesAndAreReproducibleToTheBit) {
+  // Skewed samples near a bound (a distance that is mostly near 0, one large value): the
+  // t interval of these goes below 0; the bootstrap stays within [min, max].
+  RngStream data(42, stream_key("test.data"));
+  for (int trial = 0; trial < 200; ++trial) {
+    const std::size_t n = 2 + trial % 9;
+    std::vector<double> v;
+    for (std::size_t i = 0; i < n; ++i) v.push_back(i == 0 ? data.uniform(0.3, 0.6) : data.uniform(0, 1e-3));
+    const app::Aggregate a = app::aggregate(v, false);
+    const double vmin = *std::min_element(v.begin(), v.end()), vmax = *std::max_element(v.begin(), v.end());
+    EXPECT_GE(a.ci_low, vmin) << trial;
+    EXPECT_LE(a.ci_high, vmax) << trial;
+    EXPECT_LE(a.ci_low, a.ci_high) << trial;
+    const app::Aggregate b = app::aggregate(v, false);
+    EXPECT_EQ(std::bit_cast<std::uint64_t>(a.ci_low), std::bit_cast<std::uint64_t>(b.ci_low)) << "same seed, same bits";
+    EXPECT_EQ(std::bit_cast<std::uint64_t>(a.ci_high), std::bit_cast<std::uint64_t>(b.ci_high));
+  }
+  // The example: min distances {0.57, 0.0, 0.25, ...} whose t interval is
+  // "0.274 [-0.0213, 0.57]" style; here one near-zero run among five.
+  const std::vector<double> md{0.57, 0.003, 0.41, 0.12, 0.27};
+  const double half = app::student_t_quantile(0.975, 4) * app::aggregate(md, false).sd / std::sqrt(5.0);
+  EXPECT_LT(app::aggregate(md, false).mean - half, 0) << "the t interval would leave [0, inf)";
+  EXPECT_GE(app::aggregate(md, false).ci_low, 0.003);
+  // Another seed gives other resamples (and still an interval within the values).
+  const app::Aggregate s2 = app::aggregate(md, false, 2);
+  EXPECT_TRUE(s2.ci_low != app::aggregate(md, false).ci_low || s2.ci_high != app::aggregate(md, false).ci_high);
+  EXPECT_GE(s2.ci_low, 0.003);
 }
 
 TEST(SweepPlan, ExpandsTheProductWithZippedAxesRangesAndSeeds) {
@@ -192,12 +265,17 @@ TEST(Sweep, ResultsMatchThePerRunSummaries) {
   Database db(dir + "/out/results.sqlite", Database::Mode::read_only);
   EXPECT_EQ(count(db, "SELECT count(*) FROM runs WHERE status = 'ok'"), 8);
   EXPECT_EQ(count(db, "SELECT count(*) FROM combinations"), 4);
-  // t975 holds the quantiles the aggregates use, for dof 1 .. runs - 1 (analysis/ pools with them).
-  EXPECT_EQ(count(db, "SELECT count(*) FROM t975"), 7);
-  {
-    Statement t(db, "SELECT dof, t FROM t975 ORDER BY dof");
-    while (t.step()) EXPECT_EQ(t.get_double(1), app::student_t_quantile(0.975, static_cast<double>(t.get_int(0))));
-  }
+  // pooled: the groupings by none, one and both dimensions; the full one is the combinations.
+  EXPECT_EQ(count(db, "SELECT count(DISTINCT grouping) FROM pooled"), 4);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM pooled p JOIN aggregates a ON a.metric = p.metric AND a.loss = p.loss "
+                      "AND a.n_max = p.n_max WHERE p.grouping = 'loss,n_max' AND p.n = a.n AND p.mean IS a.mean "
+                      "AND p.ci95_low IS a.ci95_low AND p.ci95_high IS a.ci95_high"),
+            count(db, "SELECT count(*) FROM aggregates"));
+  EXPECT_EQ(count(db, "SELECT runs FROM pooled WHERE grouping = 'n_max' AND n_max = 3 AND metric = 'min_distance_m'"), 4);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM pooled WHERE grouping = 'loss' AND n_max IS NOT NULL"), 0);
+  // Lossy runs with different seeds differ; loss-free runs of the paper scenario do not.
+  EXPECT_EQ(count(db, "SELECT min(distinct_runs) FROM combinations WHERE loss = 0.3"), 2);
+  EXPECT_EQ(count(db, "SELECT max(distinct_runs) FROM combinations WHERE loss = 0"), 1);
   // Each run row carries its summary's values exactly (the summary's doubles round-trip).
   for (int run = 0; run < 8; ++run) {
     char name[16];
@@ -242,6 +320,29 @@ TEST(Sweep, ResultsMatchThePerRunSummaries) {
   EXPECT_EQ(lines, 13);
   EXPECT_EQ(runs, 8);
   EXPECT_EQ(combos, 4);
+}
+
+// Through results.sqlite: the loss-0 placement sweep's seeds vary the placement (5 distinct
+// runs); with the placement seed held they vary nothing (1 distinct run).
+TEST(Sweep, EqualFingerprintsAreCountedAsOneDistinctRun) {
+  for (const auto& [file, want] : {std::pair{"sweep_placement.textproto", 5}, std::pair{"sweep_placement_fixed.textproto", 1}}) {
+    const std::string dir = temp_dir(std::string("distinct-") + file);
+    // The scenario file as it is, but loss 0 only and 3 s per run.
+    std::string text = read(std::string(DMPC_SOURCE_DIR) + "/scenarios/" + file);
+    text = std::regex_replace(text, std::regex("base: \"random_box.textproto\""),
+                              "base: \"" + std::string(DMPC_SOURCE_DIR) + "/scenarios/random_box.textproto\"\nset: \"duration_s=3\"");
+    text = std::regex_replace(text, std::regex("values: \\[\"0\", \"0.1\", \"0.3\"\\]"), "values: [\"0\"]");
+    ASSERT_NE(text.find("values: [\"0\"]"), std::string::npos) << text;
+    const app::SweepPlan p = app::load_sweep(write_sweep(dir, text));
+    ASSERT_EQ(p.runs.size(), 5u);
+    const app::SweepReport rep = app::run_sweep(p, options(dir + "/out"));
+    ASSERT_EQ(rep.failed, 0u);
+    Database db(dir + "/out/results.sqlite", Database::Mode::read_only);
+    EXPECT_EQ(count(db, "SELECT count(DISTINCT fingerprint) FROM runs"), want) << file;
+    EXPECT_EQ(count(db, "SELECT distinct_runs FROM combinations"), want) << file;
+    EXPECT_EQ(count(db, "SELECT runs FROM combinations"), 5) << file;
+    EXPECT_NE(read(dir + "/out/results.csv").find("distinct_runs"), std::string::npos);
+  }
 }
 
 TEST(Sweep, AnInterruptedSweepResumesAndEndsWithTheSameResults) {

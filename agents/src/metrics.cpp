@@ -18,6 +18,8 @@ RunMetrics compute_metrics(const std::vector<StateRecord>& s, int robots, double
   std::set<std::pair<int, int>> collided;
   double last_bad = -1;
   bool ever_bad_at_end = false;
+  std::vector<double> robot_last_bad(n, -1.0);
+  std::vector<char> robot_bad_at_end(n, 0);
   std::vector<Vec2> pos(n);
   for (std::size_t k = 0; k < steps; ++k) {
     const StateRecord* row = &s[k * n];
@@ -25,6 +27,9 @@ RunMetrics compute_metrics(const std::vector<StateRecord>& s, int robots, double
     for (std::size_t i = 0; i < n; ++i) {
       maxphi = std::max(maxphi, std::abs(row[i].phi));
       pos[i] = row[i].x;
+      const bool bad = std::abs(row[i].phi) >= phi_tol;
+      if (bad) robot_last_bad[i] = row[i].t;
+      if (k + 1 == steps) robot_bad_at_end[i] = bad;
     }
     // The grid visits a subset of the pairs that provably holds the minimum and every
     // pair closer than 2 r, with the all-pairs expression: the same bits (spatial_grid.hpp).
@@ -46,6 +51,10 @@ RunMetrics compute_metrics(const std::vector<StateRecord>& s, int robots, double
     // converged at the first step after the last violation
     m.convergence_time = last_bad < 0 ? 0.0 : last_bad + (s[n].t - s[0].t);
   }
+  m.robot_convergence_time.assign(n, -1.0);
+  for (std::size_t i = 0; i < n; ++i)
+    if (!robot_bad_at_end[i])
+      m.robot_convergence_time[i] = robot_last_bad[i] < 0 ? 0.0 : robot_last_bad[i] + (s[n].t - s[0].t);
   // Angular speed over the last `window` seconds, from the unwrapped polar angle.
   const double T = s.back().t;
   m.angular_speed.assign(n, 0.0);

@@ -364,7 +364,7 @@ def summary_rows(info):
         return v
 
     for label, keys in [("simulated time [s]", ("sim_time_s",)), ("min distance [m]", ("min_distance_m",)),
-                        ("colliding pairs", ("collisions",)), ("first collision [s]", ("first_collision_t",)),
+                        ("colliding pairs", ("collisions",)), ("first collision [s]", ("first_collision_t_s",)),
                         ("final max |φ|", ("final_max_abs_phi",)), ("convergence time [s]", ("convergence_time_s",)),
                         ("broadcasts", ("messages", "sent")), ("deliveries", ("messages", "delivered")),
                         ("out of range (not counted as lost)", ("messages", "dropped", "out_of_range")),

@@ -1,52 +1,34 @@
-"""Mean, sample sd and 95% confidence intervals, as app/src/stats.cpp computes them.
+"""The sweep's aggregates as app/src/stats.cpp computed them (docs/SWEEPS.md).
 
-Student t for general metrics, Wilson score for 0/1 metrics (rates). The sweep plots pool
-runs over the axes they do not show, so they compute these themselves; for a pooled group
-that is one combination the result equals results.sqlite's aggregates (tested). The
-Student-t quantiles are not computed here: they are read from results.sqlite's t975
-table, which the C++ side writes with the quantiles its own aggregates used
-(docs/SWEEPS.md), so that one piece of code computes them.
+Nothing is computed here: the sweep writes, in results.sqlite's `pooled` table, the
+aggregates (n, mean, sd, 95% interval, its method) of the runs grouped by no, one, two or
+all of its dimensions, and the plots read those. The intervals are a seeded percentile
+bootstrap for continuous metrics and Wilson for 0/1 metrics, computed in one place
+(C++), so that the report and results.csv agree to the bit.
 """
-import math
 
-Z975 = 1.959963984540054  # the 0.975 quantile of the standard normal
 BINARY = {"collided", "converged"}
 
 
-def t975(db):
-    """The 0.975 quantile of Student's t by degrees of freedom, from results.sqlite's t975
-    table (a function dof -> t). Beyond the table's last dof (10000) it is the normal
-    quantile, within 1.3e-4 of the interval's width."""
-    table = dict(db.execute("SELECT dof, t FROM t975"))
-    top = max(table) if table else 0
-
-    def quantile(dof):
-        if dof < 1:
-            raise ValueError("dof >= 1")
-        if dof in table:
-            return table[dof]
-        if dof > top >= 10000:
-            return Z975
-        raise ValueError(f"results.sqlite has no t975 row for {dof} degrees of freedom")
-    return quantile
+def grouping_name(dims):
+    """The `pooled.grouping` of a set of dimension names, in the sweep's axis order."""
+    return ",".join(dims)
 
 
-def aggregate(values, binary, t_quantile):
-    """(n, mean, sd, ci_low, ci_high) over the non-None values, in order; t_quantile:
-    t975(db) of the sweep's results.sqlite."""
-    v = [x for x in values if x is not None and not (isinstance(x, float) and math.isnan(x))]
-    n = len(v)
+def pooled(db, metric_column, grouping, key_axes, label):
+    """{tuple of labels of key_axes (label(value) of each): (n, mean, sd, lo, hi, runs, distinct)}
+    of results.sqlite's pooled rows for the metric whose column name is metric_column,
+    grouped by `grouping` (grouping_name). Missing values are NaN."""
     nan = float("nan")
-    if n == 0:
-        return 0, nan, nan, nan, nan
-    mean = sum(v) / n
-    sd = math.sqrt(sum((x - mean) * (x - mean) for x in v) / (n - 1)) if n >= 2 else 0.0
-    if binary:
-        z2n = Z975 * Z975 / n
-        centre = (mean + z2n / 2) / (1 + z2n)
-        half = Z975 / (1 + z2n) * math.sqrt(mean * (1 - mean) / n + z2n / (4 * n))
-        return n, mean, sd, max(0.0, centre - half), min(1.0, centre + half)
-    if n < 2:
-        return n, mean, sd, nan, nan
-    half = t_quantile(n - 1) * sd / math.sqrt(n)
-    return n, mean, sd, mean - half, mean + half
+    cols = "".join(f'p."{a}", ' for a in key_axes)
+    out = {}
+    for row in db.execute(
+            f"SELECT {cols}p.n, p.mean, p.sd, p.ci95_low, p.ci95_high, p.runs, p.distinct_runs "
+            "FROM pooled p JOIN metrics m ON m.name = p.metric WHERE m.column_name = ? AND p.grouping = ?",
+            (metric_column, grouping)):
+        k = len(key_axes)
+        key = tuple(label(v) for v in row[:k])
+        n, mean, sd, lo, hi, runs, distinct = row[k:]
+        out[key] = (n, nan if mean is None else mean, nan if sd is None else sd,
+                    nan if lo is None else lo, nan if hi is None else hi, runs, distinct)
+    return out

@@ -3,9 +3,9 @@
 For each axis x (one per zip group) and each of the metrics below: the metric's mean
 against x with its 95% confidence band, one line per combination of the other axes, as
 long as that makes at most MAX_LINES lines; otherwise one line per n_max (or a single
-line), pooling the runs over the other axes. The statistics are those of results.sqlite's
-aggregates (stats.py), so when no axis is pooled the plotted values are the combinations
-table's.
+line), pooling the runs over the other axes. The statistics are read from results.sqlite's
+`pooled` table, which the sweep wrote with the aggregates of the combinations table
+(stats.py): nothing is recomputed here.
 """
 from collections import OrderedDict
 
@@ -74,24 +74,26 @@ def _num(label):
 
 
 def series(db, ax, metric, x_axis, lines):
-    """{line key (tuple of labels of the `lines` axes): (x labels, [(n, mean, sd, lo, hi)])},
-    pooling the ok runs over the axes that are neither x nor in `lines`. `ax`: axes(db)."""
-    ax = {a[0]: a for a in ax}
-    xlabels = ax[x_axis][2]
-    cols = [x_axis] + list(lines)
-    quoted = ", ".join('"' + c + '"' for c in cols)
-    groups = OrderedDict()
-    for row in db.execute(f'SELECT {quoted}, "{metric}" FROM runs WHERE status = \'ok\' ORDER BY run'):
-        key = tuple(_label(v) for v in row[:-1])
-        groups.setdefault(key, []).append(row[-1])
+    """{line key (tuple of labels of the `lines` axes): (x labels, [(n, mean, sd, lo, hi, runs, distinct)])},
+    the ok runs pooled over the axes that are neither x nor in `lines`, as results.sqlite's
+    pooled table has them. `ax`: axes(db)."""
+    order = [a[0] for a in dimensions(ax)]
+    axd = {a[0]: a for a in ax}
+    xlabels = axd[x_axis][2]
+    kept = [d for d in order if d == x_axis or d in lines]
+    table = stats.pooled(db, metric, stats.grouping_name(kept), kept, _label)
     keys = [()]
     for name in lines:
-        keys = [k + (l,) for k in keys for l in ax[name][2]]
+        keys = [k + (l,) for k in keys for l in axd[name][2]]
+    nan = float("nan")
+    empty = (0, nan, nan, nan, nan, 0, 0)
     out = OrderedDict()
-    binary = metric in stats.BINARY
-    t = stats.t975(db)
     for k in keys:
-        pts = [stats.aggregate(groups.get((_norm(xl),) + tuple(_norm(l) for l in k), []), binary, t) for xl in xlabels]
+        pts = []
+        for xl in xlabels:
+            labels = dict(zip(lines, k))
+            labels[x_axis] = xl
+            pts.append(table.get(tuple(_norm(labels[d]) for d in kept), empty))
         out[k] = (xlabels, pts)
     return out
 
@@ -152,6 +154,16 @@ def plot(db, ax_list, metric, title, ylabel, x_axis, lines, pooled, outdir, plt,
     return name, paths, data
 
 
+def distinct_text(runs, failed, distinct):
+    """'5 runs, 1 distinct: the seed varies nothing here' for a combination whose ok runs
+    all have one fingerprint."""
+    ok = runs - failed
+    text = f"{ok} run{'s' if ok != 1 else ''}, {distinct} distinct"
+    if ok > 1 and distinct == 1:
+        text += ": the seed varies nothing here"
+    return text
+
+
 def report(results_path, outdir, source=""):
     import matplotlib
     matplotlib.use("Agg")
@@ -181,19 +193,25 @@ def report(results_path, outdir, source=""):
     overview = [("sweep", name), ("runs planned", planned), ("runs present", present), ("failed runs", failed),
                 ("combinations", combos), ("seeds per combination", seeds),
                 ("axes", ", ".join(f"{a[0]} ({a[1]}: {len(a[2])} values)" for a in ax))]
-    header = [a[0] for a in ax] + ["runs", "failed"] + [f"{t} mean [95% CI]" for m, t, _ in METRICS if m in metric_cols]
+    header = [a[0] for a in ax] + ["runs", "failed", "distinct runs"] + [f"{t} mean [95% CI]" for m, t, _ in METRICS if m in metric_cols]
     rows = [("__header__", header)]
     cols = ", ".join(f'"{a[0]}"' for a in ax)
     sel = ", ".join(f'"{m}_mean", "{m}_ci95_low", "{m}_ci95_high"' for m, _, _ in METRICS if m in metric_cols)
-    for r in db.execute(f"SELECT {cols + ', ' if cols else ''}runs, failed{', ' + sel if sel else ''} FROM combinations ORDER BY combination"):
+    same = 0
+    for r in db.execute(f"SELECT {cols + ', ' if cols else ''}runs, failed, distinct_runs{', ' + sel if sel else ''} FROM combinations ORDER BY combination"):
         r = list(r)
-        k = len(ax) + 2
-        cells = r[:k]
+        k = len(ax) + 3
+        cells = r[:k - 1]
+        cells.append(distinct_text(r[k - 3], r[k - 2], r[k - 1]))
+        same += r[k - 3] - r[k - 2] > 1 and r[k - 1] == 1
         while k < len(r):
             m, lo, hi = r[k:k + 3]
             cells.append("–" if m is None else f"{m:.3g} [{'–' if lo is None else f'{lo:.3g}'}, {'–' if hi is None else f'{hi:.3g}'}]")
             k += 3
         rows.append(tuple(cells))
+    if same:
+        overview.append(("distinct runs", f"{same} of {combos} combinations have identical runs (equal fingerprints): "
+                                          "the seed varies nothing there, and their interval is a point"))
     html.write_index(outdir / "index.html", f"dmpcsim sweep report: {name}",
                      [("Sweep", overview), ("Combinations", rows)], figs, source=source or str(results_path))
     return data

@@ -185,23 +185,33 @@ def test_report_refuses_a_file_that_is_not_a_log(tmp_path):
 
 # ---- a sweep -------------------------------------------------------------------------
 
-def test_stats_match_the_cpp_aggregates_and_the_tables(sweep_dir):
+def test_the_pooled_table_holds_the_combinations_aggregates_and_intervals_within_the_values(sweep_dir):
     c = db(sweep_dir / "results.sqlite")
-    t = stats.t975(c)
-    assert t(4) == pytest.approx(2.776445105, abs=1e-9)
-    rows = c.execute("SELECT combination, metric, n, mean, sd, ci95_low, ci95_high FROM aggregates").fetchall()
+    axes = [r[0] for r in c.execute("SELECT name FROM axes ORDER BY position")]
+    full = ",".join(axes)
+    rows = c.execute("SELECT combination, metric, n, mean, sd, ci95_low, ci95_high, ci_method FROM aggregates").fetchall()
     assert len(rows) > 100
-    for comb, metric, n, mean, sd, lo, hi in rows:
-        col = c.execute("SELECT column_name FROM metrics WHERE name = ?", (metric,)).fetchone()[0]
-        vals = [r[0] for r in c.execute(
-            f'SELECT "{col}" FROM runs WHERE combination = ? AND status = \'ok\' ORDER BY run', (comb,))]
-        got = stats.aggregate(vals, metric in stats.BINARY, t)
-        assert got[0] == n
-        for g, w in zip(got[1:], (mean, sd, lo, hi)):
-            if w is None:
-                assert math.isnan(g)
-            else:
-                assert g == pytest.approx(w, rel=1e-12, abs=1e-12), (comb, metric)
+    for comb, metric, n, mean, sd, lo, hi, method in rows:
+        assert method == ("wilson" if metric in stats.BINARY else "bootstrap"), metric
+        key = c.execute(f'SELECT {", ".join(chr(34) + a + chr(34) for a in axes)} FROM combinations WHERE combination = ?',
+                        (comb,)).fetchone()
+        where = " AND ".join(f'"{a}" = ?' for a in axes)
+        got = c.execute(f"SELECT n, mean, sd, ci95_low, ci95_high FROM pooled WHERE grouping = ? AND metric = ? AND {where}",
+                        (full, metric, *key)).fetchone()
+        assert got == (n, mean, sd, lo, hi), (comb, metric)
+    # Every pooled interval lies within the values it summarises.
+    cols = {r[0]: r[1] for r in c.execute("SELECT name, column_name FROM metrics")}
+    checked = 0
+    for grouping, metric, lo, hi, *key in c.execute(
+            f'SELECT grouping, metric, ci95_low, ci95_high, {", ".join(chr(34) + a + chr(34) for a in axes)} FROM pooled '
+            "WHERE ci95_low IS NOT NULL AND ci_method = 'bootstrap'"):
+        cond = [(a, v) for a, v in zip(axes, key) if v is not None]
+        where = "".join(f' AND "{a}" = ?' for a, _ in cond)
+        vmin, vmax = c.execute(f'SELECT min("{cols[metric]}"), max("{cols[metric]}") FROM runs WHERE status = \'ok\'{where}',
+                               [v for _, v in cond]).fetchone()
+        assert vmin <= lo <= hi <= vmax, (grouping, metric, key)
+        checked += 1
+    assert checked > 100
 
 
 def test_sweep_figures_exist_and_plot_the_combinations_table(sweep_dir, tmp_path):
@@ -216,12 +226,18 @@ def test_sweep_figures_exist_and_plot_the_combinations_table(sweep_dir, tmp_path
             assert (out / f"{name}.{ext}").stat().st_size > 5000
         assert f"{name}.png" in html
     c = db(sweep_dir / "results.sqlite")
+    # Loss 0: the seed varies nothing (one distinct run of three); with loss it does.
+    assert c.execute("SELECT max(distinct_runs) FROM combinations WHERE loss = 0").fetchone()[0] == 1
+    assert c.execute("SELECT min(distinct_runs) FROM combinations WHERE loss > 0").fetchone()[0] == 3
+    assert html.count("3 runs, 1 distinct: the seed varies nothing here") == 2
+    assert html.count("3 runs, 3 distinct<") == 4
+    assert "2 of 6 combinations have identical runs" in html
     for metric in ("collided", "min_distance_m", "convergence_time_s"):
         series = data[f"sweep_{metric}_vs_loss"]
         assert list(series) == [("1",), ("4",)], "one line per n_max"
         for (n_max,), (xlabels, pts) in series.items():
             assert xlabels == ["0", "0.2", "0.4"]
-            for x, (n, mean, sd, lo, hi) in zip(xlabels, pts):
+            for x, (n, mean, sd, lo, hi, runs, distinct) in zip(xlabels, pts):
                 want = c.execute(
                     f'SELECT "{metric}_n", "{metric}_mean", "{metric}_ci95_low", "{metric}_ci95_high" FROM combinations '
                     "WHERE loss = ? AND n_max = ?", (float(x), int(n_max))).fetchone()

@@ -35,6 +35,15 @@ void set_messages(summary::Messages& out, const RunResult& r) {
   out.set_stale(r.stale_messages);
 }
 
+// The virtual time reached, in seconds, as the integer clock says: RunResult carries
+// Time::seconds() = ns * 1e-9, which is off by an ulp for most ns (60 s gives
+// 60.00000000000001); the nearest integer ns of it is the clock's (ns * 1e-9 * 1e9 is
+// within 3e-16 ns per ns of it: exact for runs shorter than 10^14 ns, a day), and ns / 1e9 is the double nearest to that many seconds.
+double exact_seconds(double s) {
+  if (!std::isfinite(s)) return s;
+  return static_cast<double>(std::llround(s * 1e9)) / 1e9;
+}
+
 }  // namespace
 
 summary::Summary to_summary(const RunResult& r) {
@@ -43,11 +52,11 @@ summary::Summary to_summary(const RunResult& r) {
   s.set_scenario(r.scenario);
   s.set_seed(r.seed);
   s.set_robots(r.robots);
-  s.set_sim_time_s(r.sim_time_s);
+  s.set_sim_time_s(exact_seconds(r.sim_time_s));
   s.set_wall_s(r.wall_s);
   s.set_min_distance_m(m.min_distance);
   s.set_collisions(m.collisions);
-  if (m.first_collision_t >= 0) s.set_first_collision_t(m.first_collision_t);
+  if (m.first_collision_t >= 0) s.set_first_collision_t_s(m.first_collision_t);
   s.set_final_max_abs_phi(m.final_max_abs_phi);
   if (m.convergence_time >= 0) s.set_convergence_time_s(m.convergence_time);
   for (double w : m.angular_speed) s.add_angular_speed(w);
@@ -66,6 +75,11 @@ summary::Summary to_summary(const RunResult& r) {
   s.set_trace_records(r.trace_records);
   s.set_fingerprint(r.fingerprint);
   for (const auto& w : r.warnings) s.add_warnings(w);
+  for (std::size_t i = 0; i < m.robot_convergence_time.size(); ++i) {
+    summary::RobotSummary& rs = *s.add_per_robot();
+    rs.set_robot(static_cast<std::int32_t>(i));
+    if (m.robot_convergence_time[i] >= 0) rs.set_convergence_time_s(m.robot_convergence_time[i]);
+  }
   return s;
 }
 
@@ -160,11 +174,16 @@ bool is_rate_metric(const std::string& name) { return name == "collided" || name
 std::string summary_text(const RunResult& r) {
   const auto& m = r.metrics;
   char b[4096];
-  std::uint64_t dropped = 0;
-  for (std::size_t f = 1; f < netsim::kFateCount; ++f) dropped += r.messages.fate[f];
+  // Out of range is not loss: the receiver is not a neighbour (fate 1, out_of_range);
+  // every other fate after `delivered` lost a message that a neighbour was sent.
+  static_assert(netsim::kFateNames[1] == std::string_view("out_of_range"));
+  const std::uint64_t not_neighbour = r.messages.fate[1];
+  std::uint64_t lost = 0;
   std::string causes;
-  for (std::size_t f = 1; f < netsim::kFateCount; ++f)
+  for (std::size_t f = 2; f < netsim::kFateCount; ++f) {
+    lost += r.messages.fate[f];
     if (r.messages.fate[f]) causes += " " + std::string(netsim::kFateNames[f]) + "=" + std::to_string(r.messages.fate[f]);
+  }
   double wmin = 1e9, wmax = -1e9;
   for (double w : m.angular_speed) {
     wmin = std::min(wmin, w);
@@ -176,7 +195,7 @@ std::string summary_text(const RunResult& r) {
                 "  safety        min distance %.3f m (a collision is below 2r), %d colliding pair(s)%s\n"
                 "  convergence   final max|phi| %.2e, converged (max|phi| < 0.05 for good) %s\n"
                 "  circulation   angular speed %.3f .. %.3f rad/s over the last 10 s, %s\n"
-                "  network       %llu broadcasts, %llu delivered, %llu dropped%s%s, %llu bytes sent\n"
+                "  network       %llu broadcasts, %llu delivered, %llu lost%s%s, %llu to receivers out of range (not neighbours), %llu bytes sent\n"
                 "  admm          %.2f iterations/cycle, final primal residual mean %.2e max %.2e\n"
                 "  solves        %llu, mean %.1f us, p99 %.1f us, max %.1f us, %llu failed\n"
                 "  events        %llu, fingerprint %s\n",
@@ -187,8 +206,8 @@ std::string summary_text(const RunResult& r) {
                 m.convergence_time >= 0 ? ("at t = " + std::to_string(m.convergence_time).substr(0, 5) + " s").c_str() : "never",
                 wmin, wmax, same_dir ? (wmin > 0 ? "all counter-clockwise" : "all clockwise") : "directions differ",
                 static_cast<unsigned long long>(r.messages.sent), static_cast<unsigned long long>(r.messages.fate[0]),
-                static_cast<unsigned long long>(dropped), causes.empty() ? "" : " (", causes.empty() ? "" : (causes.substr(1) + ")").c_str(),
-                static_cast<unsigned long long>(r.messages.bytes_sent), r.iterations_mean, r.primal.mean, r.primal.max,
+                static_cast<unsigned long long>(lost), causes.empty() ? "" : " (", causes.empty() ? "" : (causes.substr(1) + ")").c_str(),
+                static_cast<unsigned long long>(not_neighbour), static_cast<unsigned long long>(r.messages.bytes_sent), r.iterations_mean, r.primal.mean, r.primal.max,
                 static_cast<unsigned long long>(r.solves), r.solve_s.mean * 1e6, r.solve_s.p99 * 1e6, r.solve_s.max * 1e6,
                 static_cast<unsigned long long>(r.solve_failures), static_cast<unsigned long long>(r.events),
                 r.fingerprint.c_str());

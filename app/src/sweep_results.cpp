@@ -1,11 +1,14 @@
 // A sweep's results: results.sqlite and results.csv from the run directories present
 // (docs/SWEEPS.md): one row per run, one per combination with the aggregates of each
-// metric, and the Student-t quantiles the aggregates used (for analysis/, which pools).
+// metric and its number of distinct runs, and the pooled aggregates the sweep report
+// plots (analysis/ reads them; it computes no interval itself).
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <optional>
 #include <filesystem>
 #include <map>
+#include <set>
 
 #include "dmpc/app/csv.hpp"
 #include "dmpc/app/runner.hpp"
@@ -24,10 +27,6 @@ using eventlog::Transaction;
 using sweep_dir::column_name;
 
 namespace {
-
-// The largest dof of the t975 table: beyond it analysis/ uses the normal quantile
-// (relative error below 1.3e-4 of the interval's width).
-constexpr std::size_t kMaxTableDof = 10000;
 
 struct RunRow {
   const PlannedRun* run;
@@ -140,17 +139,7 @@ void write_plan_tables(Database& db, const SweepPlan& plan, std::size_t present)
   Statement m(db, "INSERT INTO metrics VALUES (?, ?, ?, ?)");
   for (std::size_t i = 0; i < plan.metrics.size(); ++i)
     m.bind(1, static_cast<std::int64_t>(i)).bind(2, plan.metrics[i]).bind(3, column_name(plan.metrics[i]))
-        .bind(4, std::string_view(is_rate_metric(plan.metrics[i]) ? "wilson" : "t")).run();
-}
-
-// t975: the 0.975 quantile of Student's t for every dof that a group of the present runs
-// can have (up to kMaxTableDof), so that analysis/ pools runs with these numbers.
-void write_t_table(Database& db, std::size_t present) {
-  db.exec("CREATE TABLE t975 (dof INTEGER PRIMARY KEY, t REAL)");
-  Statement s(db, "INSERT INTO t975 VALUES (?, ?)");
-  const std::size_t top = std::min(kMaxTableDof, std::max<std::size_t>(present, 2) - 1);
-  for (std::size_t dof = 1; dof <= top; ++dof)
-    s.bind(1, static_cast<std::int64_t>(dof)).bind(2, student_t_quantile(0.975, static_cast<double>(dof))).run();
+        .bind(4, std::string_view(is_rate_metric(plan.metrics[i]) ? "wilson" : "bootstrap")).run();
 }
 
 // runs: one row per run present.
@@ -209,6 +198,15 @@ std::vector<double> values_of(const std::vector<RunRow>& rows, std::size_t i, st
   return vals;
 }
 
+// The number of distinct fingerprints among the ok rows of `idx`: runs with equal
+// fingerprints are the same run (the same record stream).
+std::size_t distinct_runs(const std::vector<RunRow>& rows, const std::vector<std::size_t>& idx) {
+  std::set<std::string> fps;
+  for (std::size_t k : idx)
+    if (rows[k].ok) fps.insert(rows[k].fingerprint);
+  return fps.size();
+}
+
 // aggregates (long) and combinations (wide): the statements and one group's rows.
 class CombinationWriter {
  public:
@@ -216,9 +214,10 @@ class CombinationWriter {
     std::string acols = "combination INTEGER";
     for (const auto& a : plan.axes) acols += ", " + quoted(a.name);
     db.exec("CREATE TABLE aggregates (" + acols + ", metric TEXT, n INTEGER, mean REAL, sd REAL, ci95_low REAL, ci95_high REAL, ci_method TEXT)");
-    std::string ccols = acols + ", runs INTEGER, failed INTEGER";
+    std::string ccols = acols + ", runs INTEGER, failed INTEGER, distinct_runs INTEGER";
     csv.column("runs");
     csv.column("failed");
+    csv.column("distinct_runs");
     for (const auto& m : plan.metrics)
       for (const char* suf : kSuffixes) {
         ccols += ", " + quoted(column_name(m) + suf) + (std::string(suf) == "_n" ? " INTEGER" : " REAL");
@@ -226,14 +225,19 @@ class CombinationWriter {
       }
     db.exec("CREATE TABLE combinations (" + ccols + ")");
     ag_.emplace(db, "INSERT INTO aggregates VALUES (" + placeholders(plan.axes.size() + 8) + ")");
-    cb_.emplace(db, "INSERT INTO combinations VALUES (" + placeholders(plan.axes.size() + 3 + 5 * plan.metrics.size()) + ")");
+    cb_.emplace(db, "INSERT INTO combinations VALUES (" + placeholders(plan.axes.size() + 4 + 5 * plan.metrics.size()) + ")");
   }
 
   // The combination of rows [i, j) (all of one combination).
   void write(const std::vector<RunRow>& rows, std::size_t i, std::size_t j) {
     const PlannedRun& first = *rows[i].run;
     std::size_t failed = 0;
-    for (std::size_t k = i; k < j; ++k) failed += !rows[k].ok;
+    std::vector<std::size_t> idx;
+    for (std::size_t k = i; k < j; ++k) {
+      failed += !rows[k].ok;
+      idx.push_back(k);
+    }
+    const std::size_t distinct = distinct_runs(rows, idx);
     int c = 1;
     cb_->bind(c++, static_cast<std::int64_t>(first.combination));
     CsvRow line{{"row", "combination"}, {"combination", std::to_string(first.combination)}};
@@ -242,8 +246,10 @@ class CombinationWriter {
       line[plan_.axes[a].name] = plan_.axes[a].labels[first.value[a]];
     }
     cb_->bind(c++, static_cast<std::int64_t>(j - i)).bind(c++, static_cast<std::int64_t>(failed));
+    cb_->bind(c++, static_cast<std::int64_t>(distinct));
     line["runs"] = std::to_string(j - i);
     line["failed"] = std::to_string(failed);
+    line["distinct_runs"] = std::to_string(distinct);
     for (const auto& m : plan_.metrics) write_metric(first, m, aggregate(values_of(rows, i, j, m), is_rate_metric(m)), c, line);
     cb_->run();
     csv_.add(std::move(line));
@@ -276,6 +282,94 @@ class CombinationWriter {
   std::optional<Statement> ag_, cb_;
 };
 
+// The sweep's dimensions: lone axes and zip groups (the axes of a group move together),
+// each the list of its axes, in axis order.
+std::vector<std::vector<std::size_t>> dimensions(const SweepPlan& plan) {
+  std::vector<std::vector<std::size_t>> dims;
+  std::map<std::string, std::size_t> group;
+  for (std::size_t a = 0; a < plan.axes.size(); ++a) {
+    const std::string& z = plan.axes[a].zip;
+    if (!z.empty()) {
+      const auto it = group.find(z);
+      if (it != group.end()) {
+        dims[it->second].push_back(a);
+        continue;
+      }
+      group.emplace(z, dims.size());
+    }
+    dims.push_back({a});
+  }
+  return dims;
+}
+
+// pooled: the aggregates of the runs grouped by a set of dimensions (`grouping`: the
+// names of their first axes, comma-separated, in axis order; "" pools every run), for
+// the groupings by none, one or two dimensions, and by all (= the combinations). Axis
+// columns of pooled dimensions are NULL. This is what analysis/ plots: it computes no
+// statistic itself.
+void write_pooled_table(Database& db, const SweepPlan& plan, const std::vector<RunRow>& rows) {
+  std::string cols = "grouping TEXT";
+  for (const auto& a : plan.axes) cols += ", " + quoted(a.name);
+  db.exec("CREATE TABLE pooled (" + cols +
+          ", metric TEXT, runs INTEGER, distinct_runs INTEGER, n INTEGER, mean REAL, sd REAL, ci95_low REAL, "
+          "ci95_high REAL, ci_method TEXT)");
+  Statement ins(db, "INSERT INTO pooled VALUES (" + placeholders(1 + plan.axes.size() + 9) + ")");
+  const auto dims = dimensions(plan);
+  const std::size_t d = dims.size();
+  std::vector<std::vector<std::size_t>> groupings;  // sets of dimension indices
+  for (std::size_t mask = 0; d < 63 && mask < (std::size_t{1} << d); ++mask) {
+    const auto size = static_cast<std::size_t>(std::popcount(mask));
+    if (size > 2 && size != d) continue;
+    std::vector<std::size_t> g;
+    for (std::size_t k = 0; k < d; ++k)
+      if (mask >> k & 1) g.push_back(k);
+    groupings.push_back(std::move(g));
+  }
+  if (d >= 63) groupings = {{}};
+  std::stable_sort(groupings.begin(), groupings.end(),
+                   [](const auto& x, const auto& y) { return x.size() < y.size(); });
+  for (const auto& g : groupings) {
+    std::string name;
+    for (std::size_t k : g) name += (name.empty() ? "" : ",") + plan.axes[dims[k].front()].name;
+    // Groups by the value indices of their dimensions, in value order; rows in run order.
+    std::map<std::vector<std::size_t>, std::vector<std::size_t>> groups;
+    for (std::size_t r = 0; r < rows.size(); ++r) {
+      std::vector<std::size_t> key;
+      for (std::size_t k : g) key.push_back(rows[r].run->value[dims[k].front()]);
+      groups[key].push_back(r);
+    }
+    for (const auto& [key, idx] : groups) {
+      const PlannedRun& first = *rows[idx.front()].run;
+      const std::size_t distinct = distinct_runs(rows, idx);
+      for (const auto& m : plan.metrics) {
+        std::vector<double> vals;
+        for (std::size_t r : idx) {
+          if (!rows[r].ok) continue;
+          const auto it = rows[r].metrics.find(m);
+          if (it != rows[r].metrics.end() && !std::isnan(it->second)) vals.push_back(it->second);
+        }
+        const Aggregate A = aggregate(vals, is_rate_metric(m));
+        int c = 1;
+        ins.bind(c++, name);
+        std::vector<bool> kept(plan.axes.size(), false);
+        for (std::size_t k : g)
+          for (std::size_t a : dims[k]) kept[a] = true;
+        for (std::size_t a = 0; a < plan.axes.size(); ++a) {
+          if (kept[a]) bind_axis_value(ins, c++, plan.axes[a].labels[first.value[a]]);
+          else ins.bind_null(c++);
+        }
+        ins.bind(c++, m);
+        ins.bind(c++, static_cast<std::int64_t>(idx.size()));
+        ins.bind(c++, static_cast<std::int64_t>(distinct));
+        ins.bind(c++, static_cast<std::int64_t>(A.n));
+        for (double v : {A.n ? A.mean : std::nan(""), A.n ? A.sd : std::nan(""), A.ci_low, A.ci_high}) bind_number(ins, c++, v);
+        if (A.method.empty()) ins.bind_null(c++); else ins.bind(c++, A.method);
+        ins.run();
+      }
+    }
+  }
+}
+
 // results.sqlite, written beside and renamed into place: readers never see half of it.
 void write_results_db(const SweepPlan& plan, const std::vector<RunRow>& rows, const std::string& dir, CsvTable& csv) {
   const std::string db_path = (fs::path(dir) / "results.sqlite").string();
@@ -286,7 +380,6 @@ void write_results_db(const SweepPlan& plan, const std::vector<RunRow>& rows, co
     Database db(tmp, Database::Mode::create);
     Transaction t(db);
     write_plan_tables(db, plan, rows.size());
-    write_t_table(db, rows.size());
     write_runs_table(db, plan, rows, csv);
     CombinationWriter comb(db, plan, csv);
     for (std::size_t i = 0; i < rows.size();) {
@@ -295,6 +388,7 @@ void write_results_db(const SweepPlan& plan, const std::vector<RunRow>& rows, co
       comb.write(rows, i, j);
       i = j;
     }
+    write_pooled_table(db, plan, rows);
     t.commit();
   }
   for (const char* s : {"-wal", "-shm", "-journal"}) fs::remove(tmp + s, ec);

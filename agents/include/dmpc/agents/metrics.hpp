@@ -4,6 +4,8 @@
 //   2 r (each unordered pair counted once), first_collision_t the earliest such time;
 //   final_max_abs_phi: max_i |phi(x_i(T))|;
 //   convergence_time: earliest t after which max_i |phi| stays below `phi_tol` (-1 if never);
+//   robot_convergence_time[i]: the same for robot i alone, |phi_i| (-1 if never); the
+//   team's convergence_time is the largest of them when all converged;
 //   angular_speed[i]: mean rate of the unwrapped polar angle about the origin over the last
 //   `window` seconds [rad/s] (> 0 counter-clockwise).
 // The pair metrics use a uniform grid (spatial_grid.hpp), O(n log n) per step, with the
@@ -20,6 +22,7 @@ struct RunMetrics {
   double first_collision_t = -1;
   double final_max_abs_phi = 0;
   double convergence_time = -1;
+  std::vector<double> robot_convergence_time;
   std::vector<double> angular_speed;
 };
 

@@ -1,0 +1,110 @@
+"""The per-robot views of the event log (eventlog/schema.sql, docs/EVENTLOG.md "Per-robot
+views") against an independent computation from the raw tables: the broadcasts'
+decisions decoded here from their JSON, arrivals, records, admm and states."""
+import json
+import os
+import pathlib
+import sqlite3
+import subprocess
+from collections import Counter, defaultdict
+
+import pytest
+
+ROOT = pathlib.Path(os.environ.get("DMPC_SOURCE_DIR", pathlib.Path(__file__).resolve().parents[2]))
+DMPCSIM = os.environ.get("DMPCSIM", str(ROOT / "build" / "app" / "dmpcsim"))
+DT_NS = 100_000_000  # paper_loss10's timing.dt_s = 0.1
+
+
+@pytest.fixture(scope="module")
+def log(tmp_path_factory):
+    path = tmp_path_factory.mktemp("robot-views") / "run.sqlite"
+    r = subprocess.run([DMPCSIM, "run", str(ROOT / "scenarios" / "paper_loss10.textproto"), "--set", "duration_s=8",
+                        "--quiet", "--db", str(path)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    return sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+
+
+def raw_counts(db):
+    """{(robot, cycle): Counter of (kind name, 'expected' | 'received')} from the raw tables."""
+    kinds = dict(db.execute("SELECT kind, name FROM message_kinds"))
+    fates = dict(db.execute("SELECT fate, name FROM fates"))
+    tx = {}
+    out = defaultdict(Counter)
+
+    def count(dst, seq, fate):
+        kind, cycle = tx[seq]
+        if fates[fate] != "out_of_range":
+            out[(dst, cycle)][(kinds[kind], "expected")] += 1
+        if fates[fate] == "delivered":
+            out[(dst, cycle)][(kinds[kind], "received")] += 1
+
+    for seq, kind, cycle, decisions in db.execute("SELECT event_seq, kind, cycle, decisions FROM broadcasts"):
+        tx[seq] = (kind, cycle)
+        for dst, fate in json.loads(decisions) if decisions else []:
+            count(dst, seq, fate)
+    for seq, dst, fate in db.execute("SELECT tx_seq, dst, fate FROM arrivals"):
+        count(dst, seq, fate)
+    assert db.execute("SELECT count(*) FROM records WHERE kind = 'msg.rx'").fetchone()[0] == 0, \
+        "every decision is in broadcasts or arrivals in this run"
+    return out
+
+
+def test_robot_cycles_count_what_each_robot_expected_and_received_as_the_raw_tables_say(log):
+    raw = raw_counts(log)
+    iters = Counter((r, c) for r, c in log.execute("SELECT robot, cycle FROM admm"))
+    stale = Counter((r, c) for r, c in log.execute("SELECT robot, a FROM records WHERE kind = 'msg.stale'"))
+    applied = {(r, c): (t, n) for r, c, t, n in log.execute("SELECT robot, a, t_ns, b FROM records WHERE kind = 'theta.apply'")}
+    begins = {(r, c): n for r, c, n in log.execute("SELECT robot, a, b FROM records WHERE kind = 'cycle.begin'")}
+    rows = log.execute("SELECT robot, cycle, neighbours, beacons_expected, beacons_received, updates_expected, updates_received, "
+                       "z_expected, z_received, messages_lost, stale_received, admm_iterations, hit_deadline "
+                       "FROM robot_cycles").fetchall()
+    assert len(rows) == len(begins)
+    assert len(rows) > 300
+    lost_somewhere = 0
+    for robot, cycle, nb, be, br, ue, ur, ze, zr, lost, st, it, hit in rows:
+        c = raw[(robot, cycle)]
+        assert nb == begins[(robot, cycle)]
+        assert (be, br) == (c[("beacon", "expected")], c[("beacon", "received")]), (robot, cycle)
+        assert (ue, ur) == (c[("update", "expected")], c[("update", "received")]), (robot, cycle)
+        assert (ze, zr) == (c[("consensus", "expected")], c[("consensus", "received")]), (robot, cycle)
+        assert lost == (be - br) + (ue - ur) + (ze - zr)
+        assert st == stale[(robot, cycle)]
+        assert it == iters[(robot, cycle)] == applied[(robot, cycle)][1], "admm.iter rows = theta.apply's count"
+        assert hit == (applied[(robot, cycle)][0] >= (cycle + 1) * DT_NS)
+        lost_somewhere += lost > 0
+    assert lost_somewhere > 10, "10% loss: many cycles lose something"
+    # The loss-free part of a cycle: a received message was expected.
+    assert all(r[4] <= r[3] and r[6] <= r[5] and r[8] <= r[7] for r in rows)
+
+
+def test_robot_convergence_is_each_robots_phi_criterion_over_the_period_samples(log):
+    phi = defaultdict(dict)
+    for robot, t_ns, p in log.execute("SELECT robot, t_ns, phi FROM states ORDER BY event_seq"):
+        if t_ns % DT_NS == 0:
+            phi[robot][t_ns] = p  # the period sample (a later sample at the same instant wins)
+    got = dict(log.execute("SELECT robot, convergence_time_s FROM robot_convergence"))
+    assert sorted(got) == sorted(phi) == list(range(8))
+    for robot, series in phi.items():
+        ts = sorted(series)
+        bad = [t for t in ts if abs(series[t]) >= 0.05]
+        if bad and bad[-1] == ts[-1]:
+            want = None
+        else:
+            want = 0.0 if not bad else (bad[-1] + DT_NS) * 1e-9
+        assert (got[robot] is None and want is None) or got[robot] == pytest.approx(want, abs=1e-9), robot
+    team = json.loads(log.execute("SELECT summary_json FROM run").fetchone()[0]).get("convergence_time_s")
+    if team is not None and all(v is not None for v in got.values()):
+        assert team == pytest.approx(max(got.values()), abs=1e-12)
+
+
+def test_the_docs_query_runs_and_names_the_robot_that_lost_the_most_updates(log):
+    doc = (ROOT / "docs" / "EVENTLOG.md").read_text()
+    start = doc.index("-- which robot lost the most updates")
+    sql = doc[start:doc.index("```", start)]
+    rows = log.execute(sql).fetchall()
+    assert len(rows) == 8
+    lost = Counter()
+    for (robot, _), c in raw_counts(log).items():
+        lost[robot] += c[("update", "expected")] - c[("update", "received")]
+    assert rows[0][0] == max(lost, key=lambda r: (lost[r], -r))
+    assert [r[1] for r in rows] == sorted(lost.values(), reverse=True)
