@@ -192,7 +192,7 @@ def test_the_pooled_table_holds_the_combinations_aggregates_and_intervals_within
     rows = c.execute("SELECT combination, metric, n, mean, sd, ci95_low, ci95_high, ci_method FROM aggregates").fetchall()
     assert len(rows) > 100
     for comb, metric, n, mean, sd, lo, hi, method in rows:
-        assert method == ("wilson" if metric in stats.BINARY else "bootstrap"), metric
+        assert method == (None if n == 0 else "wilson" if metric in stats.BINARY else "bootstrap"), metric
         key = c.execute(f'SELECT {", ".join(chr(34) + a + chr(34) for a in axes)} FROM combinations WHERE combination = ?',
                         (comb,)).fetchone()
         where = " AND ".join(f'"{a}" = ?' for a in axes)
