@@ -124,6 +124,7 @@ TEST(SweepStats, ConfidenceIntervalsMatchAHandComputation) {
   // One value: no interval; equal values: the point.
   EXPECT_TRUE(std::isnan(app::aggregate({2.5}, false).ci_low));
   const app::Aggregate same = app::aggregate({0.1, 0.1, 0.1}, false);
+  EXPECT_EQ(same.mean, 0.1) << "(0.1 + 0.1 + 0.1) / 3 is 0.10000000000000002: the mean is clamped into [min, max]";
   EXPECT_EQ(same.ci_low, 0.1);
   EXPECT_EQ(same.ci_high, 0.1);
 }

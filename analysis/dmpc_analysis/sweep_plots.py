@@ -138,7 +138,9 @@ def plot(db, ax_list, metric, title, ylabel, x_axis, lines, pooled, outdir, plt,
                         lw=1.3, ms=max(3.0, 8.0 - 1.2 * idx), mfc="none", mew=1.3, label=label, zorder=3 + idx)
         ok = ~(np.isnan(lo) | np.isnan(hi))
         ax.fill_between(shift[ok], lo[ok], hi[ok], color=line.get_color(), alpha=0.12, lw=0)
-        ax.errorbar(shift[ok], mean[ok], yerr=[mean[ok] - lo[ok], hi[ok] - mean[ok]], fmt="none",
+        # The bootstrap interval need not be centred on the mean (nor, for a skewed sample,
+        # contain it): the band shows it as it is; the bars are clipped at the mean.
+        ax.errorbar(shift[ok], mean[ok], yerr=[np.maximum(mean[ok] - lo[ok], 0), np.maximum(hi[ok] - mean[ok], 0)], fmt="none",
                     ecolor=line.get_color(), elinewidth=0.8, capsize=2, alpha=0.7, zorder=2 + idx)
     if not numeric:
         ax.set_xticks(pos)

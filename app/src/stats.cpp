@@ -117,7 +117,11 @@ Aggregate aggregate(const std::vector<double>& values, bool binary, std::uint64_
   if (a.n == 0) return a;
   double sum = 0;
   for (double v : values) sum += v;
-  a.mean = sum / static_cast<double>(a.n);
+  // The mean of values lies within [min, max]; the clamp only undoes rounding (three
+  // times 0.1 sum to 0.30000000000000004, whose third is not 0.1), so that the mean of
+  // equal values is that value and lies within its interval.
+  const auto [lo_it, hi_it] = std::minmax_element(values.begin(), values.end());
+  a.mean = std::clamp(sum / static_cast<double>(a.n), *lo_it, *hi_it);
   if (a.n >= 2) {
     double ss = 0;
     for (double v : values) ss += (v - a.mean) * (v - a.mean);

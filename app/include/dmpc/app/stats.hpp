@@ -29,7 +29,7 @@ constexpr std::size_t kBootstrapResamples = 4000;
 
 struct Aggregate {
   std::size_t n = 0;       // values (NULLs excluded)
-  double mean = 0, sd = 0; // sd: sample standard deviation (n - 1), 0 if n < 2
+  double mean = 0, sd = 0; // mean: within [min, max] (clamped against rounding); sd: sample standard deviation (n - 1), 0 if n < 2
   double ci_low = 0, ci_high = 0;  // NaN if n < 2 (bootstrap) or n == 0 (Wilson)
   std::string method;      // "bootstrap", "wilson" or "" (no values)
 };
