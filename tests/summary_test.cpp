@@ -128,7 +128,12 @@ TEST(SummaryText, SaysOutOfRangeApartFromLoss) {
   std::string t = app::summary_text(r);
   EXPECT_NE(t.find("0 lost, 124190 to receivers out of range (not neighbours)"), std::string::npos) << t;
   EXPECT_EQ(t.find("dropped"), std::string::npos) << t;
+  EXPECT_EQ(app::to_summary(r).messages().lost(), 0u);
+  EXPECT_EQ(app::to_summary(r).messages().dropped().out_of_range(), 124190u);
   r.messages.fate[2] = 7;
+  r.messages.fate[5] = 2;
+  EXPECT_EQ(app::to_summary(r).messages().lost(), 9u) << "random_loss + node_down";
+  r.messages.fate[5] = 0;
   t = app::summary_text(r);
   EXPECT_NE(t.find("7 lost (random_loss=7), 124190 to receivers out of range"), std::string::npos) << t;
 }

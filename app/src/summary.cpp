@@ -33,6 +33,10 @@ void set_messages(summary::Messages& out, const RunResult& r) {
     refl->SetUInt64(&d, field, r.messages.fate[f]);
   }
   out.set_stale(r.stale_messages);
+  static_assert(netsim::kFateNames[1] == std::string_view("out_of_range"));
+  std::uint64_t lost = 0;
+  for (std::size_t f = 2; f < netsim::kFateCount; ++f) lost += r.messages.fate[f];
+  out.set_lost(lost);
 }
 
 // The virtual time reached, in seconds, as the integer clock says: RunResult carries
