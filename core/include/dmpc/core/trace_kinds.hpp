@@ -70,7 +70,7 @@ struct MsgTx {
   static constexpr std::string_view kName = "msg.tx";
   static constexpr LogTable kTable = LogTable::broadcasts, kAlso = LogTable::none;
   std::int32_t src = -1;
-  std::int64_t id = 0;          // message id: 0, 1, ... in send order
+  std::int64_t id = 0;          // message id: 1, 2, ... in send order
   MessageLabel label;           // message kind, cycle, iteration
   std::int64_t size_bytes = 0;
   std::string_view payload;     // the encoding; valid only during record()
