@@ -20,7 +20,8 @@ add_library(dmpc_eventlog
   src/pipe.cpp
   src/router.cpp
   src/row_buffers.cpp
-  src/run_metadata.cpp)
+  src/run_metadata.cpp
+  src/replaceable.cpp)
 add_library(dmpc::eventlog ALIAS dmpc_eventlog)
 target_include_directories(dmpc_eventlog PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)

@@ -72,3 +72,9 @@ if(DMPC_PYTHON3)
   set_tests_properties(Examples.EveryExampleInTheReadmeAndTheHelpTextsRuns PROPERTIES TIMEOUT 900
     ENVIRONMENT "MPLBACKEND=Agg")
 endif()
+
+# Robustness (issue 16): non-finite runs stop, bounded robot inboxes, --db never clobbers,
+# replay --verify of a prefix (docs/ROBUSTNESS.md).
+dmpc_test(reliability_test SOURCES reliability_test.cpp LIBS dmpc::app dmpc::eventlog)
+target_compile_definitions(reliability_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
+add_dependencies(reliability_test dmpcsim)

@@ -1,7 +1,10 @@
 #include "dmpc/agents/robot.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <stdexcept>
 
 #include "dmpc/core/trace_kinds.hpp"
 
@@ -24,6 +27,23 @@ Robot::Robot(Simulation& sim, netsim::Medium& medium, TraceSink& trace, int id, 
   if (node_ != id_) throw std::logic_error("Robot: robots must be added to the medium in id order");
 }
 
+namespace {
+std::string num(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.6g", v);
+  return b;
+}
+}  // namespace
+
+// A state or an applied theta that is NaN or infinite ends the run (its process fails, and
+// the run with it): nothing computed from it would mean anything, convergence least.
+void Robot::fail_non_finite(Time t, const char* what, const std::string& detail) const {
+  char at[64];
+  std::snprintf(at, sizeof at, "%.6f", t.seconds());
+  throw std::runtime_error("robot " + std::to_string(id_) + " went non-finite at t = " + at + " s: " + what +
+                           " is not finite (" + detail + ")");
+}
+
 template <class Kind>
 void Robot::emit(const Kind& k) {
   trace_.record(trace::to_record(k, sim_.now()));
@@ -40,6 +60,9 @@ void Robot::advance_plant(Time t) {
                        : std::max(1, static_cast<int>(std::lround(timing_.plant_substeps * len / timing_.dt_s)));
   x_ = integrate_plant(curve_, cfg_.field, timing_.plant_integrator, x_, applied_, len, sub);
   phi_ = curve_.phi(x_);
+  if (!std::isfinite(x_.x()) || !std::isfinite(x_.y()) || !std::isfinite(phi_))
+    fail_non_finite(t, "its state", "x = (" + num(x_.x()) + ", " + num(x_.y()) + "), phi = " + num(phi_) +
+                           " after integrating theta = (" + num(applied_.x()) + ", " + num(applied_.y()) + ")");
   plant_t_ = t;
   medium_.set_position(node_, {x_.x(), x_.y()});
   trace_plant();
@@ -59,16 +82,78 @@ void Robot::send(wire::Envelope& env) {
   medium_.broadcast(node_, std::move(bytes), {static_cast<std::uint32_t>(env.kind()), env.cycle(), env.iteration()});
 }
 
+// The receive path refuses, before anything is kept, what honest robots never send (a
+// decode_error) and what lies outside the inbox window (msg.future), so that a robot's
+// memory is bounded whatever arrives (docs/ROBUSTNESS.md, "Bounded robots").
 void Robot::on_receive(const netsim::Delivery& d) {
   Incoming in;
   if (!in.env.ParseFromString(d.bytes) || in.env.schema_version() != kSchemaVersion ||
-      in.env.sender() != static_cast<std::uint32_t>(d.src)) {
+      in.env.sender() != static_cast<std::uint32_t>(d.src) || !well_formed(in.env)) {
     ++stats_.decode_errors;
     medium_.report(d.src, d.dst, d.message_id, d.meta, d.bytes.size(), netsim::Fate::decode_error);
     return;
   }
   if (crashed_) return;
+  const bool beyond = in.env.cycle() > clock_cycle() + kInboxWindowCycles;
+  if (beyond || inbox_.size() >= inbox_capacity()) {
+    ++stats_.future_messages;
+    emit(trace::MsgFuture{.robot = id_, .sender = static_cast<std::int32_t>(in.env.sender()), .cycle = in.env.cycle(),
+                          .iteration = in.env.iteration(), .inbox_full = beyond ? 0 : 1});
+    return;
+  }
   inbox_.send(std::move(in));
+}
+
+// The cycle that the clock is in: floor(now / dt). A robot's cycle_ is at most this.
+std::uint64_t Robot::clock_cycle() const {
+  return static_cast<std::uint64_t>(sim_.now().ns() / std::max<std::int64_t>(timing_.dt.ns(), 1));
+}
+
+// Messages that may wait in the queue between two collection phases: per sender, a beacon
+// and n_max updates and consensus values for each cycle of the window, and as many again
+// for late messages of earlier cycles. Honest traffic stays far below it.
+std::size_t Robot::inbox_capacity() const {
+  const std::size_t team = std::max<std::size_t>(medium_.size(), 1);
+  const std::size_t per_cycle = 1 + 2 * static_cast<std::size_t>(std::max(cfg_.n_max, 1));
+  return 2 * team * per_cycle * (kInboxWindowCycles + 1);
+}
+
+// What an honest robot sends: a known kind with its body; finite numbers; an iteration
+// below n_max; an update naming only team robots, each at most once.
+bool Robot::well_formed(const wire::Envelope& env) const {
+  const auto finite = [](const wire::Vec2& v) { return std::isfinite(v.x()) && std::isfinite(v.y()); };
+  const std::size_t team = medium_.size();
+  switch (env.kind()) {
+    case wire::Envelope::BEACON:
+      return env.has_beacon() && env.iteration() == 0 && finite(env.beacon().x()) && finite(env.beacon().theta());
+    case wire::Envelope::UPDATE: {
+      if (!env.has_update() || env.iteration() >= static_cast<std::uint32_t>(std::max(cfg_.n_max, 0))) return false;
+      const auto& entries = env.update().entries();
+      if (static_cast<std::size_t>(entries.size()) > team) return false;
+      std::vector<std::uint32_t> about;
+      about.reserve(static_cast<std::size_t>(entries.size()));
+      for (const auto& e : entries) {
+        if (e.about() >= team || !finite(e.theta()) || !finite(e.y())) return false;
+        about.push_back(e.about());
+      }
+      std::sort(about.begin(), about.end());
+      return std::adjacent_find(about.begin(), about.end()) == about.end();
+    }
+    case wire::Envelope::CONSENSUS:
+      return env.has_consensus() && env.iteration() < static_cast<std::uint32_t>(std::max(cfg_.n_max, 0)) &&
+             finite(env.consensus().z());
+    default:
+      return false;
+  }
+}
+
+std::size_t Robot::inbox_size() const {
+  std::size_t n = inbox_.size();
+  for (const auto& [c, box] : cycles_) {
+    n += box.beacons.size() + box.updates.size() + box.z.size() + box.got_update.size() + box.got_z.size();
+    for (const auto& [key, entries] : box.updates) n += entries.size();
+  }
+  return n;
 }
 
 void Robot::absorb(const wire::Envelope& env) {
@@ -309,6 +394,10 @@ std::vector<Contribution> Robot::contributions(std::uint32_t k) {
 void Robot::apply(int c, const CycleOutcome& out) {
   advance_plant(sim_.now());
   applied_ = ctl_->applied_theta();
+  if (!std::isfinite(applied_.x()) || !std::isfinite(applied_.y()))
+    fail_non_finite(sim_.now(), "its applied theta", "theta = (" + num(applied_.x()) + ", " + num(applied_.y()) +
+                                                        ") in cycle " + std::to_string(c) + " after " +
+                                                        std::to_string(stats_.solve_failures) + " failed solves");
   states_.back().theta = applied_;
   stats_.iterations_completed.push_back(out.iterations);
   if (out.iterations > 0) stats_.final_residuals.push_back(out.residuals);

@@ -1,7 +1,11 @@
 // Verification of a log by re-execution (replay --verify).
+#include <sys/statvfs.h>
+#include <unistd.h>
+
+#include <algorithm>
 #include <filesystem>
 #include <ostream>
-#include <unistd.h>
+#include <stdexcept>
 
 #include "dmpc/app/replay.hpp"
 #include "log_file.hpp"
@@ -27,27 +31,68 @@ std::string row_text(const Statement& s) {
   return o;
 }
 
+// The simulated time of the last committed record of a log (-1 if it has none).
+std::int64_t last_time_ns(Database& db) {
+  Statement q(db,
+              "SELECT max(m) FROM (SELECT max(t_ns) AS m FROM records UNION ALL SELECT max(t_ns) FROM message_rows "
+              "UNION ALL SELECT max(t_ns) FROM states UNION ALL SELECT max(t_ns) FROM admm)");
+  return q.step() && !q.is_null(0) ? q.get_int(0) : -1;
+}
+
+// The re-execution writes about as much as the log holds; refuse to start without room.
+void check_free_space(const std::string& db_path, const std::filesystem::path& dir) {
+  std::error_code ec;
+  std::uintmax_t need = 1 << 20;
+  for (const char* s : {"", "-wal"}) {
+    const auto n = std::filesystem::file_size(db_path + s, ec);
+    if (!ec) need += n + n / 10;
+  }
+  struct statvfs fs {};
+  if (::statvfs(dir.c_str(), &fs) != 0) return;  // unknown: the writer reports a full disk itself
+  const std::uintmax_t avail = static_cast<std::uintmax_t>(fs.f_bavail) * fs.f_frsize;
+  if (avail < need)
+    throw std::runtime_error("the re-execution needs about " + std::to_string(need >> 20) + " MB in " + dir.string() +
+                             " (the log's size), but only " + std::to_string(avail >> 20) +
+                             " MB are free; set TMPDIR to a directory with room");
+}
+
 }  // namespace
 
-int verify_log(const std::string& db_path, std::ostream& out) {
+int verify_log(const std::string& db_path, std::ostream& out, const std::function<bool()>& should_stop) {
   const auto log = open_log(db_path);
   Database& logged = log->db;
-  const RunConfig rc = log->config();
+  RunConfig rc = log->config();
   const bool prefix = log->status != "finished";
+  if (prefix) {
+    // Only to the prefix's end: two cycles past its last record, so that every logged row
+    // has its counterpart (nothing before a cycle's start depends on the cycles after it).
+    const std::int64_t last = last_time_ns(logged);
+    const std::int64_t dt = std::max<std::int64_t>(rc.timing.dt.ns(), 1);
+    const std::int64_t cycles = last < 0 ? 1 : last / dt + 2;
+    rc.timing.cycles = static_cast<int>(std::min<std::int64_t>(rc.timing.cycles, cycles));
+  }
+  const bool stop_given = static_cast<bool>(should_stop);
+  const auto stopped = [&] { return stop_given && should_stop(); };
 
-  const std::string tmp = (std::filesystem::temp_directory_path() / ("dmpcsim-verify-" + std::to_string(::getpid()) + ".sqlite")).string();
+  const std::filesystem::path tmp_dir = std::filesystem::temp_directory_path();
+  check_free_space(db_path, tmp_dir);
+  const std::string tmp = (tmp_dir / ("dmpcsim-verify-" + std::to_string(::getpid()) + ".sqlite")).string();
   struct Cleanup {
     std::string p;
     ~Cleanup() {
       std::error_code ec;
-      for (const char* s : {"", "-wal", "-shm"}) std::filesystem::remove(p + s, ec);
+      for (const char* s : {"", "-wal", "-shm", "-journal", ".replaced"}) std::filesystem::remove(p + s, ec);
     }
   } cleanup{tmp};
+  double re_executed_s = 0;
   {
     eventlog::EventLogWriter w(tmp, run_info(rc));
     RunOptions opt;
     opt.extra_sink = &w;
+    opt.should_stop = stopped;
     const RunResult r = run_scenario(rc, opt);
+    if (stopped()) return 130;  // the writer and then the temporary file are removed
+    re_executed_s = r.sim_time_s;
     w.finish("finished", "", r.fingerprint, r.events);
   }
   Database fresh(tmp, Database::Mode::read_only);
@@ -57,6 +102,7 @@ int verify_log(const std::string& db_path, std::ostream& out) {
     Statement a(logged, "SELECT " + cols + " FROM " + table + order);
     Statement b(fresh, "SELECT " + cols + " FROM " + table + order);
     for (std::uint64_t row = 0;; ++row) {
+      if ((row & 0xffff) == 0xffff && stopped()) return 130;
       const bool ha = a.step();
       const bool hb = ha || !prefix ? b.step() : false;
       if (!ha && !hb) break;
@@ -82,7 +128,9 @@ int verify_log(const std::string& db_path, std::ostream& out) {
     }
   }
   out << "verified: " << compared << " rows of events, messages, states and admm are identical to a re-execution"
-      << (prefix ? " (the log is of a run that did not finish: compared as a prefix)" : "") << "\n";
+      << (prefix ? " (the log is of a run that did not finish: compared as a prefix, re-executed to t = " : "");
+  if (prefix) out << std::to_string(re_executed_s) << " s)";
+  out << "\n";
   return 0;
 }
 

@@ -77,6 +77,7 @@ void gather_robot_stats(RunResult& res, const Robots& robots) {
     solve.insert(solve.end(), r->stats().solve_wall_s.begin(), r->stats().solve_wall_s.end());
     res.solve_failures += static_cast<std::uint64_t>(r->stats().solve_failures);
     res.stale_messages += r->stats().stale_messages;
+    res.future_messages += r->stats().future_messages;
   }
   res.primal = stats_of(pr);
   res.dual = stats_of(du);

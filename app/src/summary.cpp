@@ -33,6 +33,7 @@ void set_messages(summary::Messages& out, const RunResult& r) {
     refl->SetUInt64(&d, field, r.messages.fate[f]);
   }
   out.set_stale(r.stale_messages);
+  out.set_future(r.future_messages);
 }
 
 }  // namespace

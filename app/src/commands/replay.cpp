@@ -1,5 +1,6 @@
 // dmpcsim replay: a logged run re-executed and compared, re-run under its recorded
 // network, or one robot re-driven from its logged inbox.
+#include <cstdio>
 #include <iostream>
 #include <memory>
 
@@ -18,7 +19,7 @@ Give exactly one of --verify, --network-from-log and --robot I.
 seed, and compares every logged row (events, messages, states, admm; measured solve
 times excepted) with the re-execution. Exit status 0 if identical; otherwise the first
 divergent row is printed in both versions and the exit status is 1. The log of a run
-that did not finish is compared as a prefix. Takes no --set, --summary or --db.
+that did not finish is compared as a prefix. Takes no --set, --summary, --db or --force.
 
 --network-from-log re-runs the stored scenario, changed by --set (a new controller,
 say --set admm.n_max=1), under the randomness of the network recorded in LOG: for each
@@ -28,7 +29,7 @@ range, queues and bandwidth are evaluated afresh at the re-run's own positions, 
 messages without a recorded loss decision get the scenario's keyed draws
 (docs/REPLAY.md). This gives common random numbers across controller variants. With
 --set left out it reproduces the logged run exactly. --summary, --db and --quiet as for
-dmpcsim run (--db must not be LOG).
+dmpcsim run (--db must not be LOG; it replaces only a dmpcsim log unless --force).
 
 --robot I re-drives robot I alone from its logged inbox: the messages delivered to it
 are injected at their logged times, in their logged order relative to its own records,
@@ -56,19 +57,25 @@ struct ReplayArgs {
 int replay_main(const ReplayArgs& a) {
   const int modes = a.verify + a.from_log + !a.robot.empty();
   if (modes != 1) throw UsageError("give exactly one of --verify, --network-from-log and --robot I");
-  const bool outputs = !a.out.sets.empty() || !a.out.summary.empty() || !a.out.db.empty();
+  const bool outputs = !a.out.sets.empty() || !a.out.summary.empty() || !a.out.db.empty() || a.out.force;
   if (!a.robot.empty()) {
-    if (outputs) throw UsageError("--robot takes no --set, --summary or --db");
+    if (outputs) throw UsageError("--robot takes no --set, --summary, --db or --force");
     return app::replay_robot(a.log, static_cast<int>(parse_unsigned("--robot", a.robot, "a robot number")), std::cout);
   }
   if (a.verify) {
-    if (outputs) throw UsageError("--verify takes no --set, --summary or --db");
-    return app::verify_log(a.log, std::cout);
+    if (outputs) throw UsageError("--verify takes no --set, --summary, --db or --force");
+    catch_interrupts(true);  // SIGINT/SIGTERM end the re-execution, and its temporary file goes
+    const int rc = app::verify_log(a.log, std::cout, [] { return interrupted(); });
+    if (rc == kInterrupted) std::fprintf(stderr, "dmpcsim replay: error: interrupted; nothing verified\n");
+    return rc;
   }
   if (!a.out.db.empty() && a.out.db == a.log) throw UsageError("--db must not be the log being replayed");
+  RunOutputs out = a.out;
+  out.inputs = {a.log};
+  check_db_path(out);  // before the log is read (and before anything is written)
   const app::RecordedNetwork recorded(a.log);
   const app::RunConfig rc = app::stored_scenario(a.log, a.out.overrides(), a.out.load_options());
-  return execute(rc, a.out, &recorded);
+  return execute(rc, out, &recorded);
 }
 
 }  // namespace

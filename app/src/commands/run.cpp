@@ -2,6 +2,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 
 #include "command.hpp"
@@ -19,8 +20,9 @@ constexpr const char* kRunHelp = R"(
 Runs the scenario in virtual time and prints a summary. The run is deterministic: the
 same scenario and seed give the same event stream and fingerprint.
 
---db FILE logs every event to the SQLite file FILE (replaced if it exists; schema in
-docs/EVENTLOG.md). It is committed every simulated second, so after a crash the file
+--db FILE logs every event to the SQLite file FILE (schema in docs/EVENTLOG.md). It
+replaces only a dmpcsim log: any other file is refused (exit status 2) unless --force is
+given; a directory, symbolic link, device or the scenario itself is never replaced. It is committed every simulated second, so after a crash the file
 opens with every committed batch; SIGINT or SIGTERM commits what is pending, marks the
 run 'interrupted' and exits with status 130.
 
@@ -40,7 +42,8 @@ struct RunArgs {
   RunOutputs out;
 };
 
-int run_main(const RunArgs& a) {
+int run_main(RunArgs a) {
+  a.out.inputs = {a.scenario};
   std::uint64_t seed = 0;
   if (!a.seed.empty()) seed = parse_unsigned("--seed", a.seed, "a non-negative integer");
   const app::RunConfig rc =
@@ -93,11 +96,24 @@ void add_run_outputs(CLI::App& sub, RunOutputs& o) {
   sub.add_flag("--allow-large", o.allow_large,
                "lifts the limits on robots, n_max, duration, cycles and steps (docs/SCENARIOS.md), where memory permits");
   sub.add_option("--summary", o.summary, "writes the JSON summary to FILE (atomically: all or nothing)")->type_name("FILE");
-  sub.add_option("--db", o.db, "logs every event to the SQLite file FILE (replaced if it exists)")->type_name("FILE");
+  sub.add_option("--db", o.db, "logs every event to the SQLite file FILE (replaces only a dmpcsim log)")->type_name("FILE");
+  sub.add_flag("--force", o.force,
+               "lets --db replace a regular file that is not a dmpcsim log (never a directory, link, device or input)");
   sub.add_flag("-q,--quiet", o.quiet, "no progress bar and no text summary");
 }
 
+void check_db_path(const RunOutputs& out) {
+  if (out.db.empty()) return;
+  for (const auto& in : out.inputs) {
+    std::error_code ec;
+    if (out.db == in || std::filesystem::equivalent(out.db, in, ec))
+      throw UsageError("--db " + out.db + " is an input of this command (" + in + "); not replaced, even with --force");
+  }
+  eventlog::check_replaceable(out.db, out.force);
+}
+
 int execute(const app::RunConfig& rc, const RunOutputs& out, const netsim::FateOracle* oracle) {
+  check_db_path(out);  // before anything is written
   // Valid but suspicious combinations (docs/SCENARIOS.md, "Warnings"); also in the summary.
   for (const auto& w : rc.warnings) std::fprintf(stderr, "%s: warning: %s\n", out.cmd.c_str(), w.c_str());
   catch_interrupts(true);

@@ -22,11 +22,18 @@
 //   * contributions to z_i: from every robot whose latest update of this cycle (any
 //     iteration <= k) has an entry for i, including one-sided links;
 //   * a missing z_j keeps its last value; messages of past cycles are dropped ("msg.stale").
+// Bounded inbox (docs/ROBUSTNESS.md): a message is kept only for the cycles from the
+// robot's own up to kInboxWindowCycles beyond the clock's cycle, and while the queue holds
+// fewer than inbox_capacity() messages; others are dropped and counted ("msg.future").
+// A message that an honest robot never sends (non-finite numbers, an iteration >= n_max,
+// an update naming a robot outside the team or one robot twice) is a decode_error.
+// A state or applied theta that becomes NaN or infinite fails the run (robot, time, cause).
 // A crashed robot is silent and stands still (theta = 0); on restart it starts afresh.
 #include <functional>
 #include <map>
 #include <memory>
 #include <set>
+#include <string>
 #include <vector>
 
 #include "dmpc/agents/controller.hpp"
@@ -39,6 +46,8 @@
 namespace dmpc::agents {
 
 inline constexpr std::uint32_t kSchemaVersion = 1;
+// Inbox state is kept for cycles c with cycle_ <= c <= clock cycle + kInboxWindowCycles.
+inline constexpr std::uint64_t kInboxWindowCycles = 2;
 
 enum class ComputeTime { zero, fixed, measured };
 
@@ -63,6 +72,7 @@ struct RobotStats {
   std::vector<int> iterations_completed;   // per cycle
   std::uint64_t stale_messages = 0;
   std::uint64_t decode_errors = 0;
+  std::uint64_t future_messages = 0;  // dropped: beyond the inbox window, or the queue full
 };
 
 class Robot final : public netsim::Receiver {
@@ -80,6 +90,9 @@ class Robot final : public netsim::Receiver {
   netsim::NodeId node() const { return node_; }
   const std::vector<StateRecord>& states() const { return states_; }
   const RobotStats& stats() const { return stats_; }
+  // Entries the robot keeps for messages (queued messages, and per cycle its beacons,
+  // updates with their entries, and consensus values): bounded, whatever arrives.
+  std::size_t inbox_size() const;
 
  private:
   struct Incoming {
@@ -101,6 +114,10 @@ class Robot final : public netsim::Receiver {
   void record_state(Time t);
   void send(wire::Envelope& env);
   void absorb(const wire::Envelope& env);
+  bool well_formed(const wire::Envelope& env) const;
+  std::uint64_t clock_cycle() const;
+  std::size_t inbox_capacity() const;
+  [[noreturn]] void fail_non_finite(Time t, const char* what, const std::string& detail) const;
   bool have_all(const std::set<std::pair<std::uint32_t, int>>& got, std::uint32_t k) const;
   template <class Pred>
   Task<void> collect_until(Time deadline, Pred done);

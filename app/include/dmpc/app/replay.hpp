@@ -3,6 +3,7 @@
 // re-execution (replay_verify.cpp), one robot re-driven (replay_redrive.cpp), the
 // recorded network as an oracle (replay_oracle.cpp), CSV export (replay_export.cpp), the
 // run metadata (run_info.cpp). Every one opens the log with open_log() (log_file.hpp).
+#include <functional>
 #include <iosfwd>
 #include <map>
 #include <optional>
@@ -23,8 +24,12 @@ eventlog::EventLogWriter::FieldGrid field_grid(const RunConfig& rc, const RunRes
 // Re-executes the run stored in `db_path` (its scenario text and seed) and compares every
 // row of events, messages, states and admm (measured solve times excepted) with the
 // re-execution. Returns 0 if identical, 1 otherwise, after printing the first divergent
-// row (both versions) to `out`. A log of an interrupted run is compared as a prefix.
-int verify_log(const std::string& db_path, std::ostream& out);
+// row (both versions) to `out`. A log of a run that did not finish is compared as a
+// prefix, re-executed only to the prefix's end. The re-execution's temporary log (in
+// TMPDIR) is checked against the free space first and removed on every exit; polled
+// between simulated seconds and while comparing, `should_stop` (e.g. SIGINT) ends it
+// early, and then it returns 130.
+int verify_log(const std::string& db_path, std::ostream& out, const std::function<bool()>& should_stop = {});
 
 // Re-drives robot `robot` alone from its logged inbox: the messages delivered to it are
 // injected at their logged times and in their logged order relative to the robot's own

@@ -26,6 +26,7 @@ struct RunResult {
   std::uint64_t solves = 0, solve_failures = 0;
   Stat solve_s;
   std::uint64_t stale_messages = 0;
+  std::uint64_t future_messages = 0;  // dropped by a robot's bounded inbox (msg.future)
   std::uint64_t events = 0;
   std::uint64_t trace_records = 0;
   std::uint64_t imposed_fates = 0;  // decisions taken from a recorded network

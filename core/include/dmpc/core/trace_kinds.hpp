@@ -225,6 +225,25 @@ inline constexpr char kRobotRestart[] = "robot.restart";
 using RobotCrash = RobotEvent<kRobotCrash>;
 using RobotRestart = RobotEvent<kRobotRestart>;
 
+// A robot dropped a message before keeping it: of a cycle beyond its inbox window (the
+// clock's cycle + agents::kInboxWindowCycles), or arriving while its queue was full
+// (inbox_full = 1). Honest traffic never does this (docs/ROBUSTNESS.md).
+struct MsgFuture {
+  static constexpr std::string_view kName = "msg.future";
+  static constexpr LogTable kTable = LogTable::records, kAlso = LogTable::none;
+  std::int32_t robot = -1;   // the receiver
+  std::int32_t sender = -1;
+  std::int64_t cycle = 0, iteration = 0;  // of the dropped message
+  std::int64_t inbox_full = 0;            // 1: dropped because the queue was full
+  static constexpr std::array<Field<MsgFuture>, 5> kFields{{
+      {"robot", "", Slot::node, &MsgFuture::robot, ""},
+      {"sender", "", Slot::peer, &MsgFuture::sender, ""},
+      {"cycle", "", Slot::a, &MsgFuture::cycle, ""},
+      {"iteration", "", Slot::b, &MsgFuture::iteration, ""},
+      {"inbox_full", "", Slot::c, &MsgFuture::inbox_full, ""},
+  }};
+};
+
 // Calls f(std::type_identity<K>{}) for every kind, in this order.
 template <class F>
 constexpr void for_each_kind(F&& f) {
@@ -238,6 +257,7 @@ constexpr void for_each_kind(F&& f) {
   f(std::type_identity<Topology>{});
   f(std::type_identity<RobotCrash>{});
   f(std::type_identity<RobotRestart>{});
+  f(std::type_identity<MsgFuture>{});
 }
 
 // The table of a kind by name (records for a kind not declared here).

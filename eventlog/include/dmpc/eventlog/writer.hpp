@@ -20,6 +20,7 @@
 // metadata (run_metadata.*).
 #include <cstdint>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -31,6 +32,21 @@
 namespace dmpc::eventlog {
 
 inline constexpr int kSchemaVersion = 3;
+// PRAGMA application_id of every log (the bytes "DMPC"): what marks a file as a dmpcsim log.
+inline constexpr std::uint32_t kApplicationId = 0x444D5043;
+
+// A path that --db must not replace: exit status 2 (an std::invalid_argument).
+class NotReplaceable : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
+// Throws NotReplaceable unless a log may be written at `path`: nothing is there, or a
+// dmpcsim log (SQLite header, and application_id kApplicationId or a run table with a
+// schema_version), or with `force` any regular file. A directory, a symbolic link, a
+// device, FIFO or socket is refused even with `force`. Call it before anything is written;
+// it only reads.
+void check_replaceable(const std::string& path, bool force);
 
 // The schema's SQL: tables and views, and the indexes built after the run.
 std::string_view schema_tables();

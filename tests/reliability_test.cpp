@@ -1,0 +1,415 @@
+// Robustness of a run against what should never happen (issue 16): a run that goes
+// non-finite stops, a robot's memory stays bounded whatever arrives, --db never clobbers
+// a file that is not a dmpcsim log, and replay --verify of a prefix re-executes only the
+// prefix and leaves no temporary file. docs/ROBUSTNESS.md describes the behaviour.
+#include <gtest/gtest.h>
+
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+#include "dmpc/app/replay.hpp"
+#include "dmpc/app/runner.hpp"
+#include "dmpc/app/scenario.hpp"
+#include "dmpc/app/summary.hpp"
+#include "dmpc/app/wiring.hpp"
+#include "dmpc/eventlog/sqlite.hpp"
+#include "dmpc/eventlog/writer.hpp"
+#include "wire.pb.h"
+
+namespace fs = std::filesystem;
+using namespace dmpc;
+
+namespace {
+
+std::string paper_path() { return std::string(DMPC_SOURCE_DIR) + "/scenarios/paper.textproto"; }
+
+app::RunConfig paper(const std::string& duration = "1") {
+  return app::load_scenario(paper_path(), {{"duration_s", duration}});
+}
+
+std::string fresh_dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("dmpc-reliability-" + std::to_string(::getpid()) + "-" + name);
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d.string();
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+int exit_status(int rc) { return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1; }
+
+// Runs dmpcsim with `args`; stderr into `err`.
+int dmpcsim(const std::string& args, std::string* err = nullptr) {
+  const std::string e = fs::temp_directory_path() / ("dmpc-reliability-" + std::to_string(::getpid()) + ".err");
+  const int rc = std::system((std::string(DMPCSIM_BIN) + " " + args + " 2> " + e).c_str());
+  if (err) *err = slurp(e);
+  fs::remove(e);
+  return exit_status(rc);
+}
+
+// ---------------------------------------------------------------------------------------
+// A run that goes non-finite stops.
+
+std::string failure_of(const app::RunConfig& rc) {
+  try {
+    app::run_scenario(rc);
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(NonFinite, ARunWhoseAppliedThetaBecomesNanFailsNamingTheRobotTheTimeAndTheCause) {
+  // θd NaN passes no validation any more; set after it, it is what a model fault gives.
+  app::RunConfig rc = paper();
+  rc.controller.weights.theta_d = {std::numeric_limits<double>::quiet_NaN(), 0.5};
+  const std::string what = failure_of(rc);
+  ASSERT_FALSE(what.empty()) << "the run reported success";
+  EXPECT_NE(what.find("robot 0 went non-finite at t = 0.100000 s"), std::string::npos) << what;
+  EXPECT_NE(what.find("applied theta is not finite"), std::string::npos) << what;
+}
+
+TEST(NonFinite, ARunWhoseStateBecomesInfiniteFailsNamingTheRobotTheTimeAndTheCause) {
+  // A start position at the edge of the representable: the first plant step overflows.
+  app::RunConfig rc = paper();
+  rc.start[2] = agents::Vec2{1e308, 1e308};
+  const std::string what = failure_of(rc);
+  ASSERT_FALSE(what.empty()) << "the run reported success";
+  EXPECT_NE(what.find("robot 2 went non-finite at t = "), std::string::npos) << what;
+  EXPECT_NE(what.find("its state is not finite"), std::string::npos) << what;
+}
+
+// ---------------------------------------------------------------------------------------
+// Bounded robots: the hostile streams of issue 16, section 5, into robot 0's receive path.
+
+class CountingSink final : public TraceSink {
+ public:
+  std::uint64_t future = 0, decode_errors = 0, other = 0;
+
+ private:
+  void do_record(const TraceRecord& r) override {
+    if (r.kind == "msg.future") ++future;
+    else if (r.kind == "msg.rx" && r.cause == "decode_error") ++decode_errors;
+    else ++other;
+  }
+};
+
+long rss_kib() {
+  std::ifstream in("/proc/self/status");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
+  return -1;
+}
+
+struct Team {
+  app::RunConfig rc = paper();
+  std::unique_ptr<agents::Curve> curve = app::make_curve(rc);
+  Simulation sim;
+  CountingSink sink;
+  netsim::Medium medium{sim, rc.medium, sink};
+  std::vector<std::unique_ptr<agents::Robot>> robots;
+  Team() {
+    for (std::size_t i = 0; i < rc.start.size(); ++i)
+      robots.push_back(app::make_robot(sim, medium, sink, *curve, rc, static_cast<int>(i)));
+  }
+  // Delivers `env` from robot 1 to robot 0.
+  void deliver(wire::Envelope env, std::uint64_t id) {
+    env.set_schema_version(agents::kSchemaVersion);
+    env.set_sender(1);
+    const std::string bytes = env.SerializeAsString();
+    robots[0]->on_receive(netsim::Delivery{1, 0, id, {static_cast<std::uint32_t>(env.kind()), env.cycle(), env.iteration()},
+                                           bytes, sim.now()});
+  }
+};
+
+wire::Envelope beacon(std::uint32_t cycle) {
+  wire::Envelope e;
+  e.set_kind(wire::Envelope::BEACON);
+  e.set_cycle(cycle);
+  e.mutable_beacon()->mutable_x()->set_x(1);
+  e.mutable_beacon()->mutable_theta()->set_x(0.5);
+  return e;
+}
+
+TEST(BoundedRobot, AMillionBeaconsForDistinctFutureCyclesKeepNothingAndAreCountedAsFuture) {
+  Team team;
+  const long rss0 = rss_kib();
+  constexpr std::uint32_t kN = 1'000'000;
+  for (std::uint32_t i = 0; i < kN; ++i) team.deliver(beacon(3 + i), i);
+  const long rss1 = rss_kib();
+  EXPECT_EQ(team.robots[0]->inbox_size(), 0u);
+  EXPECT_EQ(team.robots[0]->stats().future_messages, kN);
+  EXPECT_EQ(team.sink.future, kN);
+  std::printf("1M future beacons: inbox %zu entries, RSS %ld -> %ld KiB\n", team.robots[0]->inbox_size(), rss0, rss1);
+  // The window's own cycles are still taken.
+  team.deliver(beacon(2), kN);
+  EXPECT_EQ(team.robots[0]->inbox_size(), 1u);
+}
+
+TEST(BoundedRobot, AnUpdateWithAMillionEntriesIsADecodeErrorWhateverItsCycle) {
+  Team team;
+  for (std::uint32_t cycle : {4'000'000'000u, 0u}) {
+    wire::Envelope e;
+    e.set_kind(wire::Envelope::UPDATE);
+    e.set_cycle(cycle);
+    for (int i = 0; i < 1'000'000; ++i) e.mutable_update()->add_entries()->set_about(static_cast<std::uint32_t>(i % 8));
+    team.deliver(e, cycle);
+  }
+  EXPECT_EQ(team.robots[0]->inbox_size(), 0u);
+  EXPECT_EQ(team.robots[0]->stats().decode_errors, 2u);
+  EXPECT_EQ(team.sink.decode_errors, 2u);
+}
+
+TEST(BoundedRobot, AnUpdateNamingARobotTwiceOrOutsideTheTeamIsADecodeErrorAndAValidOneIsKept) {
+  Team team;
+  const auto update = [](std::vector<std::uint32_t> about, std::uint32_t iteration) {
+    wire::Envelope e;
+    e.set_kind(wire::Envelope::UPDATE);
+    e.set_iteration(iteration);
+    for (std::uint32_t a : about) e.mutable_update()->add_entries()->set_about(a);
+    return e;
+  };
+  const auto n = static_cast<std::uint32_t>(team.rc.start.size());
+  team.deliver(update({0, 0}, 0), 1);                                            // robot 0 twice
+  team.deliver(update({0, n}, 0), 2);                                            // robot n: no such robot
+  team.deliver(update({0}, static_cast<std::uint32_t>(team.rc.controller.n_max)), 3);  // iteration n_max
+  EXPECT_EQ(team.robots[0]->stats().decode_errors, 3u);
+  EXPECT_EQ(team.robots[0]->inbox_size(), 0u);
+  team.deliver(update({0, 2}, 0), 4);
+  EXPECT_EQ(team.robots[0]->inbox_size(), 1u);
+}
+
+TEST(BoundedRobot, AFloodOfCurrentCycleMessagesStopsAtTheQueueCapacity) {
+  Team team;
+  constexpr std::uint32_t kN = 1'000'000;
+  for (std::uint32_t i = 0; i < kN; ++i) team.deliver(beacon(0), i);
+  const std::size_t kept = team.robots[0]->inbox_size();
+  EXPECT_LT(kept, 10'000u) << "the queue holds every message";
+  EXPECT_GT(kept, 0u);
+  EXPECT_EQ(team.robots[0]->stats().future_messages, kN - kept);
+}
+
+TEST(BoundedRobot, ABeaconWithANonFiniteStateIsADecodeError) {
+  Team team;
+  wire::Envelope e = beacon(0);
+  e.mutable_beacon()->mutable_x()->set_y(std::numeric_limits<double>::infinity());
+  team.deliver(e, 1);
+  EXPECT_EQ(team.robots[0]->stats().decode_errors, 1u);
+  EXPECT_EQ(team.robots[0]->inbox_size(), 0u);
+}
+
+// ---------------------------------------------------------------------------------------
+// Logs never clobber.
+
+const std::string kQuick = " --set duration_s=0.3 --quiet";
+
+TEST(NoClobber, DbOverATextFileExitsTwoAndLeavesTheFileByteIdentical) {
+  const std::string dir = fresh_dir("text");
+  const std::string notes = dir + "/notes.txt";
+  std::ofstream(notes) << "my notes\n";
+  std::string err;
+  EXPECT_EQ(dmpcsim("run " + paper_path() + kQuick + " --db " + notes, &err), 2) << err;
+  EXPECT_EQ(slurp(notes), "my notes\n");
+  EXPECT_NE(err.find("notes.txt: is not a dmpcsim log"), std::string::npos) << err;
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator{}), 1) << "nothing else written";
+  fs::remove_all(dir);
+}
+
+TEST(NoClobber, DbOverTheScenarioFileIsRefusedEvenWithForce) {
+  const std::string dir = fresh_dir("scenario");
+  const std::string scen = dir + "/s.textproto";
+  fs::copy_file(paper_path(), scen);
+  const std::string before = slurp(scen);
+  EXPECT_EQ(dmpcsim("run " + scen + kQuick + " --db " + scen), 2);
+  std::string err;
+  EXPECT_EQ(dmpcsim("run " + scen + kQuick + " --force --db " + dir + "/../" + fs::path(dir).filename().string() + "/s.textproto", &err), 2);
+  EXPECT_NE(err.find("is an input"), std::string::npos) << err;
+  EXPECT_EQ(slurp(scen), before);
+  fs::remove_all(dir);
+}
+
+TEST(NoClobber, DbOverADirectoryIsRefusedEvenWithForce) {
+  const std::string dir = fresh_dir("dir");
+  const std::string target = dir + "/d";
+  fs::create_directories(target);
+  std::ofstream(target + "/keep") << "x";
+  EXPECT_EQ(dmpcsim("run " + paper_path() + kQuick + " --db " + target), 2);
+  std::string err;
+  EXPECT_EQ(dmpcsim("run " + paper_path() + kQuick + " --force --db " + target, &err), 2);
+  EXPECT_NE(err.find("is a directory"), std::string::npos) << err;
+  EXPECT_EQ(slurp(target + "/keep"), "x");
+  fs::remove_all(dir);
+}
+
+TEST(NoClobber, DbOverASymlinkOrADeviceIsRefusedEvenWithForce) {
+  const std::string dir = fresh_dir("link");
+  std::ofstream(dir + "/t.txt") << "t";
+  fs::create_symlink(dir + "/t.txt", dir + "/link");
+  EXPECT_EQ(dmpcsim("run " + paper_path() + kQuick + " --force --db " + dir + "/link"), 2);
+  EXPECT_TRUE(fs::is_symlink(dir + "/link"));
+  EXPECT_EQ(slurp(dir + "/t.txt"), "t");
+  std::string err;
+  EXPECT_EQ(dmpcsim("run " + paper_path() + kQuick + " --force --db /dev/null", &err), 2);
+  EXPECT_NE(err.find("not a regular file"), std::string::npos) << err;
+  EXPECT_TRUE(fs::is_character_file("/dev/null"));
+  fs::remove_all(dir);
+}
+
+TEST(NoClobber, DbOverAnOldDmpcsimLogReplacesIt) {
+  const std::string dir = fresh_dir("old");
+  const std::string db = dir + "/run.sqlite";
+  ASSERT_EQ(dmpcsim("run " + paper_path() + kQuick + " --db " + db), 0);
+  {
+    eventlog::Database d(db, eventlog::Database::Mode::read_write);
+    eventlog::Statement q(d, "PRAGMA application_id");
+    ASSERT_TRUE(q.step());
+    EXPECT_EQ(q.get_int(0), eventlog::kApplicationId);
+  }
+  ASSERT_EQ(dmpcsim("run " + paper_path() + kQuick + " --seed 5 --db " + db), 0);
+  {
+    // A schema-3 log written before the application_id: known by its run table.
+    eventlog::Database d(db, eventlog::Database::Mode::read_write);
+    d.exec("PRAGMA application_id=0");
+    eventlog::Statement q(d, "SELECT seed FROM run");
+    ASSERT_TRUE(q.step());
+    EXPECT_EQ(q.get_int(0), 5);
+  }
+  std::string err;
+  EXPECT_EQ(dmpcsim("run " + paper_path() + kQuick + " --seed 6 --db " + db, &err), 0) << err;
+  // An SQLite database of something else is not a dmpcsim log.
+  const std::string other = dir + "/other.sqlite";
+  {
+    eventlog::Database d(other, eventlog::Database::Mode::create);
+    d.exec("CREATE TABLE t(x); INSERT INTO t VALUES (1)");
+  }
+  EXPECT_EQ(dmpcsim("run " + paper_path() + kQuick + " --db " + other, &err), 2);
+  EXPECT_NE(err.find("not a dmpcsim log"), std::string::npos) << err;
+  fs::remove_all(dir);
+}
+
+TEST(NoClobber, ForceReplacesATextFile) {
+  const std::string dir = fresh_dir("force");
+  const std::string notes = dir + "/notes.txt";
+  std::ofstream(notes) << "my notes\n";
+  EXPECT_EQ(dmpcsim("run " + paper_path() + kQuick + " --force --db " + notes), 0);
+  EXPECT_EQ(slurp(notes).substr(0, 15), "SQLite format 3");
+  fs::remove_all(dir);
+}
+
+TEST(NoClobber, ReplayNetworkFromLogRefusesADbThatIsNotALog) {
+  const std::string dir = fresh_dir("replay");
+  const std::string db = dir + "/run.sqlite", notes = dir + "/notes.txt";
+  ASSERT_EQ(dmpcsim("run " + paper_path() + kQuick + " --db " + db), 0);
+  std::ofstream(notes) << "n";
+  EXPECT_EQ(dmpcsim("replay " + db + " --network-from-log --quiet --db " + notes), 2);
+  EXPECT_EQ(slurp(notes), "n");
+  fs::remove_all(dir);
+}
+
+// ---------------------------------------------------------------------------------------
+// replay --verify of a prefix.
+
+// A log of the paper scenario (duration `duration` s) interrupted after its first second.
+std::string interrupted_log(const std::string& dir, const std::string& duration) {
+  const std::string db = dir + "/run.sqlite";
+  const app::RunConfig rc = paper(duration);
+  eventlog::EventLogWriter w(db, app::run_info(rc));
+  app::RunOptions opt;
+  opt.extra_sink = &w;
+  opt.should_stop = [] { return true; };  // at the first poll: after simulated second 1
+  const app::RunResult r = app::run_scenario(rc, opt);
+  w.finish("interrupted", "", r.fingerprint, r.events);
+  return db;
+}
+
+struct TmpDir {
+  std::string dir, old;
+  explicit TmpDir(const std::string& d) : dir(d) {
+    if (const char* t = std::getenv("TMPDIR")) old = t;
+    ::setenv("TMPDIR", dir.c_str(), 1);
+  }
+  ~TmpDir() {
+    if (old.empty()) ::unsetenv("TMPDIR");
+    else ::setenv("TMPDIR", old.c_str(), 1);
+  }
+  bool empty() const { return fs::is_empty(dir); }
+};
+
+TEST(VerifyPrefix, AnInterruptedLogIsReExecutedOnlyToItsEndAndLeavesNoTemporaryFile) {
+  const std::string dir = fresh_dir("prefix");
+  const std::string db = interrupted_log(dir, "600");
+  const TmpDir tmp(fresh_dir("prefix-tmp"));
+  std::ostringstream out;
+  EXPECT_EQ(app::verify_log(db, out), 0) << out.str();
+  // The prefix ends at t = 1 s; dt = 0.1 s: re-executed to at most 1.2 s, not 600 s.
+  const auto at = out.str().find("re-executed to t = ");
+  ASSERT_NE(at, std::string::npos) << out.str();
+  EXPECT_LE(std::stod(out.str().substr(at + 19)), 1.2 + 1e-9) << out.str();
+  EXPECT_TRUE(tmp.empty());
+  fs::remove_all(dir);
+  fs::remove_all(tmp.dir);
+}
+
+TEST(VerifyPrefix, AStoppedVerifyReturnsInterruptedAndLeavesNoTemporaryFile) {
+  const std::string dir = fresh_dir("stop");
+  const std::string db = interrupted_log(dir, "5");
+  const TmpDir tmp(fresh_dir("stop-tmp"));
+  std::ostringstream out;
+  EXPECT_EQ(app::verify_log(db, out, [] { return true; }), 130);
+  EXPECT_TRUE(tmp.empty());
+  fs::remove_all(dir);
+  fs::remove_all(tmp.dir);
+}
+
+TEST(VerifyPrefix, AStoredScenarioEditedToANanDurationDoesNotVerify) {
+  const std::string dir = fresh_dir("nan");
+  const std::string db = interrupted_log(dir, "5");
+  {
+    eventlog::Database d(db, eventlog::Database::Mode::read_write);
+    d.exec("UPDATE run SET scenario_text = replace(scenario_text, 'duration_s: 5', 'duration_s: nan')");
+    eventlog::Statement q(d, "SELECT instr(scenario_text, 'duration_s: nan') > 0 FROM run");
+    ASSERT_TRUE(q.step());
+    ASSERT_EQ(q.get_int(0), 1) << "the edit took";
+  }
+  std::ostringstream out;
+  EXPECT_THROW(app::verify_log(db, out), app::ScenarioError);
+  fs::remove_all(dir);
+}
+
+// ---------------------------------------------------------------------------------------
+// Smaller: the summary is valid JSON for every name the scenario accepts.
+
+TEST(SummaryJson, EveryAcceptedNameGivesASummaryThatParsesBackToTheSameName) {
+  for (const std::string name : {"plain", "quote\" back\\slash", "tab\there", "\xC3\xA9t\xC3\xA9 \xE2\x80\xA8 \xF0\x9F\xA4\x96",
+                                  "ctl\x01\x1f", "\xff\xfe", "half \xC3"}) {
+    app::RunConfig rc;
+    try {
+      std::string quoted;
+      for (unsigned char ch : name) {
+        char b[8];
+        std::snprintf(b, sizeof b, "\\%03o", ch);
+        quoted += b;
+      }
+      rc = app::load_scenario(paper_path(), {{"duration_s", "0.2"}, {"name", "\"" + quoted + "\""}});
+    } catch (const app::ScenarioError&) {
+      continue;  // refused: never reaches a summary
+    }
+    app::RunResult r = app::run_scenario(rc);
+    const std::string json = app::summary_json(r);
+    const summary::Summary back = app::parse_summary_json(json, "summary");
+    EXPECT_EQ(back.scenario(), name);
+  }
+}
+
+}  // namespace
