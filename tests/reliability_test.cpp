@@ -76,7 +76,8 @@ TEST(NonFinite, ARunWhoseAppliedThetaBecomesNanFailsNamingTheRobotTheTimeAndTheC
   rc.controller.weights.theta_d = {std::numeric_limits<double>::quiet_NaN(), 0.5};
   const std::string what = failure_of(rc);
   ASSERT_FALSE(what.empty()) << "the run reported success";
-  EXPECT_NE(what.find("robot 0 went non-finite at t = 0.100000 s"), std::string::npos) << what;
+  // Zero compute time: cycle 0 applies its theta at t = 0.
+  EXPECT_NE(what.find("robot 0 went non-finite at t = 0.000000 s"), std::string::npos) << what;
   EXPECT_NE(what.find("applied theta is not finite"), std::string::npos) << what;
 }
 
@@ -391,8 +392,10 @@ TEST(VerifyPrefix, AStoredScenarioEditedToANanDurationDoesNotVerify) {
 // Smaller: the summary is valid JSON for every name the scenario accepts.
 
 TEST(SummaryJson, EveryAcceptedNameGivesASummaryThatParsesBackToTheSameName) {
+  int names = 0, accepted = 0;
   for (const std::string name : {"plain", "quote\" back\\slash", "tab\there", "\xC3\xA9t\xC3\xA9 \xE2\x80\xA8 \xF0\x9F\xA4\x96",
                                   "ctl\x01\x1f", "\xff\xfe", "half \xC3"}) {
+    ++names;
     app::RunConfig rc;
     try {
       std::string quoted;
@@ -409,7 +412,10 @@ TEST(SummaryJson, EveryAcceptedNameGivesASummaryThatParsesBackToTheSameName) {
     const std::string json = app::summary_json(r);
     const summary::Summary back = app::parse_summary_json(json, "summary");
     EXPECT_EQ(back.scenario(), name);
+    ++accepted;
   }
+  EXPECT_GE(accepted, 3) << "of " << names << ": plain, quoted and UTF-8 names are accepted (control characters are not)";
+  EXPECT_LT(accepted, names) << "invalid UTF-8 is refused";
 }
 
 }  // namespace
