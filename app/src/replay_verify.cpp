@@ -31,12 +31,23 @@ std::string row_text(const Statement& s) {
   return o;
 }
 
-// The simulated time of the last committed record of a log (-1 if it has none).
+// The simulated time of the last committed record of a log (-1 if it has none): records
+// are in time order, so it is the time of the last row (by its sequence number, the
+// primary key) of each table, at most. An arrival's time is its send time + delay.
 std::int64_t last_time_ns(Database& db) {
-  Statement q(db,
-              "SELECT max(m) FROM (SELECT max(t_ns) AS m FROM records UNION ALL SELECT max(t_ns) FROM message_rows "
-              "UNION ALL SELECT max(t_ns) FROM states UNION ALL SELECT max(t_ns) FROM admm)");
-  return q.step() && !q.is_null(0) ? q.get_int(0) : -1;
+  std::int64_t last = -1;
+  for (const char* sql : {
+           "SELECT t_ns FROM records ORDER BY seq DESC LIMIT 1",
+           "SELECT t_ns FROM broadcasts ORDER BY event_seq DESC LIMIT 1",
+           "SELECT b.t_ns + a.delay_ns FROM (SELECT tx_seq, delay_ns FROM arrivals ORDER BY event_seq DESC LIMIT 1) a "
+           "JOIN broadcasts b ON b.event_seq = a.tx_seq",
+           "SELECT t_ns FROM states ORDER BY event_seq DESC LIMIT 1",
+           "SELECT t_ns FROM admm ORDER BY event_seq DESC LIMIT 1",
+       }) {
+    Statement q(db, sql);
+    if (q.step() && !q.is_null(0)) last = std::max(last, q.get_int(0));
+  }
+  return last;
 }
 
 // The re-execution writes about as much as the log holds; refuse to start without room.
