@@ -388,6 +388,29 @@ TEST(VerifyPrefix, AStoredScenarioEditedToANanDurationDoesNotVerify) {
   fs::remove_all(dir);
 }
 
+TEST(DiskFull, TheLogOfARunThatFilledTheDiskSaysFailedWithTheError) {
+  // docs/EVENTLOG.md: on a full disk the status is 'failed' (the mark still fits).
+  const std::string dir = fresh_dir("tiny");
+  if (::geteuid() != 0 || std::system(("mount -t tmpfs -o size=2m tmpfs " + dir + " 2>/dev/null").c_str()) != 0)
+    GTEST_SKIP() << "cannot mount a small tmpfs here (needs root)";
+  const std::string db = dir + "/run.sqlite";
+  const int rc = dmpcsim("run " + paper_path() + " --quiet --db " + db);
+  std::string status, error;
+  {
+    eventlog::Database d(db, eventlog::Database::Mode::read_only);
+    eventlog::Statement q(d, "SELECT status, error FROM run");
+    if (q.step()) {
+      status = q.get_text(0);
+      error = q.get_text(1);
+    }
+  }
+  std::system(("umount " + dir).c_str());
+  fs::remove_all(dir);
+  EXPECT_EQ(rc, 1);
+  EXPECT_EQ(status, "failed");
+  EXPECT_NE(error.find("full"), std::string::npos) << error;
+}
+
 // ---------------------------------------------------------------------------------------
 // Smaller: the summary is valid JSON for every name the scenario accepts.
 
