@@ -113,7 +113,7 @@ std::uint64_t Robot::clock_cycle() const {
 // and n_max updates and consensus values for each cycle of the window, and as many again
 // for late messages of earlier cycles. Honest traffic stays far below it.
 std::size_t Robot::inbox_capacity() const {
-  const std::size_t team = std::max<std::size_t>(medium_.size(), 1);
+  const std::size_t team = std::max<std::size_t>(team_size(), 1);
   const std::size_t per_cycle = 1 + 2 * static_cast<std::size_t>(std::max(cfg_.n_max, 1));
   return 2 * team * per_cycle * (kInboxWindowCycles + 1);
 }
@@ -122,7 +122,7 @@ std::size_t Robot::inbox_capacity() const {
 // below n_max; an update naming only team robots, each at most once.
 bool Robot::well_formed(const wire::Envelope& env) const {
   const auto finite = [](const wire::Vec2& v) { return std::isfinite(v.x()) && std::isfinite(v.y()); };
-  const std::size_t team = medium_.size();
+  const std::size_t team = team_size();
   switch (env.kind()) {
     case wire::Envelope::BEACON:
       return env.has_beacon() && env.iteration() == 0 && finite(env.beacon().x()) && finite(env.beacon().theta());
@@ -146,6 +146,10 @@ bool Robot::well_formed(const wire::Envelope& env) const {
       return false;
   }
 }
+
+// The team's size: the scenario's, or (a robot built without it) the medium's nodes. A
+// re-driven robot's medium holds only placeholders up to its own id, so it must be given.
+std::size_t Robot::team_size() const { return timing_.team ? timing_.team : medium_.size(); }
 
 std::size_t Robot::inbox_size() const {
   std::size_t n = inbox_.size();

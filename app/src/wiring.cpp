@@ -8,7 +8,9 @@ std::unique_ptr<agents::Curve> make_curve(const RunConfig& rc) {
 
 std::unique_ptr<agents::Robot> make_robot(Simulation& sim, netsim::Medium& medium, TraceSink& trace,
                                           const agents::Curve& curve, const RunConfig& rc, int id) {
-  return std::make_unique<agents::Robot>(sim, medium, trace, id, curve, rc.controller, solver_factory(rc), rc.timing,
+  agents::RobotTiming timing = rc.timing;
+  timing.team = rc.start.size();  // the receive path's bounds (a re-driven robot's medium is smaller)
+  return std::make_unique<agents::Robot>(sim, medium, trace, id, curve, rc.controller, solver_factory(rc), timing,
                                          rc.start[static_cast<std::size_t>(id)]);
 }
 

@@ -62,6 +62,7 @@ struct RobotTiming {
   int plant_substeps = 4;
   int cycles = 600;
   unsigned neighbor_hold_cycles = 0;
+  std::size_t team = 0;  // robots in the team, for the receive path's bounds (0: the medium's nodes)
 };
 
 // What a robot measured, for the run summary.
@@ -117,6 +118,7 @@ class Robot final : public netsim::Receiver {
   bool well_formed(const wire::Envelope& env) const;
   std::uint64_t clock_cycle() const;
   std::size_t inbox_capacity() const;
+  std::size_t team_size() const;
   [[noreturn]] void fail_non_finite(Time t, const char* what, const std::string& detail) const;
   bool have_all(const std::set<std::pair<std::uint32_t, int>>& got, std::uint32_t k) const;
   template <class Pred>
