@@ -373,6 +373,31 @@ TEST(VerifyPrefix, AStoppedVerifyReturnsInterruptedAndLeavesNoTemporaryFile) {
   fs::remove_all(tmp.dir);
 }
 
+TEST(VerifyPrefix, ATemporaryDirectoryWithoutRoomIsRefusedBeforeTheReExecutionStarts) {
+  const std::string dir = fresh_dir("room");
+  const std::string db = interrupted_log(dir, "5");
+  const std::string small = fresh_dir("room-tmp");
+  if (::geteuid() != 0 || std::system(("mount -t tmpfs -o size=512k tmpfs " + small + " 2>/dev/null").c_str()) != 0)
+    GTEST_SKIP() << "cannot mount a small tmpfs here (needs root)";
+  std::string what;
+  bool left = true;
+  {
+    const TmpDir tmp(small);
+    std::ostringstream out;
+    try {
+      app::verify_log(db, out);
+    } catch (const std::runtime_error& e) {
+      what = e.what();
+    }
+    left = !tmp.empty();
+  }
+  std::system(("umount " + small).c_str());
+  EXPECT_NE(what.find("MB are free; set TMPDIR"), std::string::npos) << what;
+  EXPECT_FALSE(left) << "nothing written there";
+  fs::remove_all(dir);
+  fs::remove_all(small);
+}
+
 TEST(VerifyPrefix, AStoredScenarioEditedToANanDurationDoesNotVerify) {
   const std::string dir = fresh_dir("nan");
   const std::string db = interrupted_log(dir, "5");
