@@ -76,3 +76,9 @@ endif()
 # I/O fault injection for the event log (a fault VFS; tests/vfs_fault_test.cpp).
 dmpc_test(vfs_fault_test SOURCES vfs_fault_test.cpp LIBS dmpc::app dmpc::eventlog SQLite::SQLite3)
 target_compile_definitions(vfs_fault_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Robustness (issue 16): non-finite runs stop, bounded robot inboxes, --db never clobbers,
+# replay --verify of a prefix (docs/ROBUSTNESS.md).
+dmpc_test(reliability_test SOURCES reliability_test.cpp LIBS dmpc::app dmpc::eventlog)
+target_compile_definitions(reliability_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
+add_dependencies(reliability_test dmpcsim)

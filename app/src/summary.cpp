@@ -37,6 +37,7 @@ void set_messages(summary::Messages& out, const RunResult& r) {
   std::uint64_t lost = 0;
   for (std::size_t f = 2; f < netsim::kFateCount; ++f) lost += r.messages.fate[f];
   out.set_lost(lost);
+  out.set_future(r.future_messages);
 }
 
 // The virtual time reached, in seconds, as the integer clock says: RunResult carries
