@@ -10,7 +10,7 @@ if(NOT TARGET CLI11::CLI11)
 endif()
 
 add_library(dmpc_app
-  src/scenario.cpp src/scenario_check.cpp src/scenario_convert.cpp src/scenario_network.cpp src/placement.cpp
+  src/scenario.cpp src/scenario_check.cpp src/scenario_convert.cpp src/scenario_network.cpp src/scenario_live.cpp src/placement.cpp
   src/runner.cpp src/wiring.cpp src/summary.cpp src/progress.cpp src/csv.cpp src/stats.cpp
   src/log_file.cpp src/run_info.cpp src/replay_verify.cpp src/replay_redrive.cpp src/replay_oracle.cpp src/replay_export.cpp
   src/sweep_dir.cpp src/sweep_plan.cpp src/sweep_pool.cpp src/sweep_results.cpp src/sweep_merge.cpp src/sweep_slurm.cpp)
@@ -33,9 +33,12 @@ else()
 endif()
 
 add_executable(dmpcsim src/main.cpp src/commands/common.cpp src/commands/run.cpp src/commands/replay.cpp
-  src/commands/export.cpp src/commands/sweep.cpp src/commands/merge.cpp src/commands/report.cpp ${DMPC_GIT_REVISION_CPP})
+  src/commands/export.cpp src/commands/sweep.cpp src/commands/merge.cpp src/commands/report.cpp src/commands/live.cpp
+  ${DMPC_GIT_REVISION_CPP})
 add_dependencies(dmpcsim dmpc_git_revision)
-target_link_libraries(dmpcsim PRIVATE dmpc::app CLI11::CLI11)
+# dmpc::live (Asio) is defined after app (the top-level module list); a target name may be
+# linked before it exists.
+target_link_libraries(dmpcsim PRIVATE dmpc::app dmpc::live CLI11::CLI11)
 dmpc_warnings(dmpcsim)
 target_compile_definitions(dmpcsim PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPC_VERSION="${PROJECT_VERSION}"
   DMPC_BUILD_TYPE="${DMPC_BUILD_TYPE_NAME}")

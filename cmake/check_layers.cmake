@@ -4,6 +4,8 @@
 #   netsim   core only: no agents, no proto / protobuf, no Eigen
 #   agents   core, netsim, proto, Eigen; Ipopt only in agents/src/ipopt_solver.cpp
 #   eventlog core and SQLite only
+#   app      no live runtime and no Asio (only the live module and the command see Asio)
+#   live     core, netsim, proto, agents, app, Boost.Asio; not the log writer's internals
 if(NOT DEFINED ROOT)
   message(FATAL_ERROR "check_layers: pass -DROOT=<source tree>")
 endif()
@@ -27,6 +29,17 @@ scan(core "dmpc/(netsim|agents|eventlog|app|proto)/|\\.pb\\.h|google/|Eigen|boos
 scan(netsim "dmpc/(agents|eventlog|app|proto)/|\\.pb\\.h|google/|Eigen|coin/|sqlite3|\\.\\./" "netsim depends on core only")
 scan(agents "dmpc/(eventlog|app)/|sqlite3|boost/asio|\\.\\./" "agents may not see the log writer or the command")
 scan(eventlog "dmpc/(netsim|agents|app)/|\\.pb\\.h|google/|Eigen|coin/|\\.\\./" "the log writer depends on core and SQLite only")
+scan(netsim "boost/" "netsim depends on core only")
+scan(app/include "dmpc/live/|boost/asio" "only the live module and the command see Asio")
+file(GLOB app_lib_sources ${ROOT}/app/src/*.cpp ${ROOT}/app/src/*.hpp)
+foreach(f IN LISTS app_lib_sources)
+  file(STRINGS ${f} lines REGEX "^[ \t]*#[ \t]*include.*(dmpc/live/|boost/asio)")
+  if(lines)
+    file(RELATIVE_PATH rel ${ROOT} ${f})
+    set(violations "${violations}\n  ${rel}: includes the live runtime or Asio (only live/ and app/src/commands/ may)")
+  endif()
+endforeach()
+scan(live "dmpc/eventlog/|sqlite3|coin/|\\.\\./" "the live runtime does not write the log itself")
 
 # Ipopt is private to exactly one translation unit of agents.
 file(GLOB_RECURSE agent_files ${ROOT}/agents/*.hpp ${ROOT}/agents/*.cpp)

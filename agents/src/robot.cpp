@@ -15,7 +15,7 @@ void put(wire::Vec2* w, const Vec2& v) {
 Vec2 get(const wire::Vec2& w) { return {w.x(), w.y()}; }
 }  // namespace
 
-Robot::Robot(Simulation& sim, netsim::Medium& medium, TraceSink& trace, int id, const Curve& curve,
+Robot::Robot(Simulation& sim, netsim::Transport& medium, TraceSink& trace, int id, const Curve& curve,
              const ControllerConfig& cfg, SolverFactory solver, const RobotTiming& timing, Vec2 start)
     : sim_(sim), medium_(medium), trace_(trace), id_(id), curve_(curve), cfg_(cfg), make_solver_(std::move(solver)),
       timing_(timing), ctl_(std::make_unique<RobotController>(id, curve, cfg, make_solver_())),

@@ -25,13 +25,13 @@ class UsageError : public std::invalid_argument {
 using Runner = std::function<int()>;
 
 // Each command adds its subcommand (options, help) to `root` and returns its body.
-// The live command will be one more of these.
 Runner add_run_command(CLI::App& root);
 Runner add_replay_command(CLI::App& root);
 Runner add_export_command(CLI::App& root);
 Runner add_sweep_command(CLI::App& root);
 Runner add_merge_command(CLI::App& root);
 Runner add_report_command(CLI::App& root);
+Runner add_live_command(CLI::App& root);  // commands/live.cpp: links dmpc::live (Asio)
 
 // Set by SIGINT and SIGTERM once a command installs the handler.
 bool interrupted();

@@ -1,6 +1,7 @@
 #pragma once
 // Robot: one robot as a coroutine on the simulation, running Algorithm 1 with every
-// exchange a protobuf Envelope broadcast over the netsim Medium.
+// exchange a protobuf Envelope broadcast over a netsim::Transport (the simulated Medium,
+// or the live runtime's UDP sockets: the robot does not know which).
 //
 // Per MPC cycle c (t0 = c dt, t_end = t0 + dt):
 //   plant advanced to t0 (event "plant.step"); beacon (x_i(t0), theta_ii) broadcast;
@@ -33,7 +34,7 @@
 #include "dmpc/agents/team.hpp"
 #include "dmpc/core/mailbox.hpp"
 #include "dmpc/core/trace.hpp"
-#include "dmpc/netsim/medium.hpp"
+#include "dmpc/netsim/transport.hpp"
 #include "wire.pb.h"
 
 namespace dmpc::agents {
@@ -68,7 +69,7 @@ struct RobotStats {
 class Robot final : public netsim::Receiver {
  public:
   using SolverFactory = std::function<std::unique_ptr<Solver>()>;
-  Robot(Simulation& sim, netsim::Medium& medium, TraceSink& trace, int id, const Curve& curve,
+  Robot(Simulation& sim, netsim::Transport& medium, TraceSink& trace, int id, const Curve& curve,
         const ControllerConfig& cfg, SolverFactory solver, const RobotTiming& timing, Vec2 start);
 
   Task<void> run();
@@ -122,7 +123,7 @@ class Robot final : public netsim::Receiver {
   void emit(const Kind& k);  // a trace record of a kind of core/trace_kinds.hpp, at now()
 
   Simulation& sim_;
-  netsim::Medium& medium_;
+  netsim::Transport& medium_;
   TraceSink& trace_;
   int id_;
   const Curve& curve_;

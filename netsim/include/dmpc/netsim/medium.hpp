@@ -34,24 +34,11 @@
 #include "dmpc/core/trace.hpp"
 #include "dmpc/netsim/models.hpp"
 #include "dmpc/netsim/transmitter.hpp"
+#include "dmpc/netsim/transport.hpp"
 
 namespace dmpc::netsim {
 
-using Bytes = std::shared_ptr<const std::string>;
-
-struct Delivery {
-  NodeId src, dst;
-  std::uint64_t message_id;
-  MessageMeta meta;
-  const std::string& bytes;
-  Time t_sent;
-};
-
-class Receiver {
- public:
-  virtual ~Receiver() = default;
-  virtual void on_receive(const Delivery& d) = 0;
-};
+// Bytes, Delivery and Receiver: transport.hpp.
 
 // Imposes the randomness of a recorded network realisation (dmpcsim replay
 // --network-from-log) on a run whose controller may differ. Only what was random is
@@ -95,12 +82,14 @@ struct MediumStats {
   std::array<std::uint64_t, kFateCount> fate{};
 };
 
-class Medium {
+// The simulated Transport. Its own methods are non-virtual (callers that hold a Medium
+// call them directly); the Transport hooks forward to them.
+class Medium final : public Transport {
  public:
   Medium(Simulation& sim, const MediumConfig& cfg, TraceSink& trace);
   Medium(const Medium&) = delete;
   Medium& operator=(const Medium&) = delete;
-  ~Medium();
+  ~Medium() override;
 
   NodeId add_node(Point p, Receiver& rx);
   void set_position(NodeId n, Point p);
@@ -130,6 +119,14 @@ class Medium {
   const MediumConfig& config() const { return cfg_; }
 
  private:
+  NodeId do_add_node(Point p, Receiver& rx) override { return add_node(p, rx); }
+  void do_set_position(NodeId n, Point p) override { set_position(n, p); }
+  std::uint64_t do_broadcast(NodeId src, Bytes bytes, MessageMeta meta) override { return broadcast(src, std::move(bytes), meta); }
+  void do_set_node_up(NodeId n, bool up) override { set_node_up(n, up); }
+  void do_report(NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, std::size_t bytes, Fate f) override {
+    report(src, dst, id, meta, bytes, f);
+  }
+
   struct Node {
     Point pos;
     Receiver* rx;

@@ -1,0 +1,53 @@
+#pragma once
+// The live runtime: one scenario, every robot in this process on its own UDP socket, in
+// real time. The shape of ns-3's RealtimeSimulatorImpl and OMNeT++'s cSocketRTScheduler:
+// the very same dmpc::Simulation event queue, paced by the wall clock (virtual time =
+// wall time since start x time_scale), and every datagram read becomes an event at the
+// current virtual time (UdpTransport). Asio's io_context does the waiting: it sleeps
+// until a datagram arrives or the pacing quantum passes, whichever is first.
+//
+// The robots are agents::Robot, built exactly as `run` builds them; they see a
+// netsim::Transport and do not know that it is live.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "dmpc/app/runner.hpp"
+#include "dmpc/app/scenario_live.hpp"
+#include "dmpc/live/udp_transport.hpp"
+
+namespace dmpc::live {
+
+struct LiveOptions {
+  double time_scale = 1;
+  TraceSink* extra_sink = nullptr;  // also receives every trace record (the event log)
+  // Called about every simulated second with (sim time, duration, the transport), from the
+  // runtime's own thread between events: progress, log commits, tests injecting datagrams.
+  std::function<void(double, double, UdpTransport&)> each_second;
+  std::function<bool()> should_stop;  // polled between events; true ends the run early
+};
+
+// What only a live run measures.
+struct LiveFigures {
+  double time_scale = 1;
+  std::vector<std::uint16_t> ports;
+  LiveStats net;
+  std::uint64_t decode_errors = 0;     // msg.rx with fate decode_error
+  std::uint64_t cycles = 0;            // robot-cycles
+  std::uint64_t overruns = 0;          // robot-cycles that ended before n_max iterations (the deadline cut them)
+  double latency_p50_s = 0, latency_p99_s = 0;  // real send-to-read latency, wall-clock seconds
+  double max_lag_s = 0;                // largest lag of the event loop behind the wall clock, virtual seconds
+  std::uint64_t real_lost = 0;         // datagrams sent by the team and never read
+};
+
+struct LiveResult {
+  app::RunResult run;
+  LiveFigures live;
+};
+
+LiveResult run_live(const app::RunConfig& rc, const app::LiveSection& section, const LiveOptions& opt);
+
+// The live figures as text lines for the terminal summary.
+std::string live_text(const LiveFigures& f);
+
+}  // namespace dmpc::live

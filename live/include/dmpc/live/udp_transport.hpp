@@ -1,0 +1,134 @@
+#pragma once
+// UdpTransport: the live netsim::Transport. Every node has its own UDP socket; a
+// broadcast is one datagram (framing.hpp) to every other node's address. The receiver
+// emulates what the simulated Medium decides, in the Medium's order, on top of the real
+// network:
+//
+//   decode (size, framing, sender = owner of the sending address, Envelope, schema
+//   version, header = Envelope, cycle not too far ahead) -> node_down -> out_of_range
+//   (range gate, the sender's position from the header) -> random_loss / burst_loss
+//   (the scenario's loss model) -> latency (the scenario's model) -> delivered
+//
+// with the same keyed draws as the Medium (seed, stage, src, dst, sender's seq), so a
+// live run faces the loss of a simulated one. Not emulated: scripted links and
+// partitions, bandwidth and the transmit queue (docs/LIVE.md).
+//
+// Times: a datagram read from a socket is an event at the current virtual time of the
+// RealtimeClock (never before the virtual time it was sent at); what the emulation adds
+// is scheduled after that. The delay traced for a delivery is therefore the real one
+// (scaled by the time scale) plus the emulated one. The real send-to-read latency in
+// wall-clock nanoseconds is kept per delivery in LiveStats.
+//
+// Traces: msg.tx at send, msg.rx per decision, exactly as the Medium's; nodes beyond the
+// trace radius are not receivers. A refused datagram is msg.rx with fate decode_error
+// (src = the node owning the sending address, or -1).
+#include <array>
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/ip/udp.hpp>
+
+#include "dmpc/core/simulation.hpp"
+#include "dmpc/core/trace.hpp"
+#include "dmpc/live/framing.hpp"
+#include "dmpc/netsim/medium.hpp"
+#include "dmpc/netsim/models.hpp"
+#include "dmpc/netsim/transport.hpp"
+
+namespace dmpc::live {
+
+// Virtual time derived from the wall clock: t = (wall - start) * scale.
+class RealtimeClock {
+ public:
+  explicit RealtimeClock(double scale) : scale_(scale), start_(std::chrono::steady_clock::now()) {}
+  void restart() { start_ = std::chrono::steady_clock::now(); }
+  Time now() const {
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    return Time{} + Duration::from_seconds(wall * scale_);
+  }
+  double scale() const { return scale_; }
+  static std::int64_t wall_ns() {
+    return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count();
+  }
+
+ private:
+  double scale_;
+  std::chrono::steady_clock::time_point start_;
+};
+
+struct UdpConfig {
+  boost::asio::ip::address_v4 address = boost::asio::ip::address_v4::loopback();
+  std::uint16_t base_port = 0;          // 0: ephemeral
+  std::size_t max_datagram_bytes = 8192;
+  std::uint32_t max_cycles_ahead = 2;
+  Duration dt = Duration::from_seconds(0.1);  // the MPC period, for the cycle check
+};
+
+struct LiveStats {
+  std::uint64_t datagrams_sent = 0, send_errors = 0;
+  std::uint64_t datagrams_read = 0;            // every datagram read, hostile or not
+  std::uint64_t team_datagrams_read = 0;       // those that decoded (the real loss is sent - these)
+  std::array<std::uint64_t, kDecodeFailureCount> refused{};  // by DecodeFailure
+  std::vector<std::int64_t> latency_ns;        // real send-to-read latency per decoded datagram
+};
+
+class UdpTransport final : public netsim::Transport {
+ public:
+  UdpTransport(boost::asio::io_context& io, Simulation& sim, const netsim::MediumConfig& medium, const UdpConfig& cfg,
+               TraceSink& trace, const RealtimeClock& clock);
+  UdpTransport(const UdpTransport&) = delete;
+  UdpTransport& operator=(const UdpTransport&) = delete;
+  ~UdpTransport() override;
+
+  // Starts reading on every socket (after every node is added).
+  void start();
+  // Stops reading: later datagrams are only counted, never become events.
+  void stop_events() { events_ = false; }
+  void close();
+
+  std::uint16_t port(netsim::NodeId n) const;
+  std::size_t size() const { return nodes_.size(); }
+  // Sends raw bytes from node `from`'s socket to node `to` (hostile-input tests and tools).
+  void send_raw(netsim::NodeId from, netsim::NodeId to, const std::string& bytes);
+
+  const netsim::MediumStats& medium_stats() const { return mstats_; }
+  const LiveStats& stats() const { return stats_; }
+
+ private:
+  struct Node;
+  netsim::NodeId do_add_node(netsim::Point p, netsim::Receiver& rx) override;
+  void do_set_position(netsim::NodeId n, netsim::Point p) override;
+  std::uint64_t do_broadcast(netsim::NodeId src, netsim::Bytes bytes, netsim::MessageMeta meta) override;
+  void do_set_node_up(netsim::NodeId n, bool up) override;
+  void do_report(netsim::NodeId src, netsim::NodeId dst, std::uint64_t id, netsim::MessageMeta meta, std::size_t bytes,
+                 netsim::Fate f) override;
+
+  void read_next(netsim::NodeId n);
+  void on_datagram(netsim::NodeId dst, std::size_t n, std::uint16_t from_port);
+  void decide(netsim::NodeId dst, const Header& h, Time t_read, std::shared_ptr<const std::string> payload);
+  void refuse(netsim::NodeId dst, netsim::NodeId src, std::uint64_t id, netsim::MessageMeta label, std::size_t bytes, DecodeFailure why);
+  void trace_rx(Time t, netsim::NodeId src, netsim::NodeId dst, std::uint64_t id, netsim::MessageMeta meta, std::size_t bytes,
+                netsim::Fate f, Time t_sent);
+  netsim::NodeId owner_of(std::uint16_t port) const;
+
+  boost::asio::io_context& io_;
+  Simulation& sim_;
+  netsim::MediumConfig mcfg_;
+  UdpConfig cfg_;
+  TraceSink& trace_;
+  const RealtimeClock& clock_;
+  std::unique_ptr<netsim::RangeGate> range_;
+  std::unique_ptr<netsim::LossModel> loss_;
+  std::unique_ptr<netsim::LatencyModel> latency_;
+  std::vector<std::unique_ptr<Node>> nodes_;
+  std::uint64_t next_id_ = 1;
+  bool events_ = true;
+  netsim::MediumStats mstats_;
+  LiveStats stats_;
+};
+
+}  // namespace dmpc::live
