@@ -72,3 +72,8 @@ if(DMPC_PYTHON3)
   set_tests_properties(Examples.EveryExampleInTheReadmeAndTheHelpTextsRuns PROPERTIES TIMEOUT 900
     ENVIRONMENT "MPLBACKEND=Agg")
 endif()
+
+# The live runtime (Asio, UDP on 127.0.0.1 only): the paper team live, hostile datagrams.
+dmpc_test(live_test SOURCES live_test.cpp LIBS dmpc::live dmpc::app dmpc::eventlog SQLite::SQLite3)
+target_compile_definitions(live_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
+add_dependencies(live_test dmpcsim)

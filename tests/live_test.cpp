@@ -1,0 +1,270 @@
+// The live runtime (dmpc::live, docs/LIVE.md): the paper team on real UDP sockets on
+// 127.0.0.1. Only what does not depend on machine load is asserted: every robot
+// broadcasts in every cycle, messages are delivered, the log has the run's schema and
+// `report` reads it, the summary has every field, hostile datagrams are counted. No
+// wall-clock figure is ever asserted.
+#include <sqlite3.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <map>
+#include <set>
+#include <type_traits>
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/ip/udp.hpp>
+#include <gtest/gtest.h>
+
+#include "dmpc/app/replay.hpp"
+#include "dmpc/app/runner.hpp"
+#include "dmpc/app/scenario_live.hpp"
+#include "dmpc/app/summary.hpp"
+#include "dmpc/core/trace_kinds.hpp"
+#include "dmpc/eventlog/writer.hpp"
+#include "dmpc/live/framing.hpp"
+#include "dmpc/live/runtime.hpp"
+#include "wire.pb.h"
+
+namespace dmpc {
+namespace {
+
+std::string temp_path(const std::string& name) {
+  return (std::filesystem::temp_directory_path() / ("dmpc-live-" + std::to_string(::getpid()) + "-" + name)).string();
+}
+std::string scenario_file(const std::string& name) { return std::string(DMPC_SOURCE_DIR) + "/scenarios/" + name; }
+
+app::RunConfig paper(double duration_s) {
+  return app::load_scenario(scenario_file("paper.textproto"), {{"duration_s", std::to_string(duration_s)}});
+}
+
+// The paper team, live at time scale 4, with its records kept in memory and in `db`.
+struct LiveRun {
+  app::RunConfig rc;
+  MemorySink mem;
+  live::LiveResult res;
+};
+void run_live(LiveRun& run, const std::string& db, const live::LiveOptions& base = {}) {
+  app::LiveSection s = app::live_section(run.rc);
+  s.time_scale = 4;
+  app::adapt_for_live(run.rc, s);
+  std::filesystem::remove(db);
+  eventlog::EventLogWriter w(db, app::run_info(run.rc));
+  TeeSink tee;
+  tee.add(run.mem);
+  tee.add(w);
+  live::LiveOptions opt = base;
+  opt.time_scale = s.time_scale;
+  opt.extra_sink = &tee;
+  run.res = live::run_live(run.rc, s, opt);
+  w.write_field(app::field_grid(run.rc, run.res.run));
+  w.finish("finished", "", run.res.run.fingerprint, run.res.run.events, app::summary_json(run.res.run));
+}
+
+std::int64_t query_int(const std::string& db, const std::string& sql) {
+  sqlite3* h = nullptr;
+  EXPECT_EQ(sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  sqlite3_stmt* st = nullptr;
+  EXPECT_EQ(sqlite3_prepare_v2(h, sql.c_str(), -1, &st, nullptr), SQLITE_OK) << sqlite3_errmsg(h) << ": " << sql;
+  std::int64_t v = -1;
+  if (sqlite3_step(st) == SQLITE_ROW) v = sqlite3_column_int64(st, 0);
+  sqlite3_finalize(st);
+  sqlite3_close(h);
+  return v;
+}
+
+// The top-level field names of a pretty-printed summary ("  \"name\": ...").
+std::set<std::string> top_level_keys(const std::string& json) {
+  std::set<std::string> keys;
+  std::size_t pos = 0;
+  while ((pos = json.find("\n  \"", pos)) != std::string::npos) {
+    const std::size_t b = pos + 4, e = json.find('"', b);
+    keys.insert(json.substr(b, e - b));
+    pos = e;
+  }
+  return keys;
+}
+
+int run_command(const std::string& cmd) {
+  const int st = std::system(cmd.c_str());
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+TEST(LiveRuntime, TheEightRobotPaperTeamBroadcastsInEveryCycleAndHearsItsNeighbours) {
+  LiveRun run{paper(3), {}, {}};
+  const std::string db = temp_path("team.sqlite");
+  run_live(run, db);
+  const int cycles = run.rc.timing.cycles;
+  ASSERT_EQ(cycles, 30);
+  // Every robot sends its beacon in every cycle, and every robot completes every cycle.
+  std::map<std::pair<int, std::uint32_t>, int> beacons;  // (robot, cycle) -> count
+  std::map<int, int> delivered_to;
+  for (const auto& r : run.mem.records()) {
+    if (r.kind == "msg.tx") {
+      const auto label = MessageLabel::unpack(r.b);
+      if (label.kind == wire::Envelope::BEACON) ++beacons[{r.node, label.cycle}];
+    }
+    if (r.kind == "msg.rx" && r.cause == "delivered") ++delivered_to[r.peer];
+  }
+  for (int i = 0; i < 8; ++i) {
+    for (int c = 0; c < cycles; ++c) EXPECT_EQ((beacons[{i, static_cast<std::uint32_t>(c)}]), 1) << "robot " << i << " cycle " << c;
+    // The paper line is 0.7 m apart with range 1: every robot has a neighbour in range.
+    EXPECT_GT(delivered_to[i], 0) << "robot " << i << " heard nobody";
+  }
+  EXPECT_EQ(run.res.live.cycles, 8u * static_cast<std::uint64_t>(cycles));
+  EXPECT_EQ(run.res.live.decode_errors, 0u);
+  EXPECT_GT(run.res.run.messages.fate[0], 0u);
+  EXPECT_EQ(run.res.run.metrics.collisions, 0);
+
+  // The log has the run's schema: it opens, the run finished, and its views read back.
+  EXPECT_EQ(query_int(db, "SELECT count(*) FROM run WHERE status = 'finished'"), 1);
+  EXPECT_EQ(query_int(db, "SELECT count(DISTINCT robot) FROM states"), 8);
+  EXPECT_EQ(query_int(db, "SELECT count(*) FROM messages WHERE fate = 'sent' AND kind = 1"), 8 * cycles);
+  EXPECT_EQ(query_int(db, "SELECT count(*) FROM messages WHERE fate = 'delivered'"),
+            static_cast<std::int64_t>(run.res.run.messages.fate[0]));
+  const std::string out = temp_path("report");
+  EXPECT_EQ(run_command(std::string(DMPCSIM_BIN) + " report " + db + " -o " + out + " > /dev/null 2>&1"), 0);
+  EXPECT_TRUE(std::filesystem::exists(out + "/index.html"));
+
+  // The summary has every field that a simulated run's has.
+  const app::RunResult sim = app::run_scenario(paper(3));
+  EXPECT_EQ(top_level_keys(app::summary_json(run.res.run)), top_level_keys(app::summary_json(sim)));
+  EXPECT_NO_THROW(app::parse_summary_json(app::summary_json(run.res.run), "live"));
+  std::filesystem::remove(db);
+  std::filesystem::remove_all(out);
+}
+
+// One Robot class, two runtimes: both transports are the robot's Transport, and this
+// binary runs the same agents::Robot object code under each.
+static_assert(std::is_base_of_v<netsim::Transport, netsim::Medium>);
+static_assert(std::is_base_of_v<netsim::Transport, live::UdpTransport>);
+static_assert(std::is_constructible_v<agents::Robot, Simulation&, live::UdpTransport&, TraceSink&, int, const agents::Curve&,
+                                      const agents::ControllerConfig&, agents::Robot::SolverFactory, const agents::RobotTiming&,
+                                      agents::Vec2>);
+
+TEST(LiveRuntime, TheSameRobotRunsInVirtualTimeAndLiveWithOneBeaconPerRobotAndCycle) {
+  LiveRun run{paper(1), {}, {}};
+  run_live(run, temp_path("same.sqlite"));
+  MemorySink sim_mem;
+  app::RunOptions o;
+  o.extra_sink = &sim_mem;
+  app::run_scenario(run.rc, o);  // the configuration the live run used (its waiting windows)
+  auto beacons = [](const MemorySink& m) {
+    std::map<int, int> n;
+    for (const auto& r : m.records())
+      if (r.kind == "msg.tx" && MessageLabel::unpack(r.b).kind == wire::Envelope::BEACON) ++n[r.node];
+    return n;
+  };
+  EXPECT_EQ(beacons(sim_mem), beacons(run.mem));
+  EXPECT_EQ(beacons(sim_mem).size(), 8u);
+  EXPECT_EQ(sim_mem.count("cycle.begin"), run.mem.count("cycle.begin"));
+  std::filesystem::remove(temp_path("same.sqlite"));
+}
+
+// A valid team datagram from robot `from` (its header and Envelope agree) of cycle `cycle`.
+std::string team_datagram(std::uint32_t from, std::uint32_t cycle, std::uint32_t schema = agents::kSchemaVersion,
+                          std::uint32_t header_cycle_offset = 0) {
+  wire::Envelope env;
+  env.set_schema_version(schema);
+  env.set_sender(from);
+  env.set_cycle(cycle);
+  env.set_kind(wire::Envelope::BEACON);
+  env.mutable_beacon()->mutable_x()->set_x(4.0);
+  const std::string payload = env.SerializeAsString();
+  live::Header h;
+  h.sender = from;
+  h.message_id = 1u << 30;
+  h.x = 4.0;
+  h.y = -2.45 + 0.7 * from;
+  h.label = {wire::Envelope::BEACON, cycle + header_cycle_offset, 0};
+  return live::encode(h, payload);
+}
+
+TEST(LiveRuntime, ABurstOfGarbageAndSpoofedDatagramsIsCountedAsDecodeErrorsAndTheTeamRunsOn) {
+  namespace asio = boost::asio;
+  asio::io_context io;
+  asio::ip::udp::socket stranger(io, asio::ip::udp::endpoint(asio::ip::address_v4::loopback(), 0));
+  std::map<std::string, int> sent;  // by reason
+  std::uint64_t total = 0;
+  live::LiveOptions opt;
+  opt.each_second = [&](double t, double, live::UdpTransport& net) {
+    if (t >= 2) return;  // one burst, at the first second
+    auto to = [&](int robot) { return asio::ip::udp::endpoint(asio::ip::address_v4::loopback(), net.port(robot)); };
+    auto from_stranger = [&](const std::string& bytes, int robot, const char* why) {
+      stranger.send_to(asio::buffer(bytes), to(robot));
+      ++sent[why];
+      ++total;
+    };
+    auto from_robot = [&](int robot, int dst, const std::string& bytes, const char* why) {
+      net.send_raw(robot, dst, bytes);
+      ++sent[why];
+      ++total;
+    };
+    const auto cycle = static_cast<std::uint32_t>(t / 0.1);
+    // Garbage: not even a header, and header-sized noise.
+    from_stranger("hello", 0, "size");
+    from_stranger(std::string(200, '\x5a'), 1, "framing");
+    std::string noise;
+    for (int i = 0; i < 300; ++i) noise.push_back(static_cast<char>((i * 7919) & 0xff));
+    from_stranger(noise, 2, "framing");
+    // A wrong framing version, truncated and oversized datagrams.
+    std::string v2 = team_datagram(1, cycle);
+    v2[4] = 2;
+    from_robot(1, 2, v2, "framing");
+    std::string truncated = team_datagram(1, cycle);
+    truncated.resize(truncated.size() - 3);
+    from_robot(1, 2, truncated, "size");
+    from_robot(1, 2, team_datagram(1, cycle) + std::string(9000, 'x'), "size");
+    // A sender id that does not match the sending address: a stranger claiming robot 3,
+    // and robot 1 claiming to be robot 3.
+    from_stranger(team_datagram(3, cycle), 4, "sender_address");
+    from_robot(1, 2, team_datagram(3, cycle), "sender_address");
+    // Not an Envelope, a wrong schema version, a header that disagrees with its Envelope.
+    {
+      live::Header h;
+      h.sender = 1;
+      from_robot(1, 2, live::encode(h, std::string(40, '\xff')), "envelope");
+    }
+    from_robot(1, 2, team_datagram(1, cycle, 99), "schema_version");
+    from_robot(1, 2, team_datagram(1, cycle, agents::kSchemaVersion, 1), "inconsistent");
+    // A message from a cycle far in the future.
+    from_robot(1, 2, team_datagram(1, cycle + 100000), "future_cycle");
+    from_robot(5, 6, team_datagram(5, 4000000000u), "future_cycle");
+  };
+  LiveRun run{paper(3), {}, {}};
+  const std::string db = temp_path("hostile.sqlite");
+  run_live(run, db, opt);
+  ASSERT_EQ(total, 13u);
+  EXPECT_EQ(run.res.live.decode_errors, total);
+  EXPECT_EQ(run.mem.count("msg.rx", "decode_error"), total);
+  EXPECT_EQ(query_int(db, "SELECT count(*) FROM events WHERE kind = 'msg.rx' AND detail = 'decode_error'"),
+            static_cast<std::int64_t>(total));
+  for (std::size_t i = 1; i < live::kDecodeFailureCount; ++i) {
+    const std::string why = live::kDecodeFailureNames[i];
+    EXPECT_EQ(run.res.live.net.refused[i], static_cast<std::uint64_t>(sent[why])) << why;
+  }
+  // The team ran on: every robot completed every cycle.
+  EXPECT_EQ(run.res.live.cycles, 8u * 30u);
+  EXPECT_EQ(run.res.run.states.size(), 8u * 31u);
+  std::filesystem::remove(db);
+}
+
+TEST(LiveSection, ANonLoopbackAddressMustBeAskedForExplicitly) {
+  app::RunConfig rc = app::load_scenario(scenario_file("paper.textproto"), {{"live.address", "\"10.0.0.1\""}});
+  try {
+    app::live_section(rc);
+    FAIL() << "a non-loopback address was accepted";
+  } catch (const app::ScenarioError& e) {
+    EXPECT_EQ(e.field(), "live.address");
+    EXPECT_NE(std::string(e.what()).find("allow_non_loopback"), std::string::npos) << e.what();
+  }
+  rc = app::load_scenario(scenario_file("paper.textproto"),
+                          {{"live.address", "\"10.0.0.1\""}, {"live.allow_non_loopback", "true"}});
+  EXPECT_EQ(app::live_section(rc).address, "10.0.0.1");
+  EXPECT_EQ(app::live_section(paper(1)).address, "127.0.0.1");
+  rc = app::load_scenario(scenario_file("paper.textproto"), {{"live.base_port", "65530"}});
+  EXPECT_THROW(app::live_section(rc), app::ScenarioError);  // 65530 + 7 is not a port
+}
+
+}  // namespace
+}  // namespace dmpc
