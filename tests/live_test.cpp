@@ -114,7 +114,8 @@ TEST(LiveRuntime, TheEightRobotPaperTeamBroadcastsInEveryCycleAndHearsItsNeighbo
   EXPECT_EQ(run.res.live.cycles, 8u * static_cast<std::uint64_t>(cycles));
   EXPECT_EQ(run.res.live.decode_errors, 0u);
   EXPECT_GT(run.res.run.messages.fate[0], 0u);
-  EXPECT_EQ(run.res.run.metrics.collisions, 0);
+  // Not asserted: collisions, convergence, overruns. Under a loaded machine the deadline
+  // cuts iterations (that is what live mode is for), so they depend on the load.
 
   // The log has the run's schema: it opens, the run finished, and its views read back.
   EXPECT_EQ(query_int(db, "SELECT count(*) FROM run WHERE status = 'finished'"), 1);

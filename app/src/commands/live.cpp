@@ -34,7 +34,7 @@ A live run is not reproducible: its fingerprint names this run only.
 
 examples:
   dmpcsim live scenarios/paper.textproto --time-scale 4 --set duration_s=10
-  dmpcsim live scenarios/paper_loss10.textproto --set duration_s=5 --db live.sqlite --summary live.json --quiet
+  dmpcsim live scenarios/paper_loss10.textproto --time-scale 4 --set duration_s=5 --db live.sqlite --summary live.json --quiet
 
 Exit status: 0 ok, 1 the run failed, 2 bad scenario or usage, 130 interrupted.
 )";
