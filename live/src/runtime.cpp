@@ -110,9 +110,13 @@ LiveResult run_live(const app::RunConfig& rc, const app::LiveSection& section, c
       stopped = true;
       break;
     }
-    io.run_one_for(kQuantum);
+    // Wait for the first datagram (or the quantum), then read every one that is ready:
+    // a loop that lags behind must not read one datagram per pass.
+    if (io.run_one_for(kQuantum) > 0) io.poll();
   }
-  if (!stopped) sim.run();  // the robots' final plant step at `end`, and what the emulation still holds
+  // run_until(end) ran the robots' final plant step at `end`. What the emulation holds for
+  // later (deliveries after the end) is not run: the run ends at `end`, as a simulated one.
+  (void)stopped;
   // The team's last datagrams are still on their way: read them for the real-loss count.
   net.stop_events();
   io.restart();
@@ -172,11 +176,11 @@ LiveResult run_live(const app::RunConfig& rc, const app::LiveSection& section, c
 std::string live_text(const LiveFigures& f) {
   char b[512];
   std::snprintf(b, sizeof b,
-                "  live          time scale %g, ports %u..%u; %llu datagrams sent, %llu read, %llu lost for real, %llu send errors\n"
+                "  live          time scale %g, %zu UDP sockets; %llu datagrams sent, %llu read, %llu lost for real, %llu send errors\n"
                 "  real latency  p50 %.1f us, p99 %.1f us (wall clock, send to read)\n"
                 "  deadlines     %llu of %llu robot-cycles ended before n_max iterations; event loop lag max %.2f ms (virtual)\n"
                 "  decode errors %llu\n",
-                f.time_scale, f.ports.empty() ? 0u : f.ports.front(), f.ports.empty() ? 0u : f.ports.back(),
+                f.time_scale, f.ports.size(),
                 static_cast<unsigned long long>(f.net.datagrams_sent), static_cast<unsigned long long>(f.net.team_datagrams_read),
                 static_cast<unsigned long long>(f.real_lost), static_cast<unsigned long long>(f.net.send_errors),
                 f.latency_p50_s * 1e6, f.latency_p99_s * 1e6, static_cast<unsigned long long>(f.overruns),
