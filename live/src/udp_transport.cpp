@@ -149,10 +149,15 @@ void UdpTransport::on_datagram(NodeId dst, std::size_t n, std::uint16_t from_por
              env.cycle() != h->label.cycle || env.iteration() != h->label.iteration)
       why = DecodeFailure::inconsistent;
   }
-  // The event: at the current virtual time, never before the virtual send time.
-  Time t = std::max(sim_.now(), clock_.now());
+  // The event: at the virtual send time plus the real send-to-read latency (x the time
+  // scale), and never before the loop's current time. Not at the wall clock's virtual time:
+  // when the event loop lags behind the wall clock (a stall, a long solve), the sender's
+  // event ran late too, and stamping the read with the wall clock would add the loop's lag
+  // to every message as if it were network latency.
+  Time t = sim_.now();
   if (why == DecodeFailure::none) {
-    t = std::max(t, Time::from_ns(h->t_sent_ns));
+    const double real_s = static_cast<double>(std::max<std::int64_t>(0, wall_read - h->wall_sent_ns)) * 1e-9;
+    t = std::max(t, Time::from_ns(h->t_sent_ns) + Duration::from_seconds(std::min(real_s * clock_.scale(), 1e6)));
     ++stats_.team_datagrams_read;
     stats_.latency_ns.push_back(wall_read - h->wall_sent_ns);
     sim_.schedule_at(t, [this, dst, hd = *h, t, payload] { decide(dst, hd, t, payload); });

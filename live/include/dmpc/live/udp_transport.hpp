@@ -13,10 +13,10 @@
 // live run faces the loss of a simulated one. Not emulated: scripted links and
 // partitions, bandwidth and the transmit queue (docs/LIVE.md).
 //
-// Times: a datagram read from a socket is an event at the current virtual time of the
-// RealtimeClock (never before the virtual time it was sent at); what the emulation adds
-// is scheduled after that. The delay traced for a delivery is therefore the real one
-// (scaled by the time scale) plus the emulated one. The real send-to-read latency in
+// Times: a datagram read from a socket is an event at its virtual send time plus its real
+// send-to-read latency x the time scale (never before the loop's current time); what the
+// emulation adds is scheduled after that. The delay traced for a delivery is therefore
+// the real one (scaled by the time scale) plus the emulated one. The real send-to-read latency in
 // wall-clock nanoseconds is kept per delivery in LiveStats.
 //
 // Traces: msg.tx at send, msg.rx per decision, exactly as the Medium's; nodes beyond the
