@@ -154,10 +154,15 @@ void UdpTransport::on_datagram(NodeId dst, std::size_t n, std::uint16_t from_por
   // when the event loop lags behind the wall clock (a stall, a long solve), the sender's
   // event ran late too, and stamping the read with the wall clock would add the loop's lag
   // to every message as if it were network latency.
+  // The datagram has been read: its event is never later than the wall clock's virtual
+  // time, whatever its header claims.
   Time t = sim_.now();
+  const Time latest = std::max(t, clock_.now());
+  if (why == DecodeFailure::none && Time::from_ns(h->t_sent_ns) > latest) why = DecodeFailure::future_cycle;  // sent in the future
   if (why == DecodeFailure::none) {
     const double real_s = static_cast<double>(std::max<std::int64_t>(0, wall_read - h->wall_sent_ns)) * 1e-9;
-    t = std::max(t, Time::from_ns(h->t_sent_ns) + Duration::from_seconds(std::min(real_s * clock_.scale(), 1e6)));
+    const double since_sent_s = (latest - Time::from_ns(h->t_sent_ns)).seconds();
+    t = std::max(t, Time::from_ns(h->t_sent_ns) + Duration::from_seconds(std::min(real_s * clock_.scale(), since_sent_s)));
     ++stats_.team_datagrams_read;
     stats_.latency_ns.push_back(wall_read - h->wall_sent_ns);
     sim_.schedule_at(t, [this, dst, hd = *h, t, payload] { decide(dst, hd, t, payload); });
