@@ -3,6 +3,7 @@
 #include <arpa/inet.h>
 
 #include <cmath>
+#include <cstdio>
 
 #include "dmpc/app/scenario_live.hpp"
 
@@ -10,13 +11,19 @@ namespace dmpc::app {
 
 namespace {
 
+std::string num(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
+
 [[noreturn]] void fail(const RunConfig& rc, const std::string& field, const std::string& msg) {
   throw ScenarioError(rc.source + ": live." + field + ": " + msg, "live." + field);
 }
 
 double window(const RunConfig& rc, const char* field, bool has, double v, double def) {
   if (!has) return def;
-  if (!std::isfinite(v) || v < 0 || v > 10) fail(rc, field, "must be in [0, 10] s, got " + std::to_string(v));
+  if (!std::isfinite(v) || v < 0 || v > 10) fail(rc, field, "must be in [0, 10] s, got " + num(v));
   return v;
 }
 
@@ -43,7 +50,7 @@ LiveSection live_section(const RunConfig& rc) {
   }
   if (l.has_time_scale()) {
     if (!std::isfinite(l.time_scale()) || l.time_scale() < 0.01 || l.time_scale() > 100)
-      fail(rc, "time_scale", "must be in [0.01, 100], got " + std::to_string(l.time_scale()));
+      fail(rc, "time_scale", "must be in [0.01, 100], got " + num(l.time_scale()));
     s.time_scale = l.time_scale();
   }
   s.beacon_window_s = window(rc, "beacon_window_s", l.has_beacon_window_s(), l.beacon_window_s(), s.beacon_window_s);
@@ -65,14 +72,13 @@ std::vector<std::string> adapt_for_live(RunConfig& rc, const LiveSection& s) {
   std::vector<std::string> notes;
   auto& t = rc.timing;
   if (t.compute != agents::ComputeTime::measured || t.compute_factor != s.time_scale)
-    notes.push_back("compute time is the real one (timing.compute_time = measured, factor = time scale " +
-                    std::to_string(s.time_scale) + ")");
+    notes.push_back("compute time is the real one (timing.compute_time = measured, factor = time scale " + num(s.time_scale) + ")");
   t.compute = agents::ComputeTime::measured;
   t.compute_factor = s.time_scale;
   auto fill = [&](Duration& w, double v, const char* name) {
     if (w.ns() != 0) return;
     w = Duration::from_seconds(v);
-    notes.push_back(std::string("timing.") + name + " is 0 in the scenario; live uses live." + name + " = " + std::to_string(v) + " s");
+    notes.push_back(std::string("timing.") + name + " is 0 in the scenario; live uses live." + name + " = " + num(v) + " s");
   };
   fill(t.beacon_window, s.beacon_window_s, "beacon_window_s");
   fill(t.update_window, s.update_window_s, "update_window_s");
