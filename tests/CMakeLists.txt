@@ -82,3 +82,8 @@ target_compile_definitions(vfs_fault_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOU
 dmpc_test(reliability_test SOURCES reliability_test.cpp LIBS dmpc::app dmpc::eventlog)
 target_compile_definitions(reliability_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
 add_dependencies(reliability_test dmpcsim)
+
+# The live runtime (Asio, UDP on 127.0.0.1 only): the paper team live, hostile datagrams.
+dmpc_test(live_test SOURCES live_test.cpp LIBS dmpc::live dmpc::app dmpc::eventlog SQLite::SQLite3)
+target_compile_definitions(live_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
+add_dependencies(live_test dmpcsim)

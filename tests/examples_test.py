@@ -19,7 +19,7 @@ import subprocess
 import sys
 import tempfile
 
-COMMANDS = ["run", "replay", "export", "sweep", "merge", "report"]
+COMMANDS = ["run", "replay", "export", "sweep", "merge", "report", "live"]
 
 # What a directory written by a command holds, by the option that names it.
 DIR_FILES = {

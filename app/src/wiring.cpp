@@ -6,7 +6,7 @@ std::unique_ptr<agents::Curve> make_curve(const RunConfig& rc) {
   return agents::CurveRegistry::instance().make(rc.curve_name, rc.curve_params);
 }
 
-std::unique_ptr<agents::Robot> make_robot(Simulation& sim, netsim::Medium& medium, TraceSink& trace,
+std::unique_ptr<agents::Robot> make_robot(Simulation& sim, netsim::Transport& medium, TraceSink& trace,
                                           const agents::Curve& curve, const RunConfig& rc, int id) {
   agents::RobotTiming timing = rc.timing;
   timing.team = rc.start.size();  // the receive path's bounds (a re-driven robot's medium is smaller)

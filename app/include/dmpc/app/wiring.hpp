@@ -13,7 +13,7 @@ namespace dmpc::app {
 std::unique_ptr<agents::Curve> make_curve(const RunConfig& rc);
 
 // Robot `id` of the scenario, at its start position, on `medium`, tracing into `trace`.
-std::unique_ptr<agents::Robot> make_robot(Simulation& sim, netsim::Medium& medium, TraceSink& trace,
+std::unique_ptr<agents::Robot> make_robot(Simulation& sim, netsim::Transport& medium, TraceSink& trace,
                                           const agents::Curve& curve, const RunConfig& rc, int id);
 
 }  // namespace dmpc::app
