@@ -149,7 +149,7 @@ bool Robot::well_formed(const wire::Envelope& env) const {
 
 // The team's size: the scenario's, or (a robot built without it) the medium's nodes. A
 // re-driven robot's medium holds only placeholders up to its own id, so it must be given.
-std::size_t Robot::team_size() const { return timing_.team ? timing_.team : medium_.size(); }
+std::size_t Robot::team_size() const { return timing_.team ? timing_.team : medium_.nodes(); }
 
 std::size_t Robot::inbox_size() const {
   std::size_t n = inbox_.size();

@@ -101,6 +101,7 @@ class UdpTransport final : public netsim::Transport {
  private:
   struct Node;
   netsim::NodeId do_add_node(netsim::Point p, netsim::Receiver& rx) override;
+  std::size_t do_nodes() const override { return size(); }
   void do_set_position(netsim::NodeId n, netsim::Point p) override;
   std::uint64_t do_broadcast(netsim::NodeId src, netsim::Bytes bytes, netsim::MessageMeta meta) override;
   void do_set_node_up(netsim::NodeId n, bool up) override;

@@ -120,6 +120,7 @@ class Medium final : public Transport {
 
  private:
   NodeId do_add_node(Point p, Receiver& rx) override { return add_node(p, rx); }
+  std::size_t do_nodes() const override { return size(); }
   void do_set_position(NodeId n, Point p) override { set_position(n, p); }
   std::uint64_t do_broadcast(NodeId src, Bytes bytes, MessageMeta meta) override { return broadcast(src, std::move(bytes), meta); }
   void do_set_node_up(NodeId n, bool up) override { set_node_up(n, up); }

@@ -7,6 +7,7 @@
 // The calls are NVI (public non-virtual, private virtual), as the netsim models: an
 // implementation may keep its own non-virtual methods of the same names for callers that
 // know the concrete type (the Medium's hot path does not go through the vtable).
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -38,6 +39,8 @@ class Transport {
   virtual ~Transport() = default;
   // Adds a node at `p` whose deliveries go to `rx`; ids are 0, 1, ... in call order.
   NodeId add_node(Point p, Receiver& rx) { return do_add_node(p, rx); }
+  // How many nodes there are.
+  std::size_t nodes() const { return do_nodes(); }
   // The node's position, which the range stage uses from now on.
   void set_position(NodeId n, Point p) { do_set_position(n, p); }
   // Offers `bytes` to every node that can hear `src`; returns the message id.
@@ -51,6 +54,7 @@ class Transport {
 
  private:
   virtual NodeId do_add_node(Point p, Receiver& rx) = 0;
+  virtual std::size_t do_nodes() const = 0;
   virtual void do_set_position(NodeId n, Point p) = 0;
   virtual std::uint64_t do_broadcast(NodeId src, Bytes bytes, MessageMeta meta) = 0;
   virtual void do_set_node_up(NodeId n, bool up) = 0;
