@@ -240,6 +240,25 @@ TEST(NoClobber, DbOverTheScenarioFileIsRefusedEvenWithForce) {
   fs::remove_all(dir);
 }
 
+TEST(NoClobber, LiveDbOverATextFileOrTheScenarioIsRefusedBeforeAnythingRuns) {
+  // `live` writes the same log through the same check as `run`: a file that is not a
+  // dmpcsim log, or the scenario itself, is refused with exit 2 and left byte-identical.
+  const std::string dir = fresh_dir("live");
+  const std::string notes = dir + "/notes.txt", scen = dir + "/s.textproto";
+  std::ofstream(notes) << "my notes\n";
+  fs::copy_file(paper_path(), scen);
+  const std::string before = slurp(scen);
+  std::string err;
+  EXPECT_EQ(dmpcsim("live " + scen + kQuick + " --db " + notes, &err), 2) << err;
+  EXPECT_NE(err.find("notes.txt: is not a dmpcsim log"), std::string::npos) << err;
+  EXPECT_EQ(dmpcsim("live " + scen + kQuick + " --force --db " + scen, &err), 2) << err;
+  EXPECT_NE(err.find("is an input"), std::string::npos) << err;
+  EXPECT_EQ(slurp(notes), "my notes\n");
+  EXPECT_EQ(slurp(scen), before);
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator{}), 2) << "nothing else written";
+  fs::remove_all(dir);
+}
+
 TEST(NoClobber, DbOverADirectoryIsRefusedEvenWithForce) {
   const std::string dir = fresh_dir("dir");
   const std::string target = dir + "/d";

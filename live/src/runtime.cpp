@@ -150,6 +150,7 @@ LiveResult run_live(const app::RunConfig& rc, const app::LiveSection& section, c
     solve.insert(solve.end(), r->stats().solve_wall_s.begin(), r->stats().solve_wall_s.end());
     res.solve_failures += static_cast<std::uint64_t>(r->stats().solve_failures);
     res.stale_messages += r->stats().stale_messages;
+    res.future_messages += r->stats().future_messages;
   }
   res.primal = stats_of(pr);
   res.dual = stats_of(du);

@@ -58,7 +58,9 @@ void refuse_unsupported(const app::RunConfig& rc) {
                              "network.bandwidth_bps");
 }
 
-int live_main(const LiveArgs& a) {
+int live_main(LiveArgs a) {
+  a.out.inputs = {a.scenario};
+  check_db_path(a.out);  // before anything is written: --db replaces only a dmpcsim log
   std::uint64_t seed = 0;
   if (!a.seed.empty()) seed = parse_unsigned("--seed", a.seed, "a non-negative integer");
   app::RunConfig rc = app::load_scenario(a.scenario, a.out.overrides(), a.seed.empty() ? nullptr : &seed, a.out.load_options());
