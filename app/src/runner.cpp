@@ -18,20 +18,6 @@ namespace dmpc::app {
 
 namespace {
 
-RunResult::Stat stats_of(std::vector<double> v) {
-  RunResult::Stat s;
-  if (v.empty()) return s;
-  std::sort(v.begin(), v.end());
-  double sum = 0;
-  for (double x : v) sum += x;
-  s.mean = sum / static_cast<double>(v.size());
-  s.max = v.back();
-  // p99 by the nearest-rank method.
-  const auto rank = static_cast<std::size_t>(std::ceil(0.99 * static_cast<double>(v.size())));
-  s.p99 = v[std::max<std::size_t>(rank, 1) - 1];
-  return s;
-}
-
 // Runs to the end one simulated second at a time, reporting progress and polling for a
 // stop between seconds.
 void run_in_seconds(Simulation& sim, const RunConfig& rc, const RunOptions& opt) {
@@ -47,7 +33,21 @@ void run_in_seconds(Simulation& sim, const RunConfig& rc, const RunOptions& opt)
   sim.run();  // the robots' final plant step at exactly `end`
 }
 
-using Robots = std::vector<std::unique_ptr<agents::Robot>>;
+}  // namespace
+
+RunResult::Stat stats_of(std::vector<double> v) {
+  RunResult::Stat s;
+  if (v.empty()) return s;
+  std::sort(v.begin(), v.end());
+  double sum = 0;
+  for (double x : v) sum += x;
+  s.mean = sum / static_cast<double>(v.size());
+  s.max = v.back();
+  // p99 by the nearest-rank method.
+  const auto rank = static_cast<std::size_t>(std::ceil(0.99 * static_cast<double>(v.size())));
+  s.p99 = v[std::max<std::size_t>(rank, 1) - 1];
+  return s;
+}
 
 // The states of all robots and, if every robot has all of them, the run metrics.
 void gather_states(RunResult& res, const Robots& robots, const RunConfig& rc) {
@@ -86,7 +86,6 @@ void gather_robot_stats(RunResult& res, const Robots& robots) {
   res.solve_s = stats_of(solve);
 }
 
-}  // namespace
 
 RunResult run_scenario(const RunConfig& rc, const RunOptions& opt) {
   const auto wall0 = std::chrono::steady_clock::now();

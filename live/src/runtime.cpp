@@ -20,19 +20,6 @@ namespace {
 // not expose the next event's time, so the loop wakes at least this often (wall time).
 constexpr auto kQuantum = std::chrono::microseconds(200);
 
-app::RunResult::Stat stats_of(std::vector<double> v) {
-  app::RunResult::Stat s;
-  if (v.empty()) return s;
-  std::sort(v.begin(), v.end());
-  double sum = 0;
-  for (double x : v) sum += x;
-  s.mean = sum / static_cast<double>(v.size());
-  s.max = v.back();
-  const auto rank = static_cast<std::size_t>(std::ceil(0.99 * static_cast<double>(v.size())));
-  s.p99 = v[std::max<std::size_t>(rank, 1) - 1];
-  return s;
-}
-
 double quantile_s(std::vector<std::int64_t> v, double q) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
@@ -129,34 +116,13 @@ LiveResult run_live(const app::RunConfig& rc, const app::LiveSection& section, c
   res.seed = rc.seed;
   res.robots = static_cast<int>(robots.size());
   res.sim_time_s = sim.now().seconds();
-  const std::size_t steps = robots.empty() ? 0 : robots[0]->states().size();
-  for (std::size_t k = 0; k < steps; ++k)
-    for (auto& r : robots)
-      if (k < r->states().size()) res.states.push_back(r->states()[k]);
-  if (std::all_of(robots.begin(), robots.end(), [&](auto& r) { return r->states().size() == steps; }))
-    res.metrics = agents::compute_metrics(res.states, res.robots, rc.robot_radius);
-  std::vector<double> pr, du, solve;
-  double iters = 0;
-  for (auto& r : robots) {
-    for (const auto& x : r->stats().final_residuals) {
-      pr.push_back(x.primal);
-      du.push_back(x.dual);
-    }
+  app::gather_states(res, robots, rc);
+  app::gather_robot_stats(res, robots);
+  for (auto& r : robots)
     for (int n : r->stats().iterations_completed) {
-      iters += n;
       ++fig.cycles;
       if (n < rc.controller.n_max) ++fig.overruns;
     }
-    solve.insert(solve.end(), r->stats().solve_wall_s.begin(), r->stats().solve_wall_s.end());
-    res.solve_failures += static_cast<std::uint64_t>(r->stats().solve_failures);
-    res.stale_messages += r->stats().stale_messages;
-    res.future_messages += r->stats().future_messages;
-  }
-  res.primal = stats_of(pr);
-  res.dual = stats_of(du);
-  res.iterations_mean = fig.cycles ? iters / static_cast<double>(fig.cycles) : 0;
-  res.solves = solve.size();
-  res.solve_s = stats_of(solve);
   res.messages = net.medium_stats();
   res.events = sim.events_executed();
   res.trace_records = fp.records();

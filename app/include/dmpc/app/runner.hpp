@@ -2,10 +2,12 @@
 // Runs one scenario: builds the simulation, the medium and the robots, schedules the
 // faults, runs to the end and gathers the results.
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "dmpc/agents/metrics.hpp"
+#include "dmpc/agents/robot.hpp"
 #include "dmpc/app/scenario.hpp"
 
 namespace dmpc::app {
@@ -46,6 +48,15 @@ struct RunOptions {
 };
 
 RunResult run_scenario(const RunConfig& rc, const RunOptions& opt = {});
+
+// What both runtimes (run_scenario and the live mode) gather from their robots after a run.
+using Robots = std::vector<std::unique_ptr<agents::Robot>>;
+// Mean, nearest-rank p99 and max of `v`.
+RunResult::Stat stats_of(std::vector<double> v);
+// The states of all robots and, if every robot has all of them, the run metrics.
+void gather_states(RunResult& res, const Robots& robots, const RunConfig& rc);
+// Residuals, iterations, solves, stale and future messages over robots and cycles.
+void gather_robot_stats(RunResult& res, const Robots& robots);
 
 // The run summary (JSON, text): dmpc/app/summary.hpp.
 
