@@ -33,7 +33,7 @@ else()
 endif()
 
 add_executable(dmpcsim src/main.cpp src/commands/common.cpp src/commands/run.cpp src/commands/replay.cpp
-  src/commands/export.cpp src/commands/sweep.cpp src/commands/merge.cpp src/commands/report.cpp src/commands/live.cpp
+  src/commands/export.cpp src/commands/sweep.cpp src/commands/merge.cpp src/commands/report.cpp src/commands/live.cpp src/commands/live_spawn.cpp
   ${DMPC_GIT_REVISION_CPP})
 add_dependencies(dmpcsim dmpc_git_revision)
 # dmpc::live (Asio) is defined after app (the top-level module list); a target name may be

@@ -21,7 +21,8 @@ add_library(dmpc_eventlog
   src/router.cpp
   src/row_buffers.cpp
   src/run_metadata.cpp
-  src/replaceable.cpp)
+  src/replaceable.cpp
+  src/spool.cpp)
 add_library(dmpc::eventlog ALIAS dmpc_eventlog)
 target_include_directories(dmpc_eventlog PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)

@@ -4,7 +4,7 @@
 find_package(Boost 1.71 REQUIRED CONFIG COMPONENTS headers)
 find_package(Threads REQUIRED)
 
-add_library(dmpc_live src/udp_transport.cpp src/runtime.cpp)
+add_library(dmpc_live src/udp_transport.cpp src/runtime.cpp src/summary_live.cpp src/team_part.cpp)
 add_library(dmpc::live ALIAS dmpc_live)
 target_include_directories(dmpc_live PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dmpc_live PUBLIC dmpc::app dmpc::agents dmpc::netsim dmpc::proto dmpc::core Boost::headers Threads::Threads)

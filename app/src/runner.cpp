@@ -30,7 +30,10 @@ void run_in_seconds(Simulation& sim, const RunConfig& rc, const RunOptions& opt)
     if (chunk >= end) break;
     if (opt.should_stop && opt.should_stop()) return;
   }
-  sim.run();  // the robots' final plant step at exactly `end`
+  // run_until(end) ran the robots' final plant step at `end`; what is still queued (messages
+  // in flight, whose delivery the latency model puts after the end) runs now, so that
+  // their fates are in the log and the counts. The live runtime does the same.
+  sim.run();
 }
 
 }  // namespace
@@ -50,34 +53,40 @@ RunResult::Stat stats_of(std::vector<double> v) {
 }
 
 // The states of all robots and, if every robot has all of them, the run metrics.
-void gather_states(RunResult& res, const Robots& robots, const RunConfig& rc) {
+void gather_states(RunResult& res, const std::vector<const std::vector<agents::StateRecord>*>& per_robot, const RunConfig& rc) {
   // States: robot i's k-th record is at time k dt for every robot, so interleave by k.
-  const std::size_t steps = robots.empty() ? 0 : robots[0]->states().size();
+  const std::size_t steps = per_robot.empty() ? 0 : per_robot[0]->size();
   for (std::size_t k = 0; k < steps; ++k)
-    for (auto& r : robots)
-      if (k < r->states().size()) res.states.push_back(r->states()[k]);
-  const bool complete = std::all_of(robots.begin(), robots.end(), [&](auto& r) { return r->states().size() == steps; });
+    for (const auto* r : per_robot)
+      if (k < r->size()) res.states.push_back((*r)[k]);
+  const bool complete = std::all_of(per_robot.begin(), per_robot.end(), [&](const auto* r) { return r->size() == steps; });
   if (complete) res.metrics = agents::compute_metrics(res.states, res.robots, rc.robot_radius);
 }
 
+void gather_states(RunResult& res, const Robots& robots, const RunConfig& rc) {
+  std::vector<const std::vector<agents::StateRecord>*> per_robot;
+  for (const auto& r : robots) per_robot.push_back(&r->states());
+  gather_states(res, per_robot, rc);
+}
+
 // Residuals, iterations, solves and stale messages over robots and cycles.
-void gather_robot_stats(RunResult& res, const Robots& robots) {
+void gather_robot_stats(RunResult& res, const std::vector<const agents::RobotStats*>& stats) {
   std::vector<double> pr, du, solve;
   double iters = 0;
   std::size_t cycles = 0;
-  for (auto& r : robots) {
-    for (const auto& x : r->stats().final_residuals) {
+  for (const auto* st : stats) {
+    for (const auto& x : st->final_residuals) {
       pr.push_back(x.primal);
       du.push_back(x.dual);
     }
-    for (int n : r->stats().iterations_completed) {
+    for (int n : st->iterations_completed) {
       iters += n;
       ++cycles;
     }
-    solve.insert(solve.end(), r->stats().solve_wall_s.begin(), r->stats().solve_wall_s.end());
-    res.solve_failures += static_cast<std::uint64_t>(r->stats().solve_failures);
-    res.stale_messages += r->stats().stale_messages;
-    res.future_messages += r->stats().future_messages;
+    solve.insert(solve.end(), st->solve_wall_s.begin(), st->solve_wall_s.end());
+    res.solve_failures += static_cast<std::uint64_t>(st->solve_failures);
+    res.stale_messages += st->stale_messages;
+    res.future_messages += st->future_messages;
   }
   res.primal = stats_of(pr);
   res.dual = stats_of(du);
@@ -86,6 +95,11 @@ void gather_robot_stats(RunResult& res, const Robots& robots) {
   res.solve_s = stats_of(solve);
 }
 
+void gather_robot_stats(RunResult& res, const Robots& robots) {
+  std::vector<const agents::RobotStats*> stats;
+  for (const auto& r : robots) stats.push_back(&r->stats());
+  gather_robot_stats(res, stats);
+}
 
 RunResult run_scenario(const RunConfig& rc, const RunOptions& opt) {
   const auto wall0 = std::chrono::steady_clock::now();

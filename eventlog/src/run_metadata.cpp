@@ -1,6 +1,7 @@
 #include "run_metadata.hpp"
 
 #include <chrono>
+#include <cstdio>
 #include <ctime>
 
 namespace dmpc::eventlog {
@@ -11,13 +12,19 @@ namespace {
 const std::string_view kSchema(kSchemaSql);
 const std::size_t kIndexesAt = kSchema.find("\n-- @indexes\n");  // the marker on a line of its own
 
+// UTC, ISO 8601 with microseconds ("2026-12-15T11:22:09.123456Z"): a live run's wall time
+// of an event is started_at + t / K, so that a second's resolution would not do. Logs
+// written before 2026-12-15 have whole seconds ("...:09Z"); both are ISO 8601.
 std::string utc_now() {
-  const std::time_t t = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+  const auto now = std::chrono::system_clock::now();
+  const std::time_t t = std::chrono::system_clock::to_time_t(now);
+  const auto us = std::chrono::duration_cast<std::chrono::microseconds>(now - std::chrono::system_clock::from_time_t(t)).count();
   std::tm tm{};
   gmtime_r(&t, &tm);
-  char b[32];
-  std::strftime(b, sizeof b, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return b;
+  char b[32], out[40];
+  std::strftime(b, sizeof b, "%Y-%m-%dT%H:%M:%S", &tm);
+  std::snprintf(out, sizeof out, "%s.%06lldZ", b, static_cast<long long>(us < 0 ? 0 : us));
+  return out;
 }
 }  // namespace
 

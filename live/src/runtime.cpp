@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <thread>
 
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/ip/address_v4.hpp>
@@ -40,6 +41,87 @@ class DecodeErrorCounter final : public TraceSink {
 
 }  // namespace
 
+namespace {
+
+UdpConfig udp_config(const app::RunConfig& rc, const app::LiveSection& section, int robot) {
+  UdpConfig u;
+  u.address = boost::asio::ip::make_address_v4(section.address);
+  u.base_port = section.base_port;
+  u.max_datagram_bytes = section.max_datagram_bytes;
+  u.max_cycles_ahead = section.max_cycles_ahead;
+  u.dt = rc.timing.dt;
+  if (robot >= 0) u.id_base = static_cast<std::uint64_t>(robot) << kIdSenderShift;
+  return u;
+}
+
+// The robots of this process, built as `run` builds them: every robot, or robot `only`
+// with the others as peers (node ids are robot indices either way).
+app::Robots build_team(Simulation& sim, UdpTransport& net, TraceSink& tee, const agents::Curve& curve, const app::RunConfig& rc,
+                       int only) {
+  app::Robots robots;
+  for (std::size_t i = 0; i < rc.start.size(); ++i) {
+    if (only < 0 || static_cast<int>(i) == only)
+      robots.push_back(app::make_robot(sim, net, tee, curve, rc, static_cast<int>(i)));
+    else
+      net.add_peer({rc.start[i].x(), rc.start[i].y()});
+  }
+  return robots;
+}
+
+// Crash and restart act on the robot (of this process); the scripted network (links,
+// partitions) is not emulated live, and the command refuses it before we get here.
+void schedule_faults(Simulation& sim, const app::Robots& robots, TraceSink& tee, const app::RunConfig& rc) {
+  for (const auto& f : rc.faults) {
+    if (f.kind != app::FaultKind::node_crash && f.kind != app::FaultKind::node_restart) continue;
+    agents::Robot* r = nullptr;
+    for (const auto& x : robots)
+      if (x->id() == f.a) r = x.get();
+    if (!r) continue;  // another process's robot
+    sim.schedule_at(Time{} + f.t, [r, &tee, &sim, f] {
+      tee.record(trace::to_record(trace::Topology{.change = app::to_string(f.kind), .a = f.a, .b = f.b}, sim.now()));
+      if (f.kind == app::FaultKind::node_crash) r->crash();
+      else r->restart();
+    });
+  }
+}
+
+// The paced loop: run what is due, then wait for a datagram or the quantum. Returns false
+// if should_stop ended it before the end.
+bool pace(Simulation& sim, boost::asio::io_context& io, UdpTransport& net, RealtimeClock& clock, const app::RunConfig& rc,
+          const LiveOptions& opt, LiveFigures& fig) {
+  const Time end = Time{} + rc.timing.dt * rc.timing.cycles;
+  const double T = rc.timing.cycles * rc.timing.dt_s;
+  if (opt.start_at_ns > 0) {
+    clock.restart_at(opt.start_at_ns);
+    while (clock.now() < Time{}) std::this_thread::sleep_for(std::chrono::microseconds(500));
+  } else {
+    clock.restart();
+  }
+  int next_second = 1;
+  for (;;) {
+    const Time target = std::min(end, std::max(sim.now(), clock.now()));
+    sim.run_until(target);
+    fig.max_lag_s = std::max(fig.max_lag_s, (clock.now() - target).seconds());
+    if (target >= end) return true;
+    if (sim.now().seconds() >= next_second) {
+      ++next_second;
+      if (opt.each_second) opt.each_second(sim.now().seconds(), T, net);
+    }
+    if (opt.should_stop && opt.should_stop()) return false;
+    // Wait for the first datagram (or the quantum), then read every one that is ready:
+    // a loop that lags behind must not read one datagram per pass.
+    if (io.run_one_for(kQuantum) > 0) io.poll();
+  }
+}
+
+}  // namespace
+
+void finish_figures(LiveFigures& f) {
+  f.latency_p50_s = quantile_s(f.net.latency_ns, 0.50);
+  f.latency_p99_s = quantile_s(f.net.latency_ns, 0.99);
+  f.real_lost = real_lost(f.net);
+}
+
 LiveResult run_live(const app::RunConfig& rc, const app::LiveSection& section, const LiveOptions& opt) {
   const auto wall0 = std::chrono::steady_clock::now();
   auto curve = app::make_curve(rc);
@@ -52,64 +134,20 @@ LiveResult run_live(const app::RunConfig& rc, const app::LiveSection& section, c
   tee.add(decode_errors);
   if (opt.extra_sink) tee.add(*opt.extra_sink);
   RealtimeClock clock(opt.time_scale);
-  UdpConfig ucfg;
-  ucfg.address = boost::asio::ip::make_address_v4(section.address);
-  ucfg.base_port = section.base_port;
-  ucfg.max_datagram_bytes = section.max_datagram_bytes;
-  ucfg.max_cycles_ahead = section.max_cycles_ahead;
-  ucfg.dt = rc.timing.dt;
-  UdpTransport net(io, sim, rc.medium, ucfg, tee, clock);
-  std::vector<std::unique_ptr<agents::Robot>> robots;
-  for (std::size_t i = 0; i < rc.start.size(); ++i)
-    robots.push_back(app::make_robot(sim, net, tee, *curve, rc, static_cast<int>(i)));  // the robot that `run` builds
-  // Faults: crash and restart act on the robot; the scripted network (links, partitions)
-  // is not emulated live, and the command refuses it before we get here.
-  for (const auto& f : rc.faults) {
-    if (f.kind != app::FaultKind::node_crash && f.kind != app::FaultKind::node_restart) continue;
-    sim.schedule_at(Time{} + f.t, [&robots, &tee, &sim, f] {
-      tee.record(trace::to_record(trace::Topology{.change = app::to_string(f.kind), .a = f.a, .b = f.b}, sim.now()));
-      if (f.kind == app::FaultKind::node_crash) robots[static_cast<std::size_t>(f.a)]->crash();
-      else robots[static_cast<std::size_t>(f.a)]->restart();
-    });
-  }
+  UdpTransport net(io, sim, rc.medium, udp_config(rc, section, opt.robot), tee, clock);
+  const app::Robots robots = build_team(sim, net, tee, *curve, rc, opt.robot);
+  schedule_faults(sim, robots, tee, rc);
   for (auto& r : robots) sim.spawn(r->run(), "robot " + std::to_string(r->id()));
   net.start();
-
-  // The paced loop: run what is due, then wait for a datagram or the quantum.
-  const Time end = Time{} + rc.timing.dt * rc.timing.cycles;
-  const double T = rc.timing.cycles * rc.timing.dt_s;
   LiveFigures fig;
   fig.time_scale = opt.time_scale;
-  clock.restart();
-  int next_second = 1;
-  bool stopped = false;
-  for (;;) {
-    const Time target = std::min(end, std::max(sim.now(), clock.now()));
-    sim.run_until(target);
-    fig.max_lag_s = std::max(fig.max_lag_s, (clock.now() - target).seconds());
-    if (target >= end) break;
-    if (sim.now().seconds() >= next_second) {
-      ++next_second;
-      if (opt.each_second) opt.each_second(sim.now().seconds(), T, net);
-    }
-    if (opt.should_stop && opt.should_stop()) {
-      stopped = true;
-      break;
-    }
-    // Wait for the first datagram (or the quantum), then read every one that is ready:
-    // a loop that lags behind must not read one datagram per pass.
-    if (io.run_one_for(kQuantum) > 0) io.poll();
-  }
-  // run_until(end) ran the robots' final plant step at `end`. What the emulation holds for
-  // later (deliveries after the end) is not run: the run ends at `end`, as a simulated one.
-  (void)stopped;
-  // The team's last datagrams are still on their way: read them for the real-loss count.
-  net.stop_events();
-  io.restart();
-  io.run_for(std::chrono::milliseconds(20));
-  net.close();
-  io.restart();
-  io.poll();
+  const bool completed = pace(sim, io, net, clock, rc, opt, fig);
+  // The team's last datagrams are still on their way: read them for the real-loss count
+  // (no more events). Then, as a simulated run does (runner.cpp), run what the emulation
+  // still holds (deliveries whose emulated latency ends after the end), at their virtual
+  // times; an interrupted run stops where it is, as a simulated one.
+  net.drain(std::chrono::milliseconds(20));
+  if (completed) sim.run();
 
   app::RunResult res;
   res.scenario = rc.name;
@@ -118,11 +156,14 @@ LiveResult run_live(const app::RunConfig& rc, const app::LiveSection& section, c
   res.sim_time_s = sim.now().seconds();
   app::gather_states(res, robots, rc);
   app::gather_robot_stats(res, robots);
-  for (auto& r : robots)
+  std::vector<agents::RobotStats> stats;
+  for (auto& r : robots) {
+    stats.push_back(r->stats());
     for (int n : r->stats().iterations_completed) {
       ++fig.cycles;
       if (n < rc.controller.n_max) ++fig.overruns;
     }
+  }
   res.messages = net.medium_stats();
   res.events = sim.events_executed();
   res.trace_records = fp.records();
@@ -133,25 +174,51 @@ LiveResult run_live(const app::RunConfig& rc, const app::LiveSection& section, c
   fig.net = net.stats();
   for (std::size_t i = 0; i < net.size(); ++i) fig.ports.push_back(net.port(static_cast<netsim::NodeId>(i)));
   fig.decode_errors = decode_errors.n;
-  fig.latency_p50_s = quantile_s(fig.net.latency_ns, 0.50);
-  fig.latency_p99_s = quantile_s(fig.net.latency_ns, 0.99);
-  fig.real_lost = fig.net.datagrams_sent > fig.net.team_datagrams_read ? fig.net.datagrams_sent - fig.net.team_datagrams_read : 0;
-  return LiveResult{std::move(res), std::move(fig)};
+  finish_figures(fig);
+  return LiveResult{std::move(res), std::move(fig), std::move(stats)};
+}
+
+std::uint16_t free_port_block(const std::string& address, std::size_t n) {
+  namespace ip = boost::asio::ip;
+  boost::asio::io_context io;
+  const auto addr = ip::make_address_v4(address);
+  const std::size_t span = 40000 - n, first = static_cast<std::size_t>(RealtimeClock::wall_ns() / 1000) % span;
+  for (std::size_t k = 0; k < 200; ++k) {
+    const auto base = static_cast<std::uint16_t>(20000 + (first + k * 7919) % span);
+    std::vector<std::unique_ptr<ip::udp::socket>> held;  // bound together, closed together
+    boost::system::error_code ec;
+    for (std::size_t i = 0; i < n && !ec; ++i) {
+      auto s = std::make_unique<ip::udp::socket>(io);
+      s->open(ip::udp::v4(), ec);
+      if (!ec) s->bind({addr, static_cast<std::uint16_t>(base + i)}, ec);
+      held.push_back(std::move(s));
+    }
+    if (!ec) return base;
+  }
+  throw std::runtime_error("no block of " + std::to_string(n) + " free UDP ports on " + address + " in [20000, 60000)");
 }
 
 std::string live_text(const LiveFigures& f) {
-  char b[512];
+  using ull = unsigned long long;
+  char b[640];
   std::snprintf(b, sizeof b,
-                "  live          time scale %g, %zu UDP sockets; %llu datagrams sent, %llu read, %llu lost for real, %llu send errors\n"
-                "  real latency  p50 %.1f us, p99 %.1f us (wall clock, send to read)\n"
+                "  live          time scale %g, %zu UDP sockets, %llu process(es); %llu datagrams sent, %llu read, %llu lost for real, %llu send errors\n"
+                "  real latency  p50 %.1f us, p99 %.1f us (wall clock, send to read); %llu implausible stamps left out\n"
                 "  deadlines     %llu of %llu robot-cycles ended before n_max iterations; event loop lag max %.2f ms (virtual)\n"
-                "  decode errors %llu\n",
-                f.time_scale, f.ports.size(),
-                static_cast<unsigned long long>(f.net.datagrams_sent), static_cast<unsigned long long>(f.net.team_datagrams_read),
-                static_cast<unsigned long long>(f.real_lost), static_cast<unsigned long long>(f.net.send_errors),
-                f.latency_p50_s * 1e6, f.latency_p99_s * 1e6, static_cast<unsigned long long>(f.overruns),
-                static_cast<unsigned long long>(f.cycles), f.max_lag_s * 1e3, static_cast<unsigned long long>(f.decode_errors));
-  return b;
+                "  decode errors %llu",
+                f.time_scale, f.ports.size(), static_cast<ull>(f.processes), static_cast<ull>(f.net.datagrams_sent + f.net.raw_sent),
+                static_cast<ull>(f.net.team_datagrams_read), static_cast<ull>(f.real_lost), static_cast<ull>(f.net.send_errors),
+                f.latency_p50_s * 1e6, f.latency_p99_s * 1e6, static_cast<ull>(f.net.implausible_stamps), static_cast<ull>(f.overruns),
+                static_cast<ull>(f.cycles), f.max_lag_s * 1e3, static_cast<ull>(f.decode_errors));
+  std::string out = b;
+  const char* sep = " (";
+  for (std::size_t i = 1; i < kDecodeFailureCount; ++i) {
+    if (f.net.refused[i] == 0) continue;
+    out += sep + std::string(kDecodeFailureNames[i]) + " " + std::to_string(f.net.refused[i]);
+    sep = ", ";
+  }
+  if (std::string(sep) == ", ") out += ")";
+  return out + "\n";
 }
 
 }  // namespace dmpc::live

@@ -45,6 +45,16 @@ void UdpTransport::close() {
   }
 }
 
+NodeId UdpTransport::add_peer(netsim::Point p) {
+  if (cfg_.base_port == 0) throw std::invalid_argument("a peer in another process needs a fixed live.base_port");
+  const auto id = static_cast<NodeId>(nodes_.size());
+  auto n = std::make_unique<Node>(io_);
+  n->endpoint = {cfg_.address, static_cast<std::uint16_t>(cfg_.base_port + id)};
+  n->pos = p;
+  nodes_.push_back(std::move(n));
+  return id;
+}
+
 NodeId UdpTransport::do_add_node(netsim::Point p, netsim::Receiver& rx) {
   const auto id = static_cast<NodeId>(nodes_.size());
   auto n = std::make_unique<Node>(io_);
@@ -72,7 +82,17 @@ void UdpTransport::do_set_position(NodeId n, netsim::Point p) { nodes_[static_ca
 void UdpTransport::do_set_node_up(NodeId n, bool up) { nodes_[static_cast<std::size_t>(n)]->up = up; }
 
 void UdpTransport::start() {
-  for (std::size_t i = 0; i < nodes_.size(); ++i) read_next(static_cast<NodeId>(i));
+  for (std::size_t i = 0; i < nodes_.size(); ++i)
+    if (nodes_[i]->rx) read_next(static_cast<NodeId>(i));  // a peer's socket is in its own process
+}
+
+void UdpTransport::drain(std::chrono::milliseconds wall) {
+  stop_events();
+  io_.restart();
+  io_.run_for(wall);
+  close();
+  io_.restart();
+  io_.poll();  // the reads' cancellations
 }
 
 void UdpTransport::read_next(NodeId id) {
@@ -90,12 +110,13 @@ void UdpTransport::send_raw(NodeId from, NodeId to, const std::string& bytes) {
   boost::system::error_code ec;
   nodes_.at(static_cast<std::size_t>(from))->socket.send_to(asio::buffer(bytes), nodes_.at(static_cast<std::size_t>(to))->endpoint, 0, ec);
   if (ec) ++stats_.send_errors;
+  else ++stats_.raw_sent;
 }
 
 std::uint64_t UdpTransport::do_broadcast(NodeId src, netsim::Bytes bytes, netsim::MessageMeta meta) {
   const Time now = sim_.now();
   Node& s = *nodes_[static_cast<std::size_t>(src)];
-  const std::uint64_t id = next_id_++;
+  const std::uint64_t id = cfg_.id_base + next_id_++;
   const std::uint64_t seq = s.seq++;
   ++mstats_.sent;
   mstats_.bytes_sent += bytes->size();
@@ -131,9 +152,10 @@ std::uint64_t UdpTransport::do_broadcast(NodeId src, netsim::Bytes bytes, netsim
 void UdpTransport::on_datagram(NodeId dst, std::size_t n, std::uint16_t from_port) {
   ++stats_.datagrams_read;
   const std::int64_t wall_read = RealtimeClock::wall_ns();
+  const NodeId owner = owner_of(from_port);
+  if (owner >= 0) ++stats_.team_datagrams_read;
   if (!events_) return;
   const Node& rn = *nodes_[static_cast<std::size_t>(dst)];
-  const NodeId owner = owner_of(from_port);
   DecodeFailure why = DecodeFailure::none;
   std::optional<Header> h;
   if (n > cfg_.max_datagram_bytes) why = DecodeFailure::size;  // it filled the buffer: oversized (and truncated by the read)
@@ -160,11 +182,15 @@ void UdpTransport::on_datagram(NodeId dst, std::size_t n, std::uint16_t from_por
   const Time latest = std::max(t, clock_.now());
   if (why == DecodeFailure::none && Time::from_ns(h->t_sent_ns) > latest) why = DecodeFailure::future_cycle;  // sent in the future
   if (why == DecodeFailure::none) {
-    const double real_s = static_cast<double>(std::max<std::int64_t>(0, wall_read - h->wall_sent_ns)) * 1e-9;
+    // The stamp is the sender's: saturate, and keep a latency out of the figures unless
+    // it can be a steady-clock reading of this host (0 .. 10 s ago).
+    const std::int64_t real_ns = saturating_sub(wall_read, h->wall_sent_ns);
+    const bool plausible = real_ns >= 0 && real_ns <= kMaxPlausibleLatencyNs;
+    if (plausible) stats_.latency_ns.push_back(real_ns);
+    else ++stats_.implausible_stamps;
+    const double real_s = plausible ? static_cast<double>(real_ns) * 1e-9 : 0.0;
     const double since_sent_s = (latest - Time::from_ns(h->t_sent_ns)).seconds();
     t = std::max(t, Time::from_ns(h->t_sent_ns) + Duration::from_seconds(std::min(real_s * clock_.scale(), since_sent_s)));
-    ++stats_.team_datagrams_read;
-    stats_.latency_ns.push_back(wall_read - h->wall_sent_ns);
     sim_.schedule_at(t, [this, dst, hd = *h, t, payload] { decide(dst, hd, t, payload); });
     return;
   }

@@ -1,19 +1,14 @@
 // dmpcsim live: one scenario in real time, every robot on its own UDP socket (docs/LIVE.md).
-#include <unistd.h>
-
 #include <cmath>
 #include <cstdio>
 #include <memory>
 
 #include "command.hpp"
-#include "dmpc/app/progress.hpp"
-#include "dmpc/app/replay.hpp"
-#include "dmpc/app/runner.hpp"
-#include "dmpc/app/scenario_live.hpp"
-#include "dmpc/app/summary.hpp"
-#include "dmpc/eventlog/writer.hpp"
+#include "dmpc/eventlog/spool.hpp"
 #include "dmpc/live/runtime.hpp"
-#include "run_outputs.hpp"
+#include "dmpc/live/summary.hpp"
+#include "dmpc/live/team_part.hpp"
+#include "live_command.hpp"
 
 namespace dmpc::cli {
 
@@ -30,19 +25,20 @@ live.time_scale. Waiting windows that are 0 in the scenario (a live robot must w
 real messages) take the live section's (docs/LIVE.md). The log (--db) has the schema of
 `run`: event times are virtual; wall time of an event = started_at + t / K.
 
+--spawn runs one process per robot (`--robot i` each, at live.base_port + i; a free
+block of ports is chosen if live.base_port is 0) and merges their logs into one run log
+(--db) and one summary. --robot I alone runs robot I, its peers at the scenario's
+addresses (start them all with the same --start-at).
+
 A live run is not reproducible: its fingerprint names this run only.
 
 examples:
   dmpcsim live scenarios/paper.textproto --time-scale 4 --set duration_s=10
   dmpcsim live scenarios/paper_loss10.textproto --time-scale 4 --set duration_s=5 --db live.sqlite --summary live.json --quiet
+  dmpcsim live scenarios/paper.textproto --spawn --time-scale 4 --set duration_s=5 --db team.sqlite --quiet
 
 Exit status: 0 ok, 1 the run failed, 2 bad scenario or usage, 130 interrupted.
 )";
-
-struct LiveArgs {
-  std::string scenario, seed, time_scale;
-  RunOutputs out;
-};
 
 // What the live runtime does not emulate: refused rather than silently ignored.
 void refuse_unsupported(const app::RunConfig& rc) {
@@ -58,69 +54,75 @@ void refuse_unsupported(const app::RunConfig& rc) {
                              "network.bandwidth_bps");
 }
 
-int live_main(LiveArgs a) {
-  a.out.inputs = {a.scenario};
-  check_db_path(a.out);  // before anything is written: --db replaces only a dmpcsim log
+std::int64_t parse_start_at(const std::string& v) {
+  if (v.empty()) return 0;
+  return static_cast<std::int64_t>(parse_unsigned("--start-at", v, "a steady-clock time in ns"));
+}
+
+// One process's run: the runtime's result as execute() takes it, and the part for --spawn.
+RuntimeResult run_one(const LiveSetup& s, const LiveArgs& a, const app::RunOptions& o) {
+  std::unique_ptr<eventlog::SpoolWriter> spool;
+  if (!a.part.empty()) spool = std::make_unique<eventlog::SpoolWriter>(a.part + ".records");
+  TeeSink tee;
+  if (o.extra_sink) tee.add(*o.extra_sink);
+  if (spool) tee.add(*spool);
+  live::LiveOptions opt;
+  opt.time_scale = s.section.time_scale;
+  opt.extra_sink = &tee;
+  opt.each_second = [p = o.progress](double t, double T, live::UdpTransport&) {
+    if (p) p(t, T);
+  };
+  opt.should_stop = o.should_stop;
+  opt.robot = a.robot;
+  opt.start_at_ns = parse_start_at(a.start_at);
+  const live::LiveResult res = live::run_live(s.rc, s.section, opt);
+  if (spool) {
+    spool->close();
+    live::write_part(a.part + ".part", res);
+  }
+  return RuntimeResult{res.run, live::live_summary(res), live::live_text(res.live)};
+}
+
+int live_main(const LiveArgs& a) {
+  if (a.spawn) {
+    if (a.robot >= 0 || !a.part.empty()) throw UsageError("--spawn starts the robots' processes itself: not with --robot or --part");
+    return spawn_team(a);
+  }
+  if (!a.part.empty() && a.robot < 0) throw UsageError("--part needs --robot");
+  const LiveSetup s = load_live(a, a.part.empty());
+  if (a.robot >= static_cast<int>(s.rc.start.size()))
+    throw UsageError("--robot " + std::to_string(a.robot) + ": the scenario has " + std::to_string(s.rc.start.size()) + " robots");
+  if (a.robot >= 0 && s.section.base_port == 0)
+    throw UsageError("--robot needs a fixed live.base_port (e.g. --set live.base_port=47000): its peers are at base_port + j");
+  return execute(s.rc, a.out, live_runtime(s, a));
+}
+
+}  // namespace
+
+LiveSetup load_live(const LiveArgs& a, bool print_notes) {
   std::uint64_t seed = 0;
   if (!a.seed.empty()) seed = parse_unsigned("--seed", a.seed, "a non-negative integer");
-  app::RunConfig rc = app::load_scenario(a.scenario, a.out.overrides(), a.seed.empty() ? nullptr : &seed, a.out.load_options());
-  app::LiveSection section = app::live_section(rc);
+  LiveSetup s{app::load_scenario(a.scenario, a.out.overrides(), a.seed.empty() ? nullptr : &seed, a.out.load_options()), {}};
+  s.section = app::live_section(s.rc);
   if (!a.time_scale.empty()) {
     char* end = nullptr;
     const double k = std::strtod(a.time_scale.c_str(), &end);
     if (*end || !std::isfinite(k) || k < 0.01 || k > 100)
       throw UsageError("--time-scale: '" + a.time_scale + "' is not a number in [0.01, 100]");
-    section.time_scale = k;
+    s.section.time_scale = k;
   }
-  refuse_unsupported(rc);
-  for (const auto& n : app::adapt_for_live(rc, section)) std::fprintf(stderr, "%s: note: %s\n", a.out.cmd.c_str(), n.c_str());
-  for (const auto& w : rc.warnings) std::fprintf(stderr, "%s: warning: %s\n", a.out.cmd.c_str(), w.c_str());
-
-  catch_interrupts(true);
-  app::ProgressBar bar(!a.out.quiet && ::isatty(STDERR_FILENO));
-  std::unique_ptr<eventlog::EventLogWriter> log;
-  if (!a.out.db.empty()) log = std::make_unique<eventlog::EventLogWriter>(a.out.db, app::run_info(rc));
-  live::LiveOptions opt;
-  opt.time_scale = section.time_scale;
-  opt.extra_sink = log.get();
-  opt.each_second = [&bar, &log](double t, double T, live::UdpTransport&) {
-    if (log) log->flush();
-    char b[96];
-    std::snprintf(b, sizeof b, "%6.1f / %.1f s (live)  %5.2fx real time", t, T, bar.elapsed_s() > 0 ? t / bar.elapsed_s() : 0.0);
-    bar.show(t, T, b);
-  };
-  opt.should_stop = [] { return interrupted(); };
-  live::LiveResult res;
-  try {
-    res = live::run_live(rc, section, opt);
-  } catch (const std::exception& e) {
-    bar.finish();
-    if (log) {
-      try {
-        log->finish("failed", e.what());
-      } catch (...) {  // NOTE: the run's own error is the one to report
-      }
-    }
-    throw;
-  }
-  bar.finish();
-  if (log) log->write_field(app::field_grid(rc, res.run));
-  if (interrupted()) {
-    if (log) log->finish("interrupted", "", res.run.fingerprint, res.run.events);
-    std::fprintf(stderr, "%s: error: interrupted at t = %.1f s\n", a.out.cmd.c_str(), res.run.sim_time_s);
-    return kInterrupted;
-  }
-  const std::string json = app::summary_json(res.run);
-  if (log) log->finish("finished", "", res.run.fingerprint, res.run.events, json);
-  if (!a.out.summary.empty()) app::write_file_atomic(a.out.summary, json);
-  if (!a.out.quiet) {
-    std::fputs(app::summary_text(res.run).c_str(), stdout);
-    std::fputs(live::live_text(res.live).c_str(), stdout);
-  }
-  return kOk;
+  refuse_unsupported(s.rc);
+  for (const auto& n : app::adapt_for_live(s.rc, s.section))
+    if (print_notes) std::fprintf(stderr, "%s: note: %s\n", a.out.cmd.c_str(), n.c_str());
+  return s;
 }
 
-}  // namespace
+Runtime live_runtime(const LiveSetup& s, const LiveArgs& a) {
+  Runtime r;
+  r.progress = "live";
+  r.run = [&s, &a](const app::RunOptions& o) { return run_one(s, a, o); };
+  return r;
+}
 
 Runner add_live_command(CLI::App& root) {
   auto a = std::make_shared<LiveArgs>();
@@ -129,9 +131,20 @@ Runner add_live_command(CLI::App& root) {
   sub->add_option("SCENARIO", a->scenario, "the scenario file")->required();
   sub->add_option("--seed", a->seed, "overrides the scenario's seed (the emulated loss and latency draws derive from it)")->type_name("N");
   sub->add_option("--time-scale", a->time_scale, "virtual seconds per wall second (default live.time_scale, 1)")->type_name("K");
+  sub->add_flag("--spawn", a->spawn, "one process per robot; their logs are merged into one run log (--db) and summary");
+  sub->add_option("--robot", a->robot, "runs robot I only, on its own socket; its peers at live.base_port + j")
+      ->type_name("I")->check(CLI::NonNegativeNumber);
+  sub->add_option("--start-at", a->start_at, "the steady-clock time (ns, CLOCK_MONOTONIC) of virtual time 0, shared by a team's processes")
+      ->type_name("NS");
+  sub->add_option("--part", a->part, "with --robot: writes PREFIX.records and PREFIX.part for a merge (--spawn uses it)")
+      ->type_name("PREFIX");
   add_run_outputs(*sub, a->out);
   sub->footer(kLiveHelp);
-  return [a] { return live_main(*a); };
+  return [a] {
+    LiveArgs x = *a;
+    x.out.inputs = {x.scenario};
+    return live_main(x);
+  };
 }
 
 }  // namespace dmpc::cli

@@ -52,8 +52,8 @@ int run_main(RunArgs a) {
 }
 
 // The log's finishing touches after the run, and the run's outputs.
-int finish_run(const app::RunConfig& rc, const app::RunResult& res, const RunOutputs& out, eventlog::EventLogWriter* log,
-               const netsim::FateOracle* oracle) {
+int finish_run(const app::RunConfig& rc, const RuntimeResult& r, const RunOutputs& out, eventlog::EventLogWriter* log) {
+  const app::RunResult& res = r.run;
   if (log) log->write_field(app::field_grid(rc, res));
   if (interrupted()) {
     if (log) log->finish("interrupted", "", res.fingerprint, res.events);
@@ -61,14 +61,12 @@ int finish_run(const app::RunConfig& rc, const app::RunResult& res, const RunOut
                  log ? ("the log " + out.db + " holds every event up to then (status 'interrupted')").c_str() : "no summary written");
     return kInterrupted;
   }
-  const std::string json = app::summary_json(res);
+  const std::string json = app::summary_json(r.summary);
   if (log) log->finish("finished", "", res.fingerprint, res.events, json);
   if (!out.summary.empty()) app::write_file_atomic(out.summary, json);
   if (!out.quiet) {
     std::fputs(app::summary_text(res).c_str(), stdout);
-    if (oracle)
-      std::printf("  replay        %llu receiver decisions imposed from the recorded network\n",
-                  static_cast<unsigned long long>(res.imposed_fates));
+    std::fputs(r.text.c_str(), stdout);
   }
   return kOk;
 }
@@ -112,7 +110,7 @@ void check_db_path(const RunOutputs& out) {
   eventlog::check_replaceable(out.db, out.force);
 }
 
-int execute(const app::RunConfig& rc, const RunOutputs& out, const netsim::FateOracle* oracle) {
+int execute(const app::RunConfig& rc, const RunOutputs& out, const Runtime& runtime) {
   check_db_path(out);  // before anything is written
   // Valid but suspicious combinations (docs/SCENARIOS.md, "Warnings"); also in the summary.
   for (const auto& w : rc.warnings) std::fprintf(stderr, "%s: warning: %s\n", out.cmd.c_str(), w.c_str());
@@ -122,17 +120,17 @@ int execute(const app::RunConfig& rc, const RunOutputs& out, const netsim::FateO
   if (!out.db.empty()) log = std::make_unique<eventlog::EventLogWriter>(out.db, app::run_info(rc));
   app::RunOptions opt;
   opt.extra_sink = log.get();
-  opt.progress = [&bar, &log](double t, double T) {
+  opt.progress = [&bar, &log, &runtime](double t, double T) {
     if (log) log->flush();  // a committed batch per simulated second
     char b[96];
-    std::snprintf(b, sizeof b, "%6.1f / %.1f s simulated  %7.1fx real time", t, T, bar.elapsed_s() > 0 ? t / bar.elapsed_s() : 0.0);
+    std::snprintf(b, sizeof b, "%6.1f / %.1f s %s  %7.1fx real time", t, T, runtime.progress,
+                  bar.elapsed_s() > 0 ? t / bar.elapsed_s() : 0.0);
     bar.show(t, T, b);
   };
   opt.should_stop = [] { return interrupted(); };
-  opt.oracle = oracle;
-  app::RunResult res;
+  RuntimeResult res;
   try {
-    res = app::run_scenario(rc, opt);
+    res = runtime.run(opt);
   } catch (const std::exception& e) {
     bar.finish();
     if (log) {
@@ -144,7 +142,25 @@ int execute(const app::RunConfig& rc, const RunOutputs& out, const netsim::FateO
     throw;
   }
   bar.finish();
-  return finish_run(rc, res, out, log.get(), oracle);
+  return finish_run(rc, res, out, log.get());
+}
+
+int execute(const app::RunConfig& rc, const RunOutputs& out, const netsim::FateOracle* oracle) {
+  Runtime sim;
+  sim.run = [&rc, oracle](app::RunOptions opt) {
+    opt.oracle = oracle;
+    RuntimeResult r;
+    r.run = app::run_scenario(rc, opt);
+    r.summary = app::to_summary(r.run);
+    if (oracle) {
+      char b[128];
+      std::snprintf(b, sizeof b, "  replay        %llu receiver decisions imposed from the recorded network\n",
+                    static_cast<unsigned long long>(r.run.imposed_fates));
+      r.text = b;
+    }
+    return r;
+  };
+  return execute(rc, out, sim);
 }
 
 Runner add_run_command(CLI::App& root) {

@@ -6,7 +6,9 @@
 
 #include <CLI/CLI.hpp>
 
+#include "dmpc/app/runner.hpp"
 #include "dmpc/app/scenario.hpp"
+#include "dmpc/app/summary.hpp"
 
 namespace dmpc::cli {
 
@@ -25,8 +27,23 @@ struct RunOutputs {
 // Declares --set, --allow-large, --summary, --db, --force and --quiet on `sub`.
 void add_run_outputs(CLI::App& sub, RunOutputs& o);
 
-// Runs `rc` with the outputs; `oracle`: recorded fates to impose, or nullptr. Returns the
-// exit status (0, or 130 when interrupted).
+// What a runtime gives back: the run, and what only it adds to the outputs.
+struct RuntimeResult {
+  app::RunResult run;
+  summary::Summary summary;  // the summary to write: the run's, and the runtime's own figures
+  std::string text;          // printed after the text summary
+};
+// A runtime that execute() drives: `run` runs the scenario with the options (the log as
+// extra sink, progress, stop on SIGINT); `progress` names its time in the progress bar.
+struct Runtime {
+  const char* progress = "simulated";
+  std::function<RuntimeResult(const app::RunOptions&)> run;
+};
+
+// Runs `rc` with the outputs under `runtime` (virtual time: run_scenario; live mode:
+// commands/live.cpp). Returns the exit status (0, or 130 when interrupted).
+int execute(const app::RunConfig& rc, const RunOutputs& out, const Runtime& runtime);
+// The same in virtual time; `oracle`: recorded fates to impose, or nullptr.
 int execute(const app::RunConfig& rc, const RunOutputs& out, const netsim::FateOracle* oracle);
 
 // Throws (exit status 2) unless --db may be written: not one of the inputs, and a path

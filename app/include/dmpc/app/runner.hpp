@@ -53,10 +53,14 @@ RunResult run_scenario(const RunConfig& rc, const RunOptions& opt = {});
 using Robots = std::vector<std::unique_ptr<agents::Robot>>;
 // Mean, nearest-rank p99 and max of `v`.
 RunResult::Stat stats_of(std::vector<double> v);
-// The states of all robots and, if every robot has all of them, the run metrics.
+// The states of all robots and, if every robot has all of them, the run metrics
+// (res.robots must be set).
 void gather_states(RunResult& res, const Robots& robots, const RunConfig& rc);
+// The same from each robot's states, in robot order (robots of several processes).
+void gather_states(RunResult& res, const std::vector<const std::vector<agents::StateRecord>*>& per_robot, const RunConfig& rc);
 // Residuals, iterations, solves, stale and future messages over robots and cycles.
 void gather_robot_stats(RunResult& res, const Robots& robots);
+void gather_robot_stats(RunResult& res, const std::vector<const agents::RobotStats*>& stats);
 
 // The run summary (JSON, text): dmpc/app/summary.hpp.
 

@@ -25,6 +25,12 @@ struct LiveOptions {
   // runtime's own thread between events: progress, log commits, tests injecting datagrams.
   std::function<void(double, double, UdpTransport&)> each_second;
   std::function<bool()> should_stop;  // polled between events; true ends the run early
+  // One process per robot: only robot `robot` runs here, on its own socket; the others are
+  // peers at live.address:base_port + j. -1: every robot in this process.
+  int robot = -1;
+  // The steady-clock reading (RealtimeClock::wall_ns) at which virtual time 0 is, the same
+  // for every process of a team; 0: when the loop starts.
+  std::int64_t start_at_ns = 0;
 };
 
 // What only a live run measures.
@@ -37,15 +43,26 @@ struct LiveFigures {
   std::uint64_t overruns = 0;          // robot-cycles that ended before n_max iterations (the deadline cut them)
   double latency_p50_s = 0, latency_p99_s = 0;  // real send-to-read latency, wall-clock seconds
   double max_lag_s = 0;                // largest lag of the event loop behind the wall clock, virtual seconds
-  std::uint64_t real_lost = 0;         // datagrams sent by the team and never read
+  std::uint64_t real_lost = 0;         // datagrams sent by the team and never read (real_lost())
+  std::uint64_t processes = 1;         // processes of the team
 };
 
 struct LiveResult {
   app::RunResult run;
   LiveFigures live;
+  // What the robots of this process measured, for a merge of one process per robot.
+  std::vector<agents::RobotStats> robot_stats;
 };
 
+// The figures that follow from the counts and samples in f.net (quantiles, real loss).
+void finish_figures(LiveFigures& f);
+
 LiveResult run_live(const app::RunConfig& rc, const app::LiveSection& section, const LiveOptions& opt);
+
+// A base port at which `n` consecutive UDP ports of `address` are free now (a team of
+// processes needs fixed ports; another program may still take one before they bind).
+// Throws std::runtime_error if none is found in [20000, 60000).
+std::uint16_t free_port_block(const std::string& address, std::size_t n);
 
 // The live figures as text lines for the terminal summary.
 std::string live_text(const LiveFigures& f);

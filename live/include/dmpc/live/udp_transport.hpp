@@ -46,6 +46,9 @@ class RealtimeClock {
  public:
   explicit RealtimeClock(double scale) : scale_(scale), start_(std::chrono::steady_clock::now()) {}
   void restart() { start_ = std::chrono::steady_clock::now(); }
+  // Starts at the steady-clock reading `ns` (wall_ns()): the common start of the processes
+  // of one team on one host (the steady clock is the host's CLOCK_MONOTONIC).
+  void restart_at(std::int64_t ns) { start_ = std::chrono::steady_clock::time_point(std::chrono::nanoseconds(ns)); }
   Time now() const {
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
     return Time{} + Duration::from_seconds(wall * scale_);
@@ -62,19 +65,49 @@ class RealtimeClock {
 
 struct UdpConfig {
   boost::asio::ip::address_v4 address = boost::asio::ip::address_v4::loopback();
-  std::uint16_t base_port = 0;          // 0: ephemeral
+  std::uint16_t base_port = 0;          // 0: ephemeral (one process only: peers need fixed ports)
   std::size_t max_datagram_bytes = 8192;
   std::uint32_t max_cycles_ahead = 2;
   Duration dt = Duration::from_seconds(0.1);  // the MPC period, for the cycle check
+  // Message ids are id_base + 1, 2, ... in send order. One process: 0 (the ids of a
+  // simulated run's numbering). One process per robot: robot << kIdSenderShift, so that
+  // the ids of different processes never collide in a merged log.
+  std::uint64_t id_base = 0;
 };
 
+// Where the sender's index starts in a message id of one process per robot.
+inline constexpr int kIdSenderShift = 40;
+
+// A send-to-read latency outside [0, kMaxPlausibleLatency] comes from a stamp that is
+// not a steady-clock reading of this host (a hostile or foreign sender, a test's zero):
+// counted, never part of the latency figures.
+inline constexpr std::int64_t kMaxPlausibleLatencyNs = 10'000'000'000;
+
+// a - b, saturated at the int64 range (the stamps are sender-controlled).
+inline std::int64_t saturating_sub(std::int64_t a, std::int64_t b) {
+  std::int64_t r = 0;
+  if (__builtin_sub_overflow(a, b, &r)) return b < 0 ? INT64_MAX : INT64_MIN;
+  return r;
+}
+
 struct LiveStats {
-  std::uint64_t datagrams_sent = 0, send_errors = 0;
+  std::uint64_t datagrams_sent = 0, send_errors = 0;  // the team's broadcasts, one datagram per peer
+  std::uint64_t raw_sent = 0;                  // send_raw: from a team socket, not a broadcast
   std::uint64_t datagrams_read = 0;            // every datagram read, hostile or not
-  std::uint64_t team_datagrams_read = 0;       // those that decoded (the real loss is sent - these)
+  // Read from a team socket's address, whatever it holds, also after the end (the drain):
+  // the real loss is datagrams_sent + raw_sent - these.
+  std::uint64_t team_datagrams_read = 0;
+  std::uint64_t implausible_stamps = 0;        // decoded, but a latency outside [0, kMaxPlausibleLatencyNs]
   std::array<std::uint64_t, kDecodeFailureCount> refused{};  // by DecodeFailure
-  std::vector<std::int64_t> latency_ns;        // real send-to-read latency per decoded datagram
+  std::vector<std::int64_t> latency_ns;        // real send-to-read latency per decoded datagram with a plausible stamp
 };
+
+// Datagrams that team sockets sent to team sockets and no team socket read (the real
+// loss on the way). Additive over the processes of one team.
+inline std::uint64_t real_lost(const LiveStats& s) {
+  const std::uint64_t sent = s.datagrams_sent + s.raw_sent;
+  return sent > s.team_datagrams_read ? sent - s.team_datagrams_read : 0;
+}
 
 class UdpTransport final : public netsim::Transport {
  public:
@@ -84,10 +117,16 @@ class UdpTransport final : public netsim::Transport {
   UdpTransport& operator=(const UdpTransport&) = delete;
   ~UdpTransport() override;
 
+  // Adds a node that lives in another process: no socket here, its datagrams go to
+  // address:base_port + id (one process per robot; base_port must be fixed).
+  netsim::NodeId add_peer(netsim::Point p);
+
   // Starts reading on every socket (after every node is added).
   void start();
-  // Stops reading: later datagrams are only counted, never become events.
+  // Stops the events: later datagrams are only counted, never become events.
   void stop_events() { events_ = false; }
+  // Reads what is still on its way for `wall` (counted for the real loss, no events).
+  void drain(std::chrono::milliseconds wall);
   void close();
 
   std::uint16_t port(netsim::NodeId n) const;

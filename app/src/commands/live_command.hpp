@@ -1,0 +1,36 @@
+#pragma once
+// What the live command's files share: its arguments, the loaded live run and the live
+// runtime for execute() (commands/live.cpp), and --spawn (commands/live_spawn.cpp).
+#include <cstdint>
+#include <string>
+
+#include "dmpc/app/scenario_live.hpp"
+#include "run_outputs.hpp"
+
+namespace dmpc::cli {
+
+struct LiveArgs {
+  std::string scenario, seed, time_scale;
+  int robot = -1;          // --robot I: only robot I in this process
+  bool spawn = false;      // --spawn: one child process per robot, their logs merged
+  std::string start_at;    // --start-at NS: steady-clock start shared by a team's processes
+  std::string part;        // --part PREFIX: write PREFIX.records (spool) and PREFIX.part (for --spawn)
+  RunOutputs out;
+};
+
+// The scenario as the live run drives it (overrides, seed, time scale, checks applied).
+struct LiveSetup {
+  app::RunConfig rc;
+  app::LiveSection section;
+};
+LiveSetup load_live(const LiveArgs& a, bool print_notes);
+
+// The runtime of one process: every robot, or a.robot only (and its part, if asked for).
+Runtime live_runtime(const LiveSetup& s, const LiveArgs& a);
+
+// --spawn: starts one `dmpcsim live --robot i` per robot, waits for them (stopping them
+// on SIGINT or when one fails: no child outlives the command) and merges their records
+// and results into one run, which execute() writes as a live run of one process would.
+int spawn_team(const LiveArgs& a);
+
+}  // namespace dmpc::cli

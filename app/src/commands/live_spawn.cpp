@@ -1,0 +1,174 @@
+// dmpcsim live --spawn: one process per robot, waited for and merged (docs/LIVE.md).
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <thread>
+
+#include "command.hpp"
+#include "dmpc/eventlog/spool.hpp"
+#include "dmpc/live/runtime.hpp"
+#include "dmpc/live/summary.hpp"
+#include "dmpc/live/team_part.hpp"
+#include "live_command.hpp"
+
+namespace dmpc::cli {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+// The team's child processes. The destructor stops (SIGTERM) and reaps every child still
+// running, so that no error path leaves one behind; a child also gets SIGTERM if this
+// process dies (PR_SET_PDEATHSIG).
+class Children {
+ public:
+  Children() = default;
+  Children(const Children&) = delete;
+  Children& operator=(const Children&) = delete;
+  ~Children() { stop(); }
+
+  void start(std::vector<std::string> args) {
+    std::vector<char*> argv;
+    for (auto& s : args) argv.push_back(s.data());
+    argv.push_back(nullptr);
+    const pid_t parent = ::getpid();
+    const pid_t pid = ::fork();
+    if (pid < 0) throw std::runtime_error(std::string("cannot start a robot's process: ") + std::strerror(errno));
+    if (pid == 0) {
+      ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+      if (::getppid() != parent) ::_exit(kFailed);  // the parent died before prctl
+      ::execv(argv[0], argv.data());
+      ::_exit(127);
+    }
+    pids_.push_back(pid);
+  }
+  // Waits until every child ended; returns the first failure ("robot i: ...") or "". On
+  // SIGINT, or when one fails, stops the others.
+  std::string wait(const std::function<void()>& each_second) {
+    std::string failure;
+    auto last = std::chrono::steady_clock::now();
+    while (running() > 0) {
+      if (interrupted() || !failure.empty()) signal_all(SIGTERM);
+      for (std::size_t i = 0; i < pids_.size(); ++i) {
+        int st = 0;
+        if (pids_[i] <= 0 || ::waitpid(pids_[i], &st, WNOHANG) != pids_[i]) continue;
+        pids_[i] = 0;
+        const bool ok = WIFEXITED(st) && WEXITSTATUS(st) == 0;
+        if (!ok && failure.empty() && !interrupted())
+          failure = "robot " + std::to_string(i) + "'s process " +
+                    (WIFEXITED(st) ? "exited with status " + std::to_string(WEXITSTATUS(st)) : "was killed by signal " + std::to_string(WTERMSIG(st)));
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      if (std::chrono::steady_clock::now() - last >= std::chrono::seconds(1)) {
+        last = std::chrono::steady_clock::now();
+        each_second();
+      }
+    }
+    return failure;
+  }
+
+ private:
+  std::size_t running() const {
+    std::size_t n = 0;
+    for (pid_t p : pids_) n += p > 0;
+    return n;
+  }
+  void signal_all(int sig) {
+    for (pid_t p : pids_)
+      if (p > 0) ::kill(p, sig);
+  }
+  void stop() {
+    signal_all(SIGTERM);
+    for (pid_t& p : pids_)
+      if (p > 0) {
+        int st = 0;
+        while (::waitpid(p, &st, 0) < 0 && errno == EINTR) {
+        }
+        p = 0;
+      }
+  }
+  std::vector<pid_t> pids_;
+};
+
+// The command line of robot i's process.
+std::vector<std::string> child_args(const LiveArgs& a, const LiveSetup& s, std::size_t i, std::int64_t start_at,
+                                    const std::string& part) {
+  std::vector<std::string> v{self_binary(), "live", a.scenario, "--quiet", "--robot", std::to_string(i),
+                             "--start-at", std::to_string(start_at), "--part", part};
+  for (const auto& set : a.out.sets) v.insert(v.end(), {"--set", set});
+  if (!a.seed.empty()) v.insert(v.end(), {"--seed", a.seed});
+  char k[32];
+  std::snprintf(k, sizeof k, "%.17g", s.section.time_scale);
+  v.insert(v.end(), {"--time-scale", k});
+  if (a.out.allow_large) v.push_back("--allow-large");
+  return v;
+}
+
+// Runs the children and merges their spools into the log (o.extra_sink) and their parts
+// into the team's result.
+RuntimeResult run_team(const LiveArgs& a, const LiveSetup& s, const fs::path& dir, const app::RunOptions& o) {
+  const std::size_t n = s.rc.start.size();
+  const auto wall0 = std::chrono::steady_clock::now();
+  // Virtual time 0 for every child, far enough ahead for all of them to be bound by then.
+  const std::int64_t start_at = live::RealtimeClock::wall_ns() + 1'500'000'000 + 50'000'000 * static_cast<std::int64_t>(n);
+  std::vector<std::string> spools, parts;
+  Children kids;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::string prefix = (dir / ("robot" + std::to_string(i))).string();
+    spools.push_back(prefix + ".records");
+    parts.push_back(prefix + ".part");
+    kids.start(child_args(a, s, i, start_at, prefix));
+  }
+  const double T = s.rc.timing.cycles * s.rc.timing.dt_s;
+  const std::string failure = kids.wait([&] {
+    const double t = static_cast<double>(live::RealtimeClock::wall_ns() - start_at) * 1e-9 * s.section.time_scale;
+    if (o.progress && t > 0) o.progress(std::min(t, T), T);
+  });
+  if (!failure.empty()) throw std::runtime_error(failure);
+  if (interrupted()) return {};  // execute() marks the log 'interrupted'
+  FingerprintSink fp;
+  TeeSink tee;
+  tee.add(fp);
+  if (o.extra_sink) tee.add(*o.extra_sink);
+  eventlog::merge_spools(spools, tee);
+  live::LiveResult team = live::merge_parts(parts, s.rc);
+  team.run.fingerprint = fp.hex();
+  team.run.trace_records = fp.records();
+  team.live.time_scale = s.section.time_scale;
+  team.run.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  return RuntimeResult{team.run, live::live_summary(team), live::live_text(team.live)};
+}
+
+}  // namespace
+
+int spawn_team(const LiveArgs& args) {
+  LiveArgs a = args;
+  LiveSetup s = load_live(a, true);
+  if (s.section.base_port == 0) {  // the children need fixed ports: a free block, in the log's scenario too
+    a.out.sets.push_back("live.base_port=" + std::to_string(live::free_port_block(s.section.address, s.rc.start.size())));
+    s = load_live(a, false);
+  }
+  check_db_path(a.out);
+  std::error_code ec;
+  const fs::path dir = fs::temp_directory_path() / ("dmpcsim-live-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  struct Cleanup {
+    fs::path d;
+    ~Cleanup() {
+      std::error_code e;
+      fs::remove_all(d, e);
+    }
+  } cleanup{dir};
+  Runtime r;
+  r.progress = "live";
+  r.run = [&](const app::RunOptions& o) { return run_team(a, s, dir, o); };
+  return execute(s.rc, a.out, r);
+}
+
+}  // namespace dmpc::cli
