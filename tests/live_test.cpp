@@ -23,7 +23,9 @@
 #include "dmpc/core/trace_kinds.hpp"
 #include "dmpc/eventlog/writer.hpp"
 #include "dmpc/live/framing.hpp"
+#include "dmpc/eventlog/spool.hpp"
 #include "dmpc/live/runtime.hpp"
+#include "dmpc/live/summary.hpp"
 #include "wire.pb.h"
 
 namespace dmpc {
@@ -58,7 +60,7 @@ void run_live(LiveRun& run, const std::string& db, const live::LiveOptions& base
   opt.extra_sink = &tee;
   run.res = live::run_live(run.rc, s, opt);
   w.write_field(app::field_grid(run.rc, run.res.run));
-  w.finish("finished", "", run.res.run.fingerprint, run.res.run.events, app::summary_json(run.res.run));
+  w.finish("finished", "", run.res.run.fingerprint, run.res.run.events, app::summary_json(live::live_summary(run.res)));
 }
 
 std::int64_t query_int(const std::string& db, const std::string& sql) {
@@ -73,12 +75,16 @@ std::int64_t query_int(const std::string& db, const std::string& sql) {
   return v;
 }
 
-// The top-level field names of a pretty-printed summary ("  \"name\": ...").
+// The top-level field names of a pretty-printed summary: the keys at the indentation of
+// the first one ("\n \"name\": ..." with protobuf's one-space indent).
 std::set<std::string> top_level_keys(const std::string& json) {
   std::set<std::string> keys;
+  const std::size_t first = json.find("\n");
+  const std::size_t q = json.find('"', first);
+  const std::string indent = "\n" + json.substr(first + 1, q - first - 1) + "\"";
   std::size_t pos = 0;
-  while ((pos = json.find("\n  \"", pos)) != std::string::npos) {
-    const std::size_t b = pos + 4, e = json.find('"', b);
+  while ((pos = json.find(indent, pos)) != std::string::npos) {
+    const std::size_t b = pos + indent.size(), e = json.find('"', b);
     keys.insert(json.substr(b, e - b));
     pos = e;
   }
@@ -127,10 +133,19 @@ TEST(LiveRuntime, TheEightRobotPaperTeamBroadcastsInEveryCycleAndHearsItsNeighbo
   EXPECT_EQ(run_command(std::string(DMPCSIM_BIN) + " report " + db + " -o " + out + " > /dev/null 2>&1"), 0);
   EXPECT_TRUE(std::filesystem::exists(out + "/index.html"));
 
-  // The summary has every field that a simulated run's has.
+  // The summary has every field that a simulated run's has, and its live figures.
   const app::RunResult sim = app::run_scenario(paper(3));
-  EXPECT_EQ(top_level_keys(app::summary_json(run.res.run)), top_level_keys(app::summary_json(sim)));
-  EXPECT_NO_THROW(app::parse_summary_json(app::summary_json(run.res.run), "live"));
+  std::set<std::string> expected = top_level_keys(app::summary_json(sim));
+  EXPECT_EQ(expected.count("live"), 0u);
+  EXPECT_GT(expected.count("min_distance_m"), 0u);
+  expected.insert("live");
+  const std::string json = app::summary_json(live::live_summary(run.res));
+  EXPECT_EQ(top_level_keys(json), expected);
+  const summary::Summary back = app::parse_summary_json(json, "live");
+  EXPECT_EQ(back.live().robot_cycles(), 8u * static_cast<std::uint64_t>(cycles));
+  EXPECT_EQ(back.live().processes(), 1u);
+  EXPECT_EQ(back.live().datagrams_sent(), run.res.live.net.datagrams_sent);
+  EXPECT_GT(back.live().latency_p99_s(), 0);
   std::filesystem::remove(db);
   std::filesystem::remove_all(out);
 }
@@ -186,7 +201,7 @@ TEST(LiveRuntime, ABurstOfGarbageAndSpoofedDatagramsIsCountedAsDecodeErrorsAndTh
   asio::io_context io;
   asio::ip::udp::socket stranger(io, asio::ip::udp::endpoint(asio::ip::address_v4::loopback(), 0));
   std::map<std::string, int> sent;  // by reason
-  std::uint64_t total = 0;
+  std::uint64_t total = 0, raw = 0;
   live::LiveOptions opt;
   opt.each_second = [&](double t, double, live::UdpTransport& net) {
     if (t >= 2) return;  // one burst, at the first second
@@ -200,6 +215,7 @@ TEST(LiveRuntime, ABurstOfGarbageAndSpoofedDatagramsIsCountedAsDecodeErrorsAndTh
       net.send_raw(robot, dst, bytes);
       ++sent[why];
       ++total;
+      ++raw;
     };
     const auto cycle = static_cast<std::uint32_t>(t / 0.1);
     // Garbage: not even a header, and header-sized noise.
@@ -244,9 +260,168 @@ TEST(LiveRuntime, ABurstOfGarbageAndSpoofedDatagramsIsCountedAsDecodeErrorsAndTh
     const std::string why = live::kDecodeFailureNames[i];
     EXPECT_EQ(run.res.live.net.refused[i], static_cast<std::uint64_t>(sent[why])) << why;
   }
+  // The raw datagrams came from team sockets: they are counted as sent, so that they do
+  // not pass for datagrams of the team's that were read without being sent.
+  EXPECT_EQ(raw, 9u);
+  EXPECT_EQ(run.res.live.net.raw_sent, raw);
+  EXPECT_EQ(run.res.live.net.datagrams_read - run.res.live.net.team_datagrams_read, 4u);  // the stranger's
   // The team ran on: every robot completed every cycle.
   EXPECT_EQ(run.res.live.cycles, 8u * 30u);
   EXPECT_EQ(run.res.run.states.size(), 8u * 31u);
+  std::filesystem::remove(db);
+}
+
+TEST(LiveStamps, TheLatencyOfASenderControlledStampSaturatesInsteadOfOverflowing) {
+  // a - b in int64 overflows for a > 0, b = INT64_MIN; saturated it is INT64_MAX (and an
+  // implausible latency, which the receiver counts apart).
+  EXPECT_EQ(live::saturating_sub(5, INT64_MIN), INT64_MAX);
+  EXPECT_EQ(live::saturating_sub(-5, INT64_MAX), INT64_MIN);
+  EXPECT_EQ(live::saturating_sub(1'000'000, 400), 999'600);
+}
+
+// A transport of two local nodes with a receiver that only counts, driven by hand.
+struct Counter final : netsim::Receiver {
+  int n = 0;
+  void on_receive(const netsim::Delivery&) override { ++n; }
+};
+
+TEST(LiveTransport, ABroadcastAndARawDatagramReadBeforeOrDuringTheDrainAreNotLostAndAZeroStampIsNoLatency) {
+  boost::asio::io_context io;
+  Simulation sim;
+  MemorySink trace;
+  live::RealtimeClock clock(1);
+  netsim::MediumConfig mc;
+  mc.range.range = 10;
+  live::UdpTransport net(io, sim, mc, live::UdpConfig{}, trace, clock);
+  Counter a, b;
+  net.add_node({0, 0}, a);
+  net.add_node({1, 0}, b);
+  net.start();
+  wire::Envelope env;
+  env.set_schema_version(agents::kSchemaVersion);
+  env.set_sender(0);
+  env.set_kind(wire::Envelope::BEACON);
+  const auto bytes = std::make_shared<const std::string>(env.SerializeAsString());
+  net.broadcast(0, bytes, {wire::Envelope::BEACON, 0, 0});
+  // Robot 1's well-formed datagram with a zero wall-clock stamp (as tests and foreign
+  // hosts send): decoded, but not a latency figure.
+  net.send_raw(1, 0, team_datagram(1, 0));
+  for (int i = 0; i < 5000 && net.stats().datagrams_read < 2; ++i) io.run_one_for(std::chrono::milliseconds(1));
+  ASSERT_EQ(net.stats().datagrams_read, 2u) << "loopback did not deliver two datagrams";
+  // One more, read in the drain after the events stopped: it still counts as read.
+  net.broadcast(0, bytes, {wire::Envelope::BEACON, 0, 0});
+  net.drain(std::chrono::milliseconds(500));
+  sim.run();
+  const live::LiveStats& st = net.stats();
+  EXPECT_EQ(st.datagrams_sent, 2u);
+  EXPECT_EQ(st.raw_sent, 1u);
+  EXPECT_EQ(st.team_datagrams_read, 3u);
+  EXPECT_EQ(live::real_lost(st), 0u);
+  EXPECT_EQ(st.implausible_stamps, 1u);
+  ASSERT_EQ(st.latency_ns.size(), 1u);
+  EXPECT_GE(st.latency_ns[0], 0);
+  EXPECT_EQ(b.n, 1);  // the first broadcast was delivered to robot 1
+}
+
+TEST(LiveSpool, MergedRecordsAreInTimeOrderWithEveryReceptionAfterItsBroadcastAndIdsRenumbered) {
+  // Two processes' spools: robot 1 (ids 1 << 40 | n) sends at t = 5 and robot 0 reads it
+  // at t = 5 too; robot 0's spool, merged first at equal times, must not put the
+  // reception before the broadcast. The merged ids are 1, 2 in send order.
+  const std::string s0 = temp_path("r0.records"), s1 = temp_path("r1.records");
+  const std::int64_t id1 = (std::int64_t{1} << 40) | 1, id0 = 1;
+  {
+    eventlog::SpoolWriter w0(s0), w1(s1);
+    const MessageLabel beacon{wire::Envelope::BEACON, 0, 0};
+    w0.record(trace::to_record(trace::MsgTx{.src = 0, .id = id0, .label = beacon, .size_bytes = 3, .payload = "abc"}, Time::from_ns(2)));
+    w0.record(trace::to_record(trace::MsgRx{.src = 1, .dst = 0, .id = id1, .label = beacon, .size_bytes = 3, .t_sent = Time::from_ns(5),
+                                            .fate = "delivered", .delay_s = 0.0},
+                               Time::from_ns(5)));
+    w1.record(trace::to_record(trace::MsgTx{.src = 1, .id = id1, .label = beacon, .size_bytes = 3, .payload = "xyz"}, Time::from_ns(5)));
+    w0.close();
+    w1.close();
+  }
+  MemorySink out;
+  EXPECT_EQ(eventlog::merge_spools({s0, s1}, out), 3u);
+  ASSERT_EQ(out.records().size(), 3u);
+  EXPECT_EQ(out.records()[0].kind, "msg.tx");
+  EXPECT_EQ(out.records()[0].a, 1);
+  EXPECT_EQ(out.records()[1].kind, "msg.tx");
+  EXPECT_EQ(out.records()[1].node, 1);
+  EXPECT_EQ(out.records()[1].a, 2);
+  EXPECT_EQ(out.records()[2].kind, "msg.rx");
+  EXPECT_EQ(out.records()[2].a, 2);
+  EXPECT_EQ(out.records()[2].cause, "delivered");
+  // A truncated spool is an error naming the file.
+  std::filesystem::resize_file(s1, std::filesystem::file_size(s1) - 2);
+  try {
+    eventlog::merge_spools({s0, s1}, out);
+    FAIL() << "a truncated spool was merged";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(s1), std::string::npos) << e.what();
+  }
+  std::filesystem::remove(s0);
+  std::filesystem::remove(s1);
+}
+
+std::string query_text(const std::string& db, const std::string& sql) {
+  sqlite3* h = nullptr;
+  EXPECT_EQ(sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  sqlite3_stmt* st = nullptr;
+  EXPECT_EQ(sqlite3_prepare_v2(h, sql.c_str(), -1, &st, nullptr), SQLITE_OK) << sqlite3_errmsg(h) << ": " << sql;
+  std::string v;
+  while (sqlite3_step(st) == SQLITE_ROW)
+    v += (sqlite3_column_text(st, 0) ? reinterpret_cast<const char*>(sqlite3_column_text(st, 0)) : "NULL") + std::string("\n");
+  sqlite3_finalize(st);
+  sqlite3_close(h);
+  return v;
+}
+
+TEST(LiveSpawn, EightProcessesMergeIntoOneLogWithEveryRobotThatReportReads) {
+  const std::string db = temp_path("spawn.sqlite"), sim_db = temp_path("spawn-sim.sqlite"), json = temp_path("spawn.json");
+  const std::string paper_file = scenario_file("paper.textproto");
+  const std::string bin = DMPCSIM_BIN;
+  ASSERT_EQ(run_command(bin + " live " + paper_file + " --spawn --time-scale 4 --set duration_s=3 --db " + db + " --summary " + json +
+                        " --quiet 2> /dev/null"),
+            0);
+  ASSERT_EQ(run_command(bin + " run " + paper_file + " --set duration_s=1 --db " + sim_db + " --quiet"), 0);
+  // The schema of a simulated run's log, table by table and view by view.
+  const std::string schema = "SELECT type || ' ' || name || ' ' || coalesce(sql, '') FROM sqlite_master ORDER BY name";
+  EXPECT_EQ(query_text(db, schema), query_text(sim_db, schema));
+  EXPECT_EQ(query_text(db, "PRAGMA integrity_check"), "ok\n");
+  EXPECT_EQ(query_int(db, "SELECT count(*) FROM run WHERE status = 'finished'"), 1);
+  EXPECT_EQ(query_int(db, "SELECT count(DISTINCT robot) FROM states"), 8);
+  EXPECT_EQ(query_int(db, "SELECT count(DISTINCT src) FROM broadcasts"), 8);
+  // Every robot's beacon of every cycle, each a broadcast with its receptions joined.
+  EXPECT_EQ(query_int(db, "SELECT count(*) FROM messages WHERE fate = 'sent' AND kind = 1"), 8 * 30);
+  EXPECT_EQ(query_int(db, "SELECT count(*) FROM records WHERE kind IN ('msg.tx', 'msg.rx') AND detail <> 'decode_error'"), 0);
+  EXPECT_EQ(query_int(db, "SELECT count(*) FROM (SELECT id FROM broadcasts GROUP BY id HAVING count(*) > 1)"), 0);
+  EXPECT_EQ(query_int(db, "SELECT count(*) FROM messages WHERE fate = 'delivered'"),
+            query_int(db, "SELECT json_extract(summary_json, '$.messages.delivered') FROM run"));
+  EXPECT_EQ(query_int(db, "SELECT json_extract(summary_json, '$.live.processes') FROM run"), 8);
+  EXPECT_TRUE(std::filesystem::exists(json));
+  const std::string out = temp_path("spawn-report");
+  EXPECT_EQ(run_command(bin + " report " + db + " -o " + out + " > /dev/null 2>&1"), 0);
+  EXPECT_TRUE(std::filesystem::exists(out + "/index.html"));
+  for (const auto& f : {db, sim_db, json}) std::filesystem::remove(f);
+  std::filesystem::remove_all(out);
+}
+
+TEST(LiveSpawn, ARobotProcessNeedsFixedPortsAndAnIndexOfTheTeam) {
+  const std::string cmd = std::string(DMPCSIM_BIN) + " live " + scenario_file("paper.textproto") + " --set duration_s=1 --quiet";
+  EXPECT_EQ(run_command(cmd + " --robot 0 2> /dev/null"), 2);  // base_port 0
+  EXPECT_EQ(run_command(cmd + " --robot 8 --set live.base_port=47000 2> /dev/null"), 2);
+  EXPECT_EQ(run_command(cmd + " --spawn --robot 1 2> /dev/null"), 2);
+}
+
+TEST(LiveLog, StartedAtHasMicrosecondsSoThatAnEventsWallTimeFollowsFromIt) {
+  const std::string db = temp_path("started.sqlite");
+  ASSERT_EQ(run_command(std::string(DMPCSIM_BIN) + " run " + scenario_file("paper.textproto") + " --set duration_s=0.2 --db " + db + " --quiet"), 0);
+  const std::string t = query_text(db, "SELECT started_at FROM run");
+  // "2026-12-15T11:22:09.123456Z\n": 19 characters of date and time, '.', 6 digits, 'Z'.
+  ASSERT_EQ(t.size(), 28u) << t;
+  EXPECT_EQ(t[19], '.');
+  EXPECT_EQ(t.substr(26), "Z\n");
+  EXPECT_EQ(t.find_first_not_of("0123456789", 20), 26u);
   std::filesystem::remove(db);
 }
 
