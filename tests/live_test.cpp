@@ -413,6 +413,40 @@ TEST(LiveSpawn, ARobotProcessNeedsFixedPortsAndAnIndexOfTheTeam) {
   EXPECT_EQ(run_command(cmd + " --spawn --robot 1 2> /dev/null"), 2);
 }
 
+// `sql` on `db` with `other` attached as `rec`.
+std::int64_t query_int_attached(const std::string& db, const std::string& other, const std::string& sql) {
+  sqlite3* h = nullptr;
+  EXPECT_EQ(sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  EXPECT_EQ(sqlite3_exec(h, ("ATTACH '" + other + "' AS rec").c_str(), nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(h);
+  sqlite3_stmt* st = nullptr;
+  EXPECT_EQ(sqlite3_prepare_v2(h, sql.c_str(), -1, &st, nullptr), SQLITE_OK) << sqlite3_errmsg(h) << ": " << sql;
+  std::int64_t v = -1;
+  if (sqlite3_step(st) == SQLITE_ROW) v = sqlite3_column_int64(st, 0);
+  sqlite3_finalize(st);
+  sqlite3_close(h);
+  return v;
+}
+
+TEST(LiveReplay, NetworkFromLogImposesTheLiveRunsDelaysOnASimulatedRunOfTheScenarioAsLiveRanIt) {
+  // The live log's scenario text is the scenario as live ran it (measured compute time,
+  // the live waiting windows), and every message of the re-run that was delivered in both
+  // runs under the same key (src, dst, kind, cycle, iteration) has the recorded delay:
+  // the real latency x K, imposed (docs/REPLAY.md; no bandwidth, so no transmission time).
+  const std::string db = temp_path("replay-live.sqlite"), re = temp_path("replay-sim.sqlite");
+  const std::string bin = DMPCSIM_BIN, paper_file = scenario_file("paper.textproto");
+  ASSERT_EQ(run_command(bin + " live " + paper_file + " --time-scale 4 --set duration_s=2 --db " + db + " --quiet 2> /dev/null"), 0);
+  EXPECT_NE(query_text(db, "SELECT scenario_text FROM run").find("compute_time: \"measured\""), std::string::npos);
+  EXPECT_NE(query_text(db, "SELECT scenario_text FROM run").find("beacon_window_s: 0.01"), std::string::npos);
+  ASSERT_EQ(run_command(bin + " replay " + db + " --network-from-log --db " + re + " --quiet"), 0);
+  const std::string pairs =
+      "FROM message_fates m JOIN rec.message_fates r ON r.src = m.src AND r.dst = m.dst AND r.kind = m.kind AND r.cycle = m.cycle "
+      "AND r.iteration = m.iteration WHERE m.fate = 'delivered' AND r.fate = 'delivered'";
+  EXPECT_GT(query_int_attached(re, db, "SELECT count(*) " + pairs), 100);
+  EXPECT_EQ(query_int_attached(re, db, "SELECT count(*) " + pairs + " AND abs(m.delay_s - r.delay_s) > 1e-9"), 0);
+  std::filesystem::remove(db);
+  std::filesystem::remove(re);
+}
+
 TEST(LiveLog, StartedAtHasMicrosecondsSoThatAnEventsWallTimeFollowsFromIt) {
   const std::string db = temp_path("started.sqlite");
   ASSERT_EQ(run_command(std::string(DMPCSIM_BIN) + " run " + scenario_file("paper.textproto") + " --set duration_s=0.2 --db " + db + " --quiet"), 0);

@@ -17,6 +17,12 @@ std::string num(double v) {
   return b;
 }
 
+std::string num17(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.17g", v);
+  return b;
+}
+
 [[noreturn]] void fail(const RunConfig& rc, const std::string& field, const std::string& msg) {
   throw ScenarioError(rc.source + ": live." + field + ": " + msg, "live." + field);
 }
@@ -66,6 +72,24 @@ LiveSection live_section(const RunConfig& rc) {
     s.max_cycles_ahead = l.max_cycles_ahead();
   }
   return s;
+}
+
+std::vector<LiveOverride> live_overrides(const RunConfig& rc, const LiveSection& s) {
+  std::vector<LiveOverride> out;
+  const auto& t = rc.timing;
+  if (t.compute != agents::ComputeTime::measured || t.compute_factor != s.time_scale) {
+    out.push_back({{"timing.compute_time", "measured"}, "compute time is the real one (timing.compute_time = measured, factor = time scale " + num(s.time_scale) + ")"});
+    out.push_back({{"timing.compute_factor", num17(s.time_scale)}, ""});
+  }
+  auto fill = [&](Duration w, double v, const char* name) {
+    if (w.ns() != 0) return;
+    out.push_back({{std::string("timing.") + name, num17(v)},
+                   std::string("timing.") + name + " is 0 in the scenario; live uses live." + name + " = " + num(v) + " s"});
+  };
+  fill(t.beacon_window, s.beacon_window_s, "beacon_window_s");
+  fill(t.update_window, s.update_window_s, "update_window_s");
+  fill(t.z_window, s.z_window_s, "z_window_s");
+  return out;
 }
 
 std::vector<std::string> adapt_for_live(RunConfig& rc, const LiveSection& s) {

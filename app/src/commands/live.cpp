@@ -102,7 +102,9 @@ int live_main(const LiveArgs& a) {
 LiveSetup load_live(const LiveArgs& a, bool print_notes) {
   std::uint64_t seed = 0;
   if (!a.seed.empty()) seed = parse_unsigned("--seed", a.seed, "a non-negative integer");
-  LiveSetup s{app::load_scenario(a.scenario, a.out.overrides(), a.seed.empty() ? nullptr : &seed, a.out.load_options()), {}};
+  std::vector<app::Override> sets = a.out.overrides();
+  auto load = [&] { return app::load_scenario(a.scenario, sets, a.seed.empty() ? nullptr : &seed, a.out.load_options()); };
+  LiveSetup s{load(), {}};
   s.section = app::live_section(s.rc);
   if (!a.time_scale.empty()) {
     char* end = nullptr;
@@ -112,8 +114,13 @@ LiveSetup load_live(const LiveArgs& a, bool print_notes) {
     s.section.time_scale = k;
   }
   refuse_unsupported(s.rc);
-  for (const auto& n : app::adapt_for_live(s.rc, s.section))
-    if (print_notes) std::fprintf(stderr, "%s: note: %s\n", a.out.cmd.c_str(), n.c_str());
+  // The live changes go into the scenario itself (and so into the log's scenario text).
+  const auto changes = app::live_overrides(s.rc, s.section);
+  for (const auto& c : changes) {
+    sets.push_back(c.set);
+    if (print_notes && !c.note.empty()) std::fprintf(stderr, "%s: note: %s\n", a.out.cmd.c_str(), c.note.c_str());
+  }
+  if (!changes.empty()) s.rc = load();
   return s;
 }
 

@@ -24,6 +24,16 @@ struct LiveSection {
 // allow_non_loopback; base_port + robots - 1 must be a port.
 LiveSection live_section(const RunConfig& rc);
 
+// What a live run changes in `rc`, as scenario overrides (so that the log's scenario text,
+// which `replay --network-from-log` re-runs, is the scenario as the live run ran it):
+// compute time measured with factor = time scale, and the zero waiting windows replaced
+// by the section's. Each with the note to print ("" for one that goes with the previous).
+struct LiveOverride {
+  Override set;
+  std::string note;
+};
+std::vector<LiveOverride> live_overrides(const RunConfig& rc, const LiveSection& s);
+
 // `rc` as a live run drives it: compute time measured (a solve takes the time it takes,
 // times the time scale, in virtual time) and the zero waiting windows replaced by the
 // section's. Returns the notes to print (what was replaced).
