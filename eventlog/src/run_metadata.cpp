@@ -15,8 +15,7 @@ const std::size_t kIndexesAt = kSchema.find("\n-- @indexes\n");  // the marker o
 // UTC, ISO 8601 with microseconds ("2026-12-15T11:22:09.123456Z"): a live run's wall time
 // of an event is started_at + t / K, so that a second's resolution would not do. Logs
 // written before 2026-12-15 have whole seconds ("...:09Z"); both are ISO 8601.
-std::string utc_now() {
-  const auto now = std::chrono::system_clock::now();
+std::string utc(std::chrono::system_clock::time_point now) {
   const std::time_t t = std::chrono::system_clock::to_time_t(now);
   const auto us = std::chrono::duration_cast<std::chrono::microseconds>(now - std::chrono::system_clock::from_time_t(t)).count();
   std::tm tm{};
@@ -49,7 +48,7 @@ void write_run_start(Database& db, const RunInfo& info) {
       .bind(6, std::string_view(DMPC_GIT_REVISION))
       .bind(7, std::string_view(DMPC_BUILD_TYPE))
       .bind(8, std::string_view(DMPC_COMPILER))
-      .bind(9, utc_now())
+      .bind(9, utc(std::chrono::system_clock::now()))
       .run();
   Statement robot(db, "INSERT INTO robots (robot, x0_m, y0_m, radius_m) VALUES (?, ?, ?, ?)");
   for (std::size_t i = 0; i < info.robots.size(); ++i)
@@ -67,11 +66,15 @@ void write_run_end(Database& db, const RunEnd& end) {
   Statement up(db, "UPDATE run SET status = ?, error = ?, ended_at = ?, fingerprint = ?, events = ?, summary_json = ? WHERE id = 1");
   up.bind(1, end.status);
   if (end.error.empty()) up.bind_null(2); else up.bind(2, end.error);
-  up.bind(3, utc_now());
+  up.bind(3, utc(std::chrono::system_clock::now()));
   if (end.fingerprint.empty()) up.bind_null(4); else up.bind(4, end.fingerprint);
   up.bind(5, static_cast<std::int64_t>(end.events));
   if (end.summary_json.empty()) up.bind_null(6); else up.bind(6, end.summary_json);
   up.run();
+  if (end.started_at) {
+    Statement st(db, "UPDATE run SET started_at = ? WHERE id = 1");
+    st.bind(1, utc(*end.started_at)).run();
+  }
   t.commit();
 }
 

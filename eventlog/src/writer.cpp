@@ -33,6 +33,7 @@ class EventLogWriter::Impl {
   void write_field(const FieldGrid& g);
   void finish(RunEnd end);
   bool finished() const { return finished_; }
+  std::optional<std::chrono::system_clock::time_point> started_at;  // set_started_at()
   const std::string& path() const { return db_.path(); }
 
  private:
@@ -140,6 +141,7 @@ void EventLogWriter::Impl::finish(RunEnd end) {
   }
   router_.abandon();  // nothing is pending, or it is lost
   db_.exec("PRAGMA wal_autocheckpoint=0");  // one checkpoint, after the indexes
+  end.started_at = started_at;
   write_run_end(db_, end);
   if (!failure) db_.exec(schema_indexes());
   router_.release();
@@ -166,8 +168,9 @@ void EventLogWriter::wait_idle() { impl_->wait_idle(); }
 void EventLogWriter::write_field(const FieldGrid& g) { impl_->write_field(g); }
 void EventLogWriter::finish(const std::string& status, const std::string& error, const std::string& fingerprint,
                             std::uint64_t events, const std::string& summary_json) {
-  impl_->finish({status, error, fingerprint, events, summary_json});
+  impl_->finish({status, error, fingerprint, events, summary_json, std::nullopt});
 }
 const std::string& EventLogWriter::path() const { return impl_->path(); }
+void EventLogWriter::set_started_at(std::chrono::system_clock::time_point t) { impl_->started_at = t; }
 
 }  // namespace dmpc::eventlog

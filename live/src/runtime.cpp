@@ -97,6 +97,8 @@ bool pace(Simulation& sim, boost::asio::io_context& io, UdpTransport& net, Realt
   } else {
     clock.restart();
   }
+  fig.clock_zero = std::chrono::system_clock::now() - std::chrono::duration_cast<std::chrono::system_clock::duration>(
+                                                          std::chrono::duration<double>(clock.now().seconds() / clock.scale()));
   int next_second = 1;
   for (;;) {
     const Time target = std::min(end, std::max(sim.now(), clock.now()));

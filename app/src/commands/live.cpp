@@ -80,7 +80,7 @@ RuntimeResult run_one(const LiveSetup& s, const LiveArgs& a, const app::RunOptio
     spool->close();
     live::write_part(a.part + ".part", res);
   }
-  return RuntimeResult{res.run, live::live_summary(res), live::live_text(res.live)};
+  return RuntimeResult{res.run, live::live_summary(res), live::live_text(res.live), res.live.clock_zero};
 }
 
 int live_main(const LiveArgs& a) {

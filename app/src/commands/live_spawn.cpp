@@ -142,7 +142,9 @@ RuntimeResult run_team(const LiveArgs& a, const LiveSetup& s, const fs::path& di
   team.run.trace_records = fp.records();
   team.live.time_scale = s.section.time_scale;
   team.run.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  return RuntimeResult{team.run, live::live_summary(team), live::live_text(team.live)};
+  const auto zero = std::chrono::system_clock::now() - std::chrono::nanoseconds(live::RealtimeClock::wall_ns() - start_at);
+  return RuntimeResult{team.run, live::live_summary(team), live::live_text(team.live),
+                       std::chrono::time_point_cast<std::chrono::system_clock::duration>(zero)};
 }
 
 }  // namespace

@@ -55,6 +55,7 @@ int run_main(RunArgs a) {
 int finish_run(const app::RunConfig& rc, const RuntimeResult& r, const RunOutputs& out, eventlog::EventLogWriter* log) {
   const app::RunResult& res = r.run;
   if (log) log->write_field(app::field_grid(rc, res));
+  if (log && r.started_at) log->set_started_at(*r.started_at);
   if (interrupted()) {
     if (log) log->finish("interrupted", "", res.fingerprint, res.events);
     std::fprintf(stderr, "%s: error: interrupted at t = %.1f s; %s\n", out.cmd.c_str(), res.sim_time_s,

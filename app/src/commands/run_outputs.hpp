@@ -1,6 +1,8 @@
 #pragma once
 // What `run` and `replay --network-from-log` share: the scenario overrides, the outputs of
 // a run (summary, event log, terminal) and running a loaded scenario with them.
+#include <chrono>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -32,6 +34,8 @@ struct RuntimeResult {
   app::RunResult run;
   summary::Summary summary;  // the summary to write: the run's, and the runtime's own figures
   std::string text;          // printed after the text summary
+  // The wall-clock time of virtual time 0, if not the log's creation (live: run.started_at).
+  std::optional<std::chrono::system_clock::time_point> started_at;
 };
 // A runtime that execute() drives: `run` runs the scenario with the options (the log as
 // extra sink, progress, stop on SIGINT); `progress` names its time in the progress bar.

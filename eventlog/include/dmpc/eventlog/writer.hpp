@@ -18,6 +18,7 @@
 // The machinery lives in eventlog/src/: the record codec (codec.*), the hand-off to the
 // writer thread (pipe.*), the routing to tables (router.*, row_buffers.*) and the run
 // metadata (run_metadata.*).
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <stdexcept>
@@ -92,6 +93,9 @@ class EventLogWriter final : public TraceSink {
   void finish(const std::string& status, const std::string& error = {}, const std::string& fingerprint = {},
               std::uint64_t events = 0, const std::string& summary_json = {});
   const std::string& path() const;
+  // The run's start (run.started_at, written by finish()) when it is not the log's
+  // creation: a live run's wall-clock time of virtual time 0 (docs/LIVE.md).
+  void set_started_at(std::chrono::system_clock::time_point t);
 
  private:
   void do_record(const TraceRecord& r) override;

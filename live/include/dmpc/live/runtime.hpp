@@ -8,6 +8,7 @@
 //
 // The robots are agents::Robot, built exactly as `run` builds them; they see a
 // netsim::Transport and do not know that it is live.
+#include <chrono>
 #include <functional>
 #include <string>
 #include <vector>
@@ -45,6 +46,7 @@ struct LiveFigures {
   double max_lag_s = 0;                // largest lag of the event loop behind the wall clock, virtual seconds
   std::uint64_t real_lost = 0;         // datagrams sent by the team and never read (real_lost())
   std::uint64_t processes = 1;         // processes of the team
+  std::chrono::system_clock::time_point clock_zero;  // wall-clock (UTC) time of virtual time 0
 };
 
 struct LiveResult {
