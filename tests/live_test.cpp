@@ -63,9 +63,12 @@ void run_live(LiveRun& run, const std::string& db, const live::LiveOptions& base
   w.finish("finished", "", run.res.run.fingerprint, run.res.run.events, app::summary_json(live::live_summary(run.res)));
 }
 
-std::int64_t query_int(const std::string& db, const std::string& sql) {
+// The first column of the first row of `sql` on `db` (with the log `attach` as `rec`, if given).
+std::int64_t query_int(const std::string& db, const std::string& sql, const std::string& attach = "") {
   sqlite3* h = nullptr;
   EXPECT_EQ(sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  if (!attach.empty())
+    EXPECT_EQ(sqlite3_exec(h, ("ATTACH '" + attach + "' AS rec").c_str(), nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(h);
   sqlite3_stmt* st = nullptr;
   EXPECT_EQ(sqlite3_prepare_v2(h, sql.c_str(), -1, &st, nullptr), SQLITE_OK) << sqlite3_errmsg(h) << ": " << sql;
   std::int64_t v = -1;
@@ -413,20 +416,6 @@ TEST(LiveSpawn, ARobotProcessNeedsFixedPortsAndAnIndexOfTheTeam) {
   EXPECT_EQ(run_command(cmd + " --spawn --robot 1 2> /dev/null"), 2);
 }
 
-// `sql` on `db` with `other` attached as `rec`.
-std::int64_t query_int_attached(const std::string& db, const std::string& other, const std::string& sql) {
-  sqlite3* h = nullptr;
-  EXPECT_EQ(sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
-  EXPECT_EQ(sqlite3_exec(h, ("ATTACH '" + other + "' AS rec").c_str(), nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(h);
-  sqlite3_stmt* st = nullptr;
-  EXPECT_EQ(sqlite3_prepare_v2(h, sql.c_str(), -1, &st, nullptr), SQLITE_OK) << sqlite3_errmsg(h) << ": " << sql;
-  std::int64_t v = -1;
-  if (sqlite3_step(st) == SQLITE_ROW) v = sqlite3_column_int64(st, 0);
-  sqlite3_finalize(st);
-  sqlite3_close(h);
-  return v;
-}
-
 TEST(LiveReplay, NetworkFromLogImposesTheLiveRunsDelaysOnASimulatedRunOfTheScenarioAsLiveRanIt) {
   // The live log's scenario text is the scenario as live ran it (measured compute time,
   // the live waiting windows), and every message of the re-run that was delivered in both
@@ -441,8 +430,8 @@ TEST(LiveReplay, NetworkFromLogImposesTheLiveRunsDelaysOnASimulatedRunOfTheScena
   const std::string pairs =
       "FROM message_fates m JOIN rec.message_fates r ON r.src = m.src AND r.dst = m.dst AND r.kind = m.kind AND r.cycle = m.cycle "
       "AND r.iteration = m.iteration WHERE m.fate = 'delivered' AND r.fate = 'delivered'";
-  EXPECT_GT(query_int_attached(re, db, "SELECT count(*) " + pairs), 100);
-  EXPECT_EQ(query_int_attached(re, db, "SELECT count(*) " + pairs + " AND abs(m.delay_s - r.delay_s) > 1e-9"), 0);
+  EXPECT_GT(query_int(re, "SELECT count(*) " + pairs, db), 100);
+  EXPECT_EQ(query_int(re, "SELECT count(*) " + pairs + " AND abs(m.delay_s - r.delay_s) > 1e-9", db), 0);
   std::filesystem::remove(db);
   std::filesystem::remove(re);
 }

@@ -89,7 +89,8 @@ int live_main(const LiveArgs& a) {
     return spawn_team(a);
   }
   if (!a.part.empty() && a.robot < 0) throw UsageError("--part needs --robot");
-  const LiveSetup s = load_live(a, a.part.empty());
+  LiveSetup s = load_live(a, a.part.empty());
+  if (!a.part.empty()) s.rc.warnings.clear();  // a child of --spawn: the parent warns, once
   if (a.robot >= static_cast<int>(s.rc.start.size()))
     throw UsageError("--robot " + std::to_string(a.robot) + ": the scenario has " + std::to_string(s.rc.start.size()) + " robots");
   if (a.robot >= 0 && s.section.base_port == 0)
