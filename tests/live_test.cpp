@@ -143,7 +143,16 @@ TEST(LiveRuntime, TheEightRobotPaperTeamBroadcastsInEveryCycleAndHearsItsNeighbo
   EXPECT_GT(expected.count("min_distance_m"), 0u);
   expected.insert("live");
   const std::string json = app::summary_json(live::live_summary(run.res));
-  EXPECT_EQ(top_level_keys(json), expected);
+  std::set<std::string> got = top_level_keys(json);
+  // Optional fields (first_collision_t_s, convergence_time_s) are absent when there is
+  // nothing to say, and whether a live run collides depends on the machine's load.
+  const auto* d = summary::Summary::descriptor();
+  for (int i = 0; i < d->field_count(); ++i)
+    if (d->field(i)->has_optional_keyword()) {
+      got.erase(d->field(i)->name());
+      expected.erase(d->field(i)->name());
+    }
+  EXPECT_EQ(got, expected);
   const summary::Summary back = app::parse_summary_json(json, "live");
   EXPECT_EQ(back.live().robot_cycles(), 8u * static_cast<std::uint64_t>(cycles));
   EXPECT_EQ(back.live().processes(), 1u);
