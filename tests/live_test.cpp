@@ -7,7 +7,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <csignal>
 #include <filesystem>
+#include <fstream>
+#include <thread>
 #include <map>
 #include <set>
 #include <type_traits>
@@ -416,6 +419,44 @@ TEST(LiveSpawn, EightProcessesMergeIntoOneLogWithEveryRobotThatReportReads) {
   EXPECT_TRUE(std::filesystem::exists(out + "/index.html"));
   for (const auto& f : {db, sim_db, json}) std::filesystem::remove(f);
   std::filesystem::remove_all(out);
+}
+
+// The processes whose command line contains `marker` (their pid).
+std::vector<int> processes_with(const std::string& marker) {
+  std::vector<int> out;
+  for (const auto& e : std::filesystem::directory_iterator("/proc")) {
+    const std::string name = e.path().filename().string();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream in(e.path() / "cmdline", std::ios::binary);
+    const std::string cmd((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (cmd.find(marker) != std::string::npos) out.push_back(std::stoi(name));
+  }
+  return out;
+}
+
+TEST(LiveSpawn, SigintStopsEveryRobotProcessAndMarksTheMergedLogInterrupted) {
+  const std::string db = temp_path("spawn-int.sqlite");
+  std::filesystem::remove(db);
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    ::execl(DMPCSIM_BIN, DMPCSIM_BIN, "live", scenario_file("paper.textproto").c_str(), "--spawn", "--set", "duration_s=60", "--db",
+            db.c_str(), "--quiet", static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  // The children name their parent's spool directory (dmpcsim-live-PID) on their command line.
+  const std::string marker = "dmpcsim-live-" + std::to_string(pid) + "/robot";
+  for (int i = 0; i < 500 && processes_with(marker).size() < 8; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_EQ(processes_with(marker).size(), 8u);
+  ::kill(pid, SIGINT);
+  int st = 0;
+  ASSERT_EQ(::waitpid(pid, &st, 0), pid);
+  ASSERT_TRUE(WIFEXITED(st));
+  EXPECT_EQ(WEXITSTATUS(st), 130);
+  EXPECT_TRUE(processes_with(marker).empty()) << "a robot's process outlived --spawn";
+  EXPECT_FALSE(std::filesystem::exists(std::filesystem::temp_directory_path() / ("dmpcsim-live-" + std::to_string(pid))));
+  EXPECT_EQ(query_int(db, "SELECT count(*) FROM run WHERE status = 'interrupted'"), 1);
+  std::filesystem::remove(db);
 }
 
 TEST(LiveSpawn, ARobotProcessNeedsFixedPortsAndAnIndexOfTheTeam) {

@@ -93,7 +93,10 @@ bool pace(Simulation& sim, boost::asio::io_context& io, UdpTransport& net, Realt
   const double T = rc.timing.cycles * rc.timing.dt_s;
   if (opt.start_at_ns > 0) {
     clock.restart_at(opt.start_at_ns);
-    while (clock.now() < Time{}) std::this_thread::sleep_for(std::chrono::microseconds(500));
+    while (clock.now() < Time{}) {
+      if (opt.should_stop && opt.should_stop()) return false;
+      std::this_thread::sleep_for(std::chrono::microseconds(500));
+    }
   } else {
     clock.restart();
   }
