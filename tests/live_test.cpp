@@ -417,6 +417,11 @@ TEST(LiveSpawn, EightProcessesMergeIntoOneLogWithEveryRobotThatReportReads) {
   const std::string out = temp_path("spawn-report");
   EXPECT_EQ(run_command(bin + " report " + db + " -o " + out + " > /dev/null 2>&1"), 0);
   EXPECT_TRUE(std::filesystem::exists(out + "/index.html"));
+  EXPECT_TRUE(std::filesystem::exists(out + "/replay.html"));  // the replay viewer
+  const std::string csv = temp_path("spawn-csv");
+  EXPECT_EQ(run_command(bin + " export " + db + " --csv " + csv + " > /dev/null 2>&1"), 0);
+  EXPECT_TRUE(std::filesystem::exists(csv + "/message_fates.csv"));
+  std::filesystem::remove_all(csv);
   for (const auto& f : {db, sim_db, json}) std::filesystem::remove(f);
   std::filesystem::remove_all(out);
 }

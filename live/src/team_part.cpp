@@ -46,7 +46,7 @@ Lines read_lines(const std::string& path) {
 
 class Part {
  public:
-  Part(std::string path) : path_(std::move(path)), lines_(read_lines(path_)) {}
+  explicit Part(std::string path) : path_(std::move(path)), lines_(read_lines(path_)) {}
   const std::vector<std::string>& at(const std::string& key) const {
     auto i = lines_.find(key);
     if (i == lines_.end()) throw std::runtime_error(path_ + ": live part has no '" + key + "'");
