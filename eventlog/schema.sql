@@ -204,10 +204,12 @@ CREATE VIEW residuals AS
 -- decided on it for that robot within range (any fate but out_of_range: the sender was a
 -- neighbour); "received" when it was delivered; "lost" is the difference. Messages are
 -- counted by the cycle they belong to. stale_received: delivered too late (msg.stale).
--- admm_iterations: admm.iter records of the cycle; hit_deadline: 1 if the cycle's last
--- phase ended at the cycle's end (the windows or a solve ran into the deadline, so that
--- the cycle was cut short or just fit), 0 if it ended before, NULL if no theta was applied
--- (the robot crashed). The period is read from the cycle.begin times, which are
+-- admm_iterations: admm.iter records of the cycle; end_reason: why its iterations ended
+-- (cycle.end: n_max, solve_overrun, window_exhausted_update, window_exhausted_z,
+-- window_exhausted_beacon, crashed); overrun: 1 if a solve overran the cycle
+-- (end_reason solve_overrun), else 0; hit_deadline: 1 if theta was applied at or after
+-- the cycle's end (whatever the reason), 0 if before, NULL if no theta was applied (the
+-- robot crashed). The period is read from the cycle.begin times, which are
 -- cycle * dt + beacon window exactly (integer nanoseconds).
 CREATE VIEW robot_cycles AS
   WITH rx AS (
@@ -234,6 +236,8 @@ CREATE VIEW robot_cycles AS
     SELECT robot, a AS cycle, t_ns FROM records WHERE kind = 'theta.apply'
   ), stale AS (
     SELECT robot, a AS cycle, count(*) AS n FROM records WHERE kind = 'msg.stale' GROUP BY robot, a
+  ), ends AS (
+    SELECT robot, a AS cycle, detail AS reason FROM records WHERE kind = 'cycle.end'
   )
   SELECT g.robot, g.cycle, g.t_ns / 1e9 AS t_neighbours_s, g.neighbours,
          coalesce(c.beacons_expected, 0) AS beacons_expected, coalesce(c.beacons_received, 0) AS beacons_received,
@@ -242,12 +246,14 @@ CREATE VIEW robot_cycles AS
          coalesce(c.beacons_expected - c.beacons_received + c.updates_expected - c.updates_received
                   + c.z_expected - c.z_received, 0) AS messages_lost,
          coalesce(st.n, 0) AS stale_received, coalesce(i.n, 0) AS admm_iterations,
+         e.reason AS end_reason, CASE WHEN e.reason IS NOT NULL THEN e.reason = 'solve_overrun' END AS overrun,
          CASE WHEN a.t_ns IS NULL OR p.dt_ns IS NULL THEN NULL ELSE a.t_ns >= (g.cycle + 1) * p.dt_ns END AS hit_deadline
   FROM begins g
   LEFT JOIN counts c ON c.robot = g.robot AND c.cycle = g.cycle
   LEFT JOIN iters i ON i.robot = g.robot AND i.cycle = g.cycle
   LEFT JOIN applied a ON a.robot = g.robot AND a.cycle = g.cycle
   LEFT JOIN stale st ON st.robot = g.robot AND st.cycle = g.cycle
+  LEFT JOIN ends e ON e.robot = g.robot AND e.cycle = g.cycle
   CROSS JOIN period p
   ORDER BY g.robot, g.cycle;
 

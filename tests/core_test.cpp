@@ -566,7 +566,7 @@ TEST(TraceKinds, EveryKindHasItsOwnNameAndEveryFieldItsOwnNameAndSlot) {
       EXPECT_EQ(f.column.empty(), !own_table) << K::kName << "." << f.name;
     }
   });
-  EXPECT_EQ(kinds.size(), 11u);
+  EXPECT_EQ(kinds.size(), 12u);
 }
 
 TEST(TraceKinds, ToRecordPutsEveryFieldInItsDeclaredSlotAndFromReadsItBack) {

@@ -202,6 +202,21 @@ TEST(Topology, NodeDownAndPartitionDropWithTheirCauses) {
   EXPECT_EQ(n.fates(0, 2), (std::vector<std::string>{"node_down", "delivered"}));
 }
 
+TEST(Topology, ADownNodeOrLinkBeyondRangeIsOutOfRangeNotALoss) {
+  // Range is decided first: a receiver beyond range is not a neighbour, whether it or the
+  // link is down, so that node_down and link_down (losses) count only neighbours.
+  Net n(base(), {{0, 0}, {0.5, 0}, {1.5, 0}, {0, 1.5}});
+  n.medium->set_node_up(1, false);
+  n.medium->set_node_up(2, false);
+  n.medium->set_link_up(0, 3, false);
+  n.medium->broadcast(0, n.bytes(), {});
+  EXPECT_EQ(n.fates(0, 1), std::vector<std::string>{"node_down"}) << "within range";
+  EXPECT_EQ(n.fates(0, 2), std::vector<std::string>{"out_of_range"}) << "down, but beyond range";
+  EXPECT_EQ(n.fates(0, 3), std::vector<std::string>{"out_of_range"}) << "link down, but beyond range";
+  EXPECT_EQ(n.medium->stats().fate[static_cast<std::size_t>(netsim::Fate::node_down)], 1u);
+  EXPECT_EQ(n.medium->stats().fate[static_cast<std::size_t>(netsim::Fate::link_down)], 0u);
+}
+
 TEST(Topology, ReceiverThatCrashesWhileAMessageIsInFlightGetsNodeDownAtArrival) {
   MediumConfig c = base();
   c.latency.base_s = 0.010;

@@ -210,6 +210,49 @@ TEST(BoundedRobot, ABeaconWithANonFiniteStateIsADecodeError) {
   EXPECT_EQ(team.robots[0]->inbox_size(), 0u);
 }
 
+TEST(BoundedRobot, ADecodeErrorIsTracedWithTheMessagesSendTimeAndLoggedWithItsBroadcast) {
+  // A robot's decode_error is a decision on the message, sent at t_sent: the record says
+  // so (d), and the log stores it in arrivals with its broadcast, 10 ms after it.
+  const app::RunConfig rc = app::load_scenario(paper_path(), {{"duration_s", "1"}, {"network.latency.base_s", "0.01"}});
+  const std::string path = fresh_dir("decode-error") + "/run.sqlite";
+  const auto curve = app::make_curve(rc);
+  Simulation sim;
+  MemorySink mem;
+  {
+    eventlog::EventLogWriter log(path, app::run_info(rc), 50000, eventlog::EventLogWriter::Mode::inline_);
+    TeeSink tee;
+    tee.add(mem);
+    tee.add(log);
+    netsim::Medium medium{sim, rc.medium, tee};
+    std::vector<std::unique_ptr<agents::Robot>> robots;
+    for (std::size_t i = 0; i < rc.start.size(); ++i) robots.push_back(app::make_robot(sim, medium, tee, *curve, rc, static_cast<int>(i)));
+    const auto garbage = std::make_shared<const std::string>("not an envelope");
+    sim.schedule_at(Time::from_ns(1000), [&] { medium.broadcast(1, garbage, {1, 0, 0}); });
+    sim.run();
+    log.finish("finished", "", "", 0);
+  }
+  std::size_t errors = 0;
+  for (const auto& r : mem.records())
+    if (r.kind == "msg.rx" && r.cause == "decode_error") {
+      ++errors;
+      EXPECT_EQ(r.t.ns(), 1000 + 10'000'000);
+      EXPECT_EQ(r.d, 1000) << "t_sent is the broadcast's";
+    }
+  ASSERT_GT(errors, 0u) << "robot 1's neighbours receive the garbage";
+  eventlog::Database db(path, eventlog::Database::Mode::read_only);
+  const auto count = [&](const std::string& sql) {
+    eventlog::Statement q(db, sql);
+    EXPECT_TRUE(q.step());
+    return q.get_int(0);
+  };
+  EXPECT_EQ(count("SELECT count(*) FROM records WHERE kind = 'msg.rx'"), 0) << "no decision is kept whole in records";
+  EXPECT_EQ(count("SELECT count(*) FROM arrivals a JOIN broadcasts b ON b.event_seq = a.tx_seq "
+                  "WHERE a.fate = 7 AND a.delay_ns = 10000000 AND b.t_ns = 1000 AND b.src = 1"),
+            static_cast<std::int64_t>(errors));
+  EXPECT_EQ(count("SELECT count(*) FROM message_fates WHERE fate = 'decode_error' AND t_sent_s = 1e-6"),
+            static_cast<std::int64_t>(errors));
+}
+
 // ---------------------------------------------------------------------------------------
 // Logs never clobber.
 

@@ -109,6 +109,24 @@ TEST(Summary, EachRobotHasItsConvergenceTimeAbsentIfItNeverConverged) {
   EXPECT_FALSE(s.per_robot(1).has_convergence_time_s());
 }
 
+TEST(Summary, EachRobotAndTheTeamCountTheirCycleEndsByReason) {
+  app::RunResult r = sample_result();
+  r.metrics.robot_convergence_time = {3.5, -1};
+  r.robot_cycle_ends = {{.n_max = 5, .solve_overrun = 2, .window_exhausted = 0, .crashed = 1},
+                        {.n_max = 0, .solve_overrun = 0, .window_exhausted = 7, .crashed = 0}};
+  r.cycle_ends = {.n_max = 5, .solve_overrun = 2, .window_exhausted = 7, .crashed = 1};
+  const dmpc::summary::Summary s = app::parse_summary_json(app::summary_json(r), "test");
+  ASSERT_EQ(s.per_robot_size(), 2);
+  EXPECT_EQ(s.per_robot(0).cycle_ends().n_max(), 5u);
+  EXPECT_EQ(s.per_robot(0).cycle_ends().solve_overrun(), 2u);
+  EXPECT_EQ(s.per_robot(0).cycle_ends().crashed(), 1u);
+  EXPECT_EQ(s.per_robot(1).cycle_ends().window_exhausted(), 7u);
+  EXPECT_EQ(s.cycle_ends().solve_overrun(), 2u);
+  EXPECT_EQ(s.cycle_ends().window_exhausted(), 7u);
+  const std::string text = app::summary_text(r);
+  EXPECT_NE(text.find("5 ended at n_max, 2 by a solve overrun, 7 by an exhausted window, 1 by a crash"), std::string::npos) << text;
+}
+
 TEST(Summary, SimTimeIsTheIntegerClocksSecondsExactly) {
   // Time::seconds() of 60 s of nanoseconds is 60.00000000000001; the summary says 60.
   app::RunResult r = sample_result();
@@ -183,7 +201,12 @@ TEST(SummaryMetrics, AreTheNumericFieldsInOrderWithoutWallClockOrIdentification)
                            "angular_speed", "warnings", "per_robot", "per_robot.convergence_time_s", "per_robot.robot"})
     EXPECT_EQ(std::find(n.begin(), n.end(), gone), n.end()) << gone;
   EXPECT_NE(std::find(n.begin(), n.end(), "messages.dropped.random_loss"), n.end());
-  EXPECT_EQ(n.back(), "trace_records");
+  // trace_records, then (per_robot is a list) the team's cycle ends, in their field order.
+  const auto tr = std::find(n.begin(), n.end(), "trace_records");
+  ASSERT_NE(tr, n.end());
+  ASSERT_GE(n.end() - tr, 5);
+  EXPECT_EQ(std::vector<std::string>(tr + 1, tr + 5), (std::vector<std::string>{"cycle_ends.n_max", "cycle_ends.solve_overrun",
+                                                                                 "cycle_ends.window_exhausted", "cycle_ends.crashed"}));
 }
 
 TEST(SummaryMetrics, AbsentAndNonFiniteValuesAreMissing) {

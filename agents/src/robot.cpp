@@ -90,7 +90,7 @@ void Robot::on_receive(const netsim::Delivery& d) {
   if (!in.env.ParseFromString(d.bytes) || in.env.schema_version() != kSchemaVersion ||
       in.env.sender() != static_cast<std::uint32_t>(d.src) || !well_formed(in.env)) {
     ++stats_.decode_errors;
-    medium_.report(d.src, d.dst, d.message_id, d.meta, d.bytes.size(), netsim::Fate::decode_error);
+    medium_.report(d.src, d.dst, d.message_id, d.meta, d.bytes.size(), netsim::Fate::decode_error, d.t_sent);
     return;
   }
   if (crashed_) return;
@@ -314,9 +314,11 @@ void Robot::begin_cycle(int c) {
   emit(trace::CycleBegin{.robot = id_, .cycle = c, .neighbours = static_cast<std::int64_t>(xi_.size())});
 }
 
-// ADMM iterations while time remains before t_end (and n_max is not reached).
+// ADMM iterations while time remains before t_end (and n_max is not reached); ends with
+// the cycle.end record that says why they ended.
 Task<Robot::CycleOutcome> Robot::iterate(int c, Time t_end) {
   CycleOutcome out;
+  std::string_view ran_out = trace::cycle_end::window_beacon;  // which phase reached t_end
   for (int k = 0; k < cfg_.n_max && sim_.now() < t_end && !crashed_; ++k) {
     const auto w0 = std::chrono::steady_clock::now();
     const SolveResult sr = ctl_->solve();
@@ -325,18 +327,32 @@ Task<Robot::CycleOutcome> Robot::iterate(int c, Time t_end) {
     stats_.solve_failures += !sr.ok();
     const Duration cd = compute_delay(wall);
     if (cd.ns() > 0) co_await sim_.sleep_for(cd);
-    if (sim_.now() >= t_end || crashed_) break;  // the solve overran the cycle
+    if (sim_.now() >= t_end || crashed_) {  // the solve overran the cycle
+      ran_out = trace::cycle_end::solve_overrun;
+      break;
+    }
     const auto uk = static_cast<std::uint32_t>(k);
     co_await exchange_updates(uk, t_end);
     if (crashed_) break;
+    const bool updates_ran_out = sim_.now() >= t_end;
     co_await exchange_z(uk, t_end);
     if (crashed_) break;
+    if (sim_.now() >= t_end) ran_out = updates_ran_out ? trace::cycle_end::window_update : trace::cycle_end::window_z;
     out.residuals = ctl_->update_duals();
     ++out.iterations;
     emit(trace::AdmmIter{.robot = id_, .cycle = c, .iteration = k, .solver_iterations = sr.iterations,
                          .primal_residual = out.residuals.primal, .dual_residual = out.residuals.dual, .cost = sr.cost,
                          .status = static_cast<std::int64_t>(sr.status), .solve_time_s = wall});
   }
+  // n_max reached counts as n_max even if the last iteration ended at t_end.
+  const std::string_view reason = crashed_                        ? trace::cycle_end::crashed
+                                  : out.iterations >= cfg_.n_max ? trace::cycle_end::n_max
+                                                                  : ran_out;
+  if (reason == trace::cycle_end::crashed) ++stats_.cycles_crashed;
+  else if (reason == trace::cycle_end::n_max) ++stats_.cycles_n_max;
+  else if (reason == trace::cycle_end::solve_overrun) ++stats_.solve_overruns;
+  else ++stats_.windows_exhausted;
+  emit(trace::CycleEnd{.robot = id_, .cycle = c, .iterations = out.iterations, .reason = reason});
   co_return out;
 }
 

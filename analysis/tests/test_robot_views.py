@@ -108,3 +108,95 @@ def test_the_docs_query_runs_and_names_the_robot_that_lost_the_most_updates(log)
         lost[robot] += c[("update", "expected")] - c[("update", "received")]
     assert rows[0][0] == max(lost, key=lambda r: (lost[r], -r))
     assert [r[1] for r in rows] == sorted(lost.values(), reverse=True)
+
+
+# ---- Why each cycle's iterations ended (cycle.end, robot_cycles.end_reason / overrun) ----
+
+def _run(tmp_path_factory, name, overrides):
+    path = tmp_path_factory.mktemp(name) / "run.sqlite"
+    summary = path.with_suffix(".json")
+    args = [DMPCSIM, "run", str(ROOT / "scenarios" / "paper.textproto"), "--set", "duration_s=3", "--quiet",
+            "--db", str(path), "--summary", str(summary)]
+    for o in overrides:
+        args += ["--set", o]
+    r = subprocess.run(args, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    return sqlite3.connect(f"file:{path}?mode=ro", uri=True), json.loads(summary.read_text())
+
+
+def expected_end_reasons(db, n_max, compute_s, update_window_s):
+    """{(robot, cycle): reason} from the raw tables alone (records cycle.begin, admm), the
+    timing given: n_max if n_max iterations completed; otherwise the next solve, begun at
+    the last iteration's end (or at cycle.begin), ran past the cycle's end if
+    t_last + compute >= t_end; else the last iteration ended at or after t_end, and its
+    update wait (begun at the iteration before's end + compute) was the one to reach t_end
+    if it could (nothing arrives within a window shorter than the latency, so every wait
+    runs its full window)."""
+    begins = {(r, c): t for r, c, t in db.execute("SELECT robot, a, t_ns FROM records WHERE kind = 'cycle.begin'")}
+    iters = defaultdict(list)
+    for r, c, t in db.execute("SELECT robot, cycle, t_ns FROM admm ORDER BY t_ns"):
+        iters[(r, c)].append(t)
+    compute, window = round(compute_s * 1e9), round(update_window_s * 1e9)
+    out = {}
+    for (r, c), t_begin in begins.items():
+        ts = [t_begin] + iters[(r, c)]
+        t_end = (c + 1) * DT_NS
+        if len(ts) - 1 >= n_max:
+            out[(r, c)] = "n_max"
+        elif compute and ts[-1] + compute >= t_end:
+            out[(r, c)] = "solve_overrun"
+        elif len(ts) == 1:
+            out[(r, c)] = "window_exhausted_beacon"
+        else:
+            assert ts[-1] >= t_end, (r, c, ts)
+            out[(r, c)] = "window_exhausted_update" if ts[-2] + compute + window >= t_end else "window_exhausted_z"
+    return out
+
+
+def check_end_reasons(db, summary, want):
+    rows = db.execute("SELECT robot, cycle, end_reason, overrun, admm_iterations FROM robot_cycles").fetchall()
+    assert len(rows) == len(want)
+    for robot, cycle, reason, overrun, _ in rows:
+        assert reason == want[(robot, cycle)], (robot, cycle)
+        assert overrun == (reason == "solve_overrun")
+    ends = {(r, c): (n, t) for r, c, n, t in db.execute("SELECT robot, a, b, t_ns FROM records WHERE kind = 'cycle.end'")}
+    applied = {(r, c): t for r, c, t in db.execute("SELECT robot, a, t_ns FROM records WHERE kind = 'theta.apply'")}
+    for robot, cycle, _, _, iterations in rows:
+        assert ends[(robot, cycle)] == (iterations, applied[(robot, cycle)]), "cycle.end comes with theta.apply"
+    # The summary's counts, per robot and for the team, are the view's.
+    by_robot = defaultdict(Counter)
+    for robot, _, reason, _, _ in rows:
+        by_robot[robot]["window_exhausted" if reason.startswith("window_exhausted") else reason] += 1
+    for p in summary["per_robot"]:
+        assert {k: int(v) for k, v in p["cycle_ends"].items() if int(v)} == dict(by_robot[p["robot"]])
+    team = sum(by_robot.values(), Counter())
+    assert {k: int(v) for k, v in summary["cycle_ends"].items() if int(v)} == dict(team)
+    return Counter(r[2] for r in rows)
+
+
+def test_on_the_ideal_network_every_cycle_ends_at_n_max(tmp_path_factory):
+    db, summary = _run(tmp_path_factory, "ends-ideal", [])
+    want = expected_end_reasons(db, 5, 0, 0)
+    assert check_end_reasons(db, summary, want) == Counter({"n_max": 8 * 30})
+
+
+def test_a_compute_delay_that_overruns_the_cycle_ends_it_by_solve_overrun(tmp_path_factory):
+    # 25 ms per solve, dt = 100 ms: three iterations, and the fourth solve ends at t_end.
+    db, summary = _run(tmp_path_factory, "ends-overrun", ["timing.compute_time=fixed", "timing.compute_fixed_s=0.025"])
+    want = expected_end_reasons(db, 5, 0.025, 0)
+    got = check_end_reasons(db, summary, want)
+    assert got == Counter({"solve_overrun": 8 * 30})
+    assert db.execute("SELECT min(admm_iterations), max(admm_iterations), min(overrun) FROM robot_cycles").fetchone() == (3, 3, 1)
+
+
+@pytest.mark.parametrize("z_window, reason", [("0.015", "window_exhausted_update"), ("0.01", "window_exhausted_z")])
+def test_a_latency_longer_than_the_windows_exhausts_them(tmp_path_factory, z_window, reason):
+    # 20 ms latency; beacons are heard within their 40 ms window, updates and z never
+    # within theirs (10 ms, and 15 or 10 ms): the waits run out, the last one at t_end.
+    db, summary = _run(tmp_path_factory, "ends-window", ["network.latency.base_s=0.02", "timing.beacon_window_s=0.04",
+                                                          "timing.update_window_s=0.01", f"timing.z_window_s={z_window}"])
+    want = expected_end_reasons(db, 5, 0, 0.01)
+    got = check_end_reasons(db, summary, want)
+    assert got[reason] > 200, got
+    assert set(got) <= {reason, "n_max"}, got  # n_max: a robot without neighbours in its first cycle
+    assert db.execute("SELECT sum(overrun) FROM robot_cycles").fetchone()[0] == 0

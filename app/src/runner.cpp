@@ -78,6 +78,12 @@ void gather_robot_stats(RunResult& res, const Robots& robots) {
     res.solve_failures += static_cast<std::uint64_t>(r->stats().solve_failures);
     res.stale_messages += r->stats().stale_messages;
     res.future_messages += r->stats().future_messages;
+    const auto& s = r->stats();
+    res.robot_cycle_ends.push_back({s.cycles_n_max, s.solve_overruns, s.windows_exhausted, s.cycles_crashed});
+    res.cycle_ends.n_max += s.cycles_n_max;
+    res.cycle_ends.solve_overrun += s.solve_overruns;
+    res.cycle_ends.window_exhausted += s.windows_exhausted;
+    res.cycle_ends.crashed += s.cycles_crashed;
   }
   res.primal = stats_of(pr);
   res.dual = stats_of(du);

@@ -40,6 +40,13 @@ void set_messages(summary::Messages& out, const RunResult& r) {
   out.set_future(r.future_messages);
 }
 
+void set_cycle_ends(summary::CycleEnds& out, const RunResult::CycleEnds& e) {
+  out.set_n_max(e.n_max);
+  out.set_solve_overrun(e.solve_overrun);
+  out.set_window_exhausted(e.window_exhausted);
+  out.set_crashed(e.crashed);
+}
+
 // The virtual time reached, in seconds, as the integer clock says: RunResult carries
 // Time::seconds() = ns * 1e-9, which is off by an ulp for most ns (60 s gives
 // 60.00000000000001); the nearest integer ns of it is the clock's (ns * 1e-9 * 1e9 is
@@ -80,10 +87,14 @@ summary::Summary to_summary(const RunResult& r) {
   s.set_trace_records(r.trace_records);
   s.set_fingerprint(r.fingerprint);
   for (const auto& w : r.warnings) s.add_warnings(w);
-  for (std::size_t i = 0; i < m.robot_convergence_time.size(); ++i) {
+  set_cycle_ends(*s.mutable_cycle_ends(), r.cycle_ends);
+  const std::size_t robots = std::max(m.robot_convergence_time.size(), r.robot_cycle_ends.size());
+  for (std::size_t i = 0; i < robots; ++i) {
     summary::RobotSummary& rs = *s.add_per_robot();
     rs.set_robot(static_cast<std::int32_t>(i));
-    if (m.robot_convergence_time[i] >= 0) rs.set_convergence_time_s(m.robot_convergence_time[i]);
+    if (i < m.robot_convergence_time.size() && m.robot_convergence_time[i] >= 0)
+      rs.set_convergence_time_s(m.robot_convergence_time[i]);
+    if (i < r.robot_cycle_ends.size()) set_cycle_ends(*rs.mutable_cycle_ends(), r.robot_cycle_ends[i]);
   }
   return s;
 }
@@ -202,6 +213,7 @@ std::string summary_text(const RunResult& r) {
                 "  circulation   angular speed %.3f .. %.3f rad/s over the last 10 s, %s\n"
                 "  network       %llu broadcasts, %llu delivered, %llu lost%s%s, %llu to receivers out of range (not neighbours), %llu bytes sent\n"
                 "  admm          %.2f iterations/cycle, final primal residual mean %.2e max %.2e\n"
+                "  cycles        %llu ended at n_max, %llu by a solve overrun, %llu by an exhausted window, %llu by a crash\n"
                 "  solves        %llu, mean %.1f us, p99 %.1f us, max %.1f us, %llu failed\n"
                 "  events        %llu, fingerprint %s\n",
                 r.scenario.c_str(), static_cast<unsigned long long>(r.seed), r.robots, r.sim_time_s, r.wall_s,
@@ -213,6 +225,8 @@ std::string summary_text(const RunResult& r) {
                 static_cast<unsigned long long>(r.messages.sent), static_cast<unsigned long long>(r.messages.fate[0]),
                 static_cast<unsigned long long>(lost), causes.empty() ? "" : " (", causes.empty() ? "" : (causes.substr(1) + ")").c_str(),
                 static_cast<unsigned long long>(not_neighbour), static_cast<unsigned long long>(r.messages.bytes_sent), r.iterations_mean, r.primal.mean, r.primal.max,
+                static_cast<unsigned long long>(r.cycle_ends.n_max), static_cast<unsigned long long>(r.cycle_ends.solve_overrun),
+                static_cast<unsigned long long>(r.cycle_ends.window_exhausted), static_cast<unsigned long long>(r.cycle_ends.crashed),
                 static_cast<unsigned long long>(r.solves), r.solve_s.mean * 1e6, r.solve_s.p99 * 1e6, r.solve_s.max * 1e6,
                 static_cast<unsigned long long>(r.solve_failures), static_cast<unsigned long long>(r.events),
                 r.fingerprint.c_str());

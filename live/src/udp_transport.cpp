@@ -229,14 +229,15 @@ void UdpTransport::trace_rx(Time t, NodeId src, NodeId dst, std::uint64_t id, ne
   trace_.record(trace::to_record(rx, t));
 }
 
-void UdpTransport::do_report(NodeId src, NodeId dst, std::uint64_t id, netsim::MessageMeta meta, std::size_t bytes, Fate f) {
+void UdpTransport::do_report(NodeId src, NodeId dst, std::uint64_t id, netsim::MessageMeta meta, std::size_t bytes, Fate f,
+                             Time t_sent) {
   // A receiver-side verdict (the robot's own decode check) on a message counted as delivered.
   if (f != Fate::delivered && mstats_.fate[0] > 0) {
     --mstats_.fate[0];
     --mstats_.offered;
     mstats_.bytes_delivered -= bytes;
   }
-  trace_rx(sim_.now(), src, dst, id, meta, bytes, f, sim_.now());
+  trace_rx(sim_.now(), src, dst, id, meta, bytes, f, t_sent);
 }
 
 }  // namespace dmpc::live

@@ -97,14 +97,14 @@ void Medium::trace_rx(Time t, NodeId src, NodeId dst, std::uint64_t id, MessageM
   trace_.record(trace::to_record(rx, t));
 }
 
-void Medium::report(NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, std::size_t bytes, Fate f) {
+void Medium::report(NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, std::size_t bytes, Fate f, Time t_sent) {
   // A receiver-side verdict on a message that the medium counted as delivered.
   if (f != Fate::delivered && stats_.fate[0] > 0) {
     --stats_.fate[0];
     --stats_.offered;
     stats_.bytes_delivered -= bytes;
   }
-  trace_rx(sim_.now(), src, dst, id, meta, bytes, f, 0, sim_.now());
+  trace_rx(sim_.now(), src, dst, id, meta, bytes, f, 0, t_sent);
 }
 
 void Medium::deliver(NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, const Bytes& b, Time t_sent, double delay) {
@@ -161,11 +161,13 @@ std::uint64_t Medium::broadcast(NodeId src, Bytes bytes, MessageMeta meta) {
     // The deterministic stages are evaluated against this run; a recorded network
     // (replay --network-from-log) supplies only what was random: the loss decision and
     // the latency draw of the corresponding message.
+    // Range comes first: a receiver out of range is not a neighbour, whatever else holds,
+    // so that node_down and link_down count only messages a neighbour was sent (a loss).
     Fate f = Fate::delivered;
     std::optional<RecordedFate> rec;
-    if (!s.up || !d.up) f = Fate::node_down;
+    if (!range_->reaches(distance(s.pos, d.pos), k)) f = Fate::out_of_range;
+    else if (!s.up || !d.up) f = Fate::node_down;
     else if (!link_up(src, dst)) f = Fate::link_down;
-    else if (!range_->reaches(distance(s.pos, d.pos), k)) f = Fate::out_of_range;
     else if (queue_full) f = Fate::queue_full;
     else if (oracle_ && (rec = oracle_->lookup(src, dst, meta)) && rec->loss) {
       f = *rec->loss;

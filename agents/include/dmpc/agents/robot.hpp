@@ -75,6 +75,9 @@ struct RobotStats {
   std::uint64_t stale_messages = 0;
   std::uint64_t decode_errors = 0;
   std::uint64_t future_messages = 0;  // dropped: beyond the inbox window, or the queue full
+  // How its cycles' iterations ended (the cycle.end reasons): n_max, a solve overran the
+  // cycle, a waiting window (beacon, update or z) reached the cycle's end, it crashed.
+  std::uint64_t cycles_n_max = 0, solve_overruns = 0, windows_exhausted = 0, cycles_crashed = 0;
 };
 
 class Robot final : public netsim::Receiver {

@@ -29,6 +29,12 @@ struct RunResult {
   Stat solve_s;
   std::uint64_t stale_messages = 0;
   std::uint64_t future_messages = 0;  // dropped by a robot's bounded inbox (msg.future)
+  // How cycles' iterations ended (cycle.end), per robot in robot order and summed.
+  struct CycleEnds {
+    std::uint64_t n_max = 0, solve_overrun = 0, window_exhausted = 0, crashed = 0;
+  };
+  std::vector<CycleEnds> robot_cycle_ends;
+  CycleEnds cycle_ends;
   std::uint64_t events = 0;
   std::uint64_t trace_records = 0;
   std::uint64_t imposed_fates = 0;  // decisions taken from a recorded network

@@ -179,6 +179,35 @@ struct ThetaApply {
   }};
 };
 
+// A robot ended a cycle's ADMM iterations, once per cycle.begin, and why (the reason by
+// name, one of cycle_end::kReasons). Its time is when the iterations ended: theta is
+// applied at that instant, unless the robot crashed.
+namespace cycle_end {
+inline constexpr std::string_view n_max = "n_max";                       // it completed n_max iterations
+inline constexpr std::string_view solve_overrun = "solve_overrun";       // a solve's compute delay reached the
+                                                                         // cycle's end: that iteration was abandoned
+inline constexpr std::string_view window_update = "window_exhausted_update";  // the wait for updates reached the end
+inline constexpr std::string_view window_z = "window_exhausted_z";            // the wait for z values reached the end
+inline constexpr std::string_view window_beacon = "window_exhausted_beacon";  // the beacon window did: no iteration began
+inline constexpr std::string_view crashed = "crashed";                   // it crashed (no theta is applied)
+inline constexpr std::array<std::string_view, 6> kReasons{n_max, solve_overrun, window_update, window_z, window_beacon, crashed};
+}  // namespace cycle_end
+
+struct CycleEnd {
+  static constexpr std::string_view kName = "cycle.end";
+  static constexpr LogTable kTable = LogTable::records, kAlso = LogTable::none;
+  std::int32_t robot = -1;
+  std::int64_t cycle = 0;
+  std::int64_t iterations = 0;  // ADMM iterations completed in the cycle
+  std::string_view reason;      // one of cycle_end::kReasons
+  static constexpr std::array<Field<CycleEnd>, 4> kFields{{
+      {"robot", "", Slot::node, &CycleEnd::robot, ""},
+      {"cycle", "", Slot::a, &CycleEnd::cycle, ""},
+      {"iterations", "", Slot::b, &CycleEnd::iterations, ""},
+      {"reason", "", Slot::cause, &CycleEnd::reason, ""},
+  }};
+};
+
 // A robot discarded a message of a past cycle.
 struct MsgStale {
   static constexpr std::string_view kName = "msg.stale";
@@ -258,6 +287,7 @@ constexpr void for_each_kind(F&& f) {
   f(std::type_identity<RobotCrash>{});
   f(std::type_identity<RobotRestart>{});
   f(std::type_identity<MsgFuture>{});
+  f(std::type_identity<CycleEnd>{});
 }
 
 // The table of a kind by name (records for a kind not declared here).

@@ -106,7 +106,7 @@ class UdpTransport final : public netsim::Transport {
   std::uint64_t do_broadcast(netsim::NodeId src, netsim::Bytes bytes, netsim::MessageMeta meta) override;
   void do_set_node_up(netsim::NodeId n, bool up) override;
   void do_report(netsim::NodeId src, netsim::NodeId dst, std::uint64_t id, netsim::MessageMeta meta, std::size_t bytes,
-                 netsim::Fate f) override;
+                 netsim::Fate f, Time t_sent) override;
 
   void read_next(netsim::NodeId n);
   void on_datagram(netsim::NodeId dst, std::size_t n, std::uint16_t from_port);

@@ -112,8 +112,9 @@ class Medium final : public Transport {
   void set_oracle(const FateOracle* o) { oracle_ = o; }
   std::uint64_t imposed() const { return imposed_; }
 
-  // Records a receiver-side decision (decode_error) so that it is counted and traced.
-  void report(NodeId src, NodeId dst, std::uint64_t message_id, MessageMeta meta, std::size_t bytes, Fate f);
+  // Records a receiver-side decision (decode_error) on a message sent at t_sent, so that
+  // it is counted and traced.
+  void report(NodeId src, NodeId dst, std::uint64_t message_id, MessageMeta meta, std::size_t bytes, Fate f, Time t_sent);
 
   const MediumStats& stats() const { return stats_; }
   const MediumConfig& config() const { return cfg_; }
@@ -124,8 +125,8 @@ class Medium final : public Transport {
   void do_set_position(NodeId n, Point p) override { set_position(n, p); }
   std::uint64_t do_broadcast(NodeId src, Bytes bytes, MessageMeta meta) override { return broadcast(src, std::move(bytes), meta); }
   void do_set_node_up(NodeId n, bool up) override { set_node_up(n, up); }
-  void do_report(NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, std::size_t bytes, Fate f) override {
-    report(src, dst, id, meta, bytes, f);
+  void do_report(NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, std::size_t bytes, Fate f, Time t_sent) override {
+    report(src, dst, id, meta, bytes, f, t_sent);
   }
 
   struct Node {

@@ -47,9 +47,10 @@ class Transport {
   std::uint64_t broadcast(NodeId src, Bytes bytes, MessageMeta meta) { return do_broadcast(src, std::move(bytes), meta); }
   // A node that is down neither sends nor receives (a crashed robot).
   void set_node_up(NodeId n, bool up) { do_set_node_up(n, up); }
-  // Records a receiver-side verdict (decode_error) so that it is counted and traced.
-  void report(NodeId src, NodeId dst, std::uint64_t message_id, MessageMeta meta, std::size_t bytes, Fate f) {
-    do_report(src, dst, message_id, meta, bytes, f);
+  // Records a receiver-side verdict (decode_error) on a message sent at t_sent (the
+  // Delivery's), so that it is counted and traced with its broadcast.
+  void report(NodeId src, NodeId dst, std::uint64_t message_id, MessageMeta meta, std::size_t bytes, Fate f, Time t_sent) {
+    do_report(src, dst, message_id, meta, bytes, f, t_sent);
   }
 
  private:
@@ -58,7 +59,8 @@ class Transport {
   virtual void do_set_position(NodeId n, Point p) = 0;
   virtual std::uint64_t do_broadcast(NodeId src, Bytes bytes, MessageMeta meta) = 0;
   virtual void do_set_node_up(NodeId n, bool up) = 0;
-  virtual void do_report(NodeId src, NodeId dst, std::uint64_t message_id, MessageMeta meta, std::size_t bytes, Fate f) = 0;
+  virtual void do_report(NodeId src, NodeId dst, std::uint64_t message_id, MessageMeta meta, std::size_t bytes, Fate f,
+                         Time t_sent) = 0;
 };
 
 }  // namespace dmpc::netsim
