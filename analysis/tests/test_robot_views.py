@@ -2,6 +2,7 @@
 views") against an independent computation from the raw tables: the broadcasts'
 decisions decoded here from their JSON, arrivals, records, admm and states."""
 import json
+import math
 import os
 import pathlib
 import sqlite3
@@ -200,3 +201,39 @@ def test_a_latency_longer_than_the_windows_exhausts_them(tmp_path_factory, z_win
     assert got[reason] > 200, got
     assert set(got) <= {reason, "n_max"}, got  # n_max: a robot without neighbours in its first cycle
     assert db.execute("SELECT sum(overrun) FROM robot_cycles").fetchone()[0] == 0
+
+
+# ---- Losses are counted only for neighbours (messages.lost; the medium decides range first) ----
+
+@pytest.mark.parametrize("scenario, fate", [("paper_crash", "node_down"), ("paper_linkfail", "link_down")])
+def test_a_crash_or_a_cut_loses_messages_only_to_receivers_within_range_at_send_time(tmp_path_factory, scenario, fate):
+    path = tmp_path_factory.mktemp(scenario) / "run.sqlite"
+    summary = path.with_suffix(".json")
+    r = subprocess.run([DMPCSIM, "run", str(ROOT / "scenarios" / f"{scenario}.textproto"), "--set", "duration_s=22",
+                        "--quiet", "--db", str(path), "--summary", str(summary)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    fates = dict(db.execute("SELECT fate, name FROM fates"))
+    # Each broadcast's sender and receivers where they stood when it was sent: the latest
+    # plant sample before it (the medium moves a robot at each sample).
+    events = sorted([(s, "state", (r, x, y)) for s, r, x, y in db.execute("SELECT event_seq, robot, x_m, y_m FROM states")] +
+                    [(s, "tx", src) for s, src in db.execute("SELECT event_seq, src FROM broadcasts")])
+    where, sent_from = {}, {}
+    for seq, what, v in events:
+        if what == "state":
+            where[v[0]] = (v[1], v[2])
+        else:
+            sent_from[seq] = dict(where)
+    decisions = [(tx, dst, fates[f]) for tx, dst, f in db.execute("SELECT tx_seq, dst, fate FROM receptions")]
+    src = dict(db.execute("SELECT event_seq, src FROM broadcasts"))
+
+    def dist(tx, dst):
+        return math.dist(sent_from[tx][src[tx]], sent_from[tx][dst])
+
+    lost = [(tx, dst) for tx, dst, f in decisions if f not in ("delivered", "out_of_range")]
+    assert sum(1 for *_, f in decisions if f == fate) > 100
+    assert all(dist(tx, dst) <= 1.0 for tx, dst in lost), "a loss is a message a neighbour was sent"
+    assert all(dist(tx, dst) > 1.0 for tx, dst, f in decisions if f == "out_of_range")
+    s = json.loads(summary.read_text())
+    assert int(s["messages"]["lost"]) == len(lost)
+    assert int(s["messages"]["dropped"][fate]) == sum(1 for *_, f in decisions if f == fate)
