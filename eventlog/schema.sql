@@ -1,5 +1,6 @@
--- The dmpcsim event log: one SQLite file per run. Schema version 3 (3: every record stored once, in the
--- table of its kind; messages and events are views).
+-- The dmpcsim event log: one SQLite file per run. Schema version 4 (3: every record stored once, in the
+-- table of its kind; messages and events are views; 4: units in the names of theta and the
+-- residuals, states.theta1_m_s, admm.primal_residual_m_s, ...; the cycle.end record).
 -- Documented for readers in docs/EVENTLOG.md. Times are integer nanoseconds of virtual
 -- time (run.time_unit = 'ns'); the views convert to seconds and name units in columns.
 -- The writer executes the part before "-- @indexes" when it creates the file and the
@@ -114,8 +115,8 @@ CREATE TABLE states (
   robot     INTEGER NOT NULL,
   x_m       REAL NOT NULL,
   y_m       REAL NOT NULL,
-  theta1    REAL NOT NULL,      -- applied until the next row of this robot
-  theta2    REAL NOT NULL,
+  theta1_m_s REAL NOT NULL,     -- applied until the next row of this robot
+  theta2_m_s REAL NOT NULL,
   phi       REAL NOT NULL
 );
 
@@ -128,8 +129,8 @@ CREATE TABLE admm (
   robot             INTEGER NOT NULL,
   event_seq         INTEGER NOT NULL,
   t_ns              INTEGER NOT NULL,
-  primal_residual   REAL NOT NULL,
-  dual_residual     REAL NOT NULL,
+  primal_residual_m_s REAL NOT NULL,  -- in theta's unit
+  dual_residual_m_s   REAL NOT NULL,
   cost              REAL NOT NULL,
   status            INTEGER NOT NULL,  -- 0 optimal, 1 max_iterations, 2 numerical_error, 3 invalid_problem
   solver_iterations INTEGER NOT NULL,
@@ -174,15 +175,15 @@ CREATE VIEW events AS
          CASE WHEN dst IS NULL THEN NULL ELSE fate END, delay_s, NULL, NULL, NULL, NULL, NULL
   FROM message_rows
   UNION ALL
-  SELECT event_seq, t_ns, 'plant.step', robot, NULL, 0, 0, 0, 0, NULL, x_m, y_m, theta1, theta2, phi, NULL FROM states
+  SELECT event_seq, t_ns, 'plant.step', robot, NULL, 0, 0, 0, 0, NULL, x_m, y_m, theta1_m_s, theta2_m_s, phi, NULL FROM states
   UNION ALL
   SELECT event_seq, t_ns, 'admm.iter', robot, NULL, cycle, iteration, solver_iterations, 0, NULL,
-         primal_residual, dual_residual, cost, CAST(status AS REAL), NULL, NULL
+         primal_residual_m_s, dual_residual_m_s, cost, CAST(status AS REAL), NULL, NULL
   FROM admm
   ORDER BY 1;
 
 CREATE VIEW trajectories AS
-  SELECT t_ns / 1e9 AS t_s, robot, x_m, y_m, theta1, theta2, phi FROM states;
+  SELECT t_ns / 1e9 AS t_s, robot, x_m, y_m, theta1_m_s, theta2_m_s, phi FROM states;
 
 CREATE VIEW message_fates AS
   SELECT m.id AS message_id, k.name AS kind, m.src, m.dst, m.cycle, m.iteration,
@@ -193,7 +194,7 @@ CREATE VIEW message_fates AS
 
 -- status: the solver status by name (agents::SolveStatus; admm.status is its code).
 CREATE VIEW residuals AS
-  SELECT cycle, iteration, robot, t_ns / 1e9 AS t_s, primal_residual, dual_residual,
+  SELECT cycle, iteration, robot, t_ns / 1e9 AS t_s, primal_residual_m_s, dual_residual_m_s,
          cost, CASE status WHEN 0 THEN 'optimal' WHEN 1 THEN 'max_iterations' WHEN 2 THEN 'numerical_error'
                            WHEN 3 THEN 'invalid_problem' ELSE 'unknown_' || status END AS status,
          solver_iterations, solve_time_s

@@ -346,11 +346,11 @@ TEST(EventLog, SchemaRoundTripKeepsStatesResidualsAndTheRunRow) {
   const std::string path = temp_path("roundtrip-run.sqlite");
   write_round_trip(path);
   Database db(path, Database::Mode::read_only);
-  Statement s(db, "SELECT t_s, robot, x_m, y_m, theta1, theta2, phi FROM trajectories");
+  Statement s(db, "SELECT t_s, robot, x_m, y_m, theta1_m_s, theta2_m_s, phi FROM trajectories");
   ASSERT_TRUE(s.step());
   EXPECT_DOUBLE_EQ(s.get_double(0), 100e-9);
   EXPECT_EQ(s.get_double(6), 1.0 / 3.0) << "doubles round-trip exactly";
-  Statement r(db, "SELECT primal_residual, solver_iterations, solve_time_s FROM residuals");
+  Statement r(db, "SELECT primal_residual_m_s, solver_iterations, solve_time_s FROM residuals");
   ASSERT_TRUE(r.step());
   EXPECT_EQ(r.get_double(0), 1e-3);
   EXPECT_EQ(r.get_int(1), 3);
@@ -404,7 +404,7 @@ TEST(EventLog, TheWriterThreadWritesExactlyWhatAnInlineWriterWrites) {
     // clustered by its key (no rowid): its rows are matched by event_seq.
     const bool admm = t == "admm";
     const std::string key = admm ? "event_seq" : "rowid";
-    const std::string cols = admm ? "cycle, iteration, robot, event_seq, t_ns, primal_residual, dual_residual, cost, "
+    const std::string cols = admm ? "cycle, iteration, robot, event_seq, t_ns, primal_residual_m_s, dual_residual_m_s, cost, "
                                     "status, solver_iterations"
                                   : "rowid, *";
     const std::int64_t n = count(db, "SELECT count(*) FROM " + t);
@@ -529,7 +529,7 @@ TEST(EventLog, ExportWritesTidyCsvFilesWithUnitsInTheColumnNames) {
   std::ifstream t(dir + "/trajectories.csv");
   std::string header;
   std::getline(t, header);
-  EXPECT_EQ(header, "t_s,robot,x_m,y_m,theta1,theta2,phi");
+  EXPECT_EQ(header, "t_s,robot,x_m,y_m,theta1_m_s,theta2_m_s,phi");
   int rows = 0;
   for (std::string line; std::getline(t, line);) ++rows;
   EXPECT_EQ(rows, 8 * 11) << "1 s at dt = 0.1 s: the samples at t = 0, 0.1, ..., 1.0 of 8 robots";

@@ -70,7 +70,7 @@ def _curve(grid):
 def _states(db, n):
     """Sample times (s) and dense [sample, robot] arrays x, y, theta1, theta2, phi; a robot
     without a sample at a time holds its previous one (NaN before its first)."""
-    rows = db.execute("SELECT t_ns, robot, x_m, y_m, theta1, theta2, phi FROM states ORDER BY t_ns, robot").fetchall()
+    rows = db.execute("SELECT t_ns, robot, x_m, y_m, theta1_m_s, theta2_m_s, phi FROM states ORDER BY t_ns, robot").fetchall()
     times = sorted({r[0] for r in rows})
     idx = {t: k for k, t in enumerate(times)}
     cols = np.full((5, len(times), n), np.nan)
@@ -203,7 +203,7 @@ def replay_data(db, mode="auto", budget_bytes=BUDGET_BYTES):
     n_max = max(1, db.execute("SELECT coalesce(max(iteration) + 1, 1) FROM admm").fetchone()[0])
     primal = np.full((C, n, n_max), np.nan)
     dual = np.full((C, n, n_max), np.nan)
-    for c, it, robot, p, d in db.execute("SELECT cycle, iteration, robot, primal_residual, dual_residual FROM admm"):
+    for c, it, robot, p, d in db.execute("SELECT cycle, iteration, robot, primal_residual_m_s, dual_residual_m_s FROM admm"):
         if c in cycle_index:
             primal[cycle_index[c], robot, it] = np.nan if p is None else p
             dual[cycle_index[c], robot, it] = np.nan if d is None else d

@@ -16,9 +16,17 @@ FATE_ORDER = ["delivered", "random_loss", "burst_loss", "out_of_range", "link_do
 CONVERGENCE_PHI = 0.05  # the summary's convergence threshold (docs/SUMMARY.md)
 
 
+SCHEMA_VERSION = 4  # eventlog::kSchemaVersion: the column names read here (theta1_m_s, ...)
+
+
 def open_log(path):
-    return open_readonly(path, ["run", "records", "messages", "states"],
-                         "a dmpcsim event log (schema version 3; docs/EVENTLOG.md)")
+    db = open_readonly(path, ["run", "records", "messages", "states"],
+                       f"a dmpcsim event log (schema version {SCHEMA_VERSION}; docs/EVENTLOG.md)")
+    (version,) = db.execute("SELECT schema_version FROM run").fetchone()
+    if version != SCHEMA_VERSION:
+        raise ValueError(f"{path}: event-log schema version {version}, this analysis reads version {SCHEMA_VERSION} "
+                         "(docs/EVENTLOG.md); re-run the scenario to get a current log")
+    return db
 
 
 
@@ -78,7 +86,7 @@ def common_samples(db):
     n = db.execute("SELECT count(*) FROM robots").fetchone()[0]
     by_t = defaultdict(dict)
     for t_ns, robot, x, y, phi, th1, th2 in db.execute(
-            "SELECT t_ns, robot, x_m, y_m, phi, theta1, theta2 FROM states ORDER BY t_ns, robot"):
+            "SELECT t_ns, robot, x_m, y_m, phi, theta1_m_s, theta2_m_s FROM states ORDER BY t_ns, robot"):
         by_t[t_ns][robot] = (x, y, phi, th1, th2)
     return {t_ns * 1e-9: s for t_ns, s in sorted(by_t.items()) if len(s) == n}
 
@@ -102,15 +110,15 @@ def max_phi_data(db):
 
 
 def theta_data(db):
-    """Per robot: (t_s, theta1, theta2) at every plant sample (applied from then on)."""
-    return _per_robot(db, ["t_s", "theta1", "theta2"])
+    """Per robot: (t_s, theta1_m_s, theta2_m_s) at every plant sample (applied from then on)."""
+    return _per_robot(db, ["t_s", "theta1_m_s", "theta2_m_s"])
 
 
 def residuals_data(db):
     """Per cycle: (t_s, max over robots of the primal and of the dual residual after the
     robot's last completed iteration of the cycle)."""
     rows = db.execute(
-        "SELECT a.cycle, min(a.t_s), max(a.primal_residual), max(a.dual_residual) FROM residuals a "
+        "SELECT a.cycle, min(a.t_s), max(a.primal_residual_m_s), max(a.dual_residual_m_s) FROM residuals a "
         "JOIN (SELECT cycle, robot, max(iteration) AS it FROM residuals GROUP BY cycle, robot) l "
         "ON l.cycle = a.cycle AND l.robot = a.robot AND l.it = a.iteration GROUP BY a.cycle ORDER BY a.cycle").fetchall()
     a = np.array(rows, dtype=float) if rows else np.zeros((0, 4))

@@ -113,7 +113,7 @@ def db(path):
 
 def sql_positions(c, t_s):
     t_ns = round(t_s * 1e9)
-    rows = c.execute("SELECT robot, x_m, y_m, theta1, theta2, max(t_ns) FROM states WHERE t_ns <= ? GROUP BY robot "
+    rows = c.execute("SELECT robot, x_m, y_m, theta1_m_s, theta2_m_s, max(t_ns) FROM states WHERE t_ns <= ? GROUP BY robot "
                      "ORDER BY robot", (t_ns,)).fetchall()
     return {r[0]: r[1:5] for r in rows}
 

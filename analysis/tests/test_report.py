@@ -96,7 +96,7 @@ def test_max_phi_and_theta_match_sql(run_log, run_report):
     np.testing.assert_allclose(m, [q[round(x * 1e9)] for x in t], rtol=1e-15)
     th = run_report[1]["theta"]
     for robot, (tt, a, b) in th.items():
-        rows = c.execute("SELECT theta1, theta2 FROM states WHERE robot = ? ORDER BY t_ns", (robot,)).fetchall()
+        rows = c.execute("SELECT theta1_m_s, theta2_m_s FROM states WHERE robot = ? ORDER BY t_ns", (robot,)).fetchall()
         np.testing.assert_array_equal(a, [r[0] for r in rows])
         np.testing.assert_array_equal(b, [r[1] for r in rows])
 
@@ -118,7 +118,7 @@ def test_residuals_match_sql(run_log, run_report):
     assert len(t) == cycles
     # Cycle 10: the largest final primal residual over robots.
     want = c.execute(
-        "SELECT max(primal_residual) FROM admm a WHERE cycle = 10 AND iteration = "
+        "SELECT max(primal_residual_m_s) FROM admm a WHERE cycle = 10 AND iteration = "
         "(SELECT max(iteration) FROM admm b WHERE b.cycle = 10 AND b.robot = a.robot)").fetchone()[0]
     first = c.execute("SELECT min(cycle) FROM admm").fetchone()[0]
     assert p[10 - first] == want
@@ -181,6 +181,19 @@ def test_report_refuses_a_file_that_is_not_a_log(tmp_path):
     sqlite3.connect(bad).execute("CREATE TABLE t (x)")
     r = subprocess.run([DMPCSIM, "report", str(bad), "-o", str(tmp_path / "o")], capture_output=True, text=True)
     assert r.returncode != 0 and "neither a dmpcsim event log nor sweep results" in r.stderr
+
+
+def test_the_analysis_refuses_a_log_of_another_schema_version_naming_it(run_log, tmp_path):
+    old = tmp_path / "old.sqlite"
+    src = sqlite3.connect(f"file:{run_log}?mode=ro", uri=True)
+    dst = sqlite3.connect(old)
+    src.backup(dst)
+    dst.execute("UPDATE run SET schema_version = 3")
+    dst.commit()
+    dst.close()
+    with pytest.raises(ValueError, match="schema version 3, this analysis reads version 4"):
+        run_plots.open_log(old)
+    assert run_plots.open_log(run_log).execute("SELECT count(*) FROM states").fetchone()[0] > 0
 
 
 # ---- a sweep -------------------------------------------------------------------------

@@ -21,8 +21,8 @@ namespace {
 const std::vector<std::pair<std::string, std::string>> kCompared{
     {"events", "seq, t_ns, kind, robot, peer, a, b, c, d, detail, v0, v1, v2, v3, v4, v5"},  // the view: every record, in order
     {"messages", "event_seq, t_ns, id, kind, src, dst, cycle, iteration, t_sent_ns, t_recv_ns, size_bytes, fate, delay_s, payload"},
-    {"states", "t_ns, robot, x_m, y_m, theta1, theta2, phi, event_seq"},
-    {"admm", "cycle, iteration, robot, t_ns, primal_residual, dual_residual, cost, status, solver_iterations, event_seq"},
+    {"states", "t_ns, robot, x_m, y_m, theta1_m_s, theta2_m_s, phi, event_seq"},
+    {"admm", "cycle, iteration, robot, t_ns, primal_residual_m_s, dual_residual_m_s, cost, status, solver_iterations, event_seq"},
 };
 
 std::string row_text(const Statement& s) {

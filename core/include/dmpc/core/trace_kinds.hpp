@@ -118,8 +118,8 @@ struct PlantStep {
       {"robot", "", Slot::node, &PlantStep::robot, "robot"},
       {"x", "m", Slot::v0, &PlantStep::x, "x_m"},
       {"y", "m", Slot::v1, &PlantStep::y, "y_m"},
-      {"theta1", "m/s", Slot::v2, &PlantStep::theta1, "theta1"},
-      {"theta2", "m/s", Slot::v3, &PlantStep::theta2, "theta2"},
+      {"theta1", "m/s", Slot::v2, &PlantStep::theta1, "theta1_m_s"},
+      {"theta2", "m/s", Slot::v3, &PlantStep::theta2, "theta2_m_s"},
       {"phi", "", Slot::v4, &PlantStep::phi, "phi"},
   }};
 };
@@ -154,8 +154,8 @@ struct AdmmIter {
       {"cycle", "", Slot::a, &AdmmIter::cycle, "cycle"},
       {"iteration", "", Slot::b, &AdmmIter::iteration, "iteration"},
       {"solver_iterations", "", Slot::c, &AdmmIter::solver_iterations, "solver_iterations"},
-      {"primal_residual", "m/s", Slot::v0, &AdmmIter::primal_residual, "primal_residual"},
-      {"dual_residual", "m/s", Slot::v1, &AdmmIter::dual_residual, "dual_residual"},
+      {"primal_residual", "m/s", Slot::v0, &AdmmIter::primal_residual, "primal_residual_m_s"},
+      {"dual_residual", "m/s", Slot::v1, &AdmmIter::dual_residual, "dual_residual_m_s"},
       {"cost", "", Slot::v2, &AdmmIter::cost, "cost"},
       {"status", "", Slot::v3, &AdmmIter::status, "status"},
       {"solve_time_s", "s", Slot::wall, &AdmmIter::solve_time_s, "solve_time_s"},

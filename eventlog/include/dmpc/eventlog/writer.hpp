@@ -31,7 +31,7 @@
 
 namespace dmpc::eventlog {
 
-inline constexpr int kSchemaVersion = 3;
+inline constexpr int kSchemaVersion = 4;
 // PRAGMA application_id of every log (the bytes "DMPC"): what marks a file as a dmpcsim log.
 inline constexpr std::uint32_t kApplicationId = 0x444D5043;
 
