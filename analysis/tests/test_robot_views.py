@@ -188,6 +188,9 @@ def test_a_compute_delay_that_overruns_the_cycle_ends_it_by_solve_overrun(tmp_pa
     got = check_end_reasons(db, summary, want)
     assert got == Counter({"solve_overrun": 8 * 30})
     assert db.execute("SELECT min(admm_iterations), max(admm_iterations), min(overrun) FROM robot_cycles").fetchone() == (3, 3, 1)
+    doc = (ROOT / "docs" / "EVENTLOG.md").read_text()
+    start = doc.index("-- which robots' solves overran")
+    assert db.execute(doc[start:doc.index("```", start)]).fetchall() == [(r, 30, 30) for r in range(8)]
 
 
 @pytest.mark.parametrize("z_window, reason", [("0.015", "window_exhausted_update"), ("0.01", "window_exhausted_z")])
