@@ -240,3 +240,25 @@ def test_a_crash_or_a_cut_loses_messages_only_to_receivers_within_range_at_send_
     s = json.loads(summary.read_text())
     assert int(s["messages"]["lost"]) == len(lost)
     assert int(s["messages"]["dropped"][fate]) == sum(1 for *_, f in decisions if f == fate)
+
+
+def test_a_robot_that_crashes_during_its_iterations_ends_that_cycle_crashed_without_theta(tmp_path_factory):
+    # Robot 3 crashes at 15.045 s, in cycle 150's first update wait (15.04 .. 15.05 s).
+    path = tmp_path_factory.mktemp("ends-crash") / "run.sqlite"
+    summary = path.with_suffix(".json")
+    r = subprocess.run([DMPCSIM, "run", str(ROOT / "scenarios" / "paper_crash.textproto"), "--quiet", "--db", str(path),
+                        "--summary", str(summary), "--set", "duration_s=16", "--set", "faults[0].t_s=15.045",
+                        "--set", "network.latency.base_s=0.02", "--set", "timing.beacon_window_s=0.04",
+                        "--set", "timing.update_window_s=0.01", "--set", "timing.z_window_s=0.015"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    crashed = db.execute("SELECT robot, cycle, end_reason, overrun, hit_deadline, admm_iterations FROM robot_cycles "
+                         "WHERE end_reason = 'crashed'").fetchall()
+    assert crashed == [(3, 150, "crashed", 0, None, 0)]
+    assert db.execute("SELECT t_ns FROM records WHERE kind = 'cycle.end' AND robot = 3 AND a = 150").fetchone() == (15_050_000_000,), \
+        "recorded when its pending wait ends"
+    assert db.execute("SELECT count(*) FROM records WHERE kind = 'theta.apply' AND robot = 3 AND a = 150").fetchone() == (0,)
+    assert db.execute("SELECT max(cycle) FROM robot_cycles WHERE robot = 3").fetchone() == (150,)
+    s = json.loads(summary.read_text())
+    assert int(s["cycle_ends"]["crashed"]) == 1 and int(s["per_robot"][3]["cycle_ends"]["crashed"]) == 1
