@@ -3,9 +3,13 @@
 // within the trace radius of the sender, and each receiver gets its own decision, taken in
 // this order (the first stage that stops the message names its fate):
 //
-//   node_down (sender or receiver) -> link_down (scripted link or partition)
-//   -> out_of_range (range gate) -> queue_full (sender's transmit queue)
+//   out_of_range (range gate) -> node_down (sender or receiver)
+//   -> link_down (scripted link or partition) -> queue_full (sender's transmit queue)
 //   -> random_loss / burst_loss (loss model) -> latency -> delivered
+//
+// Range comes first: a receiver out of range is not a neighbour whatever else holds, so
+// that every fate after it is a loss of a message that a neighbour was sent (until
+// 2026-12-15 node and link down came first, and a crash "lost" messages to non-neighbours).
 //
 // Bandwidth: a broadcast occupies the sender's transmitter for bytes * 8 / bandwidth
 // seconds; broadcasts queue FIFO behind it, and with a queue limit a broadcast that finds
