@@ -377,6 +377,8 @@ def summary_rows(info):
                         ("broadcasts", ("messages", "sent")), ("deliveries", ("messages", "delivered")),
                         ("out of range (not counted as lost)", ("messages", "dropped", "out_of_range")),
                         ("ADMM iterations per step", ("admm", "iterations_per_cycle_mean")),
+                        ("robot-cycles cut short by a solve overrun", ("cycle_ends", "solve_overrun")),
+                        ("robot-cycles cut short by an exhausted waiting window", ("cycle_ends", "window_exhausted")),
                         ("final primal residual, mean", ("admm", "primal_residual", "mean"))]:
         if s:
             v = g(*keys)

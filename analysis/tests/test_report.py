@@ -159,6 +159,11 @@ def test_summary_lists_losses_by_cause_apart_from_out_of_range(run_log, run_repo
     assert int(total) == sum(lost.values())
     assert sorted(causes.rstrip(")").split(", ")) == sorted(f"{f} {n}" for f, n in lost.items())
     assert f"<th>out of range (not counted as lost)</th><td>{fates['out_of_range']}</td>" in html
+    # How cycles ended, counted from the log's cycle.end records.
+    ends = dict(c.execute("SELECT detail, count(*) FROM records WHERE kind = 'cycle.end' GROUP BY detail").fetchall())
+    windows = sum(n for r, n in ends.items() if r.startswith("window_exhausted"))
+    assert f"<th>robot-cycles cut short by a solve overrun</th><td>{ends.get('solve_overrun', 0)}</td>" in html
+    assert f"<th>robot-cycles cut short by an exhausted waiting window</th><td>{windows}</td>" in html
 
 
 def test_log_axes_span_the_meaningful_range_and_mark_what_lies_below():
