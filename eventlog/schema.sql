@@ -1,5 +1,6 @@
--- The dmpcsim event log: one SQLite file per run. Schema version 3 (3: every record stored once, in the
--- table of its kind; messages and events are views).
+-- The dmpcsim event log: one SQLite file per run. Schema version 4 (3: every record stored once, in the
+-- table of its kind; messages and events are views; 4: units in the names of theta and the
+-- residuals, states.theta1_m_s, admm.primal_residual_m_s, ...; the cycle.end record).
 -- Documented for readers in docs/EVENTLOG.md. Times are integer nanoseconds of virtual
 -- time (run.time_unit = 'ns'); the views convert to seconds and name units in columns.
 -- The writer executes the part before "-- @indexes" when it creates the file and the
@@ -114,8 +115,8 @@ CREATE TABLE states (
   robot     INTEGER NOT NULL,
   x_m       REAL NOT NULL,
   y_m       REAL NOT NULL,
-  theta1    REAL NOT NULL,      -- applied until the next row of this robot
-  theta2    REAL NOT NULL,
+  theta1_m_s REAL NOT NULL,     -- applied until the next row of this robot
+  theta2_m_s REAL NOT NULL,
   phi       REAL NOT NULL
 );
 
@@ -128,8 +129,8 @@ CREATE TABLE admm (
   robot             INTEGER NOT NULL,
   event_seq         INTEGER NOT NULL,
   t_ns              INTEGER NOT NULL,
-  primal_residual   REAL NOT NULL,
-  dual_residual     REAL NOT NULL,
+  primal_residual_m_s REAL NOT NULL,  -- in theta's unit
+  dual_residual_m_s   REAL NOT NULL,
   cost              REAL NOT NULL,
   status            INTEGER NOT NULL,  -- 0 optimal, 1 max_iterations, 2 numerical_error, 3 invalid_problem
   solver_iterations INTEGER NOT NULL,
@@ -174,15 +175,15 @@ CREATE VIEW events AS
          CASE WHEN dst IS NULL THEN NULL ELSE fate END, delay_s, NULL, NULL, NULL, NULL, NULL
   FROM message_rows
   UNION ALL
-  SELECT event_seq, t_ns, 'plant.step', robot, NULL, 0, 0, 0, 0, NULL, x_m, y_m, theta1, theta2, phi, NULL FROM states
+  SELECT event_seq, t_ns, 'plant.step', robot, NULL, 0, 0, 0, 0, NULL, x_m, y_m, theta1_m_s, theta2_m_s, phi, NULL FROM states
   UNION ALL
   SELECT event_seq, t_ns, 'admm.iter', robot, NULL, cycle, iteration, solver_iterations, 0, NULL,
-         primal_residual, dual_residual, cost, CAST(status AS REAL), NULL, NULL
+         primal_residual_m_s, dual_residual_m_s, cost, CAST(status AS REAL), NULL, NULL
   FROM admm
   ORDER BY 1;
 
 CREATE VIEW trajectories AS
-  SELECT t_ns / 1e9 AS t_s, robot, x_m, y_m, theta1, theta2, phi FROM states;
+  SELECT t_ns / 1e9 AS t_s, robot, x_m, y_m, theta1_m_s, theta2_m_s, phi FROM states;
 
 CREATE VIEW message_fates AS
   SELECT m.id AS message_id, k.name AS kind, m.src, m.dst, m.cycle, m.iteration,
@@ -193,7 +194,7 @@ CREATE VIEW message_fates AS
 
 -- status: the solver status by name (agents::SolveStatus; admm.status is its code).
 CREATE VIEW residuals AS
-  SELECT cycle, iteration, robot, t_ns / 1e9 AS t_s, primal_residual, dual_residual,
+  SELECT cycle, iteration, robot, t_ns / 1e9 AS t_s, primal_residual_m_s, dual_residual_m_s,
          cost, CASE status WHEN 0 THEN 'optimal' WHEN 1 THEN 'max_iterations' WHEN 2 THEN 'numerical_error'
                            WHEN 3 THEN 'invalid_problem' ELSE 'unknown_' || status END AS status,
          solver_iterations, solve_time_s
@@ -204,10 +205,12 @@ CREATE VIEW residuals AS
 -- decided on it for that robot within range (any fate but out_of_range: the sender was a
 -- neighbour); "received" when it was delivered; "lost" is the difference. Messages are
 -- counted by the cycle they belong to. stale_received: delivered too late (msg.stale).
--- admm_iterations: admm.iter records of the cycle; hit_deadline: 1 if the cycle's last
--- phase ended at the cycle's end (the windows or a solve ran into the deadline, so that
--- the cycle was cut short or just fit), 0 if it ended before, NULL if no theta was applied
--- (the robot crashed). The period is read from the cycle.begin times, which are
+-- admm_iterations: admm.iter records of the cycle; end_reason: why its iterations ended
+-- (cycle.end: n_max, solve_overrun, window_exhausted_update, window_exhausted_z,
+-- window_exhausted_beacon, crashed); overrun: 1 if a solve overran the cycle
+-- (end_reason solve_overrun), else 0; hit_deadline: 1 if theta was applied at or after
+-- the cycle's end (whatever the reason), 0 if before, NULL if no theta was applied (the
+-- robot crashed). The period is read from the cycle.begin times, which are
 -- cycle * dt + beacon window exactly (integer nanoseconds).
 CREATE VIEW robot_cycles AS
   WITH rx AS (
@@ -234,6 +237,8 @@ CREATE VIEW robot_cycles AS
     SELECT robot, a AS cycle, t_ns FROM records WHERE kind = 'theta.apply'
   ), stale AS (
     SELECT robot, a AS cycle, count(*) AS n FROM records WHERE kind = 'msg.stale' GROUP BY robot, a
+  ), ends AS (
+    SELECT robot, a AS cycle, detail AS reason FROM records WHERE kind = 'cycle.end'
   )
   SELECT g.robot, g.cycle, g.t_ns / 1e9 AS t_neighbours_s, g.neighbours,
          coalesce(c.beacons_expected, 0) AS beacons_expected, coalesce(c.beacons_received, 0) AS beacons_received,
@@ -242,12 +247,14 @@ CREATE VIEW robot_cycles AS
          coalesce(c.beacons_expected - c.beacons_received + c.updates_expected - c.updates_received
                   + c.z_expected - c.z_received, 0) AS messages_lost,
          coalesce(st.n, 0) AS stale_received, coalesce(i.n, 0) AS admm_iterations,
+         e.reason AS end_reason, CASE WHEN e.reason IS NOT NULL THEN e.reason = 'solve_overrun' END AS overrun,
          CASE WHEN a.t_ns IS NULL OR p.dt_ns IS NULL THEN NULL ELSE a.t_ns >= (g.cycle + 1) * p.dt_ns END AS hit_deadline
   FROM begins g
   LEFT JOIN counts c ON c.robot = g.robot AND c.cycle = g.cycle
   LEFT JOIN iters i ON i.robot = g.robot AND i.cycle = g.cycle
   LEFT JOIN applied a ON a.robot = g.robot AND a.cycle = g.cycle
   LEFT JOIN stale st ON st.robot = g.robot AND st.cycle = g.cycle
+  LEFT JOIN ends e ON e.robot = g.robot AND e.cycle = g.cycle
   CROSS JOIN period p
   ORDER BY g.robot, g.cycle;
 

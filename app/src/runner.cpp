@@ -87,6 +87,11 @@ void gather_robot_stats(RunResult& res, const std::vector<const agents::RobotSta
     res.solve_failures += static_cast<std::uint64_t>(st->solve_failures);
     res.stale_messages += st->stale_messages;
     res.future_messages += st->future_messages;
+    res.robot_cycle_ends.push_back({st->cycles_n_max, st->solve_overruns, st->windows_exhausted, st->cycles_crashed});
+    res.cycle_ends.n_max += st->cycles_n_max;
+    res.cycle_ends.solve_overrun += st->solve_overruns;
+    res.cycle_ends.window_exhausted += st->windows_exhausted;
+    res.cycle_ends.crashed += st->cycles_crashed;
   }
   res.primal = stats_of(pr);
   res.dual = stats_of(du);

@@ -118,8 +118,8 @@ struct PlantStep {
       {"robot", "", Slot::node, &PlantStep::robot, "robot"},
       {"x", "m", Slot::v0, &PlantStep::x, "x_m"},
       {"y", "m", Slot::v1, &PlantStep::y, "y_m"},
-      {"theta1", "m/s", Slot::v2, &PlantStep::theta1, "theta1"},
-      {"theta2", "m/s", Slot::v3, &PlantStep::theta2, "theta2"},
+      {"theta1", "m/s", Slot::v2, &PlantStep::theta1, "theta1_m_s"},
+      {"theta2", "m/s", Slot::v3, &PlantStep::theta2, "theta2_m_s"},
       {"phi", "", Slot::v4, &PlantStep::phi, "phi"},
   }};
 };
@@ -154,8 +154,8 @@ struct AdmmIter {
       {"cycle", "", Slot::a, &AdmmIter::cycle, "cycle"},
       {"iteration", "", Slot::b, &AdmmIter::iteration, "iteration"},
       {"solver_iterations", "", Slot::c, &AdmmIter::solver_iterations, "solver_iterations"},
-      {"primal_residual", "m/s", Slot::v0, &AdmmIter::primal_residual, "primal_residual"},
-      {"dual_residual", "m/s", Slot::v1, &AdmmIter::dual_residual, "dual_residual"},
+      {"primal_residual", "m/s", Slot::v0, &AdmmIter::primal_residual, "primal_residual_m_s"},
+      {"dual_residual", "m/s", Slot::v1, &AdmmIter::dual_residual, "dual_residual_m_s"},
       {"cost", "", Slot::v2, &AdmmIter::cost, "cost"},
       {"status", "", Slot::v3, &AdmmIter::status, "status"},
       {"solve_time_s", "s", Slot::wall, &AdmmIter::solve_time_s, "solve_time_s"},
@@ -176,6 +176,35 @@ struct ThetaApply {
       {"iterations", "", Slot::b, &ThetaApply::iterations, ""},
       {"theta1", "m/s", Slot::v0, &ThetaApply::theta1, ""},
       {"theta2", "m/s", Slot::v1, &ThetaApply::theta2, ""},
+  }};
+};
+
+// A robot ended a cycle's ADMM iterations, once per cycle.begin, and why (the reason by
+// name, one of cycle_end::kReasons). Its time is when the iterations ended: theta is
+// applied at that instant, unless the robot crashed.
+namespace cycle_end {
+inline constexpr std::string_view n_max = "n_max";                       // it completed n_max iterations
+inline constexpr std::string_view solve_overrun = "solve_overrun";       // a solve's compute delay reached the
+                                                                         // cycle's end: that iteration was abandoned
+inline constexpr std::string_view window_update = "window_exhausted_update";  // the wait for updates reached the end
+inline constexpr std::string_view window_z = "window_exhausted_z";            // the wait for z values reached the end
+inline constexpr std::string_view window_beacon = "window_exhausted_beacon";  // the beacon window did: no iteration began
+inline constexpr std::string_view crashed = "crashed";                   // it crashed (no theta is applied)
+inline constexpr std::array<std::string_view, 6> kReasons{n_max, solve_overrun, window_update, window_z, window_beacon, crashed};
+}  // namespace cycle_end
+
+struct CycleEnd {
+  static constexpr std::string_view kName = "cycle.end";
+  static constexpr LogTable kTable = LogTable::records, kAlso = LogTable::none;
+  std::int32_t robot = -1;
+  std::int64_t cycle = 0;
+  std::int64_t iterations = 0;  // ADMM iterations completed in the cycle
+  std::string_view reason;      // one of cycle_end::kReasons
+  static constexpr std::array<Field<CycleEnd>, 4> kFields{{
+      {"robot", "", Slot::node, &CycleEnd::robot, ""},
+      {"cycle", "", Slot::a, &CycleEnd::cycle, ""},
+      {"iterations", "", Slot::b, &CycleEnd::iterations, ""},
+      {"reason", "", Slot::cause, &CycleEnd::reason, ""},
   }};
 };
 
@@ -258,6 +287,7 @@ constexpr void for_each_kind(F&& f) {
   f(std::type_identity<RobotCrash>{});
   f(std::type_identity<RobotRestart>{});
   f(std::type_identity<MsgFuture>{});
+  f(std::type_identity<CycleEnd>{});
 }
 
 // The table of a kind by name (records for a kind not declared here).

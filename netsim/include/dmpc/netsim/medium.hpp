@@ -3,9 +3,13 @@
 // within the trace radius of the sender, and each receiver gets its own decision, taken in
 // this order (the first stage that stops the message names its fate):
 //
-//   node_down (sender or receiver) -> link_down (scripted link or partition)
-//   -> out_of_range (range gate) -> queue_full (sender's transmit queue)
+//   out_of_range (range gate) -> node_down (sender or receiver)
+//   -> link_down (scripted link or partition) -> queue_full (sender's transmit queue)
 //   -> random_loss / burst_loss (loss model) -> latency -> delivered
+//
+// Range comes first: a receiver out of range is not a neighbour whatever else holds, so
+// that every fate after it is a loss of a message that a neighbour was sent (until
+// 2026-12-15 node and link down came first, and a crash "lost" messages to non-neighbours).
 //
 // Bandwidth: a broadcast occupies the sender's transmitter for bytes * 8 / bandwidth
 // seconds; broadcasts queue FIFO behind it, and with a queue limit a broadcast that finds
@@ -112,8 +116,9 @@ class Medium final : public Transport {
   void set_oracle(const FateOracle* o) { oracle_ = o; }
   std::uint64_t imposed() const { return imposed_; }
 
-  // Records a receiver-side decision (decode_error) so that it is counted and traced.
-  void report(NodeId src, NodeId dst, std::uint64_t message_id, MessageMeta meta, std::size_t bytes, Fate f);
+  // Records a receiver-side decision (decode_error) on a message sent at t_sent, so that
+  // it is counted and traced.
+  void report(NodeId src, NodeId dst, std::uint64_t message_id, MessageMeta meta, std::size_t bytes, Fate f, Time t_sent);
 
   const MediumStats& stats() const { return stats_; }
   const MediumConfig& config() const { return cfg_; }
@@ -124,8 +129,8 @@ class Medium final : public Transport {
   void do_set_position(NodeId n, Point p) override { set_position(n, p); }
   std::uint64_t do_broadcast(NodeId src, Bytes bytes, MessageMeta meta) override { return broadcast(src, std::move(bytes), meta); }
   void do_set_node_up(NodeId n, bool up) override { set_node_up(n, up); }
-  void do_report(NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, std::size_t bytes, Fate f) override {
-    report(src, dst, id, meta, bytes, f);
+  void do_report(NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, std::size_t bytes, Fate f, Time t_sent) override {
+    report(src, dst, id, meta, bytes, f, t_sent);
   }
 
   struct Node {
