@@ -19,6 +19,7 @@ add_library(dmpc_agents
   src/admm.cpp src/controller.cpp src/team.cpp src/metrics.cpp src/robot.cpp
   src/spatial_grid.cpp src/comm_graph.cpp)
 add_library(dmpc::agents ALIAS dmpc_agents)
+target_sources(dmpc_agents PRIVATE src/inbox.cpp)
 target_include_directories(dmpc_agents PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(dmpc_agents PUBLIC dmpc::core dmpc::netsim dmpc::proto Eigen3::Eigen PRIVATE PkgConfig::IPOPT)

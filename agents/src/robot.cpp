@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <stdexcept>
 
+#include <google/protobuf/arena.h>
+
 #include "dmpc/core/trace_kinds.hpp"
 
 namespace dmpc::agents {
@@ -16,6 +18,44 @@ void put(wire::Vec2* w, const Vec2& v) {
   w->set_y(v.y());
 }
 Vec2 get(const wire::Vec2& w) { return {w.x(), w.y()}; }
+// Sets the update's entries, reusing the entries (and their Vec2s) of the last one.
+void put_entries(wire::Envelope& up, const std::vector<UpdateEntry>& entries) {
+  if (entries.empty()) {  // as a fresh envelope without add_entries(): no body
+    up.clear_body();
+    return;
+  }
+  auto* pes = up.mutable_update()->mutable_entries();
+  while (pes->size() > static_cast<int>(entries.size())) pes->RemoveLast();
+  for (std::size_t i = 0; i < entries.size(); ++i) {
+    const UpdateEntry& e = entries[i];
+    auto* pe = static_cast<int>(i) < pes->size() ? pes->Mutable(static_cast<int>(i)) : pes->Add();
+    pe->set_about(static_cast<std::uint32_t>(e.about));
+    put(pe->mutable_theta(), e.theta);
+    put(pe->mutable_y(), e.y);
+  }
+}
+
+// Parsing allocates every sub-message (an update of 5 entries: 16 allocations). On this
+// thread's arena, emptied after each message, the first block serves them all.
+class ParseArena {
+ public:
+  ParseArena() : arena_(options(block_, sizeof block_)) {}
+  // A fresh Envelope on the arena; valid until the next call.
+  wire::Envelope& fresh() {
+    arena_.Reset();
+    return *google::protobuf::Arena::CreateMessage<wire::Envelope>(&arena_);
+  }
+
+ private:
+  static google::protobuf::ArenaOptions options(char* block, std::size_t size) {
+    google::protobuf::ArenaOptions o;
+    o.initial_block = block;
+    o.initial_block_size = size;
+    return o;
+  }
+  alignas(16) char block_[8192];
+  google::protobuf::Arena arena_;
+};
 }  // namespace
 
 Robot::Robot(Simulation& sim, netsim::Transport& medium, TraceSink& trace, int id, const Curve& curve,
@@ -74,34 +114,80 @@ void Robot::trace_plant() {
 
 void Robot::record_state(Time t) { states_.push_back({t.seconds(), id_, x_, applied_, phi_}); }
 
+// Sending: the three envelopes are members, refilled field by field, so that their
+// sub-messages are reused (every field is set each time, so the bytes are those of a fresh
+// message). The encoding goes into a buffer that no pending delivery holds any more: on an
+// ideal network every delivery is made within broadcast(), and one buffer serves.
 void Robot::send(wire::Envelope& env) {
   env.set_schema_version(kSchemaVersion);
   env.set_sender(static_cast<std::uint32_t>(id_));
-  auto bytes = std::make_shared<std::string>();
-  env.SerializeToString(bytes.get());
-  medium_.broadcast(node_, std::move(bytes), {static_cast<std::uint32_t>(env.kind()), env.cycle(), env.iteration()});
+  constexpr std::size_t kKeptBuffers = 8;
+  std::shared_ptr<std::string>* buf = nullptr;
+  for (auto& b : tx_bytes_)
+    if (b.use_count() == 1) {
+      buf = &b;
+      break;
+    }
+  std::shared_ptr<std::string> fresh;
+  if (!buf && tx_bytes_.size() < kKeptBuffers) buf = &tx_bytes_.emplace_back(std::make_shared<std::string>());
+  if (!buf) buf = &(fresh = std::make_shared<std::string>());
+  env.SerializeToString(buf->get());
+  medium_.broadcast(node_, *buf, {static_cast<std::uint32_t>(env.kind()), env.cycle(), env.iteration()});
 }
 
 // The receive path refuses, before anything is kept, what honest robots never send (a
 // decode_error) and what lies outside the inbox window (msg.future), so that a robot's
 // memory is bounded whatever arrives (docs/ROBUSTNESS.md, "Bounded robots").
 void Robot::on_receive(const netsim::Delivery& d) {
-  Incoming in;
-  if (!in.env.ParseFromString(d.bytes) || in.env.schema_version() != kSchemaVersion ||
-      in.env.sender() != static_cast<std::uint32_t>(d.src) || !well_formed(in.env)) {
+  InboxMessage in;
+  if (!decode(d, in)) {
     ++stats_.decode_errors;
     medium_.report(d.src, d.dst, d.message_id, d.meta, d.bytes.size(), netsim::Fate::decode_error);
     return;
   }
   if (crashed_) return;
-  const bool beyond = in.env.cycle() > clock_cycle() + kInboxWindowCycles;
+  const bool beyond = in.cycle > clock_cycle() + kInboxWindowCycles;
   if (beyond || inbox_.size() >= inbox_capacity()) {
     ++stats_.future_messages;
-    emit(trace::MsgFuture{.robot = id_, .sender = static_cast<std::int32_t>(in.env.sender()), .cycle = in.env.cycle(),
-                          .iteration = in.env.iteration(), .inbox_full = beyond ? 0 : 1});
+    emit(trace::MsgFuture{.robot = id_, .sender = in.sender, .cycle = in.cycle, .iteration = in.iteration,
+                          .inbox_full = beyond ? 0 : 1});
     return;
   }
-  inbox_.send(std::move(in));
+  inbox_.send(in);
+}
+
+// Parses and checks a delivery (a decode_error if it fails) and keeps what absorb needs:
+// of an update, only the entry about this robot (contributions() reads no other).
+bool Robot::decode(const netsim::Delivery& d, InboxMessage& m) const {
+  thread_local ParseArena arena;
+  wire::Envelope& env = arena.fresh();
+  if (!env.ParseFromString(d.bytes) || env.schema_version() != kSchemaVersion ||
+      env.sender() != static_cast<std::uint32_t>(d.src) || !well_formed(env))
+    return false;
+  m.sender = static_cast<int>(env.sender());
+  m.cycle = env.cycle();
+  m.iteration = env.iteration();
+  switch (env.kind()) {
+    case wire::Envelope::BEACON:
+      m.kind = InboxMessage::Kind::beacon;
+      m.a = get(env.beacon().x());
+      m.b = get(env.beacon().theta());
+      break;
+    case wire::Envelope::UPDATE:
+      m.kind = InboxMessage::Kind::update;
+      for (const auto& e : env.update().entries())
+        if (e.about() == static_cast<std::uint32_t>(id_)) {
+          m.about_me = true;
+          m.a = get(e.theta());
+          m.b = get(e.y());
+        }
+      break;
+    default:  // CONSENSUS: well_formed admits no other kind
+      m.kind = InboxMessage::Kind::consensus;
+      m.a = get(env.consensus().z());
+      break;
+  }
+  return true;
 }
 
 // The cycle that the clock is in: floor(now / dt). A robot's cycle_ is at most this.
@@ -130,8 +216,8 @@ bool Robot::well_formed(const wire::Envelope& env) const {
       if (!env.has_update() || env.iteration() >= static_cast<std::uint32_t>(std::max(cfg_.n_max, 0))) return false;
       const auto& entries = env.update().entries();
       if (static_cast<std::size_t>(entries.size()) > team) return false;
-      std::vector<std::uint32_t> about;
-      about.reserve(static_cast<std::size_t>(entries.size()));
+      thread_local std::vector<std::uint32_t> about;
+      about.clear();
       for (const auto& e : entries) {
         if (e.about() >= team || !finite(e.theta()) || !finite(e.y())) return false;
         about.push_back(e.about());
@@ -151,50 +237,15 @@ bool Robot::well_formed(const wire::Envelope& env) const {
 // re-driven robot's medium holds only placeholders up to its own id, so it must be given.
 std::size_t Robot::team_size() const { return timing_.team ? timing_.team : medium_.nodes(); }
 
-std::size_t Robot::inbox_size() const {
-  std::size_t n = inbox_.size();
-  for (const auto& [c, box] : cycles_) {
-    n += box.beacons.size() + box.updates.size() + box.z.size() + box.got_update.size() + box.got_z.size();
-    for (const auto& [key, entries] : box.updates) n += entries.size();
-  }
-  return n;
-}
+std::size_t Robot::inbox_size() const { return inbox_.size() + cycles_.size(); }
 
-void Robot::absorb(const wire::Envelope& env) {
-  if (env.cycle() < cycle_) {
+void Robot::absorb(const InboxMessage& m) {
+  if (m.cycle < cycle_) {
     ++stats_.stale_messages;
-    emit(trace::MsgStale{.robot = id_, .sender = static_cast<std::int32_t>(env.sender()), .cycle = env.cycle(),
-                         .iteration = env.iteration()});
+    emit(trace::MsgStale{.robot = id_, .sender = m.sender, .cycle = m.cycle, .iteration = m.iteration});
     return;
   }
-  CycleInbox& box = cycles_[env.cycle()];
-  const int from = static_cast<int>(env.sender());
-  switch (env.kind()) {
-    case wire::Envelope::BEACON:
-      box.beacons[from] = NeighbourInfo{from, get(env.beacon().x()), get(env.beacon().theta())};
-      break;
-    case wire::Envelope::UPDATE: {
-      std::vector<UpdateEntry> entries;
-      entries.reserve(static_cast<std::size_t>(env.update().entries_size()));
-      for (const auto& e : env.update().entries())
-        entries.push_back({static_cast<int>(e.about()), get(e.theta()), get(e.y())});
-      box.updates[{from, env.iteration()}] = std::move(entries);
-      box.got_update.insert({env.iteration(), from});
-      break;
-    }
-    case wire::Envelope::CONSENSUS:
-      box.z[{from, env.iteration()}] = get(env.consensus().z());
-      box.got_z.insert({env.iteration(), from});
-      break;
-    default:
-      break;
-  }
-}
-
-bool Robot::have_all(const std::set<std::pair<std::uint32_t, int>>& got, std::uint32_t k) const {
-  for (int j : xi_)
-    if (!got.count({k, j})) return false;
-  return true;
+  cycles_.absorb(m);
 }
 
 // Absorbs messages until `done()` or the deadline. One deadline timer serves the whole
@@ -207,21 +258,20 @@ Task<void> Robot::collect_until(Time deadline, Pred done) {
   while (!done()) {
     auto rx = inbox_.receive();
     if (co_await any_of(rx, timer) == 0) {
-      absorb(rx.value()->env);
+      absorb(*rx.value());
       continue;
     }
     while (!done()) {
       auto m = inbox_.try_receive();
       if (!m) break;
-      absorb(m->env);
+      absorb(*m);
     }
     break;
   }
 }
 
 std::vector<NeighbourInfo> Robot::neighbour_set(int c) {
-  CycleInbox& box = cycles_[static_cast<std::uint32_t>(c)];
-  for (const auto& [j, info] : box.beacons) heard_[j] = Heard{c, info};
+  for (const NeighbourInfo& info : cycles_.beacons(static_cast<std::uint32_t>(c))) heard_[info.id] = Heard{c, info};
   std::vector<NeighbourInfo> out;
   for (auto it = heard_.begin(); it != heard_.end();) {
     const int age = c - it->second.cycle;
@@ -281,7 +331,7 @@ Task<void> Robot::run() {
     co_await sim_.sleep_for(Duration{});
     if (crashed_) continue;
     cycle_ = static_cast<std::uint32_t>(c);
-    cycles_.erase(cycles_.begin(), cycles_.lower_bound(cycle_));
+    cycles_.drop_before(cycle_);
     co_await beacon_phase(t0, t_end);
     if (crashed_) continue;
     begin_cycle(c);
@@ -296,7 +346,7 @@ Task<void> Robot::run() {
 
 // Broadcasts (x_i(t0), theta_ii) and collects the neighbours' beacons until the window ends.
 Task<void> Robot::beacon_phase(Time t0, Time t_end) {
-  wire::Envelope beacon;
+  wire::Envelope& beacon = tx_beacon_;
   beacon.set_kind(wire::Envelope::BEACON);
   beacon.set_cycle(cycle_);
   put(beacon.mutable_beacon()->mutable_x(), x_);
@@ -310,6 +360,7 @@ void Robot::begin_cycle(int c) {
   const std::vector<NeighbourInfo> nbrs = neighbour_set(c);
   xi_.clear();
   for (const auto& n : nbrs) xi_.push_back(n.id);
+  cycles_.set_neighbours(xi_);
   ctl_->begin_cycle(x_, nbrs);
   emit(trace::CycleBegin{.robot = id_, .cycle = c, .neighbours = static_cast<std::int64_t>(xi_.size())});
 }
@@ -343,55 +394,38 @@ Task<Robot::CycleOutcome> Robot::iterate(int c, Time t_end) {
 // Broadcasts the update (theta_ij, y_ij) of iteration k and waits for the neighbours'
 // updates until all arrived, the update window passed, or t_end.
 Task<void> Robot::exchange_updates(std::uint32_t k, Time t_end) {
-  wire::Envelope up;
+  wire::Envelope& up = tx_update_;
   up.set_kind(wire::Envelope::UPDATE);
   up.set_cycle(cycle_);
   up.set_iteration(k);
-  for (const UpdateEntry& e : ctl_->update_entries()) {
-    auto* pe = up.mutable_update()->add_entries();
-    pe->set_about(static_cast<std::uint32_t>(e.about));
-    put(pe->mutable_theta(), e.theta);
-    put(pe->mutable_y(), e.y);
-  }
+  put_entries(up, ctl_->update_entries());
   send(up);
   co_await collect_until(std::min(sim_.now() + timing_.update_window, t_end),
-                         [&] { return have_all(cycles_[cycle_].got_update, k); });
+                         [&] { return cycles_.have_all_updates(cycle_, k); });
 }
 
 // Computes z_i from the updates received, broadcasts it, and takes the neighbours' z of
 // iteration k as they arrive (until the z window passed, or t_end).
 Task<void> Robot::exchange_z(std::uint32_t k, Time t_end) {
-  wire::Envelope ze;
+  wire::Envelope& ze = tx_consensus_;
   ze.set_kind(wire::Envelope::CONSENSUS);
   ze.set_cycle(cycle_);
   ze.set_iteration(k);
   put(ze.mutable_consensus()->mutable_z(), ctl_->compute_z(contributions(k)));
   send(ze);
   co_await collect_until(std::min(sim_.now() + timing_.z_window, t_end),
-                         [&] { return have_all(cycles_[cycle_].got_z, k); });
+                         [&] { return cycles_.have_all_z(cycle_, k); });
   if (crashed_) co_return;
-  const CycleInbox& box = cycles_[cycle_];
-  for (int j : xi_) {  // z_j of iteration k; if it is missing the last value stays
-    auto it = box.z.find({j, k});
-    if (it != box.z.end()) ctl_->set_neighbour_z(j, it->second);
-  }
+  for (int j : xi_)  // z_j of iteration k; if it is missing the last value stays
+    if (const Vec2* z = cycles_.z(cycle_, j, k)) ctl_->set_neighbour_z(j, *z);
 }
 
 // Per sender, the latest update of this cycle with iteration <= k (a sender that timed
 // out may already be at k + 1; its newer values must not enter z_i^k), its entries about i.
-std::vector<Contribution> Robot::contributions(std::uint32_t k) {
-  const CycleInbox& box = cycles_[cycle_];
-  std::vector<Contribution> contrib;
-  for (auto it = box.updates.begin(); it != box.updates.end();) {
-    const int j = it->first.first;
-    const std::vector<UpdateEntry>* best = nullptr;
-    for (; it != box.updates.end() && it->first.first == j; ++it)
-      if (it->first.second <= k) best = &it->second;
-    if (best)
-      for (const UpdateEntry& e : *best)
-        if (e.about == id_) contrib.push_back({j, e.theta, e.y});
-  }
-  return contrib;
+const std::vector<Contribution>& Robot::contributions(std::uint32_t k) {
+  contrib_.clear();
+  cycles_.contributions(cycle_, k, contrib_);
+  return contrib_;
 }
 
 // Applies theta at once; the plant integrates the old theta until now.

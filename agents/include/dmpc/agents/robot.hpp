@@ -33,11 +33,11 @@
 #include <functional>
 #include <map>
 #include <memory>
-#include <set>
 #include <string>
 #include <vector>
 
 #include "dmpc/agents/controller.hpp"
+#include "dmpc/agents/inbox.hpp"
 #include "dmpc/agents/team.hpp"
 #include "dmpc/core/mailbox.hpp"
 #include "dmpc/core/trace.hpp"
@@ -97,15 +97,6 @@ class Robot final : public netsim::Receiver {
   std::size_t inbox_size() const;
 
  private:
-  struct Incoming {
-    wire::Envelope env;
-  };
-  struct CycleInbox {
-    std::map<int, NeighbourInfo> beacons;
-    std::map<std::pair<int, std::uint32_t>, std::vector<UpdateEntry>> updates;  // (sender, iteration) -> entries
-    std::map<std::pair<int, std::uint32_t>, Vec2> z;                            // (sender, iteration) -> z
-    std::set<std::pair<std::uint32_t, int>> got_update, got_z;                 // (iteration, sender)
-  };
   struct Heard {
     int cycle;
     NeighbourInfo info;
@@ -115,13 +106,13 @@ class Robot final : public netsim::Receiver {
   void trace_plant();
   void record_state(Time t);
   void send(wire::Envelope& env);
-  void absorb(const wire::Envelope& env);
+  void absorb(const InboxMessage& m);
   bool well_formed(const wire::Envelope& env) const;
+  bool decode(const netsim::Delivery& d, InboxMessage& m) const;
   std::uint64_t clock_cycle() const;
   std::size_t inbox_capacity() const;
   std::size_t team_size() const;
   [[noreturn]] void fail_non_finite(Time t, const char* what, const std::string& detail) const;
-  bool have_all(const std::set<std::pair<std::uint32_t, int>>& got, std::uint32_t k) const;
   template <class Pred>
   Task<void> collect_until(Time deadline, Pred done);
   std::vector<NeighbourInfo> neighbour_set(int c);
@@ -136,7 +127,7 @@ class Robot final : public netsim::Receiver {
   Task<CycleOutcome> iterate(int c, Time t_end);
   Task<void> exchange_updates(std::uint32_t k, Time t_end);
   Task<void> exchange_z(std::uint32_t k, Time t_end);
-  std::vector<Contribution> contributions(std::uint32_t k);
+  const std::vector<Contribution>& contributions(std::uint32_t k);
   void apply(int c, const CycleOutcome& out);
   template <class Kind>
   void emit(const Kind& k);  // a trace record of a kind of core/trace_kinds.hpp, at now()
@@ -151,9 +142,13 @@ class Robot final : public netsim::Receiver {
   RobotTiming timing_;
   std::unique_ptr<RobotController> ctl_;
   netsim::NodeId node_;
-  Mailbox<Incoming> inbox_;
-  std::map<std::uint32_t, CycleInbox> cycles_;  // by cycle; past cycles are erased
+  Mailbox<InboxMessage> inbox_;
+  Inbox cycles_;                                // by cycle; past cycles are dropped
   std::map<int, Heard> heard_;                  // last beacon per robot (hold policy)
+  // The messages being sent, reused with their sub-messages (robot.cpp, "Sending").
+  wire::Envelope tx_beacon_, tx_update_, tx_consensus_;
+  std::vector<std::shared_ptr<std::string>> tx_bytes_;
+  std::vector<Contribution> contrib_;  // contributions()' result, reused  // encodings; one is reused once no delivery holds it
   std::vector<int> xi_;                         // neighbours of the current cycle
   std::uint32_t cycle_ = 0;
   Vec2 x_, applied_;
