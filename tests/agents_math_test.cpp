@@ -1,7 +1,10 @@
 // Tests of the controller mathematics: curves, field, prediction, local problem.
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <random>
 
 #include "dmpc/agents/curve.hpp"
@@ -284,4 +287,73 @@ TEST(LocalProblem, CostIsTheTrapezoidQuadratureOfTheStageCost) {
   ProblemWorkspace ws;
   const double J = evaluate(p, ws, Eigen::VectorXd::Zero(4), 0);
   EXPECT_NEAR(J, 5.0 * std::exp(-10 * (0.64 - 0.36)) * 1.0, 1e-12);
+}
+
+// evaluate() reuses a rollout computed at a higher order for a lower one; that is exact
+// only because the positions are computed by the same operations at every order.
+TEST(Prediction, PositionsAreTheSameBitsAtEveryOrder) {
+  FieldParams fp;
+  RngStream r(6, stream_key("test.pred.orders"));
+  for (const std::string& name : CurveRegistry::instance().names()) {
+    auto c = curve(name);
+    for (Integrator integ : {Integrator::euler, Integrator::rk4}) {
+      PredictionParams pp;
+      pp.integrator = integ;
+      Trajectory t0, t1, t2;
+      for (int t = 0; t < 20; ++t) {
+        const Vec2 x0 = random_point(r, -4, 4);
+        const Vec2 th(r.uniform(-1, 1), r.uniform(-1, 1));
+        predict(*c, fp, pp, x0, th, 0, t0);
+        predict(*c, fp, pp, x0, th, 1, t1);
+        predict(*c, fp, pp, x0, th, 2, t2);
+        for (std::size_t k = 0; k < t0.x.size(); ++k)
+          for (int a = 0; a < 2; ++a) {
+            ASSERT_EQ(std::bit_cast<std::uint64_t>(t0.x[k][a]), std::bit_cast<std::uint64_t>(t1.x[k][a])) << name << " k=" << k;
+            ASSERT_EQ(std::bit_cast<std::uint64_t>(t0.x[k][a]), std::bit_cast<std::uint64_t>(t2.x[k][a])) << name << " k=" << k;
+          }
+      }
+    }
+  }
+}
+
+TEST(LocalProblem, AReusedWorkspaceGivesTheBitsOfAFreshOneWhateverChangedBetweenCalls) {
+  auto q = curve("quartic");
+  RngStream r(7, stream_key("test.problem.reuse"));
+  Problem p = random_local_problem(r, *q, 4);
+  const int n = p.n();
+  Eigen::VectorXd th(n);
+  for (int i = 0; i < n; ++i) th[i] = r.uniform(-0.9, 0.9);
+  ProblemWorkspace reused;
+  const auto same_as_fresh = [&](int order) {
+    ProblemWorkspace fresh;
+    Eigen::VectorXd g1, g2;
+    Eigen::MatrixXd H1, H2;
+    const double f1 = evaluate(p, reused, th, order, &g1, &H1);
+    const double f2 = evaluate(p, fresh, th, order, &g2, &H2);
+    if (std::bit_cast<std::uint64_t>(f1) != std::bit_cast<std::uint64_t>(f2)) return false;
+    if (order >= 1 && std::memcmp(g1.data(), g2.data(), sizeof(double) * static_cast<std::size_t>(n)) != 0) return false;
+    return order < 2 || std::memcmp(H1.data(), H2.data(), sizeof(double) * static_cast<std::size_t>(n * n)) == 0;
+  };
+  EXPECT_TRUE(same_as_fresh(0));
+  EXPECT_TRUE(same_as_fresh(2)) << "order 2 after order 0 at the same point";
+  EXPECT_TRUE(same_as_fresh(0)) << "order 0 after order 2";
+  EXPECT_TRUE(same_as_fresh(2)) << "the same point again";
+  p.agents[0].y = {0.3, -0.2};
+  p.agents[2].z = {0.1, 0.4};
+  EXPECT_TRUE(same_as_fresh(2)) << "new ADMM data";
+  th[3] += 1e-9;
+  EXPECT_TRUE(same_as_fresh(2)) << "one agent's theta changed";
+  p.agents[3].x0.x() += 1e-9;
+  EXPECT_TRUE(same_as_fresh(2)) << "one agent's start changed";
+  th[0] = -0.0;
+  EXPECT_TRUE(same_as_fresh(2));
+  th[0] = 0.0;
+  EXPECT_TRUE(same_as_fresh(2)) << "+0 after -0";
+  p.prediction.integrator = Integrator::rk4;
+  EXPECT_TRUE(same_as_fresh(1)) << "another integrator";
+  p.field.G.k = 2;
+  EXPECT_TRUE(same_as_fresh(2)) << "another gain";
+  auto c = curve("circle");
+  p.curve = c.get();
+  EXPECT_TRUE(same_as_fresh(2)) << "another curve";
 }

@@ -1,9 +1,26 @@
 #include "dmpc/agents/problem.hpp"
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
 
 namespace dmpc::agents {
+
+namespace {
+bool same(double a, double b) { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
+bool same(const Vec2& a, const Vec2& b) { return same(a.x(), b.x()) && same(a.y(), b.y()); }
+bool same(const Gain& a, const Gain& b) { return a.kind == b.kind && same(a.k, b.k); }
+// Whether r holds the rollout of these inputs at `order` or higher. The positions of a
+// higher order's rollout are those of the lower one bit for bit (the same operations:
+// PredictionTest.PositionsAreTheSameBitsAtEveryOrder).
+bool holds(const ProblemWorkspace::Rollout& r, const Problem& p, const Vec2& x0, const Vec2& th, int order) {
+  return r.order >= order && r.curve == p.curve && same(r.field.G, p.field.G) && same(r.field.H, p.field.H) &&
+         same(r.field.grad_eps, p.field.grad_eps) && r.prediction.integrator == p.prediction.integrator &&
+         same(r.prediction.step, p.prediction.step) && r.prediction.steps == p.prediction.steps && same(r.x0, x0) &&
+         same(r.theta, th);
+}
+}  // namespace
 
 double evaluate(const Problem& p, ProblemWorkspace& ws, const Eigen::Ref<const Eigen::VectorXd>& theta,
                 int order, Eigen::VectorXd* g, Eigen::MatrixXd* H) {
@@ -16,6 +33,7 @@ double evaluate(const Problem& p, ProblemWorkspace& ws, const Eigen::Ref<const E
     ws.q.front() = ws.q.back() = h / 2;
   }
   ws.traj.resize(p.agents.size());
+  ws.rollout.resize(p.agents.size());
   if (order >= 1) g->setZero(n);
   if (order >= 2) H->setZero(n, n);
 
@@ -26,8 +44,12 @@ double evaluate(const Problem& p, ProblemWorkspace& ws, const Eigen::Ref<const E
   // problem does, so predict all.
   for (std::size_t a = 0; a < p.agents.size(); ++a) {
     const Vec2 th = theta.segment<2>(2 * static_cast<Eigen::Index>(a));
-    predict(*p.curve, p.field, p.prediction, p.agents[a].x0, th, order, ws.traj[a]);
     const auto& ag = p.agents[a];
+    ProblemWorkspace::Rollout& r = ws.rollout[a];
+    if (!holds(r, p, ag.x0, th, order)) {
+      predict(*p.curve, p.field, p.prediction, ag.x0, th, order, ws.traj[a]);
+      r = {p.curve, p.field, p.prediction, ag.x0, th, order};
+    }
     const int o = 2 * static_cast<int>(a);
     if (ag.regularize) {
       const double d1 = th[0] - w.theta_d[0], d2 = th[1] - w.theta_d[1];

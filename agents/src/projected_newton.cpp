@@ -26,6 +26,7 @@ class ProjectedNewton final : public Solver {
     H_.resize(n, n);
     trial_.resize(n);
     d_.resize(n);
+    ws_.rollout.clear();  // a new problem: its curve may sit where a freed one was
   }
   void reset() override {}
 
@@ -106,13 +107,20 @@ class ProjectedNewton final : public Solver {
           continue;
         }
       }
+      // The full step is evaluated at order 2 at once: it is accepted in nearly every
+      // iteration (99.7% on the paper scenario), and its value is the order-0 value bit for
+      // bit (the same rollout positions and cost terms), so the decision is the same and
+      // the accepted point needs no second evaluation.
       double alpha = 1;
+      bool full_step = false;
       for (int ls = 0; ls < 40; ++ls) {
         for (int i = 0; i < n; ++i) trial_[i] = std::clamp(theta[i] + alpha * d_[i], -tmax, tmax);
-        const double ft = evaluate(p, ws_, trial_, 0);
+        const double ft = ls == 0 ? evaluate(p, ws_, trial_, 2, &gt_, &Ht_) : evaluate(p, ws_, trial_, 0);
         const double decrease = g_.dot(trial_ - theta);
         if (std::isfinite(ft) && ft <= f + 1e-4 * decrease) {
           accepted = true;
+          full_step = ls == 0;
+          if (full_step) f = ft;
           break;
         }
         alpha *= 0.5;
@@ -124,7 +132,12 @@ class ProjectedNewton final : public Solver {
         return r;
       }
       theta = trial_;
-      f = evaluate(p, ws_, theta, 2, &g_, &H_);
+      if (full_step) {
+        g_.swap(gt_);
+        H_.swap(Ht_);
+      } else {
+        f = evaluate(p, ws_, theta, 2, &g_, &H_);
+      }
     }
   }
 

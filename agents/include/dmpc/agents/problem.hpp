@@ -61,6 +61,18 @@ struct Problem {
 struct ProblemWorkspace {
   std::vector<Trajectory> traj;
   std::vector<double> q;  // quadrature weights
+  // What traj[a] was last predicted from. evaluate() predicts again only when these differ
+  // (bit for bit) or a higher order is asked: a solve warm-started at the last solve's
+  // optimum, or a point evaluated at order 0 and then at order 2, reuses the rollouts.
+  // The curve is known by its address: clear `rollout` when the curve may have been freed.
+  struct Rollout {
+    const Curve* curve = nullptr;
+    FieldParams field;
+    PredictionParams prediction;
+    Vec2 x0 = Vec2::Zero(), theta = Vec2::Zero();
+    int order = -1;  // -1: nothing predicted
+  };
+  std::vector<Rollout> rollout;
 };
 
 // Evaluates J at theta (size n). order 0: value; 1: + gradient g; 2: + Hessian H (dense,
