@@ -45,10 +45,10 @@ double evaluate(const Problem& p, ProblemWorkspace& ws, const Eigen::Ref<const E
   for (std::size_t a = 0; a < p.agents.size(); ++a) {
     const Vec2 th = theta.segment<2>(2 * static_cast<Eigen::Index>(a));
     const auto& ag = p.agents[a];
-    ProblemWorkspace::Rollout& r = ws.rollout[a];
-    if (!holds(r, p, ag.x0, th, order)) {
+    ProblemWorkspace::Rollout& ro = ws.rollout[a];
+    if (!holds(ro, p, ag.x0, th, order)) {
       predict(*p.curve, p.field, p.prediction, ag.x0, th, order, ws.traj[a]);
-      r = {p.curve, p.field, p.prediction, ag.x0, th, order};
+      ro = {p.curve, p.field, p.prediction, ag.x0, th, order};
     }
     const int o = 2 * static_cast<int>(a);
     if (ag.regularize) {
@@ -104,7 +104,17 @@ double evaluate(const Problem& p, ProblemWorkspace& ws, const Eigen::Ref<const E
   }
   // The blocks are symmetric in exact arithmetic; make the matrix symmetric to the bit
   // (0.5 (a + b) == 0.5 (b + a) in IEEE arithmetic), so both triangles say the same.
-  if (order >= 2) *H = 0.5 * (*H + H->transpose()).eval();
+  // In place, element by element as 0.5 * (H + H^T) computes them (each sum in its own
+  // operand order), without the temporary matrix that expression allocates.
+  if (order >= 2)
+    for (Eigen::Index j = 0; j < n; ++j) {
+      for (Eigen::Index i = 0; i < j; ++i) {
+        const double hij = (*H)(i, j), hji = (*H)(j, i);
+        (*H)(i, j) = 0.5 * (hij + hji);
+        (*H)(j, i) = 0.5 * (hji + hij);
+      }
+      (*H)(j, j) = 0.5 * ((*H)(j, j) + (*H)(j, j));
+    }
   return J;
 }
 

@@ -72,7 +72,7 @@ class ProjectedNewton final : public Solver {
           for (Eigen::Index b = 0; b < nf; ++b) Hf_(a, b) = H_(free_[static_cast<std::size_t>(a)], free_[static_cast<std::size_t>(b)]);
         }
         llt_.compute(Hf_);
-        Eigen::VectorXd df;
+        Eigen::VectorXd& df = df_;
         if (llt_.info() == Eigen::Success) {
           df = llt_.solve(-gf_);
         } else {
@@ -144,7 +144,7 @@ class ProjectedNewton final : public Solver {
  private:
   SolverOptions opt_;
   ProblemWorkspace ws_;
-  Eigen::VectorXd g_, gt_, trial_, d_, gf_;
+  Eigen::VectorXd g_, gt_, trial_, d_, gf_, df_;
   Eigen::MatrixXd H_, Ht_, Hf_;
   Eigen::LLT<Eigen::MatrixXd> llt_;
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig_;
