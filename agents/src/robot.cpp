@@ -36,14 +36,21 @@ void put_entries(wire::Envelope& up, const std::vector<UpdateEntry>& entries) {
 }
 
 // Parsing allocates every sub-message (an update of 5 entries: 16 allocations). On this
-// thread's arena, emptied after each message, the first block serves them all.
+// thread's arena, emptied before each parse, the first block serves them all. The receivers
+// of one broadcast get the same bytes one after the other, so the last parse is kept and
+// reused for the same bytes: a parse is a function of the bytes alone.
 class ParseArena {
  public:
   ParseArena() : arena_(options(block_, sizeof block_)) {}
-  // A fresh Envelope on the arena; valid until the next call.
-  wire::Envelope& fresh() {
+  // The parse of `bytes` (nullptr if they do not parse); valid until the next call.
+  const wire::Envelope* parse(const std::string& bytes) {
+    if (cached_ && bytes == bytes_) return ok_ ? env_ : nullptr;
     arena_.Reset();
-    return *google::protobuf::Arena::CreateMessage<wire::Envelope>(&arena_);
+    env_ = google::protobuf::Arena::CreateMessage<wire::Envelope>(&arena_);
+    ok_ = env_->ParseFromString(bytes);
+    cached_ = bytes.size() <= kCachedBytes;  // no copy kept of an outsized message
+    if (cached_) bytes_ = bytes;
+    return ok_ ? env_ : nullptr;
   }
 
  private:
@@ -55,6 +62,10 @@ class ParseArena {
   }
   alignas(16) char block_[8192];
   google::protobuf::Arena arena_;
+  static constexpr std::size_t kCachedBytes = 4096;
+  wire::Envelope* env_ = nullptr;
+  bool ok_ = false, cached_ = false;
+  std::string bytes_;  // what env_ was parsed from
 };
 }  // namespace
 
@@ -160,9 +171,10 @@ void Robot::on_receive(const netsim::Delivery& d) {
 // of an update, only the entry about this robot (contributions() reads no other).
 bool Robot::decode(const netsim::Delivery& d, InboxMessage& m) const {
   thread_local ParseArena arena;
-  wire::Envelope& env = arena.fresh();
-  if (!env.ParseFromString(d.bytes) || env.schema_version() != kSchemaVersion ||
-      env.sender() != static_cast<std::uint32_t>(d.src) || !well_formed(env))
+  const wire::Envelope* parsed = arena.parse(d.bytes);
+  if (!parsed) return false;
+  const wire::Envelope& env = *parsed;
+  if (env.schema_version() != kSchemaVersion || env.sender() != static_cast<std::uint32_t>(d.src) || !well_formed(env))
     return false;
   m.sender = static_cast<int>(env.sender());
   m.cycle = env.cycle();
