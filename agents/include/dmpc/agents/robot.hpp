@@ -93,7 +93,7 @@ class Robot final : public netsim::Receiver {
   const std::vector<StateRecord>& states() const { return states_; }
   const RobotStats& stats() const { return stats_; }
   // Entries the robot keeps for messages (queued messages, and per cycle its beacons,
-  // updates with their entries, and consensus values): bounded, whatever arrives.
+  // updates and consensus values: inbox.hpp): bounded, whatever arrives.
   std::size_t inbox_size() const;
 
  private:
