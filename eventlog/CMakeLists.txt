@@ -20,6 +20,7 @@ add_library(dmpc_eventlog
   src/pipe.cpp
   src/router.cpp
   src/row_buffers.cpp
+  src/message_counts.cpp
   src/run_metadata.cpp
   src/replaceable.cpp)
 add_library(dmpc::eventlog ALIAS dmpc_eventlog)

@@ -22,7 +22,9 @@ CREATE TABLE run (
   time_unit       TEXT NOT NULL DEFAULT 'ns',
   fingerprint     TEXT,
   events          INTEGER,
-  summary_json    TEXT               -- the run summary (docs/SUMMARY.md) once the run ended
+  summary_json    TEXT,              -- the run summary (docs/SUMMARY.md) once the run ended
+  db_level        TEXT NOT NULL DEFAULT 'full' CHECK (db_level IN ('full', 'states', 'summary'))
+                                     -- what the log keeps (docs/EVENTLOG.md, "Log levels")
 );
 
 CREATE TABLE robots (
@@ -137,6 +139,20 @@ CREATE TABLE admm (
   PRIMARY KEY (cycle, iteration, robot, event_seq)
 ) WITHOUT ROWID;
 
+-- At log level 'states' (docs/EVENTLOG.md, "Log levels"), instead of broadcasts and
+-- arrivals (empty then): the message records counted per MPC cycle (the message's own),
+-- kind, sender, receiver and fate. A key may have more than one row (a decision made two
+-- cycles or more after its message was sent): sum them. Empty at level 'full'.
+CREATE TABLE message_counts (
+  cycle    INTEGER NOT NULL,
+  kind     INTEGER NOT NULL,    -- see message_kinds
+  src      INTEGER NOT NULL,
+  dst      INTEGER,             -- NULL: the broadcasts themselves
+  fate     INTEGER,             -- see fates; NULL: the broadcasts
+  messages INTEGER NOT NULL,    -- records counted
+  bytes    INTEGER NOT NULL     -- their size_bytes, summed
+);
+
 -- Scripted topology changes (also in records, as kind 'topology').
 CREATE TABLE topology (
   t_ns      INTEGER NOT NULL,
@@ -210,18 +226,21 @@ CREATE VIEW residuals AS
 -- (the robot crashed). The period is read from the cycle.begin times, which are
 -- cycle * dt + beacon window exactly (integer nanoseconds).
 CREATE VIEW robot_cycles AS
-  WITH rx AS (
-    SELECT r.dst AS robot, b.cycle AS cycle, k.name AS kind, f.name AS fate
+  WITH rx AS (  -- n decisions (level 'full': one per reception; 'states': message_counts)
+    SELECT r.dst AS robot, b.cycle AS cycle, k.name AS kind, f.name AS fate, 1 AS n
     FROM receptions r JOIN broadcasts b ON b.event_seq = r.tx_seq
     JOIN message_kinds k ON k.kind = b.kind JOIN fates f ON f.fate = r.fate
+    UNION ALL
+    SELECT m.dst, m.cycle, k.name, f.name, m.messages
+    FROM message_counts m JOIN message_kinds k ON k.kind = m.kind JOIN fates f ON f.fate = m.fate
   ), counts AS (
     SELECT robot, cycle,
-           sum(kind = 'beacon' AND fate <> 'out_of_range') AS beacons_expected,
-           sum(kind = 'beacon' AND fate = 'delivered') AS beacons_received,
-           sum(kind = 'update' AND fate <> 'out_of_range') AS updates_expected,
-           sum(kind = 'update' AND fate = 'delivered') AS updates_received,
-           sum(kind = 'consensus' AND fate <> 'out_of_range') AS z_expected,
-           sum(kind = 'consensus' AND fate = 'delivered') AS z_received
+           sum(n * (kind = 'beacon' AND fate <> 'out_of_range')) AS beacons_expected,
+           sum(n * (kind = 'beacon' AND fate = 'delivered')) AS beacons_received,
+           sum(n * (kind = 'update' AND fate <> 'out_of_range')) AS updates_expected,
+           sum(n * (kind = 'update' AND fate = 'delivered')) AS updates_received,
+           sum(n * (kind = 'consensus' AND fate <> 'out_of_range')) AS z_expected,
+           sum(n * (kind = 'consensus' AND fate = 'delivered')) AS z_received
     FROM rx GROUP BY robot, cycle
   ), begins AS (
     SELECT robot, a AS cycle, b AS neighbours, t_ns FROM records WHERE kind = 'cycle.begin'

@@ -28,6 +28,19 @@ LogFile::LogFile(const std::string& path) : db(existing(path), eventlog::Databas
   scenario_text = q.get_text(0);
   seed = static_cast<std::uint64_t>(q.get_int(1));
   status = q.get_text(2);
+  // A log written before levels existed has no db_level column: it is a full log.
+  eventlog::Statement cols(db, "SELECT 1 FROM pragma_table_info('run') WHERE name = 'db_level'");
+  if (cols.step()) {
+    eventlog::Statement l(db, "SELECT db_level FROM run WHERE id = 1");
+    if (l.step()) level = l.get_text(0);
+  }
+}
+
+void LogFile::require_full(const std::string& what, const std::string& hint) const {
+  if (level == "full") return;
+  throw std::invalid_argument(db.path() + ": " + what + " needs a log of level 'full' (every message record), but this log is of "
+                              "level '" + level + "'; log the run again with --db-level full, the default" + hint +
+                              " (docs/EVENTLOG.md, \"Log levels\")");
 }
 
 RunConfig LogFile::config(const std::vector<Override>& overrides, const LoadOptions& options) const {

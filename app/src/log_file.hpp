@@ -16,6 +16,12 @@ struct LogFile {
   std::string scenario_text;  // the run's effective scenario
   std::string status;         // finished, interrupted, failed, running
   std::uint64_t seed = 0;
+  std::string level = "full";  // run.db_level: full, states or summary (docs/EVENTLOG.md, "Log levels")
+
+  // Throws std::invalid_argument (exit status 2) unless the log is of level full: `what`
+  // (e.g. "replay --verify") needs every message record, which the lower levels do not keep.
+  // `hint` is appended to the advice.
+  void require_full(const std::string& what, const std::string& hint = "") const;
 
   // The stored scenario with `overrides` applied. The stored scenario itself already ran,
   // so the reproductions (verify, re-drive, the recorded network) load it with the size

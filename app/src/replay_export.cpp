@@ -26,15 +26,25 @@ std::string csv_cell(const Statement& s, int i) {
   return r.ec == std::errc() && r.ptr == v.data() + v.size() ? csv_number(x) : v;
 }
 
+// What export writes of a log of each level (docs/EVENTLOG.md, "Log levels"): of a lower
+// level, with kept_only, the tables it keeps.
+std::vector<const char*> exported(const LogFile& log, bool kept_only) {
+  if (log.level == "full") return {"trajectories", "message_fates", "residuals", "run", "robots", "topology", "events"};
+  if (!kept_only) log.require_full("export (message_fates.csv, events.csv)", ", or give --kept-only to write the tables this log keeps");
+  if (log.level == "states") return {"trajectories", "residuals", "run", "robots", "topology", "message_counts"};
+  return {"run", "robots"};
+}
+
 }  // namespace
 
-void export_csv(const std::string& db_path, const std::string& dir, std::ostream& out) {
+void export_csv(const std::string& db_path, const std::string& dir, std::ostream& out, bool kept_only) {
   const auto log = open_log(db_path);
   eventlog::Database& db = log->db;
+  const std::vector<const char*> tables = exported(*log, kept_only);
   std::filesystem::create_directories(dir);
-  for (const char* what : {"trajectories", "message_fates", "residuals", "run", "robots", "topology", "events"}) {
+  for (const char* what : tables) {
     const std::string w = what;
-    const std::string order = w == "run" ? "" : w == "events" ? " ORDER BY seq" : w == "topology" ? " ORDER BY rowid" : "";
+    const std::string order = w == "run" ? "" : w == "events" ? " ORDER BY seq" : w == "topology" || w == "message_counts" ? " ORDER BY rowid" : "";
     Statement q(db, "SELECT * FROM " + w + order);
     std::vector<std::string> header;
     for (int i = 0; i < q.columns(); ++i) header.push_back(q.column_name(i));

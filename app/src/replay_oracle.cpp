@@ -13,6 +13,7 @@ using eventlog::Statement;
 
 RecordedNetwork::RecordedNetwork(const std::string& db_path) {
   const auto log = open_log(db_path);
+  log->require_full("replay --network-from-log");  // it imposes each message's recorded fate
   eventlog::Database& db = log->db;
   // The recorded run's own transmitter settings separate each recorded delay into its
   // transmission part (queueing + serialisation, re-derived by replaying the senders'

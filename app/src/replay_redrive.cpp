@@ -181,6 +181,7 @@ class Redrive final : public TraceSink {
 
 int replay_robot(const std::string& db_path, int robot, std::ostream& out) {
   const auto log = open_log(db_path);
+  log->require_full("replay --robot");  // it injects the logged deliveries, payloads and all
   Database& db = log->db;
   const RunConfig rc = log->config();
   if (robot < 0 || robot >= static_cast<int>(rc.start.size()))

@@ -71,6 +71,7 @@ void check_free_space(const std::string& db_path, const std::filesystem::path& d
 
 int verify_log(const std::string& db_path, std::ostream& out, const std::function<bool()>& should_stop) {
   const auto log = open_log(db_path);
+  log->require_full("replay --verify");  // it compares every record
   Database& logged = log->db;
   RunConfig rc = log->config();
   const bool prefix = log->status != "finished";

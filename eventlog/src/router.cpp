@@ -17,8 +17,8 @@ bool finite_values(const TraceRecord& r) {
 }
 }  // namespace
 
-TableRouter::TableRouter(Database& db, std::vector<std::string> fates, std::size_t batch_rows)
-    : sent_(static_cast<SentMessage*>(std::calloc(kSentCache, sizeof(SentMessage)))), fates_(std::move(fates)), db_(db),
+TableRouter::TableRouter(Database& db, std::vector<std::string> fates, std::size_t batch_rows, Level level)
+    : sent_(static_cast<SentMessage*>(std::calloc(kSentCache, sizeof(SentMessage)))), fates_(std::move(fates)), level_(level), db_(db),
       batch_rows_(batch_rows) {
   if (!sent_) throw std::bad_alloc();
   broadcasts_.text = &decisions_;
@@ -31,6 +31,7 @@ void TableRouter::prepare() {
   states_.attach(db_, "states", Chunk::kRecords);
   admm_.attach(db_, "admm", Chunk::kRecords);
   field_.attach(db_, "field_grid", Chunk::kRecords);
+  count_rows_.attach(db_, "message_counts", Chunk::kRecords);
   ins_topo_ = std::make_unique<Statement>(db_, "INSERT INTO topology (t_ns, kind, a, b, event_seq) VALUES (?, ?, ?, ?, ?)");
 }
 
@@ -38,9 +39,10 @@ void TableRouter::write(const TraceRecord& r) {
   if (!tx_) tx_ = std::make_unique<Transaction>(db_);
   const auto seq = static_cast<std::int64_t>(seq_++);
   bool stored = false;
+  const bool full = level_ == Level::full;  // else 'states': messages are counted
   switch (table_for(r.kind)) {
-    case trace::LogTable::broadcasts: stored = write_broadcast(seq, r); break;    // keeps or closes
-    case trace::LogTable::receptions: stored = write_reception(seq, r); break;    // the open broadcast
+    case trace::LogTable::broadcasts: stored = full ? write_broadcast(seq, r) : counts_.add_tx(r); break;  // keeps or closes
+    case trace::LogTable::receptions: stored = full ? write_reception(seq, r) : counts_.add_rx(r); break;  // the open broadcast
     case trace::LogTable::states: stored = write_state(seq, r); break;
     case trace::LogTable::admm: stored = write_admm(seq, r); break;
     default: break;
@@ -169,6 +171,8 @@ void TableRouter::drain_all() {
   arrivals_.drain();
   states_.drain();
   admm_.drain();
+  counts_.take(count_rows_.rows, false);
+  count_rows_.drain();
   if (carry) {
     if (carry->payload.data() != open_payload_.data()) open_payload_.assign(carry->payload);  // out of the chunk
     carry->payload = open_payload_;
@@ -194,6 +198,8 @@ void TableRouter::abandon() {
   arrivals_.rows.clear();
   states_.rows.clear();
   admm_.rows.clear();
+  count_rows_.rows.clear();
+  counts_.clear();
   tx_.reset();  // rolls back the partial batch
 }
 
@@ -209,10 +215,12 @@ void TableRouter::commit_batch() {
 
 void TableRouter::end_of_run() {
   close_broadcast();
+  counts_.take(count_rows_.rows, true);
   commit_batch();
 }
 
 void TableRouter::write_field(const EventLogWriter::FieldGrid& g) {
+  if (level_ == Level::summary) return;
   Transaction t(db_);
   field_.rows.clear();
   for (int iy = 0; iy < g.ny; ++iy)
@@ -226,7 +234,7 @@ void TableRouter::release() {
   tx_.reset();
   ins_topo_.reset();
   for (std::unique_ptr<Statement>* s : {&field_.insert, &records_.insert, &broadcasts_.insert, &arrivals_.insert,
-                                        &states_.insert, &admm_.insert})
+                                        &states_.insert, &admm_.insert, &count_rows_.insert})
     s->reset();
 }
 

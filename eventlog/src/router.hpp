@@ -10,6 +10,8 @@
 // decisions that follow it at once) until any other record. An open broadcast is carried
 // over a chunk's end (its payload and decisions copied out of the chunk), so that where the
 // decisions are stored does not depend on where chunks and batches end.
+// At level 'states' the message records are counted instead (message_counts.hpp); at level
+// 'summary' nothing reaches the router, and it writes no field grid.
 // Writer side only: every function runs on the thread that writes.
 #include <chrono>
 #include <cstdlib>
@@ -18,13 +20,14 @@
 #include <vector>
 
 #include "dmpc/eventlog/writer.hpp"
+#include "message_counts.hpp"
 #include "row_buffers.hpp"
 
 namespace dmpc::eventlog {
 
 class TableRouter {
  public:
-  TableRouter(Database& db, std::vector<std::string> fates, std::size_t batch_rows);
+  TableRouter(Database& db, std::vector<std::string> fates, std::size_t batch_rows, Level level = Level::full);
   // Prepares the statements; the schema must exist.
   void prepare();
   void write(const TraceRecord& r);
@@ -65,6 +68,8 @@ class TableRouter {
   std::unique_ptr<SentMessage[], Free> sent_;  // calloc'ed: pages mapped as first used
   std::int64_t last_id_ = -1;
   std::vector<std::string> fates_;
+  Level level_;
+  MessageCounts counts_{fates_};
 
   Database& db_;
   std::unique_ptr<Statement> ins_topo_;
@@ -74,6 +79,7 @@ class TableRouter {
   RowBuffer<StateRow> states_;
   RowBuffer<AdmmRow> admm_;
   RowBuffer<FieldRow> field_;
+  RowBuffer<CountRow> count_rows_;
   std::string decisions_;  // the buffered broadcasts' decisions (BroadcastRow::decisions_*)
   bool open_ = false;
   std::int64_t open_next_ = 0;  // the sequence number its next decision must have

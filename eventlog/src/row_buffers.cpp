@@ -50,6 +50,8 @@ std::string columns_of<StateRow>() { return kind_columns<trace::PlantStep>(); }
 template <>
 std::string columns_of<AdmmRow>() { return kind_columns<trace::AdmmIter>(); }
 template <>
+std::string columns_of<CountRow>() { return "cycle, kind, src, dst, fate, messages, bytes"; }
+template <>
 std::string columns_of<FieldRow>() { return "ix, iy, x_m, y_m, phi"; }
 
 template <class Row>
@@ -128,11 +130,26 @@ void RowBuffer<FieldRow>::column(std::size_t i, int c, Cell& o) const {
   }
 }
 
+template <>
+void RowBuffer<CountRow>::column(std::size_t i, int c, Cell& o) const {
+  const CountRow& r = rows[i];
+  switch (c) {
+    case 0: o.set(r.cycle); break;
+    case 1: o.set(static_cast<std::int64_t>(r.kind)); break;
+    case 2: o.set(static_cast<std::int64_t>(r.src)); break;
+    case 3: if (r.dst >= 0) o.set(static_cast<std::int64_t>(r.dst)); else o.set_null(); break;
+    case 4: if (r.fate >= 0) o.set(static_cast<std::int64_t>(r.fate)); else o.set_null(); break;
+    case 5: o.set(r.messages); break;
+    default: o.set(r.bytes);
+  }
+}
+
 template struct RowBuffer<RecordRow>;
 template struct RowBuffer<BroadcastRow>;
 template struct RowBuffer<ArrivalRow>;
 template struct RowBuffer<StateRow>;
 template struct RowBuffer<AdmmRow>;
 template struct RowBuffer<FieldRow>;
+template struct RowBuffer<CountRow>;
 
 }  // namespace dmpc::eventlog

@@ -40,6 +40,11 @@ struct KindRow {  // states (trace::PlantStep), admm (trace::AdmmIter)
 };
 using StateRow = KindRow<trace::PlantStep>;
 using AdmmRow = KindRow<trace::AdmmIter>;
+struct CountRow {  // message_counts (log level 'states': message_counts.hpp)
+  std::int64_t cycle;
+  std::int32_t kind, src, dst, fate;  // dst and fate -1 for the broadcasts: NULL
+  std::int64_t messages, bytes;
+};
 struct FieldRow {
   int ix, iy;
   double x, y, phi;

@@ -21,6 +21,20 @@ std::string utc_now() {
 }
 }  // namespace
 
+std::string_view level_name(Level level) {
+  switch (level) {
+    case Level::states: return "states";
+    case Level::summary: return "summary";
+    default: return "full";
+  }
+}
+
+std::optional<Level> level_from_name(std::string_view name) {
+  for (const Level l : {Level::full, Level::states, Level::summary})
+    if (level_name(l) == name) return l;
+  return std::nullopt;
+}
+
 std::string_view schema_tables() { return kSchema.substr(0, kIndexesAt); }
 std::string_view schema_indexes() { return kSchema.substr(kIndexesAt); }
 
@@ -44,6 +58,7 @@ void write_run_start(Database& db, const RunInfo& info) {
       .bind(8, std::string_view(DMPC_COMPILER))
       .bind(9, utc_now())
       .run();
+  Statement(db, "UPDATE run SET db_level = ? WHERE id = 1").bind_static(1, level_name(info.level)).run();
   Statement robot(db, "INSERT INTO robots (robot, x0_m, y0_m, radius_m) VALUES (?, ?, ?, ?)");
   for (std::size_t i = 0; i < info.robots.size(); ++i)
     robot.bind(1, static_cast<std::int64_t>(i)).bind(2, info.robots[i].first).bind(3, info.robots[i].second)

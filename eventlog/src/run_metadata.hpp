@@ -11,7 +11,7 @@
 namespace dmpc::eventlog {
 
 // Sets the connection's pragmas, creates the tables and writes the run row ('running')
-// and the tables robots, message_kinds and fates, in one transaction.
+// (with the log level) and the tables robots, message_kinds and fates, in one transaction.
 void write_run_start(Database& db, const RunInfo& info);
 
 struct RunEnd {

@@ -17,8 +17,14 @@ class EventLogWriter::Impl {
  public:
   Impl(const std::string& path, const RunInfo& info, std::size_t batch_rows, Mode mode);
   void record(const TraceRecord& r) {
-    if (finished_ || broken_) return;
-    codec_.encode(r, pipe_.current());
+    if (finished_ || broken_ || level_ == Level::summary) return;
+    if (level_ == Level::full || r.blob.empty()) {
+      codec_.encode(r, pipe_.current());
+    } else {  // 'states': a message's encoding is not kept (it is counted)
+      TraceRecord bare = r;
+      bare.blob = {};
+      codec_.encode(bare, pipe_.current());
+    }
     if (!pipe_.current().full()) return;
     // A writer error is not thrown from here, inside whatever simulation process emitted
     // the record: recording stops, and the next flush() or finish() throws it.
@@ -46,13 +52,14 @@ class EventLogWriter::Impl {
   bool set_up_ = false;  // setup() completed
   // Recording side.
   alignas(kCacheLine) Codec codec_;
+  Level level_;
   bool finished_ = false;
   bool broken_ = false;  // the writer failed: record() drops records, flush() and finish() throw
   Pipe pipe_;            // last: its thread stops before the rest is destroyed
 };
 
 EventLogWriter::Impl::Impl(const std::string& path, const RunInfo& info, std::size_t batch_rows, Mode mode)
-    : db_(path, Database::Mode::create), router_(db_, info.fates, batch_rows),
+    : db_(path, Database::Mode::create), router_(db_, info.fates, batch_rows, info.level), level_(info.level),
       pipe_(mode == Mode::background, [this](const Chunk& c) { write_chunk(c); }) {
   // The file was opened (or refused) above. In background mode the schema and the run's
   // metadata are written by the writer thread while the run starts; an error there

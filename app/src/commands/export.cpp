@@ -15,6 +15,11 @@ trajectories.csv, message_fates.csv and residuals.csv (the SQL views, with units
 column names) and run.csv, robots.csv, topology.csv and events.csv (the tables). Numbers
 are written in the shortest form that reads back as the same double.
 
+A log of level states or summary (dmpcsim run --db-level) keeps no message records: it is
+refused (exit status 2) unless --kept-only is given, which writes the tables it keeps
+(states: trajectories, residuals, run, robots, topology, message_counts; summary: run,
+robots; docs/EVENTLOG.md, "Log levels").
+
 examples:
   dmpcsim run scenarios/paper.textproto --set duration_s=2 --db export.sqlite --quiet
   dmpcsim export export.sqlite --csv export_csv
@@ -24,6 +29,7 @@ Exit status: 0 ok, 1 a failure reading or writing, 2 bad input or usage.
 
 struct ExportArgs {
   std::string log, dir;
+  bool kept_only = false;
 };
 
 }  // namespace
@@ -33,9 +39,10 @@ Runner add_export_command(CLI::App& root) {
   CLI::App* sub = root.add_subcommand("export", "write a run's event log as CSV files (--csv DIR)");
   sub->add_option("LOG", a->log, "the event log (dmpcsim run --db)")->required();
   sub->add_option("--csv", a->dir, "the output directory")->type_name("DIR")->required();
+  sub->add_flag("--kept-only", a->kept_only, "of a log of level states or summary, write the tables it keeps");
   sub->footer(kExportHelp);
   return [a] {
-    app::export_csv(a->log, a->dir, std::cout);
+    app::export_csv(a->log, a->dir, std::cout, a->kept_only);
     return static_cast<int>(kOk);
   };
 }

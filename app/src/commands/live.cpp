@@ -79,7 +79,7 @@ int live_main(LiveArgs a) {
   catch_interrupts(true);
   app::ProgressBar bar(!a.out.quiet && ::isatty(STDERR_FILENO));
   std::unique_ptr<eventlog::EventLogWriter> log;
-  if (!a.out.db.empty()) log = std::make_unique<eventlog::EventLogWriter>(a.out.db, app::run_info(rc));
+  if (!a.out.db.empty()) log = std::make_unique<eventlog::EventLogWriter>(a.out.db, a.out.log_info(rc));
   live::LiveOptions opt;
   opt.time_scale = section.time_scale;
   opt.extra_sink = log.get();

@@ -13,7 +13,9 @@ namespace dmpc::cli {
 namespace {
 
 constexpr const char* kReplayHelp = R"(
-Give exactly one of --verify, --network-from-log and --robot I.
+Give exactly one of --verify, --network-from-log and --robot I. Each needs a log of level
+full (the default of dmpcsim run --db-level): a log of level states or summary is refused
+(exit status 2; docs/EVENTLOG.md, "Log levels").
 
 --verify re-executes the run stored in the event log LOG from its stored scenario and
 seed, and compares every logged row (events, messages, states, admm; measured solve
@@ -57,13 +59,14 @@ struct ReplayArgs {
 int replay_main(const ReplayArgs& a) {
   const int modes = a.verify + a.from_log + !a.robot.empty();
   if (modes != 1) throw UsageError("give exactly one of --verify, --network-from-log and --robot I");
-  const bool outputs = !a.out.sets.empty() || !a.out.summary.empty() || !a.out.db.empty() || a.out.force;
+  const bool outputs =
+      !a.out.sets.empty() || !a.out.summary.empty() || !a.out.db.empty() || !a.out.db_level.empty() || a.out.force;
   if (!a.robot.empty()) {
-    if (outputs) throw UsageError("--robot takes no --set, --summary, --db or --force");
+    if (outputs) throw UsageError("--robot takes no --set, --summary, --db, --db-level or --force");
     return app::replay_robot(a.log, static_cast<int>(parse_unsigned("--robot", a.robot, "a robot number")), std::cout);
   }
   if (a.verify) {
-    if (outputs) throw UsageError("--verify takes no --set, --summary, --db or --force");
+    if (outputs) throw UsageError("--verify takes no --set, --summary, --db, --db-level or --force");
     catch_interrupts(true);  // SIGINT/SIGTERM end the re-execution, and its temporary file goes
     const int rc = app::verify_log(a.log, std::cout, [] { return interrupted(); });
     if (rc == kInterrupted) std::fprintf(stderr, "dmpcsim replay: error: interrupted; nothing verified\n");

@@ -24,7 +24,10 @@ same scenario and seed give the same event stream and fingerprint.
 replaces only a dmpcsim log: any other file is refused (exit status 2) unless --force is
 given; a directory, symbolic link, device or the scenario itself is never replaced. It is committed every simulated second, so after a crash the file
 opens with every committed batch; SIGINT or SIGTERM commits what is pending, marks the
-run 'interrupted' and exits with status 130.
+run 'interrupted' and exits with status 130. --db-level states keeps the states, ADMM
+iterations and other records but counts the messages per cycle, edge and fate instead of
+logging each one (for large teams); summary keeps only the run row and its summary
+(docs/EVENTLOG.md, "Log levels").
 
 The progress bar (stderr) shows simulated time, speed and ETA; it is off when stderr is
 not a terminal or with --quiet. Field names of the JSON summary: docs/SUMMARY.md.
@@ -81,6 +84,12 @@ std::vector<app::Override> RunOutputs::overrides() const {
   return o;
 }
 
+eventlog::RunInfo RunOutputs::log_info(const app::RunConfig& rc) const {
+  eventlog::RunInfo info = app::run_info(rc);
+  info.level = eventlog::level_from_name(db_level).value_or(eventlog::Level::full);
+  return info;
+}
+
 app::LoadOptions RunOutputs::load_options() const {
   app::LoadOptions o;
   o.allow_large = allow_large;
@@ -97,12 +106,18 @@ void add_run_outputs(CLI::App& sub, RunOutputs& o) {
                "lifts the limits on robots, n_max, duration, cycles and steps (docs/SCENARIOS.md), where memory permits");
   sub.add_option("--summary", o.summary, "writes the JSON summary to FILE (atomically: all or nothing)")->type_name("FILE");
   sub.add_option("--db", o.db, "logs every event to the SQLite file FILE (replaces only a dmpcsim log)")->type_name("FILE");
+  sub.add_option("--db-level", o.db_level,
+                 "what --db keeps: full (every event; the default), states (states, ADMM and system records, messages "
+                 "counted per cycle, edge and fate) or summary (the run row and summary); docs/EVENTLOG.md")
+      ->check(CLI::IsMember({"full", "states", "summary"}))
+      ->type_name("LEVEL");
   sub.add_flag("--force", o.force,
                "lets --db replace a regular file that is not a dmpcsim log (never a directory, link, device or input)");
   sub.add_flag("-q,--quiet", o.quiet, "no progress bar and no text summary");
 }
 
 void check_db_path(const RunOutputs& out) {
+  if (out.db.empty() && !out.db_level.empty()) throw UsageError("--db-level " + out.db_level + " needs --db");
   if (out.db.empty()) return;
   for (const auto& in : out.inputs) {
     std::error_code ec;
@@ -119,7 +134,7 @@ int execute(const app::RunConfig& rc, const RunOutputs& out, const netsim::FateO
   catch_interrupts(true);
   app::ProgressBar bar(!out.quiet && ::isatty(STDERR_FILENO));
   std::unique_ptr<eventlog::EventLogWriter> log;
-  if (!out.db.empty()) log = std::make_unique<eventlog::EventLogWriter>(out.db, app::run_info(rc));
+  if (!out.db.empty()) log = std::make_unique<eventlog::EventLogWriter>(out.db, out.log_info(rc));
   app::RunOptions opt;
   opt.extra_sink = log.get();
   opt.progress = [&bar, &log](double t, double T) {

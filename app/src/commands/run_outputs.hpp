@@ -7,12 +7,14 @@
 #include <CLI/CLI.hpp>
 
 #include "dmpc/app/scenario.hpp"
+#include "dmpc/eventlog/writer.hpp"
 
 namespace dmpc::cli {
 
 struct RunOutputs {
   std::vector<std::string> sets;  // --set PATH=VALUE, in order
   std::string summary, db;
+  std::string db_level;      // --db-level: full (if not given), states or summary (docs/EVENTLOG.md)
   bool quiet = false;
   bool allow_large = false;  // --allow-large: lift the scenario limits (docs/SCENARIOS.md)
   bool force = false;        // --force: --db may replace a regular file that is not a dmpcsim log
@@ -20,9 +22,11 @@ struct RunOutputs {
   std::string cmd = "dmpcsim run";  // names the command in messages
   std::vector<app::Override> overrides() const;
   app::LoadOptions load_options() const;
+  // The run metadata of the --db log, at the --db-level.
+  eventlog::RunInfo log_info(const app::RunConfig& rc) const;
 };
 
-// Declares --set, --allow-large, --summary, --db, --force and --quiet on `sub`.
+// Declares --set, --allow-large, --summary, --db, --db-level, --force and --quiet on `sub`.
 void add_run_outputs(CLI::App& sub, RunOutputs& o);
 
 // Runs `rc` with the outputs; `oracle`: recorded fates to impose, or nullptr. Returns the
@@ -30,7 +34,8 @@ void add_run_outputs(CLI::App& sub, RunOutputs& o);
 int execute(const app::RunConfig& rc, const RunOutputs& out, const netsim::FateOracle* oracle);
 
 // Throws (exit status 2) unless --db may be written: not one of the inputs, and a path
-// that eventlog::check_replaceable accepts (with --force: any regular file). Only reads.
+// that eventlog::check_replaceable accepts (with --force: any regular file), and no
+// --db-level without --db. Only reads.
 void check_db_path(const RunOutputs& out);
 
 }  // namespace dmpc::cli

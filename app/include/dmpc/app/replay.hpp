@@ -23,7 +23,7 @@ eventlog::EventLogWriter::FieldGrid field_grid(const RunConfig& rc, const RunRes
 
 // Re-executes the run stored in `db_path` (its scenario text and seed) and compares every
 // row of events, messages, states and admm (measured solve times excepted) with the
-// re-execution. Returns 0 if identical, 1 otherwise, after printing the first divergent
+// re-execution (a log of level full only: else std::invalid_argument naming the level). Returns 0 if identical, 1 otherwise, after printing the first divergent
 // row (both versions) to `out`. A log of a run that did not finish is compared as a
 // prefix, re-executed only to the prefix's end. The re-execution's temporary log (in
 // TMPDIR) is checked against the free space first and removed on every exit; polled
@@ -54,7 +54,10 @@ RunConfig stored_scenario(const std::string& db_path, const std::vector<Override
                           const LoadOptions& options = {});
 
 // Writes the views trajectories, message_fates, residuals and the tables run, robots,
-// topology and events as CSV files (with a header row) into `dir`.
-void export_csv(const std::string& db_path, const std::string& dir, std::ostream& out);
+// topology and events as CSV files (with a header row) into `dir`. A log of a lower level
+// than full (docs/EVENTLOG.md, "Log levels") is refused (std::invalid_argument, naming the
+// level needed) unless `kept_only`: then the tables it keeps are written (level states:
+// trajectories, residuals, run, robots, topology, message_counts; summary: run, robots).
+void export_csv(const std::string& db_path, const std::string& dir, std::ostream& out, bool kept_only = false);
 
 }  // namespace dmpc::app

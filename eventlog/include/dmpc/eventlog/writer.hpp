@@ -20,6 +20,7 @@
 // metadata (run_metadata.*).
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -52,6 +53,16 @@ void check_replaceable(const std::string& path, bool force);
 std::string_view schema_tables();
 std::string_view schema_indexes();
 
+// How much of a run a log keeps (docs/EVENTLOG.md, "Log levels"), recorded in run.db_level.
+//  full:    every trace record (the default).
+//  states:  every record but the message records (msg.tx, msg.rx), which are counted per
+//           MPC cycle, kind, sender, receiver and fate instead (the table message_counts).
+//  summary: no trace record: the run row (scenario, summary), robots, kinds and fates.
+enum class Level { full, states, summary };
+std::string_view level_name(Level level);
+// The level called `name` (full, states, summary), or std::nullopt.
+std::optional<Level> level_from_name(std::string_view name);
+
 struct RunInfo {
   std::string scenario_name;
   std::string scenario_text;
@@ -63,6 +74,7 @@ struct RunInfo {
   // 'delivered' (the only decision with a delay). A msg.rx record with another cause is
   // kept in the records table.
   std::vector<std::string> fates;
+  Level level = Level::full;
 };
 
 class EventLogWriter final : public TraceSink {
