@@ -141,13 +141,14 @@ CREATE TABLE admm (
 
 -- At log level 'states' (docs/EVENTLOG.md, "Log levels"), instead of broadcasts and
 -- arrivals (empty then): the message records counted per MPC cycle (the message's own),
--- kind, sender, receiver and fate. A key may have more than one row (a decision made two
--- cycles or more after its message was sent): sum them. Empty at level 'full'.
+-- kind, sender, receiver and fate; out_of_range decisions (no neighbour: nothing sent or
+-- lost) per sender only. A key may have more than one row (a decision made two cycles or
+-- more after its message was sent): sum them. Empty at level 'full'.
 CREATE TABLE message_counts (
   cycle    INTEGER NOT NULL,
   kind     INTEGER NOT NULL,    -- see message_kinds
   src      INTEGER NOT NULL,
-  dst      INTEGER,             -- NULL: the broadcasts themselves
+  dst      INTEGER,             -- NULL: the broadcasts themselves, and out_of_range decisions
   fate     INTEGER,             -- see fates; NULL: the broadcasts
   messages INTEGER NOT NULL,    -- records counted
   bytes    INTEGER NOT NULL     -- their size_bytes, summed

@@ -2,7 +2,8 @@
 // The message records of a log of level 'states' (docs/EVENTLOG.md, "Log levels"),
 // counted instead of stored: per MPC cycle (the message's own, from its label), kind,
 // sender, receiver and fate, the number of records and their bytes. A broadcast is counted
-// with no receiver and no fate. A cycle's counts are handed out once two later cycles have
+// with no receiver and no fate; an out_of_range decision (the receiver is no neighbour:
+// nothing was sent to it or lost) with no receiver, per sender. A cycle's counts are handed out once two later cycles have
 // begun to send (its decisions are made by then, unless a latency spans two cycles); a
 // decision that comes later still starts a new count, so that a key may have more than one
 // row (readers sum them). Handed out in key order: nothing depends on hash order.
@@ -35,7 +36,7 @@ class MessageCounts {
     std::int64_t messages = 0, bytes = 0;
   };
   bool add(std::int64_t cycle, std::int64_t kind, std::int64_t src, std::int64_t dst, std::int64_t fate, std::int64_t bytes);
-  // Key: src << 40 | (dst + 1) << 16 | kind << 8 | fate (a broadcast: dst + 1 = 0, fate 0).
+  // Key: src << 40 | (dst + 1) << 16 | kind << 8 | fate (a broadcast: dst + 1 = 0, fate 255).
   std::map<std::int64_t, std::unordered_map<std::uint64_t, Count>> cycles_;
   std::int64_t latest_ = 0;
   const std::vector<std::string>& fates_;

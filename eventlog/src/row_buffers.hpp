@@ -42,7 +42,7 @@ using StateRow = KindRow<trace::PlantStep>;
 using AdmmRow = KindRow<trace::AdmmIter>;
 struct CountRow {  // message_counts (log level 'states': message_counts.hpp)
   std::int64_t cycle;
-  std::int32_t kind, src, dst, fate;  // dst and fate -1 for the broadcasts: NULL
+  std::int32_t kind, src, dst, fate;  // -1: NULL (dst of a broadcast or out_of_range; fate of a broadcast)
   std::int64_t messages, bytes;
 };
 struct FieldRow {
