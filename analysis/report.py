@@ -50,10 +50,16 @@ def main(argv=None):
     out = pathlib.Path(a.out)
     kind = kind_of(p)
     if kind == "run":
-        data = run_plots.report(p, out, a.replay_mode, int(a.replay_budget_mb * 1e6))
+        try:
+            data = run_plots.report(p, out, a.replay_mode, int(a.replay_budget_mb * 1e6))
+        except run_plots.LevelError as e:  # only what was asked for explicitly (--replay-mode detail)
+            print(f"dmpcsim report: error: {p}: {e}", file=sys.stderr)
+            return 2
     else:
         data = sweep_plots.report(p, out, source=a.path)
     replay = data.pop("replay", None)
+    for name, note in data.pop("notes", []):
+        print(f"{name}: {note}")
     print(f"wrote {len(data)} figures (PNG and SVG) and {out / 'index.html'}")
     if replay:
         print(f"wrote {out / 'replay.html'} ({replay[0] / 1e6:.2f} MB, {replay[1]} mode)")

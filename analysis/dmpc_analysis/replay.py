@@ -14,7 +14,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from .run_plots import field_grid, open_log, run_info
+from .run_plots import field_grid, open_log, require_level, run_info
 
 HERE = pathlib.Path(__file__).resolve().parent
 # The page without its data: the template and the script, and a margin for the title.
@@ -176,12 +176,48 @@ def _aggregate(bc, dec, kept, n):
     }
 
 
+def _aggregate_counts(db, cycle_index, kept, n):
+    """_aggregate's result from a log of level states: its message_counts (per cycle, kind,
+    edge and fate; out_of_range per sender) hold exactly what the aggregates sum."""
+    kept = np.asarray(kept)
+    nk = len(kept)
+    oor = np.zeros(nk, dtype=np.int64)
+    per = defaultdict(lambda: np.zeros(len(FATES), dtype=np.int64))
+    for cycle, src, dst, fate, k in db.execute(
+            "SELECT m.cycle, m.src, m.dst, f.name, sum(m.messages) FROM message_counts m JOIN fates f ON f.fate = m.fate "
+            "GROUP BY m.cycle, m.src, m.dst, f.name"):
+        if cycle not in cycle_index:
+            continue
+        b = int(np.searchsorted(kept, cycle_index[cycle], side="right") - 1)
+        code = FATES.index(fate) if fate in FATES else len(FATES) - 1
+        if code == 1:
+            oor[b] += k
+        elif dst is not None:
+            per[(b, src, dst)][code] += k
+    keys = sorted(per)
+    counts = np.array([per[k] for k in keys], dtype=np.int64).reshape(-1, len(FATES))
+    kb = np.array([k[0] for k in keys], dtype=np.int64)
+    offsets = np.concatenate([[0], np.cumsum(np.bincount(kb, minlength=nk))])
+    return {
+        "off": enc(offsets, "u4"),
+        "src": enc([k[1] for k in keys], "u2"),
+        "dst": enc([k[2] for k in keys], "u2"),
+        "counts": enc(np.minimum(counts, 255).ravel(), "u1"),
+        "oor": enc(oor, "u4"),
+    }
+
+
 STRIDES = [1, 2, 5, 10, 20, 50, 100]
 
 
 def replay_data(db, mode="auto", budget_bytes=BUDGET_BYTES):
     """The viewer's data (a JSON-able dict). mode: auto (aggregated above the budget),
     detail or aggregated."""
+    level = require_level(db, "states", "replay.html")
+    if mode == "detail":
+        require_level(db, "full", "replay.html's message detail (--replay-mode detail)")
+    if level != "full":
+        mode = "aggregated"  # from message_counts
     info = run_info(db)
     n = info["robots"]
     radius = info["radius_m"]
@@ -275,7 +311,7 @@ def replay_data(db, mode="auto", budget_bytes=BUDGET_BYTES):
             last = (np.maximum(iters, 1) - 1)[kept]
             d["primal"] = enc(np.take_along_axis(primal[kept], last[:, :, None], 2)[:, :, 0], "f4")
             d["dual"] = enc(np.take_along_axis(dual[kept], last[:, :, None], 2)[:, :, 0], "f4")
-            d["agg"] = _aggregate(bc, dec, kept, n)
+            d["agg"] = _aggregate(bc, dec, kept, n) if level == "full" else _aggregate_counts(db, cycle_index, kept, n)
         return d
 
     fits = lambda d: len(json.dumps(d)) <= budget_bytes - TEMPLATE_BYTES  # noqa: E731

@@ -9,6 +9,7 @@ from collections import defaultdict
 
 import numpy as np
 
+from . import graph
 from .db import open_readonly, save_figure
 
 FATE_ORDER = ["delivered", "random_loss", "burst_loss", "out_of_range", "link_down", "node_down",
@@ -35,6 +36,30 @@ def load_summary(text):
     return json.loads(text, object_hook=fix)
 
 
+def log_level(db):
+    """What the log keeps (run.db_level; docs/EVENTLOG.md, "Log levels"): full, states or
+    summary. A log written before levels existed is full."""
+    if not db.execute("SELECT 1 FROM pragma_table_info('run') WHERE name = 'db_level'").fetchone():
+        return "full"
+    return db.execute("SELECT db_level FROM run WHERE id = 1").fetchone()[0]
+
+
+LEVELS = ["summary", "states", "full"]  # each keeps what the ones before it keep
+
+
+class LevelError(ValueError):
+    """An analysis that the log's level cannot serve; names the level it needs."""
+
+
+def require_level(db, needed, what):
+    level = log_level(db)
+    if LEVELS.index(level) < LEVELS.index(needed):
+        levels = " or ".join(f"'{x}'" for x in LEVELS[LEVELS.index(needed):])
+        raise LevelError(f"{what} needs a log of level {levels}, but this log is of level '{level}' "
+                         f"(dmpcsim run --db-level; docs/EVENTLOG.md, \"Log levels\")")
+    return level
+
+
 def run_info(db):
     name, seed, status, fp, events, summary = db.execute(
         "SELECT scenario_name, seed, status, fingerprint, events, summary_json FROM run WHERE id = 1").fetchone()
@@ -44,6 +69,7 @@ def run_info(db):
         "summary": load_summary(summary) if summary else None,
         "robots": len(robots), "radius_m": robots[0][3] if robots else float("nan"),
         "start": [(r[1], r[2]) for r in robots],
+        "level": log_level(db),
     }
 
 
@@ -117,12 +143,35 @@ def residuals_data(db):
     return a[:, 1], a[:, 2], a[:, 3]
 
 
+def cycle_starts_ns(db):
+    """{cycle: start time [ns]} from the cycle.begin records (logged at every level but
+    summary): cycle * dt, with dt read from their times as the view robot_cycles does, or the
+    earliest cycle.begin time if the log has one cycle only."""
+    begins = dict(db.execute("SELECT a, min(t_ns) FROM records WHERE kind = 'cycle.begin' GROUP BY a").fetchall())
+    if len(begins) < 2:
+        return begins
+    lo, hi = min(begins), max(begins)
+    dt = (begins[hi] - begins[lo]) // (hi - lo)
+    return {c: c * dt for c in begins}
+
+
 def fates_data(db, bin_s=1.0):
-    """Receiver decisions per fate per bin of `bin_s` seconds (by decision time):
+    """Receiver decisions per fate per bin of `bin_s` seconds (by decision time; at level
+    states, whose messages are counted per cycle, by their cycle's start time):
     (bin starts [s], {fate: counts})."""
-    rows = db.execute(
-        "SELECT CAST(t_ns / ? AS INTEGER) AS b, fate, count(*) FROM messages WHERE dst IS NOT NULL "
-        "GROUP BY b, fate ORDER BY b", (bin_s * 1e9,)).fetchall()
+    if require_level(db, "states", "the message fates figure") == "full":
+        rows = db.execute(
+            "SELECT CAST(t_ns / ? AS INTEGER) AS b, fate, count(*) FROM messages WHERE dst IS NOT NULL "
+            "GROUP BY b, fate ORDER BY b", (bin_s * 1e9,)).fetchall()
+    else:
+        start = cycle_starts_ns(db)
+        per = defaultdict(int)
+        for cycle, fate, n in db.execute(
+                "SELECT m.cycle, f.name, sum(m.messages) FROM message_counts m JOIN fates f ON f.fate = m.fate "
+                "GROUP BY m.cycle, f.name"):
+            if cycle in start:
+                per[(int(start[cycle] // (bin_s * 1e9)), fate)] += n
+        rows = [(b, fate, n) for (b, fate), n in sorted(per.items())]
     nb = (max(r[0] for r in rows) + 1) if rows else 0
     counts = {}
     for b, fate, n in rows:
@@ -131,34 +180,56 @@ def fates_data(db, bin_s=1.0):
     return np.arange(nb) * bin_s, {f: counts[f] for f in fates}
 
 
-def graph_data(db):
-    """The communication graph per MPC cycle: an undirected edge {i, j} when a beacon of
-    that cycle was delivered from i to j or from j to i. Returns (cycle start t_s per
-    cycle, edge count, algebraic connectivity lambda_2 of the graph Laplacian, edge sets)."""
-    n = db.execute("SELECT count(*) FROM robots").fetchone()[0]
+def beacon_edges(db):
+    """The communication graph per MPC cycle: {cycle: start time [ns]} of the cycles that
+    sent beacons, and {cycle: set of undirected edges (i, j), i < j} with a beacon of that
+    cycle delivered from i to j or from j to i. From the messages at level full, from
+    message_counts at level states (start: the cycle's start, cycle_starts_ns)."""
     beacon = db.execute("SELECT kind FROM message_kinds WHERE name = 'beacon'").fetchone()
-    if beacon is None or n == 0:
-        return np.zeros(0), np.zeros(0), np.zeros(0), []
-    rows = db.execute(
-        "SELECT cycle, min(t_sent_ns), src, dst FROM messages WHERE dst IS NOT NULL AND fate = 'delivered' AND kind = ? "
-        "GROUP BY cycle, src, dst ORDER BY cycle", (beacon[0],)).fetchall()
-    start = dict(db.execute(
-        "SELECT cycle, min(t_sent_ns) FROM messages WHERE dst IS NULL AND kind = ? GROUP BY cycle", (beacon[0],)).fetchall())
     edges = defaultdict(set)
-    for cycle, _, i, j in rows:
+    if beacon is None:
+        return {}, edges
+    if require_level(db, "states", "the communication graph") == "full":
+        rows = db.execute(
+            "SELECT DISTINCT cycle, src, dst FROM messages WHERE dst IS NOT NULL AND fate = 'delivered' AND kind = ?",
+            (beacon[0],)).fetchall()
+        start = dict(db.execute(
+            "SELECT cycle, min(t_sent_ns) FROM messages WHERE dst IS NULL AND kind = ? GROUP BY cycle",
+            (beacon[0],)).fetchall())
+    else:
+        rows = db.execute(
+            "SELECT DISTINCT m.cycle, m.src, m.dst FROM message_counts m JOIN fates f ON f.fate = m.fate "
+            "WHERE m.kind = ? AND f.name = 'delivered' AND m.dst IS NOT NULL", (beacon[0],)).fetchall()
+        begins = cycle_starts_ns(db)
+        start = {c: begins.get(c, 0) for (c,) in db.execute(
+            "SELECT DISTINCT cycle FROM message_counts WHERE kind = ? AND fate IS NULL", (beacon[0],))}
+    for cycle, i, j in rows:
         edges[cycle].add((min(i, j), max(i, j)))
-    cycles = sorted(start)
+    return start, edges
+
+
+def graph_data(db):
+    """The communication graph per MPC cycle (beacon_edges). Returns (cycle start t_s per
+    cycle, edge count, algebraic connectivity lambda_2 of the graph Laplacian, edge sets).
+    lambda_2 comes from graph.algebraic_connectivity (sparse Lanczos, within 1e-10 of the
+    exact value), warm-started from the previous cycle's Fiedler vector and reused while the
+    edge set does not change."""
+    n = db.execute("SELECT count(*) FROM robots").fetchone()[0]
+    start, edges = beacon_edges(db)
+    if n == 0:
+        return np.zeros(0), np.zeros(0), np.zeros(0), []
     ts, ne, l2, es = [], [], [], []
-    for c in cycles:
-        lap = np.zeros((n, n))
-        for i, j in edges[c]:
-            lap[i, j] = lap[j, i] = -1
-        lap[np.diag_indices(n)] = -lap.sum(1)
-        ev = np.linalg.eigvalsh(lap)
+    last, lam, fiedler = None, 0.0, None
+    for c in sorted(start):
+        e = sorted(edges[c])
+        if e != last:
+            lam, vec = graph.algebraic_connectivity(n, e, start=fiedler)
+            fiedler = vec if vec is not None else fiedler
+            last = e
         ts.append(start[c] * 1e-9)
-        ne.append(len(edges[c]))
-        l2.append(max(0.0, ev[1]) if n > 1 else 0.0)
-        es.append(sorted(edges[c]))
+        ne.append(len(e))
+        l2.append(lam)
+        es.append(e)
     return np.array(ts), np.array(ne), np.array(l2), es
 
 
@@ -380,9 +451,18 @@ def summary_rows(info):
     return rows
 
 
+def per_robot_rows(info):
+    """The summary's per-robot results (docs/SUMMARY.md), as a table with a header row."""
+    per = (info["summary"] or {}).get("per_robot") or []
+    keys = sorted({k for r in per for k in r}, key=lambda k: (k != "robot", k))
+    return [("__header__", keys)] + [tuple("none" if r.get(k) is None else r[k] for k in keys) for r in per] if per else []
+
+
 def report(path, outdir, replay_mode="auto", replay_budget=None):
     """Writes every figure (PNG and SVG), replay.html (docs/VIEWER.md) and index.html into
-    outdir; returns {name: data}."""
+    outdir; returns {name: data}. A figure or page that the log's level (docs/EVENTLOG.md,
+    "Log levels") cannot serve is left out, with a note in index.html saying which level it
+    needs: every figure needs level states or full, and replay.html's message detail full."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -391,15 +471,32 @@ def report(path, outdir, replay_mode="auto", replay_budget=None):
     outdir.mkdir(parents=True, exist_ok=True)
     db = open_log(path)
     info = run_info(db)
-    data, figs = {}, []
+    data, figs, notes = {}, [], []
     for name, caption, fn in FIGURES:
-        paths, d = fn(db, info, outdir, plt)
+        try:
+            require_level(db, "states", f"the figure {name}")
+            paths, d = fn(db, info, outdir, plt)
+        except LevelError as e:
+            notes.append((name, f"not drawn: {e}"))
+            continue
         data[name] = d
         figs.append((caption, paths[0].name, paths[1].name))
     from . import replay
-    size, mode = replay.write_replay(db, outdir / "replay.html", replay_mode, replay_budget or replay.BUDGET_BYTES)
-    data["replay"] = (size, mode)
+    links = []
+    try:
+        size, mode = replay.write_replay(db, outdir / "replay.html", replay_mode, replay_budget or replay.BUDGET_BYTES)
+        data["replay"] = (size, mode)
+        links.append(("replay.html", f"Interactive replay ({mode} mode, {size / 1e6:.1f} MB)"))
+    except LevelError as e:
+        if replay_mode == "detail" and info["level"] != "summary":
+            raise
+        notes.append(("replay.html", f"not written: {e}"))
+    tables = [("Summary", summary_rows(info) + [("log level", info["level"])])]
+    if notes:
+        tables.append((f"Not in this report (log level {info['level']})", notes))
+    if info["level"] == "summary" and per_robot_rows(info):
+        tables.append(("Per robot", per_robot_rows(info)))
     html.write_index(outdir / "index.html", f"dmpcsim run report: {info['scenario']} (seed {info['seed']})",
-                     [("Summary", summary_rows(info))], figs, source=str(path),
-                     links=[("replay.html", f"Interactive replay ({mode} mode, {size / 1e6:.1f} MB)")])
+                     tables, figs, source=str(path), links=links)
+    data["notes"] = notes
     return data
