@@ -47,16 +47,19 @@ def laplacian_matvec(n, edges):
     return mv, deg
 
 
-def _lanczos_smallest(mv, n, v0, tol, check_every=8):
-    """The smallest eigenvalue of L on the complement of the constant vector, and its
-    Ritz vector: Lanczos with full reorthogonalization (against the basis and the constant
-    vector), at most n - 1 steps (the exact answer)."""
-    m_max = n - 1
+def _lanczos_smallest(mv, n, v0, tol, steps):
+    """The smallest eigenvalue of L on the complement of the constant vector, its Ritz
+    vector, and whether it converged within `steps`: Lanczos with full reorthogonalization
+    (against the basis and the constant vector), at most n - 1 steps (the exact answer). The
+    tridiagonal matrix's eigenproblem is solved at steps growing by a quarter, so that its
+    cost stays about that of the last."""
+    m_max = min(n - 1, steps)
     q = v0 - v0.mean()
     q /= np.linalg.norm(q)
     basis = np.zeros((m_max, n))
     alpha, beta = [], []
     theta, s = 0.0, np.ones(1)
+    check = min(m_max, 16)
     for k in range(m_max):
         basis[k] = q
         w = mv(q)
@@ -65,15 +68,32 @@ def _lanczos_smallest(mv, n, v0, tol, check_every=8):
             w -= basis[:k + 1].T @ (basis[:k + 1] @ w)
             w -= w.mean()
         b = float(np.linalg.norm(w))
-        if k % check_every == check_every - 1 or k == m_max - 1 or b < 1e-14:
+        if k + 1 >= check or b < 1e-14:
             t = np.diag(alpha) + np.diag(beta, 1) + np.diag(beta, -1)
             ev, vec = np.linalg.eigh(t)
             theta, s = float(ev[0]), vec[:, 0]
             if b * abs(s[-1]) <= tol or b < 1e-14:
-                break
+                return theta, basis[:len(s)].T @ s, True
+            check = min(m_max, k + 1 + max(8, (k + 1) // 4))
         beta.append(b)
         q = w / b
-    return theta, basis[:len(s)].T @ s
+    return theta, basis[:len(s)].T @ s, m_max == n - 1
+
+
+# Lanczos converges in a few dozen steps on well-connected graphs, but needs about n steps
+# on long thin ones (a ring of n robots: lambda_2 ~ 1/n^2 and lambda_4 ~ 4 lambda_2). Up to
+# DENSE_MAX robots such a graph goes to the dense eigensolver after LANCZOS_STEPS steps.
+DENSE_MAX = 2000
+LANCZOS_STEPS = 160
+
+
+def dense_lambda2(n, edges):
+    """lambda_2 by the dense eigendecomposition (O(n^3)): the reference."""
+    lap = np.zeros((n, n))
+    for i, j in edges:
+        lap[i, j] = lap[j, i] = -1
+    lap[np.diag_indices(n)] = -lap.sum(1)
+    return max(0.0, float(np.linalg.eigvalsh(lap)[1])) if n > 1 else 0.0
 
 
 def algebraic_connectivity(n, edges, tol=1e-10, start=None, seed=0):
@@ -91,5 +111,7 @@ def algebraic_connectivity(n, edges, tol=1e-10, start=None, seed=0):
     if start is not None and np.linalg.norm(start - np.mean(start)) > 0:
         s = start - np.mean(start)
         v0 = s / np.linalg.norm(s) + 1e-3 * v0 / np.linalg.norm(v0)
-    lam, vec = _lanczos_smallest(mv, n, v0, tol)
+    lam, vec, converged = _lanczos_smallest(mv, n, v0, tol, LANCZOS_STEPS if n <= DENSE_MAX else n)
+    if not converged:
+        return dense_lambda2(n, edges), None
     return max(0.0, lam), vec

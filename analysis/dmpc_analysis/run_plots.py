@@ -208,29 +208,39 @@ def beacon_edges(db):
     return start, edges
 
 
+# Above LAMBDA2_ALL_MAX robots, lambda_2 is computed for at most LAMBDA2_GRAPHS of the
+# run's distinct graphs (the changes of the edge set, evenly spaced; NaN from the other
+# changes on), so that a report stays within a minute at 1000 robots on any network
+# (docs/EVENTLOG.md, "Log levels"); graph.algebraic_connectivity gives any other on demand.
+LAMBDA2_ALL_MAX = 200
+LAMBDA2_GRAPHS = 60
+
+
 def graph_data(db):
     """The communication graph per MPC cycle (beacon_edges). Returns (cycle start t_s per
     cycle, edge count, algebraic connectivity lambda_2 of the graph Laplacian, edge sets).
     lambda_2 comes from graph.algebraic_connectivity (sparse Lanczos, within 1e-10 of the
-    exact value), warm-started from the previous cycle's Fiedler vector and reused while the
-    edge set does not change."""
+    exact value), warm-started from the previous graph's Fiedler vector, once per change
+    of the edge set (see LAMBDA2_GRAPHS above LAMBDA2_ALL_MAX robots)."""
     n = db.execute("SELECT count(*) FROM robots").fetchone()[0]
     start, edges = beacon_edges(db)
     if n == 0:
         return np.zeros(0), np.zeros(0), np.zeros(0), []
-    ts, ne, l2, es = [], [], [], []
-    last, lam, fiedler = None, 0.0, None
-    for c in sorted(start):
-        e = sorted(edges[c])
-        if e != last:
+    cycles = sorted(start)
+    es = [sorted(edges[c]) for c in cycles]
+    changes = [k for k in range(len(es)) if k == 0 or es[k] != es[k - 1]]
+    computed = set(changes)
+    if n > LAMBDA2_ALL_MAX and len(changes) > LAMBDA2_GRAPHS:
+        computed = {changes[round(q * (len(changes) - 1) / (LAMBDA2_GRAPHS - 1))] for q in range(LAMBDA2_GRAPHS)}
+    l2, lam, fiedler = [], 0.0, None
+    for k, e in enumerate(es):
+        if k in computed:
             lam, vec = graph.algebraic_connectivity(n, e, start=fiedler)
             fiedler = vec if vec is not None else fiedler
-            last = e
-        ts.append(start[c] * 1e-9)
-        ne.append(len(e))
+        elif k == 0 or es[k] != es[k - 1]:
+            lam = float("nan")
         l2.append(lam)
-        es.append(e)
-    return np.array(ts), np.array(ne), np.array(l2), es
+    return (np.array([start[c] * 1e-9 for c in cycles]), np.array([len(e) for e in es]), np.array(l2), es)
 
 
 # ---- figures -------------------------------------------------------------------------
