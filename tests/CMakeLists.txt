@@ -87,3 +87,8 @@ add_dependencies(reliability_test dmpcsim)
 dmpc_test(live_test SOURCES live_test.cpp LIBS dmpc::live dmpc::app dmpc::eventlog SQLite::SQLite3)
 target_compile_definitions(live_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
 add_dependencies(live_test dmpcsim)
+
+# Log levels (--db-level) through the command line.
+dmpc_test(log_level_test SOURCES log_level_test.cpp LIBS dmpc::eventlog)
+target_compile_definitions(log_level_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
+add_dependencies(log_level_test dmpcsim)
