@@ -11,14 +11,50 @@ constexpr std::int64_t kMaxNode = (std::int64_t{1} << 24) - 2;  // dst + 1 in 24
 constexpr std::int64_t kSent = 255;                              // the fate field of a broadcast
 }  // namespace
 
+MessageCounts::Slot& MessageCounts::Table::find(std::uint64_t key) {
+  if (2 * (used + 1) > slots.size()) grow();
+  const std::size_t mask = slots.size() - 1;
+  std::size_t i = (key * 0x9E3779B97F4A7C15ull) >> 20 & mask;  // Fibonacci hashing
+  while (slots[i].key != 0 && slots[i].key != key) i = (i + 1) & mask;
+  if (slots[i].key == 0) {
+    slots[i].key = key;
+    ++used;
+  }
+  return slots[i];
+}
+
+void MessageCounts::Table::grow() {
+  std::vector<Slot> old(std::max<std::size_t>(1024, 2 * slots.size()));
+  old.swap(slots);
+  used = 0;
+  for (const Slot& s : old)
+    if (s.key != 0) find(s.key) = s;
+}
+
+MessageCounts::Table& MessageCounts::table(std::int64_t cycle) {
+  if (cycle == last_cycle_ && last_) return *last_;
+  auto it = cycles_.find(cycle);
+  if (it == cycles_.end()) {
+    Table t;
+    if (!spare_.empty()) {
+      t = std::move(spare_.back());
+      spare_.pop_back();
+    }
+    it = cycles_.emplace(cycle, std::move(t)).first;
+  }
+  last_cycle_ = cycle;
+  last_ = &it->second;  // std::map: stable until the cycle is taken
+  return *last_;
+}
+
 bool MessageCounts::add(std::int64_t cycle, std::int64_t kind, std::int64_t src, std::int64_t dst, std::int64_t fate,
                         std::int64_t bytes) {
-  if (src < 0 || src > kMaxNode || dst < -1 || dst > kMaxNode || kind < 0 || kind > 255 || fate < 0 || fate > kSent ||
+  if (src < 0 || src > kMaxNode || dst < -1 || dst > kMaxNode || kind <= 0 || kind > 255 || fate < 0 || fate > kSent ||
       bytes < 0)
     return false;
   const auto key = static_cast<std::uint64_t>(src) << 40 | static_cast<std::uint64_t>(dst + 1) << 16 |
                    static_cast<std::uint64_t>(kind) << 8 | static_cast<std::uint64_t>(fate);
-  Count& c = cycles_[cycle][key];
+  Slot& c = table(cycle).find(key);
   ++c.messages;
   c.bytes += bytes;
   latest_ = std::max(latest_, cycle);
@@ -42,17 +78,31 @@ bool MessageCounts::add_rx(const TraceRecord& r) {
 }
 
 void MessageCounts::take(std::vector<CountRow>& out, bool all) {
-  std::vector<std::pair<std::uint64_t, Count>> sorted;
+  std::vector<Slot> sorted;
   while (!cycles_.empty() && (all || cycles_.begin()->first + 2 <= latest_)) {
-    const auto node = cycles_.extract(cycles_.begin());
-    sorted.assign(node.mapped().begin(), node.mapped().end());
-    std::sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-    for (const auto& [key, c] : sorted) {
-      const auto fate = static_cast<std::int32_t>(key & 0xff);
-      out.push_back({node.key(), static_cast<std::int32_t>((key >> 8) & 0xff), static_cast<std::int32_t>(key >> 40),
-                     static_cast<std::int32_t>((key >> 16) & 0xffffff) - 1, fate == kSent ? -1 : fate, c.messages, c.bytes});
+    auto node = cycles_.extract(cycles_.begin());
+    Table& t = node.mapped();
+    sorted.clear();
+    for (Slot& s : t.slots)
+      if (s.key != 0) {
+        sorted.push_back(s);
+        s = Slot{};
+      }
+    t.used = 0;
+    std::sort(sorted.begin(), sorted.end(), [](const Slot& a, const Slot& b) { return a.key < b.key; });
+    for (const Slot& c : sorted) {
+      const auto fate = static_cast<std::int32_t>(c.key & 0xff);
+      out.push_back({node.key(), static_cast<std::int32_t>((c.key >> 8) & 0xff), static_cast<std::int32_t>(c.key >> 40),
+                     static_cast<std::int32_t>((c.key >> 16) & 0xffffff) - 1, fate == kSent ? -1 : fate, c.messages, c.bytes});
     }
+    if (node.key() == last_cycle_) last_ = nullptr;
+    spare_.push_back(std::move(t));
   }
+}
+
+void MessageCounts::clear() {
+  cycles_.clear();
+  last_ = nullptr;
 }
 
 }  // namespace dmpc::eventlog

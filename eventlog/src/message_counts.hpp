@@ -11,7 +11,6 @@
 #include <cstdint>
 #include <map>
 #include <string>
-#include <unordered_map>
 #include <vector>
 
 #include "dmpc/core/trace.hpp"
@@ -29,16 +28,30 @@ class MessageCounts {
   // Appends the counts of every cycle two or more before the latest one to `out`, or of
   // every cycle with `all`, and forgets them.
   void take(std::vector<CountRow>& out, bool all);
-  void clear() { cycles_.clear(); }
+  void clear();
 
  private:
-  struct Count {
+  // One cycle's counts: an open-addressing hash table (no allocation per key; tables are
+  // reused), keyed by src << 40 | (dst + 1) << 16 | kind << 8 | fate (a broadcast: dst + 1
+  // = 0, fate 255). A key is never 0 (kind 0 is never sent, and fate 255 marks broadcasts):
+  // 0 marks an empty slot.
+  struct Slot {
+    std::uint64_t key = 0;
     std::int64_t messages = 0, bytes = 0;
   };
+  struct Table {
+    std::vector<Slot> slots;
+    std::size_t used = 0;
+    Slot& find(std::uint64_t key);
+    void grow();
+  };
   bool add(std::int64_t cycle, std::int64_t kind, std::int64_t src, std::int64_t dst, std::int64_t fate, std::int64_t bytes);
-  // Key: src << 40 | (dst + 1) << 16 | kind << 8 | fate (a broadcast: dst + 1 = 0, fate 255).
-  std::map<std::int64_t, std::unordered_map<std::uint64_t, Count>> cycles_;
+  Table& table(std::int64_t cycle);
+  std::map<std::int64_t, Table> cycles_;
+  std::vector<Table> spare_;  // emptied tables, for reuse
   std::int64_t latest_ = 0;
+  std::int64_t last_cycle_ = -1;  // the cycle of the last count, and its table
+  Table* last_ = nullptr;
   const std::vector<std::string>& fates_;
 };
 
