@@ -11,26 +11,6 @@ constexpr std::int64_t kMaxNode = (std::int64_t{1} << 24) - 2;  // dst + 1 in 24
 constexpr std::int64_t kSent = 255;                              // the fate field of a broadcast
 }  // namespace
 
-MessageCounts::Slot& MessageCounts::Table::find(std::uint64_t key) {
-  if (2 * (used + 1) > slots.size()) grow();
-  const std::size_t mask = slots.size() - 1;
-  std::size_t i = (key * 0x9E3779B97F4A7C15ull) >> 20 & mask;  // Fibonacci hashing
-  while (slots[i].key != 0 && slots[i].key != key) i = (i + 1) & mask;
-  if (slots[i].key == 0) {
-    slots[i].key = key;
-    ++used;
-  }
-  return slots[i];
-}
-
-void MessageCounts::Table::grow() {
-  std::vector<Slot> old(std::max<std::size_t>(1024, 2 * slots.size()));
-  old.swap(slots);
-  used = 0;
-  for (const Slot& s : old)
-    if (s.key != 0) find(s.key) = s;
-}
-
 MessageCounts::Table& MessageCounts::table(std::int64_t cycle) {
   if (cycle == last_cycle_ && last_) return *last_;
   auto it = cycles_.find(cycle);
@@ -49,14 +29,20 @@ MessageCounts::Table& MessageCounts::table(std::int64_t cycle) {
 
 bool MessageCounts::add(std::int64_t cycle, std::int64_t kind, std::int64_t src, std::int64_t dst, std::int64_t fate,
                         std::int64_t bytes) {
-  if (src < 0 || src > kMaxNode || dst < -1 || dst > kMaxNode || kind <= 0 || kind > 255 || fate < 0 || fate > kSent ||
+  if (src < 0 || src > kMaxNode || dst < -1 || dst > kMaxNode || kind < 0 || kind > 255 || fate < 0 || fate > kSent ||
       bytes < 0)
     return false;
-  const auto key = static_cast<std::uint64_t>(src) << 40 | static_cast<std::uint64_t>(dst + 1) << 16 |
-                   static_cast<std::uint64_t>(kind) << 8 | static_cast<std::uint64_t>(fate);
-  Slot& c = table(cycle).find(key);
-  ++c.messages;
-  c.bytes += bytes;
+  const auto key = static_cast<std::uint64_t>(dst + 1) << 16 | static_cast<std::uint64_t>(kind) << 8 | static_cast<std::uint64_t>(fate);
+  Table& t = table(cycle);
+  const auto s = static_cast<std::size_t>(src);
+  if (s >= t.by_src.size()) t.by_src.resize(s + 1);
+  std::vector<Count>& list = t.by_src[s];
+  if (list.empty()) t.used.push_back(static_cast<std::int32_t>(src));
+  auto it = list.begin();
+  while (it != list.end() && it->key != key) ++it;
+  if (it == list.end()) it = list.insert(it, {key, 0, 0});
+  ++it->messages;
+  it->bytes += bytes;
   latest_ = std::max(latest_, cycle);
   return true;
 }
@@ -78,23 +64,21 @@ bool MessageCounts::add_rx(const TraceRecord& r) {
 }
 
 void MessageCounts::take(std::vector<CountRow>& out, bool all) {
-  std::vector<Slot> sorted;
   while (!cycles_.empty() && (all || cycles_.begin()->first + 2 <= latest_)) {
     auto node = cycles_.extract(cycles_.begin());
     Table& t = node.mapped();
-    sorted.clear();
-    for (Slot& s : t.slots)
-      if (s.key != 0) {
-        sorted.push_back(s);
-        s = Slot{};
+    std::sort(t.used.begin(), t.used.end());
+    for (const std::int32_t src : t.used) {
+      std::vector<Count>& list = t.by_src[static_cast<std::size_t>(src)];
+      std::sort(list.begin(), list.end(), [](const Count& a, const Count& b) { return a.key < b.key; });
+      for (const Count& c : list) {
+        const auto fate = static_cast<std::int32_t>(c.key & 0xff);
+        out.push_back({node.key(), static_cast<std::int32_t>((c.key >> 8) & 0xff), src,
+                       static_cast<std::int32_t>(c.key >> 16) - 1, fate == kSent ? -1 : fate, c.messages, c.bytes});
       }
-    t.used = 0;
-    std::sort(sorted.begin(), sorted.end(), [](const Slot& a, const Slot& b) { return a.key < b.key; });
-    for (const Slot& c : sorted) {
-      const auto fate = static_cast<std::int32_t>(c.key & 0xff);
-      out.push_back({node.key(), static_cast<std::int32_t>((c.key >> 8) & 0xff), static_cast<std::int32_t>(c.key >> 40),
-                     static_cast<std::int32_t>((c.key >> 16) & 0xffffff) - 1, fate == kSent ? -1 : fate, c.messages, c.bytes});
+      list.clear();
     }
+    t.used.clear();
     if (node.key() == last_cycle_) last_ = nullptr;
     spare_.push_back(std::move(t));
   }

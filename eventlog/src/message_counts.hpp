@@ -31,19 +31,17 @@ class MessageCounts {
   void clear();
 
  private:
-  // One cycle's counts: an open-addressing hash table (no allocation per key; tables are
-  // reused), keyed by src << 40 | (dst + 1) << 16 | kind << 8 | fate (a broadcast: dst + 1
-  // = 0, fate 255). A key is never 0 (kind 0 is never sent, and fate 255 marks broadcasts):
-  // 0 marks an empty slot.
-  struct Slot {
-    std::uint64_t key = 0;
-    std::int64_t messages = 0, bytes = 0;
+  // One cycle's counts, by sender: a short list per sender (its receivers, kinds and
+  // fates, searched linearly: a broadcast's decisions stay on a few cache lines), keyed by
+  // (dst + 1) << 16 | kind << 8 | fate (a broadcast: dst + 1 = 0, fate 255). Tables and
+  // their lists are reused: no allocation per count once the first cycles have run.
+  struct Count {
+    std::uint64_t key;
+    std::int64_t messages, bytes;
   };
   struct Table {
-    std::vector<Slot> slots;
-    std::size_t used = 0;
-    Slot& find(std::uint64_t key);
-    void grow();
+    std::vector<std::vector<Count>> by_src;
+    std::vector<std::int32_t> used;  // the senders with counts
   };
   bool add(std::int64_t cycle, std::int64_t kind, std::int64_t src, std::int64_t dst, std::int64_t fate, std::int64_t bytes);
   Table& table(std::int64_t cycle);
