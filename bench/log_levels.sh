@@ -14,13 +14,11 @@ level=${3:-states}
 shift $(( $# < 3 ? $# : 3 ))
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
+TIMEFORMAT='%R %U %S'  # bash's time keyword: wall, user and sys seconds (every thread)
 timed() {  # timed FILE CMD...: appends "wall user sys" to FILE
   local out=$1
   shift
-  local t0=$EPOCHREALTIME
-  /usr/bin/time -o "$tmp/cpu" -f "%U %S" "$@"
-  local t1=$EPOCHREALTIME
-  echo "$(awk -v a="$t0" -v b="$t1" 'BEGIN{printf "%.4f", b - a}') $(cat "$tmp/cpu")" >> "$out"
+  { time "$@" 2>&3; } 3>&2 2>> "$out"
 }
 for ((i = 0; i < n; i++)); do
   timed "$tmp/off" "$bin" run "$scenario" --quiet "$@"
