@@ -11,6 +11,24 @@ constexpr std::int64_t kMaxNode = (std::int64_t{1} << 24) - 2;  // dst + 1 in 24
 constexpr std::int64_t kSent = 255;                              // the fate field of a broadcast
 }  // namespace
 
+CountRow count_row(const TraceRecord& r) {
+  return {r.a, static_cast<std::int32_t>(r.b), r.node, r.peer, static_cast<std::int32_t>(r.c), r.d, static_cast<std::int64_t>(r.v[0])};
+}
+
+TraceRecord count_record(const CountRow& c) {
+  TraceRecord r;
+  r.kind = kCounted;
+  r.node = c.src;
+  r.peer = c.dst;
+  r.a = c.cycle;
+  r.b = c.kind;
+  r.c = c.fate;
+  r.d = c.messages;
+  r.v[0] = static_cast<double>(c.bytes);  // exact below 2^53
+  r.nv = 1;
+  return r;
+}
+
 MessageCounts::Table& MessageCounts::table(std::int64_t cycle) {
   if (cycle == last_cycle_ && last_) return *last_;
   auto it = cycles_.find(cycle);

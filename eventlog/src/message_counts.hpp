@@ -6,8 +6,13 @@
 // nothing was sent to it or lost) with no receiver, per sender. A cycle's counts are handed out once two later cycles have
 // begun to send (its decisions are made by then, unless a latency spans two cycles); a
 // decision that comes later still starts a new count, so that a key may have more than one
-// row (readers sum them). Handed out in key order: nothing depends on hash order.
-// Writer side only.
+// row (readers sum them). Handed out in key order.
+// Recording side: the message records are counted where they are recorded, so that only
+// the counts reach the writer thread (docs/PERFORMANCE.md, "Log levels"), as records of
+// two internal kinds that only the router reads: kSkipped (a = how many records were
+// counted since the last record handed over: they keep their sequence numbers) and
+// kCounted (one count row: node = src, peer = dst, a = cycle, b = kind, c = fate,
+// d = messages, v0 = bytes).
 #include <cstdint>
 #include <map>
 #include <string>
@@ -18,9 +23,15 @@
 
 namespace dmpc::eventlog {
 
+inline constexpr std::string_view kSkipped = "log.skipped";
+inline constexpr std::string_view kCounted = "log.counted";
+// The count row that a kCounted record carries, and the record that carries a row.
+CountRow count_row(const TraceRecord& r);
+TraceRecord count_record(const CountRow& c);
+
 class MessageCounts {
  public:
-  explicit MessageCounts(const std::vector<std::string>& fates) : fates_(fates) {}
+  explicit MessageCounts(std::vector<std::string> fates) : fates_(std::move(fates)) {}
   // Counts a msg.tx or msg.rx record; false if it has no count to go in (a negative
   // node, an unknown fate, a field out of range): it is then stored whole.
   bool add_tx(const TraceRecord& r);
@@ -28,6 +39,8 @@ class MessageCounts {
   // Appends the counts of every cycle two or more before the latest one to `out`, or of
   // every cycle with `all`, and forgets them.
   void take(std::vector<CountRow>& out, bool all);
+  // Some cycle's counts would be taken by take(out, false).
+  bool settled() const { return !cycles_.empty() && cycles_.begin()->first + 2 <= latest_; }
   void clear();
 
  private:
@@ -50,7 +63,7 @@ class MessageCounts {
   std::int64_t latest_ = 0;
   std::int64_t last_cycle_ = -1;  // the cycle of the last count, and its table
   Table* last_ = nullptr;
-  const std::vector<std::string>& fates_;
+  std::vector<std::string> fates_;
 };
 
 }  // namespace dmpc::eventlog

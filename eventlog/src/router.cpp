@@ -37,12 +37,21 @@ void TableRouter::prepare() {
 
 void TableRouter::write(const TraceRecord& r) {
   if (!tx_) tx_ = std::make_unique<Transaction>(db_);
+  const bool full = level_ == Level::full;  // else 'states': messages were counted (message_counts.hpp)
+  if (!full && r.kind == kSkipped) {
+    seq_ += static_cast<std::uint64_t>(r.a);
+    return;
+  }
+  if (!full && r.kind == kCounted) {
+    count_rows_.rows.push_back(count_row(r));
+    if (++pending_ >= batch_rows_) commit_batch();
+    return;
+  }
   const auto seq = static_cast<std::int64_t>(seq_++);
   bool stored = false;
-  const bool full = level_ == Level::full;  // else 'states': messages are counted
-  switch (table_for(r.kind)) {
-    case trace::LogTable::broadcasts: stored = full ? write_broadcast(seq, r) : counts_.add_tx(r); break;  // keeps or closes
-    case trace::LogTable::receptions: stored = full ? write_reception(seq, r) : counts_.add_rx(r); break;  // the open broadcast
+  switch (table_for(r.kind)) {  // at 'states', a message record here did not fit a count: kept whole
+    case trace::LogTable::broadcasts: stored = full && write_broadcast(seq, r); break;    // keeps or closes
+    case trace::LogTable::receptions: stored = full && write_reception(seq, r); break;    // the open broadcast
     case trace::LogTable::states: stored = write_state(seq, r); break;
     case trace::LogTable::admm: stored = write_admm(seq, r); break;
     default: break;
@@ -171,7 +180,6 @@ void TableRouter::drain_all() {
   arrivals_.drain();
   states_.drain();
   admm_.drain();
-  counts_.take(count_rows_.rows, false);
   count_rows_.drain();
   if (carry) {
     if (carry->payload.data() != open_payload_.data()) open_payload_.assign(carry->payload);  // out of the chunk
@@ -199,7 +207,6 @@ void TableRouter::abandon() {
   states_.rows.clear();
   admm_.rows.clear();
   count_rows_.rows.clear();
-  counts_.clear();
   tx_.reset();  // rolls back the partial batch
 }
 
@@ -215,7 +222,6 @@ void TableRouter::commit_batch() {
 
 void TableRouter::end_of_run() {
   close_broadcast();
-  counts_.take(count_rows_.rows, true);
   commit_batch();
 }
 

@@ -10,8 +10,9 @@
 // decisions that follow it at once) until any other record. An open broadcast is carried
 // over a chunk's end (its payload and decisions copied out of the chunk), so that where the
 // decisions are stored does not depend on where chunks and batches end.
-// At level 'states' the message records are counted instead (message_counts.hpp); at level
-// 'summary' nothing reaches the router, and it writes no field grid.
+// At level 'states' the message records are counted on the recording side instead, and
+// the router stores the counts it is handed (message_counts.hpp); at level 'summary'
+// nothing reaches the router, and it writes no field grid.
 // Writer side only: every function runs on the thread that writes.
 #include <chrono>
 #include <cstdlib>
@@ -69,7 +70,6 @@ class TableRouter {
   std::int64_t last_id_ = -1;
   std::vector<std::string> fates_;
   Level level_;
-  MessageCounts counts_{fates_};
 
   Database& db_;
   std::unique_ptr<Statement> ins_topo_;

@@ -3,6 +3,7 @@
 #include <exception>
 
 #include "codec.hpp"
+#include "message_counts.hpp"
 #include "pipe.hpp"
 #include "router.hpp"
 #include "run_metadata.hpp"
@@ -18,13 +19,11 @@ class EventLogWriter::Impl {
   Impl(const std::string& path, const RunInfo& info, std::size_t batch_rows, Mode mode);
   void record(const TraceRecord& r) {
     if (finished_ || broken_ || level_ == Level::summary) return;
-    if (level_ == Level::full || r.blob.empty()) {
-      codec_.encode(r, pipe_.current());
-    } else {  // 'states': a message's encoding is not kept (it is counted)
-      TraceRecord bare = r;
-      bare.blob = {};
-      codec_.encode(bare, pipe_.current());
-    }
+    if (level_ == Level::states && counted(r)) return;
+    encode(r);
+  }
+  void encode(const TraceRecord& r) {
+    codec_.encode(r, pipe_.current());
     if (!pipe_.current().full()) return;
     // A writer error is not thrown from here, inside whatever simulation process emitted
     // the record: recording stops, and the next flush() or finish() throws it.
@@ -43,6 +42,8 @@ class EventLogWriter::Impl {
 
  private:
   void setup(const RunInfo& info);
+  bool counted(const TraceRecord& r);
+  void hand_over_counts(bool all);
   void write_chunk(const Chunk& c);
   std::exception_ptr stop_writer();
 
@@ -53,6 +54,9 @@ class EventLogWriter::Impl {
   // Recording side.
   alignas(kCacheLine) Codec codec_;
   Level level_;
+  MessageCounts counts_;     // 'states': the message records, counted here
+  std::int64_t skipped_ = 0;  // counted since the last record handed over
+  std::vector<CountRow> taken_;
   bool finished_ = false;
   bool broken_ = false;  // the writer failed: record() drops records, flush() and finish() throw
   Pipe pipe_;            // last: its thread stops before the rest is destroyed
@@ -60,6 +64,7 @@ class EventLogWriter::Impl {
 
 EventLogWriter::Impl::Impl(const std::string& path, const RunInfo& info, std::size_t batch_rows, Mode mode)
     : db_(path, Database::Mode::create), router_(db_, info.fates, batch_rows, info.level), level_(info.level),
+      counts_(info.fates),
       pipe_(mode == Mode::background, [this](const Chunk& c) { write_chunk(c); }) {
   // The file was opened (or refused) above. In background mode the schema and the run's
   // metadata are written by the writer thread while the run starts; an error there
@@ -73,6 +78,33 @@ void EventLogWriter::Impl::setup(const RunInfo& info) {
   router_.prepare();
   set_up_ = true;
   db_.remove_replaced();
+}
+
+// 'states': a message record that fits a count is counted; before any other record, the
+// writer is told how many sequence numbers the counted ones took, and handed the counts
+// of the cycles that are over.
+bool EventLogWriter::Impl::counted(const TraceRecord& r) {
+  const bool tx = r.kind == trace::MsgTx::kName;
+  if ((tx || r.kind == trace::MsgRx::kName) && (tx ? counts_.add_tx(r) : counts_.add_rx(r))) {
+    ++skipped_;
+    return true;
+  }
+  if (skipped_ > 0) {
+    TraceRecord skip;
+    skip.kind = kSkipped;
+    skip.a = skipped_;
+    skipped_ = 0;
+    encode(skip);
+  }
+  if (counts_.settled()) hand_over_counts(false);
+  return false;
+}
+
+void EventLogWriter::Impl::hand_over_counts(bool all) {
+  taken_.clear();
+  counts_.take(taken_, all);
+  for (const CountRow& c : taken_)
+    if (!broken_) encode(count_record(c));
 }
 
 void EventLogWriter::Impl::write_chunk(const Chunk& c) {
@@ -103,6 +135,7 @@ void EventLogWriter::Impl::wait_idle() {
 
 void EventLogWriter::Impl::write_field(const FieldGrid& g) {
   if (finished_) return;
+  if (level_ == Level::states && !broken_) hand_over_counts(true);
   wait_idle();  // the writer thread is idle and waits: this thread may use the connection
   router_.end_of_run();
   db_.exec("PRAGMA wal_autocheckpoint=0");  // one checkpoint at the end: finish()
@@ -112,6 +145,7 @@ void EventLogWriter::Impl::write_field(const FieldGrid& g) {
 // Writes what is pending and joins the writer thread; returns the writer's error, if any.
 std::exception_ptr EventLogWriter::Impl::stop_writer() {
   std::exception_ptr failure;
+  if (level_ == Level::states && !broken_) hand_over_counts(true);  // the skipped tail needs no record: nothing follows
   try {
     wait_idle();
   } catch (...) {
