@@ -15,18 +15,12 @@ CountRow count_row(const TraceRecord& r) {
   return {r.a, static_cast<std::int32_t>(r.b), r.node, r.peer, static_cast<std::int32_t>(r.c), r.d, static_cast<std::int64_t>(r.v[0])};
 }
 
+// An internal record, not a trace kind (it never reaches the fingerprint or `events`):
+// it only carries a row from the recording side to the router.
 TraceRecord count_record(const CountRow& c) {
-  TraceRecord r;
-  r.kind = kCounted;
-  r.node = c.src;
-  r.peer = c.dst;
-  r.a = c.cycle;
-  r.b = c.kind;
-  r.c = c.fate;
-  r.d = c.messages;
-  r.v[0] = static_cast<double>(c.bytes);  // exact below 2^53
-  r.nv = 1;
-  return r;
+  return TraceRecord{.t = {}, .kind = kCounted, .node = c.src, .peer = c.dst, .a = c.cycle, .b = c.kind, .c = c.fate,
+                     .d = c.messages, .cause = {}, .v = {static_cast<double>(c.bytes)}, .nv = 1, .wall = -1,
+                     .blob = {}};  // bytes: exact below 2^53
 }
 
 MessageCounts::Table& MessageCounts::table(std::int64_t cycle) {
