@@ -9,6 +9,7 @@ function(dmpc_test name)
 endfunction()
 
 dmpc_test(core_test SOURCES core_test.cpp LIBS dmpc::core)
+dmpc_test(offload_test SOURCES offload_test.cpp LIBS dmpc::core)
 
 # The layering rules on the real tree, and proof that the check does fail on a violation.
 add_test(NAME Layering.SourceTreeRespectsTheModuleLayers

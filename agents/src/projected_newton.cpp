@@ -28,6 +28,8 @@ class ProjectedNewton final : public Solver {
     d_.resize(n);
   }
   void reset() override {}
+  // Every buffer is a member; evaluate() writes only ws_ and reads the const curve.
+  bool thread_safe() const override { return true; }
 
   SolveResult solve(const Problem& p, Eigen::Ref<Eigen::VectorXd> theta) override {
     const int n = p.n();

@@ -318,9 +318,18 @@ void Robot::begin_cycle(int c) {
 Task<Robot::CycleOutcome> Robot::iterate(int c, Time t_end) {
   CycleOutcome out;
   for (int k = 0; k < cfg_.n_max && sim_.now() < t_end && !crashed_; ++k) {
-    const auto w0 = std::chrono::steady_clock::now();
-    const SolveResult sr = ctl_->solve();
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+    // The solve is offloaded: it runs with the other robots' solves of this instant, once
+    // the instant has no other event, on the run's threads (docs/DETERMINISM.md,
+    // "Multi-core runs"). It touches only ctl_; everything else happens after resuming.
+    SolveResult sr;
+    double wall = 0;
+    co_await sim_.offload(
+        [this, &sr, &wall] {
+          const auto w0 = std::chrono::steady_clock::now();
+          sr = ctl_->solve();
+          wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+        },
+        ctl_->solver_thread_safe() ? Simulation::On::any_thread : Simulation::On::engine_thread);
     stats_.solve_wall_s.push_back(wall);
     stats_.solve_failures += !sr.ok();
     const Duration cd = compute_delay(wall);

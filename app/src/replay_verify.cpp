@@ -69,7 +69,7 @@ void check_free_space(const std::string& db_path, const std::filesystem::path& d
 
 }  // namespace
 
-int verify_log(const std::string& db_path, std::ostream& out, const std::function<bool()>& should_stop) {
+int verify_log(const std::string& db_path, std::ostream& out, const std::function<bool()>& should_stop, unsigned threads) {
   const auto log = open_log(db_path);
   Database& logged = log->db;
   RunConfig rc = log->config();
@@ -101,6 +101,7 @@ int verify_log(const std::string& db_path, std::ostream& out, const std::functio
     RunOptions opt;
     opt.extra_sink = &w;
     opt.should_stop = stopped;
+    opt.threads = threads;
     const RunResult r = run_scenario(rc, opt);
     if (stopped()) return 130;  // the writer and then the temporary file are removed
     re_executed_s = r.sim_time_s;

@@ -91,6 +91,7 @@ RunResult run_scenario(const RunConfig& rc, const RunOptions& opt) {
   const auto wall0 = std::chrono::steady_clock::now();
   auto curve = make_curve(rc);
   Simulation sim;
+  sim.set_threads(opt.threads);
   FingerprintSink fp;
   TeeSink tee;
   tee.add(fp);

@@ -44,9 +44,13 @@ std::string tail_lines(const fs::path& file, std::size_t n) {
   return o;
 }
 
-pid_t spawn_run(const std::string& binary, const fs::path& rd, bool keep_logs) {
+pid_t spawn_run(const std::string& binary, const fs::path& rd, bool keep_logs, unsigned threads) {
   std::vector<std::string> args{binary, "run", (rd / "scenario.textproto").string(), "--quiet", "--summary",
                                 (rd / "summary.json").string()};
+  if (threads > 1) {
+    args.push_back("--threads");
+    args.push_back(std::to_string(threads));
+  }
   if (keep_logs) {
     args.push_back("--db");
     args.push_back((rd / "run.sqlite").string());
@@ -96,7 +100,7 @@ class Pool {
     std::error_code ec;
     for (const char* f : {"summary.json", "error.txt", "run.sqlite", "run.sqlite-wal", "run.sqlite-shm"}) fs::remove(rd / f, ec);
     write_file_atomic((rd / "scenario.textproto").string(), r.scenario_text);
-    running_[spawn_run(opt_.dmpcsim, rd, opt_.keep_logs)] = &r;
+    running_[spawn_run(opt_.dmpcsim, rd, opt_.keep_logs, opt_.threads)] = &r;
     show();
   }
   std::size_t running() const { return running_.size(); }

@@ -33,6 +33,7 @@ struct Simulation::RootProcess {
 Simulation::RootProcess Simulation::root_body(Task<void> task) { co_await std::move(task); }
 
 Simulation::~Simulation() {
+  pending_.clear();  // jobs point into frames that are destroyed next; none runs
   // Destroy suspended frames first (their awaiters may cancel queue events), in id order.
   for (auto& s : processes_) {
     if (s.handle) {
@@ -95,7 +96,51 @@ void Simulation::rethrow_failure() {
   throw ProcessFailure(std::exchange(failed_name_, {}), ex, what);
 }
 
+void Simulation::set_threads(unsigned n) {
+  if (n < 1) throw std::invalid_argument("Simulation::set_threads: at least one thread");
+  if (n != threads_) pool_.reset();
+  threads_ = n;
+}
+
+// The batch of the instant now_: jobs that may run anywhere go to the pool (the engine
+// thread takes its share), then the engine-thread ones run here, in submission order.
+// Whatever the threads did, the submitters resume in submission order.
+void Simulation::run_batch() {
+  batch_.swap(pending_);
+  ++batches_;
+  std::size_t parallel = 0;
+  for (const Job& j : batch_) parallel += j.on == On::any_thread;
+  if (threads_ > 1 && parallel >= 2) {
+    if (!pool_) pool_ = std::make_unique<WorkerPool>(threads_);
+    std::vector<Job*> jobs;
+    jobs.reserve(parallel);
+    for (Job& j : batch_)
+      if (j.on == On::any_thread) jobs.push_back(&j);
+    pool_->run(jobs.size(), [](void* ctx, std::size_t i) noexcept {
+      Job* j = (*static_cast<std::vector<Job*>*>(ctx))[i];
+      j->run(j->ctx);
+    }, &jobs);
+    for (Job& j : batch_)
+      if (j.on != On::any_thread) j.run(j.ctx);
+  } else {
+    for (Job& j : batch_) j.run(j.ctx);
+  }
+  for (const Job& j : batch_) resume_at(now_, j.resume);
+  batch_.clear();
+}
+
+bool Simulation::work_before(Time t, bool through) {
+  if (!pending_.empty()) return through ? now_ <= t : now_ < t;
+  if (queue_.empty()) return false;
+  return through ? queue_.top_time() <= t : queue_.top_time() < t;
+}
+
+// The next event, or the instant's batch once no event is left at now_.
 bool Simulation::step() {
+  if (!pending_.empty() && (queue_.empty() || queue_.top_time() > now_)) {
+    run_batch();
+    return true;
+  }
   if (queue_.empty()) return false;
   EventQueue::Entry e = queue_.pop();
   now_ = Time::from_ns(e.t);
@@ -113,13 +158,13 @@ void Simulation::run() {
 
 void Simulation::run_before(Time t) {
   stop_requested_ = false;
-  while (!stop_requested_ && !queue_.empty() && queue_.top_time() < t) step();
+  while (!stop_requested_ && work_before(t, false)) step();
   if (!stop_requested_ && t > now_) now_ = t;
 }
 
 void Simulation::run_until(Time t) {
   stop_requested_ = false;
-  while (!stop_requested_ && !queue_.empty() && queue_.top_time() <= t) step();
+  while (!stop_requested_ && work_before(t, true)) step();
   if (!stop_requested_ && t > now_) now_ = t;
 }
 

@@ -38,6 +38,9 @@ byte for byte) is compared with the log. Exit status 0 if all match; otherwise t
 first mismatch is printed in both versions and the exit status is 1. For debugging one
 robot. Takes no --set, --summary or --db.
 
+--threads N (--verify, --network-from-log) runs the re-execution's solves on N threads,
+with the same event stream as one; the logged run may have used any number.
+
 examples:
   dmpcsim run scenarios/paper_loss10.textproto --set duration_s=3 --db replay.sqlite --quiet
   dmpcsim replay replay.sqlite --verify
@@ -65,7 +68,7 @@ int replay_main(const ReplayArgs& a) {
   if (a.verify) {
     if (outputs) throw UsageError("--verify takes no --set, --summary, --db or --force");
     catch_interrupts(true);  // SIGINT/SIGTERM end the re-execution, and its temporary file goes
-    const int rc = app::verify_log(a.log, std::cout, [] { return interrupted(); });
+    const int rc = app::verify_log(a.log, std::cout, [] { return interrupted(); }, a.out.threads);
     if (rc == kInterrupted) std::fprintf(stderr, "dmpcsim replay: error: interrupted; nothing verified\n");
     return rc;
   }
@@ -89,6 +92,7 @@ Runner add_replay_command(CLI::App& root) {
   sub->add_flag("--network-from-log", a->from_log, "impose the recorded network on a (changed) re-run");
   sub->add_option("--robot", a->robot, "re-drive robot I alone from its logged inbox")->type_name("I");
   add_run_outputs(*sub, a->out);
+  add_threads_option(*sub, a->out.threads);
   sub->footer(kReplayHelp);
   return [a] { return replay_main(*a); };
 }

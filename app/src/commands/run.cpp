@@ -102,6 +102,13 @@ void add_run_outputs(CLI::App& sub, RunOutputs& o) {
   sub.add_flag("-q,--quiet", o.quiet, "no progress bar and no text summary");
 }
 
+void add_threads_option(CLI::App& sub, unsigned& threads) {
+  sub.add_option("--threads", threads,
+                 "runs the robots' solves of each instant on N threads; the event stream and fingerprint are those of "
+                 "--threads 1 (docs/DETERMINISM.md, \"Multi-core runs\")")
+      ->type_name("N")->check(CLI::Range(1u, 256u));
+}
+
 void check_db_path(const RunOutputs& out) {
   if (out.db.empty()) return;
   for (const auto& in : out.inputs) {
@@ -130,6 +137,10 @@ int execute(const app::RunConfig& rc, const RunOutputs& out, const netsim::FateO
   };
   opt.should_stop = [] { return interrupted(); };
   opt.oracle = oracle;
+  opt.threads = out.threads;
+  if (out.threads > 1 && rc.timing.compute == agents::ComputeTime::measured)
+    std::fprintf(stderr, "%s: warning: timing.compute_time \"measured\" depends on the solves' wall time, which depends on the threads: "
+                         "this run is not reproducible (docs/DETERMINISM.md)\n", out.cmd.c_str());
   app::RunResult res;
   try {
     res = app::run_scenario(rc, opt);
@@ -153,6 +164,7 @@ Runner add_run_command(CLI::App& root) {
   sub->add_option("SCENARIO", a->scenario, "the scenario file")->required();
   sub->add_option("--seed", a->seed, "overrides the scenario's seed (every random draw derives from it)")->type_name("N");
   add_run_outputs(*sub, a->out);
+  add_threads_option(*sub, a->out.threads);
   sub->footer(kRunHelp);
   return [a] { return run_main(*a); };
 }

@@ -18,12 +18,16 @@ struct RunOutputs {
   bool force = false;        // --force: --db may replace a regular file that is not a dmpcsim log
   std::vector<std::string> inputs;  // files the command reads (the scenario, a log): never --db
   std::string cmd = "dmpcsim run";  // names the command in messages
+  unsigned threads = 1;             // --threads: cores for the robots' solves
   std::vector<app::Override> overrides() const;
   app::LoadOptions load_options() const;
 };
 
 // Declares --set, --allow-large, --summary, --db, --force and --quiet on `sub`.
 void add_run_outputs(CLI::App& sub, RunOutputs& o);
+
+// Declares --threads N on `sub` (run, replay): the same event stream for every N.
+void add_threads_option(CLI::App& sub, unsigned& threads);
 
 // Runs `rc` with the outputs; `oracle`: recorded fates to impose, or nullptr. Returns the
 // exit status (0, or 130 when interrupted).

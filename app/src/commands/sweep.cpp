@@ -31,6 +31,10 @@ writes the results of the runs done and exits with 130.
 shards' directories with dmpcsim merge). --emit-slurm SHARDS writes DIR/sweep.slurm (a
 job array of SHARDS shards, -j cores each) and DIR/merge.slurm, and runs nothing.
 
+--threads N runs each run's solves on N threads (dmpcsim run --threads); -j and
+--threads compose (-j 2 --threads 2 keeps up to 4 threads busy). The results do not
+depend on either.
+
 examples:
   dmpcsim sweep app/examples/sweep_small.textproto --out small -j 2 --quiet
   dmpcsim sweep app/examples/sweep_small.textproto --out slurm --emit-slurm 2
@@ -93,6 +97,9 @@ Runner add_sweep_command(CLI::App& root) {
   sub->add_option("-o,--out", a->opt.out_dir, "the output directory (created if needed)")->type_name("DIR")->required();
   CLI::Option* jobs = sub->add_option("-j,--jobs", a->opt.jobs, "runs at a time (default: the number of cores)")
                           ->type_name("N")->check(CLI::Range(1u, 999999u));
+  sub->add_option("--threads", a->opt.threads,
+                  "threads of each run (dmpcsim run --threads): -j runs at a time, each on N threads; the results are the same")
+      ->type_name("N")->check(CLI::Range(1u, 256u));
   sub->add_option("--shard", a->shard, "run only shard I of N (see below)")->type_name("I/N");
   sub->add_flag("--db", a->opt.keep_logs, "keep every run's event log (runs/rNNNNN/run.sqlite)");
   sub->add_flag("--retry-failed", a->opt.retry_failed, "run again the runs recorded as failed (default: keep their error)");

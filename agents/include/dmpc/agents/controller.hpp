@@ -52,8 +52,11 @@ class RobotController {
 
   // Step 6 done: x_self = x_i(t0), neighbours sorted by id, without i.
   void begin_cycle(const Vec2& x_self, const std::vector<NeighbourInfo>& neighbours);
-  // Step 8.
+  // Step 8. Touches only this controller (its problem, warm start and solver) and reads
+  // the curve: controllers of different robots may solve at the same time if
+  // solver_thread_safe() (docs/DETERMINISM.md, "Multi-core runs").
   SolveResult solve();
+  bool solver_thread_safe() const { return solver_->thread_safe(); }
   // The problem step 8 is about to solve (current y, z) and its warm start; for benchmarks
   // and debugging.
   std::pair<Problem, Eigen::VectorXd> next_problem();

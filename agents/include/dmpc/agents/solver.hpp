@@ -38,6 +38,10 @@ class Solver {
   virtual void setup(const Problem& p) = 0;
   virtual SolveResult solve(const Problem& p, Eigen::Ref<Eigen::VectorXd> theta) = 0;
   virtual void reset() = 0;
+  // True if different instances may solve at the same time on different threads (one
+  // instance is only ever used by one thread at a time). False by default: the solves of
+  // such a backend run one at a time, on the thread that runs the simulation.
+  virtual bool thread_safe() const { return false; }
 };
 
 // "newton" (projected Newton on the exact Hessian) or "ipopt".

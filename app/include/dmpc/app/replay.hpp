@@ -28,8 +28,9 @@ eventlog::EventLogWriter::FieldGrid field_grid(const RunConfig& rc, const RunRes
 // prefix, re-executed only to the prefix's end. The re-execution's temporary log (in
 // TMPDIR) is checked against the free space first and removed on every exit; polled
 // between simulated seconds and while comparing, `should_stop` (e.g. SIGINT) ends it
-// early, and then it returns 130.
-int verify_log(const std::string& db_path, std::ostream& out, const std::function<bool()>& should_stop = {});
+// early, and then it returns 130. `threads`: as RunOptions::threads (the same stream).
+int verify_log(const std::string& db_path, std::ostream& out, const std::function<bool()>& should_stop = {},
+               unsigned threads = 1);
 
 // Re-drives robot `robot` alone from its logged inbox: the messages delivered to it are
 // injected at their logged times and in their logged order relative to the robot's own

@@ -45,6 +45,8 @@ struct RunOptions {
   std::function<bool()> should_stop;
   // Recorded fates to impose (replay --network-from-log), or nullptr.
   const netsim::FateOracle* oracle = nullptr;
+  // Threads for the robots' solves (--threads); the event stream is the same for any value.
+  unsigned threads = 1;
 };
 
 RunResult run_scenario(const RunConfig& rc, const RunOptions& opt = {});

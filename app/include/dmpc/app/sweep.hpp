@@ -72,6 +72,7 @@ struct SweepOptions {
   std::string out_dir;
   std::string dmpcsim;       // the binary that runs one scenario
   unsigned jobs = 1;
+  unsigned threads = 1;      // --threads of each run (the results do not depend on it)
   Shard shard;
   bool keep_logs = false;    // each run writes runs/rNNNNN/run.sqlite
   bool retry_failed = false; // re-run runs recorded as failed (default: keep them)

@@ -12,6 +12,10 @@
 //  * An exception escaping a process is rethrown from run()/run_until()/step() as a
 //    ProcessFailure that names the process; the original is kept as cause().
 //  * Wall-clock time never enters here.
+//  * Offloaded jobs (offload()) run as one batch per instant, after every event at that
+//    instant, on threads() threads; their coroutines resume in submission order through
+//    the queue. The event stream therefore never depends on threads()
+//    (docs/DETERMINISM.md, "Multi-core runs").
 #include <coroutine>
 #include <cstdint>
 #include <exception>
@@ -24,6 +28,7 @@
 #include "dmpc/core/event_queue.hpp"
 #include "dmpc/core/task.hpp"
 #include "dmpc/core/time.hpp"
+#include "dmpc/core/worker_pool.hpp"
 
 namespace dmpc {
 
@@ -86,7 +91,17 @@ class Simulation {
   // messages), so that it may outlive its owner safely.
   void keep_alive(std::shared_ptr<void> obj) { kept_.push_back(std::move(obj)); }
 
+  // Threads that run the offloaded jobs of an instant (>= 1; 1 runs them inline). May be
+  // changed between events; the event stream is the same for every value.
+  void set_threads(unsigned n);
+  unsigned threads() const { return threads_; }
+
+  // Where an offloaded job may run: on any of the threads, or only on the thread that
+  // runs the simulation (for code that is not thread-safe, e.g. the Ipopt backend).
+  enum class On { any_thread, engine_thread };
+
   std::uint64_t events_executed() const { return executed_; }
+  std::uint64_t offload_batches() const { return batches_; }
   std::size_t live_processes() const { return live_; }
 
   // --- plain awaitables ----------------------------------------------------------------
@@ -101,6 +116,38 @@ class Simulation {
   SleepAwaiter sleep_for(Duration d) { return {this, d.ns() > 0 ? now_ + d : now_}; }
   SleepAwaiter sleep_until(Time t) { return {this, t > now_ ? t : now_}; }
 
+  // co_await sim.offload(job): suspends the coroutine and runs job() in the batch of
+  // jobs submitted at this instant. The batch runs when the instant has no other event
+  // left; then the submitters resume in submission order, each through the queue at now()
+  // (fresh seqs). A job must be pure with respect to the simulation: it may touch only
+  // state that no other job and no event touches before its coroutine resumes (no
+  // tracing, no scheduling, no shared statistics). An exception thrown by job() is
+  // rethrown from the co_await (and, if not caught, fails the process).
+  template <class F>
+  struct OffloadAwaiter {
+    Simulation* sim;
+    F fn;
+    On on;
+    std::exception_ptr error{};
+    bool await_ready() const noexcept { return false; }
+    void await_suspend(std::coroutine_handle<> h) { sim->submit(Job{&call, this, h, on}); }
+    void await_resume() {
+      if (error) std::rethrow_exception(error);
+    }
+    static void call(void* p) noexcept {
+      auto* a = static_cast<OffloadAwaiter*>(p);
+      try {
+        a->fn();
+      } catch (...) {
+        a->error = std::current_exception();
+      }
+    }
+  };
+  template <class F>
+  OffloadAwaiter<std::decay_t<F>> offload(F&& job, On on = On::any_thread) {
+    return {this, std::forward<F>(job), on};
+  }
+
  private:
   struct RootProcess;
   static RootProcess root_body(Task<void> task);
@@ -109,6 +156,17 @@ class Simulation {
   }
   void on_process_done(ProcessId id, std::exception_ptr ex);
   void rethrow_failure();
+
+  struct Job {
+    void (*run)(void* ctx) noexcept;
+    void* ctx;
+    std::coroutine_handle<> resume;
+    On on;
+  };
+  void submit(const Job& j) { pending_.push_back(j); }
+  // True if the next thing to run at or before `t` (inclusive: `through`) exists.
+  bool work_before(Time t, bool through);
+  void run_batch();
 
   EventQueue queue_;
   Time now_{};
@@ -125,6 +183,12 @@ class Simulation {
   std::string failed_name_;
   std::exception_ptr failure_;
   std::vector<std::shared_ptr<void>> kept_;
+
+  unsigned threads_ = 1;
+  std::unique_ptr<WorkerPool> pool_;  // created at the first batch that can use it
+  std::vector<Job> pending_;          // submitted at now_, in submission order
+  std::vector<Job> batch_;            // the batch being run (reused storage)
+  std::uint64_t batches_ = 0;
 };
 
 template <class F>

@@ -1,0 +1,53 @@
+#pragma once
+// WorkerPool: a fixed set of std::threads that runs one batch of independent jobs at a
+// time, for Simulation::offload (docs/DETERMINISM.md, "Multi-core runs").
+//
+// Invariants:
+//  * run(n, body) calls body(i) exactly once for every i in [0, n), on the workers and on
+//    the calling thread, and returns when all calls have returned. Which thread runs
+//    which i, and in what order, is unspecified: the bodies must be independent.
+//  * Everything the caller wrote before run() happens-before every body(i); every body(i)
+//    happens-before run() returns (mutex hand-offs).
+//  * A pool of one thread has no workers: run() calls the bodies inline, in index order.
+//  * body must not throw (Simulation's jobs catch their exceptions themselves).
+#include <atomic>
+#include <condition_variable>
+#include <cstddef>
+#include <cstdint>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+namespace dmpc {
+
+class WorkerPool {
+ public:
+  using Body = void (*)(void* ctx, std::size_t i) noexcept;
+
+  // `threads` >= 1 counts the calling thread: threads - 1 workers are started.
+  explicit WorkerPool(unsigned threads);
+  WorkerPool(const WorkerPool&) = delete;
+  WorkerPool& operator=(const WorkerPool&) = delete;
+  ~WorkerPool();
+
+  unsigned threads() const { return static_cast<unsigned>(workers_.size()) + 1; }
+  void run(std::size_t n, Body body, void* ctx);
+
+ private:
+  void worker_loop();
+  void drain();
+
+  std::vector<std::thread> workers_;
+  std::mutex m_;
+  std::condition_variable work_cv_, done_cv_;
+  std::uint64_t generation_ = 0;  // guarded by m_
+  std::size_t busy_ = 0;          // workers still draining the current batch; guarded by m_
+  bool stop_ = false;             // guarded by m_
+  // The current batch: written under m_ before generation_ changes, read after.
+  Body body_ = nullptr;
+  void* ctx_ = nullptr;
+  std::size_t n_ = 0;
+  std::atomic<std::size_t> next_{0};
+};
+
+}  // namespace dmpc
