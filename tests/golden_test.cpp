@@ -145,11 +145,12 @@ struct Outcome {
   std::string report;
 };
 
-Outcome run_against(const app::RunConfig& rc, const Golden* g, const std::string& name) {
+Outcome run_against(const app::RunConfig& rc, const Golden* g, const std::string& name, unsigned threads = 1) {
   CheckpointSink sink;
   if (g) sink.golden = &g->checkpoints;
   app::RunOptions opt;
   opt.extra_sink = &sink;
+  opt.threads = threads;
   Outcome out;
   out.result = app::run_scenario(rc, opt);
   const app::RunResult& r = out.result;
@@ -202,6 +203,19 @@ TEST_P(GoldenScenario, EventStreamMatchesTheCheckedInFingerprint) {
   EXPECT_TRUE(o.report.empty()) << o.report;
 }
 
+// --threads N gives the stream of --threads 1, which the golden file holds: every record's
+// digest, every window's rolling fingerprint (docs/DETERMINISM.md, "Multi-core runs").
+TEST_P(GoldenScenario, TwoAndThreeThreadsGiveTheGoldenStreamOfOneThread) {
+  const std::string name = GetParam();
+  Golden g;
+  if (g_update || !read_golden(golden_path(name), g)) GTEST_SKIP() << "no golden file to compare with";
+  const app::RunConfig rc = app::load_scenario(std::string(DMPC_SOURCE_DIR) + "/scenarios/" + name + ".textproto");
+  for (unsigned threads : {2u, 3u}) {
+    const Outcome o = run_against(rc, &g, name, threads);
+    EXPECT_TRUE(o.report.empty()) << "--threads " << threads << ": " << o.report;
+  }
+}
+
 // The report names exactly the first record that differs. Reference: the two runs' record
 // streams side by side (MemorySink), first index whose single-record fingerprint differs.
 std::size_t first_difference(const app::RunConfig& a, const app::RunConfig& b) {
@@ -247,7 +261,10 @@ TEST(GoldenReport, NamesTheFirstDivergentRecord) {
 std::vector<std::string> scenario_names() {
   std::vector<std::string> out;
   for (const auto& e : std::filesystem::directory_iterator(std::string(DMPC_SOURCE_DIR) + "/scenarios"))
-    if (e.path().extension() == ".textproto" && e.path().stem().string().rfind("sweep", 0) != 0)
+    // Sweep files are not scenarios; the swarms are too large for a golden test
+    // (threads_test.cpp runs swarm_100 short).
+    if (e.path().extension() == ".textproto" && e.path().stem().string().rfind("sweep", 0) != 0 &&
+        e.path().stem().string().rfind("swarm", 0) != 0)
       out.push_back(e.path().stem().string());
   std::sort(out.begin(), out.end());
   return out;
