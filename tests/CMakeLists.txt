@@ -88,3 +88,7 @@ add_dependencies(reliability_test dmpcsim)
 dmpc_test(live_test SOURCES live_test.cpp LIBS dmpc::live dmpc::app dmpc::eventlog SQLite::SQLite3)
 target_compile_definitions(live_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
 add_dependencies(live_test dmpcsim)
+
+# --threads N gives the stream of --threads 1 (docs/DETERMINISM.md, "Multi-core runs").
+dmpc_test(threads_test SOURCES threads_test.cpp LIBS dmpc::app)
+target_compile_definitions(threads_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
