@@ -1,10 +1,11 @@
 // Swarm-scale benchmarks (docs/PERFORMANCE.md, "Swarm scale").
-//  BM_Swarm/<N>: a generated scenario, N robots in two staggered rings of N/2 about a
+//  BM_Swarm/<N>/<threads>: a generated scenario, N robots in two staggered rings of N/2 about a
 //    circle of radius R = max(1, 0.8 N / (4 pi)) m (the curve), at R - 0.4 and R + 0.4 m,
 //    the outer ring turned by half a step: about 0.8 m between neighbours on a ring and
 //    0.89 m across, so each robot has 4 neighbours within the 1 m range at any N (constant
 //    density). Ideal network, newton backend, 5 s simulated, no event log. Counters:
-//    wall_s and cpu_s per simulated second (process CPU time: every thread).
+//    wall_s and cpu_s per simulated second (process CPU time: every thread), with the
+//    solves on <threads> threads (dmpcsim run --threads; the same fingerprint).
 //    `bench_swarm --print-scenario N [SECONDS]` prints that scenario as a .textproto.
 //  BM_SwarmMetrics/<N>: compute_metrics (grid pair scan) on the states of that run.
 //  BM_Lambda2/<N>: algebraic connectivity of the swarm's communication graph (the
@@ -72,12 +73,14 @@ std::string swarm_scenario(int n) {
 void BM_Swarm(benchmark::State& state) {
   const auto n = static_cast<int>(state.range(0));
   const app::RunConfig rc = app::load_scenario_text(swarm_scenario(n), "swarm_" + std::to_string(n));
+  app::RunOptions opt;
+  opt.threads = static_cast<unsigned>(state.range(1));
   double wall = 0, cpu = 0, runs = 0, min_d = 0;
   std::uint64_t events = 0;
   for (auto _ : state) {
     const auto w0 = std::chrono::steady_clock::now();
     const double c0 = cpu_seconds();
-    const app::RunResult r = app::run_scenario(rc);
+    const app::RunResult r = app::run_scenario(rc, opt);
     cpu += cpu_seconds() - c0;
     wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
     runs += 1;
@@ -89,8 +92,8 @@ void BM_Swarm(benchmark::State& state) {
   state.counters["events"] = static_cast<double>(events);
   state.counters["min_distance_m"] = min_d;
 }
-BENCHMARK(BM_Swarm)->Arg(8)->Arg(100)->Iterations(3)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
-BENCHMARK(BM_Swarm)->Arg(1000)->Iterations(1)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_Swarm)->ArgsProduct({{8, 100}, {1, 2}})->Iterations(3)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_Swarm)->ArgsProduct({{1000}, {1, 2}})->Iterations(1)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
 
 // The states of a swarm run, 50 plant steps (5 s), for the metrics alone.
 const app::RunResult& swarm_run(int n) {
