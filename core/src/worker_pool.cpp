@@ -15,8 +15,16 @@ WorkerPool::~WorkerPool() {
   for (auto& w : workers_) w.join();
 }
 
-void WorkerPool::drain() {
-  for (std::size_t i; (i = next_.fetch_add(1, std::memory_order_relaxed)) < n_;) body_(ctx_, i);
+void WorkerPool::drain(std::unique_lock<std::mutex>& lk) {
+  while (next_ < n_) {
+    const std::size_t i = next_++;
+    const Body body = body_;
+    void* const ctx = ctx_;
+    lk.unlock();
+    body(ctx, i);
+    lk.lock();
+    if (++done_ == n_) done_cv_.notify_one();
+  }
 }
 
 void WorkerPool::run(std::size_t n, Body body, void* ctx) {
@@ -24,33 +32,26 @@ void WorkerPool::run(std::size_t n, Body body, void* ctx) {
     for (std::size_t i = 0; i < n; ++i) body(ctx, i);
     return;
   }
-  {
-    std::lock_guard lk(m_);
-    body_ = body;
-    ctx_ = ctx;
-    n_ = n;
-    next_.store(0, std::memory_order_relaxed);
-    busy_ = workers_.size();
-    ++generation_;
-  }
-  work_cv_.notify_all();
-  drain();
   std::unique_lock lk(m_);
-  done_cv_.wait(lk, [this] { return busy_ == 0; });
+  body_ = body;
+  ctx_ = ctx;
+  n_ = n;
+  next_ = done_ = 0;
+  ++generation_;
+  work_cv_.notify_all();
+  drain(lk);
+  done_cv_.wait(lk, [this] { return done_ == n_; });
+  n_ = next_ = done_ = 0;  // a worker that wakes now finds nothing to claim
 }
 
 void WorkerPool::worker_loop() {
   std::uint64_t seen = 0;
+  std::unique_lock lk(m_);
   for (;;) {
-    {
-      std::unique_lock lk(m_);
-      work_cv_.wait(lk, [&] { return stop_ || generation_ != seen; });
-      if (stop_) return;
-      seen = generation_;
-    }
-    drain();
-    std::lock_guard lk(m_);
-    if (--busy_ == 0) done_cv_.notify_one();
+    work_cv_.wait(lk, [&] { return stop_ || generation_ != seen; });
+    if (stop_) return;
+    seen = generation_;
+    drain(lk);
   }
 }
 

@@ -7,10 +7,11 @@
 //    the calling thread, and returns when all calls have returned. Which thread runs
 //    which i, and in what order, is unspecified: the bodies must be independent.
 //  * Everything the caller wrote before run() happens-before every body(i); every body(i)
-//    happens-before run() returns (mutex hand-offs).
+//    happens-before run() returns (each index is claimed and completed under the mutex).
+//  * run() waits for the bodies, not for the workers: a worker that wakes late (a busy
+//    machine) finds nothing left to claim, and the caller has not waited for it.
 //  * A pool of one thread has no workers: run() calls the bodies inline, in index order.
 //  * body must not throw (Simulation's jobs catch their exceptions themselves).
-#include <atomic>
 #include <condition_variable>
 #include <cstddef>
 #include <cstdint>
@@ -35,19 +36,19 @@ class WorkerPool {
 
  private:
   void worker_loop();
-  void drain();
+  // Claims and runs indices of the current batch until none is left. Called with `lk`
+  // held; returns with it held.
+  void drain(std::unique_lock<std::mutex>& lk);
 
   std::vector<std::thread> workers_;
+  // Everything below is guarded by m_.
   std::mutex m_;
   std::condition_variable work_cv_, done_cv_;
-  std::uint64_t generation_ = 0;  // guarded by m_
-  std::size_t busy_ = 0;          // workers still draining the current batch; guarded by m_
-  bool stop_ = false;             // guarded by m_
-  // The current batch: written under m_ before generation_ changes, read after.
-  Body body_ = nullptr;
+  std::uint64_t generation_ = 0;  // counts batches
+  bool stop_ = false;
+  Body body_ = nullptr;  // the current batch
   void* ctx_ = nullptr;
-  std::size_t n_ = 0;
-  std::atomic<std::size_t> next_{0};
+  std::size_t n_ = 0, next_ = 0, done_ = 0;
 };
 
 }  // namespace dmpc
