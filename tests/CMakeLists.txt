@@ -23,6 +23,7 @@ set_tests_properties(EngineDemo.RunsToCompletion PROPERTIES PASS_REGULAR_EXPRESS
 
 dmpc_test(agents_math_test SOURCES agents_math_test.cpp LIBS dmpc::agents)
 dmpc_test(agents_admm_test SOURCES agents_admm_test.cpp LIBS dmpc::agents)
+dmpc_test(agents_parallel_test SOURCES agents_parallel_test.cpp LIBS dmpc::agents)
 dmpc_test(sim_test SOURCES sim_test.cpp LIBS dmpc::app)
 target_compile_definitions(sim_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 dmpc_test(netsim_test SOURCES netsim_test.cpp LIBS dmpc::netsim)
