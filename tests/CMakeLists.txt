@@ -9,6 +9,7 @@ function(dmpc_test name)
 endfunction()
 
 dmpc_test(core_test SOURCES core_test.cpp LIBS dmpc::core)
+dmpc_test(offload_test SOURCES offload_test.cpp LIBS dmpc::core)
 
 # The layering rules on the real tree, and proof that the check does fail on a violation.
 add_test(NAME Layering.SourceTreeRespectsTheModuleLayers
@@ -22,6 +23,7 @@ set_tests_properties(EngineDemo.RunsToCompletion PROPERTIES PASS_REGULAR_EXPRESS
 
 dmpc_test(agents_math_test SOURCES agents_math_test.cpp LIBS dmpc::agents)
 dmpc_test(agents_admm_test SOURCES agents_admm_test.cpp LIBS dmpc::agents)
+dmpc_test(agents_parallel_test SOURCES agents_parallel_test.cpp LIBS dmpc::agents)
 dmpc_test(sim_test SOURCES sim_test.cpp LIBS dmpc::app)
 target_compile_definitions(sim_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 dmpc_test(netsim_test SOURCES netsim_test.cpp LIBS dmpc::netsim)
@@ -92,3 +94,7 @@ add_dependencies(live_test dmpcsim)
 dmpc_test(log_level_test SOURCES log_level_test.cpp LIBS dmpc::eventlog)
 target_compile_definitions(log_level_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
 add_dependencies(log_level_test dmpcsim)
+
+# --threads N gives the stream of --threads 1 (docs/DETERMINISM.md, "Multi-core runs").
+dmpc_test(threads_test SOURCES threads_test.cpp LIBS dmpc::app)
+target_compile_definitions(threads_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")

@@ -29,6 +29,8 @@ class ProjectedNewton final : public Solver {
     ws_.rollout.clear();  // a new problem: its curve may sit where a freed one was
   }
   void reset() override {}
+  // Every buffer is a member; evaluate() writes only ws_ and reads the const curve.
+  bool thread_safe() const override { return true; }
 
   SolveResult solve(const Problem& p, Eigen::Ref<Eigen::VectorXd> theta) override {
     const int n = p.n();
