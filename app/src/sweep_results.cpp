@@ -163,7 +163,8 @@ void write_runs_table(Database& db, const SweepPlan& plan, const std::vector<Run
     CsvRow line{{"row", "run"}, {"run", std::to_string(r.index)}, {"combination", std::to_string(r.combination)},
                 {"seed", std::to_string(r.seed)}};
     int c = 1;
-    ins.bind(c++, static_cast<std::int64_t>(r.index)).bind(c++, static_cast<std::int64_t>(r.combination));
+    ins.bind(c++, static_cast<std::int64_t>(r.index));
+    ins.bind(c++, static_cast<std::int64_t>(r.combination));
     ins.bind(c++, static_cast<std::int64_t>(r.seed));
     for (std::size_t a = 0; a < plan.axes.size(); ++a) {
       const std::string& label = plan.axes[a].labels[r.value[a]];
@@ -245,7 +246,8 @@ class CombinationWriter {
       bind_axis_value(*cb_, c++, plan_.axes[a].labels[first.value[a]]);
       line[plan_.axes[a].name] = plan_.axes[a].labels[first.value[a]];
     }
-    cb_->bind(c++, static_cast<std::int64_t>(j - i)).bind(c++, static_cast<std::int64_t>(failed));
+    cb_->bind(c++, static_cast<std::int64_t>(j - i));
+    cb_->bind(c++, static_cast<std::int64_t>(failed));
     cb_->bind(c++, static_cast<std::int64_t>(distinct));
     line["runs"] = std::to_string(j - i);
     line["failed"] = std::to_string(failed);
