@@ -1,8 +1,8 @@
 // The fuzz targets without libFuzzer (gcc, or any build without -DDMPC_FUZZ=ON): runs
 // LLVMFuzzerTestOneInput once on every file of the directories (and files) given, in name
 // order, so that the seed corpus and every past finding (fuzz/regressions/) are a ctest
-// test of every build, sanitizer builds included. Fails if no input was found: a test
-// that replays nothing proves nothing.
+// test of every build, sanitizer builds included. Fails if a path given does not exist or
+// no input was found: a test that replays nothing proves nothing.
 #include <algorithm>
 #include <cstdint>
 #include <cstdio>
@@ -27,8 +27,11 @@ int main(int argc, char** argv) {
           files.push_back(e.path());
     } else if (std::filesystem::is_regular_file(p)) {
       files.push_back(p);
-    } else if (!std::filesystem::exists(p)) {
-      std::fprintf(stderr, "%s: no such file or directory (skipped)\n", p.c_str());
+    } else {
+      // A corpus or regressions directory that is gone (renamed, a typo in CMake) would
+      // silently shrink the test to nothing: refuse it.
+      std::fprintf(stderr, "%s: no such file or directory\n", p.c_str());
+      return 1;
     }
   }
   std::sort(files.begin(), files.end());
