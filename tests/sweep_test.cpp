@@ -3,7 +3,11 @@
 // the results against the per-run summaries, and the emitted Slurm scripts.
 #include <gtest/gtest.h>
 #include <sqlite3.h>
+#include <sys/wait.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <csignal>
 
 #include <algorithm>
 #include <bit>
@@ -483,6 +487,74 @@ TEST(Sweep, WithDbEveryRunKeepsItsEventLog) {
     EXPECT_EQ(a.get_text(1), b.get_text(0)) << "the log is of the same run as the results row";
     EXPECT_EQ(a.get_int(2), b.get_int(1));
   }
+}
+
+namespace {
+
+// A stand-in for dmpcsim whose every run lasts 20 s (`sleep`, which SIGINT ends), so that
+// a test can tell "the sweep waited for the run" from "the sweep stopped it".
+std::string sleeping_wrapper(const std::string& dir) {
+  const std::string w = dir + "/dmpcsim-sleeps";
+  std::ofstream(w) << "#!/bin/sh\nexec sleep 20\n";
+  fs::permissions(w, fs::perms::owner_all);
+  return w;
+}
+
+// True when this process has no child left, running or unreaped.
+bool no_child_left() {
+  int status = 0;
+  return ::waitpid(-1, &status, WNOHANG) < 0 && errno == ECHILD;
+}
+
+volatile std::sig_atomic_t g_sigterm = 0;
+
+}  // namespace
+
+TEST(Sweep, ALaunchThatThrowsAfterTheFirstRunStartedLeavesNoChildBehind) {
+  // Run 1's directory is taken by a regular file, so launching it throws (create_directories)
+  // while run 0 (20 s of sleep) runs: the exception must not leave run 0 running.
+  const std::string dir = temp_dir("throwing-launch");
+  const app::SweepPlan p = app::load_sweep(write_sweep(dir, small_sweep_text()));
+  app::SweepOptions o = options(dir + "/out", 2);
+  o.dmpcsim = sleeping_wrapper(dir);
+  fs::create_directories(dir + "/out/runs");
+  std::ofstream(dir + "/out/runs/r00001") << "not a directory\n";
+  ASSERT_TRUE(no_child_left());
+  EXPECT_THROW(app::run_sweep(p, o), fs::filesystem_error);
+  EXPECT_TRUE(no_child_left()) << "run 0 was killed and reaped when the launch of run 1 threw";
+}
+
+TEST(Sweep, ASigtermAfterTheStopCheckInterruptsTheRunningRunInsteadOfWaitingForIt) {
+  // The signal arrives after should_stop() returned false, before the sweep waits: the
+  // race that a blocking waitpid loses (it would sleep until the 20 s run ended, which
+  // then counts as failed: exit 0 without a summary). The sweep must wake, stop and
+  // interrupt the run: pending, not failed.
+  const std::string dir = temp_dir("sigterm");
+  std::string text = small_sweep_text();
+  text.replace(text.find("seeds: 2"), 8, "seeds: 1");
+  const app::SweepPlan p = app::load_sweep(write_sweep(dir, text));
+  app::SweepOptions o = options(dir + "/out", 1);
+  o.dmpcsim = sleeping_wrapper(dir);
+  struct sigaction sa {}, old {};
+  sa.sa_handler = [](int) { g_sigterm = 1; };
+  sigemptyset(&sa.sa_mask);
+  ASSERT_EQ(sigaction(SIGTERM, &sa, &old), 0);
+  g_sigterm = 0;
+  bool raised = false;
+  o.should_stop = [&] {
+    const bool stop = g_sigterm != 0;
+    if (!raised) {
+      raised = true;
+      ::raise(SIGTERM);  // after the flag was read: this poll still says "go on"
+    }
+    return stop;
+  };
+  const app::SweepReport r = app::run_sweep(p, o);
+  sigaction(SIGTERM, &old, nullptr);
+  EXPECT_TRUE(r.interrupted);
+  EXPECT_EQ(r.failed, 0u) << "the run was interrupted, not waited for";
+  EXPECT_EQ(r.pending, 4u) << "the interrupted run and the three never launched";
+  EXPECT_TRUE(no_child_left());
 }
 
 TEST(Csv, NumbersAreTheShortestDecimalThatReadsBackAsTheSameDouble) {

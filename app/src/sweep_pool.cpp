@@ -1,6 +1,15 @@
 // The process pool of a sweep: every run is a child process of the dmpcsim binary
 // (`dmpcsim run`), at most `jobs` at a time, so that a crashing run cannot take the sweep
 // with it; a signal stops launching and interrupts the runs (they run again on resume).
+//
+// Ownership: the pool owns its running children. If anything throws (a launch, a wait, a
+// record), the pool's destructor kills (SIGKILL) and reaps every child still running, so
+// that no run outlives the sweep that started it.
+// Waiting: SIGINT, SIGTERM and SIGCHLD are blocked while the sweep runs, and the pool
+// waits for them with sigsuspend, which unblocks and sleeps atomically. A stop signal
+// that arrives after should_stop() was polled stays pending until the wait, which then
+// returns at once (a plain blocking waitpid would sleep until some run ended). The
+// children start with the signal mask the sweep was called with.
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
@@ -44,7 +53,7 @@ std::string tail_lines(const fs::path& file, std::size_t n) {
   return o;
 }
 
-pid_t spawn_run(const std::string& binary, const fs::path& rd, bool keep_logs) {
+pid_t spawn_run(const std::string& binary, const fs::path& rd, bool keep_logs, const sigset_t& child_mask) {
   std::vector<std::string> args{binary, "run", (rd / "scenario.textproto").string(), "--quiet", "--summary",
                                 (rd / "summary.json").string()};
   if (keep_logs) {
@@ -60,8 +69,13 @@ pid_t spawn_run(const std::string& binary, const fs::path& rd, bool keep_logs) {
   posix_spawn_file_actions_addopen(&fa, 1, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   posix_spawn_file_actions_adddup2(&fa, 1, 2);
   posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
+  posix_spawnattr_t attr;
+  posix_spawnattr_init(&attr);
+  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK);
+  posix_spawnattr_setsigmask(&attr, &child_mask);
   pid_t pid = -1;
-  const int rc = posix_spawn(&pid, binary.c_str(), &fa, nullptr, argv.data(), environ);
+  const int rc = posix_spawn(&pid, binary.c_str(), &fa, &attr, argv.data(), environ);
+  posix_spawnattr_destroy(&attr);
   posix_spawn_file_actions_destroy(&fa);
   if (rc != 0) throw std::runtime_error(binary + ": cannot start a run (" + std::string(std::strerror(rc)) + ")");
   return pid;
@@ -84,11 +98,56 @@ std::vector<const PlannedRun*> runs_to_do(const SweepPlan& plan, const SweepOpti
   return todo;
 }
 
+// Blocks SIGINT, SIGTERM and SIGCHLD for its lifetime (SIGCHLD with a no-op handler, so
+// that a child's end wakes sigsuspend); restores the mask and the SIGCHLD action after.
+class StopSignals {
+ public:
+  StopSignals() {
+    sigset_t block;
+    sigemptyset(&block);
+    for (int s : {SIGINT, SIGTERM, SIGCHLD}) sigaddset(&block, s);
+    struct sigaction sa {};
+    sa.sa_handler = [](int) {};
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGCHLD, &sa, &old_chld_);
+    pthread_sigmask(SIG_BLOCK, &block, &old_mask_);
+  }
+  ~StopSignals() {
+    pthread_sigmask(SIG_SETMASK, &old_mask_, nullptr);  // a pending stop signal runs its handler here
+    sigaction(SIGCHLD, &old_chld_, nullptr);
+  }
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+
+  // Sleeps until a signal arrives (one pending now: at once). Returns after its handler ran.
+  void suspend() const {
+    sigset_t wait = old_mask_;
+    for (int s : {SIGINT, SIGTERM, SIGCHLD}) sigdelset(&wait, s);
+    sigsuspend(&wait);
+  }
+  const sigset_t& child_mask() const { return old_mask_; }
+
+ private:
+  sigset_t old_mask_;
+  struct sigaction old_chld_ {};
+};
+
 // The runs of one sweep invocation: launched, waited for and accounted.
 class Pool {
  public:
   Pool(const SweepOptions& opt, fs::path runs, std::size_t total, SweepReport& rep)
       : opt_(opt), runs_(std::move(runs)), total_(total), rep_(rep), bar_(opt.progress) {}
+  // On unwinding (an exception from a launch or a wait): no child outlives the pool.
+  ~Pool() {
+    for (const auto& [pid, r] : running_) ::kill(pid, SIGKILL);
+    for (const auto& [pid, r] : running_) {
+      int status = 0;
+      while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+      }
+    }
+  }
+  Pool(const Pool&) = delete;
+  Pool& operator=(const Pool&) = delete;
 
   void launch(const PlannedRun& r) {
     const fs::path rd = runs_ / run_dir_name(r.index);
@@ -96,7 +155,7 @@ class Pool {
     std::error_code ec;
     for (const char* f : {"summary.json", "error.txt", "run.sqlite", "run.sqlite-wal", "run.sqlite-shm"}) fs::remove(rd / f, ec);
     write_file_atomic((rd / "scenario.textproto").string(), r.scenario_text);
-    running_[spawn_run(opt_.dmpcsim, rd, opt_.keep_logs)] = &r;
+    running_[spawn_run(opt_.dmpcsim, rd, opt_.keep_logs, signals_.child_mask())] = &r;
     show();
   }
   std::size_t running() const { return running_.size(); }
@@ -107,12 +166,17 @@ class Pool {
     for (const auto& [pid, r] : running_) ::kill(pid, SIGINT);
   }
 
-  // Waits for one run to end and records its outcome.
+  // Records one run that ended, or sleeps until a child ends or a signal arrives (the
+  // caller loops, so that it polls should_stop after every wake-up).
   void wait_one() {
     int status = 0;
-    const pid_t pid = ::waitpid(-1, &status, 0);
+    const pid_t pid = ::waitpid(-1, &status, WNOHANG);
+    if (pid == 0) {
+      signals_.suspend();
+      return;
+    }
     if (pid < 0) {
-      if (errno == EINTR) return;  // a signal (SIGINT): the caller loops to notice it
+      if (errno == EINTR) return;
       throw std::runtime_error(std::string("sweep: waitpid: ") + std::strerror(errno));
     }
     const auto it = running_.find(pid);
@@ -149,6 +213,7 @@ class Pool {
     }
   }
 
+  StopSignals signals_;  // constructed before, destroyed after, every child
   const SweepOptions& opt_;
   fs::path runs_;
   std::size_t total_, done_ = 0;

@@ -266,7 +266,8 @@ class CombinationWriter {
     int g = 1;
     ag_->bind(g++, static_cast<std::int64_t>(first.combination));
     for (std::size_t a = 0; a < plan_.axes.size(); ++a) bind_axis_value(*ag_, g++, plan_.axes[a].labels[first.value[a]]);
-    ag_->bind(g++, m).bind(g++, static_cast<std::int64_t>(A.n));
+    ag_->bind(g++, m);
+    ag_->bind(g++, static_cast<std::int64_t>(A.n));
     for (double v : values) bind_number(*ag_, g++, v);
     if (A.method.empty()) ag_->bind_null(g++); else ag_->bind(g++, A.method);
     ag_->run();
