@@ -109,10 +109,30 @@ TEST(SweepStats, ConfidenceIntervalsMatchAHandComputation) {
   EXPECT_NEAR(a.sd, 1.58113883, 1e-8);
   EXPECT_EQ(a.method, "bootstrap");
   // The bootstrap distribution of the mean of {1, ..., 5} has sd sqrt(2 / 5) = 0.632 and
-  // is nearly normal: the percentile interval is close to 3 -/+ 1.96 * 0.632 = [1.76, 4.24]
-  // (its exact 2.5% and 97.5% points are 1.8 and 4.2: the mean moves in steps of 0.2).
-  EXPECT_NEAR(a.ci_low, 1.8, 0.21);
-  EXPECT_NEAR(a.ci_high, 4.2, 0.21);
+  // is nearly normal: the percentile interval is close to 3 -/+ 1.96 * 0.632 = [1.76, 4.24].
+  // The seeded interval exactly: a resample's mean is S / 5 with S the integer sum of its
+  // five draws (value floor(u * 5) + 1), so counting sums in integers, without the
+  // program's floating-point code, gives the sorted means. The type-7 quantiles sit at
+  // positions 0.025 * 3999 = 99.975 and 0.975 * 3999 = 3899.025; when positions 99 and 100
+  // (3898 and 3899) hold the same mean, the interpolation returns it exactly. (A separate
+  // Python reimplementation of the seeded stream and the resampling gave the same: 55
+  // sums below 9 and 136 at most 9; the interval [1.8, 4.2].)
+  {
+    RngStream rng(app::kBootstrapSeed, stream_key("sweep.bootstrap", 5));
+    std::vector<int> sums;
+    for (std::size_t b = 0; b < app::kBootstrapResamples; ++b) {
+      int sum = 0;
+      for (int k = 0; k < 5; ++k) sum += 1 + static_cast<int>((rng.next_u64() >> 11) * 5 >> 53);
+      sums.push_back(sum);
+    }
+    const auto below = [&](int s) { return std::count_if(sums.begin(), sums.end(), [s](int x) { return x < s; }); };
+    ASSERT_LE(below(9), 99);     // positions 99 and 100 both hold S = 9, a mean of 1.8
+    ASSERT_GE(below(10), 101);
+    ASSERT_LE(below(21), 3898);  // positions 3898 and 3899 both hold S = 21, a mean of 4.2
+    ASSERT_GE(below(22), 3900);
+  }
+  EXPECT_EQ(a.ci_low, 9.0 / 5);
+  EXPECT_EQ(a.ci_high, 21.0 / 5);
   // Wilson, 2 of 5: z = 1.959963985, z^2 = 3.8414588207, z^2/n = 0.7682917641,
   // centre = (0.4 + 0.3841458821) / 1.7682917641 = 0.4434482465,
   // half = 1.959963985 / 1.7682917641 * sqrt(0.24 / 5 + 0.7682917641 / 20) = 0.3258274722.
