@@ -5,16 +5,22 @@ sections of `dmpcsim --help` and `dmpcsim CMD --help`, in order, in a scratch di
 laid out like the source tree (scenarios/, app/examples/, build/app/dmpcsim), and checks
 that each does what its text says: it exits with status 0 and writes the files it names
 (--summary FILE, --db FILE, --csv DIR, --out/-o DIR, with the files such a directory
-holds), and the replays print their verdict. Exit status 0 if all do; otherwise each
+holds), each with content of its kind (check_content: a summary parses as JSON with its
+fields, an event log opens with dmpcsim's application_id and holds a finished run and its
+records, a results database holds its runs, a CSV a header and rows of its width, a report
+an index.html whose images exist and are PNG/SVG files), and the replays print their verdict. Exit status 0 if all do; otherwise each
 failure is printed. Registered with ctest as Examples.EveryExampleInTheReadmeAndTheHelpTextsRuns.
 
 usage: examples_test.py --bin BUILD/app/dmpcsim --source SOURCE_DIR
 """
 import argparse
+import csv
+import json
 import os
 import pathlib
 import re
 import shlex
+import sqlite3
 import subprocess
 import sys
 import tempfile
@@ -35,6 +41,87 @@ PRINTS = [
     (r"--emit-slurm", "sbatch"),
     (r"(^| )--help", "Usage:"),
 ]
+
+
+APPLICATION_ID = 0x444D5043  # eventlog/include/dmpc/eventlog/writer.hpp, kApplicationId
+SUMMARY_FIELDS = ["scenario", "seed", "robots", "sim_time_s", "min_distance_m", "messages", "admm", "fingerprint"]
+
+
+def check_sqlite(p):
+    db = sqlite3.connect(f"file:{p}?mode=ro", uri=True)
+    try:
+        tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type IN ('table', 'view')")}
+        if "records" in tables:  # an event log (--db)
+            app_id = db.execute("PRAGMA application_id").fetchone()[0]
+            if app_id != APPLICATION_ID:
+                return f"application_id {app_id:#x}, not dmpcsim's {APPLICATION_ID:#x}"
+            status = db.execute("SELECT status FROM run").fetchall()
+            if status != [("finished",)]:
+                return f"run status {status}, not one finished run"
+            if db.execute("SELECT count(*) FROM records").fetchone()[0] == 0:
+                return "no records"
+        elif "runs" in tables:  # a sweep's results
+            if db.execute("SELECT count(*) FROM runs").fetchone()[0] == 0:
+                return "no runs"
+        else:
+            return f"neither an event log nor sweep results (tables {sorted(tables)})"
+        if db.execute("PRAGMA integrity_check").fetchone()[0] != "ok":
+            return "fails PRAGMA integrity_check"
+    except sqlite3.Error as e:
+        return f"cannot be read as SQLite: {e}"
+    finally:
+        db.close()
+    return None
+
+
+def check_csv(p):
+    with open(p, newline="") as f:
+        rows = list(csv.reader(f))
+    if len(rows) < 2:
+        return f"{len(rows)} lines: no header and rows"
+    bad = [i for i, r in enumerate(rows) if len(r) != len(rows[0])]
+    return f"rows {bad[:5]} differ from the header's width {len(rows[0])}" if bad else None
+
+
+def check_html(p):
+    text = p.read_text()
+    if "<html" not in text.lower() or len(text) < 500:
+        return f"{len(text)} characters, not an HTML report"
+    images = re.findall(r"<img[^>]*src=['\"]([^'\"]+)['\"]", text)
+    if not images:
+        return "no images"
+    for src in images:
+        img = p.parent / src
+        head = img.read_bytes()[:256] if img.is_file() else b""
+        if not (head.startswith(b"\x89PNG\r\n\x1a\n") or b"<svg" in head) or img.stat().st_size < 1000:
+            return f"image {src} missing, too small or not PNG/SVG"
+    return None
+
+
+def check_content(p):
+    """Why the file at p does not hold what its name says, or None."""
+    if p.is_dir():
+        return None
+    if p.stat().st_size == 0:
+        return "empty"
+    if p.suffix == ".json":
+        try:
+            doc = json.loads(p.read_text())
+        except ValueError as e:
+            return f"not JSON: {e}"
+        missing = [k for k in SUMMARY_FIELDS if k not in doc]
+        if missing or not doc["fingerprint"]:
+            return f"summary without {missing or ['a fingerprint']}"
+        return None
+    if p.suffix == ".sqlite":
+        return check_sqlite(p)
+    if p.suffix == ".csv":
+        return check_csv(p)
+    if p.suffix == ".html":
+        return check_html(p)
+    if p.suffix == ".slurm":
+        return None if "#SBATCH" in p.read_text() else "no #SBATCH lines"
+    return None
 
 
 def readme_examples(source):
@@ -98,6 +185,10 @@ def run_one(where, line, scratch):
         for f in files:
             if not (p / f).exists():
                 return f"{where}: `{line}` did not write {path}/{f}"
+        for f in [p] + [p / f for f in files]:
+            why = check_content(f)
+            if why:
+                return f"{where}: `{line}` wrote {f.relative_to(scratch)}, but it is {why}"
     for pattern, text in PRINTS:
         if re.search(pattern, line) and text not in r.stdout:
             return f"{where}: `{line}` did not print '{text}':\n{r.stdout.strip()}"
