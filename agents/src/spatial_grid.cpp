@@ -4,7 +4,8 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
-#include <tuple>
+
+#include "dmpc/core/spatial_hash.hpp"
 
 namespace dmpc::agents {
 namespace {
@@ -12,65 +13,26 @@ namespace {
 constexpr double kMargin = 1.0 - 0x1p-20;  // g = h kMargin: the distance every visit covers
 constexpr double kMaxCells = 0x1p26;       // cell indices per axis at most (rounding bound)
 
-struct Cell {
-  std::int64_t cx, cy;
-  std::size_t begin, end;  // range in the sorted point order
-};
-
-// One grid pass with cells of side h over the finite points `idx`. Returns false when the
+// One grid pass with cells of side h over the finite points `idx` (in increasing index
+// order): each point is checked against the points before it in its 3 x 3 cells, then
+// added, so every pair in neighbouring cells is visited once. Returns false when the
 // visited minimum is not proven to be the global one (see the header).
 bool grid_pass(std::span<const Vec2> p, const std::vector<int>& idx, double xmin, double ymin, double h,
                double close_below, PairScan& out) {
-  struct Keyed {
-    std::int64_t cx, cy;
-    int i;
-  };
-  std::vector<Keyed> k;
-  k.reserve(idx.size());
+  SpatialHash<int> grid(h);  // cell indices <= kMaxCells: never clamped
   std::int64_t maxc = 0;
-  for (const int i : idx) {
-    const auto cx = static_cast<std::int64_t>(std::floor((p[static_cast<std::size_t>(i)].x() - xmin) / h));
-    const auto cy = static_cast<std::int64_t>(std::floor((p[static_cast<std::size_t>(i)].y() - ymin) / h));
-    maxc = std::max({maxc, cx, cy});
-    k.push_back({cx, cy, i});
-  }
-  std::sort(k.begin(), k.end(), [](const Keyed& a, const Keyed& b) {
-    return std::tie(a.cx, a.cy, a.i) < std::tie(b.cx, b.cy, b.i);
-  });
-  std::vector<Cell> cells;
-  for (std::size_t s = 0; s < k.size();) {
-    std::size_t e = s + 1;
-    while (e < k.size() && k[e].cx == k[s].cx && k[e].cy == k[s].cy) ++e;
-    cells.push_back({k[s].cx, k[s].cy, s, e});
-    s = e;
-  }
-  const auto find = [&](std::int64_t cx, std::int64_t cy) -> const Cell* {
-    const auto it = std::lower_bound(cells.begin(), cells.end(), std::make_pair(cx, cy),
-                                     [](const Cell& c, const std::pair<std::int64_t, std::int64_t>& key) {
-                                       return std::tie(c.cx, c.cy) < std::tie(key.first, key.second);
-                                     });
-    return it != cells.end() && it->cx == cx && it->cy == cy ? &*it : nullptr;
-  };
   double m = std::numeric_limits<double>::infinity();
   out.close.clear();
-  const auto visit = [&](int a, int b) {
-    const int i = std::min(a, b), j = std::max(a, b);
-    const double d = (p[static_cast<std::size_t>(i)] - p[static_cast<std::size_t>(j)]).norm();
-    m = std::min(m, d);
-    if (d < close_below) out.close.emplace_back(i, j);
-  };
-  // Each unordered pair of neighbouring cells once: the cell itself and the four
-  // neighbours that come after it in (cx, cy) order.
-  static constexpr std::int64_t kForward[4][2] = {{0, 1}, {1, -1}, {1, 0}, {1, 1}};
-  for (const Cell& c : cells) {
-    for (std::size_t a = c.begin; a < c.end; ++a)
-      for (std::size_t b = a + 1; b < c.end; ++b) visit(k[a].i, k[b].i);
-    for (const auto& d : kForward) {
-      const Cell* o = find(c.cx + d[0], c.cy + d[1]);
-      if (o == nullptr) continue;
-      for (std::size_t a = c.begin; a < c.end; ++a)
-        for (std::size_t b = o->begin; b < o->end; ++b) visit(k[a].i, k[b].i);
-    }
+  for (const int j : idx) {
+    const Vec2& q = p[static_cast<std::size_t>(j)];
+    const auto c = grid.cell_of(q.x() - xmin, q.y() - ymin);
+    maxc = std::max({maxc, c.x, c.y});
+    grid.near(c, [&](int i) {  // i < j
+      const double d = (p[static_cast<std::size_t>(i)] - q).norm();
+      m = std::min(m, d);
+      if (d < close_below) out.close.emplace_back(i, j);
+    });
+    grid.insert(c, j);
   }
   out.min_distance = m;
   // Exact when the minimum lies inside the covered distance, or when every pair was a

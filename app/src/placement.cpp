@@ -3,9 +3,9 @@
 #include <cmath>
 #include <numbers>
 #include <string>
-#include <unordered_map>
 
 #include "dmpc/core/rng.hpp"
+#include "dmpc/core/spatial_hash.hpp"
 
 namespace dmpc::app {
 
@@ -14,11 +14,11 @@ namespace {
 using agents::Vec2;
 
 // Rejection sampling with a uniform grid of cell = min_separation: a candidate is tested
-// only against the robots in its 3 x 3 cells. The grid is a lookup table only, never
-// iterated, so its hash order cannot reach the result.
+// only against the robots in its 3 x 3 cells (an any-of test: the order of the visit
+// cannot change its answer).
 class Sampler {
  public:
-  Sampler(double sep, std::uint64_t seed) : sep_(sep), rng_(seed, stream_key("robots.placement")) {}
+  Sampler(double sep, std::uint64_t seed) : sep_(sep), rng_(seed, stream_key("robots.placement")), grid_(sep) {}
 
   template <class Draw>
   std::vector<Vec2> run(std::size_t count, double area, const char* region, Draw draw) {
@@ -46,28 +46,18 @@ class Sampler {
   }
 
  private:
-  std::int64_t key(std::int64_t cx, std::int64_t cy) const { return (cx << 32) ^ (cy & 0xffffffff); }
-  std::int64_t coord(double v) const { return sep_ > 0 ? static_cast<std::int64_t>(std::floor(v / sep_)) : 0; }
   bool far_enough(const Vec2& p, const std::vector<Vec2>& pts) const {
     if (sep_ <= 0) return true;
-    const auto cx = coord(p.x()), cy = coord(p.y());
-    for (std::int64_t dx = -1; dx <= 1; ++dx)
-      for (std::int64_t dy = -1; dy <= 1; ++dy) {
-        auto it = grid_.find(key(cx + dx, cy + dy));
-        if (it == grid_.end()) continue;
-        for (std::size_t i : it->second)
-          if ((pts[i] - p).norm() < sep_) return false;
-      }
-    return true;
+    return !grid_.any_near(grid_.cell_of(p.x(), p.y()), [&](std::size_t i) { return (pts[i] - p).norm() < sep_; });
   }
   void add(const Vec2& p, std::vector<Vec2>& pts) {
-    if (sep_ > 0) grid_[key(coord(p.x()), coord(p.y()))].push_back(pts.size());
+    if (sep_ > 0) grid_.insert(grid_.cell_of(p.x(), p.y()), pts.size());
     pts.push_back(p);
   }
 
   double sep_;
   RngStream rng_;
-  std::unordered_map<std::int64_t, std::vector<std::size_t>> grid_;  // lookup only; never iterated
+  SpatialHash<std::size_t> grid_;  // cells of min_separation (used only when it is > 0)
 };
 
 struct Placer {

@@ -3,8 +3,8 @@
 // value goes through a Check rule; the ranges are those of docs/SCENARIOS.md.
 #include <cmath>
 #include <map>
-#include <unordered_map>
 
+#include "dmpc/core/spatial_hash.hpp"
 #include "scenario_check.hpp"
 
 namespace dmpc::app::detail {
@@ -161,27 +161,21 @@ Placement placement_of(const scenario::Robots& rb, const Check& C, const RunConf
 // warned about (the run starts in collision).
 void check_starts(const Check& C, RunConfig& rc) {
   const double cell = 2 * rc.robot_radius;
-  auto key = [](std::int64_t cx, std::int64_t cy) { return (cx << 32) ^ (cy & 0xffffffff); };
-  std::unordered_map<std::int64_t, std::vector<std::size_t>> grid;  // lookup only; never iterated
+  SpatialHash<std::size_t> grid(cell);  // radius_m >= 1e-3 and |x|, |y| <= 1e6: no cell is clamped
   std::size_t close = 0, fi = 0, fj = 0;
   for (std::size_t j = 0; j < rc.start.size(); ++j) {
     const auto& p = rc.start[j];
     if (!std::isfinite(p.x()) || !std::isfinite(p.y()) || std::abs(p.x()) > kMaxCoord || std::abs(p.y()) > kMaxCoord)
       C.loc().fail(P({"robots"}), "robot " + std::to_string(j) + " starts at (" + num(p.x()) + ", " + num(p.y()) +
                                       "), outside |x|, |y| <= 1e6 m");
-    const auto cx = static_cast<std::int64_t>(std::floor(p.x() / cell)), cy = static_cast<std::int64_t>(std::floor(p.y() / cell));
-    for (std::int64_t dx = -1; dx <= 1; ++dx)
-      for (std::int64_t dy = -1; dy <= 1; ++dy) {
-        auto it = grid.find(key(cx + dx, cy + dy));
-        if (it == grid.end()) continue;
-        for (std::size_t i : it->second) {
-          const double d = (rc.start[i] - p).norm();
-          if (d < 1e-9)
-            C.loc().fail(P({"robots"}), "robots " + std::to_string(i) + " and " + std::to_string(j) + " start at the same position");
-          if (d < cell && close++ == 0) fi = i, fj = j;
-        }
-      }
-    grid[key(cx, cy)].push_back(j);
+    const auto c = grid.cell_of(p.x(), p.y());
+    grid.near(c, [&](std::size_t i) {
+      const double d = (rc.start[i] - p).norm();
+      if (d < 1e-9)
+        C.loc().fail(P({"robots"}), "robots " + std::to_string(i) + " and " + std::to_string(j) + " start at the same position");
+      if (d < cell && close++ == 0) fi = i, fj = j;
+    });
+    grid.insert(c, j);
   }
   if (close > 0)
     rc.warnings.push_back("robots: " + std::to_string(close) + " pair(s) of robots start closer than 2 radius_m = " + num(cell) +

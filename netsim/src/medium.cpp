@@ -12,16 +12,6 @@ namespace {
 std::uint64_t link_key(NodeId a, NodeId b) {
   return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(a)) << 32) | static_cast<std::uint32_t>(b);
 }
-// A grid coordinate, clamped so that the cast is defined for any position (also a NaN or
-// one far outside the grid): clamped nodes share an edge cell, and since candidates are
-// filtered by their true distance, clamping only costs time, never a wrong receiver set.
-std::int64_t grid_coord(double v, double cell) {
-  constexpr double lim = 1 << 30;
-  const double c = std::floor(v / cell);
-  if (!(c > -lim)) return -static_cast<std::int64_t>(lim);
-  if (!(c < lim)) return static_cast<std::int64_t>(lim);
-  return static_cast<std::int64_t>(c);
-}
 }  // namespace
 
 Medium::Medium(Simulation& sim, const MediumConfig& cfg, TraceSink& trace)
@@ -32,38 +22,29 @@ Medium::Medium(Simulation& sim, const MediumConfig& cfg, TraceSink& trace)
   if (!(cfg_.trace_radius >= cfg_.range.range) || !std::isfinite(cfg_.trace_radius))
     throw std::invalid_argument("trace_radius_m must be finite and >= range_m");
   if (!(cfg_.bandwidth_bps >= 0) || !std::isfinite(cfg_.bandwidth_bps)) throw std::invalid_argument("bandwidth_bps must be finite and >= 0");
-  cell_size_ = cfg_.trace_radius;
+  grid_ = SpatialHash<NodeId>(cfg_.trace_radius);
   pool_ = std::make_shared<Pool>();
   sim_.keep_alive(pool_);
 }
 
 Medium::~Medium() = default;
 
-std::int64_t Medium::cell_of(Point p) const {
-  const auto cx = grid_coord(p.x, cell_size_);
-  const auto cy = grid_coord(p.y, cell_size_);
-  return (cx << 32) ^ (cy & 0xffffffff);
-}
-
 NodeId Medium::add_node(Point p, Receiver& rx) {
   const auto id = static_cast<NodeId>(nodes_.size());
   Node n;
   n.pos = p;
   n.rx = &rx;
-  n.cell = cell_of(p);
+  n.cell = grid_.cell_of(p.x, p.y);
   nodes_.push_back(n);
-  grid_[n.cell].push_back(id);
+  grid_.insert(n.cell, id);
   return id;
 }
 
 void Medium::set_position(NodeId id, Point p) {
   Node& n = nodes_[static_cast<std::size_t>(id)];
   n.pos = p;
-  const std::int64_t c = cell_of(p);
-  if (c == n.cell) return;
-  auto& old = grid_[n.cell];
-  old.erase(std::find(old.begin(), old.end(), id));
-  grid_[c].push_back(id);
+  const auto c = grid_.cell_of(p.x, p.y);
+  grid_.move(n.cell, c, id);
   n.cell = c;
 }
 
@@ -144,15 +125,9 @@ std::uint64_t Medium::broadcast(NodeId src, Bytes bytes, MessageMeta meta) {
 
   // Receivers: nodes within the trace radius, in id order.
   candidates_.clear();
-  const auto cx = grid_coord(s.pos.x, cell_size_);
-  const auto cy = grid_coord(s.pos.y, cell_size_);
-  for (std::int64_t dx = -1; dx <= 1; ++dx)
-    for (std::int64_t dy = -1; dy <= 1; ++dy) {
-      auto it = grid_.find(((cx + dx) << 32) ^ ((cy + dy) & 0xffffffff));
-      if (it == grid_.end()) continue;
-      for (NodeId n : it->second)
-        if (n != src && distance(s.pos, nodes_[static_cast<std::size_t>(n)].pos) <= cfg_.trace_radius) candidates_.push_back(n);
-    }
+  grid_.near(s.cell, [&](NodeId n) {
+    if (n != src && distance(s.pos, nodes_[static_cast<std::size_t>(n)].pos) <= cfg_.trace_radius) candidates_.push_back(n);
+  });
   std::sort(candidates_.begin(), candidates_.end());
 
   for (NodeId dst : candidates_) {

@@ -1,5 +1,6 @@
 #pragma once
-// Close pairs of a point set through a uniform grid, in O(n log n) instead of all pairs.
+// Close pairs of a point set through a uniform grid (dmpc/core/spatial_hash.hpp), in
+// expected O(n) for bounded density instead of all pairs.
 //
 // scan_pairs(points, close_below) returns
 //   min_distance: min over all pairs i < j of (points[i] - points[j]).norm(), the same

@@ -31,6 +31,7 @@
 #include <vector>
 
 #include "dmpc/core/simulation.hpp"
+#include "dmpc/core/spatial_hash.hpp"
 #include "dmpc/core/trace.hpp"
 #include "dmpc/netsim/models.hpp"
 #include "dmpc/netsim/transmitter.hpp"
@@ -133,7 +134,7 @@ class Medium final : public Transport {
     Receiver* rx;
     bool up = true;
     std::uint64_t seq = 0;     // messages sent, the key of its draws
-    std::int64_t cell = 0;
+    SpatialHash<NodeId>::Cell cell;
     Transmitter tx;
   };
   struct Pool;
@@ -155,7 +156,6 @@ class Medium final : public Transport {
     std::vector<std::uint32_t> free;
   };
   static void arrive(void* p, bool run);
-  std::int64_t cell_of(Point p) const;
   void trace_rx(Time t, NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, std::size_t bytes, Fate f, double delay,
                 Time t_sent);
   void deliver(NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, const Bytes& b, Time t_sent, double delay);
@@ -167,9 +167,8 @@ class Medium final : public Transport {
   std::unique_ptr<RangeGate> range_;
   std::unique_ptr<LossModel> loss_;
   std::unique_ptr<LatencyModel> latency_;
-  double cell_size_;
   std::vector<Node> nodes_;
-  std::unordered_map<std::int64_t, std::vector<NodeId>> grid_;  // lookup only; never iterated
+  SpatialHash<NodeId> grid_{1.0};  // cells of the trace radius (set by the constructor)
   std::unordered_map<std::uint64_t, bool> link_down_;            // lookup only; never iterated
   std::vector<int> partition_;
   std::shared_ptr<Pool> pool_;
