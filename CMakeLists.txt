@@ -14,6 +14,7 @@ option(DMPC_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(DMPC_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(DMPC_SANITIZE "Build with -fsanitize=address,undefined" OFF)
 option(DMPC_FUZZ "Build the libFuzzer targets of fuzz/ (clang only; implies DMPC_SANITIZE)" OFF)
+option(DMPC_FUZZ_ASAN "With DMPC_FUZZ: ASan + UBSan (OFF: UBSan only, a faster fuzz build)" ON)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(DmpcWarnings)
@@ -22,10 +23,16 @@ if(DMPC_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
     message(FATAL_ERROR "DMPC_FUZZ needs clang with libFuzzer: CC=clang CXX=clang++ cmake -DDMPC_FUZZ=ON ...")
   endif()
-  set(DMPC_SANITIZE ON)
   # Coverage instrumentation for every library; the fuzz executables add -fsanitize=fuzzer
   # (libFuzzer's main) themselves (fuzz/CMakeLists.txt).
   add_compile_options(-fsanitize=fuzzer-no-link)
+  if(DMPC_FUZZ_ASAN)
+    set(DMPC_SANITIZE ON)
+  else()
+    # The throughput build (fuzz/run-campaign, wire_receive): UBSan without ASan.
+    add_compile_options(-fsanitize=undefined -fno-sanitize=function -fno-sanitize-recover=all)
+    add_link_options(-fsanitize=undefined -fno-sanitize=function)
+  endif()
 endif()
 
 if(DMPC_SANITIZE)

@@ -1,9 +1,11 @@
 // Fuzz target: wire bytes into a robot's receive path (Robot::on_receive, then the ADMM
 // rounds that absorb them), the bytes a live-mode robot would take from anyone on its
-// socket. A team of two robots on the paper curve runs two MPC cycles over an ideal
-// medium, with a stand-in solver (a projection, no NLP: the target is the message
-// handling, not the optimiser, and must run thousands of times a second). The input is a
-// list of messages delivered on top of the team's own traffic:
+// socket. A team of two robots on the paper curve runs two MPC cycles with a stand-in
+// solver (a projection, no NLP) over a stand-in wire (every broadcast reaches the other
+// robot at the same instant, through the event queue, as the ideal medium would deliver
+// it): the target is the message handling, not the optimiser nor netsim's stages (which
+// move opaque bytes and have their own tests), and must run thousands of times a second.
+// The input is a list of messages delivered on top of the team's own traffic:
 //
 //   repeated { u8 route; u8 when; u16 length (LE); length bytes }
 //
@@ -44,6 +46,46 @@ class StandInSolver final : public agents::Solver {
   void reset() override {}
 };
 
+// The ideal medium without its stages (range, loss, latency, bandwidth, traces): each
+// broadcast is delivered to every other node that is up, at the same instant, through the
+// queue (never inline, as the medium does). Node ids are 0, 1, ... in add order.
+class StandInWire final : public netsim::Transport {
+ public:
+  explicit StandInWire(Simulation& sim) : sim_(sim) {}
+  std::uint64_t decode_errors = 0;
+
+ private:
+  struct Node {
+    netsim::Receiver* rx;
+    bool up = true;
+  };
+  netsim::NodeId do_add_node(netsim::Point, netsim::Receiver& rx) override {
+    nodes_.push_back({&rx});
+    return static_cast<netsim::NodeId>(nodes_.size() - 1);
+  }
+  std::size_t do_nodes() const override { return nodes_.size(); }
+  void do_set_position(netsim::NodeId, netsim::Point) override {}
+  std::uint64_t do_broadcast(netsim::NodeId src, netsim::Bytes bytes, netsim::MessageMeta meta) override {
+    const std::uint64_t id = next_id_++;
+    if (!nodes_[static_cast<std::size_t>(src)].up) return id;
+    const Time now = sim_.now();
+    sim_.schedule_at(now, [this, src, bytes = std::move(bytes), meta, id, now] {
+      for (std::size_t dst = 0; dst < nodes_.size(); ++dst)
+        if (static_cast<netsim::NodeId>(dst) != src && nodes_[dst].up)
+          nodes_[dst].rx->on_receive(netsim::Delivery{src, static_cast<netsim::NodeId>(dst), id, meta, *bytes, now});
+    });
+    return id;
+  }
+  void do_set_node_up(netsim::NodeId n, bool up) override { nodes_[static_cast<std::size_t>(n)].up = up; }
+  void do_report(netsim::NodeId, netsim::NodeId, std::uint64_t, netsim::MessageMeta, std::size_t, netsim::Fate) override {
+    ++decode_errors;
+  }
+
+  Simulation& sim_;
+  std::vector<Node> nodes_;
+  std::uint64_t next_id_ = 0;
+};
+
 constexpr const char* kTeam = R"(
 name: "wire-fuzz"
 seed: 1
@@ -79,7 +121,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const app::RunConfig& rc = t.rc;
   Simulation sim;
   NullSink sink;
-  netsim::Medium medium(sim, rc.medium, sink);
+  StandInWire medium(sim);
   std::vector<std::unique_ptr<agents::Robot>> robots;
   for (std::size_t i = 0; i < rc.start.size(); ++i)
     robots.push_back(std::make_unique<agents::Robot>(sim, medium, sink, static_cast<int>(i), *t.curve, rc.controller,
