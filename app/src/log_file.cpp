@@ -1,6 +1,8 @@
 #include "log_file.hpp"
 
+#include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <stdexcept>
 
 #include "dmpc/app/replay.hpp"
@@ -10,8 +12,22 @@ namespace dmpc::app {
 
 namespace {
 std::string existing(const std::string& path) {
-  // A missing log is bad input (exit status 2); an unreadable one is an SqliteError (1).
+  // A missing log, a directory, or a file that is not an SQLite database of dmpcsim's (by
+  // its header and application_id) is bad input (exit status 2); an unreadable or corrupt
+  // log is an SqliteError (1).
   if (!std::filesystem::exists(path)) throw std::invalid_argument(path + ": no such file");
+  if (std::filesystem::is_directory(path)) throw std::invalid_argument(path + ": is a directory, not an event log");
+  unsigned char h[72] = {};
+  std::ifstream in(path, std::ios::binary);
+  in.read(reinterpret_cast<char*>(h), sizeof h);
+  if (in.gcount() > 0) {  // an empty file: SQLite reports that it holds no run
+    if (in.gcount() < static_cast<std::streamsize>(sizeof h) || std::memcmp(h, "SQLite format 3", 16) != 0)
+      throw std::invalid_argument(path + ": is not a dmpcsim event log (not an SQLite database)");
+    const std::uint32_t app = std::uint32_t{h[68]} << 24 | std::uint32_t{h[69]} << 16 | std::uint32_t{h[70]} << 8 | h[71];
+    if (app != 0 && app != eventlog::kApplicationId)
+      throw std::invalid_argument(path + ": is an SQLite database of another application (application_id " +
+                                  std::to_string(app) + "), not a dmpcsim event log");
+  }
   return path;
 }
 }  // namespace
