@@ -488,3 +488,25 @@ TEST(SummaryJson, EveryAcceptedNameGivesASummaryThatParsesBackToTheSameName) {
 }
 
 }  // namespace
+
+TEST(BadLog, ReplayOrExportOfATextFileADirectoryOrAnotherDatabaseIsBadInputNamingTheFile) {
+  // Found by the bad-input probes: these exited 1 with "cannot prepare 'SELECT ...'".
+  const std::string dir = fresh_dir("badlog");
+  const std::string notes = dir + "/notes.txt", other = dir + "/other.sqlite";
+  std::ofstream(notes) << "my notes\n";
+  {
+    eventlog::Database db(other, eventlog::Database::Mode::create);
+    db.exec("PRAGMA application_id=42; CREATE TABLE t(x)");
+  }
+  for (const auto& [log, why] : {std::pair{notes, "is not a dmpcsim event log (not an SQLite database)"},
+                                 std::pair{dir, "is a directory"}, std::pair{other, "application_id 42"}})
+    for (const std::string cmd : {"replay " + log + " --verify", "export " + log + " --csv " + dir + "/csv"}) {
+      std::string err;
+      EXPECT_EQ(dmpcsim(cmd, &err), 2) << cmd << ": " << err;
+      EXPECT_NE(err.find(log + ": " ), std::string::npos) << err;
+      EXPECT_NE(err.find(why), std::string::npos) << err;
+    }
+  EXPECT_EQ(slurp(notes), "my notes\n");
+  EXPECT_FALSE(fs::exists(dir + "/csv")) << "nothing written";
+  fs::remove_all(dir);
+}
