@@ -20,6 +20,7 @@ constexpr double kMaxCells = 0x1p26;       // cell indices per axis at most (rou
 bool grid_pass(std::span<const Vec2> p, const std::vector<int>& idx, double xmin, double ymin, double h,
                double close_below, PairScan& out) {
   SpatialHash<int> grid(h);  // cell indices <= kMaxCells: never clamped
+  grid.reserve(idx.size());
   std::int64_t maxc = 0;
   double m = std::numeric_limits<double>::infinity();
   out.close.clear();

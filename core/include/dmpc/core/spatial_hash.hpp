@@ -44,6 +44,8 @@ class SpatialHash {
   }
   Cell cell_of(double x, double y) const { return {coord(x, cell_), coord(y, cell_)}; }
 
+  // Room for `cells` occupied cells without rehashing.
+  void reserve(std::size_t cells) { cells_.reserve(cells); }
   void insert(Cell c, const T& v) { cells_[key(c)].push_back(v); }
   // Removes the first v in cell c (which must hold it).
   void erase(Cell c, const T& v) {
