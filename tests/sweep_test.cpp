@@ -3,7 +3,11 @@
 // the results against the per-run summaries, and the emitted Slurm scripts.
 #include <gtest/gtest.h>
 #include <sqlite3.h>
+#include <sys/wait.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <csignal>
 
 #include <algorithm>
 #include <bit>
@@ -105,10 +109,30 @@ TEST(SweepStats, ConfidenceIntervalsMatchAHandComputation) {
   EXPECT_NEAR(a.sd, 1.58113883, 1e-8);
   EXPECT_EQ(a.method, "bootstrap");
   // The bootstrap distribution of the mean of {1, ..., 5} has sd sqrt(2 / 5) = 0.632 and
-  // is nearly normal: the percentile interval is close to 3 -/+ 1.96 * 0.632 = [1.76, 4.24]
-  // (its exact 2.5% and 97.5% points are 1.8 and 4.2: the mean moves in steps of 0.2).
-  EXPECT_NEAR(a.ci_low, 1.8, 0.21);
-  EXPECT_NEAR(a.ci_high, 4.2, 0.21);
+  // is nearly normal: the percentile interval is close to 3 -/+ 1.96 * 0.632 = [1.76, 4.24].
+  // The seeded interval exactly: a resample's mean is S / 5 with S the integer sum of its
+  // five draws (value floor(u * 5) + 1), so counting sums in integers, without the
+  // program's floating-point code, gives the sorted means. The type-7 quantiles sit at
+  // positions 0.025 * 3999 = 99.975 and 0.975 * 3999 = 3899.025; when positions 99 and 100
+  // (3898 and 3899) hold the same mean, the interpolation returns it exactly. (A separate
+  // Python reimplementation of the seeded stream and the resampling gave the same: 55
+  // sums below 9 and 136 at most 9; the interval [1.8, 4.2].)
+  {
+    RngStream rng(app::kBootstrapSeed, stream_key("sweep.bootstrap", 5));
+    std::vector<int> sums;
+    for (std::size_t b = 0; b < app::kBootstrapResamples; ++b) {
+      int sum = 0;
+      for (int k = 0; k < 5; ++k) sum += 1 + static_cast<int>((rng.next_u64() >> 11) * 5 >> 53);
+      sums.push_back(sum);
+    }
+    const auto below = [&](int s) { return std::count_if(sums.begin(), sums.end(), [s](int x) { return x < s; }); };
+    ASSERT_LE(below(9), 99);     // positions 99 and 100 both hold S = 9, a mean of 1.8
+    ASSERT_GE(below(10), 101);
+    ASSERT_LE(below(21), 3898);  // positions 3898 and 3899 both hold S = 21, a mean of 4.2
+    ASSERT_GE(below(22), 3900);
+  }
+  EXPECT_EQ(a.ci_low, 9.0 / 5);
+  EXPECT_EQ(a.ci_high, 21.0 / 5);
   // Wilson, 2 of 5: z = 1.959963985, z^2 = 3.8414588207, z^2/n = 0.7682917641,
   // centre = (0.4 + 0.3841458821) / 1.7682917641 = 0.4434482465,
   // half = 1.959963985 / 1.7682917641 * sqrt(0.24 / 5 + 0.7682917641 / 20) = 0.3258274722.
@@ -483,6 +507,74 @@ TEST(Sweep, WithDbEveryRunKeepsItsEventLog) {
     EXPECT_EQ(a.get_text(1), b.get_text(0)) << "the log is of the same run as the results row";
     EXPECT_EQ(a.get_int(2), b.get_int(1));
   }
+}
+
+namespace {
+
+// A stand-in for dmpcsim whose every run lasts 20 s (`sleep`, which SIGINT ends), so that
+// a test can tell "the sweep waited for the run" from "the sweep stopped it".
+std::string sleeping_wrapper(const std::string& dir) {
+  const std::string w = dir + "/dmpcsim-sleeps";
+  std::ofstream(w) << "#!/bin/sh\nexec sleep 20\n";
+  fs::permissions(w, fs::perms::owner_all);
+  return w;
+}
+
+// True when this process has no child left, running or unreaped.
+bool no_child_left() {
+  int status = 0;
+  return ::waitpid(-1, &status, WNOHANG) < 0 && errno == ECHILD;
+}
+
+volatile std::sig_atomic_t g_sigterm = 0;
+
+}  // namespace
+
+TEST(Sweep, ALaunchThatThrowsAfterTheFirstRunStartedLeavesNoChildBehind) {
+  // Run 1's directory is taken by a regular file, so launching it throws (create_directories)
+  // while run 0 (20 s of sleep) runs: the exception must not leave run 0 running.
+  const std::string dir = temp_dir("throwing-launch");
+  const app::SweepPlan p = app::load_sweep(write_sweep(dir, small_sweep_text()));
+  app::SweepOptions o = options(dir + "/out", 2);
+  o.dmpcsim = sleeping_wrapper(dir);
+  fs::create_directories(dir + "/out/runs");
+  std::ofstream(dir + "/out/runs/r00001") << "not a directory\n";
+  ASSERT_TRUE(no_child_left());
+  EXPECT_THROW(app::run_sweep(p, o), fs::filesystem_error);
+  EXPECT_TRUE(no_child_left()) << "run 0 was killed and reaped when the launch of run 1 threw";
+}
+
+TEST(Sweep, ASigtermAfterTheStopCheckInterruptsTheRunningRunInsteadOfWaitingForIt) {
+  // The signal arrives after should_stop() returned false, before the sweep waits: the
+  // race that a blocking waitpid loses (it would sleep until the 20 s run ended, which
+  // then counts as failed: exit 0 without a summary). The sweep must wake, stop and
+  // interrupt the run: pending, not failed.
+  const std::string dir = temp_dir("sigterm");
+  std::string text = small_sweep_text();
+  text.replace(text.find("seeds: 2"), 8, "seeds: 1");
+  const app::SweepPlan p = app::load_sweep(write_sweep(dir, text));
+  app::SweepOptions o = options(dir + "/out", 1);
+  o.dmpcsim = sleeping_wrapper(dir);
+  struct sigaction sa {}, old {};
+  sa.sa_handler = [](int) { g_sigterm = 1; };
+  sigemptyset(&sa.sa_mask);
+  ASSERT_EQ(sigaction(SIGTERM, &sa, &old), 0);
+  g_sigterm = 0;
+  bool raised = false;
+  o.should_stop = [&] {
+    const bool stop = g_sigterm != 0;
+    if (!raised) {
+      raised = true;
+      ::raise(SIGTERM);  // after the flag was read: this poll still says "go on"
+    }
+    return stop;
+  };
+  const app::SweepReport r = app::run_sweep(p, o);
+  sigaction(SIGTERM, &old, nullptr);
+  EXPECT_TRUE(r.interrupted);
+  EXPECT_EQ(r.failed, 0u) << "the run was interrupted, not waited for";
+  EXPECT_EQ(r.pending, 4u) << "the interrupted run and the three never launched";
+  EXPECT_TRUE(no_child_left());
 }
 
 TEST(Csv, NumbersAreTheShortestDecimalThatReadsBackAsTheSameDouble) {
