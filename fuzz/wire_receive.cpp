@@ -77,7 +77,8 @@ class StandInWire final : public netsim::Transport {
     return id;
   }
   void do_set_node_up(netsim::NodeId n, bool up) override { nodes_[static_cast<std::size_t>(n)].up = up; }
-  void do_report(netsim::NodeId, netsim::NodeId, std::uint64_t, netsim::MessageMeta, std::size_t, netsim::Fate) override {
+  void do_report(netsim::NodeId, netsim::NodeId, std::uint64_t, netsim::MessageMeta, std::size_t, netsim::Fate,
+                 Time) override {
     ++decode_errors;
   }
 
