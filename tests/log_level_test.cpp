@@ -84,8 +84,8 @@ TEST_F(LogLevels, TheDefaultLevelIsFullAndWritesTheSameTablesAsAnExplicitFull) {
   EXPECT_EQ(text(d, "SELECT db_level FROM run"), "full");
   for (const std::string t : {"records", "broadcasts", "arrivals", "states", "field_grid", "robots", "message_counts"})
     EXPECT_EQ(differing_rows("default", "SELECT * FROM " + t, "SELECT * FROM l." + t), 0) << t;
-  EXPECT_EQ(differing_rows("default", "SELECT cycle, iteration, robot, event_seq, primal_residual, cost FROM admm",
-                           "SELECT cycle, iteration, robot, event_seq, primal_residual, cost FROM l.admm"), 0);
+  EXPECT_EQ(differing_rows("default", "SELECT cycle, iteration, robot, event_seq, primal_residual_m_s, cost FROM admm",
+                           "SELECT cycle, iteration, robot, event_seq, primal_residual_m_s, cost FROM l.admm"), 0);
   EXPECT_EQ(differing_rows("default", "SELECT fingerprint, events, db_level FROM run", "SELECT fingerprint, events, db_level FROM l.run"), 0);
   EXPECT_EQ(count(d, "SELECT count(*) FROM message_counts"), 0);
   EXPECT_GT(count(d, "SELECT count(*) FROM broadcasts"), 0);
@@ -98,8 +98,8 @@ TEST_F(LogLevels, StatesKeepsEveryRecordButMessagesUnderTheSameSequenceNumbers) 
   EXPECT_GT(count(s, "SELECT count(*) FROM states"), 0);
   for (const std::string t : {"records", "states", "field_grid", "robots", "topology"})
     EXPECT_EQ(differing_rows("states", "SELECT * FROM " + t, "SELECT * FROM l." + t), 0) << t;
-  EXPECT_EQ(differing_rows("states", "SELECT cycle, iteration, robot, event_seq, t_ns, primal_residual, dual_residual, cost, status FROM admm",
-                           "SELECT cycle, iteration, robot, event_seq, t_ns, primal_residual, dual_residual, cost, status FROM l.admm"), 0);
+  EXPECT_EQ(differing_rows("states", "SELECT cycle, iteration, robot, event_seq, t_ns, primal_residual_m_s, dual_residual_m_s, cost, status FROM admm",
+                           "SELECT cycle, iteration, robot, event_seq, t_ns, primal_residual_m_s, dual_residual_m_s, cost, status FROM l.admm"), 0);
   EXPECT_EQ(differing_rows("states", "SELECT fingerprint, events, " + kSummary + " FROM run",
                            "SELECT fingerprint, events, " + kSummary + " FROM l.run"), 0);
 }
