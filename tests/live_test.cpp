@@ -13,6 +13,7 @@
 #include <thread>
 #include <map>
 #include <set>
+#include <sstream>
 #include <type_traits>
 
 #include <boost/asio/io_context.hpp>
@@ -338,7 +339,7 @@ TEST(LiveTransport, ABroadcastAndARawDatagramReadBeforeOrDuringTheDrainAreNotLos
   EXPECT_EQ(b.n, 1);  // the first broadcast was delivered to robot 1
 }
 
-TEST(LiveSpool, MergedRecordsAreInTimeOrderWithEveryReceptionAfterItsBroadcastAndIdsRenumbered) {
+TEST(LiveSpool, MergedRecordsAreInTimeOrderWithEveryReceptionAfterItsBroadcastAndIdsRenumberedApartFromHostileOnes) {
   // Two processes' spools: robot 1 (ids 1 << 40 | n) sends at t = 5 and robot 0 reads it
   // at t = 5 too; robot 0's spool, merged first at equal times, must not put the
   // reception before the broadcast. The merged ids are 1, 2 in send order.
@@ -352,12 +353,16 @@ TEST(LiveSpool, MergedRecordsAreInTimeOrderWithEveryReceptionAfterItsBroadcastAn
                                             .fate = "delivered", .delay_s = 0.0},
                                Time::from_ns(5)));
     w1.record(trace::to_record(trace::MsgTx{.src = 1, .id = id1, .label = beacon, .size_bytes = 3, .payload = "xyz"}, Time::from_ns(5)));
+    // A hostile datagram's reception, whose id (2) is no broadcast's but equals a renumbered one.
+    w0.record(trace::to_record(trace::MsgRx{.src = 1, .dst = 0, .id = 2, .label = beacon, .size_bytes = 3, .t_sent = Time::from_ns(7),
+                                            .fate = "decode_error", .delay_s = 0.0},
+                               Time::from_ns(7)));
     w0.close();
     w1.close();
   }
   MemorySink out;
-  EXPECT_EQ(eventlog::merge_spools({s0, s1}, out), 3u);
-  ASSERT_EQ(out.records().size(), 3u);
+  EXPECT_EQ(eventlog::merge_spools({s0, s1}, out), 4u);
+  ASSERT_EQ(out.records().size(), 4u);
   EXPECT_EQ(out.records()[0].kind, "msg.tx");
   EXPECT_EQ(out.records()[0].a, 1);
   EXPECT_EQ(out.records()[1].kind, "msg.tx");
@@ -366,6 +371,8 @@ TEST(LiveSpool, MergedRecordsAreInTimeOrderWithEveryReceptionAfterItsBroadcastAn
   EXPECT_EQ(out.records()[2].kind, "msg.rx");
   EXPECT_EQ(out.records()[2].a, 2);
   EXPECT_EQ(out.records()[2].cause, "delivered");
+  EXPECT_EQ(out.records()[3].cause, "decode_error");
+  EXPECT_EQ(out.records()[3].a, 0) << "a reception of no broadcast must not take a renumbered id";
   // A truncated spool is an error naming the file.
   std::filesystem::resize_file(s1, std::filesystem::file_size(s1) - 2);
   try {
@@ -439,6 +446,29 @@ std::vector<int> processes_with(const std::string& marker) {
   return out;
 }
 
+std::string cmdline_of(int pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/cmdline", std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+// The processes whose parent is `parent` (field 4 of /proc/N/stat, after the command name).
+std::vector<int> children_of(int parent) {
+  std::vector<int> out;
+  for (const auto& e : std::filesystem::directory_iterator("/proc")) {
+    const std::string name = e.path().filename().string();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream in(e.path() / "stat");
+    const std::string stat((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const auto close = stat.rfind(')');
+    if (close == std::string::npos) continue;
+    std::istringstream rest(stat.substr(close + 2));
+    char state = 0;
+    int ppid = 0;
+    if (rest >> state >> ppid && ppid == parent) out.push_back(std::stoi(name));
+  }
+  return out;
+}
+
 TEST(LiveSpawn, SigintStopsEveryRobotProcessAndMarksTheMergedLogInterrupted) {
   const std::string db = temp_path("spawn-int.sqlite");
   std::filesystem::remove(db);
@@ -449,8 +479,21 @@ TEST(LiveSpawn, SigintStopsEveryRobotProcessAndMarksTheMergedLogInterrupted) {
             db.c_str(), "--quiet", static_cast<char*>(nullptr));
     ::_exit(127);
   }
-  // The children name their parent's spool directory (dmpcsim-live-PID) on their command line.
-  const std::string marker = "dmpcsim-live-" + std::to_string(pid) + "/robot";
+  // The children name their parent's spool directory (a fresh mkdtemp one) on their
+  // command line: find it through a child of `pid`, then follow the children by it, so
+  // that one reparented after the parent's end is still seen.
+  std::string dir;
+  for (int i = 0; i < 500 && dir.empty(); ++i) {
+    for (int c : children_of(pid)) {
+      const std::string cmd = cmdline_of(c);
+      const auto at = cmd.find("dmpcsim-live-");
+      const auto end = cmd.find("/robot", at);
+      if (at != std::string::npos && end != std::string::npos) dir = cmd.substr(0, end).substr(cmd.rfind('\0', at) + 1);
+    }
+    if (dir.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_FALSE(dir.empty()) << "no robot process of --spawn was seen";
+  const std::string marker = dir + "/robot";
   for (int i = 0; i < 500 && processes_with(marker).size() < 8; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
   ASSERT_EQ(processes_with(marker).size(), 8u);
   ::kill(pid, SIGINT);
@@ -459,7 +502,7 @@ TEST(LiveSpawn, SigintStopsEveryRobotProcessAndMarksTheMergedLogInterrupted) {
   ASSERT_TRUE(WIFEXITED(st));
   EXPECT_EQ(WEXITSTATUS(st), 130);
   EXPECT_TRUE(processes_with(marker).empty()) << "a robot's process outlived --spawn";
-  EXPECT_FALSE(std::filesystem::exists(std::filesystem::temp_directory_path() / ("dmpcsim-live-" + std::to_string(pid))));
+  EXPECT_FALSE(std::filesystem::exists(dir)) << dir;
   EXPECT_EQ(query_int(db, "SELECT count(*) FROM run WHERE status = 'interrupted'"), 1);
   std::filesystem::remove(db);
 }

@@ -71,3 +71,14 @@ TEST(Threads, TheRunCommandTakesThreadsAndPrintsTheFingerprintOfOneThread) {
   EXPECT_EQ(exit_status(base + " --threads 0 2>/dev/null"), 2) << "at least one thread";
   std::filesystem::remove_all(dir);
 }
+
+TEST(Threads, ReplayOfOneRobotRefusesThreadsInsteadOfIgnoringThem) {
+  const auto dir = std::filesystem::temp_directory_path() / ("dmpc-threads-robot-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string db = (dir / "run.sqlite").string();
+  ASSERT_EQ(exit_status(std::string(DMPCSIM_BIN) + " run " + scenario_file("paper.textproto") + " --set duration_s=1 --quiet --db " + db), 0);
+  const std::string replay = std::string(DMPCSIM_BIN) + " replay " + db + " --robot 0";
+  EXPECT_EQ(exit_status(replay + " > /dev/null"), 0);
+  EXPECT_EQ(exit_status(replay + " --threads 2 > /dev/null 2>&1"), 2);
+  std::filesystem::remove_all(dir);
+}

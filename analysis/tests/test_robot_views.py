@@ -208,38 +208,46 @@ def test_a_latency_longer_than_the_windows_exhausts_them(tmp_path_factory, z_win
 
 # ---- Losses are counted only for neighbours (messages.lost; the medium decides range first) ----
 
-@pytest.mark.parametrize("scenario, fate", [("paper_crash", "node_down"), ("paper_linkfail", "link_down")])
-def test_a_crash_or_a_cut_loses_messages_only_to_receivers_within_range_at_send_time(tmp_path_factory, scenario, fate):
+# The medium decides at send time. The live transport decides at the receiver when it
+# reads the datagram: with the sender's position as sent (the datagram carries it) and the
+# receiver's position at that moment. So each decision is checked against the sender where
+# it stood at the broadcast and the receiver where it stood at the decision, both from the
+# plant samples in `states` (for the medium both are the send time).
+@pytest.mark.parametrize("command, scenario, fate", [("run", "paper_crash", "node_down"),
+                                                     ("run", "paper_linkfail", "link_down"),
+                                                     ("live", "paper_crash", "node_down")])
+def test_a_crash_or_a_cut_loses_messages_only_to_receivers_within_range_at_send_time(tmp_path_factory, command, scenario,
+                                                                                       fate):
     path = tmp_path_factory.mktemp(scenario) / "run.sqlite"
     summary = path.with_suffix(".json")
-    r = subprocess.run([DMPCSIM, "run", str(ROOT / "scenarios" / f"{scenario}.textproto"), "--set", "duration_s=22",
-                        "--quiet", "--db", str(path), "--summary", str(summary)], capture_output=True, text=True)
+    extra = ["--time-scale", "10"] if command == "live" else []
+    r = subprocess.run([DMPCSIM, command, str(ROOT / "scenarios" / f"{scenario}.textproto"), "--set", "duration_s=22",
+                        "--quiet", "--db", str(path), "--summary", str(summary)] + extra, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
     fates = dict(db.execute("SELECT fate, name FROM fates"))
-    # Each broadcast's sender and receivers where they stood when it was sent: the latest
-    # plant sample before it (the medium moves a robot at each sample).
-    events = sorted([(s, "state", (r, x, y)) for s, r, x, y in db.execute("SELECT event_seq, robot, x_m, y_m FROM states")] +
-                    [(s, "tx", src) for s, src in db.execute("SELECT event_seq, src FROM broadcasts")])
-    where, sent_from = {}, {}
-    for seq, what, v in events:
-        if what == "state":
+    rows = list(db.execute("SELECT event_seq, tx_seq, dst, fate FROM receptions"))
+    src = dict(db.execute("SELECT event_seq, src FROM broadcasts"))
+    # Where every robot stood at each broadcast and each decision: the latest plant sample
+    # before it (the transport moves a robot at each sample).
+    wanted = set(src) | {seq for seq, *_ in rows}
+    events = sorted([(s, 0, (r, x, y)) for s, r, x, y in db.execute("SELECT event_seq, robot, x_m, y_m FROM states")] +
+                    [(s, 1, None) for s in wanted])
+    where, at = {}, {}
+    for seq, kind, v in events:
+        if kind == 0:
             where[v[0]] = (v[1], v[2])
         else:
-            sent_from[seq] = dict(where)
-    decisions = [(tx, dst, fates[f]) for tx, dst, f in db.execute("SELECT tx_seq, dst, fate FROM receptions")]
-    src = dict(db.execute("SELECT event_seq, src FROM broadcasts"))
-
-    def dist(tx, dst):
-        return math.dist(sent_from[tx][src[tx]], sent_from[tx][dst])
-
-    lost = [(tx, dst) for tx, dst, f in decisions if f not in ("delivered", "out_of_range")]
-    assert sum(1 for *_, f in decisions if f == fate) > 100
-    assert all(dist(tx, dst) <= 1.0 for tx, dst in lost), "a loss is a message a neighbour was sent"
-    assert all(dist(tx, dst) > 1.0 for tx, dst, f in decisions if f == "out_of_range")
+            at[seq] = dict(where)
+    decisions = [(tx, dst, fates[f], math.dist(at[tx][src[tx]], at[seq if command == "live" else tx][dst]))
+                 for seq, tx, dst, f in rows]
+    lost = [d for _, _, f, d in decisions if f not in ("delivered", "out_of_range")]
+    assert sum(1 for _, _, f, _ in decisions if f == fate) > 100
+    assert all(d <= 1.0 for d in lost), "a loss is a message a neighbour was sent"
+    assert all(d > 1.0 for _, _, f, d in decisions if f == "out_of_range")
     s = json.loads(summary.read_text())
     assert int(s["messages"]["lost"]) == len(lost)
-    assert int(s["messages"]["dropped"][fate]) == sum(1 for *_, f in decisions if f == fate)
+    assert int(s["messages"]["dropped"][fate]) == sum(1 for _, _, f, _ in decisions if f == fate)
 
 
 def test_a_robot_that_crashes_during_its_iterations_ends_that_cycle_crashed_without_theta(tmp_path_factory):

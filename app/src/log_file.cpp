@@ -44,7 +44,8 @@ LogFile::LogFile(const std::string& path) : db(existing(path), eventlog::Databas
   scenario_text = q.get_text(0);
   seed = static_cast<std::uint64_t>(q.get_int(1));
   status = q.get_text(2);
-  // A log written before levels existed has no db_level column: it is a full log.
+  // Every log of this schema version has db_level (older versions are refused above);
+  // without the column (a hand-made file), it is read as a full log.
   eventlog::Statement cols(db, "SELECT 1 FROM pragma_table_info('run') WHERE name = 'db_level'");
   if (cols.step()) {
     eventlog::Statement l(db, "SELECT db_level FROM run WHERE id = 1");

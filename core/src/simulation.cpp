@@ -1,5 +1,7 @@
 #include "dmpc/core/simulation.hpp"
 
+#include <system_error>
+
 namespace dmpc {
 
 struct Simulation::RootProcess {
@@ -106,20 +108,32 @@ void Simulation::set_threads(unsigned n) {
 // thread takes its share), then the engine-thread ones run here, in submission order.
 // Whatever the threads did, the submitters resume in submission order.
 void Simulation::run_batch() {
-  batch_.swap(pending_);
-  ++batches_;
+  // Everything that may fail (the pool's threads, the list) is set up before the batch is
+  // taken: a failure then leaves the pending jobs as they were. Without threads the batch
+  // runs inline, which gives the same results (docs/DETERMINISM.md).
   std::size_t parallel = 0;
-  for (const Job& j : batch_) parallel += j.on == On::any_thread;
-  if (threads_ > 1 && parallel >= 2) {
-    if (!pool_) pool_ = std::make_unique<WorkerPool>(threads_);
-    std::vector<Job*> jobs;
-    jobs.reserve(parallel);
-    for (Job& j : batch_)
-      if (j.on == On::any_thread) jobs.push_back(&j);
-    pool_->run(jobs.size(), [](void* ctx, std::size_t i) noexcept {
+  for (const Job& j : pending_) parallel += j.on == On::any_thread;
+  bool use_pool = threads_ > 1 && parallel >= 2;
+  if (use_pool && !pool_) {
+    try {
+      pool_ = std::make_unique<WorkerPool>(threads_);
+    } catch (const std::system_error&) {  // no thread to be had (EAGAIN): run inline
+      use_pool = false;
+    }
+  }
+  jobs_.clear();
+  if (use_pool) {
+    jobs_.reserve(parallel);
+    for (Job& j : pending_)
+      if (j.on == On::any_thread) jobs_.push_back(&j);
+  }
+  batch_.swap(pending_);  // swaps the buffers: jobs_ points into batch_ now
+  ++batches_;
+  if (use_pool) {
+    pool_->run(jobs_.size(), [](void* ctx, std::size_t i) noexcept {
       Job* j = (*static_cast<std::vector<Job*>*>(ctx))[i];
       j->run(j->ctx);
-    }, &jobs);
+    }, &jobs_);
     for (Job& j : batch_)
       if (j.on != On::any_thread) j.run(j.ctx);
   } else {
@@ -127,6 +141,7 @@ void Simulation::run_batch() {
   }
   for (const Job& j : batch_) resume_at(now_, j.resume);
   batch_.clear();
+  jobs_.clear();
 }
 
 bool Simulation::work_before(Time t, bool through) {

@@ -3,7 +3,17 @@
 namespace dmpc {
 
 WorkerPool::WorkerPool(unsigned threads) {
-  for (unsigned k = 1; k < threads; ++k) workers_.emplace_back([this] { worker_loop(); });
+  try {
+    for (unsigned k = 1; k < threads; ++k) workers_.emplace_back([this] { worker_loop(); });
+  } catch (...) {  // a thread could not be started: stop and join those that were
+    {
+      std::lock_guard lk(m_);
+      stop_ = true;
+    }
+    work_cv_.notify_all();
+    for (auto& w : workers_) w.join();
+    throw;
+  }
 }
 
 WorkerPool::~WorkerPool() {

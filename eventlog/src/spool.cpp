@@ -146,7 +146,9 @@ std::uint64_t merge_spools(const std::vector<std::string>& paths, TraceSink& out
     if (o.r.kind == "msg.tx") renumbered.emplace(o.r.a, static_cast<std::int64_t>(renumbered.size()) + 1);
     if (o.r.kind == "msg.tx" || o.r.kind == "msg.rx") {
       const auto id = renumbered.find(o.r.a);
-      if (id != renumbered.end()) o.r.a = id->second;
+      // A reception of no broadcast of the team (a hostile datagram's id): id 0, which no
+      // broadcast has, so that it can never be taken for a renumbered message 1, 2, ...
+      o.r.a = id != renumbered.end() ? id->second : (o.r.kind == "msg.rx" && !tx_ids.count(o.r.a) ? 0 : o.r.a);
     }
     o.r.blob = o.blob;
     out.record(o.r);

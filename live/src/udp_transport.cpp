@@ -123,10 +123,14 @@ std::uint64_t UdpTransport::do_broadcast(NodeId src, netsim::Bytes bytes, netsim
   trace_.record(trace::to_record(trace::MsgTx{.src = src, .id = static_cast<std::int64_t>(id), .label = meta,
                                               .size_bytes = static_cast<std::int64_t>(bytes->size()), .payload = *bytes},
                                  now));
-  if (!s.up) {  // as the Medium: a node that is down is heard by nobody
-    for (std::size_t d = 0; d < nodes_.size(); ++d)
-      if (static_cast<NodeId>(d) != src && netsim::distance(s.pos, nodes_[d]->pos) <= mcfg_.trace_radius)
-        trace_rx(now, src, static_cast<NodeId>(d), id, meta, bytes->size(), Fate::node_down, now);
+  if (!s.up) {  // as the Medium: a node that is down is heard by nobody; range comes first
+    for (std::size_t d = 0; d < nodes_.size(); ++d) {
+      const auto dst = static_cast<NodeId>(d);
+      const double dist = netsim::distance(s.pos, nodes_[d]->pos);
+      if (dst == src || !(dist <= mcfg_.trace_radius)) continue;
+      const Fate f = range_->reaches(dist, netsim::LinkDraw{mcfg_.seed, src, dst, seq}) ? Fate::node_down : Fate::out_of_range;
+      trace_rx(now, src, dst, id, meta, bytes->size(), f, now);
+    }
     return id;
   }
   Header h;
@@ -220,9 +224,10 @@ void UdpTransport::decide(NodeId dst, const Header& h, Time t_read, std::shared_
   }
   if (!(dist <= mcfg_.trace_radius)) return;  // not a receiver, as in the Medium
   const netsim::LinkDraw k{mcfg_.seed, src, dst, h.seq};
+  // Range first, as in the Medium: node_down counts only what a neighbour was sent.
   Fate f = Fate::delivered;
-  if (!d.up) f = Fate::node_down;
-  else if (!range_->reaches(dist, k)) f = Fate::out_of_range;
+  if (!range_->reaches(dist, k)) f = Fate::out_of_range;
+  else if (!d.up) f = Fate::node_down;
   else f = loss_->drops(k);
   if (f != Fate::delivered) {
     trace_rx(t_read, src, dst, h.message_id, h.label, size, f, t_sent);

@@ -6,6 +6,7 @@
 
 #include <cerrno>
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <functional>
@@ -54,12 +55,22 @@ class Children {
   std::string wait(const std::function<void()>& each_second) {
     std::string failure;
     auto last = std::chrono::steady_clock::now();
+    bool stopping = false;
     while (running() > 0) {
-      if (interrupted() || !failure.empty()) signal_all(SIGTERM);
+      if (!stopping && (interrupted() || !failure.empty())) {  // once: a child's SIGTERM handler stops it
+        signal_all(SIGTERM);
+        stopping = true;
+      }
       for (std::size_t i = 0; i < pids_.size(); ++i) {
         int st = 0;
-        if (pids_[i] <= 0 || ::waitpid(pids_[i], &st, WNOHANG) != pids_[i]) continue;
+        if (pids_[i] <= 0) continue;
+        const pid_t w = ::waitpid(pids_[i], &st, WNOHANG);
+        if (w == 0 || (w < 0 && errno == EINTR)) continue;
         pids_[i] = 0;
+        if (w < 0) {  // ECHILD: reaped by someone else; its status is unknown
+          if (failure.empty() && !interrupted()) failure = "robot " + std::to_string(i) + "'s process: its exit status is lost";
+          continue;
+        }
         const bool ok = WIFEXITED(st) && WEXITSTATUS(st) == 0;
         if (!ok && failure.empty() && !interrupted())
           failure = "robot " + std::to_string(i) + "'s process " +
@@ -158,9 +169,15 @@ int spawn_team(const LiveArgs& args) {
     s = load_live(a, false);
   }
   check_db_path(a.out);
-  std::error_code ec;
-  const fs::path dir = fs::temp_directory_path() / ("dmpcsim-live-" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  // The children must be ours to reap: an inherited SIG_IGN for SIGCHLD would let the
+  // kernel reap them, and waitpid would never see them end.
+  ::signal(SIGCHLD, SIG_DFL);
+  // A fresh private directory (mkdtemp: mode 0700, never one that already exists).
+  std::string tmpl = (fs::temp_directory_path() / "dmpcsim-live-XXXXXX").string();
+  if (!::mkdtemp(tmpl.data()))
+    throw std::runtime_error("cannot create a directory for the robots' records in " + fs::temp_directory_path().string() + ": " +
+                             std::strerror(errno));
+  const fs::path dir = tmpl;
   struct Cleanup {
     fs::path d;
     ~Cleanup() {

@@ -66,6 +66,7 @@ int replay_main(const ReplayArgs& a) {
       !a.out.sets.empty() || !a.out.summary.empty() || !a.out.db.empty() || !a.out.db_level.empty() || a.out.force;
   if (!a.robot.empty()) {
     if (outputs) throw UsageError("--robot takes no --set, --summary, --db, --db-level or --force");
+    if (a.out.threads != 1) throw UsageError("--robot takes no --threads: one robot's solves run one after another");
     return app::replay_robot(a.log, static_cast<int>(parse_unsigned("--robot", a.robot, "a robot number")), std::cout);
   }
   if (a.verify) {

@@ -188,6 +188,7 @@ class Simulation {
   std::unique_ptr<WorkerPool> pool_;  // created at the first batch that can use it
   std::vector<Job> pending_;          // submitted at now_, in submission order
   std::vector<Job> batch_;            // the batch being run (reused storage)
+  std::vector<Job*> jobs_;            // the batch's jobs for the pool (reused storage)
   std::uint64_t batches_ = 0;
 };
 

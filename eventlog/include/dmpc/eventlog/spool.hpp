@@ -3,7 +3,7 @@
 // a live team (one process per robot, docs/LIVE.md) and merged by the parent into one
 // record stream, which goes into one event log (EventLogWriter) as if one process had
 // emitted it. Lossless (every slot, the wall time and the blob); the format is private to
-// one build: a header "DMPCSPL1", then per record its size (u32) and its fields, native
+// one build: a header "DMPCSPL1", then per record its fields (no size prefix), native
 // byte order.
 #include <cstdint>
 #include <fstream>
