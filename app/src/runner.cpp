@@ -141,20 +141,25 @@ RunResult run_scenario(const RunConfig& rc, const RunOptions& opt) {
   run_in_seconds(sim, rc, opt);
 
   RunResult res;
+  res.messages = medium.stats();
+  res.imposed_fates = medium.imposed();
+  gather_run(res, sim, fp, robots, rc, wall0);
+  return res;
+}
+
+void gather_run(RunResult& res, const Simulation& sim, const FingerprintSink& fp, const Robots& robots, const RunConfig& rc,
+                std::chrono::steady_clock::time_point wall0) {
   res.scenario = rc.name;
   res.seed = rc.seed;
   res.robots = static_cast<int>(robots.size());
   res.sim_time_s = sim.now().seconds();
   gather_states(res, robots, rc);
   gather_robot_stats(res, robots);
-  res.messages = medium.stats();
   res.events = sim.events_executed();
   res.trace_records = fp.records();
-  res.imposed_fates = medium.imposed();
   res.warnings = rc.warnings;
   res.fingerprint = fp.hex();
   res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  return res;
 }
 
 void write_file_atomic(const std::string& path, const std::string& content) {

@@ -155,12 +155,8 @@ LiveResult run_live(const app::RunConfig& rc, const app::LiveSection& section, c
   if (completed) sim.run();
 
   app::RunResult res;
-  res.scenario = rc.name;
-  res.seed = rc.seed;
-  res.robots = static_cast<int>(robots.size());
-  res.sim_time_s = sim.now().seconds();
-  app::gather_states(res, robots, rc);
-  app::gather_robot_stats(res, robots);
+  res.messages = net.medium_stats();
+  app::gather_run(res, sim, fp, robots, rc, wall0);
   std::vector<agents::RobotStats> stats;
   for (auto& r : robots) {
     stats.push_back(r->stats());
@@ -169,12 +165,6 @@ LiveResult run_live(const app::RunConfig& rc, const app::LiveSection& section, c
       if (n < rc.controller.n_max) ++fig.overruns;
     }
   }
-  res.messages = net.medium_stats();
-  res.events = sim.events_executed();
-  res.trace_records = fp.records();
-  res.warnings = rc.warnings;
-  res.fingerprint = fp.hex();
-  res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
 
   fig.net = net.stats();
   for (std::size_t i = 0; i < net.size(); ++i) fig.ports.push_back(net.port(static_cast<netsim::NodeId>(i)));

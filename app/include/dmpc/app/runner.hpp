@@ -1,6 +1,7 @@
 #pragma once
 // Runs one scenario: builds the simulation, the medium and the robots, schedules the
 // faults, runs to the end and gathers the results.
+#include <chrono>
 #include <functional>
 #include <memory>
 #include <string>
@@ -9,6 +10,8 @@
 #include "dmpc/agents/metrics.hpp"
 #include "dmpc/agents/robot.hpp"
 #include "dmpc/app/scenario.hpp"
+#include "dmpc/core/simulation.hpp"
+#include "dmpc/core/trace.hpp"
 
 namespace dmpc::app {
 
@@ -69,6 +72,11 @@ void gather_states(RunResult& res, const std::vector<const std::vector<agents::S
 // Residuals, iterations, solves, stale and future messages over robots and cycles.
 void gather_robot_stats(RunResult& res, const Robots& robots);
 void gather_robot_stats(RunResult& res, const std::vector<const agents::RobotStats*>& stats);
+// Everything but the network's figures (res.messages, res.imposed_fates): the run's
+// identity, its robots' states and statistics, and the engine's and fingerprint's counts,
+// with the wall time since wall0.
+void gather_run(RunResult& res, const Simulation& sim, const FingerprintSink& fp, const Robots& robots, const RunConfig& rc,
+                std::chrono::steady_clock::time_point wall0);
 
 // The run summary (JSON, text): dmpc/app/summary.hpp.
 
