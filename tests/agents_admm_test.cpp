@@ -166,7 +166,7 @@ TEST(Admm, GeneralConsensusConvergesToTheCentralizedOptimumOfAConvexProblem) {
   }
   RngStream r(5, stream_key("test.admm.convex"));
   std::vector<std::map<int, Vec2>> a(n);
-  std::vector<std::map<int, AdmmPair>> st(n);
+  std::vector<PairMap> st(n);
   for (int i = 0; i < n; ++i) {
     a[i][i] = {r.uniform(-3, 3), r.uniform(-3, 3)};
     st[i][i] = {};

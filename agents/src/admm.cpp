@@ -10,7 +10,7 @@ Vec2 z_update(const Vec2& own_theta, const Vec2& own_y, std::span<const Contribu
   return s / static_cast<double>(c.size() + 1);
 }
 
-Residuals residuals(const std::map<int, AdmmPair>& pairs, double rho) {
+Residuals residuals(const PairMap& pairs, double rho) {
   double r = 0, d = 0;
   for (const auto& [j, p] : pairs) {
     r += (p.theta - p.z).squaredNorm();

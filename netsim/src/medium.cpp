@@ -37,11 +37,14 @@ NodeId Medium::add_node(Point p, Receiver& rx) {
   n.cell = grid_.cell_of(p.x, p.y);
   nodes_.push_back(n);
   grid_.insert(n.cell, id);
+  ++positions_epoch_;
   return id;
 }
 
 void Medium::set_position(NodeId id, Point p) {
   Node& n = nodes_[static_cast<std::size_t>(id)];
+  if (p.x == n.pos.x && p.y == n.pos.y) return;
+  ++positions_epoch_;
   n.pos = p;
   const auto c = grid_.cell_of(p.x, p.y);
   grid_.move(n.cell, c, id);
@@ -105,6 +108,20 @@ void Medium::arrive(void* p, bool run) {
   pd->pool->free.push_back(pd->slot);
 }
 
+const std::vector<Medium::Node::Near>& Medium::near(NodeId src) {
+  Node& s = nodes_[static_cast<std::size_t>(src)];
+  if (s.near_epoch == positions_epoch_) return s.near;
+  s.near.clear();
+  grid_.near(s.cell, [&](NodeId n) {
+    if (n == src) return;
+    const double d = distance(s.pos, nodes_[static_cast<std::size_t>(n)].pos);
+    if (d <= cfg_.trace_radius) s.near.push_back({n, d});
+  });
+  std::sort(s.near.begin(), s.near.end(), [](const Node::Near& a, const Node::Near& b) { return a.id < b.id; });
+  s.near_epoch = positions_epoch_;
+  return s.near;
+}
+
 std::uint64_t Medium::broadcast(NodeId src, Bytes bytes, MessageMeta meta) {
   const Time now = sim_.now();
   Node& s = nodes_[static_cast<std::size_t>(src)];
@@ -124,14 +141,9 @@ std::uint64_t Medium::broadcast(NodeId src, Bytes bytes, MessageMeta meta) {
   const Time tx_end = slot_tx.end;
 
   // Receivers: nodes within the trace radius, in id order.
-  candidates_.clear();
-  grid_.near(s.cell, [&](NodeId n) {
-    if (n != src && distance(s.pos, nodes_[static_cast<std::size_t>(n)].pos) <= cfg_.trace_radius) candidates_.push_back(n);
-  });
-  std::sort(candidates_.begin(), candidates_.end());
-
-  for (NodeId dst : candidates_) {
-    const Node& d = nodes_[static_cast<std::size_t>(dst)];
+  const std::vector<Node::Near>& receivers = near(src);
+  for (const Node::Near& r : receivers) {
+    const NodeId dst = r.id;
     const LinkDraw k{cfg_.seed, src, dst, seq};
     // The deterministic stages are evaluated against this run; a recorded network
     // (replay --network-from-log) supplies only what was random: the loss decision and
@@ -140,8 +152,8 @@ std::uint64_t Medium::broadcast(NodeId src, Bytes bytes, MessageMeta meta) {
     // so that node_down and link_down count only messages a neighbour was sent (a loss).
     Fate f = Fate::delivered;
     std::optional<RecordedFate> rec;
-    if (!range_->reaches(distance(s.pos, d.pos), k)) f = Fate::out_of_range;
-    else if (!s.up || !d.up) f = Fate::node_down;
+    if (!range_->reaches(r.distance, k)) f = Fate::out_of_range;
+    else if (!s.up || !nodes_[static_cast<std::size_t>(dst)].up) f = Fate::node_down;
     else if (!link_up(src, dst)) f = Fate::link_down;
     else if (queue_full) f = Fate::queue_full;
     else if (oracle_ && (rec = oracle_->lookup(src, dst, meta)) && rec->loss) {

@@ -8,8 +8,11 @@
 //   step 12:  y_ij += rho (theta_ij - z_j)
 // C_i = the robots that sent i their copy (theta_ji, y_ji); with a perfect network C_i = Xi_i.
 // Residuals per robot: primal r_i = |(theta_ij - z_j)_j|, dual s_i = rho |(z_j - z_j^prev)_j|.
-#include <map>
+#include <algorithm>
 #include <span>
+#include <stdexcept>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "dmpc/agents/curve.hpp"
@@ -21,6 +24,48 @@ struct AdmmPair {
   Vec2 y = Vec2::Zero();
   Vec2 z = Vec2::Zero();
   Vec2 z_prev = Vec2::Zero();
+};
+
+// P_i: the pairs ordered by id, in one vector. A robot has a handful; a node-based map
+// scattered them over the heap, and at thousands of robots the engine thread's walks over
+// them were cache misses. The interface is the part of std::map that is used.
+class PairMap {
+ public:
+  using value_type = std::pair<int, AdmmPair>;
+  using iterator = std::vector<value_type>::iterator;
+  using const_iterator = std::vector<value_type>::const_iterator;
+
+  iterator begin() { return v_.begin(); }
+  iterator end() { return v_.end(); }
+  const_iterator begin() const { return v_.begin(); }
+  const_iterator end() const { return v_.end(); }
+  std::size_t size() const { return v_.size(); }
+  bool empty() const { return v_.empty(); }
+
+  iterator find(int j) {
+    const auto it = lower(j);
+    return it != v_.end() && it->first == j ? it : v_.end();
+  }
+  const_iterator find(int j) const { return const_cast<PairMap*>(this)->find(j); }
+  std::size_t count(int j) const { return find(j) != end() ? 1 : 0; }
+  AdmmPair& at(int j) {
+    const auto it = find(j);
+    if (it == v_.end()) throw std::out_of_range("PairMap::at: no pair for robot " + std::to_string(j));
+    return it->second;
+  }
+  const AdmmPair& at(int j) const { return const_cast<PairMap*>(this)->at(j); }
+  AdmmPair& operator[](int j) {
+    const auto it = lower(j);
+    if (it != v_.end() && it->first == j) return it->second;
+    return v_.insert(it, value_type{j, AdmmPair{}})->second;
+  }
+  iterator erase(iterator it) { return v_.erase(it); }
+
+ private:
+  iterator lower(int j) {
+    return std::lower_bound(v_.begin(), v_.end(), j, [](const value_type& e, int k) { return e.first < k; });
+  }
+  std::vector<value_type> v_;
 };
 
 // What robot j sent robot i in step 9: j's copy of theta_i and its dual y_ji.
@@ -40,6 +85,6 @@ Vec2 z_update(const Vec2& own_theta, const Vec2& own_y, std::span<const Contribu
 // Step 12 for one pair.
 inline void y_update(AdmmPair& p, double rho) { p.y += rho * (p.theta - p.z); }
 // Residuals over the pairs after step 12.
-Residuals residuals(const std::map<int, AdmmPair>& pairs, double rho);
+Residuals residuals(const PairMap& pairs, double rho);
 
 }  // namespace dmpc::agents

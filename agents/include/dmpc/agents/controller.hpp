@@ -72,7 +72,7 @@ class RobotController {
   Vec2 applied_theta() const;
   const Vec2& theta_self() const { return pairs_.at(id_).theta; }
   const Vec2& z_self() const { return pairs_.at(id_).z; }
-  const std::map<int, AdmmPair>& pairs() const { return pairs_; }
+  const PairMap& pairs() const { return pairs_; }
   std::vector<int> neighbours() const;
   const Problem& problem() const { return problem_; }
 
@@ -82,7 +82,7 @@ class RobotController {
   const Curve* curve_;
   ControllerConfig cfg_;
   std::unique_ptr<Solver> solver_;
-  std::map<int, AdmmPair> pairs_;  // P_i, ordered by id
+  PairMap pairs_;  // P_i, ordered by id
   Problem problem_;
   Eigen::VectorXd theta_;
 };

@@ -9,7 +9,9 @@
 //  * The Task object owns its frame; destroying the Task destroys the frame, and with it
 //    every Task that frame is awaiting. This is how a Simulation frees suspended chains.
 #include <coroutine>
+#include <cstddef>
 #include <exception>
+#include <new>
 #include <optional>
 #include <utility>
 
@@ -20,7 +22,71 @@ class Task;
 
 namespace detail {
 
+// Coroutine frames, recycled per thread by size class: a run creates and destroys a few
+// frames per robot and ADMM iteration (exchange_updates, collect_until, ...), and with
+// thousands of robots the general allocator's cost for these was a tenth of the engine
+// thread's serial work. Blocks go back to a free list of their class (at most `keep` a
+// class) and are reused by the next frame of that class on the same thread.
+class FrameCache {
+ public:
+  static void* allocate(std::size_t n) {
+    const std::size_t c = class_of(n);
+    if (c >= classes) return ::operator new(n);
+    if (!dead()) {
+      Lists& l = lists();
+      if (void* p = l.head[c]) {
+        l.head[c] = *static_cast<void**>(p);
+        --l.count[c];
+        return p;
+      }
+    }
+    return ::operator new(c * granule);
+  }
+  static void deallocate(void* p, std::size_t n) noexcept {
+    const std::size_t c = class_of(n);
+    if (c < classes && !dead()) {
+      Lists& l = lists();
+      if (l.count[c] < keep) {
+        *static_cast<void**>(p) = l.head[c];
+        l.head[c] = p;
+        ++l.count[c];
+        return;
+      }
+    }
+    ::operator delete(p);
+  }
+
+ private:
+  static constexpr std::size_t granule = 64, classes = 64, keep = 4096;  // frames up to 4 KiB
+  static std::size_t class_of(std::size_t n) { return (n + granule - 1) / granule; }
+  struct Lists {
+    void* head[classes] = {};
+    std::size_t count[classes] = {};
+    ~Lists() {
+      dead() = true;
+      for (void* p : head)
+        while (p) {
+          void* next = *static_cast<void**>(p);
+          ::operator delete(p);
+          p = next;
+        }
+    }
+  };
+  static Lists& lists() {
+    thread_local Lists l;
+    return l;
+  }
+  // Set once the thread's lists are destroyed (a frame freed after that goes to the heap).
+  static bool& dead() {
+    thread_local bool d = false;
+    return d;
+  }
+};
+
 struct TaskPromiseBase {
+  static void* operator new(std::size_t n) { return FrameCache::allocate(n); }
+  static void operator delete(void* p, std::size_t n) noexcept { FrameCache::deallocate(p, n); }
+
   std::coroutine_handle<> continuation = std::noop_coroutine();
   std::exception_ptr exception;
 

@@ -141,6 +141,14 @@ class Medium final : public Transport {
     std::uint64_t seq = 0;     // messages sent, the key of its draws
     SpatialHash<NodeId>::Cell cell;
     Transmitter tx;
+    // The nodes within the trace radius, in id order, with their distances: computed at a
+    // broadcast, reused by the next ones until a node moves (positions_epoch_ changes).
+    struct Near {
+      NodeId id;
+      double distance;
+    };
+    std::vector<Near> near;
+    std::uint64_t near_epoch = 0;
   };
   struct Pool;
   struct Pending {
@@ -165,6 +173,7 @@ class Medium final : public Transport {
                 Time t_sent);
   void deliver(NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, const Bytes& b, Time t_sent, double delay);
   bool link_up(NodeId a, NodeId b) const;
+  const std::vector<Node::Near>& near(NodeId src);
 
   Simulation& sim_;
   MediumConfig cfg_;
@@ -177,7 +186,7 @@ class Medium final : public Transport {
   std::unordered_map<std::uint64_t, bool> link_down_;            // lookup only; never iterated
   std::vector<int> partition_;
   std::shared_ptr<Pool> pool_;
-  std::vector<NodeId> candidates_;
+  std::uint64_t positions_epoch_ = 1;  // advanced whenever a node is added or moves
   std::uint64_t next_id_ = 1;
   MediumStats stats_;
   const FateOracle* oracle_ = nullptr;
