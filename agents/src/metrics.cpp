@@ -9,11 +9,12 @@
 
 namespace dmpc::agents {
 
-RunMetrics compute_metrics(const std::vector<StateRecord>& s, int robots, double r, double phi_tol, double window) {
+namespace {
+
+// The metrics of `steps` steps of `n` robots, row(k, i) being robot i's state at step k.
+template <class Row>
+RunMetrics metrics_of(Row row_of, std::size_t steps, std::size_t n, double r, double phi_tol, double window) {
   RunMetrics m;
-  const auto n = static_cast<std::size_t>(robots);
-  if (s.empty() || n == 0 || s.size() % n != 0) return m;
-  const std::size_t steps = s.size() / n;
   m.min_distance = std::numeric_limits<double>::infinity();
   std::set<std::pair<int, int>> collided;
   double last_bad = -1;
@@ -22,13 +23,13 @@ RunMetrics compute_metrics(const std::vector<StateRecord>& s, int robots, double
   std::vector<char> robot_bad_at_end(n, 0);
   std::vector<Vec2> pos(n);
   for (std::size_t k = 0; k < steps; ++k) {
-    const StateRecord* row = &s[k * n];
     double maxphi = 0;
     for (std::size_t i = 0; i < n; ++i) {
-      maxphi = std::max(maxphi, std::abs(row[i].phi));
-      pos[i] = row[i].x;
-      const bool bad = std::abs(row[i].phi) >= phi_tol;
-      if (bad) robot_last_bad[i] = row[i].t;
+      const StateRecord& ri = row_of(k, i);
+      maxphi = std::max(maxphi, std::abs(ri.phi));
+      pos[i] = ri.x;
+      const bool bad = std::abs(ri.phi) >= phi_tol;
+      if (bad) robot_last_bad[i] = ri.t;
       if (k + 1 == steps) robot_bad_at_end[i] = bad;
     }
     // The grid visits a subset of the pairs that provably holds the minimum and every
@@ -38,30 +39,32 @@ RunMetrics compute_metrics(const std::vector<StateRecord>& s, int robots, double
     for (const auto& [i, j] : scan.close) {
       if (collided.insert({i, j}).second) {
         ++m.collisions;
-        if (m.first_collision_t < 0) m.first_collision_t = row[i].t;
+        if (m.first_collision_t < 0) m.first_collision_t = row_of(k, static_cast<std::size_t>(i)).t;
       }
     }
-    if (maxphi >= phi_tol) last_bad = row[0].t;
+    if (maxphi >= phi_tol) last_bad = row_of(k, 0).t;
     if (k + 1 == steps) {
       m.final_max_abs_phi = maxphi;
       ever_bad_at_end = maxphi >= phi_tol;
     }
   }
+  // The step between rows (the first two steps' times; one step: the first's minus itself).
+  const double dt = row_of(steps > 1 ? 1 : 0, 0).t - row_of(0, 0).t;
   if (!ever_bad_at_end) {
     // converged at the first step after the last violation
-    m.convergence_time = last_bad < 0 ? 0.0 : last_bad + (s[n].t - s[0].t);
+    m.convergence_time = last_bad < 0 ? 0.0 : last_bad + dt;
   }
   m.robot_convergence_time.assign(n, -1.0);
   for (std::size_t i = 0; i < n; ++i)
     if (!robot_bad_at_end[i])
-      m.robot_convergence_time[i] = robot_last_bad[i] < 0 ? 0.0 : robot_last_bad[i] + (s[n].t - s[0].t);
+      m.robot_convergence_time[i] = robot_last_bad[i] < 0 ? 0.0 : robot_last_bad[i] + dt;
   // Angular speed over the last `window` seconds, from the unwrapped polar angle.
-  const double T = s.back().t;
+  const double T = row_of(steps - 1, n - 1).t;
   m.angular_speed.assign(n, 0.0);
   for (std::size_t i = 0; i < n; ++i) {
     double total = 0, t0 = -1, prev = 0;
     for (std::size_t k = 0; k < steps; ++k) {
-      const StateRecord& row = s[k * n + i];
+      const StateRecord& row = row_of(k, i);
       if (row.t < T - window - 1e-9) continue;
       const double a = std::atan2(row.x.y(), row.x.x());
       if (t0 < 0) t0 = row.t;
@@ -76,6 +79,25 @@ RunMetrics compute_metrics(const std::vector<StateRecord>& s, int robots, double
     m.angular_speed[i] = T > t0 ? total / (T - t0) : 0.0;
   }
   return m;
+}
+
+}  // namespace
+
+RunMetrics compute_metrics(const std::vector<StateRecord>& s, int robots, double r, double phi_tol, double window) {
+  const auto n = static_cast<std::size_t>(robots);
+  if (s.empty() || n == 0 || s.size() % n != 0) return {};
+  return metrics_of([&](std::size_t k, std::size_t i) -> const StateRecord& { return s[k * n + i]; }, s.size() / n, n, r,
+                    phi_tol, window);
+}
+
+RunMetrics compute_metrics(const std::vector<const std::vector<StateRecord>*>& per_robot, double r, double phi_tol,
+                           double window) {
+  if (per_robot.empty() || per_robot[0]->empty()) return {};
+  const std::size_t steps = per_robot[0]->size();
+  for (const auto* p : per_robot)
+    if (p->size() != steps) return {};
+  return metrics_of([&](std::size_t k, std::size_t i) -> const StateRecord& { return (*per_robot[i])[k]; }, steps,
+                    per_robot.size(), r, phi_tol, window);
 }
 
 }  // namespace dmpc::agents

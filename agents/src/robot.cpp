@@ -76,6 +76,13 @@ Robot::Robot(Simulation& sim, netsim::Transport& medium, TraceSink& trace, int i
       node_(medium.add_node({start.x(), start.y()}, *this)), inbox_(sim), x_(start), applied_(cfg.weights.theta_d),
       phi_(curve.phi(start)) {
   if (node_ != id_) throw std::logic_error("Robot: robots must be added to the medium in id order");
+  // What a run records per cycle, reserved once (growing by doubling kept up to twice this,
+  // and a copy at every growth: at 10 000 robots a few hundred MB).
+  const auto cycles = static_cast<std::size_t>(std::clamp(timing_.cycles, 0, 1 << 20));
+  states_.reserve(cycles + 1);
+  stats_.solve_wall_s.reserve(cycles * static_cast<std::size_t>(std::max(cfg_.n_max, 0)));
+  stats_.final_residuals.reserve(cycles);
+  stats_.iterations_completed.reserve(cycles);
 }
 
 namespace {
@@ -395,7 +402,7 @@ Task<Robot::CycleOutcome> Robot::iterate(int c, Time t_end) {
           wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
         },
         ctl_->solver_thread_safe() ? Simulation::On::any_thread : Simulation::On::engine_thread);
-    stats_.solve_wall_s.push_back(wall);
+    stats_.solve_wall_s.push_back(static_cast<float>(wall));
     stats_.solve_failures += !sr.ok();
     const Duration cd = compute_delay(wall);
     if (cd.ns() > 0) co_await sim_.sleep_for(cd);

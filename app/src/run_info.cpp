@@ -10,13 +10,7 @@
 namespace dmpc::app {
 
 eventlog::EventLogWriter::FieldGrid field_grid(const RunConfig& rc, const RunResult& r, int n) {
-  double xmin = 1e300, xmax = -1e300, ymin = 1e300, ymax = -1e300;
-  for (const auto& s : r.states) {
-    xmin = std::min(xmin, s.x.x());
-    xmax = std::max(xmax, s.x.x());
-    ymin = std::min(ymin, s.x.y());
-    ymax = std::max(ymax, s.x.y());
-  }
+  double xmin = r.extent.x0, xmax = r.extent.x1, ymin = r.extent.y0, ymax = r.extent.y1;
   for (const auto& p : rc.start) {
     xmin = std::min(xmin, p.x());
     xmax = std::max(xmax, p.x());

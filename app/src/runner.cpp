@@ -36,14 +36,14 @@ void run_in_seconds(Simulation& sim, const RunConfig& rc, const RunOptions& opt)
   sim.run();
 }
 
-}  // namespace
-
-RunResult::Stat stats_of(std::vector<double> v) {
+// Mean (summed in ascending order), nearest-rank p99 and max.
+template <class T>
+RunResult::Stat stat_of(std::vector<T> v) {
   RunResult::Stat s;
   if (v.empty()) return s;
   std::sort(v.begin(), v.end());
   double sum = 0;
-  for (double x : v) sum += x;
+  for (const T x : v) sum += x;
   s.mean = sum / static_cast<double>(v.size());
   s.max = v.back();
   // p99 by the nearest-rank method.
@@ -52,26 +52,43 @@ RunResult::Stat stats_of(std::vector<double> v) {
   return s;
 }
 
-// The states of all robots and, if every robot has all of them, the run metrics.
-void gather_states(RunResult& res, const std::vector<const std::vector<agents::StateRecord>*>& per_robot, const RunConfig& rc) {
-  // States: robot i's k-th record is at time k dt for every robot, so interleave by k.
-  const std::size_t steps = per_robot.empty() ? 0 : per_robot[0]->size();
-  for (std::size_t k = 0; k < steps; ++k)
-    for (const auto* r : per_robot)
-      if (k < r->size()) res.states.push_back((*r)[k]);
-  const bool complete = std::all_of(per_robot.begin(), per_robot.end(), [&](const auto* r) { return r->size() == steps; });
-  if (complete) res.metrics = agents::compute_metrics(res.states, res.robots, rc.robot_radius);
+}  // namespace
+
+RunResult::Stat stats_of(std::vector<double> v) { return stat_of(std::move(v)); }
+
+// The states of all robots (if kept), their extent and, if every robot has all of them,
+// the run metrics (computed from each robot's states: no interleaved copy is needed).
+void gather_states(RunResult& res, const std::vector<const std::vector<agents::StateRecord>*>& per_robot, const RunConfig& rc,
+                   bool keep_states) {
+  for (const auto* r : per_robot)
+    for (const auto& s : *r) {
+      res.extent.x0 = std::min(res.extent.x0, s.x.x());
+      res.extent.x1 = std::max(res.extent.x1, s.x.x());
+      res.extent.y0 = std::min(res.extent.y0, s.x.y());
+      res.extent.y1 = std::max(res.extent.y1, s.x.y());
+    }
+  if (keep_states) {  // robot i's k-th record is at time k dt for every robot, so interleave by k
+    const std::size_t steps = per_robot.empty() ? 0 : per_robot[0]->size();
+    std::size_t total = 0;
+    for (const auto* r : per_robot) total += r->size();
+    res.states.reserve(total);
+    for (std::size_t k = 0; k < steps; ++k)
+      for (const auto* r : per_robot)
+        if (k < r->size()) res.states.push_back((*r)[k]);
+  }
+  if (static_cast<int>(per_robot.size()) == res.robots) res.metrics = agents::compute_metrics(per_robot, rc.robot_radius);
 }
 
-void gather_states(RunResult& res, const Robots& robots, const RunConfig& rc) {
+void gather_states(RunResult& res, const Robots& robots, const RunConfig& rc, bool keep_states) {
   std::vector<const std::vector<agents::StateRecord>*> per_robot;
   for (const auto& r : robots) per_robot.push_back(&r->states());
-  gather_states(res, per_robot, rc);
+  gather_states(res, per_robot, rc, keep_states);
 }
 
 // Residuals, iterations, solves and stale messages over robots and cycles.
 void gather_robot_stats(RunResult& res, const std::vector<const agents::RobotStats*>& stats) {
-  std::vector<double> pr, du, solve;
+  std::vector<double> pr, du;
+  std::vector<float> solve;
   double iters = 0;
   std::size_t cycles = 0;
   for (const auto* st : stats) {
@@ -93,11 +110,11 @@ void gather_robot_stats(RunResult& res, const std::vector<const agents::RobotSta
     res.cycle_ends.window_exhausted += st->windows_exhausted;
     res.cycle_ends.crashed += st->cycles_crashed;
   }
-  res.primal = stats_of(pr);
-  res.dual = stats_of(du);
+  res.primal = stat_of(std::move(pr));
+  res.dual = stat_of(std::move(du));
   res.iterations_mean = cycles ? iters / static_cast<double>(cycles) : 0;
   res.solves = solve.size();
-  res.solve_s = stats_of(solve);
+  res.solve_s = stat_of(std::move(solve));
 }
 
 void gather_robot_stats(RunResult& res, const Robots& robots) {
@@ -143,17 +160,17 @@ RunResult run_scenario(const RunConfig& rc, const RunOptions& opt) {
   RunResult res;
   res.messages = medium.stats();
   res.imposed_fates = medium.imposed();
-  gather_run(res, sim, fp, robots, rc, wall0);
+  gather_run(res, sim, fp, robots, rc, wall0, opt.keep_states);
   return res;
 }
 
 void gather_run(RunResult& res, const Simulation& sim, const FingerprintSink& fp, const Robots& robots, const RunConfig& rc,
-                std::chrono::steady_clock::time_point wall0) {
+                std::chrono::steady_clock::time_point wall0, bool keep_states) {
   res.scenario = rc.name;
   res.seed = rc.seed;
   res.robots = static_cast<int>(robots.size());
   res.sim_time_s = sim.now().seconds();
-  gather_states(res, robots, rc);
+  gather_states(res, robots, rc, keep_states);
   gather_robot_stats(res, robots);
   res.events = sim.events_executed();
   res.trace_records = fp.records();

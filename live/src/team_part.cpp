@@ -79,7 +79,8 @@ class Part {
 };
 
 void read_stats(const Part& p, agents::RobotStats& st) {
-  st.solve_wall_s = p.d("solve_wall_s");
+  const std::vector<double> solves = p.d("solve_wall_s");
+  st.solve_wall_s.assign(solves.begin(), solves.end());
   const auto counts = p.u("robot_counts");  // solve_failures stale decode_errors future
   if (counts.size() != 4) throw std::runtime_error(p.path() + ": robot_counts needs 4 values");
   st.solve_failures = static_cast<int>(counts[0]);

@@ -152,6 +152,7 @@ int execute(const app::RunConfig& rc, const RunOutputs& out, const Runtime& runt
   };
   opt.should_stop = [] { return interrupted(); };
   opt.threads = out.threads;
+  opt.keep_states = false;  // what is written needs only the metrics and the extent (the log has the states)
   if (out.threads > 1 && rc.timing.compute == agents::ComputeTime::measured)
     std::fprintf(stderr, "%s: warning: timing.compute_time \"measured\" depends on the solves' wall time, which depends on the threads: "
                          "this run is not reproducible (docs/DETERMINISM.md)\n", out.cmd.c_str());

@@ -29,5 +29,9 @@ struct RunMetrics {
 // `states` ordered by time then robot, as IdealTeam produces them.
 RunMetrics compute_metrics(const std::vector<StateRecord>& states, int robots, double robot_radius,
                            double phi_tol = 0.05, double window = 10.0);
+// The same, bit for bit, from each robot's states (robot i's k-th record at step k; every
+// robot the same number of steps, else no metrics), without interleaving them first.
+RunMetrics compute_metrics(const std::vector<const std::vector<StateRecord>*>& per_robot, double robot_radius,
+                           double phi_tol = 0.05, double window = 10.0);
 
 }  // namespace dmpc::agents

@@ -68,7 +68,7 @@ struct RobotTiming {
 
 // What a robot measured, for the run summary.
 struct RobotStats {
-  std::vector<double> solve_wall_s;
+  std::vector<float> solve_wall_s;  // single precision: 4 bytes a solve (12 000 a robot-minute)
   int solve_failures = 0;
   std::vector<Residuals> final_residuals;  // after the last completed iteration of each cycle
   std::vector<int> iterations_completed;   // per cycle

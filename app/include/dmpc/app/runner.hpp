@@ -43,7 +43,12 @@ struct RunResult {
   std::uint64_t imposed_fates = 0;  // decisions taken from a recorded network
   std::string fingerprint;
   std::vector<std::string> warnings;  // the scenario's warnings (from the run configuration)
-  std::vector<agents::StateRecord> states;  // by time, then robot
+  std::vector<agents::StateRecord> states;  // by time, then robot (empty unless kept: RunOptions)
+  // The box of every state's position (x0 > x1 if there is none): the field grid's extent,
+  // known whether or not the states are kept.
+  struct Box {
+    double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+  } extent;
 };
 
 struct RunOptions {
@@ -56,6 +61,9 @@ struct RunOptions {
   const netsim::FateOracle* oracle = nullptr;
   // Threads for the robots' solves (--threads); the event stream is the same for any value.
   unsigned threads = 1;
+  // Whether RunResult::states is filled (every robot's state at every step: 56 bytes a
+  // robot-step, 0.34 GB for 10 000 robots over 60 s). The metrics do not need it.
+  bool keep_states = true;
 };
 
 RunResult run_scenario(const RunConfig& rc, const RunOptions& opt = {});
@@ -66,9 +74,10 @@ using Robots = std::vector<std::unique_ptr<agents::Robot>>;
 RunResult::Stat stats_of(std::vector<double> v);
 // The states of all robots and, if every robot has all of them, the run metrics
 // (res.robots must be set).
-void gather_states(RunResult& res, const Robots& robots, const RunConfig& rc);
+void gather_states(RunResult& res, const Robots& robots, const RunConfig& rc, bool keep_states = true);
 // The same from each robot's states, in robot order (robots of several processes).
-void gather_states(RunResult& res, const std::vector<const std::vector<agents::StateRecord>*>& per_robot, const RunConfig& rc);
+void gather_states(RunResult& res, const std::vector<const std::vector<agents::StateRecord>*>& per_robot, const RunConfig& rc,
+                   bool keep_states = true);
 // Residuals, iterations, solves, stale and future messages over robots and cycles.
 void gather_robot_stats(RunResult& res, const Robots& robots);
 void gather_robot_stats(RunResult& res, const std::vector<const agents::RobotStats*>& stats);
@@ -76,7 +85,7 @@ void gather_robot_stats(RunResult& res, const std::vector<const agents::RobotSta
 // identity, its robots' states and statistics, and the engine's and fingerprint's counts,
 // with the wall time since wall0.
 void gather_run(RunResult& res, const Simulation& sim, const FingerprintSink& fp, const Robots& robots, const RunConfig& rc,
-                std::chrono::steady_clock::time_point wall0);
+                std::chrono::steady_clock::time_point wall0, bool keep_states = true);
 
 // The run summary (JSON, text): dmpc/app/summary.hpp.
 
