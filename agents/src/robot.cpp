@@ -136,7 +136,9 @@ void Robot::record_state(Time t) { states_.push_back({t.seconds(), id_, x_, appl
 // sub-messages are reused (every field is set each time, so the bytes are those of a fresh
 // message). The encoding goes into a buffer that no pending delivery holds any more: on an
 // ideal network every delivery is made within broadcast(), and one buffer serves.
-void Robot::send(wire::Envelope& env) {
+void Robot::send(wire::Envelope& env) { transmit(env, encode(env)); }
+
+std::shared_ptr<std::string> Robot::encode(wire::Envelope& env) {
   env.set_schema_version(kSchemaVersion);
   env.set_sender(static_cast<std::uint32_t>(id_));
   constexpr std::size_t kKeptBuffers = 8;
@@ -150,7 +152,20 @@ void Robot::send(wire::Envelope& env) {
   if (!buf && tx_bytes_.size() < kKeptBuffers) buf = &tx_bytes_.emplace_back(std::make_shared<std::string>());
   if (!buf) buf = &(fresh = std::make_shared<std::string>());
   env.SerializeToString(buf->get());
-  medium_.broadcast(node_, *buf, {static_cast<std::uint32_t>(env.kind()), env.cycle(), env.iteration()});
+  return *buf;
+}
+
+void Robot::transmit(const wire::Envelope& env, std::shared_ptr<std::string> bytes) {
+  medium_.broadcast(node_, std::move(bytes), {static_cast<std::uint32_t>(env.kind()), env.cycle(), env.iteration()});
+}
+
+std::shared_ptr<std::string> Robot::encode_update(std::uint32_t k) {
+  wire::Envelope& up = tx_update_;
+  up.set_kind(wire::Envelope::UPDATE);
+  up.set_cycle(cycle_);
+  up.set_iteration(k);
+  put_entries(up, ctl_->update_entries());
+  return encode(up);
 }
 
 // The receive path refuses, before anything is kept, what honest robots never send (a
@@ -393,13 +408,16 @@ Task<Robot::CycleOutcome> Robot::iterate(int c, Time t_end) {
     // The solve is offloaded: it runs with the other robots' solves of this instant, once
     // the instant has no other event, on the run's threads (docs/DETERMINISM.md,
     // "Multi-core runs"). It touches only ctl_; everything else happens after resuming.
+    // The update it yields is encoded in the same job (it depends on ctl_ alone).
     SolveResult sr;
     double wall = 0;
+    std::shared_ptr<std::string> update;
     co_await sim_.offload(
-        [this, &sr, &wall] {
+        [this, &sr, &wall, &update, k] {
           const auto w0 = std::chrono::steady_clock::now();
           sr = ctl_->solve();
           wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+          update = encode_update(static_cast<std::uint32_t>(k));
         },
         ctl_->solver_thread_safe() ? Simulation::On::any_thread : Simulation::On::engine_thread);
     stats_.solve_wall_s.push_back(static_cast<float>(wall));
@@ -411,7 +429,7 @@ Task<Robot::CycleOutcome> Robot::iterate(int c, Time t_end) {
       break;
     }
     const auto uk = static_cast<std::uint32_t>(k);
-    co_await exchange_updates(uk, t_end);
+    co_await exchange_updates(uk, t_end, std::move(update));
     if (crashed_) break;
     const bool updates_ran_out = sim_.now() >= t_end;
     co_await exchange_z(uk, t_end);
@@ -437,13 +455,8 @@ Task<Robot::CycleOutcome> Robot::iterate(int c, Time t_end) {
 
 // Broadcasts the update (theta_ij, y_ij) of iteration k and waits for the neighbours'
 // updates until all arrived, the update window passed, or t_end.
-Task<void> Robot::exchange_updates(std::uint32_t k, Time t_end) {
-  wire::Envelope& up = tx_update_;
-  up.set_kind(wire::Envelope::UPDATE);
-  up.set_cycle(cycle_);
-  up.set_iteration(k);
-  put_entries(up, ctl_->update_entries());
-  send(up);
+Task<void> Robot::exchange_updates(std::uint32_t k, Time t_end, std::shared_ptr<std::string> update) {
+  transmit(tx_update_, std::move(update));
   co_await collect_until(std::min(sim_.now() + timing_.update_window, t_end),
                          [&] { return cycles_.have_all_updates(cycle_, k); });
 }

@@ -109,6 +109,13 @@ class Robot final : public netsim::Receiver {
   void trace_plant();
   void record_state(Time t);
   void send(wire::Envelope& env);
+  // send() in two halves: the encoding into a buffer no pending delivery holds (it touches
+  // only this robot, so it may run in the solve's batch on another thread), then the
+  // broadcast (on the engine thread).
+  std::shared_ptr<std::string> encode(wire::Envelope& env);
+  void transmit(const wire::Envelope& env, std::shared_ptr<std::string> bytes);
+  // The update of iteration k from the controller's pairs, encoded.
+  std::shared_ptr<std::string> encode_update(std::uint32_t k);
   void absorb(const InboxMessage& m);
   bool well_formed(const wire::Envelope& env) const;
   bool decode(const netsim::Delivery& d, InboxMessage& m) const;
@@ -128,7 +135,7 @@ class Robot final : public netsim::Receiver {
   Task<void> beacon_phase(Time t0, Time t_end);
   void begin_cycle(int c);
   Task<CycleOutcome> iterate(int c, Time t_end);
-  Task<void> exchange_updates(std::uint32_t k, Time t_end);
+  Task<void> exchange_updates(std::uint32_t k, Time t_end, std::shared_ptr<std::string> update);
   Task<void> exchange_z(std::uint32_t k, Time t_end);
   const std::vector<Contribution>& contributions(std::uint32_t k);
   void apply(int c, const CycleOutcome& out);
