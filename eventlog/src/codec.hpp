@@ -34,16 +34,25 @@ struct Chunk {
   }
 };
 
+// The label numbers of a decoded record, for writer-side caches keyed by label (a number
+// names one label for the whole run; kInline: a label not in the table, to be compared by
+// its text; cause kEmpty: none).
+struct LabelIds {
+  static constexpr std::uint8_t kInline = 254, kEmpty = 255;
+  std::uint8_t kind = kInline, cause = kInline;
+};
+
 class Codec {
  public:
   // Appends r to c. Recording side.
   void encode(const TraceRecord& r, Chunk& c);
-  // Decodes the record at p into r; returns the next record's position. Writer side.
-  const char* decode(const char* p, TraceRecord& r) const;
+  // Decodes the record at p into r (and its label numbers into ids); returns the next
+  // record's position. Writer side.
+  const char* decode(const char* p, TraceRecord& r, LabelIds& ids) const;
 
  private:
   enum : std::uint8_t { kNode = 1, kPeer = 2, kA = 4, kB = 8, kC = 16, kD = 32, kWall = 64, kBlob = 128 };
-  static constexpr std::uint8_t kInline = 254, kEmpty = 255;
+  static constexpr std::uint8_t kInline = LabelIds::kInline, kEmpty = LabelIds::kEmpty;
   static constexpr std::size_t kLabels = 250;
   template <class T>
   static char* put(char* p, const T& v) {

@@ -1,10 +1,13 @@
 #include "pipe.hpp"
 
+#include <pthread.h>
+
 namespace dmpc::eventlog {
 
 void Pipe::start(std::function<void()> setup) {
   busy_ = true;
   thread_ = std::thread([this, setup = std::move(setup)] {
+    pthread_setname_np(pthread_self(), "dmpcsim-log");  // its own name in perf, top -H, gdb
     try {
       setup();
     } catch (...) {

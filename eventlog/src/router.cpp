@@ -2,6 +2,7 @@
 
 #include "codec.hpp"
 
+#include <bit>
 #include <charconv>
 #include <cmath>
 #include <new>
@@ -10,6 +11,24 @@
 namespace dmpc::eventlog {
 
 namespace {
+bool same_text(std::string_view x, std::string_view y) { return x.size() == y.size() && (x.data() == y.data() || x == y); }
+bool same_double(double x, double y) { return std::bit_cast<std::uint64_t>(x) == std::bit_cast<std::uint64_t>(y); }
+
+// trace::same_bits(r, to_record(from<K>(r))), the check that K's fields hold r exactly,
+// with texts compared by address first: a typed round trip gives back r's own views, and
+// r's kind is K::kName's text, which the records were made with. Inline: it runs for
+// nearly every record (docs/PERFORMANCE.md, "The event log").
+template <class K>
+bool fits_exactly(const TraceRecord& r, const K& k) {
+  const TraceRecord y = trace::to_record(k, r.t);
+  if (!same_text(r.kind, y.kind) || !same_text(r.cause, y.cause) || r.node != y.node || r.peer != y.peer || r.a != y.a ||
+      r.b != y.b || r.c != y.c || r.d != y.d || r.nv != y.nv || !same_double(r.wall, y.wall) || r.blob.size() != y.blob.size())
+    return false;
+  for (std::size_t i = 0; i < r.nv && i < r.v.size(); ++i)
+    if (!same_double(r.v[i], y.v[i])) return false;
+  return r.blob.data() == y.blob.data() || r.blob == y.blob;
+}
+
 bool finite_values(const TraceRecord& r) {
   for (int i = 0; i < r.nv; ++i)
     if (!std::isfinite(r.v[static_cast<std::size_t>(i)])) return false;
@@ -35,7 +54,7 @@ void TableRouter::prepare() {
   ins_topo_ = std::make_unique<Statement>(db_, "INSERT INTO topology (t_ns, kind, a, b, event_seq) VALUES (?, ?, ?, ?, ?)");
 }
 
-void TableRouter::write(const TraceRecord& r) {
+void TableRouter::write(const TraceRecord& r, LabelIds ids) {
   if (!tx_) tx_ = std::make_unique<Transaction>(db_);
   const bool full = level_ == Level::full;  // else 'states': messages were counted (message_counts.hpp)
   if (!full && r.kind == kSkipped) {
@@ -49,9 +68,9 @@ void TableRouter::write(const TraceRecord& r) {
   }
   const auto seq = static_cast<std::int64_t>(seq_++);
   bool stored = false;
-  switch (table_for(r.kind)) {  // at 'states', a message record here did not fit a count: kept whole
+  switch (table_for(r.kind, ids.kind)) {  // at 'states', a message record here did not fit a count: kept whole
     case trace::LogTable::broadcasts: stored = full && write_broadcast(seq, r); break;    // keeps or closes
-    case trace::LogTable::receptions: stored = full && write_reception(seq, r); break;    // the open broadcast
+    case trace::LogTable::receptions: stored = full && write_reception(seq, r, ids.cause); break;    // the open broadcast
     case trace::LogTable::states: stored = write_state(seq, r); break;
     case trace::LogTable::admm: stored = write_admm(seq, r); break;
     default: break;
@@ -60,19 +79,30 @@ void TableRouter::write(const TraceRecord& r) {
   if (++pending_ >= batch_rows_) commit_batch();
 }
 
-trace::LogTable TableRouter::table_for(std::string_view kind) {
-  if (kind != last_kind_) {
-    last_kind_ = kind;
-    last_table_ = trace::table_of(kind);
-  }
-  return last_table_;
+trace::LogTable TableRouter::table_for(std::string_view kind, std::uint8_t label) {
+  if (label == LabelIds::kInline) return trace::table_of(kind);
+  std::uint8_t& cached = table_by_label_[label];
+  if (cached == 0) cached = static_cast<std::uint8_t>(static_cast<int>(trace::table_of(kind)) + 1);
+  return static_cast<trace::LogTable>(cached - 1);
+}
+
+std::size_t TableRouter::fate_of(std::string_view fate, std::uint8_t label) {
+  const auto find = [&] {
+    std::size_t f = 0;
+    while (f < fates_.size() && fates_[f] != fate) ++f;
+    return f;
+  };
+  if (label == LabelIds::kInline || label == LabelIds::kEmpty || fates_.size() >= 255) return find();
+  std::uint8_t& cached = fate_by_label_[label];
+  if (cached == 0) cached = static_cast<std::uint8_t>(find() + 1);
+  return cached - 1;
 }
 
 // A broadcast fits broadcasts if that table holds every one of its fields, so that the
 // views rebuild it exactly.
 bool TableRouter::write_broadcast(std::int64_t seq, const TraceRecord& r) {
   const auto tx = trace::from<trace::MsgTx>(r);
-  if (!trace::same_bits(r, trace::to_record(tx, r.t)) || tx.src < 0 || tx.id <= last_id_ || tx.id == INT64_MAX ||
+  if (!fits_exactly(r, tx) || tx.src < 0 || tx.id <= last_id_ || tx.id == INT64_MAX ||
       tx.size_bytes < 0 || tx.size_bytes > INT32_MAX)
     return false;
   const std::int64_t t = r.t.ns();
@@ -87,16 +117,15 @@ bool TableRouter::write_broadcast(std::int64_t seq, const TraceRecord& r) {
 
 // A decision fits if its broadcast is in the cache and it repeats the broadcast's fields,
 // its fate is known, and it has a delay exactly when delivered (the one the times give).
-bool TableRouter::write_reception(std::int64_t seq, const TraceRecord& r) {
+bool TableRouter::write_reception(std::int64_t seq, const TraceRecord& r, std::uint8_t fate_label) {
   const auto rx = trace::from<trace::MsgRx>(r);
-  if (!trace::same_bits(r, trace::to_record(rx, r.t)) || rx.src < 0 || rx.dst < 0 || rx.id < 0) return false;
+  if (!fits_exactly(r, rx) || rx.src < 0 || rx.dst < 0 || rx.id < 0) return false;
   const std::int64_t t = r.t.ns(), t_sent = rx.t_sent.ns();
   const SentMessage& m = sent_[static_cast<std::size_t>(rx.id) % kSentCache];
   if (m.id_plus_1 != rx.id + 1 || m.src != rx.src || m.label != rx.label.packed() || m.size != rx.size_bytes ||
       m.t_ns != t_sent || t < t_sent)
     return false;
-  std::size_t fate = 0;
-  while (fate < fates_.size() && fates_[fate] != rx.fate) ++fate;
+  const std::size_t fate = fate_of(rx.fate, fate_label);
   if (fate == fates_.size()) return false;
   const std::int64_t delay = t - t_sent;
   if (fate == 0 ? !rx.delay_s || *rx.delay_s != Duration::nanoseconds(delay).seconds() || std::signbit(*rx.delay_s)
@@ -111,18 +140,20 @@ bool TableRouter::write_reception(std::int64_t seq, const TraceRecord& r) {
   return true;
 }
 
-// Into the open broadcast's JSON: [[dst, fate], ...].
+// Into the open broadcast's JSON: [[dst, fate], ...] (one append per decision).
 void TableRouter::append_decision(std::int32_t dst, std::size_t fate) {
   BroadcastRow& b = broadcasts_.rows.back();
-  const std::size_t before = decisions_.size();
-  if (b.decisions_size == 0) b.decisions_at = static_cast<std::uint32_t>(before);
-  decisions_ += b.decisions_size == 0 ? "[[" : ",[";
-  char num[24];
-  decisions_.append(num, static_cast<std::size_t>(std::to_chars(num, num + sizeof num, dst).ptr - num));
-  decisions_ += ',';
-  decisions_.append(num, static_cast<std::size_t>(std::to_chars(num, num + sizeof num, fate).ptr - num));
-  decisions_ += ']';
-  b.decisions_size += static_cast<std::uint32_t>(decisions_.size() - before);
+  if (b.decisions_size == 0) b.decisions_at = static_cast<std::uint32_t>(decisions_.size());
+  char text[2 + 11 + 1 + 20 + 1];  // ",[" dst "," fate "]"
+  char* p = text;
+  *p++ = b.decisions_size == 0 ? '[' : ',';
+  *p++ = '[';
+  p = std::to_chars(p, p + 11, dst).ptr;
+  *p++ = ',';
+  p = std::to_chars(p, p + 20, fate).ptr;
+  *p++ = ']';
+  decisions_.append(text, static_cast<std::size_t>(p - text));
+  b.decisions_size += static_cast<std::uint32_t>(p - text);
   ++open_next_;
 }
 
@@ -139,7 +170,7 @@ void TableRouter::close_broadcast() {
 // no NaN (SQLite would store it as NULL).
 bool TableRouter::write_state(std::int64_t seq, const TraceRecord& r) {
   const auto s = trace::from<trace::PlantStep>(r);
-  if (!trace::same_bits(r, trace::to_record(s, r.t)) || s.robot < 0 || !finite_values(r)) return false;
+  if (!fits_exactly(r, s) || s.robot < 0 || !finite_values(r)) return false;
   close_broadcast();
   states_.rows.push_back({seq, r.t.ns(), s});
   return true;
@@ -147,7 +178,7 @@ bool TableRouter::write_state(std::int64_t seq, const TraceRecord& r) {
 
 bool TableRouter::write_admm(std::int64_t seq, const TraceRecord& r) {
   const auto a = trace::from<trace::AdmmIter>(r);
-  if (!trace::same_bits(r, trace::to_record(a, r.t)) || a.robot < 0 || !finite_values(r) || a.status < 0 || a.status >= 1000000000)
+  if (!fits_exactly(r, a) || a.robot < 0 || !finite_values(r) || a.status < 0 || a.status >= 1000000000)
     return false;
   close_broadcast();
   admm_.rows.push_back({seq, r.t.ns(), a});

@@ -14,6 +14,7 @@
 // the router stores the counts it is handed (message_counts.hpp); at level 'summary'
 // nothing reaches the router, and it writes no field grid.
 // Writer side only: every function runs on the thread that writes.
+#include <array>
 #include <chrono>
 #include <cstdlib>
 #include <memory>
@@ -21,6 +22,7 @@
 #include <vector>
 
 #include "dmpc/eventlog/writer.hpp"
+#include "codec.hpp"
 #include "message_counts.hpp"
 #include "row_buffers.hpp"
 
@@ -31,7 +33,8 @@ class TableRouter {
   TableRouter(Database& db, std::vector<std::string> fates, std::size_t batch_rows, Level level = Level::full);
   // Prepares the statements; the schema must exist.
   void prepare();
-  void write(const TraceRecord& r);
+  // ids: r's label numbers (codec.hpp), the key of the router's caches by label.
+  void write(const TraceRecord& r, LabelIds ids = {});
   // The end of a chunk: every row pointing into it is written (but an open broadcast's).
   void end_chunk(bool commit_asked);
   // Drops the buffered rows and rolls back the batch (after an error).
@@ -45,12 +48,13 @@ class TableRouter {
  private:
   static constexpr std::chrono::milliseconds kMinCommitInterval{100};
   bool write_broadcast(std::int64_t seq, const TraceRecord& r);
-  bool write_reception(std::int64_t seq, const TraceRecord& r);
+  bool write_reception(std::int64_t seq, const TraceRecord& r, std::uint8_t fate_label);
   bool write_state(std::int64_t seq, const TraceRecord& r);
   bool write_admm(std::int64_t seq, const TraceRecord& r);
   void write_record(std::int64_t seq, const TraceRecord& r);
   void append_decision(std::int32_t dst, std::size_t fate);
-  trace::LogTable table_for(std::string_view kind);
+  trace::LogTable table_for(std::string_view kind, std::uint8_t label);
+  std::size_t fate_of(std::string_view fate, std::uint8_t label);  // fates_.size(): not a fate
   void close_broadcast();
   void drain_all();
   void commit_batch();
@@ -88,9 +92,10 @@ class TableRouter {
   std::size_t batch_rows_, pending_ = 0;
   std::uint64_t seq_ = 0;
   std::chrono::steady_clock::time_point last_commit_{};
-  // The last kind and its table (runs of one kind are common: a broadcast's decisions).
-  std::string last_kind_;
-  trace::LogTable last_table_ = trace::LogTable::records;
+  // By label number (LabelIds): the table of a kind, the fate of a cause; 0 unknown, else
+  // the value + 1. Found by text once per label, not per record.
+  std::array<std::uint8_t, 256> table_by_label_{};
+  std::array<std::uint8_t, 256> fate_by_label_{};
 };
 
 }  // namespace dmpc::eventlog

@@ -112,9 +112,10 @@ void EventLogWriter::Impl::write_chunk(const Chunk& c) {
   try {
     const char* p = c.bytes.get();
     TraceRecord r;
+    LabelIds ids;
     for (std::size_t i = 0; i < c.records; ++i) {
-      p = codec_.decode(p, r);
-      router_.write(r);
+      p = codec_.decode(p, r, ids);
+      router_.write(r, ids);
     }
     router_.end_chunk(c.commit);
   } catch (...) {
