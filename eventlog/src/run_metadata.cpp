@@ -48,7 +48,7 @@ void write_run_start(Database& db, const RunInfo& info) {
   // The application_id goes into the file's header before WAL mode, so that the header on
   // disk marks the file as a dmpcsim log from its first write (check_replaceable).
   db.exec("PRAGMA page_size=16384; PRAGMA application_id=" + std::to_string(kApplicationId) +
-          "; PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL; PRAGMA foreign_keys=OFF; PRAGMA wal_autocheckpoint=64;");
+          "; PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL; PRAGMA foreign_keys=OFF; PRAGMA secure_delete=OFF; PRAGMA wal_autocheckpoint=64;");
   Transaction t(db);
   db.exec(schema_tables());
   Statement run(db,
