@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Logging overhead: the paper scenario without and with --db, N alternating runs each.
-# Prints the minimum and median wall seconds (to the millisecond) and the median CPU
-# seconds (user + sys, both threads). This machine's neighbours make single runs vary by
+# Prints the minimum and median wall seconds and the median CPU seconds (user + sys, both
+# threads), all to the millisecond (bash's `time`: /usr/bin/time rounds CPU to 10 ms). This machine's neighbours make single runs vary by
 # ±30%; the minimum is the least disturbed run. Usage: bench/logging_overhead.sh [N] [--set ...]
 set -euo pipefail
 bin=${DMPCSIM:-./build/app/dmpcsim}
@@ -12,8 +12,8 @@ trap 'rm -rf "$tmp"' EXIT
 timed() {  # timed FILE CMD...: appends "wall user sys" to FILE
   local out=$1
   shift
-  local t0=$EPOCHREALTIME
-  /usr/bin/time -o "$tmp/cpu" -f "%U %S" "$@"
+  local t0=$EPOCHREALTIME TIMEFORMAT='%3U %3S'
+  { time "$@" 2>&3; } 3>&2 2> "$tmp/cpu"
   local t1=$EPOCHREALTIME
   echo "$(awk -v a="$t0" -v b="$t1" 'BEGIN{printf "%.4f", b - a}') $(cat "$tmp/cpu")" >> "$out"
 }
@@ -33,5 +33,5 @@ bytes=$(stat -c %s "$tmp/p.sqlite")
 echo "runs: $n each, alternating"
 echo "wall minimum: without --db ${m0} s, with --db ${m1} s, overhead $(pct "$m0" "$m1")%"
 echo "wall median:  without --db ${w0} s, with --db ${w1} s, overhead $(pct "$w0" "$w1")%"
-echo "CPU median:   without --db ${c0} s, with --db ${c1} s"
+echo "CPU median:   without --db ${c0} s, with --db ${c1} s, extra $(awk -v a="$c0" -v b="$c1" 'BEGIN{printf "%.3f", b - a}') s ($(pct "$c0" "$c1")%)"
 echo "log: $events events in $rows table rows (decisions stored with their broadcast are not rows), $bytes bytes, $(awk -v b="$bytes" -v e="$events" 'BEGIN{printf "%.0f", b/e}') bytes/event"
