@@ -359,6 +359,45 @@ TEST(EventLog, SchemaRoundTripKeepsStatesResidualsAndTheRunRow) {
   EXPECT_EQ(count(db, "SELECT count(*) FROM sqlite_master WHERE type = 'index' AND name = 'states_robot'"), 1) << "indexes built at the end";
 }
 
+TEST(EventLog, RecordsPastTheCodecsLabelTableStillGoToTheTablesOfTheirKindsAndFates) {
+  // The codec numbers the first 250 label texts (by address) and the router looks tables
+  // and fates up per number; later texts travel inline and are looked up by text. Here a
+  // broadcast and its two decisions come after 260 other kinds, with their kind and fate
+  // texts at addresses of their own. Expectation: they are stored as any other (in
+  // broadcasts, with their fates by name), and every record comes back in events.
+  const std::string path = temp_path("many-labels.sqlite");
+  const RunInfo info{"t", "name: \"t\"", 42, {{1.0, 2.0}}, 0.3, {{1, "beacon"}}, {"delivered", "out_of_range", "random_loss"}};
+  std::vector<std::string> kinds;  // the texts live until the log is finished, as labels must
+  for (int i = 0; i < 260; ++i) kinds.push_back("custom." + std::to_string(i));
+  const std::string tx_kind(trace::MsgTx::kName), rx_kind(trace::MsgRx::kName), delivered("delivered"), lost("random_loss");
+  std::vector<TraceRecord> written;
+  for (std::size_t i = 0; i < kinds.size(); ++i)
+    written.push_back(TraceRecord{.t = Time::from_ns(static_cast<std::int64_t>(i)), .kind = kinds[i], .node = 1, .a = static_cast<std::int64_t>(i)});
+  const Time t = Time::from_ns(1000);
+  TraceRecord tx = trace::to_record(trace::MsgTx{.src = 0, .id = 7, .label = {1, 9, 2}, .size_bytes = 2, .payload = "\x01\x02"}, t);
+  tx.kind = tx_kind;
+  TraceRecord rx = trace::to_record(
+      trace::MsgRx{.src = 0, .dst = 3, .id = 7, .label = {1, 9, 2}, .size_bytes = 2, .t_sent = t, .fate = delivered, .delay_s = 0.0}, t);
+  rx.kind = rx_kind;
+  TraceRecord rx_lost = trace::to_record(
+      trace::MsgRx{.src = 0, .dst = 4, .id = 7, .label = {1, 9, 2}, .size_bytes = 2, .t_sent = t, .fate = lost}, t);
+  rx_lost.kind = rx_kind;
+  for (const TraceRecord& r : {tx, rx, rx_lost}) written.push_back(r);
+  {
+    EventLogWriter w(path, info, 50);
+    for (const TraceRecord& r : written) w.record(r);
+    w.finish("finished", "", "abc", written.size());
+  }
+  Database db(path, Database::Mode::read_only);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM events"), 263);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM events WHERE kind = 'custom.' || a AND robot = 1"), 260);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM records WHERE kind LIKE 'msg.%'"), 0) << "the message records are in their own tables";
+  Statement d(db, "SELECT decisions FROM broadcasts WHERE id = 7");
+  ASSERT_TRUE(d.step());
+  EXPECT_EQ(d.get_text(0), "[[3,0],[4,2]]");
+  EXPECT_EQ(count(db, "SELECT count(*) FROM message_fates WHERE (dst, fate) IN (VALUES (3, 'delivered'), (4, 'random_loss'))"), 2);
+}
+
 TEST(EventLog, PayloadsLargerThanAChunkRoundTrip) {
   // A record's bytes may exceed the 64 KiB chunk: the chunk grows for it.
   const std::string path = temp_path("big.sqlite");
