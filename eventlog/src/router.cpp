@@ -125,7 +125,8 @@ bool TableRouter::write_reception(std::int64_t seq, const TraceRecord& r, std::u
   if (m.id_plus_1 != rx.id + 1 || m.src != rx.src || m.label != rx.label.packed() || m.size != rx.size_bytes ||
       m.t_ns != t_sent || t < t_sent)
     return false;
-  const std::size_t fate = fate_of(rx.fate, fate_label);
+  const std::uint8_t known = fate_by_label_[fate_label];  // never set for kInline and kEmpty
+  const std::size_t fate = known != 0 ? known - 1u : fate_of(rx.fate, fate_label);
   if (fate == fates_.size()) return false;
   const std::int64_t delay = t - t_sent;
   if (fate == 0 ? !rx.delay_s || *rx.delay_s != Duration::nanoseconds(delay).seconds() || std::signbit(*rx.delay_s)
@@ -148,9 +149,9 @@ void TableRouter::append_decision(std::int32_t dst, std::size_t fate) {
   char* p = text;
   *p++ = b.decisions_size == 0 ? '[' : ',';
   *p++ = '[';
-  p = std::to_chars(p, p + 11, dst).ptr;
+  p = dst >= 0 && dst < 10 ? (*p = static_cast<char>('0' + dst), p + 1) : std::to_chars(p, p + 11, dst).ptr;
   *p++ = ',';
-  p = std::to_chars(p, p + 20, fate).ptr;
+  p = fate < 10 ? (*p = static_cast<char>('0' + fate), p + 1) : std::to_chars(p, p + 20, fate).ptr;
   *p++ = ']';
   decisions_.append(text, static_cast<std::size_t>(p - text));
   b.decisions_size += static_cast<std::uint32_t>(p - text);
