@@ -8,6 +8,7 @@
 #include "dmpc/core/mailbox.hpp"
 #include "dmpc/core/rng.hpp"
 #include "dmpc/core/simulation.hpp"
+#include "dmpc/core/trace.hpp"
 
 using namespace dmpc;
 using namespace dmpc::literals;
@@ -93,5 +94,31 @@ void BM_MailboxSendReceive(benchmark::State& state) {
 BENCHMARK(BM_MailboxSendReceive)->Unit(benchmark::kMillisecond);
 
 }  // namespace
+
+// The fingerprint's cost per record, on the mix of a swarm run: per broadcast one msg.tx and
+// eight msg.rx (four delivered, four out of range), and an admm.iter now and then.
+void BM_Fingerprint(benchmark::State& state) {
+  std::vector<TraceRecord> mix;
+  for (int b = 0; b < 64; ++b) {
+    TraceRecord tx{.t = Time::from_ns(100'000'000LL * b), .kind = "msg.tx", .node = b % 10, .a = b, .b = 7LL << 56, .c = 180};
+    mix.push_back(tx);
+    for (int r = 0; r < 8; ++r) {
+      TraceRecord rx = tx;
+      rx.kind = "msg.rx";
+      rx.peer = r;
+      rx.cause = r < 4 ? "delivered" : "out_of_range";
+      rx.v = {r < 4 ? 0.0 : 0.0, 0.1 * b};
+      rx.nv = 2;
+      mix.push_back(rx);
+    }
+    if (b % 4 == 0) mix.push_back({.t = tx.t, .kind = "admm.iter", .node = b % 10, .a = b, .b = 3, .v = {1e-3, 2e-4, 0.5, 12.0}, .nv = 4});
+  }
+  FingerprintSink fp;
+  for (auto _ : state)
+    for (const TraceRecord& r : mix) fp.record(r);
+  benchmark::DoNotOptimize(fp.value());
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * mix.size()));
+}
+BENCHMARK(BM_Fingerprint);
 
 BENCHMARK_MAIN();

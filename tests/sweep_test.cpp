@@ -485,6 +485,22 @@ TEST(Sweep, TheEmittedSlurmScriptsRunTheShardsAndTheMerge) {
   EXPECT_EQ(read(dir + "/out/merged/results.csv"), read(dir + "/all/results.csv"));
 }
 
+TEST(Sweep, TheSlurmScriptOfAThreadedSweepAsksForJobsTimesThreadsCpusAndPassesTheThreadsOn) {
+  const std::string dir = temp_dir("slurm_threads");
+  const std::string file = write_sweep(dir, small_sweep_text());
+  const app::SweepPlan p = app::load_sweep(file);
+  const std::string a = read(app::write_slurm(p, file, dir + "/out", 2, DMPCSIM_BIN, 3, 2)[0]);
+  EXPECT_NE(a.find("#SBATCH --cpus-per-task=6\n"), std::string::npos) << a;
+  EXPECT_NE(a.find(" -j 3 --threads 2 --out "), std::string::npos) << a;
+  const std::string one = read(app::write_slurm(p, file, dir + "/out1", 2, DMPCSIM_BIN, 3, 1)[0]);
+  EXPECT_NE(one.find("#SBATCH --cpus-per-task=3\n"), std::string::npos) << one;
+  EXPECT_EQ(one.find("--threads"), std::string::npos) << one;
+  // Both scripts run, and the threaded shard has the rows of the unthreaded one.
+  for (const char* out : {"/out", "/out1"})
+    ASSERT_EQ(std::system(("SLURM_ARRAY_TASK_ID=1 bash " + dir + out + "/sweep.slurm > /dev/null").c_str()), 0) << out;
+  EXPECT_EQ(read(dir + "/out/shard-1/results.csv"), read(dir + "/out1/shard-1/results.csv"));
+}
+
 TEST(Sweep, WithDbEveryRunKeepsItsEventLog) {
   const std::string dir = temp_dir("db");
   std::string text = small_sweep_text();

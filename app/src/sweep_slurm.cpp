@@ -11,8 +11,13 @@ namespace dmpc::app {
 namespace fs = std::filesystem;
 
 std::vector<std::string> write_slurm(const SweepPlan& plan, const std::string& sweep_file, const std::string& out_dir,
-                                     std::size_t shards, const std::string& dmpcsim, unsigned jobs_per_task) {
+                                     std::size_t shards, const std::string& dmpcsim, unsigned jobs_per_task, unsigned threads) {
   if (shards < 1) throw std::invalid_argument("--emit-slurm: at least 1 shard");
+  if (threads < 1) throw std::invalid_argument("--threads: at least 1");
+  // A task runs jobs_per_task runs at a time, each on `threads` threads: it asks for both.
+  // With one thread a run, -j follows the CPUs Slurm granted.
+  const std::string jobs = threads == 1 ? "${SLURM_CPUS_PER_TASK:-" + std::to_string(jobs_per_task) + "}"
+                                        : std::to_string(jobs_per_task) + " --threads " + std::to_string(threads);
   fs::create_directories(out_dir);
   const std::string abs_out = fs::absolute(out_dir).string();
   const std::string abs_sweep = fs::absolute(sweep_file).string();
@@ -26,11 +31,11 @@ std::vector<std::string> write_slurm(const SweepPlan& plan, const std::string& s
     << "# Each task runs one deterministic shard; re-submitting resumes (finished runs are skipped).\n"
     << "#SBATCH --job-name=dmpc-" << plan.name << "\n"
     << "#SBATCH --array=1-" << shards << "\n"
-    << "#SBATCH --cpus-per-task=" << jobs_per_task << "\n"
+    << "#SBATCH --cpus-per-task=" << jobs_per_task * threads << "\n"
     << "#SBATCH --output=" << abs_out << "/slurm-%A_%a.out\n"
     << "set -euo pipefail\n"
-    << "exec " << abs_bin << " sweep " << abs_sweep << " --shard ${SLURM_ARRAY_TASK_ID}/" << shards << " -j "
-    << "${SLURM_CPUS_PER_TASK:-" << jobs_per_task << "} --out " << abs_out << "/shard-${SLURM_ARRAY_TASK_ID}\n";
+    << "exec " << abs_bin << " sweep " << abs_sweep << " --shard ${SLURM_ARRAY_TASK_ID}/" << shards << " -j " << jobs
+    << " --out " << abs_out << "/shard-${SLURM_ARRAY_TASK_ID}\n";
   std::ostringstream m;
   m << "#!/bin/bash\n"
     << "# Merges the shards of the sweep '" << plan.name << "' into " << abs_out << "/merged.\n"

@@ -2,7 +2,6 @@
 
 #include <cmath>
 #include <cstdio>
-#include <cstring>
 
 #include "dmpc/core/ops.hpp"
 #include "dmpc/core/rng.hpp"
@@ -34,28 +33,17 @@ std::size_t MemorySink::count(std::string_view kind, std::string_view cause) con
   return n;
 }
 
-std::uint64_t FingerprintSink::label_hash(std::string_view s) {
-  if (s.empty() || s.size() > LabelSlot{}.text.size()) return hash_label(s);
-  LabelSlot& slot = labels_[(reinterpret_cast<std::uintptr_t>(s.data()) >> 3) % labels_.size()];
-  if (slot.size != s.size() || std::memcmp(slot.text.data(), s.data(), s.size()) != 0) {
-    slot.size = s.size();
-    std::memcpy(slot.text.data(), s.data(), s.size());
-    slot.hash = hash_label(s);
-  }
-  return slot.hash;
-}
-
 void FingerprintSink::do_record(const TraceRecord& r) {
   std::uint64_t h = h_;
   h = hash_combine(h, static_cast<std::uint64_t>(r.t.ns()));
-  h = hash_combine(h, label_hash(r.kind));
+  h = hash_combine(h, hash_label(r.kind));
   h = hash_combine(h, static_cast<std::uint64_t>(static_cast<std::int64_t>(r.node)));
   h = hash_combine(h, static_cast<std::uint64_t>(static_cast<std::int64_t>(r.peer)));
   h = hash_combine(h, static_cast<std::uint64_t>(r.a));
   h = hash_combine(h, static_cast<std::uint64_t>(r.b));
   h = hash_combine(h, static_cast<std::uint64_t>(r.c));
   h = hash_combine(h, static_cast<std::uint64_t>(r.d));
-  h = hash_combine(h, label_hash(r.cause));
+  h = hash_combine(h, hash_label(r.cause));
   for (std::uint8_t i = 0; i < r.nv; ++i) {
     const double q = r.v[i] * inv_quantum_;
     // Saturate instead of overflowing llround; NaN hashes as a fixed word.

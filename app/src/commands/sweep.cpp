@@ -51,7 +51,7 @@ struct SweepArgs {
 };
 
 int emit_slurm(const SweepArgs& a, const app::SweepPlan& plan, unsigned jobs) {
-  const auto paths = app::write_slurm(plan, a.file, a.opt.out_dir, a.slurm, a.opt.dmpcsim, jobs);
+  const auto paths = app::write_slurm(plan, a.file, a.opt.out_dir, a.slurm, a.opt.dmpcsim, jobs, a.opt.threads);
   std::printf("wrote %s and %s (%zu runs in %u shards). Submit with:\n  jid=$(sbatch --parsable %s)\n  sbatch "
               "--dependency=afterok:$jid %s\n",
               paths[0].c_str(), paths[1].c_str(), plan.runs.size(), a.slurm, paths[0].c_str(), paths[1].c_str());

@@ -101,9 +101,11 @@ std::size_t merge_sweeps(const std::vector<std::string>& dirs, const std::string
 // Reads the plan stored in a sweep directory.
 SweepPlan stored_plan(const std::string& dir);
 
-// A Slurm job-array script running `shards` shards of the sweep into DIR/shard-I, and a
-// merge script; returns the paths written.
+// A Slurm job-array script running `shards` shards of the sweep into DIR/shard-I (each task
+// `jobs_per_task` runs at a time, each on `threads` threads), and a merge script; returns
+// the paths written.
 std::vector<std::string> write_slurm(const SweepPlan& plan, const std::string& sweep_file, const std::string& out_dir,
-                                     std::size_t shards, const std::string& dmpcsim, unsigned jobs_per_task);
+                                     std::size_t shards, const std::string& dmpcsim, unsigned jobs_per_task,
+                                     unsigned threads = 1);
 
 }  // namespace dmpc::app

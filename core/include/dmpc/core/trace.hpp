@@ -100,16 +100,6 @@ class FingerprintSink final : public TraceSink {
 
  private:
   void do_record(const TraceRecord& r) override;
-  // hash_label(s), remembered for short labels (a run has a few dozen distinct ones): a
-  // slot is found by the text's address and hit only when its text equals s, so the value
-  // is hash_label(s) whatever buffer s lives in.
-  std::uint64_t label_hash(std::string_view s);
-  struct LabelSlot {
-    std::array<char, 24> text{};
-    std::size_t size = SIZE_MAX;
-    std::uint64_t hash = 0;
-  };
-  std::array<LabelSlot, 32> labels_{};
   double inv_quantum_;
   std::uint64_t h_ = 0x6a09e667f3bcc908ULL;
   std::uint64_t n_ = 0;
