@@ -150,6 +150,45 @@ TEST(RunMetrics, SafetyMetricsEqualTheAllPairsDefinitionBitForBit) {
   }
 }
 
+TEST(RunMetrics, FromEachRobotsStatesEqualFromTheInterleavedStatesBitForBit) {
+  // The run computes the metrics from each robot's own states, without interleaving them:
+  // every metric must be the same bits as from the interleaved vector. Random walks about
+  // a unit circle (phi = |x| - 1) that converge, cross and turn, over 200 steps.
+  RngStream g(11, stream_key("test.metrics.per_robot"));
+  for (const int n : {1, 3, 40}) {
+    const int steps = 200;
+    std::vector<std::vector<StateRecord>> per(static_cast<std::size_t>(n));
+    std::vector<StateRecord> interleaved;
+    auto x = uniform_square(g, n, 3.0);
+    for (int k = 0; k < steps; ++k)
+      for (int i = 0; i < n; ++i) {
+        Vec2& xi = x[static_cast<std::size_t>(i)];
+        xi += Vec2(g.uniform(-0.05, 0.05), g.uniform(-0.05, 0.05)) + 0.02 * Vec2(-xi.y(), xi.x()) - 0.05 * (xi.norm() - 1) * xi;
+        const StateRecord r{0.1 * k, i, xi, Vec2(0.5, 0.5), xi.norm() - 1};
+        per[static_cast<std::size_t>(i)].push_back(r);
+        interleaved.push_back(r);
+      }
+    std::vector<const std::vector<StateRecord>*> ptrs;
+    for (const auto& v : per) ptrs.push_back(&v);
+    const RunMetrics a = compute_metrics(interleaved, n, 0.1);
+    const RunMetrics b = compute_metrics(ptrs, 0.1);
+    EXPECT_EQ(a.min_distance, b.min_distance) << n;
+    EXPECT_EQ(a.collisions, b.collisions) << n;
+    EXPECT_EQ(a.first_collision_t, b.first_collision_t) << n;
+    EXPECT_EQ(a.final_max_abs_phi, b.final_max_abs_phi) << n;
+    EXPECT_EQ(a.convergence_time, b.convergence_time) << n;
+    EXPECT_EQ(a.robot_convergence_time, b.robot_convergence_time) << n;
+    EXPECT_EQ(a.angular_speed, b.angular_speed) << n;
+    EXPECT_NE(a.angular_speed, std::vector<double>(static_cast<std::size_t>(n), 0.0)) << "the walks turn";
+    // A robot with a step missing: no metrics, as from an interleaved vector that does
+    // not divide into steps.
+    if (n > 1) {
+      per.back().pop_back();
+      EXPECT_EQ(compute_metrics(ptrs, 0.1).robot_convergence_time.size(), 0u) << n;
+    }
+  }
+}
+
 namespace {
 
 std::vector<GraphEdge> random_geometric(RngStream& g, int n, double side, double range) {

@@ -149,6 +149,32 @@ TEST(Range, UnitDiskDeliversWithinRangeOnly) {
   EXPECT_TRUE(n.fates(0, 3).empty()) << "beyond the trace radius (2 x range) a node is no receiver";
 }
 
+TEST(Range, TheReceiversOfABroadcastFollowEveryMoveOfTheSenderOrOfAnyOtherNode) {
+  // The medium keeps a node's receivers between broadcasts until a node moves: a move of
+  // the sender, of a receiver, or of a node that was not one must all show at the next
+  // broadcast; standing still (the same position set again) changes nothing.
+  Net n(base(), {{0, 0}, {0.5, 0}, {1.5, 0}, {9, 0}});
+  const auto fates_now = [&] {
+    n.trace = MemorySink{};
+    n.medium->broadcast(0, n.bytes(), {});
+    std::vector<std::string> f;
+    for (NodeId d = 1; d <= 3; ++d) f.push_back(n.fates(0, d).empty() ? "-" : n.fates(0, d)[0]);
+    return f;
+  };
+  using V = std::vector<std::string>;
+  EXPECT_EQ(fates_now(), (V{"delivered", "out_of_range", "-"}));
+  n.medium->set_position(3, {0.9, 0});  // a non-receiver comes within range
+  EXPECT_EQ(fates_now(), (V{"delivered", "out_of_range", "delivered"}));
+  n.medium->set_position(1, {1.2, 0});  // a receiver moves out of range, not of the trace radius
+  EXPECT_EQ(fates_now(), (V{"out_of_range", "out_of_range", "delivered"}));
+  n.medium->set_position(0, {1.0, 0});  // the sender moves: node 2 at 0.5 m, node 3 at 0.1 m
+  EXPECT_EQ(fates_now(), (V{"delivered", "delivered", "delivered"}));
+  n.medium->set_position(0, {1.0, 0});  // the same position: the same receivers
+  EXPECT_EQ(fates_now(), (V{"delivered", "delivered", "delivered"}));
+  n.medium->set_position(0, {20, 0});  // far from all: no receiver
+  EXPECT_EQ(fates_now(), (V{"-", "-", "-"}));
+}
+
 TEST(Range, NodesFarOutsideTheGridShareAnEdgeCellAndStillGetTheirTrueFates) {
   // Positions whose cell index does not fit the grid (1e300 m, and beyond 2^30 cells of
   // 2 m) are clamped to an edge cell: the receiver set still follows the true distance.

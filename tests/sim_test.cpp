@@ -68,6 +68,39 @@ TEST(Determinism, SameSeedGivesTheSameFingerprintAndAnotherSeedWithLossADifferen
             run_scenario(short_paper(5)).fingerprint);
 }
 
+TEST(Determinism, ARunThatKeepsNoStatesHasTheSameMetricsFingerprintAndExtent) {
+  // dmpcsim run does not keep RunResult::states (RunOptions::keep_states): the metrics
+  // come from each robot's states and the field grid from the extent. Both must be those
+  // of a run that keeps them (paper_crash: a robot crashes at 15 s).
+  const RunConfig rc = load_scenario(scenario_path("paper_crash.textproto"), {{"duration_s", "20"}});
+  const RunResult kept = run_scenario(rc);
+  RunOptions o;
+  o.keep_states = false;
+  const RunResult lean = run_scenario(rc, o);
+  EXPECT_TRUE(lean.states.empty());
+  ASSERT_FALSE(kept.states.empty());
+  EXPECT_EQ(lean.fingerprint, kept.fingerprint);
+  EXPECT_EQ(lean.metrics.min_distance, kept.metrics.min_distance);
+  EXPECT_EQ(lean.metrics.collisions, kept.metrics.collisions);
+  EXPECT_EQ(lean.metrics.convergence_time, kept.metrics.convergence_time);
+  EXPECT_EQ(lean.metrics.robot_convergence_time, kept.metrics.robot_convergence_time);
+  EXPECT_EQ(lean.metrics.angular_speed, kept.metrics.angular_speed);
+  EXPECT_EQ(lean.metrics.final_max_abs_phi, kept.metrics.final_max_abs_phi);
+  // The metrics are those of the interleaved states' definition.
+  const agents::RunMetrics m = agents::compute_metrics(kept.states, kept.robots, rc.robot_radius);
+  EXPECT_EQ(lean.metrics.min_distance, m.min_distance);
+  EXPECT_EQ(lean.metrics.angular_speed, m.angular_speed);
+  double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+  for (const auto& st : kept.states) {
+    x0 = std::min(x0, st.x.x()), x1 = std::max(x1, st.x.x());
+    y0 = std::min(y0, st.x.y()), y1 = std::max(y1, st.x.y());
+  }
+  EXPECT_EQ(lean.extent.x0, x0);
+  EXPECT_EQ(lean.extent.x1, x1);
+  EXPECT_EQ(lean.extent.y0, y0);
+  EXPECT_EQ(lean.extent.y1, y1);
+}
+
 TEST(Scenarios, EveryShippedScenarioLoads) {
   for (const char* f : {"paper.textproto", "paper_eta3_1.textproto", "paper_eta3_10.textproto", "paper_loss10.textproto",
                         "paper_burst.textproto", "paper_latency.textproto", "paper_linkfail.textproto",

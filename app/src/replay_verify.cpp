@@ -103,6 +103,7 @@ int verify_log(const std::string& db_path, std::ostream& out, const std::functio
     opt.extra_sink = &w;
     opt.should_stop = stopped;
     opt.threads = threads;
+    opt.keep_states = false;  // the log has them
     const RunResult r = run_scenario(rc, opt);
     if (stopped()) return 130;  // the writer and then the temporary file are removed
     re_executed_s = r.sim_time_s;
