@@ -27,9 +27,22 @@ namespace detail {
 // thousands of robots the general allocator's cost for these was a tenth of the engine
 // thread's serial work. Blocks go back to a free list of their class (at most `keep` a
 // class) and are reused by the next frame of that class on the same thread.
+// Under AddressSanitizer the frames go straight to the heap, so that a use of a destroyed
+// frame is still reported.
+#if defined(__SANITIZE_ADDRESS__)
+#define DMPC_FRAME_CACHE 0
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define DMPC_FRAME_CACHE 0
+#endif
+#endif
+#ifndef DMPC_FRAME_CACHE
+#define DMPC_FRAME_CACHE 1
+#endif
 class FrameCache {
  public:
   static void* allocate(std::size_t n) {
+    if constexpr (!DMPC_FRAME_CACHE) return ::operator new(n);
     const std::size_t c = class_of(n);
     if (c >= classes) return ::operator new(n);
     if (!dead()) {
@@ -43,6 +56,10 @@ class FrameCache {
     return ::operator new(c * granule);
   }
   static void deallocate(void* p, std::size_t n) noexcept {
+    if constexpr (!DMPC_FRAME_CACHE) {
+      ::operator delete(p);
+      return;
+    }
     const std::size_t c = class_of(n);
     if (c < classes && !dead()) {
       Lists& l = lists();
