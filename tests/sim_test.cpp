@@ -3,9 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <map>
 
 #include "dmpc/agents/metrics.hpp"
 #include "dmpc/app/runner.hpp"
+#include "dmpc/core/trace.hpp"
 
 using namespace dmpc;
 using namespace dmpc::app;
@@ -86,10 +88,16 @@ TEST(Determinism, ARunThatKeepsNoStatesHasTheSameMetricsFingerprintAndExtent) {
   EXPECT_EQ(lean.metrics.robot_convergence_time, kept.metrics.robot_convergence_time);
   EXPECT_EQ(lean.metrics.angular_speed, kept.metrics.angular_speed);
   EXPECT_EQ(lean.metrics.final_max_abs_phi, kept.metrics.final_max_abs_phi);
-  // The metrics are those of the interleaved states' definition.
+  // The metrics are those of the interleaved states' definition, every field.
   const agents::RunMetrics m = agents::compute_metrics(kept.states, kept.robots, rc.robot_radius);
   EXPECT_EQ(lean.metrics.min_distance, m.min_distance);
+  EXPECT_EQ(lean.metrics.collisions, m.collisions);
+  EXPECT_EQ(lean.metrics.first_collision_t, m.first_collision_t);
+  EXPECT_EQ(lean.metrics.final_max_abs_phi, m.final_max_abs_phi);
+  EXPECT_EQ(lean.metrics.convergence_time, m.convergence_time);
+  EXPECT_EQ(lean.metrics.robot_convergence_time, m.robot_convergence_time);
   EXPECT_EQ(lean.metrics.angular_speed, m.angular_speed);
+  EXPECT_EQ(m.robot_convergence_time.size(), 8u);
   double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
   for (const auto& st : kept.states) {
     x0 = std::min(x0, st.x.x()), x1 = std::max(x1, st.x.x());
@@ -99,6 +107,37 @@ TEST(Determinism, ARunThatKeepsNoStatesHasTheSameMetricsFingerprintAndExtent) {
   EXPECT_EQ(lean.extent.x1, x1);
   EXPECT_EQ(lean.extent.y0, y0);
   EXPECT_EQ(lean.extent.y1, y1);
+}
+
+TEST(Faults, ARobotRestartedWithinTheCycleOfItsCrashSitsOutThatCycleAndJoinsTheNext) {
+  // Robot 3 crashes at 1.005 s and restarts at 1.010 s, while its first solve of cycle 10
+  // (at 1.0 s) is still "computing" (compute_time fixed, 15 ms). The restarted robot has
+  // a fresh controller with no neighbours set up: it must not carry on with cycle 10 (it
+  // once solved an empty problem there and the run crashed), but end it as crashed and
+  // run every later cycle to n_max, as the others do. The same at 2 threads.
+  std::string text = read_text_file(scenario_path("paper_crash.textproto"), "paper_crash");
+  text.replace(text.find("duration_s: 60"), 14, "duration_s: 2");
+  text.replace(text.find("timing { dt_s: 0.1 }"), 20, R"(timing { dt_s: 0.1 compute_time: "fixed" compute_fixed_s: 0.015 })");
+  text.replace(text.find("faults {"), std::string::npos,
+               "faults { t_s: 1.005 kind: \"node_crash\" a: 3 }\nfaults { t_s: 1.01 kind: \"node_restart\" a: 3 }\n");
+  const RunConfig rc = load_scenario_text(text, "crash_restart");
+  std::string fingerprint;
+  for (const unsigned threads : {1u, 2u}) {
+    MemorySink trace;
+    RunOptions o;
+    o.extra_sink = &trace;
+    o.threads = threads;
+    const RunResult r = run_scenario(rc, o);
+    std::map<std::int64_t, std::string> ends;  // robot 3's cycle.end reasons by cycle
+    for (const auto& x : trace.records())
+      if (x.kind == "cycle.end" && x.node == 3) ends[x.a] = x.cause;
+    ASSERT_EQ(ends.size(), 20u) << threads;
+    for (const auto& [c, reason] : ends) EXPECT_EQ(reason, c == 10 ? "crashed" : "n_max") << "cycle " << c;
+    EXPECT_EQ(trace.count("robot.restart"), 1u);
+    EXPECT_EQ(r.cycle_ends.crashed, 1u);
+    if (threads == 1) fingerprint = r.fingerprint;
+    else EXPECT_EQ(r.fingerprint, fingerprint);
+  }
 }
 
 TEST(Scenarios, EveryShippedScenarioLoads) {

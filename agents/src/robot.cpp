@@ -78,7 +78,7 @@ Robot::Robot(Simulation& sim, netsim::Transport& medium, TraceSink& trace, int i
   if (node_ != id_) throw std::logic_error("Robot: robots must be added to the medium in id order");
   // What a run records per cycle, reserved once (growing by doubling kept up to twice this,
   // and a copy at every growth: at 10 000 robots a few hundred MB).
-  const auto cycles = static_cast<std::size_t>(std::clamp(timing_.cycles, 0, 1 << 20));
+  const auto cycles = static_cast<std::size_t>(std::clamp(timing_.cycles, 0, 1 << 16));  // longer runs grow
   states_.reserve(cycles + 1);
   stats_.solve_wall_s.reserve(cycles * static_cast<std::size_t>(std::max(cfg_.n_max, 0)));
   stats_.final_residuals.reserve(cycles);
@@ -334,6 +334,7 @@ Duration Robot::compute_delay(double wall_s) const {
 
 void Robot::crash() {
   crashed_ = true;
+  cycle_live_ = false;
   medium_.set_node_up(node_, false);
   advance_plant(sim_.now());
   applied_ = Vec2::Zero();
@@ -364,13 +365,16 @@ Task<void> Robot::run() {
     // transmits, so range decisions see the positions at t0, as the beacons say.
     co_await sim_.sleep_for(Duration{});
     if (crashed_) continue;
+    // A crash ends the cycle; a restart within it does not revive it: the robot, with its
+    // fresh controller, joins at the next cycle's beacon phase.
+    cycle_live_ = true;
     cycle_ = static_cast<std::uint32_t>(c);
     cycles_.drop_before(cycle_);
     co_await beacon_phase(t0, t_end);
-    if (crashed_) continue;
+    if (!cycle_live_) continue;
     begin_cycle(c);
     const CycleOutcome out = co_await iterate(c, t_end);
-    if (crashed_) continue;
+    if (!cycle_live_) continue;
     apply(c, out);
   }
   co_await sim_.sleep_until(Time{} + timing_.dt * timing_.cycles);
@@ -404,7 +408,7 @@ void Robot::begin_cycle(int c) {
 Task<Robot::CycleOutcome> Robot::iterate(int c, Time t_end) {
   CycleOutcome out;
   std::string_view ran_out = trace::cycle_end::window_beacon;  // which phase reached t_end
-  for (int k = 0; k < cfg_.n_max && sim_.now() < t_end && !crashed_; ++k) {
+  for (int k = 0; k < cfg_.n_max && sim_.now() < t_end && cycle_live_; ++k) {
     // The solve is offloaded: it runs with the other robots' solves of this instant, once
     // the instant has no other event, on the run's threads (docs/DETERMINISM.md,
     // "Multi-core runs"). It touches only ctl_; everything else happens after resuming.
@@ -424,16 +428,16 @@ Task<Robot::CycleOutcome> Robot::iterate(int c, Time t_end) {
     stats_.solve_failures += !sr.ok();
     const Duration cd = compute_delay(wall);
     if (cd.ns() > 0) co_await sim_.sleep_for(cd);
-    if (sim_.now() >= t_end || crashed_) {  // the solve overran the cycle
+    if (sim_.now() >= t_end || !cycle_live_) {  // the solve overran the cycle, or a crash ended it
       ran_out = trace::cycle_end::solve_overrun;
       break;
     }
     const auto uk = static_cast<std::uint32_t>(k);
     co_await exchange_updates(uk, t_end, std::move(update));
-    if (crashed_) break;
+    if (!cycle_live_) break;
     const bool updates_ran_out = sim_.now() >= t_end;
     co_await exchange_z(uk, t_end);
-    if (crashed_) break;
+    if (!cycle_live_) break;
     if (sim_.now() >= t_end) ran_out = updates_ran_out ? trace::cycle_end::window_update : trace::cycle_end::window_z;
     out.residuals = ctl_->update_duals();
     ++out.iterations;
@@ -442,7 +446,7 @@ Task<Robot::CycleOutcome> Robot::iterate(int c, Time t_end) {
                          .status = static_cast<std::int64_t>(sr.status), .solve_time_s = wall});
   }
   // n_max reached counts as n_max even if the last iteration ended at t_end.
-  const std::string_view reason = crashed_                        ? trace::cycle_end::crashed
+  const std::string_view reason = !cycle_live_                    ? trace::cycle_end::crashed
                                   : out.iterations >= cfg_.n_max ? trace::cycle_end::n_max
                                                                   : ran_out;
   if (reason == trace::cycle_end::crashed) ++stats_.cycles_crashed;
@@ -472,7 +476,7 @@ Task<void> Robot::exchange_z(std::uint32_t k, Time t_end) {
   send(ze);
   co_await collect_until(std::min(sim_.now() + timing_.z_window, t_end),
                          [&] { return cycles_.have_all_z(cycle_, k); });
-  if (crashed_) co_return;
+  if (!cycle_live_) co_return;
   for (int j : xi_)  // z_j of iteration k; if it is missing the last value stays
     if (const Vec2* z = cycles_.z(cycle_, j, k)) ctl_->set_neighbour_z(j, *z);
 }

@@ -152,6 +152,8 @@ void write_part(const std::string& path, const LiveResult& r) {
   s += line("primal", st.final_residuals.begin(), st.final_residuals.end(), [](const auto& x) { return num(x.primal); });
   s += line("dual", st.final_residuals.begin(), st.final_residuals.end(), [](const auto& x) { return num(x.dual); });
   s += line("iterations", st.iterations_completed.begin(), st.iterations_completed.end(), u64);
+  // The part needs the robot's states: the live runtime gathers with states kept (gather_run's
+  // default), whatever RunOptions::keep_states says.
   for (const auto& x : r.run.states)
     s += "state " + num(x.t) + " " + std::to_string(x.robot) + " " + num(x.x.x()) + " " + num(x.x.y()) + " " + num(x.theta.x()) +
          " " + num(x.theta.y()) + " " + num(x.phi) + "\n";

@@ -28,7 +28,9 @@ struct AdmmPair {
 
 // P_i: the pairs ordered by id, in one vector. A robot has a handful; a node-based map
 // scattered them over the heap, and at thousands of robots the engine thread's walks over
-// them were cache misses. The interface is the part of std::map that is used.
+// them were cache misses. The interface is the part of std::map that is used; unlike a
+// map's, inserting (operator[]) and erasing move the other elements: references and
+// iterators into it do not survive them.
 class PairMap {
  public:
   using value_type = std::pair<int, AdmmPair>;

@@ -165,6 +165,7 @@ class Robot final : public netsim::Receiver {
   double phi_ = 0;  // phi(x_), kept with x_
   Time plant_t_{};
   bool crashed_ = false;
+  bool cycle_live_ = false;  // the current cycle runs: set as it starts, cleared by a crash
   std::vector<StateRecord> states_;
   RobotStats stats_;
 };

@@ -27,25 +27,28 @@ namespace detail {
 // thousands of robots the general allocator's cost for these was a tenth of the engine
 // thread's serial work. Blocks go back to a free list of their class (at most `keep` a
 // class) and are reused by the next frame of that class on the same thread.
-// Under AddressSanitizer the frames go straight to the heap, so that a use of a destroyed
-// frame is still reported.
+// Under AddressSanitizer the frames go back to the heap when destroyed, so that a use of a
+// destroyed frame is still reported. Blocks are of their class's size either way, so a
+// block may be freed where the cache is on even if it was allocated where it is off.
 #if defined(__SANITIZE_ADDRESS__)
-#define DMPC_FRAME_CACHE 0
+#define DMPC_FRAME_CACHE_OFF 1
 #elif defined(__has_feature)
 #if __has_feature(address_sanitizer)
-#define DMPC_FRAME_CACHE 0
+#define DMPC_FRAME_CACHE_OFF 1
 #endif
 #endif
-#ifndef DMPC_FRAME_CACHE
-#define DMPC_FRAME_CACHE 1
+#ifdef DMPC_FRAME_CACHE_OFF
+inline constexpr bool kFrameCache = false;
+#undef DMPC_FRAME_CACHE_OFF
+#else
+inline constexpr bool kFrameCache = true;
 #endif
 class FrameCache {
  public:
   static void* allocate(std::size_t n) {
-    if constexpr (!DMPC_FRAME_CACHE) return ::operator new(n);
     const std::size_t c = class_of(n);
     if (c >= classes) return ::operator new(n);
-    if (!dead()) {
+    if (kFrameCache && !dead()) {
       Lists& l = lists();
       if (void* p = l.head[c]) {
         l.head[c] = *static_cast<void**>(p);
@@ -56,12 +59,8 @@ class FrameCache {
     return ::operator new(c * granule);
   }
   static void deallocate(void* p, std::size_t n) noexcept {
-    if constexpr (!DMPC_FRAME_CACHE) {
-      ::operator delete(p);
-      return;
-    }
     const std::size_t c = class_of(n);
-    if (c < classes && !dead()) {
+    if (kFrameCache && c < classes && !dead()) {
       Lists& l = lists();
       if (l.count[c] < keep) {
         *static_cast<void**>(p) = l.head[c];
@@ -74,7 +73,7 @@ class FrameCache {
   }
 
  private:
-  static constexpr std::size_t granule = 64, classes = 64, keep = 4096;  // frames up to 4 KiB
+  static constexpr std::size_t granule = 64, classes = 64, keep = 4096;  // frames below 4 KiB
   static std::size_t class_of(std::size_t n) { return (n + granule - 1) / granule; }
   struct Lists {
     void* head[classes] = {};
