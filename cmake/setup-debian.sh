@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Installs, from Debian 12 packages, exactly the build and test dependencies that are
 # missing. Quiet and harmless when everything is present. Run as root or with sudo.
+# --peers also installs what the peer baselines of docs/PERFORMANCE.md need (ns-3 for
+# ../shared/peers/ns3_*.sh); neither the build nor the tests use it.
 set -euo pipefail
 pkgs=(
   g++ cmake ninja-build pkg-config git
@@ -13,6 +15,7 @@ pkgs=(
   python3 python3-numpy python3-matplotlib python3-pytest
   chromium chromium-driver python3-selenium
 )
+[[ ${1:-} == --peers ]] && pkgs+=(libns3-dev)
 missing=()
 for p in "${pkgs[@]}"; do
   st=$(dpkg-query -W -f='${Status}' "$p" 2>/dev/null || true)
