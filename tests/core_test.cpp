@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iomanip>
 #include <set>
 #include <tuple>
 #include <variant>
@@ -508,6 +509,67 @@ TEST(Trace, FingerprintDependsOnOrderAndRoundsFloats) {
   m.record(r2);
   EXPECT_EQ(m.count("a"), 1u);
   EXPECT_EQ(m.count("b", "random_loss"), 1u);
+}
+
+TEST(Trace, EverySlotOfARecordEntersTheFingerprint) {
+  const auto fp = [](const TraceRecord& r) {
+    FingerprintSink s;
+    s.record(r);
+    return s.value();
+  };
+  const TraceRecord base{Time::from_ns(5), "msg.rx", 2, 3, 4, 5, 6, 7, "delivered", {0.1, 0.2, 0.3, 0.4, 0.5, 0.6}, 6};
+  std::vector<TraceRecord> changed(16, base);
+  changed[0].t = Time::from_ns(6);
+  changed[1].kind = "msg.tx";
+  changed[2].node = 3;
+  changed[3].peer = 2;
+  changed[4].a = 5;
+  changed[5].b = 4;
+  changed[6].c = 7;
+  changed[7].d = 6;
+  changed[8].cause = "delivere";
+  for (int i = 0; i < 6; ++i) changed[static_cast<std::size_t>(9 + i)].v[static_cast<std::size_t>(i)] += 1e-6;
+  changed[15].nv = 5;
+  std::set<std::uint64_t> seen{fp(base)};
+  for (std::size_t i = 0; i < changed.size(); ++i) EXPECT_TRUE(seen.insert(fp(changed[i])).second) << "slot change " << i;
+  // Two values swapped between slots are two changes, not none.
+  TraceRecord swapped = base;
+  std::swap(swapped.a, swapped.b);
+  EXPECT_NE(fp(swapped), fp(base));
+  // Labels by content, whatever their storage, at every length around the 8-byte groups.
+  for (const std::string text : {"", "a", "msg.rx", "abcdefgh", "abcdefghi", "out_of_range", "0123456789abcdef0"}) {
+    std::string copy = text;
+    TraceRecord a = base, b = base;
+    a.cause = text;
+    b.cause = copy;
+    EXPECT_EQ(fp(a), fp(b)) << text;
+    if (!copy.empty()) {
+      copy.back() ^= 1;
+      b.cause = copy;
+      EXPECT_NE(fp(a), fp(b)) << text << ": its last byte";
+    }
+  }
+}
+
+TEST(Trace, FingerprintRoundsValuesHalfAwayFromZeroLikeLlround) {
+  const auto fp = [](double v) {
+    FingerprintSink s(1.0);  // quantum 1: the value itself is rounded
+    s.record(TraceRecord{Time::from_ns(1), "x", 0, 0, 0, 0, 0, 0, "", {v}, 1});
+    return s.value();
+  };
+  const double below_half = std::nextafter(0.5, 0.0);
+  for (const double v : {0.0, 0.5, -0.5, 1.5, 2.5, -2.5, below_half, -below_half, 4503599627370495.5, -4503599627370495.5,
+                         9007199254740993.0, 1e18, -1e18, 123456.49999999999, 7.5000000000000009})
+    EXPECT_EQ(fp(v), fp(static_cast<double>(std::llround(v)))) << std::setprecision(20) << v;
+  EXPECT_NE(fp(2.5), fp(2.0));
+  EXPECT_NE(fp(-2.5), fp(-2.0));
+  EXPECT_NE(fp(below_half), fp(1.0));
+  // Beyond the rounding range, values saturate; NaN is a word of its own.
+  EXPECT_EQ(fp(1e19), fp(1e300));
+  EXPECT_EQ(fp(-1e19), fp(-1e300));
+  EXPECT_NE(fp(1e19), fp(-1e19));
+  EXPECT_NE(fp(std::nan("")), fp(-1e19));
+  EXPECT_NE(fp(std::nan("")), fp(0.0));
 }
 
 // ---- trace kinds -----------------------------------------------------------------------
