@@ -3,6 +3,7 @@
 // "Multi-core runs").
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <mutex>
@@ -12,6 +13,7 @@
 #include <vector>
 
 #include "dmpc/core/simulation.hpp"
+#include "dmpc/core/worker_pool.hpp"
 
 using namespace dmpc;
 
@@ -191,4 +193,26 @@ TEST(Offload, RunUntilAnInstantRunsItsBatchAndADestroyedSimulationRunsNoPendingJ
   }
   EXPECT_FALSE(ran) << "a job still pending when its simulation ends never runs";
   EXPECT_THROW(Simulation().set_threads(0), std::invalid_argument);
+}
+
+// The pool itself: every index of a batch exactly once, at any size, batch after batch, on
+// one, two and four threads (the caller claims from the front, the workers from the back,
+// and the two ends meet without a gap or an overlap).
+TEST(WorkerPool, RunsEveryIndexOfEveryBatchExactlyOnce) {
+  for (unsigned threads : {1u, 2u, 4u}) {
+    WorkerPool pool(threads);
+    EXPECT_EQ(pool.threads(), threads);
+    struct Ctx {
+      std::vector<std::atomic<int>> calls;
+      explicit Ctx(std::size_t n) : calls(n) {}
+    };
+    for (std::size_t n : {0u, 1u, 2u, 3u, 7u, 64u, 1000u}) {
+      for (int batch = 0; batch < 20; ++batch) {
+        Ctx ctx(n);
+        pool.run(n, [](void* c, std::size_t i) noexcept { static_cast<Ctx*>(c)->calls[i].fetch_add(1); }, &ctx);
+        for (std::size_t i = 0; i < n; ++i)
+          ASSERT_EQ(ctx.calls[i].load(), 1) << threads << " threads, batch of " << n << ", index " << i;
+      }
+    }
+  }
 }

@@ -25,9 +25,9 @@ WorkerPool::~WorkerPool() {
   for (auto& w : workers_) w.join();
 }
 
-void WorkerPool::drain(std::unique_lock<std::mutex>& lk) {
-  while (next_ < n_) {
-    const std::size_t i = next_++;
+void WorkerPool::drain(std::unique_lock<std::mutex>& lk, bool from_back) {
+  while (next_ < end_) {
+    const std::size_t i = from_back ? --end_ : next_++;
     const Body body = body_;
     void* const ctx = ctx_;
     lk.unlock();
@@ -45,13 +45,13 @@ void WorkerPool::run(std::size_t n, Body body, void* ctx) {
   std::unique_lock lk(m_);
   body_ = body;
   ctx_ = ctx;
-  n_ = n;
+  n_ = end_ = n;
   next_ = done_ = 0;
   ++generation_;
   work_cv_.notify_all();
-  drain(lk);
+  drain(lk, false);
   done_cv_.wait(lk, [this] { return done_ == n_; });
-  n_ = next_ = done_ = 0;  // a worker that wakes now finds nothing to claim
+  n_ = end_ = next_ = done_ = 0;  // a worker that wakes now finds nothing to claim
 }
 
 void WorkerPool::worker_loop() {
@@ -61,7 +61,7 @@ void WorkerPool::worker_loop() {
     work_cv_.wait(lk, [&] { return stop_ || generation_ != seen; });
     if (stop_) return;
     seen = generation_;
-    drain(lk);
+    drain(lk, true);
   }
 }
 

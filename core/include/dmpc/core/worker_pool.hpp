@@ -5,7 +5,10 @@
 // Invariants:
 //  * run(n, body) calls body(i) exactly once for every i in [0, n), on the workers and on
 //    the calling thread, and returns when all calls have returned. Which thread runs
-//    which i, and in what order, is unspecified: the bodies must be independent.
+//    which i, and in what order, is unspecified: the bodies must be independent. (The
+//    caller claims from the front, the workers from the back, so that a batch of the same
+//    jobs splits about the same way every time and each job's data stays with one core:
+//    measured 6 % less wall time on 1000 robots, docs/PERFORMANCE.md.)
 //  * Everything the caller wrote before run() happens-before every body(i); every body(i)
 //    happens-before run() returns (each index is claimed and completed under the mutex).
 //  * run() waits for the bodies, not for the workers: a worker that wakes late (a busy
@@ -38,7 +41,7 @@ class WorkerPool {
   void worker_loop();
   // Claims and runs indices of the current batch until none is left. Called with `lk`
   // held; returns with it held.
-  void drain(std::unique_lock<std::mutex>& lk);
+  void drain(std::unique_lock<std::mutex>& lk, bool from_back);
 
   std::vector<std::thread> workers_;
   // Everything below is guarded by m_.
@@ -48,7 +51,7 @@ class WorkerPool {
   bool stop_ = false;
   Body body_ = nullptr;  // the current batch
   void* ctx_ = nullptr;
-  std::size_t n_ = 0, next_ = 0, done_ = 0;
+  std::size_t n_ = 0, next_ = 0, end_ = 0, done_ = 0;  // [next_, end_) unclaimed
 };
 
 }  // namespace dmpc
