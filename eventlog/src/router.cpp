@@ -11,22 +11,10 @@
 namespace dmpc::eventlog {
 
 namespace {
-bool same_text(std::string_view x, std::string_view y) { return x.size() == y.size() && (x.data() == y.data() || x == y); }
-bool same_double(double x, double y) { return std::bit_cast<std::uint64_t>(x) == std::bit_cast<std::uint64_t>(y); }
-
-// trace::same_bits(r, to_record(from<K>(r))), the check that K's fields hold r exactly,
-// with texts compared by address first: a typed round trip gives back r's own views, and
-// r's kind is K::kName's text, which the records were made with. Inline: it runs for
-// nearly every record (docs/PERFORMANCE.md, "The event log").
+// K's fields hold r exactly (its kind is K's: checked by the caller's routing).
 template <class K>
 bool fits_exactly(const TraceRecord& r, const K& k) {
-  const TraceRecord y = trace::to_record(k, r.t);
-  if (!same_text(r.kind, y.kind) || !same_text(r.cause, y.cause) || r.node != y.node || r.peer != y.peer || r.a != y.a ||
-      r.b != y.b || r.c != y.c || r.d != y.d || r.nv != y.nv || !same_double(r.wall, y.wall) || r.blob.size() != y.blob.size())
-    return false;
-  for (std::size_t i = 0; i < r.nv && i < r.v.size(); ++i)
-    if (!same_double(r.v[i], y.v[i])) return false;
-  return r.blob.data() == y.blob.data() || r.blob == y.blob;
+  return trace::same_bits(r, trace::to_record(k, r.t));
 }
 
 bool finite_values(const TraceRecord& r) {

@@ -402,8 +402,22 @@ constexpr K from(const TraceRecord& r) {
   return k;
 }
 
-// Two records are the same, doubles compared bit for bit (the blob by its bytes).
-bool same_bits(const TraceRecord& x, const TraceRecord& y);
+// Two records are the same, doubles compared bit for bit (texts and the blob by their
+// bytes, their addresses first: a typed round trip gives back a record's own views).
+// Inline: the log writer runs it for nearly every record (docs/PERFORMANCE.md, "The event
+// log").
+inline bool same_bits(const TraceRecord& x, const TraceRecord& y) {
+  const auto same_text = [](std::string_view p, std::string_view q) {
+    return p.size() == q.size() && (p.data() == q.data() || p == q);
+  };
+  const auto same_double = [](double p, double q) { return std::bit_cast<std::uint64_t>(p) == std::bit_cast<std::uint64_t>(q); };
+  if (x.t != y.t || !same_text(x.kind, y.kind) || x.node != y.node || x.peer != y.peer || x.a != y.a || x.b != y.b ||
+      x.c != y.c || x.d != y.d || !same_text(x.cause, y.cause) || x.nv != y.nv || !same_double(x.wall, y.wall))
+    return false;
+  for (std::size_t i = 0; i < x.nv && i < x.v.size(); ++i)
+    if (!same_double(x.v[i], y.v[i])) return false;
+  return same_text(x.blob, y.blob);
+}
 
 // r is a record of kind K that K's fields hold exactly: to_record(from<K>(r)) == r.
 template <class K>
