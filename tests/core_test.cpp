@@ -536,19 +536,39 @@ TEST(Trace, EverySlotOfARecordEntersTheFingerprint) {
   TraceRecord swapped = base;
   std::swap(swapped.a, swapped.b);
   EXPECT_NE(fp(swapped), fp(base));
-  // Labels by content, whatever their storage, at every length around the 8-byte groups.
+  // Labels by content, whatever their storage, at every length around the 8-byte groups;
+  // a change in the first or the last byte, or trailing NULs, is a different label.
   for (const std::string text : {"", "a", "msg.rx", "abcdefgh", "abcdefghi", "out_of_range", "0123456789abcdef0"}) {
     std::string copy = text;
     TraceRecord a = base, b = base;
     a.cause = text;
     b.cause = copy;
     EXPECT_EQ(fp(a), fp(b)) << text;
-    if (!copy.empty()) {
-      copy.back() ^= 1;
-      b.cause = copy;
-      EXPECT_NE(fp(a), fp(b)) << text << ": its last byte";
+    for (const bool first : {true, false}) {
+      if (copy.empty()) break;
+      std::string other = copy;
+      (first ? other.front() : other.back()) ^= 1;
+      b.cause = other;
+      EXPECT_NE(fp(a), fp(b)) << text << (first ? ": its first byte" : ": its last byte");
     }
+    const std::string padded = copy + std::string(1, '\0');
+    b.cause = padded;
+    EXPECT_NE(fp(a), fp(b)) << text << ": with a NUL after it";
   }
+  const std::string one("\x01", 1), two("\x02\x00", 2);
+  TraceRecord a = base, b = base;
+  a.cause = one;
+  b.cause = two;
+  EXPECT_NE(fp(a), fp(b)) << "labels whose length and first byte differ alike";
+  // What is not hashed: the wall-clock field, the blob, the values beyond nv.
+  TraceRecord same = base;
+  same.wall = 0.123;
+  same.blob = "bytes";
+  EXPECT_EQ(fp(same), fp(base));
+  TraceRecord three = base, three_more = base;
+  three.nv = three_more.nv = 3;
+  three_more.v[4] = 99;
+  EXPECT_EQ(fp(three), fp(three_more));
 }
 
 TEST(Trace, FingerprintRoundsValuesHalfAwayFromZeroLikeLlround) {

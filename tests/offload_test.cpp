@@ -216,3 +216,42 @@ TEST(WorkerPool, RunsEveryIndexOfEveryBatchExactlyOnce) {
     }
   }
 }
+
+// With a worker taking part for sure (the caller's job 0 waits until another thread has
+// run one), the caller starts at the front and the worker at the back.
+TEST(WorkerPool, TheCallerClaimsFromTheFrontAndAWorkerFromTheBack) {
+  WorkerPool pool(2);
+  for (std::size_t n : {2u, 3u, 64u}) {
+    struct Ctx {
+      std::thread::id caller = std::this_thread::get_id();
+      std::vector<std::thread::id> by;
+      std::vector<int> order;
+      std::atomic<int> next{0}, others{0};
+      std::atomic<bool> timed_out{false};
+      explicit Ctx(std::size_t n) : by(n), order(n, -1) {}
+    } ctx(n);
+    pool.run(n, [](void* c, std::size_t i) noexcept {
+      auto& x = *static_cast<Ctx*>(c);
+      x.by[i] = std::this_thread::get_id();
+      x.order[i] = x.next.fetch_add(1);
+      if (x.by[i] != x.caller) {
+        x.others.fetch_add(1);
+      } else if (i == 0) {
+        const auto limit = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+        while (x.others.load() == 0 && std::chrono::steady_clock::now() < limit) std::this_thread::yield();
+        x.timed_out = x.others.load() == 0;
+      }
+    }, &ctx);
+    ASSERT_FALSE(ctx.timed_out.load()) << "no worker ran a job within 30 s";
+    // Each thread runs its claims one after another, so its earliest job is its first
+    // claim (the two threads' jobs may interleave in any way).
+    const auto first_of = [&](bool caller) {
+      std::size_t first = n;
+      for (std::size_t i = 0; i < n; ++i)
+        if ((ctx.by[i] == ctx.caller) == caller && (first == n || ctx.order[i] < ctx.order[first])) first = i;
+      return first;
+    };
+    EXPECT_EQ(first_of(true), 0u) << "the caller's first job, batch of " << n;
+    EXPECT_EQ(first_of(false), n - 1) << "the worker's first job, batch of " << n;
+  }
+}

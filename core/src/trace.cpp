@@ -1,6 +1,5 @@
 #include "dmpc/core/trace.hpp"
 
-#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstring>
@@ -37,32 +36,52 @@ std::size_t MemorySink::count(std::string_view kind, std::string_view cause) con
 }
 
 namespace {
-static_assert(std::endian::native == std::endian::little, "label_word reads labels as little-endian words");
+// std::byteswap is C++23.
+constexpr std::uint64_t byteswap(std::uint64_t w) {
+  std::uint64_t r = 0;
+  for (int b = 0; b < 8; ++b) r |= ((w >> (8 * b)) & 0xffu) << (8 * (7 - b));
+  return r;
+}
 
 // The 128-bit product of a and b folded to 64 bits (wyhash's "mum").
+#ifdef __SIZEOF_INT128__
+__extension__ using U128 = unsigned __int128;
 inline std::uint64_t mum(std::uint64_t a, std::uint64_t b) {
-  const unsigned __int128 p = static_cast<unsigned __int128>(a) * b;
+  const U128 p = static_cast<U128>(a) * b;
   return static_cast<std::uint64_t>(p >> 64) ^ static_cast<std::uint64_t>(p);
 }
+#else
+inline std::uint64_t mum(std::uint64_t a, std::uint64_t b) {  // the same product from 32-bit halves
+  const std::uint64_t a0 = a & 0xffffffffu, a1 = a >> 32, b0 = b & 0xffffffffu, b1 = b >> 32;
+  const std::uint64_t p00 = a0 * b0, p01 = a0 * b1, p10 = a1 * b0, p11 = a1 * b1;
+  const std::uint64_t mid = (p00 >> 32) + (p01 & 0xffffffffu) + (p10 & 0xffffffffu);
+  const std::uint64_t lo = (mid << 32) | (p00 & 0xffffffffu);
+  const std::uint64_t hi = p11 + (p01 >> 32) + (p10 >> 32) + (mid >> 32);
+  return hi ^ lo;
+}
+#endif
 // Word i of a record, mixed on its own (one multiplication), keyed by its position: the
 // words of a record are hashed side by side rather than in one chain, and their sum
 // enters the chain once per record.
 inline std::uint64_t lane(unsigned i, std::uint64_t w) {
   return mum(w ^ ((2 * i + 1) * 0x9e3779b97f4a7c15ULL), 0xa0761d6478bd642fULL ^ (i * 0xe7037ed1a0b428dbULL));
 }
-// A label's word: its bytes eight at a time, each group mixed into the length. Not
-// hash_label, whose byte-at-a-time chain is slower (and which keys the random streams,
-// so it stays as it is).
+// A label's word: its bytes eight at a time (each group a little-endian word, whatever
+// the machine), mixed in turn, then the length. Not hash_label, whose byte-at-a-time
+// chain is slower (and which keys the random streams, so it stays as it is).
 inline std::uint64_t label_word(std::string_view s) {
-  std::uint64_t h = s.size();
+  std::uint64_t h = 0x8ebc6af09c88c6e3ULL;
   for (std::size_t i = 0; i < s.size(); i += 8) {
     std::uint64_t w = 0;
-    if (s.size() - i >= 8) std::memcpy(&w, s.data() + i, 8);
-    else
+    if (s.size() - i >= 8) {
+      std::memcpy(&w, s.data() + i, 8);
+      if constexpr (std::endian::native == std::endian::big) w = byteswap(w);
+    } else {
       for (std::size_t b = i; b < s.size(); ++b) w |= static_cast<std::uint64_t>(static_cast<unsigned char>(s[b])) << (8 * (b - i));
-    h = mum(h ^ w ^ 0x8ebc6af09c88c6e3ULL, 0x589965cc75374cc3ULL);
+    }
+    h = mum(h ^ w, 0x589965cc75374cc3ULL);
   }
-  return h;
+  return mum(h ^ s.size(), 0x1d8e4e27c47d124fULL);
 }
 // std::llround(q) for |q| <= 9e18, without the library call: the truncation i is exact, and
 // so is q - i, so rounding the remainder half away from zero gives llround's result.
@@ -80,11 +99,11 @@ void FingerprintSink::do_record(const TraceRecord& r) {
                     lane(4, static_cast<std::uint64_t>(r.a)) + lane(5, static_cast<std::uint64_t>(r.b)) +
                     lane(6, static_cast<std::uint64_t>(r.c)) + lane(7, static_cast<std::uint64_t>(r.d)) +
                     lane(8, label_word(r.cause));
-  for (std::uint8_t i = 0; i < r.nv; ++i) {
+  for (std::size_t i = 0; i < r.nv && i < r.v.size(); ++i) {
     const double q = r.v[i] * inv_quantum_;
     // Saturate instead of overflowing; NaN hashes as a fixed word.
     const std::int64_t k = std::isnan(q) ? INT64_MIN : (q > 9e18 ? INT64_MAX : (q < -9e18 ? INT64_MIN + 1 : round_to_int(q)));
-    d += lane(9u + i, static_cast<std::uint64_t>(k));
+    d += lane(9u + static_cast<unsigned>(i), static_cast<std::uint64_t>(k));
   }
   h_ = hash_combine(h_, d + r.nv);
   ++n_;

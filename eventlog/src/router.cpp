@@ -2,7 +2,6 @@
 
 #include "codec.hpp"
 
-#include <bit>
 #include <charconv>
 #include <cmath>
 #include <new>
