@@ -36,49 +36,36 @@ std::size_t MemorySink::count(std::string_view kind, std::string_view cause) con
 }
 
 namespace {
-// std::byteswap is C++23.
-constexpr std::uint64_t byteswap(std::uint64_t w) {
-  std::uint64_t r = 0;
-  for (int b = 0; b < 8; ++b) r |= ((w >> (8 * b)) & 0xffu) << (8 * (7 - b));
-  return r;
-}
+// The fingerprint is defined by a 64x64->128-bit product and little-endian label words.
+// Every target of this project (gcc and clang, x86-64 and arm64) has both; elsewhere the
+// build stops here rather than compute other values through an untested path.
+static_assert(std::endian::native == std::endian::little, "the fingerprint reads labels as little-endian words");
+#ifndef __SIZEOF_INT128__
+#error "the fingerprint needs a 128-bit integer product (unsigned __int128)"
+#endif
 
 // The 128-bit product of a and b folded to 64 bits (wyhash's "mum").
-#ifdef __SIZEOF_INT128__
 __extension__ using U128 = unsigned __int128;
 inline std::uint64_t mum(std::uint64_t a, std::uint64_t b) {
   const U128 p = static_cast<U128>(a) * b;
   return static_cast<std::uint64_t>(p >> 64) ^ static_cast<std::uint64_t>(p);
 }
-#else
-inline std::uint64_t mum(std::uint64_t a, std::uint64_t b) {  // the same product from 32-bit halves
-  const std::uint64_t a0 = a & 0xffffffffu, a1 = a >> 32, b0 = b & 0xffffffffu, b1 = b >> 32;
-  const std::uint64_t p00 = a0 * b0, p01 = a0 * b1, p10 = a1 * b0, p11 = a1 * b1;
-  const std::uint64_t mid = (p00 >> 32) + (p01 & 0xffffffffu) + (p10 & 0xffffffffu);
-  const std::uint64_t lo = (mid << 32) | (p00 & 0xffffffffu);
-  const std::uint64_t hi = p11 + (p01 >> 32) + (p10 >> 32) + (mid >> 32);
-  return hi ^ lo;
-}
-#endif
 // Word i of a record, mixed on its own (one multiplication), keyed by its position: the
 // words of a record are hashed side by side rather than in one chain, and their sum
 // enters the chain once per record.
 inline std::uint64_t lane(unsigned i, std::uint64_t w) {
   return mum(w ^ ((2 * i + 1) * 0x9e3779b97f4a7c15ULL), 0xa0761d6478bd642fULL ^ (i * 0xe7037ed1a0b428dbULL));
 }
-// A label's word: its bytes eight at a time (each group a little-endian word, whatever
-// the machine), mixed in turn, then the length. Not hash_label, whose byte-at-a-time
-// chain is slower (and which keys the random streams, so it stays as it is).
+// A label's word: its bytes eight at a time (each group a little-endian word), mixed in
+// turn, then the length. Not hash_label, whose byte-at-a-time chain is slower (and which
+// keys the random streams, so it stays as it is).
 inline std::uint64_t label_word(std::string_view s) {
   std::uint64_t h = 0x8ebc6af09c88c6e3ULL;
   for (std::size_t i = 0; i < s.size(); i += 8) {
     std::uint64_t w = 0;
-    if (s.size() - i >= 8) {
-      std::memcpy(&w, s.data() + i, 8);
-      if constexpr (std::endian::native == std::endian::big) w = byteswap(w);
-    } else {
+    if (s.size() - i >= 8) std::memcpy(&w, s.data() + i, 8);
+    else
       for (std::size_t b = i; b < s.size(); ++b) w |= static_cast<std::uint64_t>(static_cast<unsigned char>(s[b])) << (8 * (b - i));
-    }
     h = mum(h ^ w, 0x589965cc75374cc3ULL);
   }
   return mum(h ^ s.size(), 0x1d8e4e27c47d124fULL);
