@@ -1,6 +1,8 @@
--- The dmpcsim event log: one SQLite file per run. Schema version 4 (3: every record stored once, in the
+-- The dmpcsim event log: one SQLite file per run. Schema version 5 (3: every record stored once, in the
 -- table of its kind; messages and events are views; 4: units in the names of theta and the
--- residuals, states.theta1_m_s, admm.primal_residual_m_s, ...; the cycle.end record).
+-- residuals, states.theta1_m_s, admm.primal_residual_m_s, ...; the cycle.end record; 5: the
+-- counts of level 'states' stored in edge_counts, a column pair per message kind, with
+-- message_counts a view of the same rows as the table of version 4).
 -- Documented for readers in docs/EVENTLOG.md. Times are integer nanoseconds of virtual
 -- time (run.time_unit = 'ns'); the views convert to seconds and name units in columns.
 -- The writer executes the part before "-- @indexes" when it creates the file and the
@@ -142,18 +144,31 @@ CREATE TABLE admm (
 
 -- At log level 'states' (docs/EVENTLOG.md, "Log levels"), instead of broadcasts and
 -- arrivals (empty then): the message records counted per MPC cycle (the message's own),
--- kind, sender, receiver and fate; out_of_range decisions (no neighbour: nothing sent or
--- lost) per sender only. A key may have more than one row (a decision made two cycles or
--- more after its message was sent): sum them. Empty at level 'full'.
-CREATE TABLE message_counts (
-  cycle    INTEGER NOT NULL,
-  kind     INTEGER NOT NULL,    -- see message_kinds
-  src      INTEGER NOT NULL,
-  dst      INTEGER,             -- NULL: the broadcasts themselves, and out_of_range decisions
-  fate     INTEGER,             -- see fates; NULL: the broadcasts
-  messages INTEGER NOT NULL,    -- records counted
-  bytes    INTEGER NOT NULL     -- their size_bytes, summed
+-- sender, receiver and fate, with the records and their bytes for each message kind;
+-- out_of_range decisions (no neighbour: nothing sent or lost) per sender only. A key may
+-- have more than one row (a decision made two cycles or more after its message was sent):
+-- sum them. Empty at level 'full'. The view message_counts has a row per kind instead.
+CREATE TABLE edge_counts (
+  cycle           INTEGER NOT NULL,
+  src             INTEGER NOT NULL,
+  dst             INTEGER,             -- NULL: the broadcasts themselves, and out_of_range decisions
+  fate            INTEGER,             -- see fates; NULL: the broadcasts
+  beacons         INTEGER NOT NULL,    -- records of kind beacon (message_kinds 1) counted
+  beacon_bytes    INTEGER NOT NULL,    -- their size_bytes, summed
+  updates         INTEGER NOT NULL,    -- kind update (2)
+  update_bytes    INTEGER NOT NULL,
+  consensus       INTEGER NOT NULL,    -- kind consensus (3)
+  consensus_bytes INTEGER NOT NULL
 );
+
+-- edge_counts with one row per kind that has records: per MPC cycle, kind, sender,
+-- receiver and fate, as the table message_counts of schema version 4.
+CREATE VIEW message_counts AS
+  SELECT cycle, 1 AS kind, src, dst, fate, beacons AS messages, beacon_bytes AS bytes FROM edge_counts WHERE beacons > 0
+  UNION ALL
+  SELECT cycle, 2, src, dst, fate, updates, update_bytes FROM edge_counts WHERE updates > 0
+  UNION ALL
+  SELECT cycle, 3, src, dst, fate, consensus, consensus_bytes FROM edge_counts WHERE consensus > 0;
 
 -- Scripted topology changes (also in records, as kind 'topology').
 CREATE TABLE topology (

@@ -271,6 +271,39 @@ TEST(EventLog, SchemaRoundTripStoresEachRecordInTheTableOfItsKind) {
   EXPECT_EQ(count(db, "SELECT count(*) FROM records WHERE kind IN ('admm.iter', 'plant.step')"), 3);
 }
 
+TEST(EventLog, StatesLevelCountsTheThreeMessageKindsAndKeepsARecordOfAnotherKindWhole) {
+  const std::string path = temp_path("states-kinds.sqlite");
+  RunInfo info{"t", "name: \"t\"", 42, {{1.0, 2.0}, {2.0, 2.0}}, 0.3, {{1, "beacon"}, {2, "update"}, {3, "consensus"}},
+               {"delivered", "out_of_range", "random_loss"}};
+  info.level = Level::states;
+  {
+    EventLogWriter w(path, info, 3);
+    std::int64_t id = 0;
+    for (const std::uint32_t kind : {1u, 2u, 2u, 3u, 0u, 7u}) {  // 0 (unspecified) and 7 are not counted kinds
+      const TraceRecord tx = trace::to_record(
+          trace::MsgTx{.src = 0, .id = ++id, .label = {kind, 4, kind == 2 ? static_cast<std::uint32_t>(id) : 0u}, .size_bytes = 10 * kind,
+                       .payload = {}},
+          Time::from_ns(id));
+      w.record(tx);
+      w.record(trace::to_record(trace::MsgRx{.src = 0, .dst = 1, .id = id, .label = MessageLabel::unpack(tx.b), .size_bytes = 10 * kind,
+                                             .t_sent = Time::from_ns(id), .fate = "delivered", .delay_s = 0.0},
+                                Time::from_ns(id)));
+    }
+    w.finish("finished", "", "abc", 12);
+  }
+  Database db(path, Database::Mode::read_only);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM edge_counts"), 2);  // the broadcasts, and the deliveries to 1
+  EXPECT_EQ(count(db, "SELECT count(*) FROM edge_counts WHERE cycle = 4 AND src = 0 AND dst IS NULL AND fate IS NULL AND beacons = 1 "
+                      "AND beacon_bytes = 10 AND updates = 2 AND update_bytes = 40 AND consensus = 1 AND consensus_bytes = 30"),
+            1);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM edge_counts WHERE dst = 1 AND fate = 0 AND beacons = 1 AND updates = 2 AND consensus = 1"), 1);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM message_counts"), 6);  // the view: a row per kind and key
+  EXPECT_EQ(count(db, "SELECT sum(messages) FROM message_counts WHERE kind = 2"), 4);
+  // Kinds 0 and 7 are stored whole, under the sequence numbers of the full log.
+  EXPECT_EQ(count(db, "SELECT count(*) FROM records WHERE kind IN ('msg.tx', 'msg.rx')"), 4);
+  EXPECT_EQ(count(db, "SELECT min(seq) FROM records WHERE kind = 'msg.tx'"), 8);
+}
+
 TEST(EventLog, SchemaRoundTripKeepsEveryFieldOfEveryRecordKind) {
   const std::string path = temp_path("roundtrip.sqlite");
   const std::vector<TraceRecord> written = write_round_trip(path);

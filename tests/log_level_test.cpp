@@ -119,6 +119,30 @@ TEST_F(LogLevels, StatesCountsEveryBroadcastAndDecisionPerCycleKindEdgeAndFate) 
   EXPECT_GT(count(s, "SELECT count(*) FROM message_counts m JOIN fates f ON f.fate = m.fate WHERE f.name = 'random_loss'"), 0);
 }
 
+TEST_F(LogLevels, StatesStoresARowPerCycleEdgeAndFateWithTheRecordsAndBytesOfEachKind) {
+  // edge_counts itself (not only the view message_counts): one row per (cycle, src, dst, fate),
+  // out_of_range per sender, the broadcasts with dst and fate NULL; per kind (beacon 1, update
+  // 2, consensus 3) the records and their bytes. No latency spans two cycles in this scenario,
+  // so that each key has one row.
+  const std::string per_kind =
+      "sum(b.kind = 1), sum((b.kind = 1) * b.size_bytes), sum(b.kind = 2), sum((b.kind = 2) * b.size_bytes), "
+      "sum(b.kind = 3), sum((b.kind = 3) * b.size_bytes)";
+  EXPECT_EQ(differing_rows("states",
+                           "SELECT * FROM (SELECT b.cycle, b.src, CASE WHEN f.name = 'out_of_range' THEN NULL ELSE r.dst END, r.fate, " +
+                               per_kind +
+                               " FROM receptions r JOIN broadcasts b ON b.event_seq = r.tx_seq JOIN fates f ON f.fate = r.fate "
+                               "GROUP BY 1, 2, 3, 4 UNION ALL SELECT b.cycle, b.src, NULL, NULL, " + per_kind +
+                               " FROM broadcasts b GROUP BY 1, 2)",
+                           "SELECT cycle, src, dst, fate, beacons, beacon_bytes, updates, update_bytes, consensus, consensus_bytes "
+                           "FROM l.edge_counts"),
+            0);
+  Database s(log("states"), Database::Mode::read_only);
+  EXPECT_EQ(count(s, "SELECT count(*) FROM edge_counts"),
+            count(s, "SELECT count(*) FROM (SELECT DISTINCT cycle, src, dst, fate FROM edge_counts)"));
+  // A third of the rows of one per kind: the view has a row per kind with records.
+  EXPECT_GT(count(s, "SELECT count(*) FROM message_counts"), 2 * count(s, "SELECT count(*) FROM edge_counts"));
+}
+
 TEST_F(LogLevels, RobotCyclesIsTheSameFromTheCountsOfStatesAsFromTheMessagesOfFull) {
   EXPECT_EQ(differing_rows("states", "SELECT * FROM robot_cycles", "SELECT * FROM l.robot_cycles"), 0);
   Database s(log("states"), Database::Mode::read_only);

@@ -17,7 +17,7 @@ FATE_ORDER = ["delivered", "random_loss", "burst_loss", "out_of_range", "link_do
 CONVERGENCE_PHI = 0.05  # the summary's convergence threshold (docs/SUMMARY.md)
 
 
-SCHEMA_VERSION = 4  # eventlog::kSchemaVersion: the column names read here (theta1_m_s, ...)
+SCHEMA_VERSION = 5  # eventlog::kSchemaVersion: the column names read here (theta1_m_s, ...)
 
 
 def open_log(path):

@@ -196,7 +196,7 @@ def test_the_analysis_refuses_a_log_of_another_schema_version_naming_it(run_log,
     dst.execute("UPDATE run SET schema_version = 3")
     dst.commit()
     dst.close()
-    with pytest.raises(ValueError, match="schema version 3, this analysis reads version 4"):
+    with pytest.raises(ValueError, match=f"schema version 3, this analysis reads version {run_plots.SCHEMA_VERSION}"):
         run_plots.open_log(old)
     assert run_plots.open_log(run_log).execute("SELECT count(*) FROM states").fetchone()[0] > 0
 

@@ -12,15 +12,36 @@ constexpr std::int64_t kSent = 255;                              // the fate fie
 }  // namespace
 
 CountRow count_row(const TraceRecord& r) {
-  return {r.a, static_cast<std::int32_t>(r.b), r.node, r.peer, static_cast<std::int32_t>(r.c), r.d, static_cast<std::int64_t>(r.v[0])};
+  CountRow c{r.a, r.node, r.peer, static_cast<std::int32_t>(r.c)};
+  for (std::size_t k = 0; k < c.messages.size(); ++k) {
+    c.messages[k] = static_cast<std::int64_t>(r.v[k]);
+    c.bytes[k] = static_cast<std::int64_t>(r.v[k + c.messages.size()]);
+  }
+  return c;
 }
 
 // An internal record, not a trace kind (it never reaches the fingerprint or `events`):
-// it only carries a row from the recording side to the router.
+// it only carries a row from the recording side to the router. Counts and bytes are
+// exact as doubles below 2^53.
 TraceRecord count_record(const CountRow& c) {
-  return TraceRecord{.t = {}, .kind = kCounted, .node = c.src, .peer = c.dst, .a = c.cycle, .b = c.kind, .c = c.fate,
-                     .d = c.messages, .cause = {}, .v = {static_cast<double>(c.bytes)}, .nv = 1, .wall = -1,
-                     .blob = {}};  // bytes: exact below 2^53
+  static_assert(2 * kCountedKinds <= std::tuple_size_v<decltype(TraceRecord::v)>);
+  TraceRecord r{.t = {}, .kind = kCounted, .node = c.src, .peer = c.dst, .a = c.cycle, .b = 0, .c = c.fate, .d = 0,
+                .cause = {}, .v = {}, .nv = 2 * kCountedKinds, .wall = -1, .blob = {}};
+  for (std::size_t k = 0; k < c.messages.size(); ++k) {
+    r.v[k] = static_cast<double>(c.messages[k]);
+    r.v[k + c.messages.size()] = static_cast<double>(c.bytes[k]);
+  }
+  return r;
+}
+
+MessageCounts::MessageCounts(std::vector<std::string> fates) : fates_(std::move(fates)) {
+  out_of_range_ = fate_index("out_of_range");
+}
+
+std::size_t MessageCounts::fate_index(std::string_view fate) const {
+  std::size_t f = 0;
+  while (f < fates_.size() && !trace::same_text(fates_[f], fate)) ++f;
+  return f;
 }
 
 MessageCounts::Table& MessageCounts::table(std::int64_t cycle) {
@@ -41,10 +62,10 @@ MessageCounts::Table& MessageCounts::table(std::int64_t cycle) {
 
 bool MessageCounts::add(std::int64_t cycle, std::int64_t kind, std::int64_t src, std::int64_t dst, std::int64_t fate,
                         std::int64_t bytes) {
-  if (src < 0 || src > kMaxNode || dst < -1 || dst > kMaxNode || kind < 0 || kind > 255 || fate < 0 || fate > kSent ||
-      bytes < 0)
+  if (src < 0 || src > kMaxNode || dst < -1 || dst > kMaxNode || kind < 1 || kind > kCountedKinds || fate < 0 ||
+      fate > kSent || bytes < 0)
     return false;
-  const auto key = static_cast<std::uint64_t>(dst + 1) << 16 | static_cast<std::uint64_t>(kind) << 8 | static_cast<std::uint64_t>(fate);
+  const auto key = static_cast<std::uint64_t>(dst + 1) << 8 | static_cast<std::uint64_t>(fate);
   Table& t = table(cycle);
   const auto s = static_cast<std::size_t>(src);
   if (s >= t.by_src.size()) t.by_src.resize(s + 1);
@@ -52,9 +73,10 @@ bool MessageCounts::add(std::int64_t cycle, std::int64_t kind, std::int64_t src,
   if (list.empty()) t.used.push_back(static_cast<std::int32_t>(src));
   auto it = list.begin();
   while (it != list.end() && it->key != key) ++it;
-  if (it == list.end()) it = list.insert(it, {key, 0, 0});
-  ++it->messages;
-  it->bytes += bytes;
+  if (it == list.end()) it = list.insert(it, {key, {}, {}});
+  const auto k = static_cast<std::size_t>(kind - 1);
+  ++it->messages[k];
+  it->bytes[k] += bytes;
   latest_ = std::max(latest_, cycle);
   return true;
 }
@@ -67,11 +89,10 @@ bool MessageCounts::add_tx(const TraceRecord& r) {
 bool MessageCounts::add_rx(const TraceRecord& r) {
   const auto rx = trace::from<trace::MsgRx>(r);
   if (rx.dst < 0) return false;
-  std::size_t fate = 0;
-  while (fate < fates_.size() && fates_[fate] != rx.fate) ++fate;
+  const std::size_t fate = fate_index(rx.fate);
   if (fate == fates_.size() || static_cast<std::int64_t>(fate) >= kSent) return false;
   // Out of range (not a neighbour: neither sent to nor lost) is counted per sender only.
-  const std::int64_t dst = fates_[fate] == "out_of_range" ? -1 : rx.dst;
+  const std::int64_t dst = fate == out_of_range_ ? -1 : rx.dst;
   return add(rx.label.cycle, rx.label.kind, rx.src, dst, static_cast<std::int64_t>(fate), rx.size_bytes);
 }
 
@@ -85,8 +106,8 @@ void MessageCounts::take(std::vector<CountRow>& out, bool all) {
       std::sort(list.begin(), list.end(), [](const Count& a, const Count& b) { return a.key < b.key; });
       for (const Count& c : list) {
         const auto fate = static_cast<std::int32_t>(c.key & 0xff);
-        out.push_back({node.key(), static_cast<std::int32_t>((c.key >> 8) & 0xff), src,
-                       static_cast<std::int32_t>(c.key >> 16) - 1, fate == kSent ? -1 : fate, c.messages, c.bytes});
+        out.push_back({node.key(), src, static_cast<std::int32_t>(c.key >> 8) - 1, fate == kSent ? -1 : fate, c.messages,
+                       c.bytes});
       }
       list.clear();
     }

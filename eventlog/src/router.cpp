@@ -37,7 +37,7 @@ void TableRouter::prepare() {
   states_.attach(db_, "states", Chunk::kRecords);
   admm_.attach(db_, "admm", Chunk::kRecords);
   field_.attach(db_, "field_grid", Chunk::kRecords);
-  count_rows_.attach(db_, "message_counts", Chunk::kRecords);
+  count_rows_.attach(db_, "edge_counts", Chunk::kRecords);
   ins_topo_ = std::make_unique<Statement>(db_, "INSERT INTO topology (t_ns, kind, a, b, event_seq) VALUES (?, ?, ?, ?, ?)");
 }
 

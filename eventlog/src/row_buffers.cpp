@@ -50,7 +50,9 @@ std::string columns_of<StateRow>() { return kind_columns<trace::PlantStep>(); }
 template <>
 std::string columns_of<AdmmRow>() { return kind_columns<trace::AdmmIter>(); }
 template <>
-std::string columns_of<CountRow>() { return "cycle, kind, src, dst, fate, messages, bytes"; }
+std::string columns_of<CountRow>() {
+  return "cycle, src, dst, fate, beacons, beacon_bytes, updates, update_bytes, consensus, consensus_bytes";
+}
 template <>
 std::string columns_of<FieldRow>() { return "ix, iy, x_m, y_m, phi"; }
 
@@ -135,12 +137,13 @@ void RowBuffer<CountRow>::column(std::size_t i, int c, Cell& o) const {
   const CountRow& r = rows[i];
   switch (c) {
     case 0: o.set(r.cycle); break;
-    case 1: o.set(static_cast<std::int64_t>(r.kind)); break;
-    case 2: o.set(static_cast<std::int64_t>(r.src)); break;
-    case 3: if (r.dst >= 0) o.set(static_cast<std::int64_t>(r.dst)); else o.set_null(); break;
-    case 4: if (r.fate >= 0) o.set(static_cast<std::int64_t>(r.fate)); else o.set_null(); break;
-    case 5: o.set(r.messages); break;
-    default: o.set(r.bytes);
+    case 1: o.set(static_cast<std::int64_t>(r.src)); break;
+    case 2: if (r.dst >= 0) o.set(static_cast<std::int64_t>(r.dst)); else o.set_null(); break;
+    case 3: if (r.fate >= 0) o.set(static_cast<std::int64_t>(r.fate)); else o.set_null(); break;
+    default: {
+      const auto k = static_cast<std::size_t>((c - 4) / 2);
+      o.set((c - 4) % 2 == 0 ? r.messages[k] : r.bytes[k]);
+    }
   }
 }
 

@@ -8,6 +8,7 @@
 // The typed tables states and admm take their columns from the field tables of their
 // kinds (core/trace_kinds.hpp): a row holds the kind's struct, and its column list and
 // values follow the struct's declared fields.
+#include <array>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -40,10 +41,13 @@ struct KindRow {  // states (trace::PlantStep), admm (trace::AdmmIter)
 };
 using StateRow = KindRow<trace::PlantStep>;
 using AdmmRow = KindRow<trace::AdmmIter>;
-struct CountRow {  // message_counts (log level 'states': message_counts.hpp)
+// edge_counts (log level 'states': message_counts.hpp): one row per MPC cycle, sender,
+// receiver and fate, with the records and their bytes per message kind.
+inline constexpr std::int32_t kCountedKinds = 3;  // wire.Envelope.Kind BEACON, UPDATE, CONSENSUS = 1, 2, 3
+struct CountRow {
   std::int64_t cycle;
-  std::int32_t kind, src, dst, fate;  // -1: NULL (dst of a broadcast or out_of_range; fate of a broadcast)
-  std::int64_t messages, bytes;
+  std::int32_t src, dst, fate;  // -1: NULL (dst of a broadcast or out_of_range; fate of a broadcast)
+  std::array<std::int64_t, kCountedKinds> messages{}, bytes{};  // [kind - 1]
 };
 struct FieldRow {
   int ix, iy;

@@ -85,8 +85,8 @@ void EventLogWriter::Impl::setup(const RunInfo& info) {
 // writer is told how many sequence numbers the counted ones took, and handed the counts
 // of the cycles that are over.
 bool EventLogWriter::Impl::counted(const TraceRecord& r) {
-  const bool tx = r.kind == trace::MsgTx::kName;
-  if ((tx || r.kind == trace::MsgRx::kName) && (tx ? counts_.add_tx(r) : counts_.add_rx(r))) {
+  const bool tx = trace::same_text(r.kind, trace::MsgTx::kName);
+  if ((tx || trace::same_text(r.kind, trace::MsgRx::kName)) && (tx ? counts_.add_tx(r) : counts_.add_rx(r))) {
     ++skipped_;
     return true;
   }

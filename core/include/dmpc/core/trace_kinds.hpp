@@ -23,6 +23,7 @@
 #include <array>
 #include <bit>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <optional>
 #include <string_view>
@@ -402,14 +403,28 @@ constexpr K from(const TraceRecord& r) {
   return k;
 }
 
+// Two texts have the same bytes: their addresses compared first (a record's kind is
+// nearly always its kind's kName itself), texts of 8 to 16 bytes (every kind and fate
+// name) in two 8-byte loads, no call. Inline: the log writer runs it for nearly every
+// record.
+inline bool same_text(std::string_view p, std::string_view q) {
+  const std::size_t n = p.size();
+  if (n != q.size()) return false;
+  if (p.data() == q.data()) return true;
+  if (n < 8 || n > 16) return p == q;
+  const auto load = [](const char* c) {
+    std::uint64_t w;
+    std::memcpy(&w, c, sizeof w);
+    return w;
+  };
+  return load(p.data()) == load(q.data()) && load(p.data() + n - 8) == load(q.data() + n - 8);
+}
+
 // Two records are the same, doubles compared bit for bit (texts and the blob by their
 // bytes, their addresses first: a typed round trip gives back a record's own views).
 // Inline: the log writer runs it for nearly every record (docs/PERFORMANCE.md, "The event
 // log").
 inline bool same_bits(const TraceRecord& x, const TraceRecord& y) {
-  const auto same_text = [](std::string_view p, std::string_view q) {
-    return p.size() == q.size() && (p.data() == q.data() || p == q);
-  };
   const auto same_double = [](double p, double q) { return std::bit_cast<std::uint64_t>(p) == std::bit_cast<std::uint64_t>(q); };
   if (x.t != y.t || !same_text(x.kind, y.kind) || x.node != y.node || x.peer != y.peer || x.a != y.a || x.b != y.b ||
       x.c != y.c || x.d != y.d || !same_text(x.cause, y.cause) || x.nv != y.nv || !same_double(x.wall, y.wall))

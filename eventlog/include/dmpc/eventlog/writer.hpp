@@ -33,7 +33,7 @@
 
 namespace dmpc::eventlog {
 
-inline constexpr int kSchemaVersion = 4;
+inline constexpr int kSchemaVersion = 5;
 // PRAGMA application_id of every log (the bytes "DMPC"): what marks a file as a dmpcsim log.
 inline constexpr std::uint32_t kApplicationId = 0x444D5043;
 
@@ -57,7 +57,8 @@ std::string_view schema_indexes();
 // How much of a run a log keeps (docs/EVENTLOG.md, "Log levels"), recorded in run.db_level.
 //  full:    every trace record (the default).
 //  states:  every record but the message records (msg.tx, msg.rx), which are counted per
-//           MPC cycle, kind, sender, receiver and fate instead (the table message_counts).
+//           MPC cycle, sender, receiver and fate, for each kind, instead (the table
+//           edge_counts; the view message_counts, a row per kind).
 //  summary: no trace record: the run row (scenario, summary), robots, kinds and fates.
 enum class Level { full, states, summary };
 std::string_view level_name(Level level);
