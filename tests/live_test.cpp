@@ -469,40 +469,87 @@ std::vector<int> children_of(int parent) {
   return out;
 }
 
-TEST(LiveSpawn, SigintStopsEveryRobotProcessAndMarksTheMergedLogInterrupted) {
-  const std::string db = temp_path("spawn-int.sqlite");
-  std::filesystem::remove(db);
+// `dmpcsim live paper --spawn` started in the background (60 s), once its 8 robot processes
+// run: the parent's pid and the marker that the robots' command lines carry.
+struct SpawnedTeam {
+  pid_t pid = -1;
+  std::string dir, marker;
+};
+SpawnedTeam spawn_paper_team(const std::string& db) {
+  SpawnedTeam t;
   const pid_t pid = ::fork();
-  ASSERT_GE(pid, 0);
+  if (pid < 0) return t;
   if (pid == 0) {
     ::execl(DMPCSIM_BIN, DMPCSIM_BIN, "live", scenario_file("paper.textproto").c_str(), "--spawn", "--set", "duration_s=60", "--db",
             db.c_str(), "--quiet", static_cast<char*>(nullptr));
     ::_exit(127);
   }
+  t.pid = pid;
   // The children name their parent's spool directory (a fresh mkdtemp one) on their
   // command line: find it through a child of `pid`, then follow the children by it, so
   // that one reparented after the parent's end is still seen.
-  std::string dir;
-  for (int i = 0; i < 500 && dir.empty(); ++i) {
+  for (int i = 0; i < 500 && t.dir.empty(); ++i) {
     for (int c : children_of(pid)) {
       const std::string cmd = cmdline_of(c);
       const auto at = cmd.find("dmpcsim-live-");
       const auto end = cmd.find("/robot", at);
-      if (at != std::string::npos && end != std::string::npos) dir = cmd.substr(0, end).substr(cmd.rfind('\0', at) + 1);
+      if (at != std::string::npos && end != std::string::npos) t.dir = cmd.substr(0, end).substr(cmd.rfind('\0', at) + 1);
     }
-    if (dir.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    if (t.dir.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  ASSERT_FALSE(dir.empty()) << "no robot process of --spawn was seen";
-  const std::string marker = dir + "/robot";
-  for (int i = 0; i < 500 && processes_with(marker).size() < 8; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  ASSERT_EQ(processes_with(marker).size(), 8u);
-  ::kill(pid, SIGINT);
+  if (t.dir.empty()) return t;
+  t.marker = t.dir + "/robot";
+  for (int i = 0; i < 500 && processes_with(t.marker).size() < 8; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  return t;
+}
+
+TEST(LiveSpawn, SigintStopsEveryRobotProcessAndMarksTheMergedLogInterrupted) {
+  const std::string db = temp_path("spawn-int.sqlite");
+  std::filesystem::remove(db);
+  const SpawnedTeam t = spawn_paper_team(db);
+  ASSERT_GT(t.pid, 0);
+  ASSERT_FALSE(t.dir.empty()) << "no robot process of --spawn was seen";
+  ASSERT_EQ(processes_with(t.marker).size(), 8u);
+  ::kill(t.pid, SIGINT);
   int st = 0;
-  ASSERT_EQ(::waitpid(pid, &st, 0), pid);
+  ASSERT_EQ(::waitpid(t.pid, &st, 0), t.pid);
   ASSERT_TRUE(WIFEXITED(st));
   EXPECT_EQ(WEXITSTATUS(st), 130);
-  EXPECT_TRUE(processes_with(marker).empty()) << "a robot's process outlived --spawn";
-  EXPECT_FALSE(std::filesystem::exists(dir)) << dir;
+  EXPECT_TRUE(processes_with(t.marker).empty()) << "a robot's process outlived --spawn";
+  EXPECT_FALSE(std::filesystem::exists(t.dir)) << t.dir;
+  EXPECT_EQ(query_int(db, "SELECT count(*) FROM run WHERE status = 'interrupted'"), 1);
+  std::filesystem::remove(db);
+}
+
+TEST(LiveSpawn, ARobotProcessThatDoesNotEndAfterSigtermIsKilledAndSpawnStillEnds) {
+  // A stopped process (SIGSTOP) does not act on SIGTERM; --spawn kills it (SIGKILL) after
+  // its grace period instead of waiting for it for ever.
+  const std::string db = temp_path("spawn-stopped.sqlite");
+  std::filesystem::remove(db);
+  const SpawnedTeam t = spawn_paper_team(db);
+  ASSERT_GT(t.pid, 0);
+  ASSERT_FALSE(t.dir.empty()) << "no robot process of --spawn was seen";
+  const std::vector<int> robots = processes_with(t.marker);
+  ASSERT_EQ(robots.size(), 8u);
+  ASSERT_EQ(::kill(robots[3], SIGSTOP), 0);
+  ::kill(t.pid, SIGINT);
+  int st = 0;
+  pid_t w = 0;
+  for (int i = 0; i < 3000 && w == 0; ++i) {  // up to 60 s: the grace period is 5 s
+    w = ::waitpid(t.pid, &st, WNOHANG);
+    if (w == 0) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  if (w == 0) {  // it hangs: end it and the robots, then fail
+    ::kill(t.pid, SIGKILL);
+    for (int r : processes_with(t.marker)) ::kill(r, SIGKILL);
+    ::waitpid(t.pid, &st, 0);
+    FAIL() << "--spawn did not end after SIGINT with a stopped robot process";
+  }
+  ASSERT_EQ(w, t.pid);
+  ASSERT_TRUE(WIFEXITED(st));
+  EXPECT_EQ(WEXITSTATUS(st), 130);
+  EXPECT_TRUE(processes_with(t.marker).empty()) << "a robot's process outlived --spawn";
+  EXPECT_FALSE(std::filesystem::exists(t.dir)) << t.dir;
   EXPECT_EQ(query_int(db, "SELECT count(*) FROM run WHERE status = 'interrupted'"), 1);
   std::filesystem::remove(db);
 }

@@ -10,6 +10,7 @@
 #include <cstring>
 #include <filesystem>
 #include <functional>
+#include <iostream>
 #include <thread>
 
 #include "command.hpp"
@@ -27,9 +28,11 @@ namespace fs = std::filesystem;
 
 // The team's child processes. The destructor stops (SIGTERM) and reaps every child still
 // running, so that no error path leaves one behind; a child also gets SIGTERM if this
-// process dies (PR_SET_PDEATHSIG).
+// process dies (PR_SET_PDEATHSIG). A child that has not ended kGrace after its SIGTERM
+// (stopped, or hung) is killed (SIGKILL), and that is said on stderr.
 class Children {
  public:
+  static constexpr std::chrono::seconds kGrace{5};
   Children() = default;
   Children(const Children&) = delete;
   Children& operator=(const Children&) = delete;
@@ -55,11 +58,17 @@ class Children {
   std::string wait(const std::function<void()>& each_second) {
     std::string failure;
     auto last = std::chrono::steady_clock::now();
-    bool stopping = false;
+    bool stopping = false, killed = false;
+    std::chrono::steady_clock::time_point stop_sent;
     while (running() > 0) {
       if (!stopping && (interrupted() || !failure.empty())) {  // once: a child's SIGTERM handler stops it
         signal_all(SIGTERM);
         stopping = true;
+        stop_sent = std::chrono::steady_clock::now();
+      }
+      if (stopping && !killed && std::chrono::steady_clock::now() - stop_sent >= kGrace) {
+        kill_remaining();
+        killed = true;
       }
       for (std::size_t i = 0; i < pids_.size(); ++i) {
         int st = 0;
@@ -95,15 +104,33 @@ class Children {
     for (pid_t p : pids_)
       if (p > 0) ::kill(p, sig);
   }
+  // SIGKILL to every child still running, each named on stderr.
+  void kill_remaining() {
+    for (std::size_t i = 0; i < pids_.size(); ++i)
+      if (pids_[i] > 0) {
+        std::cerr << "dmpcsim live: robot " << i << "'s process (pid " << pids_[i] << ") did not end within " << kGrace.count()
+                  << " s of SIGTERM: killed (SIGKILL)\n";
+        ::kill(pids_[i], SIGKILL);
+      }
+  }
   void stop() {
     signal_all(SIGTERM);
-    for (pid_t& p : pids_)
-      if (p > 0) {
+    const auto deadline = std::chrono::steady_clock::now() + kGrace;
+    bool killed = false;
+    while (running() > 0) {
+      for (pid_t& p : pids_) {
+        if (p <= 0) continue;
         int st = 0;
-        while (::waitpid(p, &st, 0) < 0 && errno == EINTR) {
-        }
-        p = 0;
+        const pid_t w = ::waitpid(p, &st, WNOHANG);
+        if (w > 0 || (w < 0 && errno != EINTR)) p = 0;  // ended, or not ours (ECHILD)
       }
+      if (running() == 0) break;
+      if (!killed && std::chrono::steady_clock::now() >= deadline) {
+        kill_remaining();
+        killed = true;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
   }
   std::vector<pid_t> pids_;
 };
