@@ -26,7 +26,7 @@ for ((i = 0; i < rounds; i++)); do
     echo "$k $off $on" >> "$tmp/pairs"
   done
 done
-median() { sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
+median() { sort -g | awk '{a[NR]=$1} END {print (NR % 2 ? a[(NR+1)/2] : (a[NR/2] + a[NR/2+1]) / 2)}'; }
 k=0
 for bin in "$@"; do
   k=$((k + 1))

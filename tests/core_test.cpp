@@ -511,6 +511,28 @@ TEST(Trace, FingerprintDependsOnOrderAndRoundsFloats) {
   EXPECT_EQ(m.count("b", "random_loss"), 1u);
 }
 
+TEST(Trace, SameTextComparesEveryByteAtEveryLength) {
+  // Texts of 0 to 24 bytes, at two addresses (so that the address shortcut does not
+  // answer), equal, and different in each single byte; a shorter or longer text differs.
+  for (std::size_t n = 0; n <= 24; ++n) {
+    std::string a(n, 'x'), b(n, 'x');
+    for (std::size_t i = 0; i < n; ++i) a[i] = b[i] = static_cast<char>('a' + i);
+    EXPECT_TRUE(trace::same_text(a, b)) << n;
+    EXPECT_TRUE(trace::same_text(a, a)) << n;
+    for (std::size_t i = 0; i < n; ++i) {
+      std::string c = b;
+      c[i] = static_cast<char>(c[i] ^ 0x20);
+      EXPECT_FALSE(trace::same_text(a, c)) << n << " byte " << i;
+      EXPECT_FALSE(trace::same_text(c, a)) << n << " byte " << i;
+    }
+    EXPECT_FALSE(trace::same_text(a, b + "y")) << n;
+    if (n > 0) EXPECT_FALSE(trace::same_text(std::string_view(a).substr(0, n - 1), b)) << n;
+  }
+  // The same address, another length: different.
+  const std::string_view t = "delivered_and_more";
+  EXPECT_FALSE(trace::same_text(t.substr(0, 9), t.substr(0, 10)));
+}
+
 TEST(Trace, EverySlotOfARecordEntersTheFingerprint) {
   const auto fp = [](const TraceRecord& r) {
     FingerprintSink s;

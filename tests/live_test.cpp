@@ -5,6 +5,7 @@
 // wall-clock figure is ever asserted.
 #include <sqlite3.h>
 #include <sys/wait.h>
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <csignal>
@@ -469,18 +470,47 @@ std::vector<int> children_of(int parent) {
   return out;
 }
 
-// `dmpcsim live paper --spawn` started in the background (60 s), once its 8 robot processes
-// run: the parent's pid and the marker that the robots' command lines carry.
+// `dmpcsim live paper --spawn` started in the background (`duration` s simulated, its
+// stderr into `err`), once its 8 robot processes run: the parent's pid and the marker that
+// the robots' command lines carry. The destructor kills whatever of it still runs (a
+// failed assertion must not leave a team behind).
 struct SpawnedTeam {
   pid_t pid = -1;
   std::string dir, marker;
+  SpawnedTeam() = default;
+  SpawnedTeam(const SpawnedTeam&) = delete;
+  SpawnedTeam& operator=(const SpawnedTeam&) = delete;
+  ~SpawnedTeam() {
+    if (!marker.empty())
+      for (int r : processes_with(marker)) ::kill(r, SIGKILL);
+    if (pid > 0 && ::waitpid(pid, nullptr, WNOHANG) == 0) {
+      ::kill(pid, SIGKILL);
+      ::waitpid(pid, nullptr, 0);
+    }
+  }
+  // Waits up to `seconds` for the parent's end: its status, or -1 if it still runs.
+  int wait_end(int seconds) {
+    int st = 0;
+    for (int i = 0; i < seconds * 50; ++i) {
+      const pid_t w = ::waitpid(pid, &st, WNOHANG);
+      if (w == pid) {
+        pid = -1;
+        return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return -1;
+  }
 };
-SpawnedTeam spawn_paper_team(const std::string& db) {
-  SpawnedTeam t;
+void spawn_paper_team(SpawnedTeam& t, const std::string& db, const char* duration = "duration_s=60", const std::string& err = "") {
   const pid_t pid = ::fork();
-  if (pid < 0) return t;
+  if (pid < 0) return;
   if (pid == 0) {
-    ::execl(DMPCSIM_BIN, DMPCSIM_BIN, "live", scenario_file("paper.textproto").c_str(), "--spawn", "--set", "duration_s=60", "--db",
+    if (!err.empty()) {
+      const int fd = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      if (fd >= 0) ::dup2(fd, 2);
+    }
+    ::execl(DMPCSIM_BIN, DMPCSIM_BIN, "live", scenario_file("paper.textproto").c_str(), "--spawn", "--set", duration, "--db",
             db.c_str(), "--quiet", static_cast<char*>(nullptr));
     ::_exit(127);
   }
@@ -497,24 +527,34 @@ SpawnedTeam spawn_paper_team(const std::string& db) {
     }
     if (t.dir.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  if (t.dir.empty()) return t;
+  if (t.dir.empty()) return;
   t.marker = t.dir + "/robot";
   for (int i = 0; i < 500 && processes_with(t.marker).size() < 8; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  return t;
+}
+
+std::string file_text(const std::string& path) {
+  std::ifstream f(path);
+  return std::string(std::istreambuf_iterator<char>(f), {});
+}
+
+// spawn_paper_team, then the checks that its 8 robot processes run (fatal failures: wrap
+// the call in ASSERT_NO_FATAL_FAILURE); `robots`: their pids.
+void spawn_eight(SpawnedTeam& t, const std::string& db, const char* duration, const std::string& err, std::vector<int>& robots) {
+  std::filesystem::remove(db);
+  spawn_paper_team(t, db, duration, err);
+  ASSERT_GT(t.pid, 0);
+  ASSERT_FALSE(t.dir.empty()) << "no robot process of --spawn was seen";
+  robots = processes_with(t.marker);
+  ASSERT_EQ(robots.size(), 8u);
 }
 
 TEST(LiveSpawn, SigintStopsEveryRobotProcessAndMarksTheMergedLogInterrupted) {
   const std::string db = temp_path("spawn-int.sqlite");
-  std::filesystem::remove(db);
-  const SpawnedTeam t = spawn_paper_team(db);
-  ASSERT_GT(t.pid, 0);
-  ASSERT_FALSE(t.dir.empty()) << "no robot process of --spawn was seen";
-  ASSERT_EQ(processes_with(t.marker).size(), 8u);
+  SpawnedTeam t;
+  std::vector<int> robots;
+  ASSERT_NO_FATAL_FAILURE(spawn_eight(t, db, "duration_s=60", "", robots));
   ::kill(t.pid, SIGINT);
-  int st = 0;
-  ASSERT_EQ(::waitpid(t.pid, &st, 0), t.pid);
-  ASSERT_TRUE(WIFEXITED(st));
-  EXPECT_EQ(WEXITSTATUS(st), 130);
+  EXPECT_EQ(t.wait_end(60), 130);
   EXPECT_TRUE(processes_with(t.marker).empty()) << "a robot's process outlived --spawn";
   EXPECT_FALSE(std::filesystem::exists(t.dir)) << t.dir;
   EXPECT_EQ(query_int(db, "SELECT count(*) FROM run WHERE status = 'interrupted'"), 1);
@@ -523,35 +563,40 @@ TEST(LiveSpawn, SigintStopsEveryRobotProcessAndMarksTheMergedLogInterrupted) {
 
 TEST(LiveSpawn, ARobotProcessThatDoesNotEndAfterSigtermIsKilledAndSpawnStillEnds) {
   // A stopped process (SIGSTOP) does not act on SIGTERM; --spawn kills it (SIGKILL) after
-  // its grace period instead of waiting for it for ever.
-  const std::string db = temp_path("spawn-stopped.sqlite");
-  std::filesystem::remove(db);
-  const SpawnedTeam t = spawn_paper_team(db);
-  ASSERT_GT(t.pid, 0);
-  ASSERT_FALSE(t.dir.empty()) << "no robot process of --spawn was seen";
-  const std::vector<int> robots = processes_with(t.marker);
-  ASSERT_EQ(robots.size(), 8u);
+  // its grace period (5 s) instead of waiting for it for ever (the previous binary did).
+  const std::string db = temp_path("spawn-stopped.sqlite"), err = temp_path("spawn-stopped.err");
+  SpawnedTeam t;
+  std::vector<int> robots;
+  ASSERT_NO_FATAL_FAILURE(spawn_eight(t, db, "duration_s=60", err, robots));
   ASSERT_EQ(::kill(robots[3], SIGSTOP), 0);
   ::kill(t.pid, SIGINT);
-  int st = 0;
-  pid_t w = 0;
-  for (int i = 0; i < 3000 && w == 0; ++i) {  // up to 60 s: the grace period is 5 s
-    w = ::waitpid(t.pid, &st, WNOHANG);
-    if (w == 0) std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  if (w == 0) {  // it hangs: end it and the robots, then fail
-    ::kill(t.pid, SIGKILL);
-    for (int r : processes_with(t.marker)) ::kill(r, SIGKILL);
-    ::waitpid(t.pid, &st, 0);
-    FAIL() << "--spawn did not end after SIGINT with a stopped robot process";
-  }
-  ASSERT_EQ(w, t.pid);
-  ASSERT_TRUE(WIFEXITED(st));
-  EXPECT_EQ(WEXITSTATUS(st), 130);
+  ASSERT_EQ(t.wait_end(60), 130) << "--spawn did not end after SIGINT with a stopped robot process";
   EXPECT_TRUE(processes_with(t.marker).empty()) << "a robot's process outlived --spawn";
   EXPECT_FALSE(std::filesystem::exists(t.dir)) << t.dir;
+  EXPECT_NE(file_text(err).find("of SIGTERM: killed (SIGKILL)"), std::string::npos) << file_text(err);
   EXPECT_EQ(query_int(db, "SELECT count(*) FROM run WHERE status = 'interrupted'"), 1);
   std::filesystem::remove(db);
+  std::filesystem::remove(err);
+}
+
+TEST(LiveSpawn, ARobotProcessStillRunningWellAfterTheRunsEndFailsTheRunNamingIt) {
+  // Stopped during the run (no SIGINT): the others end on time, and --spawn does not wait
+  // for the stopped one for ever but fails, naming it, once the run is well over.
+  const std::string db = temp_path("spawn-hung.sqlite"), err = temp_path("spawn-hung.err");
+  SpawnedTeam t;
+  std::vector<int> robots;
+  ASSERT_NO_FATAL_FAILURE(spawn_eight(t, db, "duration_s=1", err, robots));
+  const std::string robot = cmdline_of(robots[5]);
+  const auto at = robot.find("/robot");
+  ASSERT_NE(at, std::string::npos);
+  const std::string index = robot.substr(at + 6, robot.find_first_not_of("0123456789", at + 6) - at - 6);
+  ASSERT_EQ(::kill(robots[5], SIGSTOP), 0);
+  ASSERT_EQ(t.wait_end(90), 1) << "--spawn did not end with a stopped robot process";
+  EXPECT_TRUE(processes_with(t.marker).empty()) << "a robot's process outlived --spawn";
+  EXPECT_NE(file_text(err).find("robot " + index + "'s process had not ended well after the run's end"), std::string::npos)
+      << file_text(err);
+  std::filesystem::remove(db);
+  std::filesystem::remove(err);
 }
 
 TEST(LiveSpawn, ARobotProcessNeedsFixedPortsAndAnIndexOfTheTeam) {

@@ -44,11 +44,12 @@ void export_csv(const std::string& db_path, const std::string& dir, std::ostream
   std::filesystem::create_directories(dir);
   for (const char* what : tables) {
     const std::string w = what;
-    // message_counts is a view (of edge_counts): ordered by its key, then its counts (rows
+    // message_counts is a view (of edge_counts): ordered by its key as the table of schema
+    // 4 was (a broadcast, fate NULL, after the decisions of its kind), then its counts (rows
     // equal in every column cannot be told apart).
     const std::string order = w == "events"           ? " ORDER BY seq"
                               : w == "topology"       ? " ORDER BY rowid"
-                              : w == "message_counts" ? " ORDER BY cycle, src, dst, kind, fate, messages, bytes"
+                              : w == "message_counts" ? " ORDER BY cycle, src, dst, kind, fate IS NULL, fate, messages, bytes"
                                                       : "";
     Statement q(db, "SELECT * FROM " + w + order);
     std::vector<std::string> header;

@@ -44,11 +44,11 @@ void TableRouter::prepare() {
 void TableRouter::write(const TraceRecord& r, LabelIds ids) {
   if (!tx_) tx_ = std::make_unique<Transaction>(db_);
   const bool full = level_ == Level::full;  // else 'states': messages were counted (message_counts.hpp)
-  if (!full && r.kind == kSkipped) {
+  if (!full && trace::same_text(r.kind, kSkipped)) {
     seq_ += static_cast<std::uint64_t>(r.a);
     return;
   }
-  if (!full && r.kind == kCounted) {
+  if (!full && trace::same_text(r.kind, kCounted)) {
     count_rows_.rows.push_back(count_row(r));
     if (++pending_ >= batch_rows_) commit_batch();
     return;

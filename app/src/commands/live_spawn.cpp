@@ -54,22 +54,14 @@ class Children {
     pids_.push_back(pid);
   }
   // Waits until every child ended; returns the first failure ("robot i: ...") or "". On
-  // SIGINT, or when one fails, stops the others.
-  std::string wait(const std::function<void()>& each_second) {
+  // SIGINT, when one fails, or when some are still running at `deadline` (the run's end
+  // and a margin: a stopped or hung robot), stops the others.
+  std::string wait(std::chrono::steady_clock::time_point deadline, const std::function<void()>& each_second) {
     std::string failure;
     auto last = std::chrono::steady_clock::now();
     bool stopping = false, killed = false;
     std::chrono::steady_clock::time_point stop_sent;
     while (running() > 0) {
-      if (!stopping && (interrupted() || !failure.empty())) {  // once: a child's SIGTERM handler stops it
-        signal_all(SIGTERM);
-        stopping = true;
-        stop_sent = std::chrono::steady_clock::now();
-      }
-      if (stopping && !killed && std::chrono::steady_clock::now() - stop_sent >= kGrace) {
-        kill_remaining();
-        killed = true;
-      }
       for (std::size_t i = 0; i < pids_.size(); ++i) {
         int st = 0;
         if (pids_[i] <= 0) continue;
@@ -85,9 +77,23 @@ class Children {
           failure = "robot " + std::to_string(i) + "'s process " +
                     (WIFEXITED(st) ? "exited with status " + std::to_string(WEXITSTATUS(st)) : "was killed by signal " + std::to_string(WTERMSIG(st)));
       }
+      if (running() == 0) break;
+      const auto now = std::chrono::steady_clock::now();
+      if (!stopping && failure.empty() && !interrupted() && now >= deadline)
+        for (std::size_t i = 0; i < pids_.size() && failure.empty(); ++i)
+          if (pids_[i] > 0) failure = "robot " + std::to_string(i) + "'s process had not ended well after the run's end (stopped or hung)";
+      if (!stopping && (interrupted() || !failure.empty())) {  // once: a child's SIGTERM handler stops it
+        signal_all(SIGTERM);
+        stopping = true;
+        stop_sent = now;
+      }
+      if (stopping && !killed && now - stop_sent >= kGrace) {  // after this round's reaping: only those still running
+        kill_remaining();
+        killed = true;
+      }
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
-      if (std::chrono::steady_clock::now() - last >= std::chrono::seconds(1)) {
-        last = std::chrono::steady_clock::now();
+      if (now - last >= std::chrono::seconds(1)) {
+        last = now;
         each_second();
       }
     }
@@ -165,7 +171,12 @@ RuntimeResult run_team(const LiveArgs& a, const LiveSetup& s, const fs::path& di
     kids.start(child_args(a, s, i, start_at, prefix));
   }
   const double T = s.rc.timing.cycles * s.rc.timing.dt_s;
-  const std::string failure = kids.wait([&] {
+  // The run ends at start_at + T / time_scale of wall time; a robot still running 10 s
+  // and 10 % after that is stopped or hung.
+  const double wall_s = static_cast<double>(start_at - live::RealtimeClock::wall_ns()) * 1e-9 + T / s.section.time_scale;
+  const auto deadline = std::chrono::steady_clock::now() +
+                        std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(1.1 * wall_s + 10));
+  const std::string failure = kids.wait(deadline, [&] {
     const double t = static_cast<double>(live::RealtimeClock::wall_ns() - start_at) * 1e-9 * s.section.time_scale;
     if (o.progress && t > 0) o.progress(std::min(t, T), T);
   });

@@ -404,9 +404,9 @@ constexpr K from(const TraceRecord& r) {
 }
 
 // Two texts have the same bytes: their addresses compared first (a record's kind is
-// nearly always its kind's kName itself), texts of 8 to 16 bytes (every kind and fate
-// name) in two 8-byte loads, no call. Inline: the log writer runs it for nearly every
-// record.
+// nearly always its kind's kName itself), texts of 8 to 16 bytes (every fate name, most
+// kind names) in two overlapping 8-byte loads, no call; others by std::string_view's ==.
+// Inline: the log writer runs it for nearly every record.
 inline bool same_text(std::string_view p, std::string_view q) {
   const std::size_t n = p.size();
   if (n != q.size()) return false;
