@@ -470,8 +470,7 @@ std::vector<int> children_of(int parent) {
   return out;
 }
 
-// `dmpcsim live paper --spawn` started in the background (`duration` s simulated, its
-// stderr into `err`), once its 8 robot processes run: the parent's pid and the marker that
+// `dmpcsim live paper --spawn` in the background: the parent's pid and the marker that
 // the robots' command lines carry. The destructor kills whatever of it still runs (a
 // failed assertion must not leave a team behind).
 struct SpawnedTeam {
@@ -502,9 +501,13 @@ struct SpawnedTeam {
     return -1;
   }
 };
-void spawn_paper_team(SpawnedTeam& t, const std::string& db, const char* duration = "duration_s=60", const std::string& err = "") {
+// Starts it (`duration` simulated, its stderr into `err` if given, a fresh `db`) and waits
+// until its 8 robot processes run, their pids in `robots` (fatal failures: call it in
+// ASSERT_NO_FATAL_FAILURE).
+void spawn_eight(SpawnedTeam& t, const std::string& db, const char* duration, const std::string& err, std::vector<int>& robots) {
+  std::filesystem::remove(db);
   const pid_t pid = ::fork();
-  if (pid < 0) return;
+  ASSERT_GE(pid, 0);
   if (pid == 0) {
     if (!err.empty()) {
       const int fd = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
@@ -527,25 +530,16 @@ void spawn_paper_team(SpawnedTeam& t, const std::string& db, const char* duratio
     }
     if (t.dir.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  if (t.dir.empty()) return;
+  ASSERT_FALSE(t.dir.empty()) << "no robot process of --spawn was seen";
   t.marker = t.dir + "/robot";
   for (int i = 0; i < 500 && processes_with(t.marker).size() < 8; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  robots = processes_with(t.marker);
+  ASSERT_EQ(robots.size(), 8u);
 }
 
 std::string file_text(const std::string& path) {
   std::ifstream f(path);
   return std::string(std::istreambuf_iterator<char>(f), {});
-}
-
-// spawn_paper_team, then the checks that its 8 robot processes run (fatal failures: wrap
-// the call in ASSERT_NO_FATAL_FAILURE); `robots`: their pids.
-void spawn_eight(SpawnedTeam& t, const std::string& db, const char* duration, const std::string& err, std::vector<int>& robots) {
-  std::filesystem::remove(db);
-  spawn_paper_team(t, db, duration, err);
-  ASSERT_GT(t.pid, 0);
-  ASSERT_FALSE(t.dir.empty()) << "no robot process of --spawn was seen";
-  robots = processes_with(t.marker);
-  ASSERT_EQ(robots.size(), 8u);
 }
 
 TEST(LiveSpawn, SigintStopsEveryRobotProcessAndMarksTheMergedLogInterrupted) {

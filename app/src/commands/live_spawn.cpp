@@ -62,21 +62,13 @@ class Children {
     bool stopping = false, killed = false;
     std::chrono::steady_clock::time_point stop_sent;
     while (running() > 0) {
-      for (std::size_t i = 0; i < pids_.size(); ++i) {
-        int st = 0;
-        if (pids_[i] <= 0) continue;
-        const pid_t w = ::waitpid(pids_[i], &st, WNOHANG);
-        if (w == 0 || (w < 0 && errno == EINTR)) continue;
-        pids_[i] = 0;
-        if (w < 0) {  // ECHILD: reaped by someone else; its status is unknown
-          if (failure.empty() && !interrupted()) failure = "robot " + std::to_string(i) + "'s process: its exit status is lost";
-          continue;
-        }
-        const bool ok = WIFEXITED(st) && WEXITSTATUS(st) == 0;
-        if (!ok && failure.empty() && !interrupted())
+      reap([&](std::size_t i, pid_t w, int st) {
+        if (!failure.empty() || interrupted()) return;
+        if (w < 0) failure = "robot " + std::to_string(i) + "'s process: its exit status is lost";  // ECHILD: reaped by someone else
+        else if (!WIFEXITED(st) || WEXITSTATUS(st) != 0)
           failure = "robot " + std::to_string(i) + "'s process " +
                     (WIFEXITED(st) ? "exited with status " + std::to_string(WEXITSTATUS(st)) : "was killed by signal " + std::to_string(WTERMSIG(st)));
-      }
+      });
       if (running() == 0) break;
       const auto now = std::chrono::steady_clock::now();
       if (!stopping && failure.empty() && !interrupted() && now >= deadline)
@@ -87,10 +79,7 @@ class Children {
         stopping = true;
         stop_sent = now;
       }
-      if (stopping && !killed && now - stop_sent >= kGrace) {  // after this round's reaping: only those still running
-        kill_remaining();
-        killed = true;
-      }
+      if (stopping) escalate(stop_sent, killed);  // after this round's reaping: only those still running
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
       if (now - last >= std::chrono::seconds(1)) {
         last = now;
@@ -110,8 +99,23 @@ class Children {
     for (pid_t p : pids_)
       if (p > 0) ::kill(p, sig);
   }
-  // SIGKILL to every child still running, each named on stderr.
-  void kill_remaining() {
+  // Reaps every child that has ended, without waiting: ended(i, w, status) for each (w < 0:
+  // ECHILD, reaped by someone else, its status unknown).
+  void reap(const std::function<void(std::size_t, pid_t, int)>& ended) {
+    for (std::size_t i = 0; i < pids_.size(); ++i) {
+      if (pids_[i] <= 0) continue;
+      int st = 0;
+      const pid_t w = ::waitpid(pids_[i], &st, WNOHANG);
+      if (w == 0 || (w < 0 && errno == EINTR)) continue;
+      pids_[i] = 0;
+      if (ended) ended(i, w, st);
+    }
+  }
+  // Once kGrace after the SIGTERM sent at `sent`: SIGKILL to every child still running,
+  // each named on stderr.
+  void escalate(std::chrono::steady_clock::time_point sent, bool& killed) {
+    if (killed || std::chrono::steady_clock::now() - sent < kGrace) return;
+    killed = true;
     for (std::size_t i = 0; i < pids_.size(); ++i)
       if (pids_[i] > 0) {
         std::cerr << "dmpcsim live: robot " << i << "'s process (pid " << pids_[i] << ") did not end within " << kGrace.count()
@@ -121,20 +125,12 @@ class Children {
   }
   void stop() {
     signal_all(SIGTERM);
-    const auto deadline = std::chrono::steady_clock::now() + kGrace;
+    const auto sent = std::chrono::steady_clock::now();
     bool killed = false;
     while (running() > 0) {
-      for (pid_t& p : pids_) {
-        if (p <= 0) continue;
-        int st = 0;
-        const pid_t w = ::waitpid(p, &st, WNOHANG);
-        if (w > 0 || (w < 0 && errno != EINTR)) p = 0;  // ended, or not ours (ECHILD)
-      }
+      reap({});
       if (running() == 0) break;
-      if (!killed && std::chrono::steady_clock::now() >= deadline) {
-        kill_remaining();
-        killed = true;
-      }
+      escalate(sent, killed);
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
   }
