@@ -537,6 +537,38 @@ void spawn_eight(SpawnedTeam& t, const std::string& db, const char* duration, co
   ASSERT_EQ(robots.size(), 8u);
 }
 
+// Whether process `pid` catches `sig` (its handler is installed: bit sig-1 of SigCgt in
+// /proc/PID/status). A process stopped before that dies of SIGTERM's default action, stopped
+// or not, so a test that stops one must wait for this first.
+bool catches(int pid, int sig) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("SigCgt:", 0) == 0) return (std::stoull(line.substr(7), nullptr, 16) >> (sig - 1)) & 1u;
+  return false;
+}
+void wait_until_catching(int pid, int sig) {
+  for (int i = 0; i < 500 && !catches(pid, sig); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_TRUE(catches(pid, sig)) << "process " << pid << " did not install its handler of signal " << sig << " within 10 s";
+}
+
+// Stops process `pid` (SIGSTOP) and waits until it is stopped (State T in /proc/PID/status):
+// kill() returns before the signal is delivered, and a SIGTERM sent before that would be
+// delivered first (the lower number).
+void stop_process(int pid) {
+  ASSERT_EQ(::kill(pid, SIGSTOP), 0);
+  const auto stopped = [pid] {
+    std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+    for (std::string line; std::getline(in, line);)
+      if (line.rfind("State:", 0) == 0) {
+        const auto at = line.find_first_not_of(" \t", 6);
+        return at != std::string::npos && line[at] == 'T';
+      }
+    return false;
+  };
+  for (int i = 0; i < 500 && !stopped(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_TRUE(stopped()) << "process " << pid << " did not stop within 10 s of SIGSTOP";
+}
+
 std::string file_text(const std::string& path) {
   std::ifstream f(path);
   return std::string(std::istreambuf_iterator<char>(f), {});
@@ -562,7 +594,8 @@ TEST(LiveSpawn, ARobotProcessThatDoesNotEndAfterSigtermIsKilledAndSpawnStillEnds
   SpawnedTeam t;
   std::vector<int> robots;
   ASSERT_NO_FATAL_FAILURE(spawn_eight(t, db, "duration_s=60", err, robots));
-  ASSERT_EQ(::kill(robots[3], SIGSTOP), 0);
+  ASSERT_NO_FATAL_FAILURE(wait_until_catching(robots[3], SIGTERM));
+  ASSERT_NO_FATAL_FAILURE(stop_process(robots[3]));
   ::kill(t.pid, SIGINT);
   ASSERT_EQ(t.wait_end(60), 130) << "--spawn did not end after SIGINT with a stopped robot process";
   EXPECT_TRUE(processes_with(t.marker).empty()) << "a robot's process outlived --spawn";
@@ -584,7 +617,8 @@ TEST(LiveSpawn, ARobotProcessStillRunningWellAfterTheRunsEndFailsTheRunNamingIt)
   const auto at = robot.find("/robot");
   ASSERT_NE(at, std::string::npos);
   const std::string index = robot.substr(at + 6, robot.find_first_not_of("0123456789", at + 6) - at - 6);
-  ASSERT_EQ(::kill(robots[5], SIGSTOP), 0);
+  ASSERT_NO_FATAL_FAILURE(wait_until_catching(robots[5], SIGTERM));
+  ASSERT_NO_FATAL_FAILURE(stop_process(robots[5]));
   ASSERT_EQ(t.wait_end(90), 1) << "--spawn did not end with a stopped robot process";
   EXPECT_TRUE(processes_with(t.marker).empty()) << "a robot's process outlived --spawn";
   EXPECT_NE(file_text(err).find("robot " + index + "'s process had not ended well after the run's end"), std::string::npos)
