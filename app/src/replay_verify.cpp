@@ -67,6 +67,64 @@ void check_free_space(const std::string& db_path, const std::filesystem::path& d
                              " MB are free; set TMPDIR to a directory with room");
 }
 
+// A log of a run that did not finish is verified as a prefix: re-executed only to two
+// cycles past its last record, so that every logged row has its counterpart (nothing
+// before a cycle's start depends on the cycles after it).
+void shorten_to_prefix(Database& logged, RunConfig& rc) {
+  const std::int64_t last = last_time_ns(logged);
+  const std::int64_t dt = std::max<std::int64_t>(rc.timing.dt.ns(), 1);
+  const std::int64_t cycles = last < 0 ? 1 : last / dt + 2;
+  rc.timing.cycles = static_cast<int>(std::min<std::int64_t>(rc.timing.cycles, cycles));
+}
+
+// Re-executes rc into a fresh log at `path`; false if stopped first. `simulated_s`: the
+// simulated time it reached.
+bool re_execute(const RunConfig& rc, const std::string& path, const std::function<bool()>& stopped, unsigned threads,
+                double& simulated_s) {
+  eventlog::EventLogWriter w(path, run_info(rc));
+  RunOptions opt;
+  opt.extra_sink = &w;
+  opt.should_stop = stopped;
+  opt.threads = threads;
+  opt.keep_states = false;  // the log has them
+  const RunResult r = run_scenario(rc, opt);
+  if (stopped()) return false;  // the writer and then the temporary file are removed
+  simulated_s = r.sim_time_s;
+  w.finish("finished", "", r.fingerprint, r.events);
+  return true;
+}
+
+enum class Compared { same, diverged, stopped };
+
+// Compares `cols` of `table` row by row in sequence order, naming the first divergence on
+// `out`; `rows` counts the rows found identical. With `prefix`, the log may end first.
+Compared compare_table(Database& logged, Database& fresh, const std::string& table, const std::string& cols, bool prefix,
+                       const std::function<bool()>& stopped, std::ostream& out, std::uint64_t& rows) {
+  const std::string order = table == "events" ? " ORDER BY seq" : " ORDER BY event_seq";
+  Statement a(logged, "SELECT " + cols + " FROM " + table + order);
+  Statement b(fresh, "SELECT " + cols + " FROM " + table + order);
+  const auto diverged = [&](std::uint64_t row, const std::string& what) {
+    out << "first divergence in " << table << " at row " << row << what;
+    return Compared::diverged;
+  };
+  for (std::uint64_t row = 0;; ++row) {
+    if ((row & 0xffff) == 0xffff && stopped()) return Compared::stopped;
+    const bool ha = a.step();
+    const bool hb = ha || !prefix ? b.step() : false;
+    if (!ha && !hb) return Compared::same;
+    if (!ha) {
+      if (prefix) return Compared::same;  // an interrupted run's log is a prefix of the re-execution
+      return diverged(row, ": the log ends here, the re-execution goes on:\n  re-executed: " + row_text(b) + "\n");
+    }
+    if (!hb) return diverged(row, ": the re-execution ends here, the log goes on:\n  logged:      " + row_text(a) + "\n");
+    for (int i = 0; i < a.columns(); ++i)
+      if (!a.same_column(i, b, i))
+        return diverged(row, ", column " + a.column_name(i) + ":\n  logged:      " + row_text(a) + "\n  re-executed: " +
+                                 row_text(b) + "\n");
+    ++rows;
+  }
+}
+
 }  // namespace
 
 int verify_log(const std::string& db_path, std::ostream& out, const std::function<bool()>& should_stop, unsigned threads) {
@@ -75,16 +133,9 @@ int verify_log(const std::string& db_path, std::ostream& out, const std::functio
   Database& logged = log->db;
   RunConfig rc = log->config();
   const bool prefix = log->status != "finished";
-  if (prefix) {
-    // Only to the prefix's end: two cycles past its last record, so that every logged row
-    // has its counterpart (nothing before a cycle's start depends on the cycles after it).
-    const std::int64_t last = last_time_ns(logged);
-    const std::int64_t dt = std::max<std::int64_t>(rc.timing.dt.ns(), 1);
-    const std::int64_t cycles = last < 0 ? 1 : last / dt + 2;
-    rc.timing.cycles = static_cast<int>(std::min<std::int64_t>(rc.timing.cycles, cycles));
-  }
+  if (prefix) shorten_to_prefix(logged, rc);
   const bool stop_given = static_cast<bool>(should_stop);
-  const auto stopped = [&] { return stop_given && should_stop(); };
+  const std::function<bool()> stopped = [&] { return stop_given && should_stop(); };
 
   const std::filesystem::path tmp_dir = std::filesystem::temp_directory_path();
   check_free_space(db_path, tmp_dir);
@@ -97,50 +148,15 @@ int verify_log(const std::string& db_path, std::ostream& out, const std::functio
     }
   } cleanup{tmp};
   double re_executed_s = 0;
-  {
-    eventlog::EventLogWriter w(tmp, run_info(rc));
-    RunOptions opt;
-    opt.extra_sink = &w;
-    opt.should_stop = stopped;
-    opt.threads = threads;
-    opt.keep_states = false;  // the log has them
-    const RunResult r = run_scenario(rc, opt);
-    if (stopped()) return 130;  // the writer and then the temporary file are removed
-    re_executed_s = r.sim_time_s;
-    w.finish("finished", "", r.fingerprint, r.events);
-  }
+  if (!re_execute(rc, tmp, stopped, threads, re_executed_s)) return 130;
   Database fresh(tmp, Database::Mode::read_only);
   std::uint64_t compared = 0;
-  for (const auto& [table, cols] : kCompared) {
-    const std::string order = table == "events" ? " ORDER BY seq" : " ORDER BY event_seq";
-    Statement a(logged, "SELECT " + cols + " FROM " + table + order);
-    Statement b(fresh, "SELECT " + cols + " FROM " + table + order);
-    for (std::uint64_t row = 0;; ++row) {
-      if ((row & 0xffff) == 0xffff && stopped()) return 130;
-      const bool ha = a.step();
-      const bool hb = ha || !prefix ? b.step() : false;
-      if (!ha && !hb) break;
-      if (!ha) {
-        if (prefix) break;  // an interrupted run's log is a prefix of the re-execution
-        out << "first divergence in " << table << " at row " << row << ": the log ends here, the re-execution goes on:\n"
-            << "  re-executed: " << row_text(b) << "\n";
-        return 1;
-      }
-      if (!hb) {
-        out << "first divergence in " << table << " at row " << row << ": the re-execution ends here, the log goes on:\n"
-            << "  logged:      " << row_text(a) << "\n";
-        return 1;
-      }
-      for (int i = 0; i < a.columns(); ++i)
-        if (!a.same_column(i, b, i)) {
-          out << "first divergence in " << table << " at row " << row << ", column " << a.column_name(i) << ":\n"
-              << "  logged:      " << row_text(a) << "\n"
-              << "  re-executed: " << row_text(b) << "\n";
-          return 1;
-        }
-      ++compared;
+  for (const auto& [table, cols] : kCompared)
+    switch (compare_table(logged, fresh, table, cols, prefix, stopped, out, compared)) {
+      case Compared::same: break;
+      case Compared::diverged: return 1;
+      case Compared::stopped: return 130;
     }
-  }
   out << "verified: " << compared << " rows of events, messages, states and admm are identical to a re-execution"
       << (prefix ? " (the log is of a run that did not finish: compared as a prefix, re-executed to t = " : "");
   if (prefix) out << std::to_string(re_executed_s) << " s)";
