@@ -538,8 +538,9 @@ void spawn_eight(SpawnedTeam& t, const std::string& db, const char* duration, co
 }
 
 // Whether process `pid` catches `sig` (its handler is installed: bit sig-1 of SigCgt in
-// /proc/PID/status). A process stopped before that dies of SIGTERM's default action, stopped
-// or not, so a test that stops one must wait for this first.
+// /proc/PID/status). A robot that gets SIGTERM while a SIGSTOP is still pending, before its
+// handler is installed, dies of SIGTERM's default action (the lower number is delivered
+// first); a test that stops one waits for this, and for the stop (stop_process).
 bool catches(int pid, int sig) {
   std::ifstream in("/proc/" + std::to_string(pid) + "/status");
   for (std::string line; std::getline(in, line);)
