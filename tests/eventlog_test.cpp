@@ -462,6 +462,50 @@ TEST(EventLog, PayloadsLargerThanAChunkRoundTrip) {
   EXPECT_FALSE(q.step());
 }
 
+TEST(EventLog, StagedRecordsAndRecordsWrittenInPlaceKeepTheirOrderAndBytes) {
+  // The codec stages small records and moves them into the chunk a cache line at a time
+  // once 4 KiB wait, the last partial line staying staged; a record of more than 4 KiB goes
+  // to the chunk directly, after all that is staged. Runs of small records long enough to
+  // be moved in lines, records on both sides of the 4 KiB bound, and enough of them to fill
+  // several chunks must come back in order, byte for byte.
+  const std::string path = temp_path("staged.sqlite");
+  const auto payload = [](int k) {
+    const std::size_t n = k % 89 == 3 ? 3900 + static_cast<std::size_t>(k % 5) * 60 : static_cast<std::size_t>(1 + k % 97);
+    std::string b(n, '\0');
+    for (std::size_t i = 0; i < n; ++i) b[i] = static_cast<char>(k * 31 + static_cast<int>(i) * 7);
+    return b;
+  };
+  constexpr int kRecords = 3000;
+  {
+    RunInfo info;
+    info.fates = {"delivered"};
+    EventLogWriter w(path, info);
+    std::vector<std::string> blobs;
+    for (int k = 0; k < kRecords; ++k) blobs.push_back(payload(k));
+    for (int k = 0; k < kRecords; ++k) {
+      TraceRecord tx;
+      tx.t = Time::from_ns(k);
+      tx.kind = "msg.tx";
+      tx.node = k % 5;
+      tx.a = k + 1;
+      tx.c = static_cast<std::int64_t>(blobs[static_cast<std::size_t>(k)].size());
+      tx.blob = blobs[static_cast<std::size_t>(k)];
+      w.record(tx);
+      if (k % 1000 == 999) w.flush();
+    }
+    w.finish("finished");
+  }
+  Database db(path, Database::Mode::read_only);
+  Statement q(db, "SELECT id, src, payload FROM broadcasts ORDER BY event_seq");
+  for (int k = 0; k < kRecords; ++k) {
+    ASSERT_TRUE(q.step()) << k;
+    EXPECT_EQ(q.get_int(0), k + 1);
+    EXPECT_EQ(q.get_int(1), k % 5);
+    ASSERT_EQ(q.get_text(2), payload(k)) << k;
+  }
+  EXPECT_FALSE(q.step());
+}
+
 TEST(EventLog, TheWriterThreadWritesExactlyWhatAnInlineWriterWrites) {
   // Same run, written by the background thread (small batches, so many commits cross the
   // thread boundary) and inline; every table must be equal row for row, order included.

@@ -4,7 +4,7 @@ namespace dmpc::eventlog {
 
 char* Chunk::tail(std::size_t n) {
   if (size + n > capacity) {
-    const std::size_t cap = std::max(size + n, std::max<std::size_t>(2 * capacity, kBytes + 1024));
+    const std::size_t cap = std::max(size + n, std::max<std::size_t>(2 * capacity, kBytes + kSlack));
     auto grown = std::make_unique_for_overwrite<char[]>(cap);
     if (size) std::memcpy(grown.get(), bytes.get(), size);
     bytes = std::move(grown);

@@ -7,12 +7,24 @@
 // end; cause kEmpty), flags, nv, then t and the fields the flags name, nv values, the wall
 // time, the blob's size, the inline labels, the blob's bytes. Decoded labels and blobs
 // point into the label table or the chunk.
+//
+// The recording side encodes into a small staging area of its own and moves whole cache
+// lines of it into the chunk with non-temporal stores (flush). A chunk is reused once the
+// writer thread has read it, so its lines sit in the writer core's cache: ordinary stores
+// from the recording thread would fetch each line back first (a read for ownership), and
+// while those misses drain, the simulation's own stores wait in the store buffer. On the
+// paper scenario with the full log, that cost the simulation thread 13 % of its CPU time
+// (docs/PERFORMANCE.md, "The recording thread's stores").
 #include <algorithm>
 #include <array>
 #include <cstdint>
 #include <cstring>
 #include <memory>
 #include <string_view>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "dmpc/core/trace.hpp"
 
@@ -21,6 +33,7 @@ namespace dmpc::eventlog {
 // Encoded records, written in place (a std::string would zero-fill its memory first).
 struct Chunk {
   static constexpr std::size_t kBytes = 64 * 1024, kRecords = 2048;
+  static constexpr std::size_t kSlack = 16 * 1024;  // room past kBytes: the codec's last flush, without growing
   std::unique_ptr<char[]> bytes;
   std::size_t size = 0, capacity = 0;
   std::size_t records = 0;
@@ -44,8 +57,11 @@ struct LabelIds {
 
 class Codec {
  public:
-  // Appends r to c. Recording side.
+  // Appends r to c: to the staging area, or for a large record, to c directly. c.records
+  // counts r at once; c.size counts staged bytes once they are flushed. Recording side.
   void encode(const TraceRecord& r, Chunk& c);
+  // Moves every staged byte into c; c then holds all its records (before a hand-over).
+  void flush(Chunk& c) { move_staged(c, staged_); }
   // Decodes the record at p into r (and its label numbers into ids); returns the next
   // record's position. Writer side.
   const char* decode(const char* p, TraceRecord& r, LabelIds& ids) const;
@@ -66,6 +82,8 @@ class Codec {
   }
   std::uint8_t label_id(std::string_view s);
   std::uint8_t new_label_id(std::string_view s);
+  char* encode_at(char* buf, const TraceRecord& r);
+  void move_staged(Chunk& c, std::size_t n);
 
   std::array<std::string_view, kLabels> labels_{};  // by number
   std::size_t nlabels_ = 0;
@@ -75,6 +93,11 @@ class Codec {
     std::uint8_t id = 0;
   };
   std::array<LabelSlot, 64> label_slots_{};
+  // Staged encodings (recording side): moved to the chunk a line at a time once kFlushAt
+  // bytes wait; a record of more than kStageRecord bytes bypasses them.
+  static constexpr std::size_t kLine = 64, kFlushAt = 4096, kStageRecord = 4096;
+  alignas(kLine) std::array<char, kFlushAt + kStageRecord> stage_;
+  std::size_t staged_ = 0;
 };
 
 // Inline: record() runs this for every record of the simulation.
@@ -86,7 +109,18 @@ inline std::uint8_t Codec::label_id(std::string_view s) {
 
 inline void Codec::encode(const TraceRecord& r, Chunk& c) {
   constexpr std::size_t kMaxFixed = 4 + 8 + 2 * 4 + 4 * 8 + 6 * 8 + 8 + 4 + 2 * 16;
-  char* const buf = c.tail(kMaxFixed + r.blob.size());
+  const std::size_t most = kMaxFixed + r.blob.size();
+  if (most > kStageRecord) {  // written in place, after what is staged
+    flush(c);
+    c.size += static_cast<std::size_t>(encode_at(c.tail(most), r) - (c.bytes.get() + c.size));
+  } else {
+    staged_ += static_cast<std::size_t>(encode_at(stage_.data() + staged_, r) - (stage_.data() + staged_));
+    if (staged_ >= kFlushAt) move_staged(c, staged_ / kLine * kLine);
+  }
+  ++c.records;
+}
+
+inline char* Codec::encode_at(char* const buf, const TraceRecord& r) {
   const std::uint8_t kind = label_id(r.kind), cause = r.cause.empty() ? kEmpty : label_id(r.cause);
   std::uint8_t flags = 0;
   char* p = buf + 4;
@@ -108,8 +142,27 @@ inline void Codec::encode(const TraceRecord& r, Chunk& c) {
   buf[2] = static_cast<char>(flags);
   buf[3] = static_cast<char>(nv);
   if (!r.blob.empty()) std::memcpy(p, r.blob.data(), r.blob.size());
-  c.size += static_cast<std::size_t>(p - buf) + r.blob.size();
-  ++c.records;
+  return p + r.blob.size();
+}
+
+// The first n staged bytes to the end of c, the rest to the front of the staging area.
+// Whole lines go by non-temporal stores where the chunk's end is 16-byte aligned (it is,
+// but after a record written in place); a flush of everything ends with a store fence,
+// so that the writer thread, once handed the chunk, reads what was stored.
+inline void Codec::move_staged(Chunk& c, std::size_t n) {
+  char* const d = c.tail(n);
+#if defined(__SSE2__)
+  const std::size_t lines = (reinterpret_cast<std::uintptr_t>(d) % 16 == 0) ? n / kLine * kLine : 0;
+  for (std::size_t i = 0; i < lines; i += 16)
+    _mm_stream_si128(reinterpret_cast<__m128i*>(d + i), _mm_load_si128(reinterpret_cast<const __m128i*>(stage_.data() + i)));
+  std::memcpy(d + lines, stage_.data() + lines, n - lines);
+  if (n == staged_) _mm_sfence();
+#else
+  std::memcpy(d, stage_.data(), n);
+#endif
+  c.size += n;
+  staged_ -= n;
+  std::memmove(stage_.data(), stage_.data() + n, staged_);
 }
 
 }  // namespace dmpc::eventlog

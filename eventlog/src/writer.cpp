@@ -25,6 +25,7 @@ class EventLogWriter::Impl {
   void encode(const TraceRecord& r) {
     codec_.encode(r, pipe_.current());
     if (!pipe_.current().full()) return;
+    codec_.flush(pipe_.current());
     // A writer error is not thrown from here, inside whatever simulation process emitted
     // the record: recording stops, and the next flush() or finish() throws it.
     try {
@@ -127,6 +128,7 @@ void EventLogWriter::Impl::write_chunk(const Chunk& c) {
 void EventLogWriter::Impl::flush() {
   if (finished_) return;
   if (broken_) pipe_.rethrow_if_failed();
+  codec_.flush(pipe_.current());
   pipe_.submit(true);
 }
 
