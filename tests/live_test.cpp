@@ -470,6 +470,16 @@ std::vector<int> children_of(int parent) {
   return out;
 }
 
+// Polls `done` every 20 ms for up to `seconds`; whether it held.
+template <class Done>
+bool wait_for(Done done, int seconds = 10) {
+  for (int i = 0; i < seconds * 50; ++i) {
+    if (done()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return done();
+}
+
 // `dmpcsim live paper --spawn` in the background: the parent's pid and the marker that
 // the robots' command lines carry. The destructor kills whatever of it still runs (a
 // failed assertion must not leave a team behind).
@@ -490,15 +500,9 @@ struct SpawnedTeam {
   // Waits up to `seconds` for the parent's end: its status, or -1 if it still runs.
   int wait_end(int seconds) {
     int st = 0;
-    for (int i = 0; i < seconds * 50; ++i) {
-      const pid_t w = ::waitpid(pid, &st, WNOHANG);
-      if (w == pid) {
-        pid = -1;
-        return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    return -1;
+    if (!wait_for([&] { return ::waitpid(pid, &st, WNOHANG) == pid; }, seconds)) return -1;
+    pid = -1;
+    return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
   }
 };
 // Starts it (`duration` simulated, its stderr into `err` if given, a fresh `db`) and waits
@@ -521,53 +525,53 @@ void spawn_eight(SpawnedTeam& t, const std::string& db, const char* duration, co
   // The children name their parent's spool directory (a fresh mkdtemp one) on their
   // command line: find it through a child of `pid`, then follow the children by it, so
   // that one reparented after the parent's end is still seen.
-  for (int i = 0; i < 500 && t.dir.empty(); ++i) {
+  ASSERT_TRUE(wait_for([&] {
     for (int c : children_of(pid)) {
       const std::string cmd = cmdline_of(c);
       const auto at = cmd.find("dmpcsim-live-");
       const auto end = cmd.find("/robot", at);
       if (at != std::string::npos && end != std::string::npos) t.dir = cmd.substr(0, end).substr(cmd.rfind('\0', at) + 1);
     }
-    if (t.dir.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  ASSERT_FALSE(t.dir.empty()) << "no robot process of --spawn was seen";
+    return !t.dir.empty();
+  })) << "no robot process of --spawn was seen";
   t.marker = t.dir + "/robot";
-  for (int i = 0; i < 500 && processes_with(t.marker).size() < 8; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  wait_for([&] { return processes_with(t.marker).size() >= 8; });
   robots = processes_with(t.marker);
   ASSERT_EQ(robots.size(), 8u);
 }
 
-// Whether process `pid` catches `sig` (its handler is installed: bit sig-1 of SigCgt in
-// /proc/PID/status). A robot that gets SIGTERM while a SIGSTOP is still pending, before its
-// handler is installed, dies of SIGTERM's default action (the lower number is delivered
-// first); a test that stops one waits for this, and for the stop (stop_process).
-bool catches(int pid, int sig) {
+// The value of field `key` in /proc/PID/status (after "key:", blanks skipped), or "" if
+// the process or the field is gone.
+std::string proc_status(int pid, std::string_view key) {
   std::ifstream in("/proc/" + std::to_string(pid) + "/status");
   for (std::string line; std::getline(in, line);)
-    if (line.rfind("SigCgt:", 0) == 0) return (std::stoull(line.substr(7), nullptr, 16) >> (sig - 1)) & 1u;
-  return false;
-}
-void wait_until_catching(int pid, int sig) {
-  for (int i = 0; i < 500 && !catches(pid, sig); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  ASSERT_TRUE(catches(pid, sig)) << "process " << pid << " did not install its handler of signal " << sig << " within 10 s";
+    if (line.size() > key.size() && line.compare(0, key.size(), key) == 0 && line[key.size()] == ':') {
+      const auto at = line.find_first_not_of(" \t", key.size() + 1);
+      return at == std::string::npos ? std::string() : line.substr(at);
+    }
+  return {};
 }
 
-// Stops process `pid` (SIGSTOP) and waits until it is stopped (State T in /proc/PID/status):
-// kill() returns before the signal is delivered, and a SIGTERM sent before that would be
-// delivered first (the lower number).
+// Whether process `pid` catches `sig` (its handler is installed: bit sig-1 of SigCgt). A
+// robot that gets SIGTERM while a SIGSTOP is still pending, before its handler is
+// installed, dies of SIGTERM's default action (the lower number is delivered first); a
+// test that stops one waits for this, and for the stop (stop_process).
+bool catches(int pid, int sig) {
+  const std::string mask = proc_status(pid, "SigCgt");
+  return !mask.empty() && ((std::stoull(mask, nullptr, 16) >> (sig - 1)) & 1u);
+}
+void wait_until_catching(int pid, int sig) {
+  ASSERT_TRUE(wait_for([&] { return catches(pid, sig); }))
+      << "process " << pid << " did not install its handler of signal " << sig << " within 10 s";
+}
+
+// Stops process `pid` (SIGSTOP) and waits until it is stopped (State T): kill() returns
+// before the signal is delivered, and a SIGTERM sent before that would be delivered first
+// (the lower number).
 void stop_process(int pid) {
   ASSERT_EQ(::kill(pid, SIGSTOP), 0);
-  const auto stopped = [pid] {
-    std::ifstream in("/proc/" + std::to_string(pid) + "/status");
-    for (std::string line; std::getline(in, line);)
-      if (line.rfind("State:", 0) == 0) {
-        const auto at = line.find_first_not_of(" \t", 6);
-        return at != std::string::npos && line[at] == 'T';
-      }
-    return false;
-  };
-  for (int i = 0; i < 500 && !stopped(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  ASSERT_TRUE(stopped()) << "process " << pid << " did not stop within 10 s of SIGSTOP";
+  ASSERT_TRUE(wait_for([pid] { return proc_status(pid, "State").starts_with("T"); }))
+      << "process " << pid << " did not stop within 10 s of SIGSTOP";
 }
 
 std::string file_text(const std::string& path) {
