@@ -463,47 +463,50 @@ TEST(EventLog, PayloadsLargerThanAChunkRoundTrip) {
 }
 
 TEST(EventLog, StagedRecordsAndRecordsWrittenInPlaceKeepTheirOrderAndBytes) {
-  // The codec stages small records and moves them into the chunk a cache line at a time
-  // once 4 KiB wait, the last partial line staying staged; a record of more than 4 KiB goes
-  // to the chunk directly, after all that is staged. Runs of small records long enough to
-  // be moved in lines, records on both sides of the 4 KiB bound, and enough of them to fill
-  // several chunks must come back in order, byte for byte.
-  const std::string path = temp_path("staged.sqlite");
-  const auto payload = [](int k) {
-    const std::size_t n = k % 89 == 3 ? 3900 + static_cast<std::size_t>(k % 5) * 60 : static_cast<std::size_t>(1 + k % 97);
-    std::string b(n, '\0');
-    for (std::size_t i = 0; i < n; ++i) b[i] = static_cast<char>(k * 31 + static_cast<int>(i) * 7);
-    return b;
-  };
-  constexpr int kRecords = 3000;
-  {
-    RunInfo info;
-    info.fates = {"delivered"};
-    EventLogWriter w(path, info);
-    std::vector<std::string> blobs;
-    for (int k = 0; k < kRecords; ++k) blobs.push_back(payload(k));
-    for (int k = 0; k < kRecords; ++k) {
-      TraceRecord tx;
-      tx.t = Time::from_ns(k);
-      tx.kind = "msg.tx";
-      tx.node = k % 5;
-      tx.a = k + 1;
-      tx.c = static_cast<std::int64_t>(blobs[static_cast<std::size_t>(k)].size());
-      tx.blob = blobs[static_cast<std::size_t>(k)];
-      w.record(tx);
-      if (k % 1000 == 999) w.flush();
+  // The codec stages small records and moves them into the chunk in whole cache lines once
+  // 4 KiB wait, the last partial line staying staged; a record whose encoding may exceed
+  // 4 KiB (a blob of more than 3952 bytes) goes to the chunk directly, after all that is
+  // staged. Runs of small records long enough to be moved in lines, blobs on both sides of
+  // that bound, and enough records to fill several chunks must come back in order, byte
+  // for byte, from the writer thread and from an inline writer.
+  for (const auto mode : {EventLogWriter::Mode::background, EventLogWriter::Mode::inline_}) {
+    const std::string path = temp_path(mode == EventLogWriter::Mode::inline_ ? "staged-inline.sqlite" : "staged.sqlite");
+    const auto payload = [](int k) {
+      const std::size_t n = k % 89 == 3 ? 3900 + static_cast<std::size_t>(k % 5) * 60 : static_cast<std::size_t>(1 + k % 97);
+      std::string b(n, '\0');
+      for (std::size_t i = 0; i < n; ++i) b[i] = static_cast<char>(k * 31 + static_cast<int>(i) * 7);
+      return b;
+    };
+    constexpr int kRecords = 3000;
+    {
+      RunInfo info;
+      info.fates = {"delivered"};
+      EventLogWriter w(path, info, 50000, mode);  // the default batch
+      std::vector<std::string> blobs;
+      for (int k = 0; k < kRecords; ++k) blobs.push_back(payload(k));
+      for (int k = 0; k < kRecords; ++k) {
+        TraceRecord tx;
+        tx.t = Time::from_ns(k);
+        tx.kind = "msg.tx";
+        tx.node = k % 5;
+        tx.a = k + 1;
+        tx.c = static_cast<std::int64_t>(blobs[static_cast<std::size_t>(k)].size());
+        tx.blob = blobs[static_cast<std::size_t>(k)];
+        w.record(tx);
+        if (k % 1000 == 999) w.flush();
+      }
+      w.finish("finished");
     }
-    w.finish("finished");
+    Database db(path, Database::Mode::read_only);
+    Statement q(db, "SELECT id, src, payload FROM broadcasts ORDER BY event_seq");
+    for (int k = 0; k < kRecords; ++k) {
+      ASSERT_TRUE(q.step()) << k;
+      EXPECT_EQ(q.get_int(0), k + 1);
+      EXPECT_EQ(q.get_int(1), k % 5);
+      ASSERT_EQ(q.get_text(2), payload(k)) << k;
+    }
+    EXPECT_FALSE(q.step());
   }
-  Database db(path, Database::Mode::read_only);
-  Statement q(db, "SELECT id, src, payload FROM broadcasts ORDER BY event_seq");
-  for (int k = 0; k < kRecords; ++k) {
-    ASSERT_TRUE(q.step()) << k;
-    EXPECT_EQ(q.get_int(0), k + 1);
-    EXPECT_EQ(q.get_int(1), k % 5);
-    ASSERT_EQ(q.get_text(2), payload(k)) << k;
-  }
-  EXPECT_FALSE(q.step());
 }
 
 TEST(EventLog, TheWriterThreadWritesExactlyWhatAnInlineWriterWrites) {

@@ -5,7 +5,7 @@ namespace dmpc::eventlog {
 char* Chunk::tail(std::size_t n) {
   if (size + n > capacity) {
     const std::size_t cap = std::max(size + n, std::max<std::size_t>(2 * capacity, kBytes + kSlack));
-    auto grown = std::make_unique_for_overwrite<char[]>(cap);
+    std::unique_ptr<char[], Free> grown(static_cast<char*>(::operator new[](cap, kAlign)));
     if (size) std::memcpy(grown.get(), bytes.get(), size);
     bytes = std::move(grown);
     capacity = cap;

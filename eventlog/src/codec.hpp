@@ -8,18 +8,20 @@
 // time, the blob's size, the inline labels, the blob's bytes. Decoded labels and blobs
 // point into the label table or the chunk.
 //
-// The recording side encodes into a small staging area of its own and moves whole cache
-// lines of it into the chunk with non-temporal stores (flush). A chunk is reused once the
-// writer thread has read it, so its lines sit in the writer core's cache: ordinary stores
-// from the recording thread would fetch each line back first (a read for ownership), and
-// while those misses drain, the simulation's own stores wait in the store buffer. On the
-// paper scenario with the full log, that cost the simulation thread 13 % of its CPU time
+// The recording side encodes into a small staging area of its own and moves it into the
+// chunk a cache line at a time with non-temporal stores (move_staged). A chunk is reused
+// once the writer thread has read it, so its lines sit in the writer core's cache: ordinary
+// stores from the recording thread would fetch each line back first (a read for
+// ownership), and while those misses drain, the simulation's own stores wait in the store
+// buffer. With the full log on the paper scenario and no row stored, that made the run
+// cost +23 % of CPU with the writer thread against +10 % inline; +14 % with the staging
 // (docs/PERFORMANCE.md, "The recording thread's stores").
 #include <algorithm>
 #include <array>
 #include <cstdint>
 #include <cstring>
 #include <memory>
+#include <new>
 #include <string_view>
 
 #if defined(__SSE2__)
@@ -33,8 +35,12 @@ namespace dmpc::eventlog {
 // Encoded records, written in place (a std::string would zero-fill its memory first).
 struct Chunk {
   static constexpr std::size_t kBytes = 64 * 1024, kRecords = 2048;
+  static constexpr std::align_val_t kAlign{64};  // a cache line: the codec's moves fill whole lines
   static constexpr std::size_t kSlack = 16 * 1024;  // room past kBytes: the codec's last flush, without growing
-  std::unique_ptr<char[]> bytes;
+  struct Free {
+    void operator()(char* p) const { ::operator delete[](p, kAlign); }
+  };
+  std::unique_ptr<char[], Free> bytes;
   std::size_t size = 0, capacity = 0;
   std::size_t records = 0;
   bool commit = false;  // commit after this chunk
@@ -57,8 +63,9 @@ struct LabelIds {
 
 class Codec {
  public:
-  // Appends r to c: to the staging area, or for a large record, to c directly. c.records
-  // counts r at once; c.size counts staged bytes once they are flushed. Recording side.
+  // Appends r to c: to the staging area, or, if its encoding may exceed kStageRecord bytes
+  // (a blob of more than 3952), to c directly after all that is staged. c.records counts r
+  // at once; c.size counts staged bytes once they are moved. Recording side.
   void encode(const TraceRecord& r, Chunk& c);
   // Moves every staged byte into c; c then holds all its records (before a hand-over).
   void flush(Chunk& c) { move_staged(c, staged_); }
@@ -93,8 +100,9 @@ class Codec {
     std::uint8_t id = 0;
   };
   std::array<LabelSlot, 64> label_slots_{};
-  // Staged encodings (recording side): moved to the chunk a line at a time once kFlushAt
-  // bytes wait; a record of more than kStageRecord bytes bypasses them.
+  // Staged encodings (recording side): moved to the chunk in whole lines once kFlushAt
+  // bytes wait (the last partial line stays); a record that may need more than
+  // kStageRecord bytes bypasses them.
   static constexpr std::size_t kLine = 64, kFlushAt = 4096, kStageRecord = 4096;
   alignas(kLine) std::array<char, kFlushAt + kStageRecord> stage_;
   std::size_t staged_ = 0;
@@ -112,12 +120,15 @@ inline void Codec::encode(const TraceRecord& r, Chunk& c) {
   const std::size_t most = kMaxFixed + r.blob.size();
   if (most > kStageRecord) {  // written in place, after what is staged
     flush(c);
-    c.size += static_cast<std::size_t>(encode_at(c.tail(most), r) - (c.bytes.get() + c.size));
-  } else {
-    staged_ += static_cast<std::size_t>(encode_at(stage_.data() + staged_, r) - (stage_.data() + staged_));
-    if (staged_ >= kFlushAt) move_staged(c, staged_ / kLine * kLine);
+    char* const at = c.tail(most);
+    c.size += static_cast<std::size_t>(encode_at(at, r) - at);
+    ++c.records;
+    return;
   }
-  ++c.records;
+  char* const at = stage_.data() + staged_;
+  staged_ += static_cast<std::size_t>(encode_at(at, r) - at);
+  ++c.records;  // before the move, which may throw (bad_alloc): r is staged and counted
+  if (staged_ >= kFlushAt) move_staged(c, staged_ / kLine * kLine);
 }
 
 inline char* Codec::encode_at(char* const buf, const TraceRecord& r) {
@@ -146,23 +157,30 @@ inline char* Codec::encode_at(char* const buf, const TraceRecord& r) {
 }
 
 // The first n staged bytes to the end of c, the rest to the front of the staging area.
-// Whole lines go by non-temporal stores where the chunk's end is 16-byte aligned (it is,
-// but after a record written in place); a flush of everything ends with a store fence,
-// so that the writer thread, once handed the chunk, reads what was stored.
+// The chunk is line-aligned and moves come in whole lines, so that each fills cache lines
+// with non-temporal stores; after a record written in place the chunk's end is off the
+// line (16-byte aligned 1 time in 16: then the stores straddle lines; else plain copies)
+// until the chunk is handed over. A move of everything ends with a store fence, so that
+// the writer thread, once handed the chunk, reads what was stored.
 inline void Codec::move_staged(Chunk& c, std::size_t n) {
-  char* const d = c.tail(n);
+  const bool all = n == staged_;
+  if (n > 0) {  // a chunk never written to has no memory yet (tail(0) is null)
+    char* const d = c.tail(n);
 #if defined(__SSE2__)
-  const std::size_t lines = (reinterpret_cast<std::uintptr_t>(d) % 16 == 0) ? n / kLine * kLine : 0;
-  for (std::size_t i = 0; i < lines; i += 16)
-    _mm_stream_si128(reinterpret_cast<__m128i*>(d + i), _mm_load_si128(reinterpret_cast<const __m128i*>(stage_.data() + i)));
-  std::memcpy(d + lines, stage_.data() + lines, n - lines);
-  if (n == staged_) _mm_sfence();
+    const std::size_t lines = reinterpret_cast<std::uintptr_t>(d) % 16 == 0 ? n / kLine * kLine : 0;
+    for (std::size_t i = 0; i < lines; i += 16)
+      _mm_stream_si128(reinterpret_cast<__m128i*>(d + i), _mm_load_si128(reinterpret_cast<const __m128i*>(stage_.data() + i)));
+    std::memcpy(d + lines, stage_.data() + lines, n - lines);
 #else
-  std::memcpy(d, stage_.data(), n);
+    std::memcpy(d, stage_.data(), n);
 #endif
-  c.size += n;
-  staged_ -= n;
-  std::memmove(stage_.data(), stage_.data() + n, staged_);
+    c.size += n;
+    staged_ -= n;
+    std::memmove(stage_.data(), stage_.data() + n, staged_);
+  }
+#if defined(__SSE2__)
+  if (all) _mm_sfence();
+#endif
 }
 
 }  // namespace dmpc::eventlog
