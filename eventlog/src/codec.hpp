@@ -32,7 +32,8 @@
 
 namespace dmpc::eventlog {
 
-// Encoded records, written in place (a std::string would zero-fill its memory first).
+// Encoded records in a raw, line-aligned buffer (a std::string would zero-fill its memory
+// first).
 struct Chunk {
   static constexpr std::size_t kBytes = 64 * 1024, kRecords = 2048;
   static constexpr std::align_val_t kAlign{64};  // a cache line: the codec's moves fill whole lines
