@@ -25,14 +25,18 @@ class EventLogWriter::Impl {
   void encode(const TraceRecord& r) {
     codec_.encode(r, pipe_.current());
     if (!pipe_.current().full()) return;
-    codec_.flush(pipe_.current());
     // A writer error is not thrown from here, inside whatever simulation process emitted
     // the record: recording stops, and the next flush() or finish() throws it.
     try {
-      pipe_.submit(false);
+      hand_over(false);
     } catch (const std::exception&) {
       broken_ = true;
     }
+  }
+  // The one way the current chunk reaches the pipe: with the codec's staged bytes in it.
+  void hand_over(bool commit) {
+    codec_.flush(pipe_.current());
+    pipe_.submit(commit);
   }
   void flush();
   void wait_idle();
@@ -128,8 +132,7 @@ void EventLogWriter::Impl::write_chunk(const Chunk& c) {
 void EventLogWriter::Impl::flush() {
   if (finished_) return;
   if (broken_) pipe_.rethrow_if_failed();
-  codec_.flush(pipe_.current());
-  pipe_.submit(true);
+  hand_over(true);
 }
 
 void EventLogWriter::Impl::wait_idle() {
