@@ -380,6 +380,52 @@ TEST(NoClobber, ReplayNetworkFromLogRefusesADbThatIsNotALog) {
   fs::remove_all(dir);
 }
 
+TEST(NoClobber, SummaryOverTheScenarioTheDbLogOrAnyLogIsRefusedBeforeTheRunAndLeavesThemByteIdentical) {
+  const std::string dir = fresh_dir("summary");
+  const std::string scen = dir + "/s.textproto", db = dir + "/run.sqlite", other = dir + "/other.sqlite";
+  fs::copy_file(paper_path(), scen);
+  ASSERT_EQ(dmpcsim("run " + scen + kQuick + " --db " + db), 0);
+  fs::copy_file(db, other);
+  const std::string scen_before = slurp(scen), db_before = slurp(db);
+  std::string err;
+  EXPECT_EQ(dmpcsim("run " + scen + kQuick + " --summary " + scen, &err), 2) << err;
+  EXPECT_NE(err.find("--summary " + scen + " is an input"), std::string::npos) << err;
+  EXPECT_EQ(dmpcsim("run " + scen + kQuick + " --db " + db + " --summary " + db, &err), 2) << err;
+  EXPECT_NE(err.find("is also the --db log"), std::string::npos) << err;
+  EXPECT_EQ(dmpcsim("run " + scen + kQuick + " --summary " + other, &err), 2) << err;
+  EXPECT_NE(err.find("is an SQLite database"), std::string::npos) << err;
+  EXPECT_EQ(dmpcsim("replay " + db + " --network-from-log --quiet --summary " + db, &err), 2) << err;
+  EXPECT_NE(err.find("is an input"), std::string::npos) << err;
+  EXPECT_EQ(slurp(scen), scen_before);
+  EXPECT_EQ(slurp(db), db_before) << "the --db log was not even opened";
+  EXPECT_EQ(slurp(other), db_before);
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator{}), 3) << "nothing else written";
+  fs::remove_all(dir);
+}
+
+TEST(NoClobber, ASummaryThatCannotBeWrittenIsRefusedBeforeTheRunWritesItsLog) {
+  // Found after the run, it would leave a finished log and no summary: refused up front.
+  const std::string dir = fresh_dir("summary-where");
+  const std::string db = dir + "/run.sqlite";
+  fs::create_directory(dir + "/sub");
+  std::string err;
+  EXPECT_EQ(dmpcsim("run " + paper_path() + kQuick + " --db " + db + " --summary " + dir + "/missing/s.json", &err), 2) << err;
+  EXPECT_NE(err.find("does not exist"), std::string::npos) << err;
+  EXPECT_EQ(dmpcsim("run " + paper_path() + kQuick + " --db " + db + " --summary " + dir + "/sub", &err), 2) << err;
+  EXPECT_NE(err.find("is a directory"), std::string::npos) << err;
+  EXPECT_EQ(dmpcsim("run " + paper_path() + kQuick + " --summary /dev/null", &err), 2) << err;
+  EXPECT_FALSE(fs::exists(db)) << "no log was written";
+  EXPECT_TRUE(fs::exists("/dev/null"));
+  // - is standard output: the JSON alone, without the text summary.
+  EXPECT_EQ(dmpcsim("run " + paper_path() + " --set duration_s=0.3 --summary - > " + dir + "/out.json"), 0);
+  const std::string json = slurp(dir + "/out.json");
+  EXPECT_EQ(json.substr(0, 1), "{") << json;
+  EXPECT_NE(json.find("\"fingerprint\""), std::string::npos) << json;
+  EXPECT_EQ(json.find("min distance"), std::string::npos) << json;
+  EXPECT_FALSE(fs::exists("-"));
+  fs::remove_all(dir);
+}
+
 // ---------------------------------------------------------------------------------------
 // replay --verify of a prefix.
 

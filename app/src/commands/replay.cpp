@@ -80,6 +80,7 @@ int replay_main(const ReplayArgs& a) {
   RunOutputs out = a.out;
   out.inputs = {a.log};
   check_db_path(out);  // before the log is read (and before anything is written)
+  check_summary_path(out);
   const app::RecordedNetwork recorded(a.log);
   const app::RunConfig rc = app::stored_scenario(a.log, a.out.overrides(), a.out.load_options());
   return execute(rc, out, &recorded);

@@ -1,7 +1,9 @@
 // dmpcsim run: one scenario in virtual time.
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <memory>
 
@@ -67,8 +69,10 @@ int finish_run(const app::RunConfig& rc, const RuntimeResult& r, const RunOutput
   }
   const std::string json = app::summary_json(r.summary);
   if (log) log->finish("finished", "", res.fingerprint, res.events, json);
-  if (!out.summary.empty()) app::write_file_atomic(out.summary, json);
-  if (!out.quiet) {
+  const bool to_stdout = out.summary == "-";
+  if (to_stdout) std::fputs(json.c_str(), stdout);
+  else if (!out.summary.empty()) app::write_file_atomic(out.summary, json);
+  if (!out.quiet && !to_stdout) {
     std::fputs(app::summary_text(res).c_str(), stdout);
     std::fputs(r.text.c_str(), stdout);
   }
@@ -103,7 +107,10 @@ void add_run_outputs(CLI::App& sub, RunOutputs& o) {
       ->allow_extra_args(false);
   sub.add_flag("--allow-large", o.allow_large,
                "lifts the limits on robots, n_max, duration, cycles and steps (docs/SCENARIOS.md), where memory permits");
-  sub.add_option("--summary", o.summary, "writes the JSON summary to FILE (atomically: all or nothing)")->type_name("FILE");
+  sub.add_option("--summary", o.summary,
+                 "writes the JSON summary to FILE (atomically: all or nothing; never an input, the --db log or any "
+                 "SQLite file), or to standard output for - (without the text summary)")
+      ->type_name("FILE");
   sub.add_option("--db", o.db, "logs every event to the SQLite file FILE (replaces only a dmpcsim log)")->type_name("FILE");
   sub.add_option("--db-level", o.db_level,
                  "what --db keeps: full (every event; the default), states (states, ADMM and system records, messages "
@@ -133,8 +140,39 @@ void check_db_path(const RunOutputs& out) {
   eventlog::check_replaceable(out.db, out.force);
 }
 
+void check_summary_path(const RunOutputs& out) {
+  namespace fs = std::filesystem;
+  if (out.summary.empty() || out.summary == "-") return;
+  const std::string what = "--summary " + out.summary;
+  std::error_code ec;
+  if (!out.db.empty() && (out.summary == out.db || fs::equivalent(out.summary, out.db, ec)))
+    throw UsageError(what + " is also the --db log; give the summary a file of its own");
+  for (const auto& in : out.inputs)
+    if (out.summary == in || fs::equivalent(out.summary, in, ec))
+      throw UsageError(what + " is an input of this command (" + in + "); not replaced");
+  const fs::file_status st = fs::symlink_status(out.summary, ec);
+  if (fs::exists(st)) {
+    if (fs::is_directory(st)) throw UsageError(what + " is a directory; give the path of a file");
+    if (fs::is_symlink(st)) throw UsageError(what + " is a symbolic link; not replaced (give the path of the file itself; - writes to standard output)");
+    if (!fs::is_regular_file(st))
+      throw UsageError(what + " is not a regular file (a device, FIFO or socket); not replaced (- writes to standard output)");
+    char h[16] = {};
+    std::FILE* f = std::fopen(out.summary.c_str(), "rb");
+    const std::size_t n = f ? std::fread(h, 1, sizeof h, f) : 0;
+    if (f) std::fclose(f);
+    if (n == sizeof h && std::memcmp(h, "SQLite format 3", 16) == 0)
+      throw UsageError(what + " is an SQLite database (an event log?); not replaced by a summary");
+  }
+  // The summary is written after the run, next to its path: that directory must take it now.
+  const fs::path dir = fs::path(out.summary).parent_path().empty() ? fs::path(".") : fs::path(out.summary).parent_path();
+  if (!fs::is_directory(dir, ec)) throw UsageError(what + ": the directory " + dir.string() + " does not exist");
+  if (::access(dir.c_str(), W_OK | X_OK) != 0)
+    throw UsageError(what + ": the directory " + dir.string() + " is not writable (" + std::strerror(errno) + ")");
+}
+
 int execute(const app::RunConfig& rc, const RunOutputs& out, const Runtime& runtime) {
   check_db_path(out);  // before anything is written
+  check_summary_path(out);
   // Valid but suspicious combinations (docs/SCENARIOS.md, "Warnings"); also in the summary.
   for (const auto& w : rc.warnings) std::fprintf(stderr, "%s: warning: %s\n", out.cmd.c_str(), w.c_str());
   catch_interrupts(true);
@@ -181,6 +219,7 @@ int execute(const app::RunConfig& rc, const RunOutputs& out, const netsim::FateO
     r.run = app::run_scenario(rc, opt);
     r.summary = app::to_summary(r.run);
     if (oracle) {
+      r.summary.set_imposed_fates(r.run.imposed_fates);
       char b[128];
       std::snprintf(b, sizeof b, "  replay        %llu receiver decisions imposed from the recorded network\n",
                     static_cast<unsigned long long>(r.run.imposed_fates));

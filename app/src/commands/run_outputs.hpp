@@ -62,5 +62,9 @@ int execute(const app::RunConfig& rc, const RunOutputs& out, const netsim::FateO
 // that eventlog::check_replaceable accepts (with --force: any regular file), and no
 // --db-level without --db. Only reads.
 void check_db_path(const RunOutputs& out);
+// Throws (exit status 2) unless --summary may be written after the run: not the --db log,
+// not an input, not a directory, link, device or SQLite file, and in a writable
+// directory. "-" (standard output) always may. Only reads.
+void check_summary_path(const RunOutputs& out);
 
 }  // namespace dmpc::cli
