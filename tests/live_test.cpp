@@ -592,6 +592,27 @@ TEST(LiveSpawn, SigintStopsEveryRobotProcessAndMarksTheMergedLogInterrupted) {
   std::filesystem::remove(db);
 }
 
+TEST(LiveSpawn, SigintDuringTheRunKeepsEveryRobotsEventsUpToTheStopInTheMergedLog) {
+  // Each robot's process stops on its SIGTERM and leaves its records and part: the parent
+  // merges them, as after a full run, into a log marked 'interrupted'.
+  const std::string db = temp_path("spawn-int-run.sqlite");
+  SpawnedTeam t;
+  std::vector<int> robots;
+  ASSERT_NO_FATAL_FAILURE(spawn_eight(t, db, "duration_s=60", "", robots));
+  // Virtual time 0 is at most 1.9 s after the start (1.5 s + 50 ms per robot): 4 s later
+  // the team has run for at least 2 s.
+  std::this_thread::sleep_for(std::chrono::seconds(4));
+  ::kill(t.pid, SIGINT);
+  EXPECT_EQ(t.wait_end(60), 130);
+  EXPECT_TRUE(processes_with(t.marker).empty()) << "a robot's process outlived --spawn";
+  EXPECT_EQ(query_int(db, "SELECT count(*) FROM run WHERE status = 'interrupted' AND fingerprint IS NOT NULL AND events > 0"), 1);
+  for (int r = 0; r < 8; ++r) {
+    EXPECT_GE(query_int(db, "SELECT count(*) FROM states WHERE robot = " + std::to_string(r)), 10) << "robot " << r;
+    EXPECT_GE(query_int(db, "SELECT count(*) FROM broadcasts WHERE src = " + std::to_string(r)), 10) << "robot " << r;
+  }
+  std::filesystem::remove(db);
+}
+
 TEST(LiveSpawn, ARobotProcessThatDoesNotEndAfterSigtermIsKilledAndSpawnStillEnds) {
   // A stopped process (SIGSTOP) does not act on SIGTERM; --spawn kills it (SIGKILL) after
   // its grace period (5 s) instead of waiting for it for ever (the previous binary did).

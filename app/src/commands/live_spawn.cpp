@@ -6,6 +6,7 @@
 
 #include <cerrno>
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -177,7 +178,16 @@ RuntimeResult run_team(const LiveArgs& a, const LiveSetup& s, const fs::path& di
     if (o.progress && t > 0) o.progress(std::min(t, T), T);
   });
   if (!failure.empty()) throw std::runtime_error(failure);
-  if (interrupted()) return {};  // execute() marks the log 'interrupted'
+  // Interrupted: each robot's process stopped on its SIGTERM and left its records and part
+  // up to there, which are merged as after a full run (execute() then marks the log
+  // 'interrupted'). A process killed before it wrote them leaves none: then the log keeps
+  // no events, and that is said.
+  if (interrupted())
+    for (std::size_t i = 0; i < n; ++i)
+      if (!fs::exists(spools[i]) || !fs::exists(parts[i])) {
+        std::fprintf(stderr, "dmpcsim live: robot %zu's process left no records (it was killed): the log keeps no events\n", i);
+        return {};
+      }
   FingerprintSink fp;
   TeeSink tee;
   tee.add(fp);
@@ -203,6 +213,7 @@ int spawn_team(const LiveArgs& args) {
     s = load_live(a, false);
   }
   check_db_path(a.out);
+  check_summary_path(a.out);
   // The children must be ours to reap: an inherited SIG_IGN for SIGCHLD would let the
   // kernel reap them, and waitpid would never see them end.
   ::signal(SIGCHLD, SIG_DFL);
