@@ -26,8 +26,10 @@ CREATE TABLE run (
   fingerprint     TEXT,
   events          INTEGER,
   summary_json    TEXT,              -- the run summary (docs/SUMMARY.md) once the run ended
-  db_level        TEXT NOT NULL DEFAULT 'full' CHECK (db_level IN ('full', 'states', 'summary'))
+  db_level        TEXT NOT NULL DEFAULT 'full' CHECK (db_level IN ('full', 'states', 'summary')),
                                      -- what the log keeps (docs/EVENTLOG.md, "Log levels")
+  origin          TEXT NOT NULL DEFAULT 'run' CHECK (origin IN ('run', 'network-from-log', 'live'))
+                                     -- what wrote it: dmpcsim run (or sweep), replay --network-from-log, or live
 );
 
 CREATE TABLE robots (

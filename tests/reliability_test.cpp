@@ -455,6 +455,27 @@ struct TmpDir {
   bool empty() const { return fs::is_empty(dir); }
 };
 
+TEST(VerifyOrigin, ALogWhoseEventsNoReExecutionGivesIsRefusedNamingWhyAndAPlainRunsLogVerifies) {
+  // A replay --network-from-log's log (its network came from another log) and a run with
+  // measured compute time cannot be reproduced by re-executing the stored scenario: verify
+  // says so (exit 2) instead of reporting a divergence; --robot, which takes the network
+  // from the log, still re-drives the first.
+  const std::string dir = fresh_dir("origin");
+  const std::string db = dir + "/run.sqlite", nfl = dir + "/nfl.sqlite", measured = dir + "/measured.sqlite";
+  ASSERT_EQ(dmpcsim("run " + paper_path() + " --set duration_s=1 --quiet --db " + db), 0);
+  ASSERT_EQ(dmpcsim("replay " + db + " --network-from-log --set admm.n_max=1 --quiet --db " + nfl), 0);
+  ASSERT_EQ(dmpcsim("run " + paper_path() + " --set duration_s=1 --set timing.compute_time=measured --quiet --db " + measured), 0);
+  std::string err;
+  EXPECT_EQ(dmpcsim("replay " + db + " --verify > /dev/null"), 0);
+  EXPECT_EQ(dmpcsim("replay " + nfl + " --verify > /dev/null", &err), 2) << err;
+  EXPECT_NE(err.find("written by replay --network-from-log"), std::string::npos) << err;
+  EXPECT_EQ(dmpcsim("replay " + nfl + " --robot 2 > /dev/null", &err), 0) << err;
+  EXPECT_EQ(dmpcsim("replay " + measured + " --verify > /dev/null", &err), 2) << err;
+  EXPECT_NE(err.find("timing.compute_time \"measured\""), std::string::npos) << err;
+  EXPECT_EQ(dmpcsim("replay " + measured + " --robot 2 > /dev/null", &err), 2) << err;
+  fs::remove_all(dir);
+}
+
 TEST(VerifyPrefix, AnInterruptedLogIsReExecutedOnlyToItsEndAndLeavesNoTemporaryFile) {
   const std::string dir = fresh_dir("prefix");
   const std::string db = interrupted_log(dir, "600");
@@ -581,14 +602,21 @@ TEST(SummaryJson, EveryAcceptedNameGivesASummaryThatParsesBackToTheSameName) {
 TEST(BadLog, ReplayOrExportOfATextFileADirectoryOrAnotherDatabaseIsBadInputNamingTheFile) {
   // Found by the bad-input probes: these exited 1 with "cannot prepare 'SELECT ...'".
   const std::string dir = fresh_dir("badlog");
-  const std::string notes = dir + "/notes.txt", other = dir + "/other.sqlite";
+  const std::string notes = dir + "/notes.txt", other = dir + "/other.sqlite", empty = dir + "/empty.sqlite",
+                    plain = dir + "/plain.sqlite";
   std::ofstream(notes) << "my notes\n";
+  std::ofstream{empty};
   {
     eventlog::Database db(other, eventlog::Database::Mode::create);
     db.exec("PRAGMA application_id=42; CREATE TABLE t(x)");
   }
+  {
+    eventlog::Database db(plain, eventlog::Database::Mode::create);
+    db.exec("CREATE TABLE t(x)");
+  }
   for (const auto& [log, why] : {std::pair{notes, "is not a dmpcsim event log (not an SQLite database)"},
-                                 std::pair{dir, "is a directory"}, std::pair{other, "application_id 42"}})
+                                 std::pair{dir, "is a directory"}, std::pair{other, "application_id 42"},
+                                 std::pair{empty, "is empty"}, std::pair{plain, "without a run table"}})
     for (const std::string cmd : {"replay " + log + " --verify", "export " + log + " --csv " + dir + "/csv"}) {
       std::string err;
       EXPECT_EQ(dmpcsim(cmd, &err), 2) << cmd << ": " << err;

@@ -3,6 +3,7 @@
 #include <array>
 #include <map>
 #include <ostream>
+#include <iomanip>
 #include <sstream>
 
 #include "dmpc/app/replay.hpp"
@@ -34,6 +35,7 @@ std::string describe(const LogItem& it) {
   o << "seq=" << it.seq << " t_ns=" << it.t_ns << " " << it.kind;
   if (it.type == LogItem::Type::delivery) o << " from " << it.src << " (message " << it.a << ")";
   else o << " a=" << it.a << " b=" << it.b << " c=" << it.c << " d=" << it.d << (it.detail.empty() ? "" : " cause=" + it.detail);
+  o << std::setprecision(17);  // round-trip: a mismatch in the last bit shows
   for (int i = 0; i < it.nv; ++i) o << " v" << i << "=" << it.v[static_cast<std::size_t>(i)];
   if (!it.payload.empty() && it.type == LogItem::Type::own) o << " payload=" << it.payload.size() << " bytes";
   return o.str();
@@ -184,6 +186,7 @@ int replay_robot(const std::string& db_path, int robot, std::ostream& out) {
   log->require_full("replay --robot");  // it injects the logged deliveries, payloads and all
   Database& db = log->db;
   const RunConfig rc = log->config();
+  log->require_reproducible("replay --robot", rc, false);
   if (robot < 0 || robot >= static_cast<int>(rc.start.size()))
     throw std::invalid_argument("--robot " + std::to_string(robot) + ": the run has robots 0.." + std::to_string(rc.start.size() - 1));
   Redrive drive(robot, robot_history(db, robot));

@@ -132,6 +132,7 @@ int verify_log(const std::string& db_path, std::ostream& out, const std::functio
   log->require_full("replay --verify");  // it compares every record
   Database& logged = log->db;
   RunConfig rc = log->config();
+  log->require_reproducible("replay --verify", rc);
   const bool prefix = log->status != "finished";
   if (prefix) shorten_to_prefix(logged, rc);
   const bool stop_given = static_cast<bool>(should_stop);

@@ -64,7 +64,10 @@ void write_run_start(Database& db, const RunInfo& info) {
       .bind(8, std::string_view(DMPC_COMPILER))
       .bind(9, utc(std::chrono::system_clock::now()))
       .run();
-  Statement(db, "UPDATE run SET db_level = ? WHERE id = 1").bind_static(1, level_name(info.level)).run();
+  Statement(db, "UPDATE run SET db_level = ?, origin = ? WHERE id = 1")
+      .bind_static(1, level_name(info.level))
+      .bind(2, info.origin)
+      .run();
   Statement robot(db, "INSERT INTO robots (robot, x0_m, y0_m, radius_m) VALUES (?, ?, ?, ?)");
   for (std::size_t i = 0; i < info.robots.size(); ++i)
     robot.bind(1, static_cast<std::int64_t>(i)).bind(2, info.robots[i].first).bind(3, info.robots[i].second)

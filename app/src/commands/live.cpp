@@ -135,6 +135,7 @@ Runtime live_runtime(const LiveSetup& s, const LiveArgs& a) {
 Runner add_live_command(CLI::App& root) {
   auto a = std::make_shared<LiveArgs>();
   a->out.cmd = "dmpcsim live";
+  a->out.origin = "live";
   CLI::App* sub = root.add_subcommand("live", "run one scenario in real time over UDP sockets on 127.0.0.1");
   sub->add_option("SCENARIO", a->scenario, "the scenario file")->required();
   sub->add_option("--seed", a->seed, "overrides the scenario's seed (the emulated loss and latency draws derive from it)")->type_name("N");

@@ -79,6 +79,7 @@ int replay_main(const ReplayArgs& a) {
   if (!a.out.db.empty() && a.out.db == a.log) throw UsageError("--db must not be the log being replayed");
   RunOutputs out = a.out;
   out.inputs = {a.log};
+  out.origin = "network-from-log";
   check_db_path(out);  // before the log is read (and before anything is written)
   check_summary_path(out);
   const app::RecordedNetwork recorded(a.log);

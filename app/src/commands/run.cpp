@@ -90,6 +90,7 @@ std::vector<app::Override> RunOutputs::overrides() const {
 eventlog::RunInfo RunOutputs::log_info(const app::RunConfig& rc) const {
   eventlog::RunInfo info = app::run_info(rc);
   info.level = eventlog::level_from_name(db_level).value_or(eventlog::Level::full);
+  info.origin = origin;
   return info;
 }
 

@@ -25,6 +25,7 @@ struct RunOutputs {
   std::vector<std::string> inputs;  // files the command reads (the scenario, a log): never --db
   std::string cmd = "dmpcsim run";  // names the command in messages
   unsigned threads = 1;             // --threads: cores for the robots' solves
+  std::string origin = "run";       // run.origin of the log: run, network-from-log or live
   std::vector<app::Override> overrides() const;
   app::LoadOptions load_options() const;
   // The run metadata of the --db log, at the --db-level.

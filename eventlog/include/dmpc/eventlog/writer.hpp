@@ -77,6 +77,10 @@ struct RunInfo {
   // kept in the records table.
   std::vector<std::string> fates;
   Level level = Level::full;
+  // What writes the log (run.origin): "run" (a run of the scenario alone, which replay
+  // --verify can re-execute), "network-from-log" (replay --network-from-log: the network
+  // of another log imposed) or "live" (real sockets and clocks).
+  std::string origin = "run";
 };
 
 class EventLogWriter final : public TraceSink {
