@@ -400,6 +400,16 @@ TEST(Sweep, AnInterruptedSweepResumesAndEndsWithTheSameResults) {
   const app::SweepReport third = app::run_sweep(p, options(out));
   EXPECT_EQ(third.skipped, 8u);
   EXPECT_EQ(third.ran, 0u);
+  // A damaged summary (cut short) is no result: that run runs again, and the results are
+  // those of the reference again.
+  const std::string s1 = out + "/runs/r00001/summary.json";
+  const std::string whole = read(s1);
+  std::ofstream(s1, std::ios::trunc) << whole.substr(0, 100);
+  const app::SweepReport fourth = app::run_sweep(p, options(out));
+  EXPECT_EQ(fourth.skipped, 7u);
+  EXPECT_EQ(fourth.ran, 1u);
+  EXPECT_EQ(app::parse_summary_json(read(s1), s1).fingerprint(), app::parse_summary_json(whole, s1).fingerprint());
+  EXPECT_EQ(read(out + "/results.csv"), read(ref + "/results.csv"));
 }
 
 TEST(Sweep, ShardsMergedGiveExactlyTheUnshardedResults) {

@@ -41,7 +41,7 @@ void export_csv(const std::string& db_path, const std::string& dir, std::ostream
   const auto log = open_log(db_path);
   eventlog::Database& db = log->db;
   const std::vector<const char*> tables = exported(*log, kept_only);
-  std::filesystem::create_directories(dir);
+  create_output_dir(dir, "--csv");
   for (const char* what : tables) {
     const std::string w = what;
     // message_counts is a view (of edge_counts): ordered by its key as the table of schema

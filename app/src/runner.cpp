@@ -10,6 +10,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <unistd.h>
@@ -177,6 +178,15 @@ void gather_run(RunResult& res, const Simulation& sim, const FingerprintSink& fp
   res.warnings = rc.warnings;
   res.fingerprint = fp.hex();
   res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+}
+
+void create_output_dir(const std::string& dir, const std::string& what) {
+  std::error_code ec;
+  const auto st = std::filesystem::status(dir, ec);
+  if (std::filesystem::exists(st) && !std::filesystem::is_directory(st))
+    throw std::invalid_argument(what + " " + dir + ": exists and is not a directory");
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw std::invalid_argument(what + " " + dir + ": cannot create the directory (" + ec.message() + ")");
 }
 
 void write_file_atomic(const std::string& path, const std::string& content) {

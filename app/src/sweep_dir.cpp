@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "dmpc/app/runner.hpp"
+#include "dmpc/app/summary.hpp"
 
 namespace dmpc::app::sweep_dir {
 
@@ -20,13 +21,23 @@ RunState run_state(const fs::path& rd, const std::string& scenario_text) {
   const fs::path sc = rd / "scenario.textproto";
   if (!fs::exists(sc)) return RunState::none;
   if (read_text_file(sc.string(), "run scenario") != scenario_text) return RunState::none;  // another version of the sweep
-  if (fs::exists(rd / "summary.json")) return RunState::ok;
+  if (fs::exists(rd / "summary.json")) {
+    // A summary that does not parse (a damaged file) is no result: the run is run again.
+    const std::string f = (rd / "summary.json").string();
+    try {
+      parse_summary_json(read_text_file(f, "run summary"), f);
+    } catch (const std::exception&) {
+      return RunState::damaged;
+    }
+    return RunState::ok;
+  }
   if (fs::exists(rd / "error.txt")) return RunState::failed;
   return RunState::none;
 }
 
 void write_plan_files(const SweepPlan& plan, const std::string& dir) {
-  fs::create_directories(fs::path(dir) / "runs");
+  create_output_dir(dir, "--out");
+  create_output_dir((fs::path(dir) / "runs").string(), "--out");
   const std::string s = (fs::path(dir) / "sweep.textproto").string();
   const std::string b = (fs::path(dir) / "base.textproto").string();
   if (fs::exists(s) && fs::exists(b)) {

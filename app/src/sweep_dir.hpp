@@ -11,9 +11,10 @@ namespace dmpc::app::sweep_dir {
 // "r00042": the directory of run 42 under DIR/runs.
 std::string run_dir_name(std::size_t index);
 
-enum class RunState { ok, failed, none };
+enum class RunState { ok, failed, none, damaged };
 // A run directory's state; `none` also when it holds another scenario (another version
-// of the sweep), so that such a run runs again.
+// of the sweep), so that such a run runs again; `damaged`: its summary.json does not parse
+// (no result: it runs again, as `none`).
 RunState run_state(const std::filesystem::path& run_dir, const std::string& scenario_text);
 
 // Writes DIR/sweep.textproto, base.textproto and sources.txt (and DIR/runs), unless DIR

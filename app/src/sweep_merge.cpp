@@ -29,7 +29,7 @@ std::size_t merge_sweeps(const std::vector<std::string>& dirs, const std::string
     for (const auto& d : dirs) {
       const fs::path src = fs::path(d) / "runs" / name;
       const RunState st = sweep_dir::run_state(src, r.scenario_text);
-      if (st == RunState::none) continue;
+      if (st == RunState::none || st == RunState::damaged) continue;
       const fs::path dst = runs / name;
       std::error_code ec;
       fs::remove_all(dst, ec);

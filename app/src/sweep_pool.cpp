@@ -98,6 +98,9 @@ std::vector<const PlannedRun*> runs_to_do(const SweepPlan& plan, const SweepOpti
       ++rep.skipped;
       continue;
     }
+    const fs::path summary = runs / run_dir_name(r.index) / "summary.json";
+    if (st == RunState::damaged)
+      std::fprintf(stderr, "dmpcsim sweep: warning: %s is not a run summary (damaged?): the run is run again\n", summary.c_str());
     todo.push_back(&r);
   }
   return todo;

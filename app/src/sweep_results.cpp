@@ -67,7 +67,7 @@ std::vector<RunRow> read_rows(const SweepPlan& plan, const std::string& dir, std
   for (const PlannedRun& r : plan.runs) {
     const fs::path rd = runs / sweep_dir::run_dir_name(r.index);
     const sweep_dir::RunState st = sweep_dir::run_state(rd, r.scenario_text);
-    if (st == sweep_dir::RunState::none) {
+    if (st == sweep_dir::RunState::none || st == sweep_dir::RunState::damaged) {
       ++missing;
       continue;
     }

@@ -92,5 +92,9 @@ void gather_run(RunResult& res, const Simulation& sim, const FingerprintSink& fp
 // Writes `content` to `path` atomically (temporary file + rename): readers see the old
 // file or the whole new one, never half. Throws std::runtime_error naming the file.
 void write_file_atomic(const std::string& path, const std::string& content);
+// Creates the output directory `dir` (and its parents) if needed; throws
+// std::invalid_argument (exit status 2) "WHAT DIR: ..." if it exists and is not a
+// directory, or cannot be created.
+void create_output_dir(const std::string& dir, const std::string& what);
 
 }  // namespace dmpc::app
