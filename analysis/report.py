@@ -6,16 +6,33 @@
     python3 analysis/report.py out/loss/results.sqlite -o report/
 
 `dmpcsim report PATH -o DIR` runs this script. Reads only the SQLite files.
+
+DIR is created if needed; in an existing directory the report's files replace those of
+the same name and other files are left alone. The report is written into a temporary
+directory first and moved into DIR at the end, so an error (every check of the input, of
+DIR and of the options comes first) leaves DIR as it was. Exit status: 0 ok, 2 bad input
+or usage (nothing written), 1 the report failed while being written.
 """
 import argparse
+import math
 import os
 import pathlib
+import shutil
 import sqlite3
 import sys
+import tempfile
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
 from dmpc_analysis import run_plots, sweep_plots  # noqa: E402
+
+PROG = "dmpcsim report"
+MODES = ["auto", "detail", "aggregated"]
+DEFAULT_BUDGET_MB = 5.0
+
+
+class Refused(Exception):
+    """Bad input or usage: one line on stderr, exit 2, nothing written."""
 
 
 def kind_of(path):
@@ -23,40 +40,191 @@ def kind_of(path):
     try:
         names = {r[0] for r in db.execute("SELECT name FROM sqlite_master")}
     except sqlite3.DatabaseError as e:
-        raise SystemExit(f"dmpcsim report: {path}: not an SQLite file ({e})")
+        raise Refused(f"{path}: not an SQLite file ({e})")
+    finally:
+        db.close()
     if {"run", "records"} <= names:
         return "run"
     if {"sweep", "runs", "combinations"} <= names:
         return "sweep"
-    raise SystemExit(f"dmpcsim report: {path}: neither a dmpcsim event log nor sweep results")
+    raise Refused(f"{path}: neither a dmpcsim event log nor sweep results")
 
 
-def main(argv=None):
+def budget_mb(text):
+    """A replay budget in MB: a finite number above 0; ValueError otherwise."""
+    v = float(text)
+    if not (math.isfinite(v) and v > 0):
+        raise ValueError(text)
+    return v
+
+
+def _budget_arg(text):
+    try:
+        return budget_mb(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a size in MB (a number above 0)")
+
+
+def replay_options(a, env):
+    """(mode, budget in bytes, the knob that chose the mode) from the options, else the
+    environment ($DMPC_REPLAY_MODE, $DMPC_REPLAY_BUDGET_MB: what dmpcsim report reads);
+    an empty variable counts as unset."""
+    mode, knob = a.replay_mode, f"--replay-mode {a.replay_mode}"
+    if mode is None:
+        mode = env.get("DMPC_REPLAY_MODE") or "auto"
+        knob = f"DMPC_REPLAY_MODE={mode}"
+        if mode not in MODES:
+            raise Refused(f"DMPC_REPLAY_MODE: '{mode}' is not a replay mode; use {', '.join(MODES[:-1])} or "
+                          f"{MODES[-1]} (docs/VIEWER.md)")
+    mb = a.replay_budget_mb
+    if mb is None:
+        text = env.get("DMPC_REPLAY_BUDGET_MB") or str(DEFAULT_BUDGET_MB)
+        try:
+            mb = budget_mb(text)
+        except ValueError:
+            raise Refused(f"DMPC_REPLAY_BUDGET_MB: '{text}' is not a size in MB; use a number above 0 "
+                          f"(default {DEFAULT_BUDGET_MB:g}; docs/VIEWER.md)")
+    return mode, max(1, int(mb * 1e6)), knob
+
+
+def check_input(p, mode, knob):
+    """Everything about the input that can be refused: (kind, source). Opens nothing for
+    writing."""
+    if not p.exists():
+        raise Refused(f"{p}: no such file")
+    if p.is_dir():
+        raise Refused(f"{p}: a directory; give a run log or a sweep directory")
+    kind = kind_of(p)
+    try:
+        db = run_plots.open_log(p) if kind == "run" else sweep_plots.open_results(p)
+    except (ValueError, sqlite3.DatabaseError) as e:  # another schema version, tables missing
+        raise Refused(str(e) if str(e).startswith(str(p)) else f"{p}: {e}")
+    try:
+        if kind == "run" and mode == "detail" and run_plots.log_level(db) != "summary":
+            # a summary log has no replay.html at all (a note says why); a states log
+            # cannot give its detail, which was asked for explicitly
+            try:
+                run_plots.require_level(db, "full", f"replay.html's message detail ({knob})")
+            except run_plots.LevelError as e:
+                alt = ("unset DMPC_REPLAY_MODE" if knob.startswith("DMPC_") else "use --replay-mode auto") + \
+                      " for the aggregated replay"
+                raise Refused(f"{p}: {e}; {alt}")
+    finally:
+        db.close()
+    return kind
+
+
+def check_output(out):
+    """Refuses an output path that is not (and cannot become) a directory; returns the
+    directories that would have to be created, outermost first."""
+    if out.exists() or out.is_symlink():
+        if not out.is_dir():
+            raise Refused(f"{out}: exists and is not a directory; give a directory for the report")
+        if not os.access(out, os.W_OK | os.X_OK):
+            raise Refused(f"{out}: the report directory is not writable")
+        return []
+    missing = []
+    d = out
+    while not (d.exists() or d.is_symlink()):
+        missing.append(d)
+        if d.parent == d:
+            break
+        d = d.parent
+    if not d.is_dir():
+        raise Refused(f"{out}: cannot create the report directory: {d} is not a directory")
+    if not os.access(d, os.W_OK | os.X_OK):
+        raise Refused(f"{out}: cannot create the report directory: {d} is not writable")
+    return missing[::-1]
+
+
+def _umask():
+    m = os.umask(0o022)
+    os.umask(m)
+    return m
+
+
+def write_report(out, missing, generate):
+    """Runs generate(tmpdir) in a temporary directory and moves its files into out at the
+    end. On any error the temporary directory and every directory created here are
+    removed, so out is as before."""
+    created = []
+    tmp = None
+    try:
+        for d in missing[:-1]:  # the parents; out itself comes from renaming tmp
+            d.mkdir()
+            created.append(d)
+        if missing:
+            tmp = pathlib.Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
+            os.chmod(tmp, 0o777 & ~_umask())
+        else:  # an existing directory (maybe a symbolic link to one, on another file system)
+            tmp = pathlib.Path(tempfile.mkdtemp(prefix=".report.", suffix=".tmp", dir=out))
+        result = generate(tmp)
+        if missing:
+            try:
+                os.rename(tmp, out)
+                tmp = None
+            except OSError:
+                if not out.is_dir():
+                    raise
+        if tmp is not None:
+            for f in sorted(tmp.iterdir()):
+                os.replace(f, out / f.name)
+            tmp.rmdir()
+            tmp = None
+        return result
+    finally:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+            for d in reversed(created):
+                try:
+                    d.rmdir()
+                except OSError:
+                    pass
+
+
+def main(argv=None, env=None):
+    env = os.environ if env is None else env
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("path", help="run.sqlite, a sweep directory or its results.sqlite")
-    ap.add_argument("-o", "--out", required=True, help="the report directory")
-    ap.add_argument("--replay-mode", choices=["auto", "detail", "aggregated"],
-                    default=os.environ.get("DMPC_REPLAY_MODE", "auto"),
+    ap.add_argument("-o", "--out", required=True, help="the report directory (created if needed)")
+    ap.add_argument("--replay-mode", choices=MODES, default=None,
                     help="replay.html: message detail, aggregates per cycle and edge, or auto (aggregated above "
                          "the size budget; docs/VIEWER.md). Default: $DMPC_REPLAY_MODE or auto")
-    ap.add_argument("--replay-budget-mb", type=float, default=float(os.environ.get("DMPC_REPLAY_BUDGET_MB", "5")),
-                    help="replay.html's size budget in MB (default: $DMPC_REPLAY_BUDGET_MB or 5)")
+    ap.add_argument("--replay-budget-mb", type=_budget_arg, default=None, metavar="MB",
+                    help=f"replay.html's size budget in MB, above 0 (default: $DMPC_REPLAY_BUDGET_MB or "
+                         f"{DEFAULT_BUDGET_MB:g})")
     a = ap.parse_args(argv)
     p = pathlib.Path(a.path)
-    if p.is_dir():
-        p = p / "results.sqlite"
-    if not p.exists():
-        raise SystemExit(f"dmpcsim report: {p}: no such file")
     out = pathlib.Path(a.out)
-    kind = kind_of(p)
-    if kind == "run":
-        try:
-            data = run_plots.report(p, out, a.replay_mode, int(a.replay_budget_mb * 1e6))
-        except run_plots.LevelError as e:  # only what was asked for explicitly (--replay-mode detail)
-            print(f"dmpcsim report: error: {p}: {e}", file=sys.stderr)
-            return 2
-    else:
-        data = sweep_plots.report(p, out, source=a.path)
+    try:
+        mode, budget, knob = replay_options(a, env)
+        if p.is_dir():
+            p = p / "results.sqlite"
+        kind = check_input(p, mode, knob)
+        missing = check_output(out)
+    except Refused as e:
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        return 2
+
+    def generate(d):
+        if kind == "run":
+            return run_plots.report(p, d, mode, budget)
+        return sweep_plots.report(p, d, source=a.path)
+
+    try:
+        data = write_report(out, missing, generate)
+    except run_plots.LevelError as e:  # checked above; kept for safety
+        print(f"{PROG}: error: {p}: {e}", file=sys.stderr)
+        return 2
+    except sqlite3.DatabaseError as e:
+        print(f"{PROG}: error: {p}: cannot read it ({e}); nothing written", file=sys.stderr)
+        return 2
+    except OSError as e:
+        print(f"{PROG}: error: {out}: cannot write the report ({e.strerror or e}); nothing written", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"{PROG}: error: interrupted; nothing written", file=sys.stderr)
+        return 130
     replay = data.pop("replay", None)
     for name, note in data.pop("notes", []):
         print(f"{name}: {note}")

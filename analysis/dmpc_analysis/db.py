@@ -5,9 +5,13 @@ import sqlite3
 def open_readonly(path, required, what):
     """A read-only connection to `path`, which must hold the tables/views `required`."""
     db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
-    names = {r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type IN ('table', 'view')")}
-    if not set(required) <= names:
-        raise ValueError(f"{path}: not {what}")
+    try:
+        names = {r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type IN ('table', 'view')")}
+        if not set(required) <= names:
+            raise ValueError(f"{path}: not {what}")
+    except BaseException:
+        db.close()
+        raise
     return db
 
 

@@ -215,7 +215,7 @@ def replay_data(db, mode="auto", budget_bytes=BUDGET_BYTES):
     detail or aggregated."""
     level = require_level(db, "states", "replay.html")
     if mode == "detail":
-        require_level(db, "full", "replay.html's message detail (--replay-mode detail)")
+        require_level(db, "full", "replay.html's message detail (replay mode 'detail')")
     if level != "full":
         mode = "aggregated"  # from message_counts
     info = run_info(db)

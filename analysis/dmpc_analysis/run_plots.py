@@ -23,8 +23,13 @@ SCHEMA_VERSION = 5  # eventlog::kSchemaVersion: the column names read here (thet
 def open_log(path):
     db = open_readonly(path, ["run", "records", "messages", "states"],
                        f"a dmpcsim event log (schema version {SCHEMA_VERSION}; docs/EVENTLOG.md)")
-    (version,) = db.execute("SELECT schema_version FROM run").fetchone()
+    try:
+        (version,) = db.execute("SELECT schema_version FROM run").fetchone()
+    except BaseException:
+        db.close()
+        raise
     if version != SCHEMA_VERSION:
+        db.close()
         raise ValueError(f"{path}: event-log schema version {version}, this analysis reads version {SCHEMA_VERSION} "
                          "(docs/EVENTLOG.md); re-run the scenario to get a current log")
     return db
@@ -482,15 +487,26 @@ def report(path, outdir, replay_mode="auto", replay_budget=None):
     """Writes every figure (PNG and SVG), replay.html (docs/VIEWER.md) and index.html into
     outdir; returns {name: data}. A figure or page that the log's level (docs/EVENTLOG.md,
     "Log levels") cannot serve is left out, with a note in index.html saying which level it
-    needs: every figure needs level states or full, and replay.html's message detail full."""
+    needs: every figure needs level states or full, and replay.html's message detail full.
+    What is refused (another schema version, replay_mode detail for a log of level states)
+    is refused before anything is written."""
+    db = open_log(path)
+    try:
+        return _report(db, path, outdir, replay_mode, replay_budget)
+    finally:
+        db.close()
+
+
+def _report(db, path, outdir, replay_mode, replay_budget):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from . import html
 
-    outdir.mkdir(parents=True, exist_ok=True)
-    db = open_log(path)
     info = run_info(db)
+    if replay_mode == "detail" and info["level"] != "summary":
+        require_level(db, "full", "replay.html's message detail (replay mode 'detail')")
+    outdir.mkdir(parents=True, exist_ok=True)
     data, figs, notes = {}, [], []
     for name, caption, fn in FIGURES:
         try:

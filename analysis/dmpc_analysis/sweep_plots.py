@@ -167,13 +167,20 @@ def distinct_text(runs, failed, distinct):
 
 
 def report(results_path, outdir, source=""):
+    db = open_results(results_path)  # refuses before anything is written
+    try:
+        return _report(db, results_path, outdir, source)
+    finally:
+        db.close()
+
+
+def _report(db, results_path, outdir, source):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from . import html
 
     outdir.mkdir(parents=True, exist_ok=True)
-    db = open_results(results_path)
     name, planned, combos, seeds, present = db.execute(
         "SELECT name, planned_runs, combinations, seeds, runs_present FROM sweep").fetchone()
     ax = axes(db)

@@ -31,8 +31,9 @@ examples:
   dmpcsim run scenarios/paper.textproto --set duration_s=3 --db report.sqlite --quiet
   dmpcsim report report.sqlite -o report_run
 
-Exit status: 0 ok, 2 bad usage or no such PATH, otherwise that of analysis/report.py
-(1 for a PATH that is neither a run log nor sweep results).
+Exit status: 0 ok, 2 bad usage or bad input (no such PATH, a PATH that is neither a run
+log nor sweep results, a bad DMPC_REPLAY_* value, an output that cannot be a directory:
+nothing is written), 1 the report failed while being written (DIR is left as it was).
 )";
 
 struct ReportArgs {
@@ -44,7 +45,7 @@ struct ReportArgs {
   std::string python = std::getenv("DMPC_PYTHON") ? std::getenv("DMPC_PYTHON") : "";
   if (python.empty()) python = std::filesystem::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
   const std::string script = std::string(DMPC_SOURCE_DIR) + "/analysis/report.py";
-  std::vector<std::string> args{python, script, a.path, "-o", a.out};
+  std::vector<std::string> args{python, script, "-o", a.out, "--", a.path};  // a PATH may begin with '-'
   std::vector<char*> av;
   for (auto& s : args) av.push_back(s.data());
   av.push_back(nullptr);
