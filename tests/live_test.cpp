@@ -709,5 +709,16 @@ TEST(LiveSection, ANonLoopbackAddressMustBeAskedForExplicitly) {
   EXPECT_THROW(app::live_section(rc), app::ScenarioError);  // 65530 + 7 is not a port
 }
 
+TEST(LiveSection, ABadValueGivenWithSetIsBlamedOnThatSetNotOnTheFile) {
+  const std::string err = temp_path("live-set.err");
+  const std::string cmd = std::string(DMPCSIM_BIN) + " live " + scenario_file("paper.textproto") + " --set duration_s=1 ";
+  ASSERT_EQ(run_command(cmd + "--set live.time_scale=1000 2> " + err), 2);
+  EXPECT_NE(file_text(err).find("error: --set live.time_scale: live.time_scale: must be in [0.01, 100]"), std::string::npos)
+      << file_text(err);
+  ASSERT_EQ(run_command(cmd + "--set 'live={base_port: 65530}' 2> " + err), 2);
+  EXPECT_NE(file_text(err).find("error: --set live: live.base_port:"), std::string::npos) << file_text(err);
+  std::filesystem::remove(err);
+}
+
 }  // namespace
 }  // namespace dmpc

@@ -106,7 +106,20 @@ LiveSetup load_live(const LiveArgs& a, bool print_notes) {
   std::vector<app::Override> sets = a.out.overrides();
   auto load = [&] { return app::load_scenario(a.scenario, sets, a.seed.empty() ? nullptr : &seed, a.out.load_options()); };
   LiveSetup s{load(), {}};
-  s.section = app::live_section(s.rc);
+  try {
+    s.section = app::live_section(s.rc);
+  } catch (const app::ScenarioError& e) {
+    // The live section is checked here, on the effective scenario: blame the last --set
+    // that wrote the field (or a message around it), as the scenario's own checks do.
+    const std::string prefix = s.rc.source + ": ";
+    const std::string what = e.what();
+    for (auto o = a.out.sets.size(); o-- > 0;) {
+      const std::string path = app::parse_override(a.out.sets[o]).path;
+      if ((e.field() == path || e.field().rfind(path + ".", 0) == 0) && what.rfind(prefix, 0) == 0)
+        throw app::ScenarioError("--set " + path + ": " + what.substr(prefix.size()), e.field(), {path});
+    }
+    throw;
+  }
   if (!a.time_scale.empty()) {
     char* end = nullptr;
     const double k = std::strtod(a.time_scale.c_str(), &end);
