@@ -262,6 +262,9 @@ TEST(SweepPlan, BadInputNamesTheLineTheFieldAndTheCombination) {
   EXPECT_NE(e.find("s.textproto:2:"), std::string::npos) << e;
   EXPECT_NE(e.find("unknown metric 'min_distance'"), std::string::npos) << e;
   EXPECT_NE(e.find("min_distance_m"), std::string::npos) << "it lists the metrics";
+  e = expect_error(b + "seeds: 2\nmetrics: [\"collided\", \"bogus\"]\n");  // not the list's first: the list's line
+  EXPECT_NE(e.find("s.textproto:3:"), std::string::npos) << e;
+  EXPECT_NE(e.find("metrics[1]: unknown metric 'bogus'"), std::string::npos) << e;
   e = expect_error(b + "axes { field: \"network.loss.p\" values: [\"0.1\", \"1.5\"] }\n"
                        "set: \"network.loss.model=\\\"bernoulli\\\"\"\n");
   EXPECT_NE(e.find("combination 1 (network_loss_p=1.5"), std::string::npos) << e;

@@ -42,7 +42,10 @@ class SweepLocator {
   std::string where(const pb::TextFormat::ParseInfoTree* t, const pb::Descriptor* d, const char* field, int index) const {
     const pb::FieldDescriptor* f = d->FindFieldByName(field);
     if (t && f) {
-      const auto loc = t->GetLocation(f, f->is_repeated() ? std::max(index, 0) : -1);
+      auto loc = t->GetLocation(f, f->is_repeated() ? std::max(index, 0) : -1);
+      // An element of a list written [a, b, ...] has no location of its own after the
+      // first: name the list's.
+      if (loc.line < 0 && f->is_repeated() && index > 0) loc = t->GetLocation(f, 0);
       if (loc.line >= 0) return source_ + ":" + std::to_string(loc.line + 1) + ":" + std::to_string(loc.column + 1) + ": ";
     }
     return source_ + ": ";
