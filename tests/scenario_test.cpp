@@ -120,6 +120,11 @@ TEST(ScenarioValidation, ADerivedCountThatIsNotWholeIsBlamedOnTheOverrideThatBro
   const Refusal r = paper_with({{"timing.dt_s", "0.07"}});
   EXPECT_EQ(r.what.rfind("--set timing.dt_s: duration_s: must be a whole number of periods", 0), 0u) << r.what;
   EXPECT_EQ(r.sets, std::vector<std::string>{"timing.dt_s"});
+  // Both given with --set: both are named (the trial's case: only duration_s was).
+  const Refusal both = paper_with({{"duration_s", "1"}, {"timing.dt_s", "0.3"}});
+  EXPECT_EQ(both.what.rfind("--set duration_s, --set timing.dt_s: duration_s: must be a whole number of periods", 0), 0u)
+      << both.what;
+  EXPECT_EQ(both.sets, (std::vector<std::string>{"duration_s", "timing.dt_s"}));
   // A fault after the end of a shortened run is the shortening's fault.
   const Refusal f = refusal(read_text_file(std::string(DMPC_SOURCE_DIR) + "/scenarios/paper_crash.textproto", "s"), {{"duration_s", "5"}});
   EXPECT_EQ(f.what.rfind("--set duration_s: faults[0].t_s:", 0), 0u) << f.what;

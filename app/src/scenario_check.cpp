@@ -1,5 +1,6 @@
 #include "scenario_check.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <limits>
@@ -88,9 +89,13 @@ bool Locator::written(const Path& path) const {
 void Locator::fail(std::initializer_list<Path> paths, const std::string& msg) const {
   const Path& first = *paths.begin();
   const std::string field = dotted(first);
-  for (const Path& p : paths) {
-    const auto sets = blamed(dotted(p));
-    if (sets.empty()) continue;
+  // Every override that set one of the fields the value derives from is blamed, in the
+  // order of `paths` (duration_s and timing.dt_s, both given with --set: both named).
+  std::vector<std::string> sets;
+  for (const Path& p : paths)
+    for (const auto& s : blamed(dotted(p)))
+      if (std::find(sets.begin(), sets.end(), s) == sets.end()) sets.push_back(s);
+  if (!sets.empty()) {
     std::string where;
     for (const auto& s : sets)
       for (const auto& o : overrides_)
