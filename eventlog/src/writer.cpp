@@ -193,6 +193,13 @@ void EventLogWriter::Impl::finish(RunEnd end) {
   if (!failure) db_.exec(schema_indexes());
   router_.release();
   db_.exec("PRAGMA wal_checkpoint(TRUNCATE)");
+  // An ended log is one file: out of WAL mode, a reader (which opens it read-only) leaves
+  // no -wal and -shm files beside it. If another connection holds the file (a reader
+  // during the run), it stays in WAL mode, which every reader handles as well.
+  try {
+    db_.exec("PRAGMA journal_mode=DELETE");
+  } catch (const std::exception&) {
+  }
   if (failure) std::rethrow_exception(failure);
 }
 
