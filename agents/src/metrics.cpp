@@ -17,9 +17,12 @@ RunMetrics metrics_of(Row row_of, std::size_t steps, std::size_t n, double r, do
   RunMetrics m;
   m.min_distance = std::numeric_limits<double>::infinity();
   std::set<std::pair<int, int>> collided;
-  double last_bad = -1;
+  // The step index of the last violation (-1: none): the convergence time is the next
+  // step's time as logged, not last + dt, which carries the sum's rounding (29.700000000000003
+  // + 0.1 = 29.800000000000004 where the log says 29.8).
+  std::ptrdiff_t last_bad = -1;
   bool ever_bad_at_end = false;
-  std::vector<double> robot_last_bad(n, -1.0);
+  std::vector<std::ptrdiff_t> robot_last_bad(n, -1);
   std::vector<char> robot_bad_at_end(n, 0);
   std::vector<Vec2> pos(n);
   for (std::size_t k = 0; k < steps; ++k) {
@@ -29,7 +32,7 @@ RunMetrics metrics_of(Row row_of, std::size_t steps, std::size_t n, double r, do
       maxphi = std::max(maxphi, std::abs(ri.phi));
       pos[i] = ri.x;
       const bool bad = std::abs(ri.phi) >= phi_tol;
-      if (bad) robot_last_bad[i] = ri.t;
+      if (bad) robot_last_bad[i] = static_cast<std::ptrdiff_t>(k);
       if (k + 1 == steps) robot_bad_at_end[i] = bad;
     }
     // The grid visits a subset of the pairs that provably holds the minimum and every
@@ -42,22 +45,25 @@ RunMetrics metrics_of(Row row_of, std::size_t steps, std::size_t n, double r, do
         if (m.first_collision_t < 0) m.first_collision_t = row_of(k, static_cast<std::size_t>(i)).t;
       }
     }
-    if (maxphi >= phi_tol) last_bad = row_of(k, 0).t;
+    if (maxphi >= phi_tol) last_bad = static_cast<std::ptrdiff_t>(k);
     if (k + 1 == steps) {
       m.final_max_abs_phi = maxphi;
       ever_bad_at_end = maxphi >= phi_tol;
     }
   }
-  // The step between rows (the first two steps' times; one step: the first's minus itself).
-  const double dt = row_of(steps > 1 ? 1 : 0, 0).t - row_of(0, 0).t;
-  if (!ever_bad_at_end) {
-    // converged at the first step after the last violation
-    m.convergence_time = last_bad < 0 ? 0.0 : last_bad + dt;
-  }
+  // Converged at the first step after the last violation, which exists: the last step is
+  // not a violation.
+  // A time as the log gives it (t_ns / 1e9): the records' t is t_ns * 1e-9, which is
+  // 4.1000000000000005 for 4.1 s.
+  const auto logged = [](double t) { return static_cast<double>(std::llround(t * 1e9)) / 1e9; };
+  const auto after = [&](std::ptrdiff_t k, std::size_t i) {
+    return k < 0 ? 0.0 : logged(row_of(static_cast<std::size_t>(k) + 1, i).t);
+  };
+  if (m.first_collision_t >= 0) m.first_collision_t = logged(m.first_collision_t);
+  if (!ever_bad_at_end) m.convergence_time = after(last_bad, 0);
   m.robot_convergence_time.assign(n, -1.0);
   for (std::size_t i = 0; i < n; ++i)
-    if (!robot_bad_at_end[i])
-      m.robot_convergence_time[i] = robot_last_bad[i] < 0 ? 0.0 : robot_last_bad[i] + dt;
+    if (!robot_bad_at_end[i]) m.robot_convergence_time[i] = after(robot_last_bad[i], i);
   // Angular speed over the last `window` seconds, from the unwrapped polar angle.
   const double T = row_of(steps - 1, n - 1).t;
   m.angular_speed.assign(n, 0.0);

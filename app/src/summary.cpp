@@ -210,7 +210,7 @@ std::string summary_text(const RunResult& r) {
                 "scenario %s  seed %llu  robots %d  simulated %.1f s in %.2f s wall\n"
                 "  safety        min distance %.3f m (a collision is below 2r), %d colliding pair(s)%s\n"
                 "  convergence   final max|phi| %.2e, converged (max|phi| < 0.05 for good) %s\n"
-                "  circulation   angular speed %.3f .. %.3f rad/s over the last 10 s, %s\n"
+                "  circulation   angular speed %.3f .. %.3f rad/s over the last %.3g s, %s\n"
                 "  network       %llu broadcasts, %llu delivered, %llu lost%s%s, %llu to receivers out of range (not neighbours), %llu bytes sent\n"
                 "  admm          %.2f iterations/cycle, final primal residual mean %.2e max %.2e\n"
                 "  cycles        %llu ended at n_max, %llu by a solve overrun, %llu by an exhausted window, %llu by a crash\n"
@@ -221,7 +221,7 @@ std::string summary_text(const RunResult& r) {
                 m.first_collision_t >= 0 ? (" (first at t = " + std::to_string(m.first_collision_t) + " s)").c_str() : "",
                 m.final_max_abs_phi,
                 m.convergence_time >= 0 ? ("at t = " + std::to_string(m.convergence_time).substr(0, 5) + " s").c_str() : "never",
-                wmin, wmax, same_dir ? (wmin > 0 ? "all counter-clockwise" : "all clockwise") : "directions differ",
+                wmin, wmax, std::min(agents::kAngularWindowS, r.sim_time_s), same_dir ? (wmin > 0 ? "all counter-clockwise" : "all clockwise") : "directions differ",
                 static_cast<unsigned long long>(r.messages.sent), static_cast<unsigned long long>(r.messages.fate[0]),
                 static_cast<unsigned long long>(lost), causes.empty() ? "" : " (", causes.empty() ? "" : (causes.substr(1) + ")").c_str(),
                 static_cast<unsigned long long>(not_neighbour), static_cast<unsigned long long>(r.messages.bytes_sent), r.iterations_mean, r.primal.mean, r.primal.max,

@@ -27,11 +27,13 @@ struct RunMetrics {
 };
 
 // `states` ordered by time then robot, as IdealTeam produces them.
+// The window of the angular speed, unless one is given: the last 10 s (all of a shorter run).
+inline constexpr double kAngularWindowS = 10.0;
 RunMetrics compute_metrics(const std::vector<StateRecord>& states, int robots, double robot_radius,
-                           double phi_tol = 0.05, double window = 10.0);
+                           double phi_tol = 0.05, double window = kAngularWindowS);
 // The same, bit for bit, from each robot's states (robot i's k-th record at step k; every
 // robot the same number of steps, else no metrics), without interleaving them first.
 RunMetrics compute_metrics(const std::vector<const std::vector<StateRecord>*>& per_robot, double robot_radius,
-                           double phi_tol = 0.05, double window = 10.0);
+                           double phi_tol = 0.05, double window = kAngularWindowS);
 
 }  // namespace dmpc::agents
