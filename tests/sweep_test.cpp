@@ -226,8 +226,11 @@ TEST(SweepPlan, ExpandsTheProductWithZippedAxesRangesAndSeeds) {
       "axes { field: \"admm.n_max\" values: [\"1\", \"2\", \"3\"] name: \"n\" }\n"
       "axes { field: \"network.range_m\" range { from: 0.8 to: 1.0 step: 0.1 } zip: \"z\" }\n"
       "axes { field: \"network.trace_radius_m\" values: [\"1.6\", \"1.8\", \"2.0\"] zip: \"z\" labels: [\"a\", \"b\", \"c\"] }\n"
-      "seed_list: [7, 9]\n";
+      "seed_list: [7, 9]\n"
+      "metrics: [\"collided\", \"messages_dropped_random_loss\", \"admm.primal_residual.max\"]\n";
   const app::SweepPlan p = app::load_sweep(write_sweep(dir, text));
+  // A metric by its column name is the metric of that field path.
+  EXPECT_EQ(p.metrics, (std::vector<std::string>{"collided", "messages.dropped.random_loss", "admm.primal_residual.max"}));
   ASSERT_EQ(p.axes.size(), 3u);
   EXPECT_EQ(p.axes[1].name, "network_range_m");
   EXPECT_EQ(p.axes[1].values, (std::vector<std::string>{"0.8", "0.9", "1"})) << "range values without drift";
@@ -265,6 +268,8 @@ TEST(SweepPlan, BadInputNamesTheLineTheFieldAndTheCombination) {
   e = expect_error(b + "seeds: 2\nmetrics: [\"collided\", \"bogus\"]\n");  // not the list's first: the list's line
   EXPECT_NE(e.find("s.textproto:3:"), std::string::npos) << e;
   EXPECT_NE(e.find("metrics[1]: unknown metric 'bogus'"), std::string::npos) << e;
+  e = expect_error(b + "metrics: [\"messages.lost\", \"messages_lost\"]\n");  // one metric by both names
+  EXPECT_NE(e.find("metrics[1]: 'messages_lost' is listed twice"), std::string::npos) << e;
   e = expect_error(b + "axes { field: \"network.loss.p\" values: [\"0.1\", \"1.5\"] }\n"
                        "set: \"network.loss.model=\\\"bernoulli\\\"\"\n");
   EXPECT_NE(e.find("combination 1 (network_loss_p=1.5"), std::string::npos) << e;

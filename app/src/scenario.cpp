@@ -16,11 +16,30 @@ using scenario::Scenario;
 
 namespace {
 
+// The fields of message type `name` ("dmpc.scenario.Controller"), or "" if unknown.
+std::string fields_of(const std::string& name) {
+  const pb::Descriptor* d = pb::DescriptorPool::generated_pool()->FindMessageTypeByName(name);
+  std::string s;
+  for (int i = 0; d && i < d->field_count(); ++i) s += (i ? ", " : "") + d->field(i)->name();
+  return s;
+}
+
+// protobuf's message, and for an unknown field the fields there are (as --set lists them).
+std::string explained(const std::string& msg) {
+  static const std::string kType = "Message type \"", kNoField = "\" has no field named \"";
+  const auto at = msg.find(kType), end = msg.find(kNoField);
+  if (at != 0 || end == std::string::npos) return msg;
+  const std::string fields = fields_of(msg.substr(kType.size(), end - kType.size()));
+  if (fields.empty()) return msg;
+  return (msg.back() == '.' ? msg.substr(0, msg.size() - 1) : msg) + " (fields: " + fields + ")";
+}
+
 class Collector final : public pb::io::ErrorCollector {
  public:
   explicit Collector(std::string source) : source_(std::move(source)) {}
   void AddError(int line, pb::io::ColumnNumber col, const std::string& msg) override {
-    if (first_.empty()) first_ = source_ + ":" + std::to_string(line + 1) + ":" + std::to_string(col + 1) + ": " + msg;
+    if (!first_.empty()) return;
+    first_ = (source_.empty() ? "" : source_ + ":") + std::to_string(line + 1) + ":" + std::to_string(col + 1) + ": " + explained(msg);
   }
   void AddWarning(int, pb::io::ColumnNumber, const std::string&) override {}
   const std::string& first() const { return first_; }
@@ -83,19 +102,30 @@ std::string field_list(const pb::Descriptor* d) {
 
 // Sets one field from the text of an override. A string field takes a bare word
 // (network.loss.model=bernoulli) as well as a quoted text-format string.
-bool set_value(pb::Message* msg, const pb::FieldDescriptor* f, const std::string& value) {
+// `why`: the parser's reason when it returns false ("1:22: Message type ... has no field
+// named ..."), or empty.
+bool set_value(pb::Message* msg, const pb::FieldDescriptor* f, const std::string& value, std::string& why) {
   const bool quoted = !value.empty() && (value.front() == '"' || value.front() == '\'');
   if (f->type() == pb::FieldDescriptor::TYPE_STRING && !quoted) {
     if (f->is_repeated()) msg->GetReflection()->AddString(msg, f, value);
     else msg->GetReflection()->SetString(msg, f, value);
     return true;
   }
-  return pb::TextFormat::ParseFieldValueFromString(value, f, msg);
+  pb::TextFormat::Parser parser;
+  Collector errors("");
+  parser.RecordErrorsTo(&errors);
+  const bool ok = parser.ParseFieldValueFromString(value, f, msg);
+  why = ok ? "" : errors.first();
+  return ok;
 }
 
 void apply_override(Scenario& sc, const Override& o) {
   const std::string where = "--set " + o.path + "=" + o.value;
   auto fail = [&](const std::string& msg) -> void { throw ScenarioError(where + ": " + msg, o.path, {o.path}); };
+  std::string why;  // set_value's
+  auto invalid = [&](const pb::FieldDescriptor* f) {
+    return "'" + o.value + "' is not a valid " + std::string(f->type_name()) + " for " + o.path + (why.empty() ? "" : " (" + why + ")");
+  };
   const auto steps = split_path(o.path);
   pb::Message* msg = &sc;
   for (std::size_t i = 0; i < steps.size(); ++i) {
@@ -123,14 +153,14 @@ void apply_override(Scenario& sc, const Override& o) {
         entry = r->AddMessage(msg, f);
         entry->GetReflection()->SetString(entry, kf, key);
       }
-      if (!set_value(entry, vf, o.value)) fail("'" + o.value + "' is not a valid " + vf->type_name() + " for " + o.path);
+      if (!set_value(entry, vf, o.value, why)) fail(invalid(vf));
       return;
     }
     if (f->is_repeated()) {
       if (st.index < 0) {
         if (!last) fail(st.name + " is repeated; name an element, e.g. " + st.name + "[0]");
         r->ClearField(msg, f);  // --set list=value replaces the list by one element
-        if (!set_value(msg, f, o.value)) fail("'" + o.value + "' is not a valid " + f->type_name() + " for " + o.path);
+        if (!set_value(msg, f, o.value, why)) fail(invalid(f));
         return;
       }
       if (st.index >= r->FieldSize(*msg, f))
@@ -143,7 +173,7 @@ void apply_override(Scenario& sc, const Override& o) {
     }
     if (last) {
       r->ClearField(msg, f);
-      if (!set_value(msg, f, o.value)) fail("'" + o.value + "' is not a valid " + f->type_name() + " for " + o.path);
+      if (!set_value(msg, f, o.value, why)) fail(invalid(f));
       return;
     }
     if (f->type() != pb::FieldDescriptor::TYPE_MESSAGE) fail(st.name + " is a " + f->type_name() + ", not a message");

@@ -169,13 +169,23 @@ void read_seeds(SweepPlan& plan, const sweep::Sweep& sw, const SweepLocator& L, 
 
 void read_metrics(SweepPlan& plan, const sweep::Sweep& sw, const SweepLocator& L) {
   const auto& known = sweep_metric_names();
+  // A metric by its field path (messages.dropped.random_loss) or by its column name in the
+  // results (messages_dropped_random_loss).
+  const auto column = [](std::string s) {
+    std::replace(s.begin(), s.end(), '.', '_');
+    return s;
+  };
   for (int i = 0; i < sw.metrics_size(); ++i) {
-    const std::string& m = sw.metrics(i);
+    std::string m = sw.metrics(i);
+    for (const auto& k : known)
+      if (k != m && column(k) == m) m = k;
     if (std::find(known.begin(), known.end(), m) == known.end()) {
       std::string list;
       for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
       throw ScenarioError(L.at("metrics", i) + "metrics[" + std::to_string(i) + "]: unknown metric '" + m + "' (metrics: " + list + ")");
     }
+    if (std::find(plan.metrics.begin(), plan.metrics.end(), m) != plan.metrics.end())
+      throw ScenarioError(L.at("metrics", i) + "metrics[" + std::to_string(i) + "]: '" + sw.metrics(i) + "' is listed twice");
     plan.metrics.push_back(m);
   }
   if (plan.metrics.empty()) plan.metrics = known;
