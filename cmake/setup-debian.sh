@@ -12,7 +12,7 @@ pkgs=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev
   clang libclang-rt-14-dev
-  python3 python3-numpy python3-matplotlib python3-pytest
+  python3 python3-numpy python3-matplotlib python3-pytest python3-pandas
   chromium chromium-driver python3-selenium
 )
 [[ ${1:-} == --peers ]] && pkgs+=(libns3-dev)
