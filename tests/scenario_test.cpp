@@ -185,6 +185,32 @@ TEST(ScenarioOverrides, AnIndexOnAScalarAndAnOversizedIndexAreRefused) {
   EXPECT_NE(r.what.find("bad index"), std::string::npos) << r.what;
 }
 
+TEST(ScenarioOverrides, AnEmptyValueClearsAFieldAndAnIndexOnePastTheEndAppends) {
+  // The paper's line placement switched to a ring: its line fields must go (they would be
+  // set but ignored), and PATH= clears them as if never written.
+  const Override ring{"robots.placement", "{kind: \"ring\" radius_m: 3}"};
+  EXPECT_NE(paper_with({ring}).what.find("robots.line_from: is set but ignored"), std::string::npos);
+  const RunConfig rc = load_scenario(paper_path(), {ring, {"robots.line_from", ""}, {"robots.line_step", ""}});
+  ASSERT_EQ(rc.start.size(), 8u);
+  for (const auto& x : rc.start) EXPECT_NEAR(std::hypot(x.x(), x.y()), 3.0, 1e-12);
+  // A later --set writes a cleared field again.
+  EXPECT_NE(paper_with({ring, {"robots.line_from", ""}, {"robots.line_step", ""}, {"robots.line_from", "{x: 1}"}})
+                .what.find("robots.line_from: is set but ignored"),
+            std::string::npos);
+  // faults[N] with N the list's size appends an element; past that, or clearing one, is refused.
+  const RunConfig f = load_scenario(paper_path(), {{"faults[0].t_s", "5"}, {"faults[0].kind", "node_crash"}, {"faults[0].a", "2"},
+                                                   {"faults[1].t_s", "7"}, {"faults[1].kind", "node_restart"}, {"faults[1].a", "2"}});
+  ASSERT_EQ(f.faults.size(), 2u);
+  EXPECT_EQ(f.faults[1].kind, FaultKind::node_restart);
+  const Refusal past = paper_with({{"faults[1].t_s", "5"}});
+  EXPECT_NE(past.what.find("faults has 0 elements; index 1 is out of range (faults[0] appends one)"), std::string::npos) << past.what;
+  EXPECT_NE(refusal(read_text_file(std::string(DMPC_SOURCE_DIR) + "/scenarios/paper_crash.textproto", "s"), {{"faults[0]", ""}})
+                .what.find("an element of a list cannot be cleared"),
+            std::string::npos);
+  // faults= empties the list.
+  EXPECT_TRUE(load_scenario(std::string(DMPC_SOURCE_DIR) + "/scenarios/paper_crash.textproto", {{"faults", ""}}).faults.empty());
+}
+
 TEST(ScenarioOverrides, StringEnumsTakeBareWords) {
   const RunConfig rc = load_scenario(paper_path(), {{"network.loss.model", "bernoulli"}, {"network.loss.p", "0.2"}, {"solver.backend", "newton"}});
   EXPECT_EQ(rc.medium.loss.model, netsim::LossKind::bernoulli);

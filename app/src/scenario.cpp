@@ -159,21 +159,28 @@ void apply_override(Scenario& sc, const Override& o) {
     if (f->is_repeated()) {
       if (st.index < 0) {
         if (!last) fail(st.name + " is repeated; name an element, e.g. " + st.name + "[0]");
-        r->ClearField(msg, f);  // --set list=value replaces the list by one element
+        r->ClearField(msg, f);  // --set list=value replaces the list by one element; list= empties it
+        if (!o.value.empty() && !set_value(msg, f, o.value, why)) fail(invalid(f));
+        return;
+      }
+      const int size = r->FieldSize(*msg, f);
+      if (st.index > size || (st.index == size && o.value.empty()))
+        fail(st.name + " has " + std::to_string(size) + " elements; index " + std::to_string(st.index) + " is out of range (" +
+             st.name + "[" + std::to_string(size) + "] appends one)");
+      if (last && st.index < size)
+        fail(o.value.empty() ? "an element of a list cannot be cleared; give the whole list (" + st.name + "=[...])"
+                             : "replacing one element of a repeated field is not supported; set its fields");
+      if (last) {  // one past the end: appends the value
         if (!set_value(msg, f, o.value, why)) fail(invalid(f));
         return;
       }
-      if (st.index >= r->FieldSize(*msg, f))
-        fail(st.name + " has " + std::to_string(r->FieldSize(*msg, f)) + " elements; index " + std::to_string(st.index) +
-             " is out of range");
-      if (last) fail("replacing one element of a repeated field is not supported; set its fields");
       if (f->type() != pb::FieldDescriptor::TYPE_MESSAGE) fail(st.name + " is a list of " + f->type_name() + ", not of messages");
-      msg = r->MutableRepeatedMessage(msg, f, st.index);
+      msg = st.index == size ? r->AddMessage(msg, f) : r->MutableRepeatedMessage(msg, f, st.index);
       continue;
     }
     if (last) {
-      r->ClearField(msg, f);
-      if (!set_value(msg, f, o.value, why)) fail(invalid(f));
+      r->ClearField(msg, f);  // PATH= (no value) leaves it cleared: as if never written
+      if (!o.value.empty() && !set_value(msg, f, o.value, why)) fail(invalid(f));
       return;
     }
     if (f->type() != pb::FieldDescriptor::TYPE_MESSAGE) fail(st.name + " is a " + f->type_name() + ", not a message");

@@ -75,15 +75,19 @@ bool Locator::file_location(const Path& path, bool whole, int& line, int& col) c
 
 bool Locator::written(const Path& path) const {
   const std::string field = dotted(path);
-  bool replaced = false;
-  for (const auto& o : overrides_) {
-    if (field == o.path || o.path.rfind(field + ".", 0) == 0 || o.path.rfind(field + "[", 0) == 0) return true;
-    // An override of an enclosing message replaced it: the file's text of this field is
-    // gone, and the field's value (which the caller checks too) is all there is.
-    if (field.rfind(o.path + ".", 0) == 0 || field.rfind(o.path + "[", 0) == 0) replaced = true;
-  }
+  // In override order: an override of the field or of one inside it writes it; one of an
+  // enclosing message replaces it (the file's text of this field is gone, and the field's
+  // value, which the caller checks too, is all there is); PATH= with no value, of it or of
+  // an enclosing message, clears it (as if never written).
   int line, col;
-  return !replaced && file_location(path, true, line, col);
+  bool written = file_location(path, true, line, col);
+  for (const auto& o : overrides_) {
+    const bool enclosing = field.rfind(o.path + ".", 0) == 0 || field.rfind(o.path + "[", 0) == 0;
+    if (o.value.empty() && (field == o.path || enclosing)) written = false;
+    else if (field == o.path || o.path.rfind(field + ".", 0) == 0 || o.path.rfind(field + "[", 0) == 0) written = true;
+    else if (enclosing) written = false;
+  }
+  return written;
 }
 
 void Locator::fail(std::initializer_list<Path> paths, const std::string& msg) const {
