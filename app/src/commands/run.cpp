@@ -103,7 +103,8 @@ app::LoadOptions RunOutputs::load_options() const {
 void add_run_outputs(CLI::App& sub, RunOutputs& o) {
   sub.add_option("--set", o.sets,
                  "overrides one scenario field (PATH=VALUE), e.g. --set network.loss.model=bernoulli --set network.loss.p=0.2, --set admm.n_max=3, "
-                 "--set curve.params.a=0.05, --set faults[0].t_s=12, --set 'network.loss={model: \"bernoulli\" p: 0.1}'. "
+                 "--set curve.params.a=0.05, --set faults[0].t_s=12, --set 'network.loss={model: \"bernoulli\" p: 0.1}'; "
+                 "PATH= clears the field, and an index one past a list's end appends (docs/SCENARIOS.md). "
                  "Repeatable; applied in order")
       ->allow_extra_args(false);
   sub.add_flag("--allow-large", o.allow_large,
