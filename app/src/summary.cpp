@@ -187,6 +187,15 @@ const std::vector<std::string>& summary_metric_names() {
 
 bool is_rate_metric(const std::string& name) { return name == "collided" || name == "converged"; }
 
+namespace {
+// A time of the text summary: two decimals (29.80, 0.10, 1234.50).
+std::string seconds(double t) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.2f", t);
+  return b;
+}
+}  // namespace
+
 std::string summary_text(const RunResult& r) {
   const auto& m = r.metrics;
   char b[4096];
@@ -218,9 +227,9 @@ std::string summary_text(const RunResult& r) {
                 "  events        %llu, fingerprint %s\n",
                 r.scenario.c_str(), static_cast<unsigned long long>(r.seed), r.robots, r.sim_time_s, r.wall_s,
                 m.min_distance, m.collisions,
-                m.first_collision_t >= 0 ? (" (first at t = " + std::to_string(m.first_collision_t) + " s)").c_str() : "",
+                m.first_collision_t >= 0 ? (" (first at t = " + seconds(m.first_collision_t) + " s)").c_str() : "",
                 m.final_max_abs_phi,
-                m.convergence_time >= 0 ? ("at t = " + std::to_string(m.convergence_time).substr(0, 5) + " s").c_str() : "never",
+                m.convergence_time >= 0 ? ("at t = " + seconds(m.convergence_time) + " s").c_str() : "never",
                 wmin, wmax, std::min(agents::kAngularWindowS, r.sim_time_s), same_dir ? (wmin > 0 ? "all counter-clockwise" : "all clockwise") : "directions differ",
                 static_cast<unsigned long long>(r.messages.sent), static_cast<unsigned long long>(r.messages.fate[0]),
                 static_cast<unsigned long long>(lost), causes.empty() ? "" : " (", causes.empty() ? "" : (causes.substr(1) + ")").c_str(),
