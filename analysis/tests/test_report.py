@@ -16,6 +16,7 @@ ROOT = pathlib.Path(os.environ.get("DMPC_SOURCE_DIR", pathlib.Path(__file__).res
 sys.path.insert(0, str(ROOT / "analysis"))
 
 from dmpc_analysis import run_plots, stats, sweep_plots  # noqa: E402
+from log_copies import copy_with  # noqa: E402
 
 DMPCSIM = os.environ.get("DMPCSIM", str(ROOT / "build" / "app" / "dmpcsim"))
 
@@ -189,13 +190,7 @@ def test_report_refuses_a_file_that_is_not_a_log(tmp_path):
 
 
 def test_the_analysis_refuses_a_log_of_another_schema_version_naming_it(run_log, tmp_path):
-    old = tmp_path / "old.sqlite"
-    src = sqlite3.connect(f"file:{run_log}?mode=ro", uri=True)
-    dst = sqlite3.connect(old)
-    src.backup(dst)
-    dst.execute("UPDATE run SET schema_version = 3")
-    dst.commit()
-    dst.close()
+    old = copy_with(run_log, tmp_path / "old.sqlite", "UPDATE run SET schema_version = 3")
     with pytest.raises(ValueError, match=f"schema version 3, this analysis reads version {run_plots.SCHEMA_VERSION}"):
         run_plots.open_log(old)
     assert run_plots.open_log(run_log).execute("SELECT count(*) FROM states").fetchone()[0] > 0

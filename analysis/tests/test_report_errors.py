@@ -16,6 +16,7 @@ sys.path.insert(0, str(ROOT / "analysis"))
 
 import report as report_py  # noqa: E402
 from dmpc_analysis import replay, run_plots  # noqa: E402
+from log_copies import copy_with  # noqa: E402
 
 DMPCSIM = os.environ.get("DMPCSIM", str(ROOT / "build" / "app" / "dmpcsim"))
 REPORT_FILES = {f"{n}.{e}" for n, _, _ in run_plots.FIGURES for e in ("png", "svg")} | {"index.html", "replay.html"}
@@ -163,14 +164,7 @@ def test_an_output_path_that_is_a_file_is_refused(logs, tmp_path):
 
 
 def test_a_log_of_another_schema_version_is_refused_naming_the_file_and_the_versions(logs, tmp_path):
-    old = tmp_path / "old.sqlite"
-    src = sqlite3.connect(f"file:{logs['full']}?mode=ro", uri=True)
-    dst = sqlite3.connect(old)
-    src.backup(dst)
-    dst.execute("UPDATE run SET schema_version = 3")
-    dst.commit()
-    dst.close()
-    src.close()
+    copy_with(logs["full"], tmp_path / "old.sqlite", "UPDATE run SET schema_version = 3")
     line = assert_refused(report("old.sqlite", "-o", "ro", cwd=tmp_path), starts="old.sqlite: ")
     assert f"schema version 3, this analysis reads version {run_plots.SCHEMA_VERSION}" in line
     assert not (tmp_path / "ro").exists()
