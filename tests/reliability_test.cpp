@@ -392,6 +392,12 @@ TEST(NoClobber, SummaryOverTheScenarioTheDbLogOrAnyLogIsRefusedBeforeTheRunAndLe
   EXPECT_NE(err.find("--summary " + scen + " is an input"), std::string::npos) << err;
   EXPECT_EQ(dmpcsim("run " + scen + kQuick + " --db " + db + " --summary " + db, &err), 2) << err;
   EXPECT_NE(err.find("is also the --db log"), std::string::npos) << err;
+  // Another spelling of a --db log that does not exist yet: the same file.
+  const std::string fresh = dir + "/fresh.sqlite";
+  EXPECT_EQ(dmpcsim("run " + scen + kQuick + " --db " + fresh + " --summary " + dir + "/./../" +
+                        fs::path(dir).filename().string() + "/fresh.sqlite", &err), 2) << err;
+  EXPECT_NE(err.find("is also the --db log"), std::string::npos) << err;
+  EXPECT_FALSE(fs::exists(fresh));
   EXPECT_EQ(dmpcsim("run " + scen + kQuick + " --summary " + other, &err), 2) << err;
   EXPECT_NE(err.find("is an SQLite database"), std::string::npos) << err;
   EXPECT_EQ(dmpcsim("replay " + db + " --network-from-log --quiet --summary " + db, &err), 2) << err;
@@ -423,6 +429,9 @@ TEST(NoClobber, ASummaryThatCannotBeWrittenIsRefusedBeforeTheRunWritesItsLog) {
   EXPECT_NE(json.find("\"fingerprint\""), std::string::npos) << json;
   EXPECT_EQ(json.find("min distance"), std::string::npos) << json;
   EXPECT_FALSE(fs::exists("-"));
+  // A standard output that cannot take it: the run fails (1), it does not end as if written.
+  EXPECT_EQ(dmpcsim("run " + paper_path() + " --set duration_s=0.3 --summary - > /dev/full", &err), 1) << err;
+  EXPECT_NE(err.find("cannot write the summary to standard output"), std::string::npos) << err;
   fs::remove_all(dir);
 }
 

@@ -209,6 +209,18 @@ TEST(ScenarioOverrides, AnEmptyValueClearsAFieldAndAnIndexOnePastTheEndAppends) 
             std::string::npos);
   // faults= empties the list.
   EXPECT_TRUE(load_scenario(std::string(DMPC_SOURCE_DIR) + "/scenarios/paper_crash.textproto", {{"faults", ""}}).faults.empty());
+  // Clearing inside a message or element that is not there changes nothing: it does not
+  // bring the message into being (swarm_100 lists its start positions; a placement there,
+  // even an empty one, is refused), and the path's names are still checked.
+  const std::string swarm = std::string(DMPC_SOURCE_DIR) + "/scenarios/swarm_100.textproto";
+  EXPECT_EQ(load_scenario(swarm, {{"robots.placement.radius_m", ""}}).start.size(), 100u);
+  EXPECT_TRUE(load_scenario(paper_path(), {{"faults[0].t_s", ""}}).faults.empty());
+  EXPECT_NE(paper_with({{"robots.placemnt.radius_m", ""}}).what.find("has no field 'placemnt'"), std::string::npos);
+  // PATH.KEY= removes a map key: the curve's parameter goes back to its default.
+  const RunConfig a = load_scenario(paper_path(), {{"curve.params.a", "0.3"}});
+  const RunConfig back = load_scenario(paper_path(), {{"curve.params.a", "0.3"}, {"curve.params.a", ""}});
+  EXPECT_EQ(back.scenario_text.find("\"a\""), std::string::npos) << back.scenario_text;
+  EXPECT_NE(a.scenario_text.find("\"a\""), std::string::npos) << a.scenario_text;
 }
 
 TEST(ScenarioOverrides, StringEnumsTakeBareWords) {

@@ -6,6 +6,7 @@
 #include <charconv>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 
 #include "scenario_check.hpp"
 
@@ -123,6 +124,13 @@ void apply_override(Scenario& sc, const Override& o) {
   const std::string where = "--set " + o.path + "=" + o.value;
   auto fail = [&](const std::string& msg) -> void { throw ScenarioError(where + ": " + msg, o.path, {o.path}); };
   std::string why;  // set_value's
+  // A scratch message of field f's type, for the rest of a clearing path through a message
+  // that is absent: the path is checked on it, and nothing of the scenario changes.
+  std::unique_ptr<pb::Message> scratch;
+  auto absent = [&](const pb::FieldDescriptor* f) {
+    scratch.reset(pb::MessageFactory::generated_factory()->GetPrototype(f->message_type())->New());
+    return scratch.get();
+  };
   auto invalid = [&](const pb::FieldDescriptor* f) {
     return "'" + o.value + "' is not a valid " + std::string(f->type_name()) + " for " + o.path + (why.empty() ? "" : " (" + why + ")");
   };
@@ -145,9 +153,17 @@ void apply_override(Scenario& sc, const Override& o) {
       const pb::FieldDescriptor* kf = f->message_type()->FindFieldByName("key");
       const pb::FieldDescriptor* vf = f->message_type()->FindFieldByName("value");
       pb::Message* entry = nullptr;
+      int at = -1;
       for (int k = 0; k < r->FieldSize(*msg, f); ++k) {
         pb::Message* e = r->MutableRepeatedMessage(msg, f, k);
-        if (e->GetReflection()->GetString(*e, kf) == key) entry = e;
+        if (e->GetReflection()->GetString(*e, kf) == key) entry = e, at = k;
+      }
+      if (o.value.empty()) {  // PATH.KEY= removes the key
+        if (at >= 0) {
+          r->SwapElements(msg, f, at, r->FieldSize(*msg, f) - 1);
+          r->RemoveLast(msg, f);
+        }
+        return;
       }
       if (!entry) {
         entry = r->AddMessage(msg, f);
@@ -164,18 +180,20 @@ void apply_override(Scenario& sc, const Override& o) {
         return;
       }
       const int size = r->FieldSize(*msg, f);
-      if (st.index > size || (st.index == size && o.value.empty()))
+      if (last && st.index < size)
+        fail(o.value.empty() ? "an element of a list cannot be cleared alone; give the list again (" + st.name +
+                                   "={...} replaces it by one element, " + st.name + "= empties it)"
+                             : "replacing one element of a repeated field is not supported; set its fields");
+      if (st.index > size || (st.index == size && last && o.value.empty()))
         fail(st.name + " has " + std::to_string(size) + " elements; index " + std::to_string(st.index) + " is out of range (" +
              st.name + "[" + std::to_string(size) + "] appends one)");
-      if (last && st.index < size)
-        fail(o.value.empty() ? "an element of a list cannot be cleared; give the whole list (" + st.name + "=[...])"
-                             : "replacing one element of a repeated field is not supported; set its fields");
       if (last) {  // one past the end: appends the value
         if (!set_value(msg, f, o.value, why)) fail(invalid(f));
         return;
       }
       if (f->type() != pb::FieldDescriptor::TYPE_MESSAGE) fail(st.name + " is a list of " + f->type_name() + ", not of messages");
-      msg = st.index == size ? r->AddMessage(msg, f) : r->MutableRepeatedMessage(msg, f, st.index);
+      if (st.index == size && o.value.empty()) msg = absent(f);  // clearing inside an element that is not there
+      else msg = st.index == size ? r->AddMessage(msg, f) : r->MutableRepeatedMessage(msg, f, st.index);
       continue;
     }
     if (last) {
@@ -184,7 +202,9 @@ void apply_override(Scenario& sc, const Override& o) {
       return;
     }
     if (f->type() != pb::FieldDescriptor::TYPE_MESSAGE) fail(st.name + " is a " + f->type_name() + ", not a message");
-    msg = r->MutableMessage(msg, f);
+    // Clearing inside a message that is not there: nothing to clear, and the message must
+    // not come into being (it would count as written); the rest of the path is still checked.
+    msg = o.value.empty() && !r->HasField(*msg, f) ? absent(f) : r->MutableMessage(msg, f);
   }
 }
 

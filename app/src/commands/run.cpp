@@ -70,8 +70,13 @@ int finish_run(const app::RunConfig& rc, const RuntimeResult& r, const RunOutput
   const std::string json = app::summary_json(r.summary);
   if (log) log->finish("finished", "", res.fingerprint, res.events, json);
   const bool to_stdout = out.summary == "-";
-  if (to_stdout) std::fputs(json.c_str(), stdout);
-  else if (!out.summary.empty()) app::write_file_atomic(out.summary, json);
+  if (to_stdout) {
+    std::fputs(json.c_str(), stdout);
+    if (std::fflush(stdout) != 0 || std::ferror(stdout))
+      throw std::runtime_error("--summary -: cannot write the summary to standard output (" + std::string(std::strerror(errno)) + ")");
+  } else if (!out.summary.empty()) {
+    app::write_file_atomic(out.summary, json);
+  }
   if (!out.quiet && !to_stdout) {
     std::fputs(app::summary_text(res).c_str(), stdout);
     std::fputs(r.text.c_str(), stdout);
@@ -142,16 +147,27 @@ void check_db_path(const RunOutputs& out) {
   eventlog::check_replaceable(out.db, out.force);
 }
 
+namespace {
+// Whether two paths name one file, existing or not (./run.sqlite, $PWD/run.sqlite and
+// d/../run.sqlite are one, as are the paths through a linked directory).
+bool same_file(const std::string& a, const std::string& b) {
+  namespace fs = std::filesystem;
+  std::error_code ec, ea, eb;
+  if (a == b || fs::equivalent(a, b, ec)) return true;
+  const fs::path ca = fs::weakly_canonical(a, ea), cb = fs::weakly_canonical(b, eb);
+  return !ea && !eb && ca == cb;
+}
+}  // namespace
+
 void check_summary_path(const RunOutputs& out) {
   namespace fs = std::filesystem;
   if (out.summary.empty() || out.summary == "-") return;
   const std::string what = "--summary " + out.summary;
   std::error_code ec;
-  if (!out.db.empty() && (out.summary == out.db || fs::equivalent(out.summary, out.db, ec)))
+  if (!out.db.empty() && same_file(out.summary, out.db))
     throw UsageError(what + " is also the --db log; give the summary a file of its own");
   for (const auto& in : out.inputs)
-    if (out.summary == in || fs::equivalent(out.summary, in, ec))
-      throw UsageError(what + " is an input of this command (" + in + "); not replaced");
+    if (same_file(out.summary, in)) throw UsageError(what + " is an input of this command (" + in + "); not replaced");
   const fs::file_status st = fs::symlink_status(out.summary, ec);
   if (fs::exists(st)) {
     if (fs::is_directory(st)) throw UsageError(what + " is a directory; give the path of a file");
