@@ -25,6 +25,7 @@ import tempfile
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
 from dmpc_analysis import run_plots, sweep_plots  # noqa: E402
+from dmpc_analysis.db import readonly_uri  # noqa: E402
 
 PROG = "dmpcsim report"
 MODES = ["auto", "detail", "aggregated"]
@@ -36,7 +37,7 @@ class Refused(Exception):
 
 
 def kind_of(path):
-    db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    db = sqlite3.connect(readonly_uri(path), uri=True)
     try:
         names = {r[0] for r in db.execute("SELECT name FROM sqlite_master")}
     except sqlite3.DatabaseError as e:
@@ -167,7 +168,14 @@ def write_report(out, missing, generate):
                 if not out.is_dir():
                     raise
         if tmp is not None:
-            for f in sorted(tmp.iterdir()):
+            files = sorted(tmp.iterdir())
+            # A directory where a file of the report goes cannot be replaced by it: refused
+            # before any file is moved, so that out is left as it was.
+            for f in files:
+                if (out / f.name).is_dir() and not (out / f.name).is_symlink():
+                    raise Refused(f"{out / f.name}: is a directory, where the report writes its {f.name}; "
+                                  f"nothing written")
+            for f in files:
                 os.replace(f, out / f.name)
             tmp.rmdir()
             tmp = None
@@ -213,6 +221,9 @@ def main(argv=None, env=None):
 
     try:
         data = write_report(out, missing, generate)
+    except Refused as e:
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        return 2
     except run_plots.LevelError as e:  # checked above; kept for safety
         print(f"{PROG}: error: {p}: {e}", file=sys.stderr)
         return 2

@@ -179,3 +179,26 @@ def test_inputs_that_are_not_logs_are_refused_with_the_error_prefix(tmp_path):
         line = assert_refused(report(path, "-o", "o", cwd=tmp_path))
         assert what in line and path in line, line
         assert not (tmp_path / "o").exists()
+
+
+# ---- review mends: odd file names, a directory where a report file goes ----------------
+
+@pytest.mark.parametrize("name", ["run#1.sqlite", "run%41.sqlite", "run ?x.sqlite"])
+def test_a_log_whose_name_has_uri_characters_is_read_as_that_file(logs, tmp_path, name):
+    # The read-only URI is percent-encoded: '#' and '?' no longer cut the path, '%' no longer escapes.
+    log = tmp_path / name
+    log.write_bytes(logs["full"].read_bytes())
+    r = report(log, "-o", tmp_path / "out")
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "out" / "index.html").is_file()
+
+
+def test_a_directory_where_a_report_file_goes_is_refused_and_nothing_is_replaced(logs, tmp_path):
+    out = tmp_path / "f"
+    (out / "index.html").mkdir(parents=True)
+    (out / "index.html" / "x").write_text("mine")
+    (out / "comm_graph.png").write_bytes(b"old")
+    before = snapshot(out)
+    line = assert_refused(report(logs["full"], "-o", out))
+    assert "index.html: is a directory" in line
+    assert snapshot(out) == before, "no file of the report was moved in"
