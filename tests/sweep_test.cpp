@@ -492,15 +492,17 @@ TEST(Sweep, TheEmittedSlurmScriptsRunTheShardsAndTheMerge) {
   const std::string dir = temp_dir("slurm");
   const std::string file = write_sweep(dir, small_sweep_text());
   const app::SweepPlan p = app::load_sweep(file);
-  const auto scripts = app::write_slurm(p, file, dir + "/out", 3, DMPCSIM_BIN, 1);
+  // An output path with a space, a quote and a $ in it: the scripts quote every path.
+  const std::string out = dir + "/my out's $HOME";
+  const auto scripts = app::write_slurm(p, file, out, 3, DMPCSIM_BIN, 1);
   const std::string a = read(scripts[0]);
   EXPECT_NE(a.find("#SBATCH --array=1-3"), std::string::npos) << a;
   EXPECT_NE(a.find("--shard ${SLURM_ARRAY_TASK_ID}/3"), std::string::npos) << a;
   for (int i = 1; i <= 3; ++i)
-    ASSERT_EQ(std::system(("SLURM_ARRAY_TASK_ID=" + std::to_string(i) + " bash " + scripts[0] + " > /dev/null").c_str()), 0);
-  ASSERT_EQ(std::system(("bash " + scripts[1] + " > /dev/null").c_str()), 0);
+    ASSERT_EQ(std::system(("SLURM_ARRAY_TASK_ID=" + std::to_string(i) + " bash '" + dir + "/my out'\\''s $HOME/sweep.slurm' > /dev/null").c_str()), 0);
+  ASSERT_EQ(std::system(("bash '" + dir + "/my out'\\''s $HOME/merge.slurm' > /dev/null").c_str()), 0);
   app::run_sweep(p, options(dir + "/all"));
-  EXPECT_EQ(read(dir + "/out/merged/results.csv"), read(dir + "/all/results.csv"));
+  EXPECT_EQ(read(out + "/merged/results.csv"), read(dir + "/all/results.csv"));
 }
 
 TEST(Sweep, TheSlurmScriptOfAThreadedSweepAsksForJobsTimesThreadsCpusAndPassesTheThreadsOn) {

@@ -83,6 +83,7 @@ RunMetrics metrics_of(Row row_of, std::size_t steps, std::size_t n, double r, do
       prev = a;
     }
     m.angular_speed[i] = T > t0 ? total / (T - t0) : 0.0;
+    if (i == 0) m.angular_window = T > t0 ? T - t0 : 0.0;
   }
   return m;
 }

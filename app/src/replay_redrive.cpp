@@ -183,10 +183,10 @@ class Redrive final : public TraceSink {
 
 int replay_robot(const std::string& db_path, int robot, std::ostream& out) {
   const auto log = open_log(db_path);
-  log->require_full("replay --robot");  // it injects the logged deliveries, payloads and all
-  Database& db = log->db;
   const RunConfig rc = log->config();
   log->require_reproducible("replay --robot", rc, false);
+  log->require_full("replay --robot");  // it injects the logged deliveries, payloads and all
+  Database& db = log->db;
   if (robot < 0 || robot >= static_cast<int>(rc.start.size()))
     throw std::invalid_argument("--robot " + std::to_string(robot) + ": the run has robots 0.." + std::to_string(rc.start.size() - 1));
   Redrive drive(robot, robot_history(db, robot));

@@ -129,10 +129,10 @@ Compared compare_table(Database& logged, Database& fresh, const std::string& tab
 
 int verify_log(const std::string& db_path, std::ostream& out, const std::function<bool()>& should_stop, unsigned threads) {
   const auto log = open_log(db_path);
-  log->require_full("replay --verify");  // it compares every record
-  Database& logged = log->db;
   RunConfig rc = log->config();
-  log->require_reproducible("replay --verify", rc);
+  log->require_reproducible("replay --verify", rc);  // before the level: no re-run at level full would do
+  log->require_full("replay --verify");              // it compares every record
+  Database& logged = log->db;
   const bool prefix = log->status != "finished";
   if (prefix) shorten_to_prefix(logged, rc);
   const bool stop_given = static_cast<bool>(should_stop);

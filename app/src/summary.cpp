@@ -230,7 +230,7 @@ std::string summary_text(const RunResult& r) {
                 m.first_collision_t >= 0 ? (" (first at t = " + seconds(m.first_collision_t) + " s)").c_str() : "",
                 m.final_max_abs_phi,
                 m.convergence_time >= 0 ? ("at t = " + seconds(m.convergence_time) + " s").c_str() : "never",
-                wmin, wmax, std::min(agents::kAngularWindowS, r.sim_time_s), same_dir ? (wmin > 0 ? "all counter-clockwise" : "all clockwise") : "directions differ",
+                wmin, wmax, m.angular_window, same_dir ? (wmin > 0 ? "all counter-clockwise" : "all clockwise") : "directions differ",
                 static_cast<unsigned long long>(r.messages.sent), static_cast<unsigned long long>(r.messages.fate[0]),
                 static_cast<unsigned long long>(lost), causes.empty() ? "" : " (", causes.empty() ? "" : (causes.substr(1) + ")").c_str(),
                 static_cast<unsigned long long>(not_neighbour), static_cast<unsigned long long>(r.messages.bytes_sent), r.iterations_mean, r.primal.mean, r.primal.max,

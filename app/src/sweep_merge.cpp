@@ -1,4 +1,5 @@
 // Merging the directories of a sweep's shards into one (dmpcsim merge).
+#include <cstdio>
 #include <filesystem>
 #include <sstream>
 
@@ -29,6 +30,9 @@ std::size_t merge_sweeps(const std::vector<std::string>& dirs, const std::string
     for (const auto& d : dirs) {
       const fs::path src = fs::path(d) / "runs" / name;
       const RunState st = sweep_dir::run_state(src, r.scenario_text);
+      if (st == RunState::damaged)
+        std::fprintf(stderr, "dmpcsim merge: warning: %s is not a run summary (damaged?): that run is left out; run its "
+                             "shard again to redo it\n", (src / "summary.json").c_str());
       if (st == RunState::none || st == RunState::damaged) continue;
       const fs::path dst = runs / name;
       std::error_code ec;

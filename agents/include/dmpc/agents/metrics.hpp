@@ -24,6 +24,7 @@ struct RunMetrics {
   double convergence_time = -1;
   std::vector<double> robot_convergence_time;
   std::vector<double> angular_speed;
+  double angular_window = 0;  // the span the angular speeds are over [s]: the window, or all of a shorter run
 };
 
 // `states` ordered by time then robot, as IdealTeam produces them.
