@@ -223,6 +223,14 @@ TEST(ScenarioOverrides, AnEmptyValueClearsAFieldAndAnIndexOnePastTheEndAppends) 
   EXPECT_NE(a.scenario_text.find("\"a\""), std::string::npos) << a.scenario_text;
 }
 
+TEST(ScenarioValidation, ASeedAboveTwoToTheSixtyThreeIsRefusedSinceTheLogsStoreItSigned) {
+  // SQLite's integers are signed 64-bit: 2^64 - 1 would read back as -1 from run.seed.
+  const Refusal r = paper_with({{"seed", "9223372036854775808"}});
+  EXPECT_EQ(r.field, "seed");
+  EXPECT_NE(r.what.find("must be at most 9223372036854775807"), std::string::npos) << r.what;
+  EXPECT_EQ(load_scenario(paper_path(), {{"seed", "9223372036854775807"}}).seed, 9223372036854775807ull);
+}
+
 TEST(ScenarioOverrides, StringEnumsTakeBareWords) {
   const RunConfig rc = load_scenario(paper_path(), {{"network.loss.model", "bernoulli"}, {"network.loss.p", "0.2"}, {"solver.backend", "newton"}});
   EXPECT_EQ(rc.medium.loss.model, netsim::LossKind::bernoulli);

@@ -268,6 +268,11 @@ TEST(SweepPlan, BadInputNamesTheLineTheFieldAndTheCombination) {
   e = expect_error(b + "seeds: 2\nmetrics: [\"collided\", \"bogus\"]\n");  // not the list's first: the list's line
   EXPECT_NE(e.find("s.textproto:3:"), std::string::npos) << e;
   EXPECT_NE(e.find("metrics[1]: unknown metric 'bogus'"), std::string::npos) << e;
+  e = expect_error(b + "set: \"seed=9223372036854775806\"\nseeds: 3\n");  // would pass 2^63 - 1
+  EXPECT_NE(e.find("s.textproto:3:"), std::string::npos) << e;
+  EXPECT_NE(e.find("would pass 9223372036854775807"), std::string::npos) << e;
+  e = expect_error(b + "seed_list: [1, 9223372036854775808]\n");
+  EXPECT_NE(e.find("seed_list[1]: seed 9223372036854775808 is above"), std::string::npos) << e;
   e = expect_error(b + "metrics: [\"messages.lost\", \"messages_lost\"]\n");  // one metric by both names
   EXPECT_NE(e.find("metrics[1]: 'messages_lost' is listed twice"), std::string::npos) << e;
   e = expect_error(b + "axes { field: \"network.loss.p\" values: [\"0.1\", \"1.5\"] }\n"

@@ -56,6 +56,9 @@ void convert_run(const scenario::Scenario& sc, const Check& C, const Limits& lim
   rc.source = C.loc().source();
   rc.name = sc.name().empty() ? rc.source : sc.name();
   rc.seed = sc.seed();
+  if (rc.seed > kMaxSeed)
+    C.loc().fail(P({"seed"}), "must be at most 9223372036854775807 (2^63 - 1: the logs store it as a signed 64-bit "
+                              "integer), got " + std::to_string(rc.seed));
   // duration_s has no presence (proto3): absent means the default, written 0 is refused.
   if (sc.duration_s() != 0 || C.loc().written(P({"duration_s"}))) {
     rc.duration_s = limited(C, P({"duration_s"}), sc.duration_s(), lim.duration_s, "s");

@@ -155,6 +155,9 @@ void read_seeds(SweepPlan& plan, const sweep::Sweep& sw, const SweepLocator& L, 
   if (sw.seed_list_size() > 0) {
     std::set<std::uint64_t> seen;
     for (int i = 0; i < sw.seed_list_size(); ++i) {
+      if (sw.seed_list(i) > kMaxSeed)
+        throw ScenarioError(L.at("seed_list", i) + "seed_list[" + std::to_string(i) + "]: seed " + std::to_string(sw.seed_list(i)) +
+                            " is above 9223372036854775807 (2^63 - 1: the results store seeds as signed 64-bit integers)");
       if (!seen.insert(sw.seed_list(i)).second)
         throw ScenarioError(L.at("seed_list", i) + "seed_list[" + std::to_string(i) + "]: seed " + std::to_string(sw.seed_list(i)) +
                             " is listed twice");
@@ -164,6 +167,9 @@ void read_seeds(SweepPlan& plan, const sweep::Sweep& sw, const SweepLocator& L, 
   }
   const std::uint32_t n = sw.has_seeds() ? sw.seeds() : 1;
   if (n == 0) throw ScenarioError(L.at("seeds") + "seeds: must be at least 1");
+  if (base_seed > kMaxSeed - (n - 1))  // base_seed <= kMaxSeed: the base scenario was checked
+    throw ScenarioError(L.at("seeds") + "seeds: " + std::to_string(n) + " seeds from the base scenario's seed " + std::to_string(base_seed) +
+                        " would pass 9223372036854775807 (2^63 - 1, the largest seed)");
   for (std::uint32_t k = 0; k < n; ++k) plan.seeds.push_back(base_seed + k);
 }
 

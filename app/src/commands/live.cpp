@@ -103,6 +103,7 @@ int live_main(const LiveArgs& a) {
 LiveSetup load_live(const LiveArgs& a, bool print_notes) {
   std::uint64_t seed = 0;
   if (!a.seed.empty()) seed = parse_unsigned("--seed", a.seed, "a non-negative integer");
+  if (seed > app::kMaxSeed) throw UsageError("--seed: " + a.seed + " is above 9223372036854775807 (2^63 - 1: the logs store seeds as signed 64-bit integers)");
   std::vector<app::Override> sets = a.out.overrides();
   auto load = [&] { return app::load_scenario(a.scenario, sets, a.seed.empty() ? nullptr : &seed, a.out.load_options()); };
   LiveSetup s{load(), {}};

@@ -51,6 +51,7 @@ int run_main(RunArgs a) {
   a.out.inputs = {a.scenario};
   std::uint64_t seed = 0;
   if (!a.seed.empty()) seed = parse_unsigned("--seed", a.seed, "a non-negative integer");
+  if (seed > app::kMaxSeed) throw UsageError("--seed: " + a.seed + " is above 9223372036854775807 (2^63 - 1: the logs store seeds as signed 64-bit integers)");
   const app::RunConfig rc =
       app::load_scenario(a.scenario, a.out.overrides(), a.seed.empty() ? nullptr : &seed, a.out.load_options());
   return execute(rc, a.out, nullptr);

@@ -79,6 +79,10 @@ enum class FaultKind { link_down, link_up, node_crash, node_restart, partition, 
 std::string_view to_string(FaultKind k);
 
 // Everything the runner needs, validated and with defaults filled in.
+// The largest seed: SQLite's integers (the event log's run.seed, a sweep's runs.seed) are
+// signed 64-bit, so that a seed above 2^63 - 1 would read back negative.
+inline constexpr std::uint64_t kMaxSeed = 9223372036854775807ull;
+
 struct RunConfig {
   std::string name;
   std::string source;        // the file name, for messages
