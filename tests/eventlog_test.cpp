@@ -639,6 +639,35 @@ TEST(EventLog, KillDashNineLeavesAFileThatOpensWithEveryCommittedBatch) {
       << "every committed reception has its broadcast";
 }
 
+TEST(EventLog, AStoppedExportLeavesItsDirectoryAsItWas) {
+  // SIGINT during `export` (should_stop): the CSVs are staged and renamed only at the end,
+  // so a stop after some tables leaves an existing directory byte for byte, and a new one
+  // not created at all.
+  const std::string path = temp_path("export-stop.sqlite");
+  run_logged(app::load_scenario(scenario_file("paper.textproto"), {{"duration_s", "1"}}), path);
+  const std::string dir = temp_path("csv-stop"), fresh = temp_path("csv-stop-new");
+  std::filesystem::remove_all(dir);
+  std::filesystem::remove_all(fresh);
+  std::filesystem::create_directory(dir);
+  std::ofstream(dir + "/trajectories.csv") << "old\n";
+  std::ostringstream out;
+  int polls = 0;
+  const auto after_some = [&polls] { return ++polls > 6; };  // past the first table or two
+  EXPECT_FALSE(app::export_csv(path, dir, out, false, after_some));
+  EXPECT_GT(polls, 6);
+  std::vector<std::string> names;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) names.push_back(e.path().filename().string());
+  EXPECT_EQ(names, std::vector<std::string>{"trajectories.csv"}) << "no staged or finished CSV is left";
+  std::ifstream t(dir + "/trajectories.csv");
+  EXPECT_EQ(std::string(std::istreambuf_iterator<char>(t), {}), "old\n");
+  polls = 0;
+  EXPECT_FALSE(app::export_csv(path, fresh, out, false, after_some));
+  EXPECT_FALSE(std::filesystem::exists(fresh));
+  EXPECT_EQ(out.str(), "") << "nothing is said to be written";
+  EXPECT_TRUE(app::export_csv(path, fresh, out));  // and without a stop, it is
+  EXPECT_TRUE(std::filesystem::exists(fresh + "/trajectories.csv"));
+}
+
 TEST(EventLog, ExportWritesTidyCsvFilesWithUnitsInTheColumnNames) {
   const std::string path = temp_path("export.sqlite");
   run_logged(app::load_scenario(scenario_file("paper.textproto"), {{"duration_s", "1"}}), path);

@@ -1,5 +1,10 @@
 // A log's views and tables as CSV files (dmpcsim export).
+#include <unistd.h>
+
+#include <cerrno>
 #include <charconv>
+#include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <ostream>
 
@@ -37,11 +42,30 @@ std::vector<const char*> exported(const LogFile& log, bool kept_only) {
 
 }  // namespace
 
-void export_csv(const std::string& db_path, const std::string& dir, std::ostream& out, bool kept_only) {
+bool export_csv(const std::string& db_path, const std::string& dir, std::ostream& out, bool kept_only,
+                const std::function<bool()>& should_stop) {
   const auto log = open_log(db_path);
   eventlog::Database& db = log->db;
   const std::vector<const char*> tables = exported(*log, kept_only);
+  std::error_code ec;
+  const bool existed = std::filesystem::exists(dir, ec);
   create_output_dir(dir, "--csv");
+  // (final path, staged path, rows): renamed into place once every table is written.
+  struct Staged {
+    std::string path, staged;
+    std::size_t rows;
+  };
+  struct Cleanup {
+    std::vector<Staged> files;
+    std::string created;  // the directory, if this export made it and did not finish
+    ~Cleanup() {
+      for (const auto& f : files) std::remove(f.staged.c_str());
+      std::error_code e;
+      if (!created.empty()) std::filesystem::remove(created, e);  // only if empty
+    }
+  } staged;
+  if (!existed) staged.created = dir;
+  const auto stop = [&] { return should_stop && should_stop(); };
   for (const char* what : tables) {
     const std::string w = what;
     // message_counts is a view (of edge_counts): ordered by its key as the table of schema
@@ -55,15 +79,25 @@ void export_csv(const std::string& db_path, const std::string& dir, std::ostream
     std::vector<std::string> header;
     for (int i = 0; i < q.columns(); ++i) header.push_back(q.column_name(i));
     CsvWriter csv(header);
-    while (q.step()) {
+    for (std::size_t n = 0; q.step(); ++n) {
+      if (n % 4096 == 0 && stop()) return false;
       std::vector<std::string> fields;
       for (int i = 0; i < q.columns(); ++i) fields.push_back(csv_cell(q, i));
       csv.row(fields);
     }
     const std::string path = (std::filesystem::path(dir) / (w + ".csv")).string();
-    write_file_atomic(path, csv.text());
-    out << path << ": " << csv.rows() << " rows\n";
+    staged.files.push_back({path, path + ".export-" + std::to_string(::getpid()), csv.rows()});
+    write_file_atomic(staged.files.back().staged, csv.text());
+    if (stop()) return false;
   }
+  for (auto& f : staged.files) {
+    if (std::rename(f.staged.c_str(), f.path.c_str()) != 0)
+      throw std::runtime_error(f.path + ": cannot replace (" + std::string(std::strerror(errno)) + ")");
+    f.staged.clear();  // nothing to remove
+    out << f.path << ": " << f.rows << " rows\n";
+  }
+  staged.created.clear();
+  return true;
 }
 
 }  // namespace dmpc::app

@@ -1,4 +1,5 @@
 // dmpcsim export: a run's event log as CSV files.
+#include <cstdio>
 #include <iostream>
 #include <memory>
 
@@ -24,7 +25,8 @@ examples:
   dmpcsim run scenarios/paper.textproto --set duration_s=2 --db export.sqlite --quiet
   dmpcsim export export.sqlite --csv export_csv
 
-Exit status: 0 ok, 1 a failure reading or writing, 2 bad input or usage.
+Exit status: 0 ok, 1 a failure reading or writing, 2 bad input or usage, 130 interrupted
+(SIGINT or SIGTERM: nothing written, DIR as it was; every CSV is renamed into place at the end).
 )";
 
 struct ExportArgs {
@@ -42,7 +44,11 @@ Runner add_export_command(CLI::App& root) {
   sub->add_flag("--kept-only", a->kept_only, "of a log of level states or summary, write the tables it keeps");
   sub->footer(kExportHelp);
   return [a] {
-    app::export_csv(a->log, a->dir, std::cout, a->kept_only);
+    catch_interrupts(true);  // SIGINT/SIGTERM: the CSVs written so far are removed, DIR is as it was
+    if (!app::export_csv(a->log, a->dir, std::cout, a->kept_only, [] { return interrupted(); })) {
+      std::fprintf(stderr, "dmpcsim export: error: interrupted; nothing written\n");
+      return static_cast<int>(kInterrupted);
+    }
     return static_cast<int>(kOk);
   };
 }

@@ -59,6 +59,10 @@ RunConfig stored_scenario(const std::string& db_path, const std::vector<Override
 // than full (docs/EVENTLOG.md, "Log levels") is refused (std::invalid_argument, naming the
 // level needed) unless `kept_only`: then the tables it keeps are written (level states:
 // trajectories, residuals, run, robots, topology, message_counts; summary: run, robots).
-void export_csv(const std::string& db_path, const std::string& dir, std::ostream& out, bool kept_only = false);
+// Every CSV is written under a temporary name first and renamed into place at the end, so
+// that a stop (`should_stop` true, polled between tables and every few thousand rows)
+// leaves DIR as it was: then it returns false, the temporary files removed.
+bool export_csv(const std::string& db_path, const std::string& dir, std::ostream& out, bool kept_only = false,
+                const std::function<bool()>& should_stop = {});
 
 }  // namespace dmpc::app
