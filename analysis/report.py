@@ -203,7 +203,7 @@ def main(argv=None, env=None):
                          f"{DEFAULT_BUDGET_MB:g})")
     a = ap.parse_args(argv)
     p = pathlib.Path(a.path)
-    out = pathlib.Path(a.out)
+    out = pathlib.Path(os.path.normpath(a.out))  # newA/../repB is repB, as the shell and dmpcsim read it
     try:
         mode, budget, knob = replay_options(a, env)
         if p.is_dir():

@@ -148,9 +148,16 @@ def _messages(db, cycle_index):
     return bc, dec, orphans
 
 
+def _counts(counts):
+    """Decision counts in the smallest unsigned type that holds the largest: pooled over
+    many cycles they pass 255, and a saturated count would bias what the viewer shows."""
+    counts = np.asarray(counts, dtype=np.int64).ravel()
+    top = int(counts.max()) if counts.size else 0
+    return enc(counts, "u1" if top <= 0xFF else "u2" if top <= 0xFFFF else "u4")
+
+
 def _aggregate(bc, dec, kept, n):
-    """Per kept cycle and directed edge (src, dst): decision counts per fate code (saturated
-    at 255), over the cycles from that kept cycle up to the next one, for the edges with at
+    """Per kept cycle and directed edge (src, dst): decision counts per fate code, over the cycles from that kept cycle up to the next one, for the edges with at
     least one decision other than out_of_range; and the out_of_range count per kept cycle.
     `kept`: the indices of the kept cycles, ascending, starting at 0."""
     ndec = np.asarray(bc["ndec"], dtype=np.int64)
@@ -171,7 +178,7 @@ def _aggregate(bc, dec, kept, n):
         "off": enc(offsets, "u4"),
         "src": enc(ks, "u2"),
         "dst": enc(kd, "u2"),
-        "counts": enc(np.minimum(counts, 255).ravel(), "u1"),  # [row, fate]
+        "counts": _counts(counts),  # [row, fate]
         "oor": enc(oor, "u4"),
     }
 
@@ -202,7 +209,7 @@ def _aggregate_counts(db, cycle_index, kept, n):
         "off": enc(offsets, "u4"),
         "src": enc([k[1] for k in keys], "u2"),
         "dst": enc([k[2] for k in keys], "u2"),
-        "counts": enc(np.minimum(counts, 255).ravel(), "u1"),
+        "counts": _counts(counts),
         "oor": enc(oor, "u4"),
     }
 

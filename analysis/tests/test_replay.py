@@ -412,6 +412,39 @@ def test_a_tighter_budget_aggregates_over_several_cycles(page, loss_log, work):
     assert page_edges(st) == {k: v for k, v in edges.items() if set(v) != {"out_of_range"}}
 
 
+def test_counts_pooled_over_many_cycles_are_exact_not_saturated(loss_log):
+    # With the tightest stride, a block pools up to 100 cycles: an edge's delivered count
+    # passes 255, which a one-byte count would cap (the page then showed ~14 % loss for
+    # 10 %). Decoded here as the page decodes them, every block's counts are SQL's.
+    import base64
+    import numpy as np
+    d = replay.replay_data(replay.open_log(loss_log), "aggregated", budget_bytes=1)  # the largest stride
+    agg, meta = d["agg"], d["meta"]
+    stride, fates = meta["cycle_stride"], meta["fates"]
+    assert stride >= 50
+
+    def dec(e):
+        return np.frombuffer(base64.b64decode(e["b"]), dtype="<" + e["t"])
+    off, src, dst = dec(agg["off"]), dec(agg["src"]), dec(agg["dst"])
+    counts = dec(agg["counts"]).reshape(-1, len(fates))
+    assert counts.max() > 255, "the check needs a count above one byte"
+    c = db(loss_log)
+    cycles = [r[0] for r in c.execute("SELECT DISTINCT cycle FROM messages ORDER BY cycle")]
+    kept = cycles[::stride]
+    for b, lo in enumerate(kept):
+        hi = kept[b + 1] if b + 1 < len(kept) else cycles[-1] + 1
+        want = Counter()
+        for s_, d_, f, n in c.execute("SELECT src, dst, fate, count(*) FROM messages WHERE dst IS NOT NULL AND fate <> "
+                                      "'out_of_range' AND cycle >= ? AND cycle < ? GROUP BY 1, 2, 3", (lo, hi)):
+            want[(s_, d_, f)] = n
+        got = Counter()
+        for r in range(off[b], off[b + 1]):
+            for q, f in enumerate(fates):
+                if f != "out_of_range" and counts[r, q]:
+                    got[(int(src[r]), int(dst[r]), f)] = int(counts[r, q])
+        assert got == want, f"block {b} (cycles {lo}..{hi})"
+
+
 def test_the_console_check_catches_a_javascript_error(browser, work):
     bad = work / "bad.html"
     bad.write_text("<!DOCTYPE html><html><body><script>null.x = 1;</script></body></html>")

@@ -202,3 +202,10 @@ def test_a_directory_where_a_report_file_goes_is_refused_and_nothing_is_replaced
     line = assert_refused(report(logs["full"], "-o", out))
     assert "index.html: is a directory" in line
     assert snapshot(out) == before, "no file of the report was moved in"
+
+
+def test_an_output_path_through_a_directory_not_there_yet_and_back_is_the_directory_it_names(logs, tmp_path):
+    r = report(logs["full"], "-o", "newA/../repB", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "repB" / "index.html").is_file()
+    assert not (tmp_path / "newA").exists(), "nothing else is created"
