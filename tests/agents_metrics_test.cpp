@@ -140,7 +140,8 @@ TEST(RunMetrics, SafetyMetricsEqualTheAllPairsDefinitionBitForBit) {
         for (int j = i + 1; j < n; ++j) {
           const double d = (s[static_cast<std::size_t>(k * n + i)].x - s[static_cast<std::size_t>(k * n + j)].x).norm();
           md = std::min(md, d);
-          if (d < 2 * r && pairs.insert({i, j}).second && first < 0) first = 0.1 * k;
+          // the step's time as the log gives it: t_ns / 1e9
+          if (d < 2 * r && pairs.insert({i, j}).second && first < 0) first = static_cast<double>(100'000'000LL * k) / 1e9;
         }
     const RunMetrics m = compute_metrics(s, n, r);
     EXPECT_EQ(m.min_distance, md) << n;
@@ -148,6 +149,29 @@ TEST(RunMetrics, SafetyMetricsEqualTheAllPairsDefinitionBitForBit) {
     EXPECT_EQ(m.first_collision_t, first) << n;
     if (n == 120) EXPECT_GT(m.collisions, 0) << "the layout is meant to collide";
   }
+}
+
+TEST(RunMetrics, ConvergenceAndFirstCollisionTimesAreTheLoggedStepTimes) {
+  // The records' t is t_ns * 1e-9 (Time::seconds()): 4.1000000000000005 at 4.1 s. The
+  // metrics give the step's time as the log does, t_ns / 1e9: 4.1.
+  const int n = 2, steps = 61;
+  std::vector<StateRecord> s;
+  for (int k = 0; k < steps; ++k) {
+    const double t = static_cast<double>(100'000'000LL * k) * 1e-9;
+    const double phi = k <= 40 ? 1.0 : 0.0;  // a violation until step 40: converged at step 41
+    const Vec2 a(0, 0), b(k == 41 ? 0.1 : 5.0, 0);  // one close pass at step 41
+    s.push_back({t, 0, a, Vec2(0.5, 0.5), phi});
+    s.push_back({t, 1, b, Vec2(0.5, 0.5), k <= 27 ? 1.0 : 0.0});
+  }
+  ASSERT_NE(static_cast<double>(4'100'000'000LL) * 1e-9, 4.1) << "the case this test is about";
+  const RunMetrics m = compute_metrics(s, n, 0.3);
+  EXPECT_EQ(m.convergence_time, 4.1);
+  EXPECT_EQ(m.first_collision_t, 4.1);
+  ASSERT_EQ(m.robot_convergence_time.size(), 2u);
+  EXPECT_EQ(m.robot_convergence_time[0], 4.1);
+  EXPECT_EQ(m.robot_convergence_time[1], 2.8);
+  EXPECT_NEAR(m.angular_window, 6.0, 1e-12) << "the last 10 s of a 6-s run: all of it";
+  EXPECT_NEAR(compute_metrics(s, n, 0.3, 0.05, 2.0).angular_window, 2.0, 1e-12) << "a 2-s window";
 }
 
 TEST(RunMetrics, FromEachRobotsStatesEqualFromTheInterleavedStatesBitForBit) {

@@ -639,6 +639,24 @@ TEST(EventLog, KillDashNineLeavesAFileThatOpensWithEveryCommittedBatch) {
       << "every committed reception has its broadcast";
 }
 
+TEST(EventLog, AnEndedLogIsOneFileOutOfWalModeAndAReaderLeavesNothingBesideIt) {
+  const std::string path = temp_path("ended.sqlite");
+  run_logged(app::load_scenario(scenario_file("paper.textproto"), {{"duration_s", "1"}}), path);
+  std::ifstream f(path, std::ios::binary);
+  char h[20] = {};
+  f.read(h, sizeof h);
+  EXPECT_EQ(h[18], 1) << "file format write version: 1 is a rollback journal, 2 WAL";
+  EXPECT_EQ(h[19], 1) << "read version";
+  {
+    eventlog::Database db(path, eventlog::Database::Mode::read_only);
+    eventlog::Statement q(db, "SELECT count(*) FROM states");
+    ASSERT_TRUE(q.step());
+    EXPECT_GT(q.get_int(0), 0);
+  }
+  EXPECT_FALSE(std::filesystem::exists(path + "-wal"));
+  EXPECT_FALSE(std::filesystem::exists(path + "-shm"));
+}
+
 TEST(EventLog, AStoppedExportLeavesItsDirectoryAsItWas) {
   // SIGINT during `export` (should_stop): the CSVs are staged and renamed only at the end,
   // so a stop after some tables leaves an existing directory byte for byte, and a new one

@@ -606,6 +606,9 @@ TEST(LiveSpawn, SigintDuringTheRunKeepsEveryRobotsEventsUpToTheStopInTheMergedLo
   EXPECT_EQ(t.wait_end(60), 130);
   EXPECT_TRUE(processes_with(t.marker).empty()) << "a robot's process outlived --spawn";
   EXPECT_EQ(query_int(db, "SELECT count(*) FROM run WHERE status = 'interrupted' AND fingerprint IS NOT NULL AND events > 0"), 1);
+  EXPECT_EQ(query_int(db, "SELECT count(*) FROM run WHERE origin = 'live'"), 1);
+  // No re-execution gives a live run's events: verify says so (2), it reports no divergence (1).
+  EXPECT_EQ(run_command(std::string(DMPCSIM_BIN) + " replay " + db + " --verify > /dev/null 2>&1"), 2);
   for (int r = 0; r < 8; ++r) {
     EXPECT_GE(query_int(db, "SELECT count(*) FROM states WHERE robot = " + std::to_string(r)), 10) << "robot " << r;
     EXPECT_GE(query_int(db, "SELECT count(*) FROM broadcasts WHERE src = " + std::to_string(r)), 10) << "robot " << r;
