@@ -30,9 +30,11 @@ struct LogItem {
   int src = -1;  // delivery: sender
 };
 
-std::string describe(const LogItem& it) {
+// `logged`: an item of the log (its seq is the log's); a re-driven one has no seq.
+std::string describe(const LogItem& it, bool logged = true) {
   std::ostringstream o;
-  o << "seq=" << it.seq << " t_ns=" << it.t_ns << " " << it.kind;
+  if (logged) o << "seq=" << it.seq << " ";
+  o << "t_ns=" << it.t_ns << " " << it.kind;
   if (it.type == LogItem::Type::delivery) o << " from " << it.src << " (message " << it.a << ")";
   else o << " a=" << it.a << " b=" << it.b << " c=" << it.c << " d=" << it.d << (it.detail.empty() ? "" : " cause=" + it.detail);
   o << std::setprecision(17);  // round-trip: a mismatch in the last bit shows
@@ -167,7 +169,7 @@ class Redrive final : public TraceSink {
       std::ostringstream o;
       o << "robot " << robot_ << ": first mismatch after " << own << " matching records and " << injected << " injected deliveries:\n"
         << "  logged:      " << (ptr < items_.size() ? describe(items_[ptr]) : std::string("(the log has nothing more)")) << "\n"
-        << "  re-driven:   " << describe(now) << "\n";
+        << "  re-driven:   " << describe(now, false) << "\n";
       report = o.str();
       return;
     }

@@ -1,4 +1,5 @@
 // Verification of a log by re-execution (replay --verify).
+#include <cstdio>
 #include <sys/statvfs.h>
 #include <unistd.h>
 
@@ -160,7 +161,11 @@ int verify_log(const std::string& db_path, std::ostream& out, const std::functio
     }
   out << "verified: " << compared << " rows of events, messages, states and admm are identical to a re-execution"
       << (prefix ? " (the log is of a run that did not finish: compared as a prefix, re-executed to t = " : "");
-  if (prefix) out << std::to_string(re_executed_s) << " s)";
+  if (prefix) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.2f", re_executed_s);
+    out << b << " s)";
+  }
   out << "\n";
   return 0;
 }
