@@ -220,7 +220,9 @@ def _report(db, results_path, outdir, source):
         rows.append(tuple(cells))
     if same:
         overview.append(("distinct runs", f"{same} of {combos} combinations have identical runs (equal fingerprints): "
-                                          "the seed varies nothing there, and their interval is a point"))
+                                          "the seed varies nothing there: their bootstrap interval is a point, and a rate's "
+                                          "Wilson interval counts the copies as independent trials, so neither says "
+                                          "anything about spread"))
     html.write_index(outdir / "index.html", f"dmpcsim sweep report: {name}",
                      [("Sweep", overview), ("Combinations", rows)], figs, source=source or str(results_path))
     return data

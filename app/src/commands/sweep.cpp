@@ -61,6 +61,9 @@ std::string shell_word(const std::string& s) {
 
 int emit_slurm(const SweepArgs& a, const app::SweepPlan& plan, unsigned jobs) {
   const auto paths = app::write_slurm(plan, a.file, a.opt.out_dir, a.slurm, a.opt.dmpcsim, jobs, a.opt.threads);
+  if (a.slurm > plan.runs.size())
+    std::fprintf(stderr, "dmpcsim sweep: warning: --emit-slurm %u shards for %zu runs: %zu of the array's tasks have no run\n",
+                 a.slurm, plan.runs.size(), a.slurm - plan.runs.size());
   std::printf("wrote %s and %s (%zu runs in %u shards). Submit with:\n  jid=$(sbatch --parsable %s)\n  sbatch "
               "--dependency=afterok:$jid %s\n",
               paths[0].c_str(), paths[1].c_str(), plan.runs.size(), a.slurm, shell_word(paths[0]).c_str(),
