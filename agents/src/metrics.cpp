@@ -6,6 +6,7 @@
 #include <set>
 
 #include "dmpc/agents/spatial_grid.hpp"
+#include "dmpc/core/time.hpp"
 
 namespace dmpc::agents {
 
@@ -53,13 +54,11 @@ RunMetrics metrics_of(Row row_of, std::size_t steps, std::size_t n, double r, do
   }
   // Converged at the first step after the last violation, which exists: the last step is
   // not a violation.
-  // A time as the log gives it (t_ns / 1e9): the records' t is t_ns * 1e-9, which is
-  // 4.1000000000000005 for 4.1 s.
-  const auto logged = [](double t) { return static_cast<double>(std::llround(t * 1e9)) / 1e9; };
+  // Times as the log gives them (exact_seconds: t_ns / 1e9, not the records' t_ns * 1e-9).
   const auto after = [&](std::ptrdiff_t k, std::size_t i) {
-    return k < 0 ? 0.0 : logged(row_of(static_cast<std::size_t>(k) + 1, i).t);
+    return k < 0 ? 0.0 : exact_seconds(row_of(static_cast<std::size_t>(k) + 1, i).t);
   };
-  if (m.first_collision_t >= 0) m.first_collision_t = logged(m.first_collision_t);
+  if (m.first_collision_t >= 0) m.first_collision_t = exact_seconds(m.first_collision_t);
   if (!ever_bad_at_end) m.convergence_time = after(last_bad, 0);
   m.robot_convergence_time.assign(n, -1.0);
   for (std::size_t i = 0; i < n; ++i)

@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "dmpc/app/replay.hpp"
+#include "dmpc/app/summary.hpp"
 #include "log_file.hpp"
 
 namespace dmpc::app {
@@ -161,11 +162,7 @@ int verify_log(const std::string& db_path, std::ostream& out, const std::functio
     }
   out << "verified: " << compared << " rows of events, messages, states and admm are identical to a re-execution"
       << (prefix ? " (the log is of a run that did not finish: compared as a prefix, re-executed to t = " : "");
-  if (prefix) {
-    char b[32];
-    std::snprintf(b, sizeof b, "%.2f", re_executed_s);
-    out << b << " s)";
-  }
+  if (prefix) out << seconds_text(re_executed_s) << " s)";
   out << "\n";
   return 0;
 }

@@ -17,12 +17,17 @@ using scenario::Scenario;
 
 namespace {
 
+// "a, b, c": the fields of message type d, as an unknown field's error lists them.
+std::string field_list(const pb::Descriptor* d) {
+  std::string s;
+  for (int i = 0; i < d->field_count(); ++i) s += (i ? ", " : "") + d->field(i)->name();
+  return s;
+}
+
 // The fields of message type `name` ("dmpc.scenario.Controller"), or "" if unknown.
 std::string fields_of(const std::string& name) {
   const pb::Descriptor* d = pb::DescriptorPool::generated_pool()->FindMessageTypeByName(name);
-  std::string s;
-  for (int i = 0; d && i < d->field_count(); ++i) s += (i ? ", " : "") + d->field(i)->name();
-  return s;
+  return d ? field_list(d) : "";
 }
 
 // protobuf's message, and for an unknown field the fields there are (as --set lists them).
@@ -93,12 +98,6 @@ std::vector<Step> split_path(const std::string& path) {
   }
   flush();
   return out;
-}
-
-std::string field_list(const pb::Descriptor* d) {
-  std::string s;
-  for (int i = 0; i < d->field_count(); ++i) s += (i ? ", " : "") + d->field(i)->name();
-  return s;
 }
 
 // Sets one field from the text of an override. A string field takes a bare word

@@ -8,6 +8,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include "dmpc/core/time.hpp"
+
 namespace dmpc::app {
 
 namespace pb = google::protobuf;
@@ -45,15 +47,6 @@ void set_cycle_ends(summary::CycleEnds& out, const RunResult::CycleEnds& e) {
   out.set_solve_overrun(e.solve_overrun);
   out.set_window_exhausted(e.window_exhausted);
   out.set_crashed(e.crashed);
-}
-
-// The virtual time reached, in seconds, as the integer clock says: RunResult carries
-// Time::seconds() = ns * 1e-9, which is off by an ulp for most ns (60 s gives
-// 60.00000000000001); the nearest integer ns of it is the clock's (ns * 1e-9 * 1e9 is
-// within 3e-16 ns per ns of it: exact for runs shorter than 10^14 ns, a day), and ns / 1e9 is the double nearest to that many seconds.
-double exact_seconds(double s) {
-  if (!std::isfinite(s)) return s;
-  return static_cast<double>(std::llround(s * 1e9)) / 1e9;
 }
 
 }  // namespace
@@ -187,14 +180,11 @@ const std::vector<std::string>& summary_metric_names() {
 
 bool is_rate_metric(const std::string& name) { return name == "collided" || name == "converged"; }
 
-namespace {
-// A time of the text summary: two decimals (29.80, 0.10, 1234.50).
-std::string seconds(double t) {
+std::string seconds_text(double t) {
   char b[32];
   std::snprintf(b, sizeof b, "%.2f", t);
   return b;
 }
-}  // namespace
 
 std::string summary_text(const RunResult& r) {
   const auto& m = r.metrics;
@@ -227,9 +217,9 @@ std::string summary_text(const RunResult& r) {
                 "  events        %llu, fingerprint %s\n",
                 r.scenario.c_str(), static_cast<unsigned long long>(r.seed), r.robots, r.sim_time_s, r.wall_s,
                 m.min_distance, m.collisions,
-                m.first_collision_t >= 0 ? (" (first at t = " + seconds(m.first_collision_t) + " s)").c_str() : "",
+                m.first_collision_t >= 0 ? (" (first at t = " + seconds_text(m.first_collision_t) + " s)").c_str() : "",
                 m.final_max_abs_phi,
-                m.convergence_time >= 0 ? ("at t = " + seconds(m.convergence_time) + " s").c_str() : "never",
+                m.convergence_time >= 0 ? ("at t = " + seconds_text(m.convergence_time) + " s").c_str() : "never",
                 wmin, wmax, m.angular_window, same_dir ? (wmin > 0 ? "all counter-clockwise" : "all clockwise") : "directions differ",
                 static_cast<unsigned long long>(r.messages.sent), static_cast<unsigned long long>(r.messages.fate[0]),
                 static_cast<unsigned long long>(lost), causes.empty() ? "" : " (", causes.empty() ? "" : (causes.substr(1) + ")").c_str(),

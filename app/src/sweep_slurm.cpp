@@ -10,14 +10,13 @@ namespace dmpc::app {
 
 namespace fs = std::filesystem;
 
-namespace {
-// A word for bash: single-quoted, a ' inside as '\''.
-std::string q(const std::string& s) {
+std::string shell_word(const std::string& s) {
+  if (!s.empty() && s.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_./-+,:=@%") == std::string::npos)
+    return s;
   std::string out = "'";
   for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
   return out + "'";
 }
-}  // namespace
 
 std::vector<std::string> write_slurm(const SweepPlan& plan, const std::string& sweep_file, const std::string& out_dir,
                                      std::size_t shards, const std::string& dmpcsim, unsigned jobs_per_task, unsigned threads) {
@@ -36,20 +35,20 @@ std::vector<std::string> write_slurm(const SweepPlan& plan, const std::string& s
   for (const auto& p : {abs_out, abs_sweep, abs_bin})
     if (p.find_first_of("\"\n\r") != std::string::npos)
       throw std::invalid_argument("--emit-slurm: the path " + p + " holds a '\"' or a line break, which a Slurm script cannot carry");
-  const std::string qout = q(abs_out);
+  const std::string qout = shell_word(abs_out);
   std::ostringstream a;
   a << "#!/bin/bash\n"
     << "# Slurm job array for the sweep '" << plan.name << "' (" << plan.runs.size() << " runs in " << shards << " shards).\n"
     << "# Submit with the merge job after it:\n"
-    << "#   jid=$(sbatch --parsable " << q(abs_out + "/sweep.slurm") << ")\n"
-    << "#   sbatch --dependency=afterok:$jid " << q(abs_out + "/merge.slurm") << "\n"
+    << "#   jid=$(sbatch --parsable " << shell_word(abs_out + "/sweep.slurm") << ")\n"
+    << "#   sbatch --dependency=afterok:$jid " << shell_word(abs_out + "/merge.slurm") << "\n"
     << "# Each task runs one deterministic shard; re-submitting resumes (finished runs are skipped).\n"
     << "#SBATCH --job-name=dmpc-" << plan.name << "\n"
     << "#SBATCH --array=1-" << shards << "\n"
     << "#SBATCH --cpus-per-task=" << jobs_per_task * threads << "\n"
     << "#SBATCH --output=\"" << abs_out << "/slurm-%A_%a.out\"\n"
     << "set -euo pipefail\n"
-    << "exec " << q(abs_bin) << " sweep " << q(abs_sweep) << " --shard ${SLURM_ARRAY_TASK_ID}/" << shards << " -j " << jobs
+    << "exec " << shell_word(abs_bin) << " sweep " << shell_word(abs_sweep) << " --shard ${SLURM_ARRAY_TASK_ID}/" << shards << " -j " << jobs
     << " --out " << qout << "/shard-${SLURM_ARRAY_TASK_ID}\n";
   std::ostringstream m;
   m << "#!/bin/bash\n"
@@ -57,7 +56,7 @@ std::vector<std::string> write_slurm(const SweepPlan& plan, const std::string& s
     << "#SBATCH --job-name=dmpc-" << plan.name << "-merge\n"
     << "#SBATCH --output=\"" << abs_out << "/slurm-merge-%j.out\"\n"
     << "set -euo pipefail\n"
-    << "exec " << q(abs_bin) << " merge";
+    << "exec " << shell_word(abs_bin) << " merge";
   for (std::size_t i = 1; i <= shards; ++i) m << " " << qout << "/shard-" << i;
   m << " --out " << qout << "/merged\n";
   const std::string pa = (fs::path(out_dir) / "sweep.slurm").string(), pm = (fs::path(out_dir) / "merge.slurm").string();

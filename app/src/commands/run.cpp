@@ -137,17 +137,6 @@ void add_threads_option(CLI::App& sub, unsigned& threads) {
       ->type_name("N")->check(CLI::Range(1u, 256u));
 }
 
-void check_db_path(const RunOutputs& out) {
-  if (out.db.empty() && !out.db_level.empty()) throw UsageError("--db-level " + out.db_level + " needs --db");
-  if (out.db.empty()) return;
-  for (const auto& in : out.inputs) {
-    std::error_code ec;
-    if (out.db == in || std::filesystem::equivalent(out.db, in, ec))
-      throw UsageError("--db " + out.db + " is an input of this command (" + in + "); not replaced, even with --force");
-  }
-  eventlog::check_replaceable(out.db, out.force);
-}
-
 namespace {
 // Whether two paths name one file, existing or not (./run.sqlite, $PWD/run.sqlite and
 // d/../run.sqlite are one, as are the paths through a linked directory).
@@ -159,6 +148,15 @@ bool same_file(const std::string& a, const std::string& b) {
   return !ea && !eb && ca == cb;
 }
 }  // namespace
+
+void check_db_path(const RunOutputs& out) {
+  if (out.db.empty() && !out.db_level.empty()) throw UsageError("--db-level " + out.db_level + " needs --db");
+  if (out.db.empty()) return;
+  for (const auto& in : out.inputs)
+    if (same_file(out.db, in))
+      throw UsageError("--db " + out.db + " is an input of this command (" + in + "); not replaced, even with --force");
+  eventlog::check_replaceable(out.db, out.force);
+}
 
 void check_summary_path(const RunOutputs& out) {
   namespace fs = std::filesystem;

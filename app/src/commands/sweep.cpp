@@ -50,15 +50,6 @@ struct SweepArgs {
   bool quiet = false;
 };
 
-// A path as a shell word: as it is if plain, else single-quoted.
-std::string shell_word(const std::string& s) {
-  if (!s.empty() && s.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_./-+,:=@%") == std::string::npos)
-    return s;
-  std::string out = "'";
-  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
-}
-
 int emit_slurm(const SweepArgs& a, const app::SweepPlan& plan, unsigned jobs) {
   const auto paths = app::write_slurm(plan, a.file, a.opt.out_dir, a.slurm, a.opt.dmpcsim, jobs, a.opt.threads);
   if (a.slurm > plan.runs.size())
@@ -66,8 +57,8 @@ int emit_slurm(const SweepArgs& a, const app::SweepPlan& plan, unsigned jobs) {
                  a.slurm, plan.runs.size(), a.slurm - plan.runs.size());
   std::printf("wrote %s and %s (%zu runs in %u shards). Submit with:\n  jid=$(sbatch --parsable %s)\n  sbatch "
               "--dependency=afterok:$jid %s\n",
-              paths[0].c_str(), paths[1].c_str(), plan.runs.size(), a.slurm, shell_word(paths[0]).c_str(),
-              shell_word(paths[1]).c_str());
+              paths[0].c_str(), paths[1].c_str(), plan.runs.size(), a.slurm, app::shell_word(paths[0]).c_str(),
+              app::shell_word(paths[1]).c_str());
   return kOk;
 }
 

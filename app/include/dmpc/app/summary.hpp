@@ -25,6 +25,8 @@ summary::Summary parse_summary_json(const std::string& json, const std::string& 
 
 // A readable summary for the terminal.
 std::string summary_text(const RunResult& r);
+// A time as the terminal texts print it: two decimals ("29.80", "0.10", "1234.50").
+std::string seconds_text(double t);
 
 // The metrics of a summary, in field order, by their dotted field path (e.g.
 // messages.dropped.random_loss): every singular numeric field that is neither marked

@@ -101,6 +101,10 @@ std::size_t merge_sweeps(const std::vector<std::string>& dirs, const std::string
 // Reads the plan stored in a sweep directory.
 SweepPlan stored_plan(const std::string& dir);
 
+// A path as one bash word: as it is if it holds only plain characters, else single-quoted
+// (a ' inside as '\''). The Slurm scripts and their printed hints use it.
+std::string shell_word(const std::string& s);
+
 // A Slurm job-array script running `shards` shards of the sweep into DIR/shard-I (each task
 // `jobs_per_task` runs at a time, each on `threads` threads), and a merge script; returns
 // the paths written.

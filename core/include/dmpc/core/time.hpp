@@ -64,6 +64,16 @@ class Time {
   std::int64_t ns_ = 0;
 };
 
+// A time in seconds as the integer clock says it: seconds() is ns * 1e-9, which is off by
+// an ulp for most ns (60 s gives 60.00000000000001, 4.1 s 4.1000000000000005); the
+// nearest integer ns of it is the clock's (ns * 1e-9 * 1e9 is within 3e-16 ns per ns of
+// it: exact for times shorter than 10^14 ns, a day), and ns / 1e9 is the double nearest
+// to that many seconds, as the event log's t_ns / 1e9 gives it. Non-finite: as it is.
+inline double exact_seconds(double s) {
+  if (!std::isfinite(s)) return s;
+  return static_cast<double>(std::llround(s * 1e9)) / 1e9;
+}
+
 namespace literals {
 constexpr Duration operator""_ns(unsigned long long v) { return Duration::nanoseconds(static_cast<std::int64_t>(v)); }
 constexpr Duration operator""_us(unsigned long long v) { return Duration::nanoseconds(static_cast<std::int64_t>(v) * 1'000); }
