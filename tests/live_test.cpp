@@ -595,10 +595,10 @@ TEST(LiveSpawn, SigintStopsEveryRobotProcessAndMarksTheMergedLogInterrupted) {
 TEST(LiveSpawn, SigintDuringTheRunKeepsEveryRobotsEventsUpToTheStopInTheMergedLog) {
   // Each robot's process stops on its SIGTERM and leaves its records and part: the parent
   // merges them, as after a full run, into a log marked 'interrupted'.
-  const std::string db = temp_path("spawn-int-run.sqlite");
+  const std::string db = temp_path("spawn-int-run.sqlite"), err = temp_path("spawn-int-run.err");
   SpawnedTeam t;
   std::vector<int> robots;
-  ASSERT_NO_FATAL_FAILURE(spawn_eight(t, db, "duration_s=60", "", robots));
+  ASSERT_NO_FATAL_FAILURE(spawn_eight(t, db, "duration_s=60", err, robots));
   // Virtual time 0 is at most 1.9 s after the start (1.5 s + 50 ms per robot): 4 s later
   // the team has run for at least 2 s.
   std::this_thread::sleep_for(std::chrono::seconds(4));
@@ -607,6 +607,13 @@ TEST(LiveSpawn, SigintDuringTheRunKeepsEveryRobotsEventsUpToTheStopInTheMergedLo
   EXPECT_TRUE(processes_with(t.marker).empty()) << "a robot's process outlived --spawn";
   EXPECT_EQ(query_int(db, "SELECT count(*) FROM run WHERE status = 'interrupted' AND fingerprint IS NOT NULL AND events > 0"), 1);
   EXPECT_EQ(query_int(db, "SELECT count(*) FROM run WHERE origin = 'live'"), 1);
+  // Said once, for the team, by the parent (each robot's process used to say it too).
+  const std::string said = file_text(err);
+  std::size_t lines = 0;
+  for (auto at = said.find("interrupted at"); at != std::string::npos; at = said.find("interrupted at", at + 1)) ++lines;
+  EXPECT_EQ(lines, 1u) << said;
+  EXPECT_NE(said.find("the log " + db + " holds every event up to then"), std::string::npos) << said;
+  std::filesystem::remove(err);
   // No re-execution gives a live run's events: verify says so (2), it reports no divergence (1).
   EXPECT_EQ(run_command(std::string(DMPCSIM_BIN) + " replay " + db + " --verify > /dev/null 2>&1"), 2);
   for (int r = 0; r < 8; ++r) {

@@ -435,6 +435,29 @@ TEST(NoClobber, ASummaryThatCannotBeWrittenIsRefusedBeforeTheRunWritesItsLog) {
   fs::remove_all(dir);
 }
 
+TEST(NoClobber, ADbLogInADirectoryThatCannotTakeItIsAUsageErrorNamingTheDirectory) {
+  // Found by SQLite at open, it was exit status 1 and SQLite's "unable to open database file".
+  const std::string dir = fresh_dir("db-where");
+  std::string err;
+  for (const std::string cmd : {"run " + paper_path() + kQuick, "live " + paper_path() + " --set duration_s=0.1"}) {
+    EXPECT_EQ(dmpcsim(cmd + " --db " + dir + "/missing/run.sqlite", &err), 2) << cmd << err;
+    EXPECT_NE(err.find("--db " + dir + "/missing/run.sqlite: the directory " + dir + "/missing does not exist"), std::string::npos) << err;
+    EXPECT_EQ(err.find("note:"), std::string::npos) << "no note before a usage error: " << err;
+  }
+  ASSERT_EQ(dmpcsim("run " + paper_path() + kQuick + " --db " + dir + "/run.sqlite"), 0);
+  EXPECT_EQ(dmpcsim("replay " + dir + "/run.sqlite --network-from-log --quiet --db " + dir + "/missing/re.sqlite", &err), 2) << err;
+  EXPECT_NE(err.find("does not exist"), std::string::npos) << err;
+  if (::geteuid() != 0) {  // root writes anywhere
+    fs::create_directory(dir + "/ro");
+    fs::permissions(dir + "/ro", fs::perms::owner_read | fs::perms::owner_exec);
+    EXPECT_EQ(dmpcsim("run " + paper_path() + kQuick + " --db " + dir + "/ro/run.sqlite", &err), 2) << err;
+    EXPECT_NE(err.find("is not writable"), std::string::npos) << err;
+    fs::permissions(dir + "/ro", fs::perms::owner_all);
+  }
+  EXPECT_FALSE(fs::exists(dir + "/missing"));
+  fs::remove_all(dir);
+}
+
 // ---------------------------------------------------------------------------------------
 // replay --verify of a prefix.
 

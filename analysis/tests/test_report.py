@@ -322,3 +322,19 @@ def test_sweep_lines_that_coincide_stay_distinguishable(sweep_dir, tmp_path, mon
     assert lines[0].get_markersize() > lines[1].get_markersize(), "the line drawn first has the larger markers"
     x0, x1 = (l.get_xdata() for l in lines)
     assert all(a < b for a, b in zip(x0, x1)), "dodged sideways"
+
+
+def test_a_sweep_figure_without_values_says_so_in_the_figure_and_its_caption(sweep_dir, tmp_path, monkeypatch):
+    # 3 s runs of the paper: none converges (its robots converge at about 30 s), so the
+    # convergence-time figure has no point; it says why instead of showing empty axes.
+    c = db(sweep_dir / "results.sqlite")
+    assert c.execute("SELECT count(convergence_time_s) FROM runs").fetchone()[0] == 0, "the fixture's runs converge now"
+    assert c.execute("SELECT count(min_distance_m) FROM runs").fetchone()[0] > 0
+    figs = _capture(monkeypatch, sweep_plots)
+    sweep_plots.report(sweep_dir / "results.sqlite", tmp_path)
+    texts = [t.get_text() for t in figs["sweep_convergence_time_s_vs_loss"].axes[0].texts]
+    assert texts == ["no run converged: no convergence time to show"]
+    assert len(figs["sweep_min_distance_m_vs_loss"].axes[0].texts) == 0
+    index = (tmp_path / "index.html").read_text()
+    assert "convergence time against loss, one line per n_max (empty: no run converged" in index
+    assert "minimum distance against loss, one line per n_max (empty" not in index

@@ -89,24 +89,29 @@ int live_main(const LiveArgs& a) {
     return spawn_team(a);
   }
   if (!a.part.empty() && a.robot < 0) throw UsageError("--part needs --robot");
-  LiveSetup s = load_live(a, a.part.empty());
-  if (!a.part.empty()) s.rc.warnings.clear();  // a child of --spawn: the parent warns, once
+  LiveSetup s = load_live(a);
+  if (!a.part.empty()) {  // a child of --spawn: the parent warns and says its notes, once
+    s.rc.warnings.clear();
+    s.notes.clear();
+  }
   if (a.robot >= static_cast<int>(s.rc.start.size()))
     throw UsageError("--robot " + std::to_string(a.robot) + ": the scenario has " + std::to_string(s.rc.start.size()) + " robots");
   if (a.robot >= 0 && s.section.base_port == 0)
     throw UsageError("--robot needs a fixed live.base_port (e.g. --set live.base_port=47000): its peers are at base_port + j");
-  return execute(s.rc, a.out, live_runtime(s, a));
+  RunOutputs out = a.out;
+  out.say_interrupted = a.part.empty();  // a child of --spawn: the parent says it, once for the team
+  return execute(s.rc, out, live_runtime(s, a));
 }
 
 }  // namespace
 
-LiveSetup load_live(const LiveArgs& a, bool print_notes) {
+LiveSetup load_live(const LiveArgs& a) {
   std::uint64_t seed = 0;
   if (!a.seed.empty()) seed = parse_unsigned("--seed", a.seed, "a non-negative integer");
   if (seed > app::kMaxSeed) throw UsageError("--seed: " + a.seed + " is above 9223372036854775807 (2^63 - 1: the logs store seeds as signed 64-bit integers)");
   std::vector<app::Override> sets = a.out.overrides();
   auto load = [&] { return app::load_scenario(a.scenario, sets, a.seed.empty() ? nullptr : &seed, a.out.load_options()); };
-  LiveSetup s{load(), {}};
+  LiveSetup s{load(), {}, {}};
   try {
     s.section = app::live_section(s.rc);
   } catch (const app::ScenarioError& e) {
@@ -133,7 +138,7 @@ LiveSetup load_live(const LiveArgs& a, bool print_notes) {
   const auto changes = app::live_overrides(s.rc, s.section);
   for (const auto& c : changes) {
     sets.push_back(c.set);
-    if (print_notes && !c.note.empty()) std::fprintf(stderr, "%s: note: %s\n", a.out.cmd.c_str(), c.note.c_str());
+    if (!c.note.empty()) s.notes.push_back(c.note);
   }
   if (!changes.empty()) s.rc = load();
   return s;
@@ -143,6 +148,7 @@ Runtime live_runtime(const LiveSetup& s, const LiveArgs& a) {
   Runtime r;
   r.progress = "live";
   r.run = [&s, &a](const app::RunOptions& o) { return run_one(s, a, o); };
+  r.notes = s.notes;
   return r;
 }
 

@@ -22,8 +22,9 @@ struct LiveArgs {
 struct LiveSetup {
   app::RunConfig rc;
   app::LiveSection section;
+  std::vector<std::string> notes;  // the live section's changes to the scenario, said (Runtime::notes)
 };
-LiveSetup load_live(const LiveArgs& a, bool print_notes);
+LiveSetup load_live(const LiveArgs& a);
 
 // The runtime of one process: every robot, or a.robot only (and its part, if asked for).
 Runtime live_runtime(const LiveSetup& s, const LiveArgs& a);

@@ -207,10 +207,10 @@ RuntimeResult run_team(const LiveArgs& a, const LiveSetup& s, const fs::path& di
 
 int spawn_team(const LiveArgs& args) {
   LiveArgs a = args;
-  LiveSetup s = load_live(a, true);
+  LiveSetup s = load_live(a);
   if (s.section.base_port == 0) {  // the children need fixed ports: a free block, in the log's scenario too
     a.out.sets.push_back("live.base_port=" + std::to_string(live::free_port_block(s.section.address, s.rc.start.size())));
-    s = load_live(a, false);
+    s = load_live(a);
   }
   check_db_path(a.out);
   check_summary_path(a.out);
@@ -233,6 +233,7 @@ int spawn_team(const LiveArgs& args) {
   Runtime r;
   r.progress = "live";
   r.run = [&](const app::RunOptions& o) { return run_team(a, s, dir, o); };
+  r.notes = s.notes;
   return execute(s.rc, a.out, r);
 }
 

@@ -76,11 +76,10 @@ int replay_main(const ReplayArgs& a) {
     if (rc == kInterrupted) std::fprintf(stderr, "dmpcsim replay: error: interrupted; nothing verified\n");
     return rc;
   }
-  if (!a.out.db.empty() && a.out.db == a.log) throw UsageError("--db must not be the log being replayed");
   RunOutputs out = a.out;
   out.inputs = {a.log};
   out.origin = "network-from-log";
-  check_db_path(out);  // before the log is read (and before anything is written)
+  check_db_path(out);  // before the log is read (and before anything is written); never the log itself
   check_summary_path(out);
   const app::RecordedNetwork recorded(a.log);
   const app::RunConfig rc = app::stored_scenario(a.log, a.out.overrides(), a.out.load_options());

@@ -64,8 +64,9 @@ int finish_run(const app::RunConfig& rc, const RuntimeResult& r, const RunOutput
   if (log && r.started_at) log->set_started_at(*r.started_at);
   if (interrupted()) {
     if (log) log->finish("interrupted", "", res.fingerprint, res.events);
-    std::fprintf(stderr, "%s: error: interrupted at t = %.1f s; %s\n", out.cmd.c_str(), res.sim_time_s,
-                 log ? ("the log " + out.db + " holds every event up to then (status 'interrupted')").c_str() : "no summary written");
+    if (out.say_interrupted)
+      std::fprintf(stderr, "%s: error: interrupted at t = %.1f s; %s\n", out.cmd.c_str(), res.sim_time_s,
+                   log ? ("the log " + out.db + " holds every event up to then (status 'interrupted')").c_str() : "no summary written");
     return kInterrupted;
   }
   const std::string json = app::summary_json(r.summary);
@@ -149,6 +150,19 @@ bool same_file(const std::string& a, const std::string& b) {
 }
 }  // namespace
 
+namespace {
+// A file written at `path` (after the run, or beside its journal files) needs its directory
+// now: it must exist and take new files.
+void check_output_dir(const std::string& what, const std::string& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path dir = fs::path(path).parent_path().empty() ? fs::path(".") : fs::path(path).parent_path();
+  if (!fs::is_directory(dir, ec)) throw UsageError(what + ": the directory " + dir.string() + " does not exist");
+  if (::access(dir.c_str(), W_OK | X_OK) != 0)
+    throw UsageError(what + ": the directory " + dir.string() + " is not writable (" + std::strerror(errno) + ")");
+}
+}  // namespace
+
 void check_db_path(const RunOutputs& out) {
   if (out.db.empty() && !out.db_level.empty()) throw UsageError("--db-level " + out.db_level + " needs --db");
   if (out.db.empty()) return;
@@ -156,6 +170,7 @@ void check_db_path(const RunOutputs& out) {
     if (same_file(out.db, in))
       throw UsageError("--db " + out.db + " is an input of this command (" + in + "); not replaced, even with --force");
   eventlog::check_replaceable(out.db, out.force);
+  check_output_dir("--db " + out.db, out.db);  // the log and its -wal and -shm files
 }
 
 void check_summary_path(const RunOutputs& out) {
@@ -180,16 +195,13 @@ void check_summary_path(const RunOutputs& out) {
     if (n == sizeof h && std::memcmp(h, "SQLite format 3", 16) == 0)
       throw UsageError(what + " is an SQLite database (an event log?); not replaced by a summary");
   }
-  // The summary is written after the run, next to its path: that directory must take it now.
-  const fs::path dir = fs::path(out.summary).parent_path().empty() ? fs::path(".") : fs::path(out.summary).parent_path();
-  if (!fs::is_directory(dir, ec)) throw UsageError(what + ": the directory " + dir.string() + " does not exist");
-  if (::access(dir.c_str(), W_OK | X_OK) != 0)
-    throw UsageError(what + ": the directory " + dir.string() + " is not writable (" + std::strerror(errno) + ")");
+  check_output_dir(what, out.summary);  // written after the run, next to its path
 }
 
 int execute(const app::RunConfig& rc, const RunOutputs& out, const Runtime& runtime) {
   check_db_path(out);  // before anything is written
   check_summary_path(out);
+  for (const auto& n : runtime.notes) std::fprintf(stderr, "%s: note: %s\n", out.cmd.c_str(), n.c_str());
   // Valid but suspicious combinations (docs/SCENARIOS.md, "Warnings"); also in the summary.
   for (const auto& w : rc.warnings) std::fprintf(stderr, "%s: warning: %s\n", out.cmd.c_str(), w.c_str());
   catch_interrupts(true);

@@ -26,6 +26,7 @@ struct RunOutputs {
   std::string cmd = "dmpcsim run";  // names the command in messages
   unsigned threads = 1;             // --threads: cores for the robots' solves
   std::string origin = "run";       // run.origin of the log: run, network-from-log or live
+  bool say_interrupted = true;      // false: a child of live --spawn, whose parent says it once
   std::vector<app::Override> overrides() const;
   app::LoadOptions load_options() const;
   // The run metadata of the --db log, at the --db-level.
@@ -51,6 +52,9 @@ struct RuntimeResult {
 struct Runtime {
   const char* progress = "simulated";
   std::function<RuntimeResult(const app::RunOptions&)> run;
+  // Printed as "note:" lines once the outputs are checked, before the warnings (live: the
+  // live section's changes to the scenario), so that no note precedes a usage error.
+  std::vector<std::string> notes;
 };
 
 // Runs `rc` with the outputs under `runtime` (virtual time: run_scenario; live mode:
