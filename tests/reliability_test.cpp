@@ -508,6 +508,28 @@ TEST(VerifyOrigin, ALogWhoseEventsNoReExecutionGivesIsRefusedNamingWhyAndAPlainR
   fs::remove_all(dir);
 }
 
+TEST(NetworkFromLog, OverridesOfTheImposedChannelOrTheSeedAreRefusedAndTheOtherNetworkFieldsTaken) {
+  // They used to be taken into the stored scenario and mostly ignored: the recorded draws
+  // decided every message, the seed override was dropped without a word.
+  const std::string dir = fresh_dir("nfl-channel");
+  const std::string db = dir + "/run.sqlite", out = dir + "/re.sqlite";
+  ASSERT_EQ(dmpcsim("run " + std::string(DMPC_SOURCE_DIR) + "/scenarios/paper_loss10.textproto --set duration_s=1 --quiet --db " + db), 0);
+  std::string err;
+  for (const std::string set : {"seed=5", "network.loss.p=0.5", "network.loss={model: \\\"none\\\"}", "network.latency.base_s=0.01",
+                                "network={range_m: 2}"}) {
+    EXPECT_EQ(dmpcsim("replay " + db + " --network-from-log --quiet --set \"" + set + "\" --db " + out, &err), 2) << set << err;
+    const std::string path = set.substr(0, set.find('='));
+    EXPECT_NE(err.find("--set " + path + ": --network-from-log "), std::string::npos) << err;
+    EXPECT_FALSE(fs::exists(out)) << set;
+  }
+  EXPECT_EQ(dmpcsim("replay " + db + " --network-from-log --quiet --set network.range_m=2 --set admm.n_max=2 --db " + out, &err), 0) << err;
+  eventlog::Database log(out, eventlog::Database::Mode::read_only);
+  eventlog::Statement q(log, "SELECT count(*) FROM run WHERE scenario_text LIKE '%range_m: 2%'");
+  ASSERT_TRUE(q.step());
+  EXPECT_EQ(q.get_int(0), 1) << "the range is the re-run's own";
+  fs::remove_all(dir);
+}
+
 TEST(VerifyPrefix, AnInterruptedLogIsReExecutedOnlyToItsEndAndLeavesNoTemporaryFile) {
   const std::string dir = fresh_dir("prefix");
   const std::string db = interrupted_log(dir, "600");

@@ -299,6 +299,13 @@ TEST(ScenarioWarnings, MeaninglessCombinationsAreCollectedAsWarnings) {
   rc = load_scenario(paper_path(), {{"robots.line_step.y", "0.5"}});
   ASSERT_EQ(rc.warnings.size(), 1u) << "robots 0.5 m apart with r = 0.3 start in collision";
   EXPECT_NE(rc.warnings[0].find("7 pair(s)"), std::string::npos) << rc.warnings[0];
+  // Ipopt solves to 1e-12 whatever solver.tol says: a looser tol is said not to loosen it.
+  rc = load_scenario(paper_path(), {{"solver.backend", "ipopt"}, {"solver.tol", "0.001"}});
+  ASSERT_EQ(rc.warnings.size(), 1u);
+  EXPECT_EQ(rc.warnings[0].rfind("solver.tol: 0.001 does not loosen the ipopt backend", 0), 0u) << rc.warnings[0];
+  EXPECT_TRUE(load_scenario(paper_path(), {{"solver.backend", "ipopt"}}).warnings.empty()) << "the default tol is not the user's";
+  EXPECT_TRUE(load_scenario(paper_path(), {{"solver.backend", "ipopt"}, {"solver.tol", "1e-12"}}).warnings.empty());
+  EXPECT_TRUE(load_scenario(paper_path(), {{"solver.tol", "0.001"}}).warnings.empty()) << "the newton backend uses it";
 }
 
 // ---- Files (issue 16, sections 4 and 8) ----

@@ -190,8 +190,13 @@ void convert_faults(const scenario::Scenario& sc, const Check& C, const Limits& 
 }
 
 void collect_warnings(const scenario::Scenario& sc, const Check& C, RunConfig& rc) {
-  (void)sc;
   (void)C;
+  // Ipopt stops at its own tolerance, min(tol, 1e-12) (agents/src/ipopt_solver.cpp): a
+  // looser tol only decides whether a stalled search direction is a converged point.
+  if (rc.solver_backend == SolverBackend::ipopt && sc.solver().has_tol() && rc.solver_options.tol > 1e-12)
+    rc.warnings.push_back("solver.tol: " + num(rc.solver_options.tol) +
+                          " does not loosen the ipopt backend, which solves to Ipopt's tol = 1e-12 and uses solver.tol only to accept a "
+                          "stalled search direction as converged (docs/SCENARIOS.md)");
   const auto& tm = rc.timing;
   const double range = rc.medium.range.range, r2 = 2 * rc.robot_radius;
   if (range < r2)

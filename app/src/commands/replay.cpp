@@ -3,6 +3,8 @@
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <string_view>
+#include <vector>
 
 #include "command.hpp"
 #include "dmpc/app/replay.hpp"
@@ -30,8 +32,10 @@ recorded loss decision and latency draw are imposed. Node state, links, partitio
 range, queues and bandwidth are evaluated afresh at the re-run's own positions, and
 messages without a recorded loss decision get the scenario's keyed draws
 (docs/REPLAY.md). This gives common random numbers across controller variants. With
---set left out it reproduces the logged run exactly. --summary, --db and --quiet as for
-dmpcsim run (--db must not be LOG; it replaces only a dmpcsim log unless --force).
+--set left out it reproduces the logged run exactly. The channel is the recorded one:
+--set of seed, network.loss or network.latency (or the whole network) is refused.
+--summary, --db and --quiet as for dmpcsim run (--db must not be LOG; it replaces only a
+dmpcsim log unless --force).
 
 --robot I re-drives robot I alone from its logged inbox: the messages delivered to it
 are injected at their logged times, in their logged order relative to its own records,
@@ -52,6 +56,23 @@ examples:
 Exit status: 0 identical (or the re-run finished), 1 a mismatch or a failed run, 2 bad
 input or usage, 130 interrupted.
 )";
+
+// --network-from-log imposes the recorded channel: an override of it would decide only the
+// messages without a recorded counterpart (and the seed is the recorded one, which keys
+// those draws), so it is refused rather than mostly ignored.
+void refuse_channel_overrides(const std::vector<std::string>& sets) {
+  for (const auto& set : sets) {
+    const std::string path = app::parse_override(set).path;
+    const auto under = [&](std::string_view p) { return path == p || path.starts_with(std::string(p) + "."); };
+    if (path == "seed")
+      throw UsageError("--set seed: --network-from-log keeps the logged run's seed, which keys the draws it does not impose "
+                       "(docs/REPLAY.md); for another seed, run the scenario (dmpcsim run --seed N)");
+    if (path == "network" || under("network.loss") || under("network.latency"))
+      throw UsageError("--set " + path + ": --network-from-log imposes the recorded loss decisions and latency draws "
+                       "(docs/REPLAY.md), so a changed channel model would decide only the messages without a recorded "
+                       "counterpart; to study another channel, run the scenario with it (dmpcsim run --set " + path + "=...)");
+  }
+}
 
 struct ReplayArgs {
   std::string log, robot;
@@ -76,6 +97,7 @@ int replay_main(const ReplayArgs& a) {
     if (rc == kInterrupted) std::fprintf(stderr, "dmpcsim replay: error: interrupted; nothing verified\n");
     return rc;
   }
+  refuse_channel_overrides(a.out.sets);
   RunOutputs out = a.out;
   out.inputs = {a.log};
   out.origin = "network-from-log";
