@@ -618,6 +618,41 @@ TEST(Sweep, ASigtermAfterTheStopCheckInterruptsTheRunningRunInsteadOfWaitingForI
   EXPECT_TRUE(no_child_left());
 }
 
+volatile std::sig_atomic_t g_sigint = 0;
+
+TEST(Sweep, ARunEndedByTheGroupsCtrlCBeforeTheSweepSawItsOwnIsPendingNotFailed) {
+  // A terminal's Ctrl-C reaches the sweep and its runs at once. A run that ends of it (exit
+  // status 130) before the sweep, whose SIGINT is blocked until it waits, has polled
+  // should_stop, was recorded as failed (error.txt), and a resume skipped it. Here the run
+  // exits 130 at once and the sweep's own SIGINT is raised (pending) between the run's end
+  // and its reaping: the order that lost.
+  const std::string dir = temp_dir("group-sigint");
+  std::string text = small_sweep_text();
+  text.replace(text.find("seeds: 2"), 8, "seeds: 1");
+  const app::SweepPlan p = app::load_sweep(write_sweep(dir, text));
+  app::SweepOptions o = options(dir + "/out", 1);
+  o.dmpcsim = dir + "/dmpcsim-interrupted";
+  std::ofstream(o.dmpcsim) << "#!/bin/sh\nexit 130\n";
+  fs::permissions(o.dmpcsim, fs::perms::owner_all);
+  struct sigaction sa {}, old {};
+  sa.sa_handler = [](int) { g_sigint = 1; };
+  sigemptyset(&sa.sa_mask);
+  ASSERT_EQ(sigaction(SIGINT, &sa, &old), 0);
+  g_sigint = 0;
+  int polls = 0;
+  o.should_stop = [&] {
+    if (++polls == 2) ::raise(SIGINT);  // after the run ended (the first wait returned on it), before its reaping
+    return g_sigint != 0;
+  };
+  const app::SweepReport r = app::run_sweep(p, o);
+  sigaction(SIGINT, &old, nullptr);
+  EXPECT_TRUE(r.interrupted);
+  EXPECT_EQ(r.failed, 0u) << "the run was interrupted with the sweep, not failed";
+  EXPECT_EQ(r.pending, 4u) << "the interrupted run and the three never launched";
+  EXPECT_FALSE(fs::exists(dir + "/out/runs/r00000/error.txt"));
+  EXPECT_TRUE(no_child_left());
+}
+
 TEST(Csv, NumbersAreTheShortestDecimalThatReadsBackAsTheSameDouble) {
   // Expectation: 0.1 + 0.2 is 0.30000000000000004 (17 digits needed), 0.3 is "0.3", 1e21
   // stays exact, NaN is an empty field.

@@ -134,6 +134,12 @@ class StopSignals {
     sigsuspend(&wait);
   }
   const sigset_t& child_mask() const { return old_mask_; }
+  // A stop signal (SIGINT, SIGTERM) has arrived and waits, blocked, for the next suspend().
+  static bool stop_pending() {
+    sigset_t p;
+    sigemptyset(&p);
+    return sigpending(&p) == 0 && (sigismember(&p, SIGINT) == 1 || sigismember(&p, SIGTERM) == 1);
+  }
 
  private:
   sigset_t old_mask_;
@@ -207,10 +213,14 @@ class Pool {
   void record(const PlannedRun& r, int status) {
     const fs::path rd = runs_ / run_dir_name(r.index);
     const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0 && fs::exists(rd / "summary.json");
-    const bool interrupted = (WIFEXITED(status) && WEXITSTATUS(status) == 130) || (WIFSIGNALED(status) && WTERMSIG(status) == SIGINT);
+    const bool interrupted = (WIFEXITED(status) && WEXITSTATUS(status) == 130) ||
+                             (WIFSIGNALED(status) && (WTERMSIG(status) == SIGINT || WTERMSIG(status) == SIGTERM));
+    // A Ctrl-C reaches the whole process group: a run may end of it before this process,
+    // whose copy is still blocked (pending), has polled should_stop. That is a stop too.
+    if (interrupted && !stopping_ && (stop_requested() || StopSignals::stop_pending())) stop();
     if (ok) {
       ++rep_.ran;
-    } else if (interrupted && (stopping_ || stop_requested())) {
+    } else if (interrupted && stopping_) {
       ++rep_.pending;  // not done: a resumed sweep runs it again
     } else {
       ++rep_.ran;
@@ -245,7 +255,7 @@ SweepReport run_sweep(const SweepPlan& plan, const SweepOptions& opt) {
   std::size_t next = 0;
   pool.show();
   while (next < todo.size() || pool.running() > 0) {
-    if (!pool.stopping() && pool.stop_requested()) pool.stop();
+    if (!pool.stopping() && (pool.stop_requested() || StopSignals::stop_pending())) pool.stop();  // launches no more
     while (!pool.stopping() && next < todo.size() && pool.running() < opt.jobs) pool.launch(*todo[next++]);
     if (pool.running() == 0) break;
     pool.wait_one();
