@@ -383,6 +383,35 @@ TEST(Sweep, EqualFingerprintsAreCountedAsOneDistinctRun) {
   }
 }
 
+TEST(Sweep, AnotherSweepIsRefusedInADirectoryOfOneAndAnEditedVersionOfItResumesThere) {
+  // A sweep of another name wrote its plan over the first one's with a warning only: the
+  // first study's results were lost, and its runs beyond the second's left orphaned.
+  const std::string dir = temp_dir("other-sweep"), out = dir + "/out";
+  std::string one = small_sweep_text();
+  one.replace(one.find("seeds: 2"), 8, "seeds: 1");
+  const app::SweepPlan p = app::load_sweep(write_sweep(dir, one));
+  app::run_sweep(p, options(out));
+  const std::string plan = read(out + "/sweep.textproto"), csv = read(out + "/results.csv");
+  std::string other = one;
+  other.replace(other.find("name: \"small\""), 14, "name: \"other\"");
+  const app::SweepPlan q = app::load_sweep(write_sweep(dir, other));
+  try {
+    app::run_sweep(q, options(out));
+    ADD_FAILURE() << "another sweep ran in the directory of 'small'";
+  } catch (const app::ScenarioError& e) {
+    EXPECT_NE(std::string(e.what()).find("holds another sweep, 'small' (its sweep.textproto); this one is 'other'"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_EQ(read(out + "/sweep.textproto"), plan);
+  EXPECT_EQ(read(out + "/results.csv"), csv);
+  // The same sweep, edited (another value of an axis): resumes, keeping the unchanged runs.
+  std::string edited = one;
+  edited.replace(edited.find("[\"0\", \"0.3\"]"), 12, "[\"0\", \"0.2\"]");
+  const app::SweepReport r = app::run_sweep(app::load_sweep(write_sweep(dir, edited)), options(out));
+  EXPECT_EQ(r.skipped, 2u) << "loss 0 with either n_max is unchanged";
+  EXPECT_EQ(r.ran, 2u);
+}
+
 TEST(Sweep, AnInterruptedSweepResumesAndEndsWithTheSameResults) {
   const std::string dir = temp_dir("resume");
   const app::SweepPlan p = app::load_sweep(write_sweep(dir, small_sweep_text()));

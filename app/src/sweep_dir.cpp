@@ -36,11 +36,25 @@ RunState run_state(const fs::path& rd, const std::string& scenario_text) {
 }
 
 void write_plan_files(const SweepPlan& plan, const std::string& dir) {
-  create_output_dir(dir, "--out");
-  create_output_dir((fs::path(dir) / "runs").string(), "--out");
   const std::string s = (fs::path(dir) / "sweep.textproto").string();
   const std::string b = (fs::path(dir) / "base.textproto").string();
-  if (fs::exists(s) && fs::exists(b)) {
+  const bool stored = fs::exists(s) && fs::exists(b);
+  if (stored && !(read_text_file(s, "sweep file") == plan.sweep_text && read_text_file(b, "scenario file") == plan.base_text)) {
+    // An edited version of the same sweep resumes here (its unchanged runs are kept); a
+    // sweep of another name would replace another study's plan and runs: refused, before
+    // anything is written.
+    std::string other;
+    try {
+      other = stored_plan(dir).name;
+    } catch (const std::exception&) {  // a plan this version cannot read: said below, as an edit
+    }
+    if (!other.empty() && other != plan.name)
+      throw ScenarioError("--out " + dir + " holds another sweep, '" + other + "' (its sweep.textproto); this one is '" + plan.name +
+                          "': give it a directory of its own (an edited version of the same sweep, by name, resumes there)");
+  }
+  create_output_dir(dir, "--out");
+  create_output_dir((fs::path(dir) / "runs").string(), "--out");
+  if (stored) {
     const bool same = read_text_file(s, "sweep file") == plan.sweep_text && read_text_file(b, "scenario file") == plan.base_text;
     if (same) return;
     std::fprintf(stderr, "dmpcsim sweep: warning: %s holds another version of this sweep; runs whose scenario changed will run again\n",

@@ -32,8 +32,8 @@ struct MergeArgs {
 int merge_main(const MergeArgs& a) {
   const std::size_t missing = app::merge_sweeps(a.dirs, a.out);
   const app::SweepPlan plan = app::stored_plan(a.out);
-  std::printf("merged %zu directories into %s: %zu of %zu runs present\n  results: %s/results.sqlite, %s/results.csv\n",
-              a.dirs.size(), a.out.c_str(), plan.runs.size() - missing, plan.runs.size(), a.out.c_str(), a.out.c_str());
+  std::printf("merged %zu director%s into %s: %zu of %zu runs present\n  results: %s/results.sqlite, %s/results.csv\n",
+              a.dirs.size(), a.dirs.size() == 1 ? "y" : "ies", a.out.c_str(), plan.runs.size() - missing, plan.runs.size(), a.out.c_str(), a.out.c_str());
   if (missing) {
     std::fprintf(stderr, "dmpcsim merge: error: %zu runs of the sweep are in none of the inputs (run their shards to the end)\n",
                  missing);

@@ -63,10 +63,12 @@ int emit_slurm(const SweepArgs& a, const app::SweepPlan& plan, unsigned jobs) {
 }
 
 void print_report(const app::SweepPlan& plan, const app::SweepOptions& opt, const app::SweepReport& rep, double wall) {
-  std::printf("sweep %s: %zu runs in this %s (%zu combinations x %zu seeds in all); %zu already done, %zu ran, %zu failed, "
-              "%zu not run; %.1f s on %u workers\n  results: %s/results.sqlite, %s/results.csv\n",
-              plan.name.c_str(), rep.planned, opt.shard.count > 1 ? "shard" : "sweep", plan.combinations, plan.seeds.size(),
-              rep.skipped, rep.ran, rep.failed, rep.pending, wall, opt.jobs, opt.out_dir.c_str(), opt.out_dir.c_str());
+  const auto s = [](std::size_t n) { return n == 1 ? "" : "s"; };
+  std::printf("sweep %s: %zu run%s in this %s (%zu combination%s x %zu seed%s in all); %zu already done, %zu ran, %zu failed, "
+              "%zu not run; %.1f s on %u worker%s\n  results: %s/results.sqlite, %s/results.csv\n",
+              plan.name.c_str(), rep.planned, s(rep.planned), opt.shard.count > 1 ? "shard" : "sweep", plan.combinations,
+              s(plan.combinations), plan.seeds.size(), s(plan.seeds.size()), rep.skipped, rep.ran, rep.failed, rep.pending, wall,
+              opt.jobs, s(opt.jobs), opt.out_dir.c_str(), opt.out_dir.c_str());
   if (rep.failed) std::printf("  failed runs: see the status and error columns, and runs/rNNNNN/error.txt\n");
 }
 
