@@ -613,6 +613,10 @@ TEST(LiveSpawn, SigintDuringTheRunKeepsEveryRobotsEventsUpToTheStopInTheMergedLo
   for (auto at = said.find("interrupted at"); at != std::string::npos; at = said.find("interrupted at", at + 1)) ++lines;
   EXPECT_EQ(lines, 1u) << said;
   EXPECT_NE(said.find("the log " + db + " holds every event up to then"), std::string::npos) << said;
+  // The live section's notes: the parent's, once; none from the robots' processes.
+  const std::string note = "note: timing.beacon_window_s is 0 in the scenario";
+  ASSERT_NE(said.find(note), std::string::npos) << said;
+  EXPECT_EQ(said.find(note, said.find(note) + 1), std::string::npos) << "said more than once: " << said;
   std::filesystem::remove(err);
   // No re-execution gives a live run's events: verify says so (2), it reports no divergence (1).
   EXPECT_EQ(run_command(std::string(DMPCSIM_BIN) + " replay " + db + " --verify > /dev/null 2>&1"), 2);

@@ -447,14 +447,34 @@ TEST(NoClobber, ADbLogInADirectoryThatCannotTakeItIsAUsageErrorNamingTheDirector
   ASSERT_EQ(dmpcsim("run " + paper_path() + kQuick + " --db " + dir + "/run.sqlite"), 0);
   EXPECT_EQ(dmpcsim("replay " + dir + "/run.sqlite --network-from-log --quiet --db " + dir + "/missing/re.sqlite", &err), 2) << err;
   EXPECT_NE(err.find("does not exist"), std::string::npos) << err;
-  if (::geteuid() != 0) {  // root writes anywhere
-    fs::create_directory(dir + "/ro");
-    fs::permissions(dir + "/ro", fs::perms::owner_read | fs::perms::owner_exec);
-    EXPECT_EQ(dmpcsim("run " + paper_path() + kQuick + " --db " + dir + "/ro/run.sqlite", &err), 2) << err;
-    EXPECT_NE(err.find("is not writable"), std::string::npos) << err;
-    fs::permissions(dir + "/ro", fs::perms::owner_all);
-  }
   EXPECT_FALSE(fs::exists(dir + "/missing"));
+  // The notes are still said, once, when the run goes ahead.
+  ASSERT_EQ(dmpcsim("live " + paper_path() + " --set duration_s=0.1 --time-scale 4 --quiet", &err), 0) << err;
+  const std::string note = "note: timing.beacon_window_s is 0 in the scenario";
+  ASSERT_NE(err.find(note), std::string::npos) << err;
+  EXPECT_EQ(err.find(note, err.find(note) + 1), std::string::npos) << "said twice: " << err;
+  fs::remove_all(dir);
+}
+
+TEST(NoClobber, ADbLogOrSummaryInADirectoryThatIsNotWritableIsAUsageError) {
+  // As root, access() passes on a directory's mode bits; a read-only mount refuses anyone.
+  const std::string dir = fresh_dir("db-ro"), ro = dir + "/ro";
+  fs::create_directory(ro);
+  bool mounted = false;
+  if (::geteuid() == 0) {
+    if (std::system(("mount -t tmpfs -o ro,size=64k tmpfs " + ro + " 2>/dev/null").c_str()) != 0)
+      GTEST_SKIP() << "cannot mount a read-only tmpfs here";
+    mounted = true;
+  } else {
+    fs::permissions(ro, fs::perms::owner_read | fs::perms::owner_exec);
+  }
+  std::string err;
+  EXPECT_EQ(dmpcsim("run " + paper_path() + kQuick + " --db " + ro + "/run.sqlite", &err), 2) << err;
+  EXPECT_NE(err.find("--db " + ro + "/run.sqlite: the directory " + ro + " is not writable"), std::string::npos) << err;
+  EXPECT_EQ(dmpcsim("run " + paper_path() + kQuick + " --summary " + ro + "/s.json", &err), 2) << err;
+  EXPECT_NE(err.find("--summary " + ro + "/s.json: the directory " + ro + " is not writable"), std::string::npos) << err;
+  if (mounted) std::system(("umount " + ro).c_str());
+  else fs::permissions(ro, fs::perms::owner_all);
   fs::remove_all(dir);
 }
 

@@ -144,10 +144,10 @@ def plot(db, ax_list, metric, title, ylabel, x_axis, lines, pooled, outdir, plt,
         # contain it): the band shows it as it is; the bars are clipped at the mean.
         ax.errorbar(shift[ok], mean[ok], yerr=[np.maximum(mean[ok] - lo[ok], 0), np.maximum(hi[ok] - mean[ok], 0)], fmt="none",
                     ecolor=line.get_color(), elinewidth=0.8, capsize=2, alpha=0.7, zorder=2 + idx)
-    empty = all(np.isnan(p[1]) for _, pts in data.values() for p in pts)
-    if empty:  # no ok run has a value (convergence time: none converged): said, not a blank plot
-        ax.text(0.5, 0.5, EMPTY_TEXT.get(metric, "no run has a value"), transform=ax.transAxes, ha="center", va="center",
-                color="#777")
+    # No ok run has a value (convergence time: none converged): said, not a blank plot.
+    empty = EMPTY_TEXT.get(metric, "no run has a value") if all(np.isnan(p[1]) for _, pts in data.values() for p in pts) else None
+    if empty:
+        ax.text(0.5, 0.5, empty, transform=ax.transAxes, ha="center", va="center", color="#777")
     if not numeric:
         ax.set_xticks(pos)
         ax.set_xticklabels(xlabels)
@@ -159,7 +159,7 @@ def plot(db, ax_list, metric, title, ylabel, x_axis, lines, pooled, outdir, plt,
     name = f"sweep_{metric}_vs_{x_axis}"
     paths = save_figure(fig, outdir, name)
     plt.close(fig)
-    return name, paths, data, empty
+    return name, paths, data, empty  # empty: what the figure says instead of values, or None
 
 
 def distinct_text(runs, failed, distinct):
@@ -204,7 +204,7 @@ def _report(db, results_path, outdir, source):
             if pooled:
                 caption += f", pooled over {', '.join(pooled)}"
             if empty:
-                caption += f" (empty: {EMPTY_TEXT.get(metric, 'no run has a value')})"
+                caption += f" (empty: {empty})"
             figs.append((caption, paths[0].name, paths[1].name))
     failed = db.execute("SELECT count(*) FROM runs WHERE status = 'failed'").fetchone()[0]
     overview = [("sweep", name), ("runs planned", planned), ("runs present", present), ("failed runs", failed),

@@ -2,6 +2,7 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <utility>
 
 #include "command.hpp"
 #include "dmpc/eventlog/spool.hpp"
@@ -100,7 +101,7 @@ int live_main(const LiveArgs& a) {
     throw UsageError("--robot needs a fixed live.base_port (e.g. --set live.base_port=47000): its peers are at base_port + j");
   RunOutputs out = a.out;
   out.say_interrupted = a.part.empty();  // a child of --spawn: the parent says it, once for the team
-  return execute(s.rc, out, live_runtime(s, a));
+  return execute(s.rc, out, live_runtime(s, [&s, &a](const app::RunOptions& o) { return run_one(s, a, o); }));
 }
 
 }  // namespace
@@ -144,10 +145,10 @@ LiveSetup load_live(const LiveArgs& a) {
   return s;
 }
 
-Runtime live_runtime(const LiveSetup& s, const LiveArgs& a) {
+Runtime live_runtime(const LiveSetup& s, std::function<RuntimeResult(const app::RunOptions&)> run) {
   Runtime r;
   r.progress = "live";
-  r.run = [&s, &a](const app::RunOptions& o) { return run_one(s, a, o); };
+  r.run = std::move(run);
   r.notes = s.notes;
   return r;
 }

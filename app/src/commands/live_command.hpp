@@ -2,6 +2,7 @@
 // What the live command's files share: its arguments, the loaded live run and the live
 // runtime for execute() (commands/live.cpp), and --spawn (commands/live_spawn.cpp).
 #include <cstdint>
+#include <functional>
 #include <string>
 
 #include "dmpc/app/scenario_live.hpp"
@@ -26,8 +27,9 @@ struct LiveSetup {
 };
 LiveSetup load_live(const LiveArgs& a);
 
-// The runtime of one process: every robot, or a.robot only (and its part, if asked for).
-Runtime live_runtime(const LiveSetup& s, const LiveArgs& a);
+// A live runtime that `run` drives (one process: every robot, or a.robot only; --spawn:
+// the team's processes), with the setup's notes to say once the outputs are checked.
+Runtime live_runtime(const LiveSetup& s, std::function<RuntimeResult(const app::RunOptions&)> run);
 
 // --spawn: starts one `dmpcsim live --robot i` per robot, waits for them (stopping them
 // on SIGINT or when one fails: no child outlives the command) and merges their records

@@ -68,7 +68,9 @@ class Children {
         if (w < 0) failure = "robot " + std::to_string(i) + "'s process: its exit status is lost";  // ECHILD: reaped by someone else
         else if (!WIFEXITED(st) || WEXITSTATUS(st) != 0)
           failure = "robot " + std::to_string(i) + "'s process " +
-                    (WIFEXITED(st) ? "exited with status " + std::to_string(WEXITSTATUS(st)) : "was killed by signal " + std::to_string(WTERMSIG(st)));
+                    (!WIFEXITED(st)                 ? "was killed by signal " + std::to_string(WTERMSIG(st))
+                     : WEXITSTATUS(st) == kInterrupted ? std::string("was interrupted (SIGINT or SIGTERM from outside the team)")
+                                                       : "exited with status " + std::to_string(WEXITSTATUS(st)));
       });
       if (running() == 0) break;
       const auto now = std::chrono::steady_clock::now();
@@ -230,11 +232,7 @@ int spawn_team(const LiveArgs& args) {
       fs::remove_all(d, e);
     }
   } cleanup{dir};
-  Runtime r;
-  r.progress = "live";
-  r.run = [&](const app::RunOptions& o) { return run_team(a, s, dir, o); };
-  r.notes = s.notes;
-  return execute(s.rc, a.out, r);
+  return execute(s.rc, a.out, live_runtime(s, [&](const app::RunOptions& o) { return run_team(a, s, dir, o); }));
 }
 
 }  // namespace dmpc::cli

@@ -148,9 +148,7 @@ bool same_file(const std::string& a, const std::string& b) {
   const fs::path ca = fs::weakly_canonical(a, ea), cb = fs::weakly_canonical(b, eb);
   return !ea && !eb && ca == cb;
 }
-}  // namespace
 
-namespace {
 // A file written at `path` (after the run, or beside its journal files) needs its directory
 // now: it must exist and take new files.
 void check_output_dir(const std::string& what, const std::string& path) {
@@ -169,7 +167,11 @@ void check_db_path(const RunOutputs& out) {
   for (const auto& in : out.inputs)
     if (same_file(out.db, in))
       throw UsageError("--db " + out.db + " is an input of this command (" + in + "); not replaced, even with --force");
-  eventlog::check_replaceable(out.db, out.force);
+  try {
+    eventlog::check_replaceable(out.db, out.force);
+  } catch (const eventlog::NotReplaceable& e) {  // "PATH: why": named as the option, as the other refusals are
+    throw UsageError("--db " + std::string(e.what()));
+  }
   check_output_dir("--db " + out.db, out.db);  // the log and its -wal and -shm files
 }
 

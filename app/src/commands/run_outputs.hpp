@@ -63,9 +63,10 @@ int execute(const app::RunConfig& rc, const RunOutputs& out, const Runtime& runt
 // The same in virtual time; `oracle`: recorded fates to impose, or nullptr.
 int execute(const app::RunConfig& rc, const RunOutputs& out, const netsim::FateOracle* oracle);
 
-// Throws (exit status 2) unless --db may be written: not one of the inputs, and a path
-// that eventlog::check_replaceable accepts (with --force: any regular file), and no
-// --db-level without --db. Only reads.
+// Throws (exit status 2) unless --db may be written: not one of the inputs, a path that
+// eventlog::check_replaceable accepts (with --force: any regular file), in a directory that
+// exists and is writable (the log's -wal and -shm files go beside it), and no --db-level
+// without --db. Only reads.
 void check_db_path(const RunOutputs& out);
 // Throws (exit status 2) unless --summary may be written after the run: not the --db log,
 // not an input, not a directory, link, device or SQLite file, and in a writable
