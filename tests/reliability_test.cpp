@@ -550,6 +550,45 @@ TEST(NetworkFromLog, OverridesOfTheImposedChannelOrTheSeedAreRefusedAndTheOtherN
   fs::remove_all(dir);
 }
 
+TEST(VerifyRunRow, AnEditedFingerprintEventCountSummaryOrStartPositionDoesNotVerify) {
+  // The rows were compared, the run row not: a log whose fingerprint, event count or
+  // summary (what report and robot_convergence show) had been edited said "identical".
+  const std::string dir = fresh_dir("verify-run-row");
+  const std::string db = dir + "/run.sqlite";
+  ASSERT_EQ(dmpcsim("run " + paper_path() + " --set duration_s=1 --quiet --db " + db), 0);
+  std::string out;
+  EXPECT_EQ(dmpcsim("replay " + db + " --verify > " + dir + "/out.txt"), 0);
+  EXPECT_NE(slurp(dir + "/out.txt").find("and the run's fingerprint, event count and summary, are identical"), std::string::npos)
+      << slurp(dir + "/out.txt");
+  const std::pair<const char*, const char*> edits[] = {
+      {"UPDATE run SET fingerprint = '0000000000000000'", "the run's fingerprint differs: logged 0000000000000000, re-executed "},
+      {"UPDATE run SET events = 5", "the run's event count differs: logged 5, re-executed "},
+      {"UPDATE run SET summary_json = replace(summary_json, '\"collisions\": 0', '\"collisions\": 3')",
+       "the run's summary differs from the re-execution's"},
+      {"UPDATE robots SET x0_m = x0_m + 1e-9 WHERE robot = 3", "first divergence in robots at row 3, column x0_m"},
+  };
+  for (const auto& [sql, said] : edits) {
+    const std::string copy = dir + "/edited.sqlite";
+    fs::copy_file(db, copy, fs::copy_options::overwrite_existing);
+    {
+      eventlog::Database w(copy, eventlog::Database::Mode::read_write);
+      w.exec(sql);
+      w.exec("PRAGMA journal_mode=DELETE");
+    }
+    EXPECT_EQ(dmpcsim("replay " + copy + " --verify > " + dir + "/out.txt"), 1) << sql;
+    EXPECT_NE(slurp(dir + "/out.txt").find(said), std::string::npos) << sql << ": " << slurp(dir + "/out.txt");
+  }
+  // A wall-clock field is not reproducible and not compared.
+  fs::copy_file(db, dir + "/wall.sqlite");
+  {
+    eventlog::Database w(dir + "/wall.sqlite", eventlog::Database::Mode::read_write);
+    w.exec("UPDATE run SET summary_json = json_set(summary_json, '$.wall_s', 1234.5)");
+    w.exec("PRAGMA journal_mode=DELETE");
+  }
+  EXPECT_EQ(dmpcsim("replay " + dir + "/wall.sqlite --verify > " + dir + "/out.txt"), 0) << slurp(dir + "/out.txt");
+  fs::remove_all(dir);
+}
+
 TEST(VerifyPrefix, AnInterruptedLogIsReExecutedOnlyToItsEndAndLeavesNoTemporaryFile) {
   const std::string dir = fresh_dir("prefix");
   const std::string db = interrupted_log(dir, "600");

@@ -25,6 +25,7 @@ const std::vector<std::pair<std::string, std::string>> kCompared{
     {"messages", "event_seq, t_ns, id, kind, src, dst, cycle, iteration, t_sent_ns, t_recv_ns, size_bytes, fate, delay_s, payload"},
     {"states", "t_ns, robot, x_m, y_m, theta1_m_s, theta2_m_s, phi, event_seq"},
     {"admm", "cycle, iteration, robot, t_ns, primal_residual_m_s, dual_residual_m_s, cost, status, solver_iterations, event_seq"},
+    {"robots", "robot, x0_m, y0_m, radius_m"},  // written before the run: whole in a prefix too
 };
 
 std::string row_text(const Statement& s) {
@@ -79,10 +80,9 @@ void shorten_to_prefix(Database& logged, RunConfig& rc) {
   rc.timing.cycles = static_cast<int>(std::min<std::int64_t>(rc.timing.cycles, cycles));
 }
 
-// Re-executes rc into a fresh log at `path`; false if stopped first. `simulated_s`: the
-// simulated time it reached.
+// Re-executes rc into a fresh log at `path`; false if stopped first. `result`: the run.
 bool re_execute(const RunConfig& rc, const std::string& path, const std::function<bool()>& stopped, unsigned threads,
-                double& simulated_s) {
+                RunResult& result) {
   eventlog::EventLogWriter w(path, run_info(rc));
   RunOptions opt;
   opt.extra_sink = &w;
@@ -91,8 +91,44 @@ bool re_execute(const RunConfig& rc, const std::string& path, const std::functio
   opt.keep_states = false;  // the log has them
   const RunResult r = run_scenario(rc, opt);
   if (stopped()) return false;  // the writer and then the temporary file are removed
-  simulated_s = r.sim_time_s;
   w.finish("finished", "", r.fingerprint, r.events);
+  result = r;
+  return true;
+}
+
+// A finished log's run row against the re-execution: its fingerprint, event count and
+// summary (without the measured wall-clock fields) are the re-execution's, or an edit or
+// another run's row is named on `out`.
+bool same_run_row(Database& logged, const RunResult& r, std::ostream& out, bool& has_summary) {
+  Statement q(logged, "SELECT fingerprint, events, summary_json FROM run WHERE id = 1");
+  if (!q.step()) return false;
+  const std::string fp = q.is_null(0) ? "NULL" : q.get_text(0);
+  if (fp != r.fingerprint) {
+    out << "the run's fingerprint differs: logged " << fp << ", re-executed " << r.fingerprint
+        << " (the rows are identical: the run row was edited, or is another run's)\n";
+    return false;
+  }
+  const std::string events = q.is_null(1) ? "NULL" : std::to_string(q.get_int(1));
+  if (events != std::to_string(r.events)) {
+    out << "the run's event count differs: logged " << events << ", re-executed " << r.events << "\n";
+    return false;
+  }
+  has_summary = !q.is_null(2);
+  if (!has_summary) return true;  // a log written without one (by the library, not dmpcsim run): nothing shown to compare
+  summary::Summary stored;
+  try {
+    stored = parse_summary_json(q.get_text(2), "run.summary_json");
+  } catch (const std::exception& e) {
+    out << "the run's summary does not parse: " << e.what() << "\n";
+    return false;
+  }
+  const std::string diff = reproducible_differences(stored, parse_summary_json(summary_json(r), "the re-execution's summary"));
+  if (!diff.empty()) {
+    out << "the run's summary differs from the re-execution's (wall-clock fields excepted; \"deleted\": in the log only, "
+           "\"added\": in the re-execution only, \"modified\": logged -> re-executed; a proto3 zero is absent):\n"
+        << diff;
+    return false;
+  }
   return true;
 }
 
@@ -102,7 +138,7 @@ enum class Compared { same, diverged, stopped };
 // `out`; `rows` counts the rows found identical. With `prefix`, the log may end first.
 Compared compare_table(Database& logged, Database& fresh, const std::string& table, const std::string& cols, bool prefix,
                        const std::function<bool()>& stopped, std::ostream& out, std::uint64_t& rows) {
-  const std::string order = table == "events" ? " ORDER BY seq" : " ORDER BY event_seq";
+  const std::string order = table == "events" ? " ORDER BY seq" : table == "robots" ? " ORDER BY robot" : " ORDER BY event_seq";
   Statement a(logged, "SELECT " + cols + " FROM " + table + order);
   Statement b(fresh, "SELECT " + cols + " FROM " + table + order);
   const auto diverged = [&](std::uint64_t row, const std::string& what) {
@@ -150,19 +186,23 @@ int verify_log(const std::string& db_path, std::ostream& out, const std::functio
       for (const char* s : {"", "-wal", "-shm", "-journal", ".replaced"}) std::filesystem::remove(p + s, ec);
     }
   } cleanup{tmp};
-  double re_executed_s = 0;
-  if (!re_execute(rc, tmp, stopped, threads, re_executed_s)) return 130;
+  RunResult re;
+  if (!re_execute(rc, tmp, stopped, threads, re)) return 130;
   Database fresh(tmp, Database::Mode::read_only);
   std::uint64_t compared = 0;
   for (const auto& [table, cols] : kCompared)
-    switch (compare_table(logged, fresh, table, cols, prefix, stopped, out, compared)) {
+    switch (compare_table(logged, fresh, table, cols, prefix && table != "robots", stopped, out, compared)) {
       case Compared::same: break;
       case Compared::diverged: return 1;
       case Compared::stopped: return 130;
     }
-  out << "verified: " << compared << " rows of events, messages, states and admm are identical to a re-execution"
-      << (prefix ? " (the log is of a run that did not finish: compared as a prefix, re-executed to t = " : "");
-  if (prefix) out << seconds_text(re_executed_s) << " s)";
+  bool has_summary = false;
+  if (!prefix && !same_run_row(logged, re, out, has_summary)) return 1;
+  out << "verified: " << compared << " rows of events, messages, states, admm and robots"
+      << (prefix        ? " are identical to a re-execution (the log is of a run that did not finish: compared as a prefix, re-executed to t = "
+          : has_summary ? ", and the run's fingerprint, event count and summary, are identical to a re-execution"
+                        : ", and the run's fingerprint and event count, are identical to a re-execution (the log holds no summary)");
+  if (prefix) out << seconds_text(re.sim_time_s) << " s; its fingerprint and summary are of the prefix, not compared)";
   out << "\n";
   return 0;
 }

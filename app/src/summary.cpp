@@ -1,6 +1,7 @@
 #include "dmpc/app/summary.hpp"
 
 #include <google/protobuf/util/json_util.h>
+#include <google/protobuf/util/message_differencer.h>
 
 #include <algorithm>
 #include <cmath>
@@ -113,6 +114,40 @@ summary::Summary parse_summary_json(const std::string& json, const std::string& 
   const auto st = pb::util::JsonStringToMessage(json, &s, o);
   if (!st.ok()) throw std::runtime_error(source + ": not a run summary (" + std::string(st.message()) + ")");
   return s;
+}
+
+namespace {
+
+void clear_wall_clock(pb::Message& m) {
+  const pb::Descriptor& d = *m.GetDescriptor();
+  const pb::Reflection& r = *m.GetReflection();
+  for (int i = 0; i < d.field_count(); ++i) {
+    const pb::FieldDescriptor& f = *d.field(i);
+    if (f.options().GetExtension(summary::wall_clock)) {
+      r.ClearField(&m, &f);
+    } else if (f.cpp_type() == pb::FieldDescriptor::CPPTYPE_MESSAGE) {
+      if (f.is_repeated())
+        for (int k = 0; k < r.FieldSize(m, &f); ++k) clear_wall_clock(*r.MutableRepeatedMessage(&m, &f, k));
+      else if (r.HasField(m, &f))
+        clear_wall_clock(*r.MutableMessage(&m, &f));
+    }
+  }
+}
+
+}  // namespace
+
+summary::Summary reproducible_part(summary::Summary s) {
+  clear_wall_clock(s);
+  return s;
+}
+
+std::string reproducible_differences(const summary::Summary& a, const summary::Summary& b) {
+  const summary::Summary ra = reproducible_part(a), rb = reproducible_part(b);
+  std::string report;
+  pb::util::MessageDifferencer d;
+  d.ReportDifferencesToString(&report);
+  d.Compare(ra, rb);
+  return report;
 }
 
 namespace {

@@ -23,6 +23,12 @@ std::string summary_json(const RunResult& r);
 // Parses summary JSON; throws std::runtime_error "SOURCE: not a run summary (why)".
 summary::Summary parse_summary_json(const std::string& json, const std::string& source);
 
+// `s` without its measured wall-clock fields (dmpc.summary.wall_clock, at any depth): the
+// part that a re-execution reproduces.
+summary::Summary reproducible_part(summary::Summary s);
+// The first differences of two summaries' reproducible parts, as text ("" if none).
+std::string reproducible_differences(const summary::Summary& a, const summary::Summary& b);
+
 // A readable summary for the terminal.
 std::string summary_text(const RunResult& r);
 // A time as the terminal texts print it: two decimals ("29.80", "0.10", "1234.50").
