@@ -2,6 +2,7 @@
 // determinism, scenario files and their errors.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
 #include <map>
 
@@ -138,6 +139,36 @@ TEST(Faults, ARobotRestartedWithinTheCycleOfItsCrashSitsOutThatCycleAndJoinsTheN
     if (threads == 1) fingerprint = r.fingerprint;
     else EXPECT_EQ(r.fingerprint, fingerprint);
   }
+}
+
+TEST(Faults, TheSummarysAdmmMeansCountTheIterationsACrashedCycleCompleted) {
+  // Robot 3 crashes at 1.035 s, after two 15-ms solves of cycle 10: that cycle began and
+  // completed two iterations (the log's admm rows and robot_cycles count them), but the
+  // summary's means left out every cycle that applied no theta.
+  std::string text = read_text_file(scenario_path("paper_crash.textproto"), "paper_crash");
+  text.replace(text.find("duration_s: 60"), 14, "duration_s: 2");
+  text.replace(text.find("timing { dt_s: 0.1 }"), 20, R"(timing { dt_s: 0.1 compute_time: "fixed" compute_fixed_s: 0.015 })");
+  text.replace(text.find("faults {"), std::string::npos, "faults { t_s: 1.035 kind: \"node_crash\" a: 3 }\n");
+  MemorySink trace;
+  RunOptions o;
+  o.extra_sink = &trace;
+  const RunResult r = run_scenario(load_scenario_text(text, "crash_mid_cycle"), o);
+  std::size_t cycles = 0, iterations = 0;
+  std::map<std::pair<std::int64_t, std::int64_t>, double> last_primal;  // (robot, cycle): after its last iteration
+  int crashed_iterations = -1;
+  for (const auto& x : trace.records()) {
+    if (x.kind == "cycle.begin") ++cycles;
+    if (x.kind == "admm.iter") {
+      ++iterations;
+      last_primal[{x.node, x.a}] = x.v[0];
+    }
+    if (x.kind == "cycle.end" && x.cause == "crashed") crashed_iterations = static_cast<int>(x.b);
+  }
+  ASSERT_EQ(crashed_iterations, 2) << "the crash falls after two iterations of its cycle";
+  EXPECT_EQ(r.iterations_mean, static_cast<double>(iterations) / static_cast<double>(cycles));
+  double sum = 0;
+  for (const auto& [k, v] : last_primal) sum += v;
+  EXPECT_NEAR(r.primal.mean, sum / static_cast<double>(last_primal.size()), 1e-12 * std::abs(r.primal.mean));
 }
 
 TEST(Scenarios, EveryShippedScenarioLoads) {

@@ -453,6 +453,10 @@ Task<Robot::CycleOutcome> Robot::iterate(int c, Time t_end) {
   else if (reason == trace::cycle_end::n_max) ++stats_.cycles_n_max;
   else if (reason == trace::cycle_end::solve_overrun) ++stats_.solve_overruns;
   else ++stats_.windows_exhausted;
+  // Every cycle that began counts, a crashed one too (its iterations completed before the
+  // crash are in the log's admm rows and robot_cycles): not only those that applied theta.
+  stats_.iterations_completed.push_back(out.iterations);
+  if (out.iterations > 0) stats_.final_residuals.push_back(out.residuals);
   emit(trace::CycleEnd{.robot = id_, .cycle = c, .iterations = out.iterations, .reason = reason});
   co_return out;
 }
@@ -498,8 +502,6 @@ void Robot::apply(int c, const CycleOutcome& out) {
                                                         ") in cycle " + std::to_string(c) + " after " +
                                                         std::to_string(stats_.solve_failures) + " failed solves");
   states_.back().theta = applied_;
-  stats_.iterations_completed.push_back(out.iterations);
-  if (out.iterations > 0) stats_.final_residuals.push_back(out.residuals);
   emit(trace::ThetaApply{.robot = id_, .cycle = c, .iterations = out.iterations, .theta1 = applied_.x(), .theta2 = applied_.y()});
 }
 

@@ -71,7 +71,7 @@ struct RobotStats {
   std::vector<float> solve_wall_s;  // single precision: 4 bytes a solve (12 000 a robot-minute)
   int solve_failures = 0;
   std::vector<Residuals> final_residuals;  // after the last completed iteration of each cycle
-  std::vector<int> iterations_completed;   // per cycle
+  std::vector<int> iterations_completed;   // per cycle that began (cycle.begin), a crashed one too
   std::uint64_t stale_messages = 0;
   std::uint64_t decode_errors = 0;
   std::uint64_t future_messages = 0;  // dropped: beyond the inbox window, or the queue full
