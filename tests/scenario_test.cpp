@@ -223,6 +223,45 @@ TEST(ScenarioOverrides, AnEmptyValueClearsAFieldAndAnIndexOnePastTheEndAppends) 
   EXPECT_NE(a.scenario_text.find("\"a\""), std::string::npos) << a.scenario_text;
 }
 
+TEST(ScenarioOverrides, AWholeMapClearsAndAChangeOfCurveNamesTheSetAndTheCurvesParameters) {
+  // curve.params= was refused ("a map field takes one key"), and switching curves kept the
+  // file's parameters, refused as the file's, not the --set's.
+  const Refusal kept = paper_with({{"curve.name", "circle"}});
+  EXPECT_EQ(kept.sets, std::vector<std::string>{"curve.name"}) << kept.what;
+  EXPECT_NE(kept.what.find("has no parameter 'a' (its parameters: cx, cy, r;"), std::string::npos) << kept.what;
+  const RunConfig c = load_scenario(paper_path(), {{"curve.name", "circle"}, {"curve.params", ""}});
+  EXPECT_EQ(c.curve_name, "circle");
+  EXPECT_TRUE(c.curve_params.empty());
+}
+
+TEST(ScenarioOverrides, AConflictAnOverrideCausedIsBlamedOnThatOverride) {
+  // The file's field is refused because of what a --set changed: the --set is named.
+  const std::pair<Override, std::string> cases[] = {
+      {{"controller.theta_max", "0.3"}, "--set controller.theta_max: controller.theta_d1: |0.5| is above theta_max = 0.3"},
+      {{"robots.start", "{x: 1 y: 1}"}, "--set robots.start: robots.count: is set but ignored when start positions are listed"},
+      {{"robots.placement.kind", "ring"}, "--set robots.placement.kind: robots.line_from: is set but ignored by robots.placement.kind ring"},
+  };
+  for (const auto& [o, said] : cases) {
+    const Refusal r = paper_with({o});
+    EXPECT_EQ(r.what.rfind(said, 0), 0u) << r.what;
+    EXPECT_EQ(r.sets, std::vector<std::string>{o.path}) << r.what;
+  }
+  const Refusal fixed = paper_with({{"timing.compute_time", "fixed"}, {"timing.compute_fixed_s", "0.01"}, {"timing.compute_time", "zero"}});
+  EXPECT_NE(fixed.what.find("--set timing.compute_fixed_s, --set timing.compute_time: timing.compute_fixed_s: is set but ignored"),
+            std::string::npos) << fixed.what;
+}
+
+TEST(ScenarioController, AGainsKAloneChangesTheDefaultFunction) {
+  // convergence_gain { k: 2 } without a kind was refused as "unknown gain function ''".
+  const RunConfig g = load_scenario(paper_path(), {{"controller.convergence_gain.k", "2"}});
+  EXPECT_EQ(g.controller.field.G.kind, agents::Gain::Kind::tanh_neg);
+  EXPECT_EQ(g.controller.field.G.k, 2.0);
+  const RunConfig h = load_scenario(paper_path(), {{"controller.circulation_gain.k", "0.5"}});
+  EXPECT_EQ(h.controller.field.H.kind, agents::Gain::Kind::constant);
+  EXPECT_EQ(h.controller.field.H.k, 0.5);
+  EXPECT_NE(paper_with({{"controller.convergence_gain.kind", "cosh"}}).what.find("unknown gain function 'cosh'"), std::string::npos);
+}
+
 TEST(ScenarioValidation, ASeedAboveTwoToTheSixtyThreeIsRefusedSinceTheLogsStoreItSigned) {
   // SQLite's integers are signed 64-bit: 2^64 - 1 would read back as -1 from run.seed.
   const Refusal r = paper_with({{"seed", "9223372036854775808"}});

@@ -145,8 +145,12 @@ void apply_override(Scenario& sc, const Override& o) {
     if (st.index >= 0 && (!f->is_repeated() || f->is_map()))
       fail(st.name + " is not a list; it takes no index (write " + st.name + " without [" + std::to_string(st.index) + "])");
     if (f->is_map()) {
-      // map<string, double>: path.to.map.KEY=value
-      if (i + 2 != steps.size()) fail("a map field takes one key: " + st.name + ".KEY=VALUE");
+      // map<string, double>: path.to.map.KEY=value; path.to.map= (no value) clears the map
+      if (last && o.value.empty()) {
+        r->ClearField(msg, f);
+        return;
+      }
+      if (i + 2 != steps.size()) fail("a map field takes one key: " + st.name + ".KEY=VALUE (" + st.name + "= clears it)");
       if (steps[i + 1].index >= 0) fail("a map key takes no index");
       const std::string key = steps[i + 1].name;
       const pb::FieldDescriptor* kf = f->message_type()->FindFieldByName("key");

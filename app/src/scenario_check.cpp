@@ -151,4 +151,8 @@ void Check::unused(const Path& p, bool set, const std::string& because, const st
   if (set) L_.fail(p, "is set but ignored " + because + (hint.empty() ? "" : "; " + hint));
 }
 
+void Check::unused(const Path& p, bool set, const std::string& because, const std::string& hint, const Path& cause) const {
+  if (set) L_.fail({p, cause}, "is set but ignored " + because + (hint.empty() ? "" : "; " + hint));
+}
+
 }  // namespace dmpc::app::detail

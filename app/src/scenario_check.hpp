@@ -67,6 +67,9 @@ class Check {
   Duration duration(const Path& p, double s, double lo, double hi, Bound lo_b = closed) const;
   // A field that the selected model or kind ignores must not be set.
   void unused(const Path& p, bool set, const std::string& because, const std::string& hint) const;
+  // The same, ignored because of the field `cause` (blamed if an override set it: --set
+  // robots.start over a file's robots.count names the --set).
+  void unused(const Path& p, bool set, const std::string& because, const std::string& hint, const Path& cause) const;
   const Locator& loc() const { return L_; }
 
  private:

@@ -78,7 +78,13 @@ void convert_curve(const scenario::Scenario& sc, const Check& C, RunConfig& rc) 
   }
   const std::map<std::string, double> params(sc.curve().params().begin(), sc.curve().params().end());
   for (const auto& [k, v] : params) {
-    if (!entry->defaults.count(k)) C.loc().fail(P({"curve", "params"}), "curve '" + rc.curve_name + "' has no parameter '" + k + "'");
+    if (!entry->defaults.count(k))
+      C.loc().fail({P({"curve", "params"}), P({"curve", "name"})}, "curve '" + rc.curve_name + "' has no parameter '" + k + "'" +
+                   " (its parameters: " + [&] {
+                     std::string names;
+                     for (const auto& [n, d] : entry->defaults) names += (names.empty() ? "" : ", ") + n;
+                     return names;
+                   }() + "; after a change of curve.name, --set curve.params= clears the old ones)");
     const std::string field = "curve.params." + k;
     if (!std::isfinite(v) || std::abs(v) > kMaxParam)
       C.loc().fail(P({"curve", "params"}), field + " must be a finite number in [-1e6, 1e6], got " + num(v));
@@ -105,7 +111,7 @@ Placement placement_of(const scenario::Robots& rb, const Check& C, const RunConf
   auto unused = [&](const char* f, bool has, std::initializer_list<K> readers) {
     for (K k : readers)
       if (k == kind) return;
-    C.unused(at(pp, f), has || L.written(at(pp, f)), because, "");
+    C.unused(at(pp, f), has || L.written(at(pp, f)), because, "", at(pp, "kind"));
   };
   unused("center", pl.has_center(), {K::ring, K::annulus});
   unused("radius_m", pl.has_radius_m(), {K::ring});
@@ -120,8 +126,8 @@ Placement placement_of(const scenario::Robots& rb, const Check& C, const RunConf
   unused("min_separation_m", pl.has_min_separation_m(), {K::box, K::annulus});
   unused("placement_seed", pl.has_placement_seed(), {K::box, K::annulus});
   if (kind != K::line) {
-    C.unused(P({"robots", "line_from"}), rb.has_line_from(), because, "");
-    C.unused(P({"robots", "line_step"}), rb.has_line_step(), because, "");
+    C.unused(P({"robots", "line_from"}), rb.has_line_from(), because, "", at(pp, "kind"));
+    C.unused(P({"robots", "line_step"}), rb.has_line_step(), because, "", at(pp, "kind"));
   }
   const double sep = pl.has_min_separation_m() ? C.real(at(pp, "min_separation_m"), pl.min_separation_m(), 0, kMaxCoord, "m")
                                                : 2 * rc.robot_radius;
@@ -193,10 +199,11 @@ void convert_robots(const scenario::Robots& rb, const Check& C, const Limits& li
   rc.robot_radius = rb.has_radius_m() ? C.real(P({"robots", "radius_m"}), rb.radius_m(), 1e-3, 100, "m") : 0.3;
   if (rb.start_size() > 0) {
     const std::string because = "when start positions are listed";
-    C.unused(P({"robots", "count"}), rb.has_count(), because, "give either start positions or count with a placement, not both");
-    C.unused(P({"robots", "placement"}), rb.has_placement(), because, "");
-    C.unused(P({"robots", "line_from"}), rb.has_line_from(), because, "");
-    C.unused(P({"robots", "line_step"}), rb.has_line_step(), because, "");
+    const Path start = P({"robots", "start"});
+    C.unused(P({"robots", "count"}), rb.has_count(), because, "give either start positions or count with a placement, not both", start);
+    C.unused(P({"robots", "placement"}), rb.has_placement(), because, "", start);
+    C.unused(P({"robots", "line_from"}), rb.has_line_from(), because, "", start);
+    C.unused(P({"robots", "line_step"}), rb.has_line_step(), because, "", start);
     (void)C.count(P({"robots", "start"}), rb.start_size(), 1, lim.robots, "robots", true);
     for (int i = 0; i < rb.start_size(); ++i) rc.start.push_back(point(C, Path{{"robots", -1}, {"start", i}}, rb.start(i)));
     rc.placement = ExplicitPlacement{};
@@ -226,6 +233,9 @@ void convert_controller(const scenario::Controller& c, const Check& C, const Lim
   cc.theta_max = c.has_theta_max() ? C.real(P({"controller", "theta_max"}), c.theta_max(), 0, 1e3, "rad/s", Check::open) : 1;
   const double tm = cc.theta_max;
   auto theta_d = [&](bool has, double v, const char* name) {
+    if (has && std::isfinite(v) && std::abs(v) > tm)  // blamed on a --set of theta_max too, which made it so
+      C.loc().fail({P({"controller", name}), P({"controller", "theta_max"})},
+                   "|" + num(v) + "| is above theta_max = " + num(tm) + " rad/s (|theta_d| <= theta_max)");
     return has ? C.real(P({"controller", name}), v, -tm, tm, "rad/s (|theta_d| <= theta_max)") : 0.5;
   };
   cc.weights.theta_d = {theta_d(c.has_theta_d1(), c.theta_d1(), "theta_d1"), theta_d(c.has_theta_d2(), c.theta_d2(), "theta_d2")};
@@ -237,6 +247,10 @@ void convert_controller(const scenario::Controller& c, const Check& C, const Lim
   auto gain = [&](const scenario::Gain& g, bool present, agents::Gain def, const char* name) {
     if (!present) return def;
     const double k = g.has_k() ? C.real(P({"controller", name, "k"}), g.k(), -kMaxParam, kMaxParam, "") : 1.0;
+    if (g.kind().empty()) {  // only k given: the default function with it (docs/SCENARIOS.md)
+      def.k = k;
+      return def;
+    }
     try {
       return agents::Gain::parse(g.kind(), k);
     } catch (const std::exception& e) {
@@ -300,8 +314,11 @@ void convert_timing(const scenario::Timing& t, const Check& C, const Limits& lim
                                            {{"zero", agents::ComputeTime::zero}, {"fixed", agents::ComputeTime::fixed},
                                             {"measured", agents::ComputeTime::measured}});
   const std::string because = "by timing.compute_time " + (t.compute_time().empty() ? std::string("zero (the default)") : t.compute_time());
-  if (tm.compute != agents::ComputeTime::fixed) C.unused(P({"timing", "compute_fixed_s"}), t.has_compute_fixed_s(), because, "set compute_time: fixed too");
-  if (tm.compute != agents::ComputeTime::measured) C.unused(P({"timing", "compute_factor"}), t.has_compute_factor(), because, "set compute_time: measured too");
+  const Path compute = P({"timing", "compute_time"});
+  if (tm.compute != agents::ComputeTime::fixed)
+    C.unused(P({"timing", "compute_fixed_s"}), t.has_compute_fixed_s(), because, "set compute_time: fixed too", compute);
+  if (tm.compute != agents::ComputeTime::measured)
+    C.unused(P({"timing", "compute_factor"}), t.has_compute_factor(), because, "set compute_time: measured too", compute);
   if (t.has_compute_fixed_s()) tm.compute_fixed = C.duration(P({"timing", "compute_fixed_s"}), t.compute_fixed_s(), 0, 3600);
   if (t.has_compute_factor()) tm.compute_factor = C.real(P({"timing", "compute_factor"}), t.compute_factor(), 0, 1e6, "", Check::open);
   tm.plant_integrator = choose<agents::Integrator>(C, P({"timing", "plant_integrator"}), t.plant_integrator(),
