@@ -707,20 +707,22 @@ TEST(LiveLog, StartedAtHasMicrosecondsSoThatAnEventsWallTimeFollowsFromIt) {
 }
 
 TEST(LiveSection, ANonLoopbackAddressMustBeAskedForExplicitly) {
-  app::RunConfig rc = app::load_scenario(scenario_file("paper.textproto"), {{"live.address", "\"10.0.0.1\""}});
+  // Refused when the scenario is loaded, by any command (the section is range-checked
+  // whatever reads it), and blamed on the --set.
   try {
-    app::live_section(rc);
+    app::load_scenario(scenario_file("paper.textproto"), {{"live.address", "\"10.0.0.1\""}});
     FAIL() << "a non-loopback address was accepted";
   } catch (const app::ScenarioError& e) {
     EXPECT_EQ(e.field(), "live.address");
     EXPECT_NE(std::string(e.what()).find("allow_non_loopback"), std::string::npos) << e.what();
+    EXPECT_EQ(std::string(e.what()).rfind("--set live.address: ", 0), 0u) << e.what();
   }
-  rc = app::load_scenario(scenario_file("paper.textproto"),
+  app::RunConfig rc = app::load_scenario(scenario_file("paper.textproto"),
                           {{"live.address", "\"10.0.0.1\""}, {"live.allow_non_loopback", "true"}});
   EXPECT_EQ(app::live_section(rc).address, "10.0.0.1");
   EXPECT_EQ(app::live_section(paper(1)).address, "127.0.0.1");
-  rc = app::load_scenario(scenario_file("paper.textproto"), {{"live.base_port", "65530"}});
-  EXPECT_THROW(app::live_section(rc), app::ScenarioError);  // 65530 + 7 is not a port
+  EXPECT_THROW(app::load_scenario(scenario_file("paper.textproto"), {{"live.base_port", "65530"}}),
+               app::ScenarioError);  // 65530 + 7 is not a port
 }
 
 TEST(LiveSection, ABadValueGivenWithSetIsBlamedOnThatSetNotOnTheFile) {
@@ -731,6 +733,21 @@ TEST(LiveSection, ABadValueGivenWithSetIsBlamedOnThatSetNotOnTheFile) {
       << file_text(err);
   ASSERT_EQ(run_command(cmd + "--set 'live={base_port: 65530}' 2> " + err), 2);
   EXPECT_NE(file_text(err).find("error: --set live: live.base_port:"), std::string::npos) << file_text(err);
+  std::filesystem::remove(err);
+}
+
+TEST(LiveSection, AFixedComputeTimeIsReplacedByTheMeasuredOneWithItsFieldAndSaidSo) {
+  // Live replaced compute_time by measured but kept compute_fixed_s, then refused that as
+  // "set but ignored by measured; set compute_time: fixed too", which the user had done.
+  const std::string err = temp_path("live-fixed.err");
+  ASSERT_EQ(run_command(std::string(DMPCSIM_BIN) + " live " + scenario_file("paper.textproto") +
+                        " --time-scale 4 --set duration_s=0.3 --set timing.compute_time=fixed --set timing.compute_fixed_s=0.02 -q 2> " + err),
+            0)
+      << file_text(err);
+  EXPECT_NE(file_text(err).find("note: compute time is the real one (timing.compute_time = measured, factor = time scale 4); "
+                                "the scenario's fixed 0.02 s is not used"),
+            std::string::npos)
+      << file_text(err);
   std::filesystem::remove(err);
 }
 

@@ -251,6 +251,16 @@ TEST(ScenarioOverrides, AConflictAnOverrideCausedIsBlamedOnThatOverride) {
             std::string::npos) << fixed.what;
 }
 
+TEST(ScenarioValidation, TheLiveSectionIsRangeCheckedByEveryCommandWhereItWasWritten) {
+  // run and sweep ignore the section, but took any value there without a word.
+  const Refusal file = refusal(paper_text() + "live { time_scale: 500 }\n");
+  EXPECT_EQ(file.field, "live.time_scale");
+  EXPECT_NE(file.what.find("t.textproto:37:8: live.time_scale: must be in [0.01, 100], got 500"), std::string::npos) << file.what;
+  const Refusal set = paper_with({{"live", "{address: \"not-an-ip\"}"}});
+  EXPECT_EQ(set.what.rfind("--set live: live.address: 'not-an-ip' is not an IPv4 address", 0), 0u) << set.what;
+  EXPECT_NO_THROW(load_scenario(paper_path(), {{"live.time_scale", "4"}, {"live.base_port", "47000"}}));
+}
+
 TEST(ScenarioController, AGainsKAloneChangesTheDefaultFunction) {
   // convergence_gain { k: 2 } without a kind was refused as "unknown gain function ''".
   const RunConfig g = load_scenario(paper_path(), {{"controller.convergence_gain.k", "2"}});

@@ -292,6 +292,10 @@ TEST(SweepPlan, BadInputNamesTheLineTheFieldAndTheCombination) {
   EXPECT_NE(e.find("cannot open the scenario file"), std::string::npos) << e;
   e = expect_error(b + "axes { field: \"admm.n_max\" valuez: [\"1\"] }\n");
   EXPECT_NE(e.find("s.textproto:2:"), std::string::npos) << e;
+  // An axis on the live section: every run would be the same (run ignores the section).
+  e = expect_error(b + "axes { field: \"live.time_scale\" values: [\"1\", \"2\"] }\n");
+  EXPECT_NE(e.find("s.textproto:2:"), std::string::npos) << e;
+  EXPECT_NE(e.find("axes[0].field: live.time_scale changes nothing in a sweep"), std::string::npos) << e;
 }
 
 TEST(Sweep, ResultsMatchThePerRunSummaries) {

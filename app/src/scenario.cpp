@@ -3,11 +3,13 @@
 #include <google/protobuf/io/tokenizer.h>
 #include <google/protobuf/text_format.h>
 
+#include <algorithm>
 #include <charconv>
 #include <filesystem>
 #include <fstream>
 #include <memory>
 
+#include "dmpc/app/scenario_live.hpp"
 #include "scenario_check.hpp"
 
 namespace dmpc::app {
@@ -245,6 +247,21 @@ RunConfig load_scenario_text(const std::string& text, const std::string& source,
   const detail::Locator L(source, &tree, overrides);
   RunConfig rc = detail::convert(sc, L, options);
   pb::TextFormat::PrintToString(sc, &rc.scenario_text);
+  // The live section is read by dmpcsim live only, but range-checked whatever the command
+  // (docs/SCENARIOS.md): a bad value is refused where it was written, or on its --set.
+  if (sc.has_live()) {
+    try {
+      (void)live_section(rc);
+    } catch (const ScenarioError& e) {
+      const std::string prefix = rc.source + ": " + e.field() + ": ", what = e.what();
+      detail::Path path;
+      for (std::size_t at = 0, dot; at <= e.field().size(); at = dot + 1) {
+        dot = std::min(e.field().find('.', at), e.field().size());
+        path.emplace_back(e.field().substr(at, dot - at), -1);
+      }
+      L.fail(path, what.rfind(prefix, 0) == 0 ? what.substr(prefix.size()) : what);
+    }
+  }
   return rc;
 }
 

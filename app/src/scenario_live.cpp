@@ -78,8 +78,13 @@ std::vector<LiveOverride> live_overrides(const RunConfig& rc, const LiveSection&
   std::vector<LiveOverride> out;
   const auto& t = rc.timing;
   if (t.compute != agents::ComputeTime::measured || t.compute_factor != s.time_scale) {
-    out.push_back({{"timing.compute_time", "measured"}, "compute time is the real one (timing.compute_time = measured, factor = time scale " + num(s.time_scale) + ")"});
+    const bool fixed = t.compute == agents::ComputeTime::fixed;
+    out.push_back({{"timing.compute_time", "measured"},
+                   "compute time is the real one (timing.compute_time = measured, factor = time scale " + num(s.time_scale) + ")" +
+                       (fixed ? "; the scenario's fixed " + num(t.compute_fixed.seconds()) + " s is not used" : "")});
     out.push_back({{"timing.compute_factor", num17(s.time_scale)}, ""});
+    // The fixed time's field would be set but ignored by measured: it goes with its mode.
+    if (fixed) out.push_back({{"timing.compute_fixed_s", ""}, ""});
   }
   auto fill = [&](Duration w, double v, const char* name) {
     if (w.ns() != 0) return;

@@ -67,6 +67,9 @@ SweepAxis read_axis(const sweep::Axis& a, int i, const SweepLocator& L) {
   SweepAxis ax;
   ax.field = a.field();
   if (ax.field.empty()) throw ScenarioError(L.at("axes", i) + at + ".field: missing (a scenario field path, e.g. network.loss.p)");
+  if (ax.field == "live" || ax.field.rfind("live.", 0) == 0)
+    throw ScenarioError(L.at_axis(i, "field") + at + ".field: " + ax.field +
+                        " changes nothing in a sweep: its runs are dmpcsim run, which ignores the live section (docs/SCENARIOS.md)");
   const bool has_range = a.has_range();
   if (has_range && a.values_size() > 0) throw ScenarioError(L.at_axis(i, "range") + at + ": give values or range, not both");
   if (has_range) {
