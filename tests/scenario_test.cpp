@@ -41,6 +41,11 @@ Refusal refusal(const std::string& text, const std::vector<Override>& o = {}, co
   return r;
 }
 Refusal paper_with(const std::vector<Override>& o, const LoadOptions& opt = {}) { return refusal(paper_text(), o, opt); }
+// Loads `text` with `o`; throws a std::runtime_error with the refusal's text if refused.
+void refusal_free(const std::string& text, const std::vector<Override>& o) {
+  const Refusal r = refusal(text, o);
+  if (r.refused) throw std::runtime_error(r.what);
+}
 
 constexpr const char* kTwo = "robots { count: 2 line_from { x: 3 } line_step { y: 1 } }\n";
 
@@ -259,6 +264,25 @@ TEST(ScenarioValidation, TheLiveSectionIsRangeCheckedByEveryCommandWhereItWasWri
   const Refusal set = paper_with({{"live", "{address: \"not-an-ip\"}"}});
   EXPECT_EQ(set.what.rfind("--set live: live.address: 'not-an-ip' is not an IPv4 address", 0), 0u) << set.what;
   EXPECT_NO_THROW(load_scenario(paper_path(), {{"live.time_scale", "4"}, {"live.base_port", "47000"}}));
+}
+
+TEST(ScenarioFaults, AScriptThatContradictsItselfIsRefusedInTheOrderTheEngineRunsIt) {
+  // A restart of a robot that never went down was taken, and reset its running controller.
+  const std::string crash = read_text_file(std::string(DMPC_SOURCE_DIR) + "/scenarios/paper_crash.textproto", "s");  // robot 3 at 15 s
+  Refusal r = paper_with({{"faults[0].t_s", "0.5"}, {"faults[0].kind", "node_restart"}, {"faults[0].a", "1"}});
+  EXPECT_NE(r.what.find("faults[0].kind: robot 1 is not down at 0.5 s"), std::string::npos) << r.what;
+  r = paper_with({{"faults[0].t_s", "0.5"}, {"faults[0].kind", "heal"}});
+  EXPECT_NE(r.what.find("there is no partition to heal at 0.5 s"), std::string::npos) << r.what;
+  r = refusal(crash, {{"faults[1].t_s", "20"}, {"faults[1].kind", "node_crash"}, {"faults[1].a", "3"}});
+  EXPECT_NE(r.what.find("faults[1].kind: robot 3 is already down at 20 s (crashed by faults[0] at 15 s"), std::string::npos) << r.what;
+  // Time order, not file order: a restart listed before its crash but later in time is fine,
+  // and so are a crash, restart and crash again, and a partition healed.
+  EXPECT_NO_THROW(refusal_free(crash, {{"faults[1].t_s", "18"}, {"faults[1].kind", "node_restart"}, {"faults[1].a", "3"},
+                                       {"faults[2].t_s", "19"}, {"faults[2].kind", "node_crash"}, {"faults[2].a", "3"}}));
+  EXPECT_NO_THROW(refusal_free(paper_text(), {{"faults[0].t_s", "9"}, {"faults[0].kind", "node_restart"}, {"faults[0].a", "2"},
+                                              {"faults[1].t_s", "4"}, {"faults[1].kind", "node_crash"}, {"faults[1].a", "2"},
+                                              {"faults[2].t_s", "5"}, {"faults[2].kind", "partition"}, {"faults[2].groups", "{robots: [0, 1]}"},
+                                              {"faults[3].t_s", "6"}, {"faults[3].kind", "heal"}}));
 }
 
 TEST(ScenarioController, AGainsKAloneChangesTheDefaultFunction) {

@@ -1,5 +1,6 @@
 // The scenario's network and faults as typed configs, and the warnings about valid but
 // meaningless combinations. Ranges as in docs/SCENARIOS.md.
+#include <algorithm>
 #include <cmath>
 
 #include "scenario_check.hpp"
@@ -186,6 +187,43 @@ void convert_faults(const scenario::Scenario& sc, const Check& C, const Limits& 
         break;
     }
     rc.faults.push_back(F);
+  }
+  // The script in the order the engine runs it (by time, equal times in file order): a
+  // crash of a robot that is down, a restart of one that is up (it would reset a running
+  // controller) and a heal without a partition contradict it.
+  std::vector<int> order(rc.faults.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+  std::stable_sort(order.begin(), order.end(), [&](int x, int y) { return rc.faults[x].t < rc.faults[y].t; });
+  std::vector<int> crashed_by(static_cast<std::size_t>(nr), -1);
+  int partition = -1;
+  for (int i : order) {
+    const auto& F = rc.faults[static_cast<std::size_t>(i)];
+    const Path kind{{"faults", i}, {"kind", -1}};
+    const std::string at = " at " + num(F.t_s) + " s";
+    auto by = [&](int j) { return "faults[" + std::to_string(j) + "] at " + num(rc.faults[static_cast<std::size_t>(j)].t_s) + " s"; };
+    switch (F.kind) {
+      case FaultKind::node_crash: {
+        int& c = crashed_by[static_cast<std::size_t>(F.a)];
+        if (c >= 0)
+          C.loc().fail(kind, "robot " + std::to_string(F.a) + " is already down" + at + " (crashed by " + by(c) + ", not restarted since)");
+        c = i;
+        break;
+      }
+      case FaultKind::node_restart: {
+        int& c = crashed_by[static_cast<std::size_t>(F.a)];
+        if (c < 0)
+          C.loc().fail(kind, "robot " + std::to_string(F.a) + " is not down" + at +
+                                 " (no node_crash of it before): a restart would reset a running controller");
+        c = -1;
+        break;
+      }
+      case FaultKind::partition: partition = i; break;
+      case FaultKind::heal:
+        if (partition < 0) C.loc().fail(kind, "there is no partition to heal" + at + " (no partition fault before, or healed already)");
+        partition = -1;
+        break;
+      default: break;
+    }
   }
 }
 
