@@ -456,6 +456,13 @@ TEST(NoClobber, ADbLogInADirectoryThatCannotTakeItIsAUsageErrorNamingTheDirector
   fs::remove_all(dir);
 }
 
+TEST(Usage, AnOptionGivenTwiceIsNamedInPlainWords) {
+  // CLI11's own text was "--seed: At Most 1 required but received 2".
+  std::string err;
+  EXPECT_EQ(dmpcsim("run " + paper_path() + kQuick + " --seed 7 --seed 8", &err), 2);
+  EXPECT_NE(err.find("dmpcsim run: error: --seed is given 2 times; give it once; see dmpcsim run --help"), std::string::npos) << err;
+}
+
 TEST(NoClobber, ADbLogOrSummaryInADirectoryThatIsNotWritableIsAUsageError) {
   // As root, access() passes on a directory's mode bits; a read-only mount refuses anyone.
   const std::string dir = fresh_dir("db-ro"), ro = dir + "/ro";

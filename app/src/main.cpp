@@ -42,6 +42,8 @@ int parse_failure(const CLI::App& root, const CLI::ParseError& e, const std::str
     const std::string extras = what.substr(what.find(": ") + 2);
     what = (extras[0] == '-' ? "unknown option '" : "unexpected argument '") + extras.substr(0, extras.find(' ')) + "'";
   }
+  if (dynamic_cast<const CLI::ArgumentMismatch*>(&e) && what.find(": At Most 1 required but received ") != std::string::npos)
+    what = what.substr(0, what.find(':')) + " is given " + what.substr(what.rfind(' ') + 1) + " times; give it once";  // --seed 7 --seed 8
   if (dynamic_cast<const CLI::RequiredError*>(&e) && what.find("subcommand") != std::string::npos)
     what = cmd == "dmpcsim" && !first.empty() && first[0] != '-' ? "unknown command '" + first + "'"
           : !first.empty() ? "unknown option '" + first + "'" : "no command given";

@@ -12,8 +12,9 @@ namespace {
 
 constexpr const char* kExportHelp = R"(
 Writes the event log LOG as CSV files with a header row into DIR (created if needed):
-trajectories.csv, message_fates.csv and residuals.csv (the SQL views, with units in the
-column names) and run.csv, robots.csv, topology.csv and events.csv (the tables). Numbers
+trajectories.csv, message_fates.csv and residuals.csv (views with units in the column
+names), run.csv, robots.csv and topology.csv (tables) and events.csv (the view of every
+record, in order). Numbers
 are written in the shortest form that reads back as the same double.
 
 A log of level states or summary (dmpcsim run --db-level) keeps no message records: it is
