@@ -721,8 +721,11 @@ TEST(LiveSection, ANonLoopbackAddressMustBeAskedForExplicitly) {
                           {{"live.address", "\"10.0.0.1\""}, {"live.allow_non_loopback", "true"}});
   EXPECT_EQ(app::live_section(rc).address, "10.0.0.1");
   EXPECT_EQ(app::live_section(paper(1)).address, "127.0.0.1");
-  EXPECT_THROW(app::load_scenario(scenario_file("paper.textproto"), {{"live.base_port", "65530"}}),
-               app::ScenarioError);  // 65530 + 7 is not a port
+  // 65530 + 7 is not a port: the team's check, which live makes (loading takes it).
+  rc = app::load_scenario(scenario_file("paper.textproto"), {{"live.base_port", "65530"}});
+  EXPECT_THROW(app::live_section(rc), app::ScenarioError);
+  EXPECT_NO_THROW(app::live_section(rc, false));
+  EXPECT_THROW(app::load_scenario(scenario_file("paper.textproto"), {{"live.base_port", "80"}}), app::ScenarioError);  // below 1024
 }
 
 TEST(LiveSection, ABadValueGivenWithSetIsBlamedOnThatSetNotOnTheFile) {
@@ -733,6 +736,15 @@ TEST(LiveSection, ABadValueGivenWithSetIsBlamedOnThatSetNotOnTheFile) {
       << file_text(err);
   ASSERT_EQ(run_command(cmd + "--set 'live={base_port: 65530}' 2> " + err), 2);
   EXPECT_NE(file_text(err).find("error: --set live: live.base_port:"), std::string::npos) << file_text(err);
+  // The team's ports depend on the robots' count: checked by live, blamed on the count's
+  // --set; run and sweep (which ignore the section) take it.
+  const std::string three = temp_path("three.textproto");
+  std::ofstream(three) << "robots { count: 3 line_from { x: 3 } line_step { y: 1 } }\nduration_s: 1\nlive { base_port: 65532 }\n";
+  ASSERT_EQ(run_command(std::string(DMPCSIM_BIN) + " run " + three + " --set robots.count=8 -q 2> " + err), 0) << file_text(err);
+  ASSERT_EQ(run_command(std::string(DMPCSIM_BIN) + " live " + three + " --set robots.count=8 -q 2> " + err), 2);
+  EXPECT_NE(file_text(err).find("error: --set robots.count: live.base_port: robots bind base_port .. base_port + 7"), std::string::npos)
+      << file_text(err);
+  std::filesystem::remove(three);
   std::filesystem::remove(err);
 }
 

@@ -549,6 +549,9 @@ TEST(NetworkFromLog, OverridesOfTheImposedChannelOrTheSeedAreRefusedAndTheOtherN
     EXPECT_NE(err.find("--set " + path + ": --network-from-log "), std::string::npos) << err;
     EXPECT_FALSE(fs::exists(out)) << set;
   }
+  // The channel's own settings given again (as a sweep's set: lines would) change nothing: taken.
+  EXPECT_EQ(dmpcsim("replay " + db + " --network-from-log --quiet --set network.loss.p=0.1 --set seed=1 --summary - > /dev/null", &err), 0)
+      << err;
   EXPECT_EQ(dmpcsim("replay " + db + " --network-from-log --quiet --set network.range_m=2 --set admm.n_max=2 --db " + out, &err), 0) << err;
   eventlog::Database log(out, eventlog::Database::Mode::read_only);
   eventlog::Statement q(log, "SELECT count(*) FROM run WHERE scenario_text LIKE '%range_m: 2%'");
@@ -573,6 +576,8 @@ TEST(VerifyRunRow, AnEditedFingerprintEventCountSummaryOrStartPositionDoesNotVer
       {"UPDATE run SET summary_json = replace(summary_json, '\"collisions\": 0', '\"collisions\": 3')",
        "the run's summary differs from the re-execution's"},
       {"UPDATE robots SET x0_m = x0_m + 1e-9 WHERE robot = 3", "first divergence in robots at row 3, column x0_m"},
+      // Written by another version: the mismatch says so, since fingerprints may differ.
+      {"UPDATE run SET fingerprint = '0000000000000000', git_revision = 'abc123'", "(the log was written by dmpcsim "},
   };
   for (const auto& [sql, said] : edits) {
     const std::string copy = dir + "/edited.sqlite";

@@ -275,6 +275,20 @@ TEST(ScenarioFaults, AScriptThatContradictsItselfIsRefusedInTheOrderTheEngineRun
   EXPECT_NE(r.what.find("there is no partition to heal at 0.5 s"), std::string::npos) << r.what;
   r = refusal(crash, {{"faults[1].t_s", "20"}, {"faults[1].kind", "node_crash"}, {"faults[1].a", "3"}});
   EXPECT_NE(r.what.find("faults[1].kind: robot 3 is already down at 20 s (crashed by faults[0] at 15 s"), std::string::npos) << r.what;
+  // A --set that moved a fault into contradiction is named.
+  r = refusal(crash, {{"faults[1].t_s", "20"}, {"faults[1].kind", "node_restart"}, {"faults[1].a", "3"}, {"faults[0].t_s", "21"}});
+  EXPECT_EQ(r.what.rfind("--set faults[1].kind, --set faults[1].t_s, --set faults[1].a, --set faults[0].t_s: ", 0), 0u) << r.what;
+  EXPECT_NE(r.what.find("robot 3 is not down at 20 s (no node_crash of it before; faults[0] at 21 s comes after)"), std::string::npos) << r.what;
+  // A link fault that changes nothing: up when it is up, down when it is down.
+  r = paper_with({{"faults[0].t_s", "1"}, {"faults[0].kind", "link_up"}, {"faults[0].a", "0"}, {"faults[0].b", "1"}});
+  EXPECT_NE(r.what.find("the link 0 - 1 is not down at 1 s"), std::string::npos) << r.what;
+  r = paper_with({{"faults[0].t_s", "1"}, {"faults[0].kind", "link_down"}, {"faults[0].a", "0"}, {"faults[0].b", "1"},
+                  {"faults[1].t_s", "2"}, {"faults[1].kind", "link_down"}, {"faults[1].a", "1"}, {"faults[1].b", "0"}, {"faults[1].one_way", "true"}});
+  EXPECT_NE(r.what.find("the link 1 -> 0 is already down at 2 s (faults[0] at 1 s)"), std::string::npos) << r.what;
+  EXPECT_NO_THROW(refusal_free(paper_text(), {{"faults[0].t_s", "1"}, {"faults[0].kind", "link_down"}, {"faults[0].a", "0"}, {"faults[0].b", "1"},
+                                              {"faults[0].one_way", "true"}, {"faults[1].t_s", "2"}, {"faults[1].kind", "link_down"},
+                                              {"faults[1].a", "0"}, {"faults[1].b", "1"}}))
+      << "one way down, then both: the other direction goes down";
   // Time order, not file order: a restart listed before its crash but later in time is fine,
   // and so are a crash, restart and crash again, and a partition healed.
   EXPECT_NO_THROW(refusal_free(crash, {{"faults[1].t_s", "18"}, {"faults[1].kind", "node_restart"}, {"faults[1].a", "3"},

@@ -408,6 +408,16 @@ TEST(Sweep, AnotherSweepIsRefusedInADirectoryOfOneAndAnEditedVersionOfItResumesT
   }
   EXPECT_EQ(read(out + "/sweep.textproto"), plan);
   EXPECT_EQ(read(out + "/results.csv"), csv);
+  // A stored plan whose name cannot be read (damaged, or of another version) is no licence.
+  const std::string damaged = dir + "/damaged";
+  app::run_sweep(p, options(damaged));
+  std::ofstream(damaged + "/sweep.textproto", std::ios::app) << "no_such_field: 1\n";
+  try {
+    app::run_sweep(q, options(damaged));
+    ADD_FAILURE() << "a sweep ran over a plan it could not read";
+  } catch (const app::ScenarioError& e) {
+    EXPECT_NE(std::string(e.what()).find("holds a sweep whose sweep.textproto cannot be read"), std::string::npos) << e.what();
+  }
   // The same sweep, edited (another value of an axis): resumes, keeping the unchanged runs.
   std::string edited = one;
   edited.replace(edited.find("[\"0\", \"0.3\"]"), 12, "[\"0\", \"0.2\"]");

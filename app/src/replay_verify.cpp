@@ -99,20 +99,32 @@ bool re_execute(const RunConfig& rc, const std::string& path, const std::functio
 // A finished log's run row against the re-execution: its fingerprint, event count and
 // summary (without the measured wall-clock fields) are the re-execution's, or an edit or
 // another run's row is named on `out`.
-bool same_run_row(Database& logged, const RunResult& r, std::ostream& out, bool& has_summary) {
+// "dmpcsim VERSION (git REVISION)" of the log's writer.
+std::string written_by(Database& db) {
+  Statement q(db, "SELECT coalesce(dmpcsim_version, '?'), coalesce(git_revision, '?') FROM run WHERE id = 1");
+  return q.step() ? "dmpcsim " + q.get_text(0) + " (git " + q.get_text(1) + ")" : "an unknown dmpcsim";
+}
+
+bool same_run_row(Database& logged, Database& fresh, const RunResult& r, std::ostream& out, bool& has_summary) {
+  // Another version may hash or summarise differently (docs/DETERMINISM.md): said with a mismatch.
+  const std::string by = written_by(logged), self = written_by(fresh);
+  const std::string versions =
+      by == self ? "" : "  (the log was written by " + by + ", this is " + self +
+                            ": fingerprints and summary definitions may differ between versions, docs/DETERMINISM.md; "
+                            "run the scenario again with this one to compare)\n";
+  const auto mismatch = [&](const std::string& what) {
+    out << what << versions;
+    return false;
+  };
   Statement q(logged, "SELECT fingerprint, events, summary_json FROM run WHERE id = 1");
   if (!q.step()) return false;
   const std::string fp = q.is_null(0) ? "NULL" : q.get_text(0);
-  if (fp != r.fingerprint) {
-    out << "the run's fingerprint differs: logged " << fp << ", re-executed " << r.fingerprint
-        << " (the rows are identical: the run row was edited, or is another run's)\n";
-    return false;
-  }
+  if (fp != r.fingerprint)
+    return mismatch("the run's fingerprint differs: logged " + fp + ", re-executed " + r.fingerprint +
+                    " (the rows are identical: the run row was edited, or is another run's)\n");
   const std::string events = q.is_null(1) ? "NULL" : std::to_string(q.get_int(1));
-  if (events != std::to_string(r.events)) {
-    out << "the run's event count differs: logged " << events << ", re-executed " << r.events << "\n";
-    return false;
-  }
+  if (events != std::to_string(r.events))
+    return mismatch("the run's event count differs: logged " + events + ", re-executed " + std::to_string(r.events) + "\n");
   has_summary = !q.is_null(2);
   if (!has_summary) return true;  // a log written without one (by the library, not dmpcsim run): nothing shown to compare
   summary::Summary stored;
@@ -123,12 +135,9 @@ bool same_run_row(Database& logged, const RunResult& r, std::ostream& out, bool&
     return false;
   }
   const std::string diff = reproducible_differences(stored, parse_summary_json(summary_json(r), "the re-execution's summary"));
-  if (!diff.empty()) {
-    out << "the run's summary differs from the re-execution's (wall-clock fields excepted; \"deleted\": in the log only, "
-           "\"added\": in the re-execution only, \"modified\": logged -> re-executed; a proto3 zero is absent):\n"
-        << diff;
-    return false;
-  }
+  if (!diff.empty())
+    return mismatch("the run's summary differs from the re-execution's (wall-clock fields excepted; \"deleted\": in the log only, "
+                    "\"added\": in the re-execution only, \"modified\": logged -> re-executed; a proto3 zero is absent):\n" + diff);
   return true;
 }
 
@@ -197,12 +206,12 @@ int verify_log(const std::string& db_path, std::ostream& out, const std::functio
       case Compared::stopped: return 130;
     }
   bool has_summary = false;
-  if (!prefix && !same_run_row(logged, re, out, has_summary)) return 1;
+  if (!prefix && !same_run_row(logged, fresh, re, out, has_summary)) return 1;
   out << "verified: " << compared << " rows of events, messages, states, admm and robots"
       << (prefix        ? " are identical to a re-execution (the log is of a run that did not finish: compared as a prefix, re-executed to t = "
           : has_summary ? ", and the run's fingerprint, event count and summary, are identical to a re-execution"
                         : ", and the run's fingerprint and event count, are identical to a re-execution (the log holds no summary)");
-  if (prefix) out << seconds_text(re.sim_time_s) << " s; its fingerprint and summary are of the prefix, not compared)";
+  if (prefix) out << seconds_text(re.sim_time_s) << " s; its fingerprint is of the prefix, not compared)";
   out << "\n";
   return 0;
 }

@@ -251,7 +251,7 @@ RunConfig load_scenario_text(const std::string& text, const std::string& source,
   // (docs/SCENARIOS.md): a bad value is refused where it was written, or on its --set.
   if (sc.has_live()) {
     try {
-      (void)live_section(rc);
+      (void)live_section(rc, false);  // the team's ports: when live runs (a sweep may vary the count)
     } catch (const ScenarioError& e) {
       const std::string prefix = rc.source + ": " + e.field() + ": ", what = e.what();
       detail::Path path;

@@ -35,7 +35,7 @@ double window(const RunConfig& rc, const char* field, bool has, double v, double
 
 }  // namespace
 
-LiveSection live_section(const RunConfig& rc) {
+LiveSection live_section(const RunConfig& rc, bool team) {
   scenario::Scenario sc;
   google::protobuf::TextFormat::ParseInfoTree tree;
   parse_text_format(rc.scenario_text, rc.source, sc, tree);
@@ -48,7 +48,7 @@ LiveSection live_section(const RunConfig& rc) {
   if (!loopback && !l.allow_non_loopback())
     fail(rc, "address", "'" + s.address + "' is not a loopback address; set live.allow_non_loopback: true to use it");
   if (l.has_base_port()) {
-    const std::uint64_t last = static_cast<std::uint64_t>(l.base_port()) + rc.start.size() - 1;
+    const std::uint64_t last = static_cast<std::uint64_t>(l.base_port()) + (team ? rc.start.size() - 1 : 0);
     if (l.base_port() != 0 && (l.base_port() < 1024 || last > 65535))
       fail(rc, "base_port", "robots bind base_port .. base_port + " + std::to_string(rc.start.size() - 1) +
                                 ", which must lie in [1024, 65535]; got " + std::to_string(l.base_port()));

@@ -2,6 +2,8 @@
 // meaningless combinations. Ranges as in docs/SCENARIOS.md.
 #include <algorithm>
 #include <cmath>
+#include <map>
+#include <vector>
 
 #include "scenario_check.hpp"
 
@@ -194,35 +196,65 @@ void convert_faults(const scenario::Scenario& sc, const Check& C, const Limits& 
   std::vector<int> order(rc.faults.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
   std::stable_sort(order.begin(), order.end(), [&](int x, int y) { return rc.faults[x].t < rc.faults[y].t; });
-  std::vector<int> crashed_by(static_cast<std::size_t>(nr), -1);
-  int partition = -1;
+  std::vector<int> crashed_by(static_cast<std::size_t>(nr), -1);  // the crash a robot is down by, or -1
+  std::map<std::pair<int, int>, int> link_down_by;                   // a direction a -> b that is down: its link_down
+  int partition = -1, last = -1;  // the partition in force; the last fault of a robot or link (for the blame)
   for (int i : order) {
     const auto& F = rc.faults[static_cast<std::size_t>(i)];
-    const Path kind{{"faults", i}, {"kind", -1}};
+    auto fp = [](int j, const char* field) { return Path{{"faults", j}, {field, -1}}; };
     const std::string at = " at " + num(F.t_s) + " s";
     auto by = [&](int j) { return "faults[" + std::to_string(j) + "] at " + num(rc.faults[static_cast<std::size_t>(j)].t_s) + " s"; };
+    // Blamed on a --set of this fault's kind, time or robot, or of the earlier fault's.
+    auto fail = [&](int j, const std::string& msg) {
+      const int k = j >= 0 ? j : i;
+      C.loc().fail({fp(i, "kind"), fp(i, "t_s"), fp(i, "a"), fp(i, "b"), fp(k, "t_s"), fp(k, "kind")}, msg);
+    };
     switch (F.kind) {
       case FaultKind::node_crash: {
         int& c = crashed_by[static_cast<std::size_t>(F.a)];
-        if (c >= 0)
-          C.loc().fail(kind, "robot " + std::to_string(F.a) + " is already down" + at + " (crashed by " + by(c) + ", not restarted since)");
+        if (c >= 0) fail(c, "robot " + std::to_string(F.a) + " is already down" + at + " (crashed by " + by(c) + ", not restarted since)");
         c = i;
         break;
       }
       case FaultKind::node_restart: {
         int& c = crashed_by[static_cast<std::size_t>(F.a)];
-        if (c < 0)
-          C.loc().fail(kind, "robot " + std::to_string(F.a) + " is not down" + at +
-                                 " (no node_crash of it before): a restart would reset a running controller");
+        if (c < 0) {
+          int next = -1;  // the robot's first crash after the restart, if any: moved there by a --set?
+          for (std::size_t j = 0; j < rc.faults.size(); ++j) {
+            const auto& G = rc.faults[j];
+            if (G.kind == FaultKind::node_crash && G.a == F.a && G.t > F.t && (next < 0 || G.t < rc.faults[static_cast<std::size_t>(next)].t))
+              next = static_cast<int>(j);
+          }
+          fail(next, "robot " + std::to_string(F.a) + " is not down" + at + " (no node_crash of it before" +
+                         (next >= 0 ? "; " + by(next) + " comes after" : "") + "): a restart would reset a running controller");
+        }
         c = -1;
+        break;
+      }
+      case FaultKind::link_down:
+      case FaultKind::link_up: {
+        std::vector<std::pair<int, int>> dirs{{F.a, F.b}};
+        if (!F.one_way) dirs.emplace_back(F.b, F.a);
+        const bool down = F.kind == FaultKind::link_down;
+        bool changes = false;
+        for (const auto& d : dirs) changes |= down != link_down_by.contains(d);
+        if (!changes) {
+          const auto it = link_down_by.find(dirs.front());
+          last = it == link_down_by.end() ? -1 : it->second;
+          fail(last, "the link " + std::to_string(F.a) + (F.one_way ? " -> " : " - ") + std::to_string(F.b) + " is " +
+                         (down ? "already down" + at + " (" + by(last) + ")" : "not down" + at + " (no link_down of it before, or up again)") +
+                         ": the fault changes nothing");
+        }
+        for (const auto& d : dirs)
+          if (down) link_down_by.emplace(d, i);
+          else link_down_by.erase(d);
         break;
       }
       case FaultKind::partition: partition = i; break;
       case FaultKind::heal:
-        if (partition < 0) C.loc().fail(kind, "there is no partition to heal" + at + " (no partition fault before, or healed already)");
+        if (partition < 0) fail(-1, "there is no partition to heal" + at + " (no partition fault before, or healed already)");
         partition = -1;
         break;
-      default: break;
     }
   }
 }

@@ -39,23 +39,25 @@ void write_plan_files(const SweepPlan& plan, const std::string& dir) {
   const std::string s = (fs::path(dir) / "sweep.textproto").string();
   const std::string b = (fs::path(dir) / "base.textproto").string();
   const bool stored = fs::exists(s) && fs::exists(b);
-  if (stored && !(read_text_file(s, "sweep file") == plan.sweep_text && read_text_file(b, "scenario file") == plan.base_text)) {
+  const bool same = stored && read_text_file(s, "sweep file") == plan.sweep_text && read_text_file(b, "scenario file") == plan.base_text;
+  if (stored) {
     // An edited version of the same sweep resumes here (its unchanged runs are kept); a
-    // sweep of another name would replace another study's plan and runs: refused, before
-    // anything is written.
+    // sweep of another name, or one whose name cannot be read, would replace another
+    // study's plan and runs: refused, before anything is written.
     std::string other;
     try {
-      other = stored_plan(dir).name;
-    } catch (const std::exception&) {  // a plan this version cannot read: said below, as an edit
+      other = stored_sweep_name(dir);
+    } catch (const std::exception& e) {
+      throw ScenarioError("--out " + dir + " holds a sweep whose sweep.textproto cannot be read (" + e.what() +
+                          "): give this sweep a directory of its own");
     }
-    if (!other.empty() && other != plan.name)
+    if (other != plan.name)
       throw ScenarioError("--out " + dir + " holds another sweep, '" + other + "' (its sweep.textproto); this one is '" + plan.name +
                           "': give it a directory of its own (an edited version of the same sweep, by name, resumes there)");
   }
   create_output_dir(dir, "--out");
   create_output_dir((fs::path(dir) / "runs").string(), "--out");
   if (stored) {
-    const bool same = read_text_file(s, "sweep file") == plan.sweep_text && read_text_file(b, "scenario file") == plan.base_text;
     if (same) return;
     std::fprintf(stderr, "dmpcsim sweep: warning: %s holds another version of this sweep; runs whose scenario changed will run again\n",
                  dir.c_str());

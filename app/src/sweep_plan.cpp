@@ -323,6 +323,18 @@ SweepPlan load_sweep(const std::string& path) {
   return build_plan(sw, tree, text, path, read_text_file(base.string(), "scenario file"), base.string());
 }
 
+std::string stored_sweep_name(const std::string& dir) {
+  const std::string s = (fs::path(dir) / "sweep.textproto").string();
+  sweep::Sweep sw;
+  pb::TextFormat::ParseInfoTree tree;
+  parse_text_format(read_text_file(s, "sweep file"), s, sw, tree);
+  if (!sw.name().empty()) return sw.name();
+  std::string source = s;
+  std::ifstream names(fs::path(dir) / "sources.txt");
+  std::getline(names, source);
+  return fs::path(source.empty() ? s : source).stem().string();  // as load_sweep_text names it
+}
+
 SweepPlan stored_plan(const std::string& dir) {
   const std::string s = (fs::path(dir) / "sweep.textproto").string();
   const std::string b = (fs::path(dir) / "base.textproto").string();

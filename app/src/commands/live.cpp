@@ -116,13 +116,15 @@ LiveSetup load_live(const LiveArgs& a) {
   try {
     s.section = app::live_section(s.rc);
   } catch (const app::ScenarioError& e) {
-    // The live section is checked here, on the effective scenario: blame the last --set
-    // that wrote the field (or a message around it), as the scenario's own checks do.
+    // The values were checked with the scenario; what is left is the team's ports
+    // (base_port + the robots' count): blame the last --set that wrote the field (or a
+    // message around it), or the robots, as the scenario's own checks do.
     const std::string prefix = s.rc.source + ": ";
     const std::string what = e.what();
     for (auto o = a.out.sets.size(); o-- > 0;) {
       const std::string path = app::parse_override(a.out.sets[o]).path;
-      if ((e.field() == path || e.field().rfind(path + ".", 0) == 0) && what.rfind(prefix, 0) == 0)
+      const bool robots = e.field() == "live.base_port" && (path == "robots" || path.rfind("robots.", 0) == 0);
+      if ((e.field() == path || e.field().rfind(path + ".", 0) == 0 || robots) && what.rfind(prefix, 0) == 0)
         throw app::ScenarioError("--set " + path + ": " + what.substr(prefix.size()), e.field(), {path});
     }
     throw;

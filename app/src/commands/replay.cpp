@@ -6,7 +6,11 @@
 #include <string_view>
 #include <vector>
 
+#include <google/protobuf/text_format.h>
+#include <google/protobuf/util/message_differencer.h>
+
 #include "command.hpp"
+#include "scenario.pb.h"
 #include "dmpc/app/replay.hpp"
 #include "run_outputs.hpp"
 
@@ -20,8 +24,9 @@ full (the default of dmpcsim run --db-level): a log of level states or summary i
 (exit status 2; docs/EVENTLOG.md, "Log levels").
 
 --verify re-executes the run stored in the event log LOG from its stored scenario and
-seed, and compares every logged row (events, messages, states, admm; measured solve
-times excepted) with the re-execution. Exit status 0 if identical; otherwise the first
+seed, and compares every logged row (events, messages, states, admm, robots; measured
+solve times excepted) and a finished run's fingerprint, event count and summary
+(wall-clock fields excepted) with the re-execution. Exit status 0 if identical; otherwise the first
 divergent row is printed in both versions and the exit status is 1. The log of a run
 that did not finish is compared as a prefix. Takes no --set, --summary, --db or --force.
 
@@ -33,7 +38,7 @@ range, queues and bandwidth are evaluated afresh at the re-run's own positions, 
 messages without a recorded loss decision get the scenario's keyed draws
 (docs/REPLAY.md). This gives common random numbers across controller variants. With
 --set left out it reproduces the logged run exactly. The channel is the recorded one:
---set of seed, network.loss or network.latency (or the whole network) is refused.
+a --set that changes the seed, network.loss or network.latency is refused.
 --summary, --db and --quiet as for dmpcsim run (--db must not be LOG; it replaces only a
 dmpcsim log unless --force).
 
@@ -57,20 +62,29 @@ Exit status: 0 identical (or the re-run finished), 1 a mismatch or a failed run,
 input or usage, 130 interrupted.
 )";
 
-// --network-from-log imposes the recorded channel: an override of it would decide only the
+// --network-from-log imposes the recorded channel: a change of it would decide only the
 // messages without a recorded counterpart (and the seed is the recorded one, which keys
-// those draws), so it is refused rather than mostly ignored.
-void refuse_channel_overrides(const std::vector<std::string>& sets) {
-  for (const auto& set : sets) {
-    const std::string path = app::parse_override(set).path;
-    const auto under = [&](std::string_view p) { return path == p || path.starts_with(std::string(p) + "."); };
-    if (path == "seed")
-      throw UsageError("--set seed: --network-from-log keeps the logged run's seed, which keys the draws it does not impose "
-                       "(docs/REPLAY.md); for another seed, run the scenario (dmpcsim run --seed N)");
-    if (path == "network" || under("network.loss") || under("network.latency"))
-      throw UsageError("--set " + path + ": --network-from-log imposes the recorded loss decisions and latency draws "
+// those draws), so it is refused rather than mostly ignored. A --set that leaves them as
+// logged (a sweep's own settings, given again) is taken.
+void refuse_channel_changes(const std::vector<std::string>& sets, const app::RunConfig& logged, const app::RunConfig& changed) {
+  scenario::Scenario a, b;
+  google::protobuf::TextFormat::ParseInfoTree ta, tb;
+  app::parse_text_format(logged.scenario_text, logged.source, a, ta);
+  app::parse_text_format(changed.scenario_text, changed.source, b, tb);
+  using google::protobuf::util::MessageDifferencer;
+  const bool channel = !MessageDifferencer::Equals(a.network().loss(), b.network().loss()) ||
+                       !MessageDifferencer::Equals(a.network().latency(), b.network().latency());
+  for (auto s = sets.size(); s-- > 0;) {  // the last one that wrote it
+    const app::Override o = app::parse_override(sets[s]);
+    const auto under = [&](std::string_view p) { return o.path == p || o.path.starts_with(std::string(p) + "."); };
+    if (o.path == "seed" && o.value != std::to_string(logged.seed))  // the log's seed replaces it: compared as given
+      throw UsageError("--set seed: --network-from-log keeps the logged run's seed (" + std::to_string(logged.seed) +
+                       "), which keys the draws it does not impose (docs/REPLAY.md); for another seed, run the scenario "
+                       "(dmpcsim run --seed N)");
+    if (channel && (o.path == "network" || under("network.loss") || under("network.latency")))
+      throw UsageError("--set " + o.path + ": --network-from-log imposes the recorded loss decisions and latency draws "
                        "(docs/REPLAY.md), so a changed channel model would decide only the messages without a recorded "
-                       "counterpart; to study another channel, run the scenario with it (dmpcsim run --set " + path + "=...)");
+                       "counterpart; to study another channel, run the scenario with it (dmpcsim run --set " + o.path + "=...)");
   }
 }
 
@@ -97,14 +111,14 @@ int replay_main(const ReplayArgs& a) {
     if (rc == kInterrupted) std::fprintf(stderr, "dmpcsim replay: error: interrupted; nothing verified\n");
     return rc;
   }
-  refuse_channel_overrides(a.out.sets);
   RunOutputs out = a.out;
   out.inputs = {a.log};
   out.origin = "network-from-log";
   check_db_path(out);  // before the log is read (and before anything is written); never the log itself
   check_summary_path(out);
-  const app::RecordedNetwork recorded(a.log);
   const app::RunConfig rc = app::stored_scenario(a.log, a.out.overrides(), a.out.load_options());
+  refuse_channel_changes(a.out.sets, app::stored_scenario(a.log, {}, a.out.load_options()), rc);
+  const app::RecordedNetwork recorded(a.log);
   return execute(rc, out, &recorded);
 }
 

@@ -21,8 +21,10 @@ struct LiveSection {
 
 // The live section of `rc`'s effective scenario (rc.scenario_text), validated; throws
 // ScenarioError "SOURCE: live.FIELD: message". An address outside 127.0.0.0/8 needs
-// allow_non_loopback; base_port + robots - 1 must be a port.
-LiveSection live_section(const RunConfig& rc);
+// allow_non_loopback; base_port + robots - 1 must be a port (with `team`).
+// `team` false: the values alone, without what depends on the team (base_port + the
+// robots' count within the ports), which only a live run needs (load_scenario's check).
+LiveSection live_section(const RunConfig& rc, bool team = true);
 
 // What a live run changes in `rc`, as scenario overrides (so that the log's scenario text,
 // which `replay --network-from-log` re-runs, is the scenario as the live run ran it):

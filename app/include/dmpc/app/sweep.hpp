@@ -100,6 +100,10 @@ std::size_t merge_sweeps(const std::vector<std::string>& dirs, const std::string
 
 // Reads the plan stored in a sweep directory.
 SweepPlan stored_plan(const std::string& dir);
+// The name of the sweep stored in `dir` (its sweep.textproto's name, else the stem of the
+// file it came from), read without building its plan; throws ScenarioError if that file
+// does not parse.
+std::string stored_sweep_name(const std::string& dir);
 
 // A path as one bash word: as it is if it holds only plain characters, else single-quoted
 // (a ' inside as '\''). The Slurm scripts and their printed hints use it.
