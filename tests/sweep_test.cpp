@@ -610,7 +610,35 @@ bool no_child_left() {
   return ::waitpid(-1, &status, WNOHANG) < 0 && errno == ECHILD;
 }
 
-volatile std::sig_atomic_t g_sigterm = 0;
+volatile std::sig_atomic_t g_sigterm = 0, g_sigint = 0;
+
+// small_sweep_text() with one seed (4 runs), loaded from a sweep file in `dir`.
+app::SweepPlan one_seed_plan(const std::string& dir) {
+  std::string text = small_sweep_text();
+  text.replace(text.find("seeds: 2"), 8, "seeds: 1");
+  return app::load_sweep(write_sweep(dir, text));
+}
+
+// While alive, `sig` sets `flag` (cleared first); the old action is restored after.
+class CaughtSignal {
+ public:
+  CaughtSignal(int sig, void (*handler)(int), volatile std::sig_atomic_t& flag) : sig_(sig) {
+    struct sigaction sa {};
+    sa.sa_handler = handler;
+    sigemptyset(&sa.sa_mask);
+    flag = 0;
+    ok_ = sigaction(sig, &sa, &old_) == 0;
+  }
+  ~CaughtSignal() { sigaction(sig_, &old_, nullptr); }
+  CaughtSignal(const CaughtSignal&) = delete;
+  CaughtSignal& operator=(const CaughtSignal&) = delete;
+  bool ok() const { return ok_; }
+
+ private:
+  int sig_;
+  struct sigaction old_ {};
+  bool ok_ = false;
+};
 
 }  // namespace
 
@@ -634,16 +662,11 @@ TEST(Sweep, ASigtermAfterTheStopCheckInterruptsTheRunningRunInsteadOfWaitingForI
   // then counts as failed: exit 0 without a summary). The sweep must wake, stop and
   // interrupt the run: pending, not failed.
   const std::string dir = temp_dir("sigterm");
-  std::string text = small_sweep_text();
-  text.replace(text.find("seeds: 2"), 8, "seeds: 1");
-  const app::SweepPlan p = app::load_sweep(write_sweep(dir, text));
+  const app::SweepPlan p = one_seed_plan(dir);
   app::SweepOptions o = options(dir + "/out", 1);
   o.dmpcsim = sleeping_wrapper(dir);
-  struct sigaction sa {}, old {};
-  sa.sa_handler = [](int) { g_sigterm = 1; };
-  sigemptyset(&sa.sa_mask);
-  ASSERT_EQ(sigaction(SIGTERM, &sa, &old), 0);
-  g_sigterm = 0;
+  const CaughtSignal caught(SIGTERM, [](int) { g_sigterm = 1; }, g_sigterm);
+  ASSERT_TRUE(caught.ok());
   bool raised = false;
   o.should_stop = [&] {
     const bool stop = g_sigterm != 0;
@@ -654,14 +677,11 @@ TEST(Sweep, ASigtermAfterTheStopCheckInterruptsTheRunningRunInsteadOfWaitingForI
     return stop;
   };
   const app::SweepReport r = app::run_sweep(p, o);
-  sigaction(SIGTERM, &old, nullptr);
   EXPECT_TRUE(r.interrupted);
   EXPECT_EQ(r.failed, 0u) << "the run was interrupted, not waited for";
   EXPECT_EQ(r.pending, 4u) << "the interrupted run and the three never launched";
   EXPECT_TRUE(no_child_left());
 }
-
-volatile std::sig_atomic_t g_sigint = 0;
 
 TEST(Sweep, ARunEndedByTheGroupsCtrlCBeforeTheSweepSawItsOwnIsPendingNotFailed) {
   // A terminal's Ctrl-C reaches the sweep and its runs at once. A run that ends of it (exit
@@ -670,25 +690,19 @@ TEST(Sweep, ARunEndedByTheGroupsCtrlCBeforeTheSweepSawItsOwnIsPendingNotFailed) 
   // exits 130 at once and the sweep's own SIGINT is raised (pending) between the run's end
   // and its reaping: the order that lost.
   const std::string dir = temp_dir("group-sigint");
-  std::string text = small_sweep_text();
-  text.replace(text.find("seeds: 2"), 8, "seeds: 1");
-  const app::SweepPlan p = app::load_sweep(write_sweep(dir, text));
+  const app::SweepPlan p = one_seed_plan(dir);
   app::SweepOptions o = options(dir + "/out", 1);
   o.dmpcsim = dir + "/dmpcsim-interrupted";
   std::ofstream(o.dmpcsim) << "#!/bin/sh\nexit 130\n";
   fs::permissions(o.dmpcsim, fs::perms::owner_all);
-  struct sigaction sa {}, old {};
-  sa.sa_handler = [](int) { g_sigint = 1; };
-  sigemptyset(&sa.sa_mask);
-  ASSERT_EQ(sigaction(SIGINT, &sa, &old), 0);
-  g_sigint = 0;
+  const CaughtSignal caught(SIGINT, [](int) { g_sigint = 1; }, g_sigint);
+  ASSERT_TRUE(caught.ok());
   int polls = 0;
   o.should_stop = [&] {
     if (++polls == 2) ::raise(SIGINT);  // after the run ended (the first wait returned on it), before its reaping
     return g_sigint != 0;
   };
   const app::SweepReport r = app::run_sweep(p, o);
-  sigaction(SIGINT, &old, nullptr);
   EXPECT_TRUE(r.interrupted);
   EXPECT_EQ(r.failed, 0u) << "the run was interrupted with the sweep, not failed";
   EXPECT_EQ(r.pending, 4u) << "the interrupted run and the three never launched";

@@ -96,14 +96,15 @@ bool re_execute(const RunConfig& rc, const std::string& path, const std::functio
   return true;
 }
 
-// A finished log's run row against the re-execution: its fingerprint, event count and
-// summary (without the measured wall-clock fields) are the re-execution's, or an edit or
-// another run's row is named on `out`.
 // "dmpcsim VERSION (git REVISION)" of the log's writer.
 std::string written_by(Database& db) {
   Statement q(db, "SELECT coalesce(dmpcsim_version, '?'), coalesce(git_revision, '?') FROM run WHERE id = 1");
   return q.step() ? "dmpcsim " + q.get_text(0) + " (git " + q.get_text(1) + ")" : "an unknown dmpcsim";
 }
+
+// A finished log's run row against the re-execution: its fingerprint, event count and
+// summary (without the measured wall-clock fields) are the re-execution's, or an edit or
+// another run's row is named on `out`. `has_summary`: the log holds one.
 
 bool same_run_row(Database& logged, Database& fresh, const RunResult& r, std::ostream& out, bool& has_summary) {
   // Another version may hash or summarise differently (docs/DETERMINISM.md): said with a mismatch.

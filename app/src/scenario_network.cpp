@@ -198,7 +198,7 @@ void convert_faults(const scenario::Scenario& sc, const Check& C, const Limits& 
   std::stable_sort(order.begin(), order.end(), [&](int x, int y) { return rc.faults[x].t < rc.faults[y].t; });
   std::vector<int> crashed_by(static_cast<std::size_t>(nr), -1);  // the crash a robot is down by, or -1
   std::map<std::pair<int, int>, int> link_down_by;                   // a direction a -> b that is down: its link_down
-  int partition = -1, last = -1;  // the partition in force; the last fault of a robot or link (for the blame)
+  int partition = -1;                                                // the partition in force
   for (int i : order) {
     const auto& F = rc.faults[static_cast<std::size_t>(i)];
     auto fp = [](int j, const char* field) { return Path{{"faults", j}, {field, -1}}; };
@@ -240,7 +240,7 @@ void convert_faults(const scenario::Scenario& sc, const Check& C, const Limits& 
         for (const auto& d : dirs) changes |= down != link_down_by.contains(d);
         if (!changes) {
           const auto it = link_down_by.find(dirs.front());
-          last = it == link_down_by.end() ? -1 : it->second;
+          const int last = it == link_down_by.end() ? -1 : it->second;  // its link_down (blamed too)
           fail(last, "the link " + std::to_string(F.a) + (F.one_way ? " -> " : " - ") + std::to_string(F.b) + " is " +
                          (down ? "already down" + at + " (" + by(last) + ")" : "not down" + at + " (no link_down of it before, or up again)") +
                          ": the fault changes nothing");

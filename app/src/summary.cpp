@@ -136,13 +136,10 @@ void clear_wall_clock(pb::Message& m) {
 
 }  // namespace
 
-summary::Summary reproducible_part(summary::Summary s) {
-  clear_wall_clock(s);
-  return s;
-}
-
 std::string reproducible_differences(const summary::Summary& a, const summary::Summary& b) {
-  const summary::Summary ra = reproducible_part(a), rb = reproducible_part(b);
+  summary::Summary ra = a, rb = b;
+  clear_wall_clock(ra);
+  clear_wall_clock(rb);
   std::string report;
   pb::util::MessageDifferencer d;
   d.ReportDifferencesToString(&report);

@@ -23,10 +23,8 @@ std::string summary_json(const RunResult& r);
 // Parses summary JSON; throws std::runtime_error "SOURCE: not a run summary (why)".
 summary::Summary parse_summary_json(const std::string& json, const std::string& source);
 
-// `s` without its measured wall-clock fields (dmpc.summary.wall_clock, at any depth): the
-// part that a re-execution reproduces.
-summary::Summary reproducible_part(summary::Summary s);
-// The first differences of two summaries' reproducible parts, as text ("" if none).
+// The differences of two summaries' reproducible parts (every field but the measured
+// wall-clock ones, dmpc.summary.wall_clock, at any depth), as text ("" if none).
 std::string reproducible_differences(const summary::Summary& a, const summary::Summary& b);
 
 // A readable summary for the terminal.
