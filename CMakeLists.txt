@@ -16,6 +16,14 @@ option(DMPC_SANITIZE "Build with -fsanitize=address,undefined" OFF)
 option(DMPC_FUZZ "Build the libFuzzer targets of fuzz/ (clang only; implies DMPC_SANITIZE)" OFF)
 option(DMPC_FUZZ_ASAN "With DMPC_FUZZ: ASan + UBSan (OFF: UBSan only, a faster fuzz build)" ON)
 
+# ccache when present: several build trees (Release, sanitizers, clang, worktrees) share one
+# cache. CCACHE_BASEDIR makes paths inside the source tree relative, so that two checkouts
+# at different paths hit the same entries.
+find_program(DMPC_CCACHE ccache)
+if(DMPC_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=${CMAKE_SOURCE_DIR} ${DMPC_CCACHE})
+endif()
+
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(DmpcWarnings)
 

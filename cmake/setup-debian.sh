@@ -5,7 +5,7 @@
 # ../shared/peers/ns3_*.sh); neither the build nor the tests use it.
 set -euo pipefail
 pkgs=(
-  g++ cmake ninja-build pkg-config git
+  g++ cmake ninja-build pkg-config git ccache
   libeigen3-dev coinor-libipopt-dev libboost-dev
   libprotobuf-dev protobuf-compiler
   libsqlite3-dev sqlite3
