@@ -56,7 +56,7 @@ if(DMPC_SANITIZE)
 endif()
 
 # Modules, lowest first. Each is a library target with a dmpc:: alias.
-foreach(module core netsim proto agents eventlog app live)
+foreach(module core netsim proto agents eventlog study live app)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
   endif()

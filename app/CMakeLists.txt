@@ -1,6 +1,6 @@
-# app: the dmpcsim command, the only target that sees every module. Its logic is a library
-# (dmpc::app) so that tests can drive scenarios without a subprocess; the command line
-# (one file per command under src/commands/) is the executable.
+# app: the dmpcsim command, the only target that sees every module: one file per command
+# under src/commands/. What the commands do lives in the study/ libraries (scenario, run,
+# sweep, replay), which tests, live/ and the Python module use without the command.
 find_package(CLI11 CONFIG QUIET)
 if(NOT TARGET CLI11::CLI11)
   # NOTE: a CLI11 without its CMake package (header-only): use the header where it is.
@@ -8,17 +8,6 @@ if(NOT TARGET CLI11::CLI11)
   add_library(CLI11::CLI11 INTERFACE IMPORTED)
   target_include_directories(CLI11::CLI11 INTERFACE ${CLI11_INCLUDE_DIR})
 endif()
-
-add_library(dmpc_app
-  src/scenario.cpp src/scenario_check.cpp src/scenario_convert.cpp src/scenario_network.cpp src/scenario_live.cpp src/placement.cpp
-  src/runner.cpp src/wiring.cpp src/summary.cpp src/progress.cpp src/csv.cpp src/stats.cpp
-  src/log_file.cpp src/run_info.cpp src/replay_verify.cpp src/replay_redrive.cpp src/replay_oracle.cpp src/replay_export.cpp
-  src/sweep_dir.cpp src/sweep_plan.cpp src/sweep_pool.cpp src/sweep_results.cpp src/sweep_merge.cpp src/sweep_slurm.cpp)
-add_library(dmpc::app ALIAS dmpc_app)
-target_include_directories(dmpc_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(dmpc_app PUBLIC dmpc::agents dmpc::netsim dmpc::proto dmpc::core dmpc::eventlog)
-dmpc_warnings(dmpc_app)
-target_compile_definitions(dmpc_app PRIVATE DMPC_VERSION="${PROJECT_VERSION}")
 
 # The git revision, for --version: written at every build (app/cmake/git_revision.cmake).
 set(DMPC_GIT_REVISION_CPP ${CMAKE_CURRENT_BINARY_DIR}/git_revision.cpp)
@@ -36,9 +25,7 @@ add_executable(dmpcsim src/main.cpp src/commands/common.cpp src/commands/run.cpp
   src/commands/export.cpp src/commands/sweep.cpp src/commands/merge.cpp src/commands/report.cpp src/commands/live.cpp src/commands/live_spawn.cpp
   ${DMPC_GIT_REVISION_CPP})
 add_dependencies(dmpcsim dmpc_git_revision)
-# dmpc::live (Asio) is defined after app (the top-level module list); a target name may be
-# linked before it exists.
-target_link_libraries(dmpcsim PRIVATE dmpc::app dmpc::live CLI11::CLI11)
+target_link_libraries(dmpcsim PRIVATE dmpc::replay dmpc::sweep dmpc::run dmpc::scenario dmpc::eventlog dmpc::live CLI11::CLI11)
 dmpc_warnings(dmpcsim)
 target_compile_definitions(dmpcsim PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPC_VERSION="${PROJECT_VERSION}"
   DMPC_BUILD_TYPE="${DMPC_BUILD_TYPE_NAME}")

@@ -19,9 +19,9 @@
 #include <string>
 #include <vector>
 
-#include "dmpc/app/replay.hpp"
-#include "dmpc/app/runner.hpp"
-#include "dmpc/app/scenario.hpp"
+#include "dmpc/replay/replay.hpp"
+#include "dmpc/run/runner.hpp"
+#include "dmpc/scenario/scenario.hpp"
 #include "dmpc/eventlog/writer.hpp"
 
 using namespace dmpc;
@@ -45,15 +45,15 @@ class Recorded final : public TraceSink {
 };
 
 struct Stream {
-  app::RunConfig rc;
+  study::RunConfig rc;
   Recorded rec;
 };
 const Stream& stream() {
   static const Stream s = [] {
-    Stream st{app::load_scenario(std::string(DMPC_SOURCE_DIR) + "/scenarios/paper.textproto", {{"duration_s", "20"}}), {}};
-    app::RunOptions o;
+    Stream st{study::load_scenario(std::string(DMPC_SOURCE_DIR) + "/scenarios/paper.textproto", {{"duration_s", "20"}}), {}};
+    study::RunOptions o;
     o.extra_sink = &st.rec;
-    app::run_scenario(st.rc, o);
+    study::run_scenario(st.rc, o);
     return st;
   }();
   return s;
@@ -68,7 +68,7 @@ void BM_EventLogWriter(benchmark::State& state) {
   const auto mode = state.range(0) == 0 ? eventlog::EventLogWriter::Mode::inline_ : eventlog::EventLogWriter::Mode::background;
   const std::string path = temp_db();
   for (auto _ : state) {
-    eventlog::EventLogWriter w(path, app::run_info(s.rc), 50000, mode);
+    eventlog::EventLogWriter w(path, study::run_info(s.rc), 50000, mode);
     for (const TraceRecord& r : s.rec.records) w.record(r);
     w.finish("finished");
   }
@@ -88,7 +88,7 @@ void BM_RecordOnly(benchmark::State& state) {
   const std::string path = temp_db();
   for (auto _ : state) {
     state.PauseTiming();
-    auto w = std::make_unique<eventlog::EventLogWriter>(path, app::run_info(s.rc));
+    auto w = std::make_unique<eventlog::EventLogWriter>(path, study::run_info(s.rc));
     state.ResumeTiming();
     for (std::size_t i = 0; i < kRecordOnly; ++i) w->record(s.rec.records[i]);
     state.PauseTiming();

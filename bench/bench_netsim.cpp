@@ -8,7 +8,7 @@
 
 #include <cmath>
 
-#include "dmpc/app/runner.hpp"
+#include "dmpc/run/runner.hpp"
 #include "dmpc/core/rng.hpp"
 #include "dmpc/netsim/medium.hpp"
 
@@ -75,10 +75,10 @@ void BM_Medium(benchmark::State& state) {
 BENCHMARK(BM_Medium)->Arg(8)->Arg(100)->Arg(1000)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 void BM_PaperScenario(benchmark::State& state, const std::string& backend) {
-  const app::RunConfig rc = app::load_scenario(std::string(DMPC_SOURCE_DIR) + "/scenarios/paper.textproto",
+  const study::RunConfig rc = study::load_scenario(std::string(DMPC_SOURCE_DIR) + "/scenarios/paper.textproto",
                                                {{"solver.backend", "\"" + backend + "\""}});
   double min_d = 0;
-  for (auto _ : state) min_d = app::run_scenario(rc).metrics.min_distance;
+  for (auto _ : state) min_d = study::run_scenario(rc).metrics.min_distance;
   state.counters["min_distance_m"] = min_d;
 }
 BENCHMARK_CAPTURE(BM_PaperScenario, newton, std::string("newton"))->Unit(benchmark::kMillisecond)->Iterations(5);

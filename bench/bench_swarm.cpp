@@ -25,7 +25,7 @@
 
 #include "dmpc/agents/comm_graph.hpp"
 #include "dmpc/agents/spatial_grid.hpp"
-#include "dmpc/app/runner.hpp"
+#include "dmpc/run/runner.hpp"
 
 using namespace dmpc;
 
@@ -72,15 +72,15 @@ std::string swarm_scenario(int n) {
 
 void BM_Swarm(benchmark::State& state) {
   const auto n = static_cast<int>(state.range(0));
-  const app::RunConfig rc = app::load_scenario_text(swarm_scenario(n), "swarm_" + std::to_string(n));
-  app::RunOptions opt;
+  const study::RunConfig rc = study::load_scenario_text(swarm_scenario(n), "swarm_" + std::to_string(n));
+  study::RunOptions opt;
   opt.threads = static_cast<unsigned>(state.range(1));
   double wall = 0, cpu = 0, runs = 0, min_d = 0;
   std::uint64_t events = 0;
   for (auto _ : state) {
     const auto w0 = std::chrono::steady_clock::now();
     const double c0 = cpu_seconds();
-    const app::RunResult r = app::run_scenario(rc, opt);
+    const study::RunResult r = study::run_scenario(rc, opt);
     cpu += cpu_seconds() - c0;
     wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
     runs += 1;
@@ -96,11 +96,11 @@ BENCHMARK(BM_Swarm)->ArgsProduct({{8, 100}, {1, 2}})->Iterations(3)->Unit(benchm
 BENCHMARK(BM_Swarm)->ArgsProduct({{1000}, {1, 2}})->Iterations(1)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
 
 // The states of a swarm run, 50 plant steps (5 s), for the metrics alone.
-const app::RunResult& swarm_run(int n) {
-  static std::map<int, app::RunResult> cache;
+const study::RunResult& swarm_run(int n) {
+  static std::map<int, study::RunResult> cache;
   auto it = cache.find(n);
   if (it == cache.end())
-    it = cache.emplace(n, app::run_scenario(app::load_scenario_text(swarm_scenario(n), "swarm"))).first;
+    it = cache.emplace(n, study::run_scenario(study::load_scenario_text(swarm_scenario(n), "swarm"))).first;
   return it->second;
 }
 

@@ -7,15 +7,15 @@
 
 #include <filesystem>
 
-#include "dmpc/app/sweep.hpp"
+#include "dmpc/sweep/sweep.hpp"
 
 using namespace dmpc;
 
 namespace {
 
 void BM_Sweep40(benchmark::State& state) {
-  const app::SweepPlan plan = app::load_sweep(std::string(DMPC_SOURCE_DIR) + "/bench/sweep40.textproto");
-  app::SweepOptions opt;
+  const study::SweepPlan plan = study::load_sweep(std::string(DMPC_SOURCE_DIR) + "/bench/sweep40.textproto");
+  study::SweepOptions opt;
   opt.out_dir = (std::filesystem::temp_directory_path() / ("dmpc-bench-sweep-" + std::to_string(::getpid()))).string();
   opt.dmpcsim = DMPCSIM_BIN;
   opt.jobs = static_cast<unsigned>(state.range(0));
@@ -23,7 +23,7 @@ void BM_Sweep40(benchmark::State& state) {
     state.PauseTiming();
     std::filesystem::remove_all(opt.out_dir);
     state.ResumeTiming();
-    const app::SweepReport r = app::run_sweep(plan, opt);
+    const study::SweepReport r = study::run_sweep(plan, opt);
     if (r.ran != plan.runs.size() || r.failed) state.SkipWithError("runs failed");
   }
   std::filesystem::remove_all(opt.out_dir);

@@ -1,23 +1,49 @@
 # Layering check: run as  cmake -DROOT=<tree> -P check_layers.cmake
-# Fails (non-zero exit) if a module includes a module above it:
-#   core     std only: no other dmpc module, no generated protobuf, no third-party library
-#   netsim   core only: no agents, no proto / protobuf, no Eigen
-#   agents   core, netsim, proto, Eigen; Ipopt only in agents/src/ipopt_solver.cpp
-#   eventlog core and SQLite only
-#   app      no live runtime and no Asio (only the live module and the command see Asio)
-#   live     core, netsim, proto, agents, app, Boost.Asio; not the log writer's internals
+# Fails (non-zero exit) on any include that runs back up the layers. Every module states the
+# dmpc modules it may include (its own included); any other `#include "dmpc/<module>/..."`
+# is a violation, and so is a relative include that leaves the module (`../`). Third-party
+# headers are checked per module as well. The layers, lowest first:
+#
+#   core                     std only
+#   netsim                   core
+#   agents                   core, netsim, proto (generated .pb.h), Eigen; Ipopt only in
+#                            agents/src/ipopt_solver.cpp
+#   eventlog                 core, SQLite (the log writer is its own target)
+#   study/scenario           core, netsim, agents, proto
+#   study/run                ... and scenario
+#   study/sweep              ... and run, eventlog
+#   study/replay             ... and run, eventlog
+#   live                     core, netsim, agents, scenario, run, Boost.Asio; not the log
+#                            writer, not sweep/replay, never the command
+#   python                   core, netsim, agents, scenario, run, sweep, replay, eventlog;
+#                            never the command
+#   app                      everything (the command)
+#
+# Asio (boost/asio) is seen by live/ and app/ only.
+cmake_minimum_required(VERSION 3.25)  # IN_LIST (policy CMP0057) in script mode
 if(NOT DEFINED ROOT)
   message(FATAL_ERROR "check_layers: pass -DROOT=<source tree>")
 endif()
 set(violations "")
-function(scan module forbidden_regex why)
-  file(GLOB_RECURSE files ${ROOT}/${module}/*.hpp ${ROOT}/${module}/*.h ${ROOT}/${module}/*.cpp ${ROOT}/${module}/*.cc)
+
+# layer(DIR ALLOWED_MODULES FORBIDDEN_REGEX WHY): every file under ROOT/DIR.
+function(layer dir allowed forbidden why)
+  file(GLOB_RECURSE files ${ROOT}/${dir}/*.hpp ${ROOT}/${dir}/*.h ${ROOT}/${dir}/*.cpp ${ROOT}/${dir}/*.cc)
   foreach(f IN LISTS files)
+    file(RELATIVE_PATH rel ${ROOT} ${f})
     file(STRINGS ${f} lines REGEX "^[ \t]*#[ \t]*include")
     foreach(l IN LISTS lines)
-      if(l MATCHES "${forbidden_regex}")
-        file(RELATIVE_PATH rel ${ROOT} ${f})
-        string(STRIP "${l}" l)
+      string(STRIP "${l}" l)
+      if(l MATCHES "dmpc/([a-z_]+)/")
+        if(NOT CMAKE_MATCH_1 IN_LIST allowed)
+          string(REPLACE ";" ", " may "${allowed}")
+          set(violations "${violations}\n  ${rel}: ${l}   (${dir} may include only: ${may})")
+        endif()
+      endif()
+      if(l MATCHES "\\.\\./")
+        set(violations "${violations}\n  ${rel}: ${l}   (no relative include out of the module)")
+      endif()
+      if(NOT forbidden STREQUAL "" AND l MATCHES "${forbidden}")
         set(violations "${violations}\n  ${rel}: ${l}   (${why})")
       endif()
     endforeach()
@@ -25,20 +51,18 @@ function(scan module forbidden_regex why)
   set(violations "${violations}" PARENT_SCOPE)
 endfunction()
 
-scan(core "dmpc/(netsim|agents|eventlog|app|proto)/|\\.pb\\.h|google/|Eigen|boost/|sqlite3|coin/|\\.\\./" "core is std only")
-scan(netsim "dmpc/(agents|eventlog|app|proto|live)/|\\.pb\\.h|google/|Eigen|boost/|coin/|sqlite3|\\.\\./" "netsim depends on core only")
-scan(agents "dmpc/(eventlog|app|live)/|sqlite3|boost/asio|\\.\\./" "agents may not see the log writer or the command")
-scan(eventlog "dmpc/(netsim|agents|app|live)/|\\.pb\\.h|google/|Eigen|coin/|\\.\\./" "the log writer depends on core and SQLite only")
-scan(app/include "dmpc/live/|boost/asio" "only the live module and the command see Asio")
-file(GLOB app_lib_sources ${ROOT}/app/src/*.cpp ${ROOT}/app/src/*.hpp)
-foreach(f IN LISTS app_lib_sources)
-  file(STRINGS ${f} lines REGEX "^[ \t]*#[ \t]*include.*(dmpc/live/|boost/asio)")
-  if(lines)
-    file(RELATIVE_PATH rel ${ROOT} ${f})
-    set(violations "${violations}\n  ${rel}: includes the live runtime or Asio (only live/ and app/src/commands/ may)")
-  endif()
-endforeach()
-scan(live "dmpc/eventlog/|sqlite3|coin/|\\.\\./" "the live runtime does not write the log itself")
+set(third_party "\\.pb\\.h|google/|Eigen|boost/|sqlite3|coin/")
+layer(core "core" "${third_party}" "core is std only")
+layer(netsim "core;netsim" "${third_party}" "netsim depends on core only")
+layer(agents "core;netsim;agents" "sqlite3|boost/asio" "agents may not see SQLite or Asio")
+layer(eventlog "core;eventlog" "\\.pb\\.h|google/|Eigen|boost/|coin/" "the log writer depends on core and SQLite only")
+set(below_study "core;netsim;agents")
+layer(study/scenario "${below_study};scenario" "boost/asio|sqlite3" "scenarios see neither Asio nor SQLite")
+layer(study/run "${below_study};scenario;run" "boost/asio|sqlite3" "a run sees neither Asio nor SQLite (the log is a sink)")
+layer(study/sweep "${below_study};scenario;run;sweep;eventlog" "boost/asio" "only live/ and app/ see Asio")
+layer(study/replay "${below_study};scenario;run;replay;eventlog" "boost/asio" "only live/ and app/ see Asio")
+layer(live "${below_study};scenario;run;live" "sqlite3|coin/" "the live runtime does not write the log itself")
+layer(python "${below_study};scenario;run;sweep;replay;eventlog;python" "boost/asio" "the Python module does not run live")
 
 # Ipopt is private to exactly one translation unit of agents.
 file(GLOB_RECURSE agent_files ${ROOT}/agents/*.hpp ${ROOT}/agents/*.cpp)

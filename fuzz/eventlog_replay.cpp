@@ -29,9 +29,9 @@
 
 #include <google/protobuf/stubs/logging.h>
 
-#include "dmpc/app/replay.hpp"
-#include "dmpc/app/runner.hpp"
-#include "dmpc/app/summary.hpp"
+#include "dmpc/replay/replay.hpp"
+#include "dmpc/run/runner.hpp"
+#include "dmpc/run/summary.hpp"
 #include "dmpc/eventlog/sqlite.hpp"
 #include "fuzz_support.hpp"
 
@@ -78,14 +78,14 @@ const Base& base() {
       fs::remove_all(fs::temp_directory_path() / ("dmpc-fuzz-eventlog-" + std::to_string(::getpid())), ec);
     });
     const fs::path path = x.dir / "base.sqlite";
-    const app::RunConfig rc = app::load_scenario_text(kTiny, "log-fuzz");
+    const study::RunConfig rc = study::load_scenario_text(kTiny, "log-fuzz");
     {
-      eventlog::EventLogWriter w(path.string(), app::run_info(rc), 50000, eventlog::EventLogWriter::Mode::inline_);
-      app::RunOptions opt;
+      eventlog::EventLogWriter w(path.string(), study::run_info(rc), 50000, eventlog::EventLogWriter::Mode::inline_);
+      study::RunOptions opt;
       opt.extra_sink = &w;
-      const app::RunResult r = app::run_scenario(rc, opt);
-      w.write_field(app::field_grid(rc, r, 5));
-      w.finish("finished", "", r.fingerprint, r.events, app::summary_json(r));
+      const study::RunResult r = study::run_scenario(rc, opt);
+      w.write_field(study::field_grid(rc, r, 5));
+      w.finish("finished", "", r.fingerprint, r.events, study::summary_json(r));
     }
     {
       eventlog::Database db(path.string(), eventlog::Database::Mode::read_write);
@@ -103,10 +103,10 @@ const Base& base() {
 
 // Verification re-runs the stored scenario: only when it is as small as the base run.
 bool small_enough(const std::string& path) {
-  const app::RunConfig rc = app::stored_scenario(path, {});
+  const study::RunConfig rc = study::stored_scenario(path, {});
   return rc.timing.cycles <= 4 && rc.start.size() <= 3 && rc.controller.n_max <= 4 && rc.timing.plant_substeps <= 16 &&
          rc.controller.prediction.steps <= 10 && rc.solver_options.max_iterations <= 100 && rc.faults.size() <= 4 &&
-         rc.solver_backend == app::SolverBackend::newton;
+         rc.solver_backend == study::SolverBackend::newton;
 }
 
 void expect_names_file(const std::exception& e, const std::string& path, const char* what) {
@@ -141,7 +141,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   std::ostream null(nullptr);
   try {
     if (small_enough(path)) {
-      const int rc = app::verify_log(path, null);
+      const int rc = study::verify_log(path, null);
       if (size == 0 && rc != 0) fuzz::finding("eventlog_replay", "the unpatched log does not verify");
     }
   } catch (const std::exception& e) {
@@ -149,7 +149,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     expect_names_file(e, path, "verify");
   }
   try {
-    app::export_csv(path, (b.dir / "csv").string(), null);
+    study::export_csv(path, (b.dir / "csv").string(), null);
   } catch (const std::exception& e) {
     if (size == 0) fuzz::finding("eventlog_replay", std::string("the unpatched log: ") + e.what());
     expect_names_file(e, path, "export");

@@ -7,7 +7,7 @@
 
 #include <google/protobuf/stubs/logging.h>
 
-#include "dmpc/app/scenario.hpp"
+#include "dmpc/scenario/scenario.hpp"
 #include "fuzz_support.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
@@ -18,8 +18,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   (void)quiet;
   const std::string text(reinterpret_cast<const char*>(data), size);
   try {
-    (void)dmpc::app::load_scenario_text(text, "fuzz.textproto");
-  } catch (const dmpc::app::ScenarioError&) {
+    (void)dmpc::study::load_scenario_text(text, "fuzz.textproto");
+  } catch (const dmpc::study::ScenarioError&) {
   } catch (const std::exception& e) {
     dmpc::fuzz::finding("scenario_text", std::string("not a ScenarioError: ") + e.what());
   }

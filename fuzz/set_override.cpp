@@ -8,7 +8,7 @@
 
 #include <google/protobuf/stubs/logging.h>
 
-#include "dmpc/app/scenario.hpp"
+#include "dmpc/scenario/scenario.hpp"
 #include "fuzz_support.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
@@ -18,15 +18,15 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }();
   const std::string text(reinterpret_cast<const char*>(data), size);
   try {
-    std::vector<dmpc::app::Override> overrides;
+    std::vector<dmpc::study::Override> overrides;
     std::size_t at = 0;
     while (at <= text.size() && overrides.size() < 64) {
       const std::size_t nl = std::min(text.find('\n', at), text.size());
-      overrides.push_back(dmpc::app::parse_override(text.substr(at, nl - at)));
+      overrides.push_back(dmpc::study::parse_override(text.substr(at, nl - at)));
       at = nl + 1;
     }
-    (void)dmpc::app::load_scenario_text(base, "scenarios/paper.textproto", overrides);
-  } catch (const dmpc::app::ScenarioError&) {
+    (void)dmpc::study::load_scenario_text(base, "scenarios/paper.textproto", overrides);
+  } catch (const dmpc::study::ScenarioError&) {
   } catch (const std::exception& e) {
     dmpc::fuzz::finding("set_override", std::string("not a ScenarioError: ") + e.what());
   }

@@ -7,7 +7,7 @@
 
 #include <google/protobuf/stubs/logging.h>
 
-#include "dmpc/app/sweep.hpp"
+#include "dmpc/sweep/sweep.hpp"
 #include "fuzz_support.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
@@ -17,8 +17,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }();
   const std::string text(reinterpret_cast<const char*>(data), size);
   try {
-    (void)dmpc::app::load_sweep_text(text, "fuzz.sweep.textproto", base, "paper.textproto");
-  } catch (const dmpc::app::ScenarioError&) {
+    (void)dmpc::study::load_sweep_text(text, "fuzz.sweep.textproto", base, "paper.textproto");
+  } catch (const dmpc::study::ScenarioError&) {
   } catch (const std::exception& e) {
     dmpc::fuzz::finding("sweep_file", std::string("not a ScenarioError: ") + e.what());
   }

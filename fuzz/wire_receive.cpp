@@ -24,7 +24,7 @@
 #include <google/protobuf/stubs/logging.h>
 
 #include "dmpc/agents/robot.hpp"
-#include "dmpc/app/scenario.hpp"
+#include "dmpc/scenario/scenario.hpp"
 #include "fuzz_support.hpp"
 
 namespace {
@@ -101,14 +101,14 @@ network { range_m: 1.0 }
 )";
 
 struct Team {
-  app::RunConfig rc;
+  study::RunConfig rc;
   std::unique_ptr<agents::Curve> curve;
 };
 const Team& team() {
   static const Team t = [] {
     google::protobuf::SetLogHandler(nullptr);
     Team x;
-    x.rc = app::load_scenario_text(kTeam, "wire-fuzz");
+    x.rc = study::load_scenario_text(kTeam, "wire-fuzz");
     x.curve = agents::CurveRegistry::instance().make(x.rc.curve_name, x.rc.curve_params);
     return x;
   }();
@@ -119,7 +119,7 @@ const Team& team() {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const Team& t = team();
-  const app::RunConfig& rc = t.rc;
+  const study::RunConfig& rc = t.rc;
   Simulation sim;
   NullSink sink;
   StandInWire medium(sim);

@@ -14,9 +14,13 @@ dmpc_test(offload_test SOURCES offload_test.cpp LIBS dmpc::core)
 # The layering rules on the real tree, and proof that the check does fail on a violation.
 add_test(NAME Layering.SourceTreeRespectsTheModuleLayers
   COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -P ${PROJECT_SOURCE_DIR}/cmake/check_layers.cmake)
-add_test(NAME Layering.CheckFailsOnAnUpwardInclude
-  COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/fixtures/upward_include -P ${PROJECT_SOURCE_DIR}/cmake/check_layers.cmake)
-set_tests_properties(Layering.CheckFailsOnAnUpwardInclude PROPERTIES WILL_FAIL TRUE)
+# One fixture tree per rule, each with a single violation, so that each rule is shown to fail.
+foreach(case core_includes_agents netsim_includes_protobuf run_includes_sweep live_includes_replay scenario_relative_include)
+  add_test(NAME Layering.CheckFailsOn_${case}
+    COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/fixtures/layers/${case} -P ${PROJECT_SOURCE_DIR}/cmake/check_layers.cmake)
+  # The violation itself must be named (a script that fails for another reason does not pass).
+  set_tests_properties(Layering.CheckFailsOn_${case} PROPERTIES PASS_REGULAR_EXPRESSION "bad[.]cpp: #include")
+endforeach()
 
 add_test(NAME EngineDemo.RunsToCompletion COMMAND dmpc_engine_demo)
 set_tests_properties(EngineDemo.RunsToCompletion PROPERTIES PASS_REGULAR_EXPRESSION "finished at t=")
@@ -24,24 +28,24 @@ set_tests_properties(EngineDemo.RunsToCompletion PROPERTIES PASS_REGULAR_EXPRESS
 dmpc_test(agents_math_test SOURCES agents_math_test.cpp LIBS dmpc::agents)
 dmpc_test(agents_admm_test SOURCES agents_admm_test.cpp LIBS dmpc::agents)
 dmpc_test(agents_parallel_test SOURCES agents_parallel_test.cpp LIBS dmpc::agents)
-dmpc_test(sim_test SOURCES sim_test.cpp LIBS dmpc::app)
+dmpc_test(sim_test SOURCES sim_test.cpp LIBS dmpc::replay dmpc::sweep dmpc::run dmpc::scenario)
 target_compile_definitions(sim_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 dmpc_test(netsim_test SOURCES netsim_test.cpp LIBS dmpc::netsim)
 find_package(SQLite3 REQUIRED)
-dmpc_test(eventlog_test SOURCES eventlog_test.cpp LIBS dmpc::app dmpc::eventlog SQLite::SQLite3)
+dmpc_test(eventlog_test SOURCES eventlog_test.cpp LIBS dmpc::replay dmpc::sweep dmpc::run dmpc::scenario dmpc::eventlog SQLite::SQLite3)
 target_compile_definitions(eventlog_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
 add_dependencies(eventlog_test dmpcsim)
 
 # Golden scenario tests (custom main: --update regenerates scenarios/golden/).
 add_executable(golden_test golden_test.cpp)
-target_link_libraries(golden_test PRIVATE dmpc::app GTest::gtest)
+target_link_libraries(golden_test PRIVATE dmpc::replay dmpc::sweep dmpc::run dmpc::scenario GTest::gtest)
 target_compile_definitions(golden_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(golden_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
-dmpc_test(summary_test SOURCES summary_test.cpp LIBS dmpc::app)
+dmpc_test(summary_test SOURCES summary_test.cpp LIBS dmpc::replay dmpc::sweep dmpc::run dmpc::scenario)
 target_compile_definitions(summary_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
-dmpc_test(sweep_test SOURCES sweep_test.cpp LIBS dmpc::app dmpc::eventlog SQLite::SQLite3)
+dmpc_test(sweep_test SOURCES sweep_test.cpp LIBS dmpc::replay dmpc::sweep dmpc::run dmpc::scenario dmpc::eventlog SQLite::SQLite3)
 target_compile_definitions(sweep_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
 add_dependencies(sweep_test dmpcsim)
 
@@ -57,13 +61,13 @@ else()
   message(WARNING "/usr/bin/python3 not found: the analysis tests (pytest) are not registered; run cmake/setup-debian.sh")
 endif()
 
-dmpc_test(scenario_test SOURCES scenario_test.cpp LIBS dmpc::app)
+dmpc_test(scenario_test SOURCES scenario_test.cpp LIBS dmpc::replay dmpc::sweep dmpc::run dmpc::scenario)
 target_compile_definitions(scenario_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
 add_dependencies(scenario_test dmpcsim)
 
 dmpc_test(agents_metrics_test SOURCES agents_metrics_test.cpp LIBS dmpc::agents)
 
-dmpc_test(network_from_log_test SOURCES network_from_log_test.cpp LIBS dmpc::app dmpc::eventlog)
+dmpc_test(network_from_log_test SOURCES network_from_log_test.cpp LIBS dmpc::replay dmpc::sweep dmpc::run dmpc::scenario dmpc::eventlog)
 target_compile_definitions(network_from_log_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # Every example command in README.md and in the --help texts runs and does what it says
@@ -76,17 +80,17 @@ if(DMPC_PYTHON3)
 endif()
 
 # I/O fault injection for the event log (a fault VFS; tests/vfs_fault_test.cpp).
-dmpc_test(vfs_fault_test SOURCES vfs_fault_test.cpp LIBS dmpc::app dmpc::eventlog SQLite::SQLite3)
+dmpc_test(vfs_fault_test SOURCES vfs_fault_test.cpp LIBS dmpc::replay dmpc::sweep dmpc::run dmpc::scenario dmpc::eventlog SQLite::SQLite3)
 target_compile_definitions(vfs_fault_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # Robustness (issue 16): non-finite runs stop, bounded robot inboxes, --db never clobbers,
 # replay --verify of a prefix (docs/ROBUSTNESS.md).
-dmpc_test(reliability_test SOURCES reliability_test.cpp LIBS dmpc::app dmpc::eventlog)
+dmpc_test(reliability_test SOURCES reliability_test.cpp LIBS dmpc::replay dmpc::sweep dmpc::run dmpc::scenario dmpc::eventlog)
 target_compile_definitions(reliability_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
 add_dependencies(reliability_test dmpcsim)
 
 # The live runtime (Asio, UDP on 127.0.0.1 only): the paper team live, hostile datagrams.
-dmpc_test(live_test SOURCES live_test.cpp LIBS dmpc::live dmpc::app dmpc::eventlog SQLite::SQLite3)
+dmpc_test(live_test SOURCES live_test.cpp LIBS dmpc::live dmpc::replay dmpc::sweep dmpc::run dmpc::scenario dmpc::eventlog SQLite::SQLite3)
 target_compile_definitions(live_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
 add_dependencies(live_test dmpcsim)
 
@@ -96,5 +100,5 @@ target_compile_definitions(log_level_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOU
 add_dependencies(log_level_test dmpcsim)
 
 # --threads N gives the stream of --threads 1 (docs/DETERMINISM.md, "Multi-core runs").
-dmpc_test(threads_test SOURCES threads_test.cpp LIBS dmpc::app)
+dmpc_test(threads_test SOURCES threads_test.cpp LIBS dmpc::replay dmpc::sweep dmpc::run dmpc::scenario)
 target_compile_definitions(threads_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")

@@ -16,7 +16,7 @@
 #include <sstream>
 #include <thread>
 
-#include "dmpc/app/replay.hpp"
+#include "dmpc/replay/replay.hpp"
 #include "dmpc/core/trace_kinds.hpp"
 #include "dmpc/eventlog/writer.hpp"
 
@@ -59,13 +59,13 @@ int run_and_signal(const std::vector<std::string>& args, int sig, std::chrono::m
 
 namespace {
 // Runs `rc` with its events logged to `path` (and recorded fates imposed, if given).
-app::RunResult run_logged(const app::RunConfig& rc, const std::string& path, const netsim::FateOracle* oracle = nullptr,
+study::RunResult run_logged(const study::RunConfig& rc, const std::string& path, const netsim::FateOracle* oracle = nullptr,
                           EventLogWriter::Mode mode = EventLogWriter::Mode::background, std::size_t batch_rows = 50000) {
-  EventLogWriter w(path, app::run_info(rc), batch_rows, mode);
-  app::RunOptions o;
+  EventLogWriter w(path, study::run_info(rc), batch_rows, mode);
+  study::RunOptions o;
   o.extra_sink = &w;
   o.oracle = oracle;
-  app::RunResult r = app::run_scenario(rc, o);
+  study::RunResult r = study::run_scenario(rc, o);
   w.finish("finished", "", r.fingerprint, r.events);
   return r;
 }
@@ -512,7 +512,7 @@ TEST(EventLog, StagedRecordsAndRecordsWrittenInPlaceKeepTheirOrderAndBytes) {
 TEST(EventLog, TheWriterThreadWritesExactlyWhatAnInlineWriterWrites) {
   // Same run, written by the background thread (small batches, so many commits cross the
   // thread boundary) and inline; every table must be equal row for row, order included.
-  const app::RunConfig rc = app::load_scenario(scenario_file("paper_loss10.textproto"), {{"duration_s", "2"}});
+  const study::RunConfig rc = study::load_scenario(scenario_file("paper_loss10.textproto"), {{"duration_s", "2"}});
   const std::string pa = temp_path("bg.sqlite"), pb = temp_path("inline.sqlite");
   run_logged(rc, pa, nullptr, EventLogWriter::Mode::background, 777);
   run_logged(rc, pb, nullptr, EventLogWriter::Mode::inline_);
@@ -581,9 +581,9 @@ TEST(EventLog, UnwritableOrLockedDatabaseGivesAClearError) {
 
 TEST(EventLog, VerifyPassesOnTheLogAndFailsOnATamperedRowShowingTheFirstDivergence) {
   const std::string path = temp_path("verify.sqlite");
-  run_logged(app::load_scenario(scenario_file("paper_loss10.textproto"), {{"duration_s", "2"}}), path);
+  run_logged(study::load_scenario(scenario_file("paper_loss10.textproto"), {{"duration_s", "2"}}), path);
   std::ostringstream out;
-  EXPECT_EQ(app::verify_log(path, out), 0) << out.str();
+  EXPECT_EQ(study::verify_log(path, out), 0) << out.str();
   EXPECT_NE(out.str().find("identical"), std::string::npos);
   {
     Database db(path, Database::Mode::read_write);
@@ -595,7 +595,7 @@ TEST(EventLog, VerifyPassesOnTheLogAndFailsOnATamperedRowShowingTheFirstDivergen
     return count(db, "SELECT event_seq FROM states ORDER BY event_seq LIMIT 1 OFFSET 99");
   }();
   std::ostringstream bad;
-  EXPECT_EQ(app::verify_log(path, bad), 1);
+  EXPECT_EQ(study::verify_log(path, bad), 1);
   // The events view is compared first: the plant step's x (v0) is the first difference.
   EXPECT_NE(bad.str().find("first divergence in events at row " + std::to_string(seq) + ", column v0"), std::string::npos)
       << bad.str();
@@ -641,7 +641,7 @@ TEST(EventLog, KillDashNineLeavesAFileThatOpensWithEveryCommittedBatch) {
 
 TEST(EventLog, AnEndedLogIsOneFileOutOfWalModeAndAReaderLeavesNothingBesideIt) {
   const std::string path = temp_path("ended.sqlite");
-  run_logged(app::load_scenario(scenario_file("paper.textproto"), {{"duration_s", "1"}}), path);
+  run_logged(study::load_scenario(scenario_file("paper.textproto"), {{"duration_s", "1"}}), path);
   std::ifstream f(path, std::ios::binary);
   char h[20] = {};
   f.read(h, sizeof h);
@@ -662,7 +662,7 @@ TEST(EventLog, AStoppedExportLeavesItsDirectoryAsItWas) {
   // so a stop after some tables leaves an existing directory byte for byte, and a new one
   // not created at all.
   const std::string path = temp_path("export-stop.sqlite");
-  run_logged(app::load_scenario(scenario_file("paper.textproto"), {{"duration_s", "1"}}), path);
+  run_logged(study::load_scenario(scenario_file("paper.textproto"), {{"duration_s", "1"}}), path);
   const std::string dir = temp_path("csv-stop"), fresh = temp_path("csv-stop-new");
   std::filesystem::remove_all(dir);
   std::filesystem::remove_all(fresh);
@@ -671,7 +671,7 @@ TEST(EventLog, AStoppedExportLeavesItsDirectoryAsItWas) {
   std::ostringstream out;
   int polls = 0;
   const auto after_some = [&polls] { return ++polls > 6; };  // past the first table or two
-  EXPECT_FALSE(app::export_csv(path, dir, out, false, after_some));
+  EXPECT_FALSE(study::export_csv(path, dir, out, false, after_some));
   EXPECT_GT(polls, 6);
   std::vector<std::string> names;
   for (const auto& e : std::filesystem::directory_iterator(dir)) names.push_back(e.path().filename().string());
@@ -679,19 +679,19 @@ TEST(EventLog, AStoppedExportLeavesItsDirectoryAsItWas) {
   std::ifstream t(dir + "/trajectories.csv");
   EXPECT_EQ(std::string(std::istreambuf_iterator<char>(t), {}), "old\n");
   polls = 0;
-  EXPECT_FALSE(app::export_csv(path, fresh, out, false, after_some));
+  EXPECT_FALSE(study::export_csv(path, fresh, out, false, after_some));
   EXPECT_FALSE(std::filesystem::exists(fresh));
   EXPECT_EQ(out.str(), "") << "nothing is said to be written";
-  EXPECT_TRUE(app::export_csv(path, fresh, out));  // and without a stop, it is
+  EXPECT_TRUE(study::export_csv(path, fresh, out));  // and without a stop, it is
   EXPECT_TRUE(std::filesystem::exists(fresh + "/trajectories.csv"));
 }
 
 TEST(EventLog, ExportWritesTidyCsvFilesWithUnitsInTheColumnNames) {
   const std::string path = temp_path("export.sqlite");
-  run_logged(app::load_scenario(scenario_file("paper.textproto"), {{"duration_s", "1"}}), path);
+  run_logged(study::load_scenario(scenario_file("paper.textproto"), {{"duration_s", "1"}}), path);
   const std::string dir = temp_path("csv");
   std::ostringstream out;
-  app::export_csv(path, dir, out);
+  study::export_csv(path, dir, out);
   std::ifstream t(dir + "/trajectories.csv");
   std::string header;
   std::getline(t, header);
@@ -716,10 +716,10 @@ TEST(ReplayRobot, EveryRobotReDrivenFromItsLoggedInboxMatchesTheLog) {
   // for byte.
   for (const char* s : {"paper_loss10.textproto", "paper_latency.textproto"}) {
     const std::string path = temp_path(std::string("robot-") + s + ".sqlite");
-    run_logged(app::load_scenario(scenario_file(s), {{"duration_s", "3"}}), path);
+    run_logged(study::load_scenario(scenario_file(s), {{"duration_s", "3"}}), path);
     for (int r = 0; r < 8; ++r) {
       std::ostringstream out;
-      EXPECT_EQ(app::replay_robot(path, r, out), 0) << s << " robot " << r << ": " << out.str();
+      EXPECT_EQ(study::replay_robot(path, r, out), 0) << s << " robot " << r << ": " << out.str();
     }
   }
 }
@@ -729,7 +729,7 @@ TEST(ReplayRobot, AMissingDeliveryShowsUpAsTheFirstMismatch) {
   // the re-drive must report the cycle.begin of cycle 12 (neighbour count) as the first
   // mismatch, logged against re-driven.
   const std::string path = temp_path("robot-tampered.sqlite");
-  run_logged(app::load_scenario(scenario_file("paper_loss10.textproto"), {{"duration_s", "3"}}), path);
+  run_logged(study::load_scenario(scenario_file("paper_loss10.textproto"), {{"duration_s", "3"}}), path);
   {
     Database db(path, Database::Mode::read_write);
     const std::int64_t before = count(db, "SELECT count(*) FROM events");
@@ -743,11 +743,11 @@ TEST(ReplayRobot, AMissingDeliveryShowsUpAsTheFirstMismatch) {
     ASSERT_EQ(count(db, "SELECT count(*) FROM events"), before - 1) << "a beacon to robot 3 in cycle 12 exists";
   }
   std::ostringstream out;
-  EXPECT_EQ(app::replay_robot(path, 3, out), 1);
+  EXPECT_EQ(study::replay_robot(path, 3, out), 1);
   EXPECT_NE(out.str().find("first mismatch"), std::string::npos) << out.str();
   EXPECT_NE(out.str().find("cycle.begin a=12"), std::string::npos) << out.str();
   std::ostringstream other;
-  EXPECT_EQ(app::replay_robot(path, 5, other), 0) << "other robots are unaffected: " << other.str();
+  EXPECT_EQ(study::replay_robot(path, 5, other), 0) << "other robots are unaffected: " << other.str();
 }
 
 TEST(EventLog, FullDiskGivesAClearErrorAndKeepsTheCommittedBatches) {

@@ -17,7 +17,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "dmpc/app/runner.hpp"
+#include "dmpc/run/runner.hpp"
 #include "dmpc/core/rng.hpp"
 
 using namespace dmpc;
@@ -140,20 +140,20 @@ bool read_golden(const std::string& path, Golden& g) {
 // Runs the scenario; its golden text (format above) and its comparison with `g` (empty if
 // it matches, else the report).
 struct Outcome {
-  app::RunResult result;
+  study::RunResult result;
   std::string golden_text;
   std::string report;
 };
 
-Outcome run_against(const app::RunConfig& rc, const Golden* g, const std::string& name, unsigned threads = 1) {
+Outcome run_against(const study::RunConfig& rc, const Golden* g, const std::string& name, unsigned threads = 1) {
   CheckpointSink sink;
   if (g) sink.golden = &g->checkpoints;
-  app::RunOptions opt;
+  study::RunOptions opt;
   opt.extra_sink = &sink;
   opt.threads = threads;
   Outcome out;
-  out.result = app::run_scenario(rc, opt);
-  const app::RunResult& r = out.result;
+  out.result = study::run_scenario(rc, opt);
+  const study::RunResult& r = out.result;
   std::ostringstream o;
   o << "# golden fingerprints of scenarios/" << name << ".textproto; regenerate only with: build/tests/golden_test --update\n"
     << "fingerprint " << r.fingerprint << "\nrecords " << r.trace_records << "\nwindow " << kWindow << "\n";
@@ -189,11 +189,11 @@ TEST_P(GoldenScenario, EventStreamMatchesTheCheckedInFingerprint) {
   const std::string path = golden_path(name);
   Golden g;
   const bool have = read_golden(path, g);
-  const app::RunConfig rc = app::load_scenario(std::string(DMPC_SOURCE_DIR) + "/scenarios/" + name + ".textproto");
+  const study::RunConfig rc = study::load_scenario(std::string(DMPC_SOURCE_DIR) + "/scenarios/" + name + ".textproto");
   if (g_update) {
     const Outcome o = run_against(rc, nullptr, name);
     std::filesystem::create_directories(std::filesystem::path(path).parent_path());
-    app::write_file_atomic(path, o.golden_text);
+    study::write_file_atomic(path, o.golden_text);
     std::printf("updated %s: %s, %llu records\n", path.c_str(), o.result.fingerprint.c_str(),
                 static_cast<unsigned long long>(o.result.trace_records));
     return;
@@ -209,7 +209,7 @@ TEST_P(GoldenScenario, TwoAndThreeThreadsGiveTheGoldenStreamOfOneThread) {
   const std::string name = GetParam();
   Golden g;
   if (g_update || !read_golden(golden_path(name), g)) GTEST_SKIP() << "no golden file to compare with";
-  const app::RunConfig rc = app::load_scenario(std::string(DMPC_SOURCE_DIR) + "/scenarios/" + name + ".textproto");
+  const study::RunConfig rc = study::load_scenario(std::string(DMPC_SOURCE_DIR) + "/scenarios/" + name + ".textproto");
   for (unsigned threads : {2u, 3u}) {
     const Outcome o = run_against(rc, &g, name, threads);
     EXPECT_TRUE(o.report.empty()) << "--threads " << threads << ": " << o.report;
@@ -218,8 +218,8 @@ TEST_P(GoldenScenario, TwoAndThreeThreadsGiveTheGoldenStreamOfOneThread) {
 
 // The report names exactly the first record that differs. Reference: the two runs' record
 // streams side by side (MemorySink), first index whose single-record fingerprint differs.
-std::size_t first_difference(const app::RunConfig& a, const app::RunConfig& b) {
-  auto records = [](const app::RunConfig& rc) {
+std::size_t first_difference(const study::RunConfig& a, const study::RunConfig& b) {
+  auto records = [](const study::RunConfig& rc) {
     struct Hashes final : TraceSink {
       std::vector<std::uint64_t> h;
       void do_record(const TraceRecord& r) override {
@@ -228,9 +228,9 @@ std::size_t first_difference(const app::RunConfig& a, const app::RunConfig& b) {
         h.push_back(one.value());
       }
     } s;
-    app::RunOptions opt;
+    study::RunOptions opt;
     opt.extra_sink = &s;
-    app::run_scenario(rc, opt);
+    study::run_scenario(rc, opt);
     return s.h;
   };
   const auto x = records(a), y = records(b);
@@ -241,19 +241,19 @@ std::size_t first_difference(const app::RunConfig& a, const app::RunConfig& b) {
 
 TEST(GoldenReport, NamesTheFirstDivergentRecord) {
   const std::string file = std::string(DMPC_SOURCE_DIR) + "/scenarios/paper_crash.textproto";
-  const app::RunConfig base = app::load_scenario(file, {{"duration_s", "2"}, {"faults[0].t_s", "1.5"}});
+  const study::RunConfig base = study::load_scenario(file, {{"duration_s", "2"}, {"faults[0].t_s", "1.5"}});
   std::istringstream text(run_against(base, nullptr, "t").golden_text);
   const Golden g = parse_golden(text);
   EXPECT_TRUE(run_against(base, &g, "t").report.empty()) << "a run matches its own golden";
   // Robot 3 crashes at 1.23 s instead of 1.5 s: the streams agree until then.
-  const app::RunConfig other = app::load_scenario(file, {{"duration_s", "2"}, {"faults[0].t_s", "1.23"}});
+  const study::RunConfig other = study::load_scenario(file, {{"duration_s", "2"}, {"faults[0].t_s", "1.23"}});
   const std::size_t n = first_difference(base, other);
   ASSERT_GT(n, 64u) << "the divergence is past the first window (the test wants a mid-stream one)";
   const std::string report = run_against(other, &g, "t").report;
   EXPECT_NE(report.find("first divergent event: record #" + std::to_string(n) + ";"), std::string::npos) << report;
   EXPECT_NE(report.find("#" + std::to_string(n) + " t="), std::string::npos) << "it prints the record itself";
   // A run cut short: every record it has agrees.
-  const app::RunConfig shorter = app::load_scenario(file, {{"duration_s", "1.6"}, {"faults[0].t_s", "1.5"}});
+  const study::RunConfig shorter = study::load_scenario(file, {{"duration_s", "1.6"}, {"faults[0].t_s", "1.5"}});
   const std::string cut = run_against(shorter, &g, "t").report;
   EXPECT_NE(cut.find("the re-run ends early"), std::string::npos) << cut;
 }

@@ -21,10 +21,10 @@
 #include <boost/asio/ip/udp.hpp>
 #include <gtest/gtest.h>
 
-#include "dmpc/app/replay.hpp"
-#include "dmpc/app/runner.hpp"
-#include "dmpc/app/scenario_live.hpp"
-#include "dmpc/app/summary.hpp"
+#include "dmpc/replay/replay.hpp"
+#include "dmpc/run/runner.hpp"
+#include "dmpc/scenario/scenario_live.hpp"
+#include "dmpc/run/summary.hpp"
 #include "dmpc/core/trace_kinds.hpp"
 #include "dmpc/eventlog/writer.hpp"
 #include "dmpc/live/framing.hpp"
@@ -41,22 +41,22 @@ std::string temp_path(const std::string& name) {
 }
 std::string scenario_file(const std::string& name) { return std::string(DMPC_SOURCE_DIR) + "/scenarios/" + name; }
 
-app::RunConfig paper(double duration_s) {
-  return app::load_scenario(scenario_file("paper.textproto"), {{"duration_s", std::to_string(duration_s)}});
+study::RunConfig paper(double duration_s) {
+  return study::load_scenario(scenario_file("paper.textproto"), {{"duration_s", std::to_string(duration_s)}});
 }
 
 // The paper team, live at time scale 4, with its records kept in memory and in `db`.
 struct LiveRun {
-  app::RunConfig rc;
+  study::RunConfig rc;
   MemorySink mem;
   live::LiveResult res;
 };
 void run_live(LiveRun& run, const std::string& db, const live::LiveOptions& base = {}) {
-  app::LiveSection s = app::live_section(run.rc);
+  study::LiveSection s = study::live_section(run.rc);
   s.time_scale = 4;
-  app::adapt_for_live(run.rc, s);
+  study::adapt_for_live(run.rc, s);
   std::filesystem::remove(db);
-  eventlog::EventLogWriter w(db, app::run_info(run.rc));
+  eventlog::EventLogWriter w(db, study::run_info(run.rc));
   TeeSink tee;
   tee.add(run.mem);
   tee.add(w);
@@ -64,8 +64,8 @@ void run_live(LiveRun& run, const std::string& db, const live::LiveOptions& base
   opt.time_scale = s.time_scale;
   opt.extra_sink = &tee;
   run.res = live::run_live(run.rc, s, opt);
-  w.write_field(app::field_grid(run.rc, run.res.run));
-  w.finish("finished", "", run.res.run.fingerprint, run.res.run.events, app::summary_json(live::live_summary(run.res)));
+  w.write_field(study::field_grid(run.rc, run.res.run));
+  w.finish("finished", "", run.res.run.fingerprint, run.res.run.events, study::summary_json(live::live_summary(run.res)));
 }
 
 // The first column of the first row of `sql` on `db` (with the log `attach` as `rec`, if given).
@@ -142,12 +142,12 @@ TEST(LiveRuntime, TheEightRobotPaperTeamBroadcastsInEveryCycleAndHearsItsNeighbo
   EXPECT_TRUE(std::filesystem::exists(out + "/index.html"));
 
   // The summary has every field that a simulated run's has, and its live figures.
-  const app::RunResult sim = app::run_scenario(paper(3));
-  std::set<std::string> expected = top_level_keys(app::summary_json(sim));
+  const study::RunResult sim = study::run_scenario(paper(3));
+  std::set<std::string> expected = top_level_keys(study::summary_json(sim));
   EXPECT_EQ(expected.count("live"), 0u);
   EXPECT_GT(expected.count("min_distance_m"), 0u);
   expected.insert("live");
-  const std::string json = app::summary_json(live::live_summary(run.res));
+  const std::string json = study::summary_json(live::live_summary(run.res));
   std::set<std::string> got = top_level_keys(json);
   // Optional fields (first_collision_t_s, convergence_time_s) are absent when there is
   // nothing to say, and whether a live run collides depends on the machine's load.
@@ -158,7 +158,7 @@ TEST(LiveRuntime, TheEightRobotPaperTeamBroadcastsInEveryCycleAndHearsItsNeighbo
       expected.erase(d->field(i)->name());
     }
   EXPECT_EQ(got, expected);
-  const summary::Summary back = app::parse_summary_json(json, "live");
+  const summary::Summary back = study::parse_summary_json(json, "live");
   EXPECT_EQ(back.live().robot_cycles(), 8u * static_cast<std::uint64_t>(cycles));
   EXPECT_EQ(back.live().processes(), 1u);
   EXPECT_EQ(back.live().datagrams_sent(), run.res.live.net.datagrams_sent);
@@ -179,9 +179,9 @@ TEST(LiveRuntime, TheSameRobotRunsInVirtualTimeAndLiveWithOneBeaconPerRobotAndCy
   LiveRun run{paper(1), {}, {}};
   run_live(run, temp_path("same.sqlite"));
   MemorySink sim_mem;
-  app::RunOptions o;
+  study::RunOptions o;
   o.extra_sink = &sim_mem;
-  app::run_scenario(run.rc, o);  // the configuration the live run used (its waiting windows)
+  study::run_scenario(run.rc, o);  // the configuration the live run used (its waiting windows)
   auto beacons = [](const MemorySink& m) {
     std::map<int, int> n;
     for (const auto& r : m.records())
@@ -710,22 +710,22 @@ TEST(LiveSection, ANonLoopbackAddressMustBeAskedForExplicitly) {
   // Refused when the scenario is loaded, by any command (the section is range-checked
   // whatever reads it), and blamed on the --set.
   try {
-    app::load_scenario(scenario_file("paper.textproto"), {{"live.address", "\"10.0.0.1\""}});
+    study::load_scenario(scenario_file("paper.textproto"), {{"live.address", "\"10.0.0.1\""}});
     FAIL() << "a non-loopback address was accepted";
-  } catch (const app::ScenarioError& e) {
+  } catch (const study::ScenarioError& e) {
     EXPECT_EQ(e.field(), "live.address");
     EXPECT_NE(std::string(e.what()).find("allow_non_loopback"), std::string::npos) << e.what();
     EXPECT_EQ(std::string(e.what()).rfind("--set live.address: ", 0), 0u) << e.what();
   }
-  app::RunConfig rc = app::load_scenario(scenario_file("paper.textproto"),
+  study::RunConfig rc = study::load_scenario(scenario_file("paper.textproto"),
                           {{"live.address", "\"10.0.0.1\""}, {"live.allow_non_loopback", "true"}});
-  EXPECT_EQ(app::live_section(rc).address, "10.0.0.1");
-  EXPECT_EQ(app::live_section(paper(1)).address, "127.0.0.1");
+  EXPECT_EQ(study::live_section(rc).address, "10.0.0.1");
+  EXPECT_EQ(study::live_section(paper(1)).address, "127.0.0.1");
   // 65530 + 7 is not a port: the team's check, which live makes (loading takes it).
-  rc = app::load_scenario(scenario_file("paper.textproto"), {{"live.base_port", "65530"}});
-  EXPECT_THROW(app::live_section(rc), app::ScenarioError);
-  EXPECT_NO_THROW(app::live_section(rc, false));
-  EXPECT_THROW(app::load_scenario(scenario_file("paper.textproto"), {{"live.base_port", "80"}}), app::ScenarioError);  // below 1024
+  rc = study::load_scenario(scenario_file("paper.textproto"), {{"live.base_port", "65530"}});
+  EXPECT_THROW(study::live_section(rc), study::ScenarioError);
+  EXPECT_NO_THROW(study::live_section(rc, false));
+  EXPECT_THROW(study::load_scenario(scenario_file("paper.textproto"), {{"live.base_port", "80"}}), study::ScenarioError);  // below 1024
 }
 
 TEST(LiveSection, ABadValueGivenWithSetIsBlamedOnThatSetNotOnTheFile) {

@@ -8,7 +8,7 @@
 #include <map>
 #include <tuple>
 
-#include "dmpc/app/replay.hpp"
+#include "dmpc/replay/replay.hpp"
 #include "dmpc/eventlog/sqlite.hpp"
 #include "dmpc/eventlog/writer.hpp"
 #include "dmpc/netsim/models.hpp"
@@ -24,13 +24,13 @@ std::string temp_path(const std::string& name) {
 }
 std::string scenario_file(const std::string& name) { return std::string(DMPC_SOURCE_DIR) + "/scenarios/" + name; }
 
-app::RunResult run_logged(const app::RunConfig& rc, const std::string& path, const netsim::FateOracle* oracle = nullptr) {
+study::RunResult run_logged(const study::RunConfig& rc, const std::string& path, const netsim::FateOracle* oracle = nullptr) {
   std::filesystem::remove(path);
-  eventlog::EventLogWriter w(path, app::run_info(rc));
-  app::RunOptions o;
+  eventlog::EventLogWriter w(path, study::run_info(rc));
+  study::RunOptions o;
   o.extra_sink = &w;
   o.oracle = oracle;
-  app::RunResult r = app::run_scenario(rc, o);
+  study::RunResult r = study::run_scenario(rc, o);
   w.finish("finished", "", r.fingerprint, r.events);
   return r;
 }
@@ -94,7 +94,7 @@ TEST(NetworkFromLog, UnchangedControllerReproducesTheRunExactlyUnderEveryNetwork
   // loss decisions and latency draws must give the identical event stream. Bursty loss
   // (stateful), jitter, and a bandwidth limit with a queue (the recorded delay must be
   // split into transmission time and latency draw exactly) each get a run.
-  const std::vector<std::pair<std::string, std::vector<app::Override>>> cases{
+  const std::vector<std::pair<std::string, std::vector<study::Override>>> cases{
       {"paper_burst.textproto", {{"duration_s", "3"}}},
       {"paper_latency.textproto", {{"duration_s", "3"}}},
       {"paper_loss10.textproto",
@@ -103,11 +103,11 @@ TEST(NetworkFromLog, UnchangedControllerReproducesTheRunExactlyUnderEveryNetwork
   };
   for (const auto& [file, ov] : cases) {
     const std::string path = temp_path("same.sqlite");
-    const app::RunResult a = run_logged(app::load_scenario(scenario_file(file), ov), path);
-    const app::RecordedNetwork rec(path);
-    app::RunOptions o;
+    const study::RunResult a = run_logged(study::load_scenario(scenario_file(file), ov), path);
+    const study::RecordedNetwork rec(path);
+    study::RunOptions o;
     o.oracle = &rec;
-    const app::RunResult b = app::run_scenario(app::stored_scenario(path, {}), o);
+    const study::RunResult b = study::run_scenario(study::stored_scenario(path, {}), o);
     EXPECT_EQ(a.fingerprint, b.fingerprint) << file;
     EXPECT_EQ(a.events, b.events) << file;
     const std::uint64_t loss_stage = a.messages.fate[0] + a.messages.fate[2] + a.messages.fate[3] +
@@ -128,11 +128,11 @@ TEST(NetworkFromLog, ChangedControllerKeepsTheRangeOfItsOwnGeometryAndTheRecorde
   //  - a decision of B that reached the loss stage without such a counterpart is B's own
   //    keyed Bernoulli draw (seed, src, dst, sender counter) < p.
   const std::string pa = temp_path("a.sqlite"), pb = temp_path("b.sqlite");
-  const app::RunConfig rc = app::load_scenario(scenario_file("paper_loss10.textproto"), {{"duration_s", "20"}});
-  const app::RunResult a = run_logged(rc, pa);
-  const app::RecordedNetwork rec(pa);
-  const app::RunConfig rb = app::stored_scenario(pa, {{"admm.n_max", "1"}});
-  const app::RunResult b = run_logged(rb, pb, &rec);
+  const study::RunConfig rc = study::load_scenario(scenario_file("paper_loss10.textproto"), {{"duration_s", "20"}});
+  const study::RunResult a = run_logged(rc, pa);
+  const study::RecordedNetwork rec(pa);
+  const study::RunConfig rb = study::stored_scenario(pa, {{"admm.n_max", "1"}});
+  const study::RunResult b = run_logged(rb, pb, &rec);
   ASSERT_NE(a.fingerprint, b.fingerprint) << "another controller";
 
   std::map<Key, Decision> recorded;

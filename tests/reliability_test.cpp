@@ -15,11 +15,11 @@
 #include <limits>
 #include <sstream>
 
-#include "dmpc/app/replay.hpp"
-#include "dmpc/app/runner.hpp"
-#include "dmpc/app/scenario.hpp"
-#include "dmpc/app/summary.hpp"
-#include "dmpc/app/wiring.hpp"
+#include "dmpc/replay/replay.hpp"
+#include "dmpc/run/runner.hpp"
+#include "dmpc/scenario/scenario.hpp"
+#include "dmpc/run/summary.hpp"
+#include "dmpc/run/wiring.hpp"
 #include "dmpc/eventlog/sqlite.hpp"
 #include "dmpc/eventlog/writer.hpp"
 #include "wire.pb.h"
@@ -31,8 +31,8 @@ namespace {
 
 std::string paper_path() { return std::string(DMPC_SOURCE_DIR) + "/scenarios/paper.textproto"; }
 
-app::RunConfig paper(const std::string& duration = "1") {
-  return app::load_scenario(paper_path(), {{"duration_s", duration}});
+study::RunConfig paper(const std::string& duration = "1") {
+  return study::load_scenario(paper_path(), {{"duration_s", duration}});
 }
 
 std::string fresh_dir(const std::string& name) {
@@ -61,9 +61,9 @@ int dmpcsim(const std::string& args, std::string* err = nullptr) {
 // ---------------------------------------------------------------------------------------
 // A run that goes non-finite stops.
 
-std::string failure_of(const app::RunConfig& rc) {
+std::string failure_of(const study::RunConfig& rc) {
   try {
-    app::run_scenario(rc);
+    study::run_scenario(rc);
   } catch (const std::exception& e) {
     return e.what();
   }
@@ -72,7 +72,7 @@ std::string failure_of(const app::RunConfig& rc) {
 
 TEST(NonFinite, ARunWhoseAppliedThetaBecomesNanFailsNamingTheRobotTheTimeAndTheCause) {
   // θd NaN passes no validation any more; set after it, it is what a model fault gives.
-  app::RunConfig rc = paper();
+  study::RunConfig rc = paper();
   rc.controller.weights.theta_d = {std::numeric_limits<double>::quiet_NaN(), 0.5};
   const std::string what = failure_of(rc);
   ASSERT_FALSE(what.empty()) << "the run reported success";
@@ -83,7 +83,7 @@ TEST(NonFinite, ARunWhoseAppliedThetaBecomesNanFailsNamingTheRobotTheTimeAndTheC
 
 TEST(NonFinite, ARunWhoseStateBecomesInfiniteFailsNamingTheRobotTheTimeAndTheCause) {
   // A start position at the edge of the representable: the first plant step overflows.
-  app::RunConfig rc = paper();
+  study::RunConfig rc = paper();
   rc.start[2] = agents::Vec2{1e308, 1e308};
   const std::string what = failure_of(rc);
   ASSERT_FALSE(what.empty()) << "the run reported success";
@@ -114,15 +114,15 @@ long rss_kib() {
 }
 
 struct Team {
-  app::RunConfig rc = paper();
-  std::unique_ptr<agents::Curve> curve = app::make_curve(rc);
+  study::RunConfig rc = paper();
+  std::unique_ptr<agents::Curve> curve = study::make_curve(rc);
   Simulation sim;
   CountingSink sink;
   netsim::Medium medium{sim, rc.medium, sink};
   std::vector<std::unique_ptr<agents::Robot>> robots;
   Team() {
     for (std::size_t i = 0; i < rc.start.size(); ++i)
-      robots.push_back(app::make_robot(sim, medium, sink, *curve, rc, static_cast<int>(i)));
+      robots.push_back(study::make_robot(sim, medium, sink, *curve, rc, static_cast<int>(i)));
   }
   // Delivers `env` from robot 1 to robot 0.
   void deliver(wire::Envelope env, std::uint64_t id) {
@@ -213,19 +213,19 @@ TEST(BoundedRobot, ABeaconWithANonFiniteStateIsADecodeError) {
 TEST(BoundedRobot, ADecodeErrorIsTracedWithTheMessagesSendTimeAndLoggedWithItsBroadcast) {
   // A robot's decode_error is a decision on the message, sent at t_sent: the record says
   // so (d), and the log stores it in arrivals with its broadcast, 10 ms after it.
-  const app::RunConfig rc = app::load_scenario(paper_path(), {{"duration_s", "1"}, {"network.latency.base_s", "0.01"}});
+  const study::RunConfig rc = study::load_scenario(paper_path(), {{"duration_s", "1"}, {"network.latency.base_s", "0.01"}});
   const std::string path = fresh_dir("decode-error") + "/run.sqlite";
-  const auto curve = app::make_curve(rc);
+  const auto curve = study::make_curve(rc);
   Simulation sim;
   MemorySink mem;
   {
-    eventlog::EventLogWriter log(path, app::run_info(rc), 50000, eventlog::EventLogWriter::Mode::inline_);
+    eventlog::EventLogWriter log(path, study::run_info(rc), 50000, eventlog::EventLogWriter::Mode::inline_);
     TeeSink tee;
     tee.add(mem);
     tee.add(log);
     netsim::Medium medium{sim, rc.medium, tee};
     std::vector<std::unique_ptr<agents::Robot>> robots;
-    for (std::size_t i = 0; i < rc.start.size(); ++i) robots.push_back(app::make_robot(sim, medium, tee, *curve, rc, static_cast<int>(i)));
+    for (std::size_t i = 0; i < rc.start.size(); ++i) robots.push_back(study::make_robot(sim, medium, tee, *curve, rc, static_cast<int>(i)));
     const auto garbage = std::make_shared<const std::string>("not an envelope");
     sim.schedule_at(Time::from_ns(1000), [&] { medium.broadcast(1, garbage, {1, 0, 0}); });
     sim.run();
@@ -491,12 +491,12 @@ TEST(NoClobber, ADbLogOrSummaryInADirectoryThatIsNotWritableIsAUsageError) {
 // A log of the paper scenario (duration `duration` s) interrupted after its first second.
 std::string interrupted_log(const std::string& dir, const std::string& duration) {
   const std::string db = dir + "/run.sqlite";
-  const app::RunConfig rc = paper(duration);
-  eventlog::EventLogWriter w(db, app::run_info(rc));
-  app::RunOptions opt;
+  const study::RunConfig rc = paper(duration);
+  eventlog::EventLogWriter w(db, study::run_info(rc));
+  study::RunOptions opt;
   opt.extra_sink = &w;
   opt.should_stop = [] { return true; };  // at the first poll: after simulated second 1
-  const app::RunResult r = app::run_scenario(rc, opt);
+  const study::RunResult r = study::run_scenario(rc, opt);
   w.finish("interrupted", "", r.fingerprint, r.events);
   return db;
 }
@@ -606,7 +606,7 @@ TEST(VerifyPrefix, AnInterruptedLogIsReExecutedOnlyToItsEndAndLeavesNoTemporaryF
   const std::string db = interrupted_log(dir, "600");
   const TmpDir tmp(fresh_dir("prefix-tmp"));
   std::ostringstream out;
-  EXPECT_EQ(app::verify_log(db, out), 0) << out.str();
+  EXPECT_EQ(study::verify_log(db, out), 0) << out.str();
   // The prefix ends at t = 1 s; dt = 0.1 s: re-executed to at most 1.2 s, not 600 s.
   const auto at = out.str().find("re-executed to t = ");
   ASSERT_NE(at, std::string::npos) << out.str();
@@ -621,7 +621,7 @@ TEST(VerifyPrefix, AStoppedVerifyReturnsInterruptedAndLeavesNoTemporaryFile) {
   const std::string db = interrupted_log(dir, "5");
   const TmpDir tmp(fresh_dir("stop-tmp"));
   std::ostringstream out;
-  EXPECT_EQ(app::verify_log(db, out, [] { return true; }), 130);
+  EXPECT_EQ(study::verify_log(db, out, [] { return true; }), 130);
   EXPECT_TRUE(tmp.empty());
   fs::remove_all(dir);
   fs::remove_all(tmp.dir);
@@ -639,7 +639,7 @@ TEST(VerifyPrefix, ATemporaryDirectoryWithoutRoomIsRefusedBeforeTheReExecutionSt
     const TmpDir tmp(small);
     std::ostringstream out;
     try {
-      app::verify_log(db, out);
+      study::verify_log(db, out);
     } catch (const std::runtime_error& e) {
       what = e.what();
     }
@@ -663,7 +663,7 @@ TEST(VerifyPrefix, AStoredScenarioEditedToANanDurationDoesNotVerify) {
     ASSERT_EQ(q.get_int(0), 1) << "the edit took";
   }
   std::ostringstream out;
-  EXPECT_THROW(app::verify_log(db, out), app::ScenarioError);
+  EXPECT_THROW(study::verify_log(db, out), study::ScenarioError);
   fs::remove_all(dir);
 }
 
@@ -700,7 +700,7 @@ TEST(SummaryJson, EveryAcceptedNameGivesASummaryThatParsesBackToTheSameName) {
   for (const std::string name : {"plain", "quote\" back\\slash", "tab\there", "\xC3\xA9t\xC3\xA9 \xE2\x80\xA8 \xF0\x9F\xA4\x96",
                                   "ctl\x01\x1f", "\xff\xfe", "half \xC3"}) {
     ++names;
-    app::RunConfig rc;
+    study::RunConfig rc;
     try {
       std::string quoted;
       for (unsigned char ch : name) {
@@ -708,13 +708,13 @@ TEST(SummaryJson, EveryAcceptedNameGivesASummaryThatParsesBackToTheSameName) {
         std::snprintf(b, sizeof b, "\\%03o", ch);
         quoted += b;
       }
-      rc = app::load_scenario(paper_path(), {{"duration_s", "0.2"}, {"name", "\"" + quoted + "\""}});
-    } catch (const app::ScenarioError&) {
+      rc = study::load_scenario(paper_path(), {{"duration_s", "0.2"}, {"name", "\"" + quoted + "\""}});
+    } catch (const study::ScenarioError&) {
       continue;  // refused: never reaches a summary
     }
-    app::RunResult r = app::run_scenario(rc);
-    const std::string json = app::summary_json(r);
-    const summary::Summary back = app::parse_summary_json(json, "summary");
+    study::RunResult r = study::run_scenario(rc);
+    const std::string json = study::summary_json(r);
+    const summary::Summary back = study::parse_summary_json(json, "summary");
     EXPECT_EQ(back.scenario(), name);
     ++accepted;
   }

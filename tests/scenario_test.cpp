@@ -13,12 +13,12 @@
 #include <set>
 #include <sstream>
 
-#include "dmpc/app/runner.hpp"
-#include "dmpc/app/scenario.hpp"
-#include "dmpc/app/sweep.hpp"
+#include "dmpc/run/runner.hpp"
+#include "dmpc/scenario/scenario.hpp"
+#include "dmpc/sweep/sweep.hpp"
 
 using namespace dmpc;
-using namespace dmpc::app;
+using namespace dmpc::study;
 
 namespace {
 

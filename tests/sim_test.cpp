@@ -7,11 +7,11 @@
 #include <map>
 
 #include "dmpc/agents/metrics.hpp"
-#include "dmpc/app/runner.hpp"
+#include "dmpc/run/runner.hpp"
 #include "dmpc/core/trace.hpp"
 
 using namespace dmpc;
-using namespace dmpc::app;
+using namespace dmpc::study;
 
 namespace {
 std::string scenario_path(const std::string& name) { return std::string(DMPC_SOURCE_DIR) + "/scenarios/" + name; }

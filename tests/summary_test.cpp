@@ -7,9 +7,9 @@
 #include <fstream>
 #include <sstream>
 
-#include "dmpc/app/summary.hpp"
+#include "dmpc/run/summary.hpp"
 
-namespace app = dmpc::app;
+namespace study = dmpc::study;
 namespace pb = google::protobuf;
 
 namespace {
@@ -41,8 +41,8 @@ std::string doc_row(const std::string& doc, const std::string& path) {
   return "";
 }
 
-app::RunResult sample_result() {
-  app::RunResult r;
+study::RunResult sample_result() {
+  study::RunResult r;
   r.scenario = "paper";
   r.seed = 7;
   r.robots = 2;
@@ -85,10 +85,10 @@ TEST(SummaryDocs, EveryFieldOfTheProtoIsDocumentedWithItsUnit) {
 TEST(Summary, JsonRoundTripsEveryValueExactly) {
   // Expectation: parse(write(s)) == s, including a uint64 above 2^53 and a double with 17
   // significant digits; an absent optional stays absent.
-  app::RunResult r = sample_result();
+  study::RunResult r = sample_result();
   r.metrics.min_distance = 0.1 + 0.2;  // 0.30000000000000004
-  const dmpc::summary::Summary s = app::to_summary(r);
-  const dmpc::summary::Summary back = app::parse_summary_json(app::summary_json(s), "test");
+  const dmpc::summary::Summary s = study::to_summary(r);
+  const dmpc::summary::Summary back = study::parse_summary_json(study::summary_json(s), "test");
   EXPECT_EQ(back.SerializeAsString(), s.SerializeAsString());
   EXPECT_EQ(back.events(), (std::uint64_t{1} << 60) + 1);
   EXPECT_EQ(back.min_distance_m(), 0.1 + 0.2);
@@ -99,9 +99,9 @@ TEST(Summary, JsonRoundTripsEveryValueExactly) {
 }
 
 TEST(Summary, EachRobotHasItsConvergenceTimeAbsentIfItNeverConverged) {
-  app::RunResult r = sample_result();
+  study::RunResult r = sample_result();
   r.metrics.robot_convergence_time = {3.5, -1};
-  const dmpc::summary::Summary s = app::parse_summary_json(app::summary_json(r), "test");
+  const dmpc::summary::Summary s = study::parse_summary_json(study::summary_json(r), "test");
   ASSERT_EQ(s.per_robot_size(), 2);
   EXPECT_EQ(s.per_robot(0).robot(), 0);
   EXPECT_EQ(s.per_robot(0).convergence_time_s(), 3.5);
@@ -110,12 +110,12 @@ TEST(Summary, EachRobotHasItsConvergenceTimeAbsentIfItNeverConverged) {
 }
 
 TEST(Summary, EachRobotAndTheTeamCountTheirCycleEndsByReason) {
-  app::RunResult r = sample_result();
+  study::RunResult r = sample_result();
   r.metrics.robot_convergence_time = {3.5, -1};
   r.robot_cycle_ends = {{.n_max = 5, .solve_overrun = 2, .window_exhausted = 0, .crashed = 1},
                         {.n_max = 0, .solve_overrun = 0, .window_exhausted = 7, .crashed = 0}};
   r.cycle_ends = {.n_max = 5, .solve_overrun = 2, .window_exhausted = 7, .crashed = 1};
-  const dmpc::summary::Summary s = app::parse_summary_json(app::summary_json(r), "test");
+  const dmpc::summary::Summary s = study::parse_summary_json(study::summary_json(r), "test");
   ASSERT_EQ(s.per_robot_size(), 2);
   EXPECT_EQ(s.per_robot(0).cycle_ends().n_max(), 5u);
   EXPECT_EQ(s.per_robot(0).cycle_ends().solve_overrun(), 2u);
@@ -123,65 +123,65 @@ TEST(Summary, EachRobotAndTheTeamCountTheirCycleEndsByReason) {
   EXPECT_EQ(s.per_robot(1).cycle_ends().window_exhausted(), 7u);
   EXPECT_EQ(s.cycle_ends().solve_overrun(), 2u);
   EXPECT_EQ(s.cycle_ends().window_exhausted(), 7u);
-  const std::string text = app::summary_text(r);
+  const std::string text = study::summary_text(r);
   EXPECT_NE(text.find("5 ended at n_max, 2 by a solve overrun, 7 by an exhausted window, 1 by a crash"), std::string::npos) << text;
 }
 
 TEST(Summary, SimTimeIsTheIntegerClocksSecondsExactly) {
   // Time::seconds() of 60 s of nanoseconds is 60.00000000000001; the summary says 60.
-  app::RunResult r = sample_result();
+  study::RunResult r = sample_result();
   r.sim_time_s = static_cast<double>(60'000'000'000LL) * 1e-9;
   ASSERT_NE(r.sim_time_s, 60.0);
-  EXPECT_EQ(app::to_summary(r).sim_time_s(), 60.0);
+  EXPECT_EQ(study::to_summary(r).sim_time_s(), 60.0);
   r.sim_time_s = static_cast<double>(12'345'678'901LL) * 1e-9;
-  EXPECT_EQ(app::to_summary(r).sim_time_s(), 12345678901.0 / 1e9);
+  EXPECT_EQ(study::to_summary(r).sim_time_s(), 12345678901.0 / 1e9);
 }
 
 TEST(SummaryText, SaysOutOfRangeApartFromLoss) {
   // On the ideal network every drop is out of range: that is "not a neighbour", not loss.
-  app::RunResult r = sample_result();
+  study::RunResult r = sample_result();
   r.messages.fate = {};
   r.messages.fate[0] = 10;
   r.messages.fate[1] = 124190;
-  std::string t = app::summary_text(r);
+  std::string t = study::summary_text(r);
   EXPECT_NE(t.find("0 lost, 124190 to receivers out of range (not neighbours)"), std::string::npos) << t;
   EXPECT_EQ(t.find("dropped"), std::string::npos) << t;
-  EXPECT_EQ(app::to_summary(r).messages().lost(), 0u);
-  EXPECT_EQ(app::to_summary(r).messages().dropped().out_of_range(), 124190u);
+  EXPECT_EQ(study::to_summary(r).messages().lost(), 0u);
+  EXPECT_EQ(study::to_summary(r).messages().dropped().out_of_range(), 124190u);
   r.messages.fate[2] = 7;
   r.messages.fate[5] = 2;
-  EXPECT_EQ(app::to_summary(r).messages().lost(), 9u) << "random_loss + node_down";
+  EXPECT_EQ(study::to_summary(r).messages().lost(), 9u) << "random_loss + node_down";
   r.messages.fate[5] = 0;
-  t = app::summary_text(r);
+  t = study::summary_text(r);
   EXPECT_NE(t.find("7 lost (random_loss=7), 124190 to receivers out of range"), std::string::npos) << t;
 }
 
 TEST(Summary, NonFiniteNumbersAreWrittenAsProtobufStringsAndReadBack) {
   // Expectation (docs/SUMMARY.md): protobuf's JSON mapping writes NaN and infinity as the
   // strings "NaN" and "Infinity", not null, and reads them back; a "none" is an absent key.
-  app::RunResult r = sample_result();
+  study::RunResult r = sample_result();
   r.metrics.final_max_abs_phi = std::numeric_limits<double>::infinity();
   r.primal.p99 = std::nan("");
-  const std::string json = app::summary_json(r);
+  const std::string json = study::summary_json(r);
   EXPECT_NE(json.find("\"final_max_abs_phi\": \"Infinity\""), std::string::npos) << json;
   EXPECT_NE(json.find("\"p99\": \"NaN\""), std::string::npos) << json;
   EXPECT_EQ(json.find("convergence_time_s"), std::string::npos) << json;
   EXPECT_EQ(json.find("null"), std::string::npos) << json;
-  const auto back = app::parse_summary_json(json, "test");
+  const auto back = study::parse_summary_json(json, "test");
   EXPECT_TRUE(std::isinf(back.final_max_abs_phi()));
   EXPECT_TRUE(std::isnan(back.admm().primal_residual().p99()));
 }
 
 TEST(Summary, NullReadsAsAbsentAsTheOldWriterWroteIt) {
   // Expectation: a summary from before the proto ("convergence_time_s": null) still reads.
-  const auto s = app::parse_summary_json(R"({"scenario": "x", "seed": 3, "convergence_time_s": null})", "old");
+  const auto s = study::parse_summary_json(R"({"scenario": "x", "seed": 3, "convergence_time_s": null})", "old");
   EXPECT_EQ(s.seed(), 3u);
   EXPECT_FALSE(s.has_convergence_time_s());
 }
 
 TEST(Summary, MalformedJsonIsAnErrorNamingTheSource) {
   try {
-    app::parse_summary_json(R"({"scenario": "x", "no_such_field": 1})", "runs/r00001/summary.json");
+    study::parse_summary_json(R"({"scenario": "x", "no_such_field": 1})", "runs/r00001/summary.json");
     FAIL() << "no error";
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("runs/r00001/summary.json: not a run summary"), std::string::npos) << e.what();
@@ -192,7 +192,7 @@ TEST(SummaryMetrics, AreTheNumericFieldsInOrderWithoutWallClockOrIdentification)
   // Expectation: the sweep's metric names follow the proto's field order; wall-clock
   // fields (wall_s, solves.*_s), identification (scenario, seed, fingerprint) and lists
   // are left out; collided follows collisions and converged follows convergence_time_s.
-  const auto& n = app::summary_metric_names();
+  const auto& n = study::summary_metric_names();
   const std::vector<std::string> head{"robots", "sim_time_s", "min_distance_m", "collisions", "collided", "first_collision_t_s",
                                       "final_max_abs_phi", "convergence_time_s", "converged", "messages.sent"};
   ASSERT_GE(n.size(), head.size());
@@ -212,10 +212,10 @@ TEST(SummaryMetrics, AreTheNumericFieldsInOrderWithoutWallClockOrIdentification)
 TEST(SummaryMetrics, AbsentAndNonFiniteValuesAreMissing) {
   // Expectation: convergence_time_s absent -> NaN and converged 0; first_collision_t_s
   // present -> its value and collided 1; an infinite value -> NaN (missing).
-  app::RunResult r = sample_result();
+  study::RunResult r = sample_result();
   r.metrics.final_max_abs_phi = std::numeric_limits<double>::infinity();
   std::map<std::string, double> m;
-  for (const auto& [k, v] : app::summary_metrics(app::to_summary(r))) m[k] = v;
+  for (const auto& [k, v] : study::summary_metrics(study::to_summary(r))) m[k] = v;
   EXPECT_TRUE(std::isnan(m.at("convergence_time_s")));
   EXPECT_EQ(m.at("converged"), 0);
   EXPECT_EQ(m.at("first_collision_t_s"), 12.25);

@@ -17,11 +17,11 @@
 #include <regex>
 #include <sstream>
 
-#include "dmpc/app/csv.hpp"
+#include "dmpc/run/csv.hpp"
 #include "dmpc/core/rng.hpp"
-#include "dmpc/app/stats.hpp"
-#include "dmpc/app/summary.hpp"
-#include "dmpc/app/sweep.hpp"
+#include "dmpc/sweep/stats.hpp"
+#include "dmpc/run/summary.hpp"
+#include "dmpc/sweep/sweep.hpp"
 #include "dmpc/eventlog/sqlite.hpp"
 
 using namespace dmpc;
@@ -64,8 +64,8 @@ std::string write_sweep(const std::string& dir, const std::string& text) {
   return p;
 }
 
-app::SweepOptions options(const std::string& out, unsigned jobs = 2) {
-  app::SweepOptions o;
+study::SweepOptions options(const std::string& out, unsigned jobs = 2) {
+  study::SweepOptions o;
   o.out_dir = out;
   o.dmpcsim = DMPCSIM_BIN;
   o.jobs = jobs;
@@ -81,8 +81,8 @@ std::int64_t count(Database& db, const std::string& sql) {
 std::string expect_error(const std::string& text) {
   const std::string dir = temp_dir("err");
   try {
-    app::load_sweep(write_sweep(dir, text));
-  } catch (const app::ScenarioError& e) {
+    study::load_sweep(write_sweep(dir, text));
+  } catch (const study::ScenarioError& e) {
     return e.what();
   }
   ADD_FAILURE() << "no error for:\n" << text;
@@ -93,17 +93,17 @@ std::string expect_error(const std::string& text) {
 
 TEST(SweepStats, StudentTQuantilesMatchTheTables) {
   // t(0.975, dof) from published tables (10 significant digits).
-  EXPECT_NEAR(app::student_t_quantile(0.975, 1), 12.70620474, 1e-7);
-  EXPECT_NEAR(app::student_t_quantile(0.975, 2), 4.302652730, 1e-8);
-  EXPECT_NEAR(app::student_t_quantile(0.975, 4), 2.776445105, 1e-8);
-  EXPECT_NEAR(app::student_t_quantile(0.975, 10), 2.228138852, 1e-8);
-  EXPECT_NEAR(app::student_t_quantile(0.975, 30), 2.042272456, 1e-8);
-  EXPECT_NEAR(app::student_t_quantile(0.025, 4), -2.776445105, 1e-8);
+  EXPECT_NEAR(study::student_t_quantile(0.975, 1), 12.70620474, 1e-7);
+  EXPECT_NEAR(study::student_t_quantile(0.975, 2), 4.302652730, 1e-8);
+  EXPECT_NEAR(study::student_t_quantile(0.975, 4), 2.776445105, 1e-8);
+  EXPECT_NEAR(study::student_t_quantile(0.975, 10), 2.228138852, 1e-8);
+  EXPECT_NEAR(study::student_t_quantile(0.975, 30), 2.042272456, 1e-8);
+  EXPECT_NEAR(study::student_t_quantile(0.025, 4), -2.776445105, 1e-8);
 }
 
 TEST(SweepStats, ConfidenceIntervalsMatchAHandComputation) {
   // {1, 2, 3, 4, 5}: mean 3, sd sqrt(10 / 4) = 1.58113883.
-  const app::Aggregate a = app::aggregate({1, 2, 3, 4, 5}, false);
+  const study::Aggregate a = study::aggregate({1, 2, 3, 4, 5}, false);
   EXPECT_EQ(a.n, 5u);
   EXPECT_DOUBLE_EQ(a.mean, 3);
   EXPECT_NEAR(a.sd, 1.58113883, 1e-8);
@@ -118,9 +118,9 @@ TEST(SweepStats, ConfidenceIntervalsMatchAHandComputation) {
   // Python reimplementation of the seeded stream and the resampling gave the same: 55
   // sums below 9 and 136 at most 9; the interval [1.8, 4.2].)
   {
-    RngStream rng(app::kBootstrapSeed, stream_key("sweep.bootstrap", 5));
+    RngStream rng(study::kBootstrapSeed, stream_key("sweep.bootstrap", 5));
     std::vector<int> sums;
-    for (std::size_t b = 0; b < app::kBootstrapResamples; ++b) {
+    for (std::size_t b = 0; b < study::kBootstrapResamples; ++b) {
       int sum = 0;
       for (int k = 0; k < 5; ++k) sum += 1 + static_cast<int>((rng.next_u64() >> 11) * 5 >> 53);
       sums.push_back(sum);
@@ -136,18 +136,18 @@ TEST(SweepStats, ConfidenceIntervalsMatchAHandComputation) {
   // Wilson, 2 of 5: z = 1.959963985, z^2 = 3.8414588207, z^2/n = 0.7682917641,
   // centre = (0.4 + 0.3841458821) / 1.7682917641 = 0.4434482465,
   // half = 1.959963985 / 1.7682917641 * sqrt(0.24 / 5 + 0.7682917641 / 20) = 0.3258274722.
-  const app::Aggregate w = app::aggregate({0, 1, 0, 1, 0}, true);
+  const study::Aggregate w = study::aggregate({0, 1, 0, 1, 0}, true);
   EXPECT_NEAR(w.mean, 0.4, 1e-15);
   EXPECT_NEAR(w.ci_low, 0.4434482465 - 0.3258274722, 1e-9);
   EXPECT_NEAR(w.ci_high, 0.4434482465 + 0.3258274722, 1e-9);
   EXPECT_EQ(w.method, "wilson");
   // All zeros: the Wilson interval still has width: [0, z^2 / (n + z^2)] = [0, 0.4344824648].
-  const app::Aggregate z = app::aggregate({0, 0, 0, 0, 0}, true);
+  const study::Aggregate z = study::aggregate({0, 0, 0, 0, 0}, true);
   EXPECT_EQ(z.ci_low, 0);
   EXPECT_NEAR(z.ci_high, 0.4344824648, 1e-9);
   // One value: no interval; equal values: the point.
-  EXPECT_TRUE(std::isnan(app::aggregate({2.5}, false).ci_low));
-  const app::Aggregate same = app::aggregate({0.1, 0.1, 0.1}, false);
+  EXPECT_TRUE(std::isnan(study::aggregate({2.5}, false).ci_low));
+  const study::Aggregate same = study::aggregate({0.1, 0.1, 0.1}, false);
   EXPECT_EQ(same.mean, 0.1) << "(0.1 + 0.1 + 0.1) / 3 is 0.10000000000000002: the mean is clamped into [min, max]";
   EXPECT_EQ(same.ci_low, 0.1);
   EXPECT_EQ(same.ci_high, 0.1);
@@ -161,22 +161,22 @@ TEST(SweepStats, BootstrapOfTwoValuesCountsTheResamplesByHand) {
   // 0.025 * 3999 = 99.975) and 97.5% (3899.025) are exactly 0 and 1.
   const std::vector<double> v{0, 1};
   std::size_t zeros = 0, ones = 0;
-  RngStream rng(app::kBootstrapSeed, stream_key("sweep.bootstrap", 2));
-  for (std::size_t b = 0; b < app::kBootstrapResamples; ++b) {
+  RngStream rng(study::kBootstrapSeed, stream_key("sweep.bootstrap", 2));
+  for (std::size_t b = 0; b < study::kBootstrapResamples; ++b) {
     std::size_t k = 0;  // the number of 1s drawn: index = floor(u * 2) = the draw's top bit
     for (int i = 0; i < 2; ++i) k += static_cast<std::size_t>(rng.next_u64() >> 63);
     zeros += k == 0;
     ones += k == 2;
   }
-  EXPECT_NEAR(static_cast<double>(zeros) / app::kBootstrapResamples, 0.25, 0.03);
-  EXPECT_NEAR(static_cast<double>(ones) / app::kBootstrapResamples, 0.25, 0.03);
+  EXPECT_NEAR(static_cast<double>(zeros) / study::kBootstrapResamples, 0.25, 0.03);
+  EXPECT_NEAR(static_cast<double>(ones) / study::kBootstrapResamples, 0.25, 0.03);
   ASSERT_GT(zeros, 101u);
   ASSERT_GT(ones, 101u);
-  const auto [lo, hi] = app::bootstrap_interval(v, app::kBootstrapSeed, app::kBootstrapResamples);
+  const auto [lo, hi] = study::bootstrap_interval(v, study::kBootstrapSeed, study::kBootstrapResamples);
   EXPECT_EQ(lo, 0.0);
   EXPECT_EQ(hi, 1.0);
   // With 3 resamples the quantiles interpolate between the sorted means: by hand.
-  RngStream r3(app::kBootstrapSeed, stream_key("sweep.bootstrap", 2));
+  RngStream r3(study::kBootstrapSeed, stream_key("sweep.bootstrap", 2));
   std::vector<double> means;
   for (int b = 0; b < 3; ++b) {
     double k = 0;
@@ -184,7 +184,7 @@ TEST(SweepStats, BootstrapOfTwoValuesCountsTheResamplesByHand) {
     means.push_back(k / 2);
   }
   std::sort(means.begin(), means.end());
-  const auto [lo3, hi3] = app::bootstrap_interval(v, app::kBootstrapSeed, 3);
+  const auto [lo3, hi3] = study::bootstrap_interval(v, study::kBootstrapSeed, 3);
   EXPECT_DOUBLE_EQ(lo3, means[0] + 0.05 * (means[1] - means[0])) << "position 0.025 * 2 = 0.05";
   EXPECT_DOUBLE_EQ(hi3, means[1] + 0.95 * (means[2] - means[1])) << "position 0.975 * 2 = 1.95";
 }
@@ -197,24 +197,24 @@ TEST(SweepStats, BootstrapIntervalsStayWithinTheValuesAndAreReproducibleToTheBit
     const std::size_t n = 2 + trial % 9;
     std::vector<double> v;
     for (std::size_t i = 0; i < n; ++i) v.push_back(i == 0 ? data.uniform(0.3, 0.6) : data.uniform(0, 1e-3));
-    const app::Aggregate a = app::aggregate(v, false);
+    const study::Aggregate a = study::aggregate(v, false);
     const double vmin = *std::min_element(v.begin(), v.end()), vmax = *std::max_element(v.begin(), v.end());
     EXPECT_GE(a.ci_low, vmin) << trial;
     EXPECT_LE(a.ci_high, vmax) << trial;
     EXPECT_LE(a.ci_low, a.ci_high) << trial;
-    const app::Aggregate b = app::aggregate(v, false);
+    const study::Aggregate b = study::aggregate(v, false);
     EXPECT_EQ(std::bit_cast<std::uint64_t>(a.ci_low), std::bit_cast<std::uint64_t>(b.ci_low)) << "same seed, same bits";
     EXPECT_EQ(std::bit_cast<std::uint64_t>(a.ci_high), std::bit_cast<std::uint64_t>(b.ci_high));
   }
   // The example: min distances {0.57, 0.0, 0.25, ...} whose t interval is
   // "0.274 [-0.0213, 0.57]" style; here one near-zero run among five.
   const std::vector<double> md{0.57, 0.003, 0.41, 0.12, 0.27};
-  const double half = app::student_t_quantile(0.975, 4) * app::aggregate(md, false).sd / std::sqrt(5.0);
-  EXPECT_LT(app::aggregate(md, false).mean - half, 0) << "the t interval would leave [0, inf)";
-  EXPECT_GE(app::aggregate(md, false).ci_low, 0.003);
+  const double half = study::student_t_quantile(0.975, 4) * study::aggregate(md, false).sd / std::sqrt(5.0);
+  EXPECT_LT(study::aggregate(md, false).mean - half, 0) << "the t interval would leave [0, inf)";
+  EXPECT_GE(study::aggregate(md, false).ci_low, 0.003);
   // Another seed gives other resamples (and still an interval within the values).
-  const app::Aggregate s2 = app::aggregate(md, false, 2);
-  EXPECT_TRUE(s2.ci_low != app::aggregate(md, false).ci_low || s2.ci_high != app::aggregate(md, false).ci_high);
+  const study::Aggregate s2 = study::aggregate(md, false, 2);
+  EXPECT_TRUE(s2.ci_low != study::aggregate(md, false).ci_low || s2.ci_high != study::aggregate(md, false).ci_high);
   EXPECT_GE(s2.ci_low, 0.003);
 }
 
@@ -228,7 +228,7 @@ TEST(SweepPlan, ExpandsTheProductWithZippedAxesRangesAndSeeds) {
       "axes { field: \"network.trace_radius_m\" values: [\"1.6\", \"1.8\", \"2.0\"] zip: \"z\" labels: [\"a\", \"b\", \"c\"] }\n"
       "seed_list: [7, 9]\n"
       "metrics: [\"collided\", \"messages_dropped_random_loss\", \"admm.primal_residual.max\"]\n";
-  const app::SweepPlan p = app::load_sweep(write_sweep(dir, text));
+  const study::SweepPlan p = study::load_sweep(write_sweep(dir, text));
   // A metric by its column name is the metric of that field path.
   EXPECT_EQ(p.metrics, (std::vector<std::string>{"collided", "messages.dropped.random_loss", "admm.primal_residual.max"}));
   ASSERT_EQ(p.axes.size(), 3u);
@@ -238,7 +238,7 @@ TEST(SweepPlan, ExpandsTheProductWithZippedAxesRangesAndSeeds) {
   ASSERT_EQ(p.runs.size(), 18u);
   EXPECT_EQ(p.seeds, (std::vector<std::uint64_t>{7, 9}));
   // Order: the first axis varies slowest, seeds fastest; zipped axes move together.
-  const app::PlannedRun& r = p.runs[5];  // combination 2 (n = 1, third pair), seed 9
+  const study::PlannedRun& r = p.runs[5];  // combination 2 (n = 1, third pair), seed 9
   EXPECT_EQ(r.combination, 2u);
   EXPECT_EQ(r.seed, 9u);
   EXPECT_EQ(r.value, (std::vector<std::size_t>{0, 2, 2}));
@@ -246,11 +246,11 @@ TEST(SweepPlan, ExpandsTheProductWithZippedAxesRangesAndSeeds) {
   EXPECT_NE(r.scenario_text.find("trace_radius_m: 2\n"), std::string::npos);
   EXPECT_NE(r.scenario_text.find("seed: 9\n"), std::string::npos);
   EXPECT_NE(r.scenario_text.find("n_max: 1\n"), std::string::npos);
-  const app::PlannedRun& last = p.runs.back();
+  const study::PlannedRun& last = p.runs.back();
   EXPECT_EQ(last.value, (std::vector<std::size_t>{2, 2, 2}));
   EXPECT_NE(last.scenario_text.find("n_max: 3\n"), std::string::npos);
   // Default seeds: base.seed, base.seed + 1, ...
-  const app::SweepPlan q = app::load_sweep(write_sweep(dir, "base: \"" + base_path() + "\"\nseeds: 3\n"));
+  const study::SweepPlan q = study::load_sweep(write_sweep(dir, "base: \"" + base_path() + "\"\nseeds: 3\n"));
   EXPECT_EQ(q.seeds, (std::vector<std::uint64_t>{1, 2, 3})) << "paper.textproto has seed 1";
   EXPECT_EQ(q.combinations, 1u);
 }
@@ -300,8 +300,8 @@ TEST(SweepPlan, BadInputNamesTheLineTheFieldAndTheCombination) {
 
 TEST(Sweep, ResultsMatchThePerRunSummaries) {
   const std::string dir = temp_dir("results");
-  const app::SweepPlan p = app::load_sweep(write_sweep(dir, small_sweep_text()));
-  const app::SweepReport rep = app::run_sweep(p, options(dir + "/out"));
+  const study::SweepPlan p = study::load_sweep(write_sweep(dir, small_sweep_text()));
+  const study::SweepReport rep = study::run_sweep(p, options(dir + "/out"));
   EXPECT_EQ(rep.ran, 8u);
   EXPECT_EQ(rep.failed, 0u);
   Database db(dir + "/out/results.sqlite", Database::Mode::read_only);
@@ -323,7 +323,7 @@ TEST(Sweep, ResultsMatchThePerRunSummaries) {
     char name[16];
     std::snprintf(name, sizeof name, "r%05d", run);
     const std::string f = (fs::path(dir) / "out/runs" / name / "summary.json").string();
-    const dmpc::summary::Summary sum = app::parse_summary_json(read(f), f);
+    const dmpc::summary::Summary sum = study::parse_summary_json(read(f), f);
     const double md = sum.min_distance_m();
     const auto delivered = static_cast<std::int64_t>(sum.messages().delivered());
     ASSERT_EQ(sum.fingerprint().size(), 16u);
@@ -345,8 +345,8 @@ TEST(Sweep, ResultsMatchThePerRunSummaries) {
     d.push_back(r.get_double(1));
   }
   ASSERT_EQ(v.size(), 2u);
-  EXPECT_EQ(c.get_double(0), app::aggregate(v, false).mean);
-  EXPECT_EQ(c.get_double(1), app::aggregate(v, false).ci_low);
+  EXPECT_EQ(c.get_double(0), study::aggregate(v, false).mean);
+  EXPECT_EQ(c.get_double(1), study::aggregate(v, false).ci_low);
   EXPECT_EQ(c.get_double(2), (d[0] + d[1]) / 2);
   EXPECT_GT(count(db, "SELECT count(*) FROM runs WHERE loss = 0.3 AND messages_dropped_random_loss > 0"), 0);
   EXPECT_EQ(count(db, "SELECT count(*) FROM runs WHERE loss = 0 AND messages_dropped_random_loss > 0"), 0);
@@ -375,9 +375,9 @@ TEST(Sweep, EqualFingerprintsAreCountedAsOneDistinctRun) {
                               "base: \"" + std::string(DMPC_SOURCE_DIR) + "/scenarios/random_box.textproto\"\nset: \"duration_s=3\"");
     text = std::regex_replace(text, std::regex("values: \\[\"0\", \"0.1\", \"0.3\"\\]"), "values: [\"0\"]");
     ASSERT_NE(text.find("values: [\"0\"]"), std::string::npos) << text;
-    const app::SweepPlan p = app::load_sweep(write_sweep(dir, text));
+    const study::SweepPlan p = study::load_sweep(write_sweep(dir, text));
     ASSERT_EQ(p.runs.size(), 5u);
-    const app::SweepReport rep = app::run_sweep(p, options(dir + "/out"));
+    const study::SweepReport rep = study::run_sweep(p, options(dir + "/out"));
     ASSERT_EQ(rep.failed, 0u);
     Database db(dir + "/out/results.sqlite", Database::Mode::read_only);
     EXPECT_EQ(count(db, "SELECT count(DISTINCT fingerprint) FROM runs"), want) << file;
@@ -393,16 +393,16 @@ TEST(Sweep, AnotherSweepIsRefusedInADirectoryOfOneAndAnEditedVersionOfItResumesT
   const std::string dir = temp_dir("other-sweep"), out = dir + "/out";
   std::string one = small_sweep_text();
   one.replace(one.find("seeds: 2"), 8, "seeds: 1");
-  const app::SweepPlan p = app::load_sweep(write_sweep(dir, one));
-  app::run_sweep(p, options(out));
+  const study::SweepPlan p = study::load_sweep(write_sweep(dir, one));
+  study::run_sweep(p, options(out));
   const std::string plan = read(out + "/sweep.textproto"), csv = read(out + "/results.csv");
   std::string other = one;
   other.replace(other.find("name: \"small\""), 14, "name: \"other\"");
-  const app::SweepPlan q = app::load_sweep(write_sweep(dir, other));
+  const study::SweepPlan q = study::load_sweep(write_sweep(dir, other));
   try {
-    app::run_sweep(q, options(out));
+    study::run_sweep(q, options(out));
     ADD_FAILURE() << "another sweep ran in the directory of 'small'";
-  } catch (const app::ScenarioError& e) {
+  } catch (const study::ScenarioError& e) {
     EXPECT_NE(std::string(e.what()).find("holds another sweep, 'small' (its sweep.textproto); this one is 'other'"), std::string::npos)
         << e.what();
   }
@@ -410,35 +410,35 @@ TEST(Sweep, AnotherSweepIsRefusedInADirectoryOfOneAndAnEditedVersionOfItResumesT
   EXPECT_EQ(read(out + "/results.csv"), csv);
   // A stored plan whose name cannot be read (damaged, or of another version) is no licence.
   const std::string damaged = dir + "/damaged";
-  app::run_sweep(p, options(damaged));
+  study::run_sweep(p, options(damaged));
   std::ofstream(damaged + "/sweep.textproto", std::ios::app) << "no_such_field: 1\n";
   try {
-    app::run_sweep(q, options(damaged));
+    study::run_sweep(q, options(damaged));
     ADD_FAILURE() << "a sweep ran over a plan it could not read";
-  } catch (const app::ScenarioError& e) {
+  } catch (const study::ScenarioError& e) {
     EXPECT_NE(std::string(e.what()).find("holds a sweep whose sweep.textproto cannot be read"), std::string::npos) << e.what();
   }
   // The same sweep, edited (another value of an axis): resumes, keeping the unchanged runs.
   std::string edited = one;
   edited.replace(edited.find("[\"0\", \"0.3\"]"), 12, "[\"0\", \"0.2\"]");
-  const app::SweepReport r = app::run_sweep(app::load_sweep(write_sweep(dir, edited)), options(out));
+  const study::SweepReport r = study::run_sweep(study::load_sweep(write_sweep(dir, edited)), options(out));
   EXPECT_EQ(r.skipped, 2u) << "loss 0 with either n_max is unchanged";
   EXPECT_EQ(r.ran, 2u);
 }
 
 TEST(Sweep, AnInterruptedSweepResumesAndEndsWithTheSameResults) {
   const std::string dir = temp_dir("resume");
-  const app::SweepPlan p = app::load_sweep(write_sweep(dir, small_sweep_text()));
+  const study::SweepPlan p = study::load_sweep(write_sweep(dir, small_sweep_text()));
   const std::string ref = dir + "/ref", out = dir + "/out";
-  app::run_sweep(p, options(ref));
+  study::run_sweep(p, options(ref));
   // Stop once three runs have finished (the running ones are interrupted, not recorded).
-  app::SweepOptions o = options(out);
+  study::SweepOptions o = options(out);
   o.should_stop = [&] {
     int n = 0;
     for (const auto& e : fs::directory_iterator(out + "/runs")) n += fs::exists(e.path() / "summary.json");
     return n >= 3;
   };
-  const app::SweepReport first = app::run_sweep(p, o);
+  const study::SweepReport first = study::run_sweep(p, o);
   EXPECT_TRUE(first.interrupted);
   EXPECT_GT(first.pending, 0u);
   EXPECT_GE(first.ran, 3u);
@@ -447,13 +447,13 @@ TEST(Sweep, AnInterruptedSweepResumesAndEndsWithTheSameResults) {
     Database db(out + "/results.sqlite", Database::Mode::read_only);
     EXPECT_EQ(count(db, "SELECT count(*) FROM runs"), static_cast<std::int64_t>(first.ran)) << "results of the runs done";
   }
-  const app::SweepReport second = app::run_sweep(p, options(out));
+  const study::SweepReport second = study::run_sweep(p, options(out));
   EXPECT_FALSE(second.interrupted);
   EXPECT_EQ(second.skipped, first.ran) << "done runs are not run again";
   EXPECT_EQ(second.ran, 8u - first.ran);
   EXPECT_EQ(read(out + "/results.csv"), read(ref + "/results.csv"));
   // A third time: nothing to do.
-  const app::SweepReport third = app::run_sweep(p, options(out));
+  const study::SweepReport third = study::run_sweep(p, options(out));
   EXPECT_EQ(third.skipped, 8u);
   EXPECT_EQ(third.ran, 0u);
   // A damaged summary (cut short) is no result: that run runs again, and the results are
@@ -461,29 +461,29 @@ TEST(Sweep, AnInterruptedSweepResumesAndEndsWithTheSameResults) {
   const std::string s1 = out + "/runs/r00001/summary.json";
   const std::string whole = read(s1);
   std::ofstream(s1, std::ios::trunc) << whole.substr(0, 100);
-  const app::SweepReport fourth = app::run_sweep(p, options(out));
+  const study::SweepReport fourth = study::run_sweep(p, options(out));
   EXPECT_EQ(fourth.skipped, 7u);
   EXPECT_EQ(fourth.ran, 1u);
-  EXPECT_EQ(app::parse_summary_json(read(s1), s1).fingerprint(), app::parse_summary_json(whole, s1).fingerprint());
+  EXPECT_EQ(study::parse_summary_json(read(s1), s1).fingerprint(), study::parse_summary_json(whole, s1).fingerprint());
   EXPECT_EQ(read(out + "/results.csv"), read(ref + "/results.csv"));
 }
 
 TEST(Sweep, ShardsMergedGiveExactlyTheUnshardedResults) {
   const std::string dir = temp_dir("shards");
-  const app::SweepPlan p = app::load_sweep(write_sweep(dir, small_sweep_text()));
-  app::run_sweep(p, options(dir + "/all"));
+  const study::SweepPlan p = study::load_sweep(write_sweep(dir, small_sweep_text()));
+  study::run_sweep(p, options(dir + "/all"));
   std::vector<std::string> shards;
   std::size_t total = 0;
   for (std::size_t i = 1; i <= 3; ++i) {
-    app::SweepOptions o = options(dir + "/shard-" + std::to_string(i), 1);
+    study::SweepOptions o = options(dir + "/shard-" + std::to_string(i), 1);
     o.shard = {i, 3};
-    const app::SweepReport r = app::run_sweep(p, o);
+    const study::SweepReport r = study::run_sweep(p, o);
     EXPECT_EQ(r.planned, i == 3 ? 2u : 3u) << "runs 0,3,6 / 1,4,7 / 2,5";
     total += r.ran;
     shards.push_back(o.out_dir);
   }
   EXPECT_EQ(total, 8u);
-  EXPECT_EQ(app::merge_sweeps(shards, dir + "/merged"), 0u);
+  EXPECT_EQ(study::merge_sweeps(shards, dir + "/merged"), 0u);
   EXPECT_EQ(read(dir + "/merged/results.csv"), read(dir + "/all/results.csv"));
   Database db(dir + "/merged/results.sqlite", Database::Mode::read_write);
   db.exec("ATTACH DATABASE '" + dir + "/all/results.sqlite' AS a");
@@ -492,15 +492,15 @@ TEST(Sweep, ShardsMergedGiveExactlyTheUnshardedResults) {
     EXPECT_EQ(count(db, "SELECT count(*) FROM (SELECT * FROM " + t + " EXCEPT SELECT * FROM a." + t + ")"), 0) << t;
   }
   // A missing shard is reported.
-  EXPECT_EQ(app::merge_sweeps({shards[0], shards[1]}, dir + "/partial"), 2u);
+  EXPECT_EQ(study::merge_sweeps({shards[0], shards[1]}, dir + "/partial"), 2u);
   // Shards of another sweep are refused.
   const std::string other = dir + "/other";
-  app::SweepOptions o = options(other, 1);
+  study::SweepOptions o = options(other, 1);
   o.shard = {3, 3};
   std::string text = small_sweep_text();
   text.replace(text.find("seeds: 2"), 8, "seeds: 1");
-  app::run_sweep(app::load_sweep(write_sweep(dir, text)), o);
-  EXPECT_THROW(app::merge_sweeps({shards[0], other}, dir + "/bad"), app::ScenarioError);
+  study::run_sweep(study::load_sweep(write_sweep(dir, text)), o);
+  EXPECT_THROW(study::merge_sweeps({shards[0], other}, dir + "/bad"), study::ScenarioError);
 }
 
 TEST(Sweep, AFailingRunIsRecordedAndTheSweepGoesOn) {
@@ -510,10 +510,10 @@ TEST(Sweep, AFailingRunIsRecordedAndTheSweepGoesOn) {
   std::ofstream(wrapper) << "#!/bin/sh\nif grep -q 'n_max: 3' \"$2\"; then echo 'about to crash' >&2; kill -SEGV $$; fi\nexec "
                          << DMPCSIM_BIN << " \"$@\"\n";
   fs::permissions(wrapper, fs::perms::owner_all);
-  const app::SweepPlan p = app::load_sweep(write_sweep(dir, small_sweep_text()));
-  app::SweepOptions o = options(dir + "/out");
+  const study::SweepPlan p = study::load_sweep(write_sweep(dir, small_sweep_text()));
+  study::SweepOptions o = options(dir + "/out");
   o.dmpcsim = wrapper;
-  const app::SweepReport r = app::run_sweep(p, o);
+  const study::SweepReport r = study::run_sweep(p, o);
   EXPECT_EQ(r.ran, 8u);
   EXPECT_EQ(r.failed, 4u);
   Database db(dir + "/out/results.sqlite", Database::Mode::read_only);
@@ -527,9 +527,9 @@ TEST(Sweep, AFailingRunIsRecordedAndTheSweepGoesOn) {
   EXPECT_EQ(count(db, "SELECT min_distance_m_n FROM combinations WHERE n_max = 3 AND loss = 0"), 0);
   // Failed runs are kept on resume unless asked to retry them.
   o.dmpcsim = DMPCSIM_BIN;
-  EXPECT_EQ(app::run_sweep(p, o).skipped, 8u);
+  EXPECT_EQ(study::run_sweep(p, o).skipped, 8u);
   o.retry_failed = true;
-  const app::SweepReport again = app::run_sweep(p, o);
+  const study::SweepReport again = study::run_sweep(p, o);
   EXPECT_EQ(again.ran, 4u);
   EXPECT_EQ(again.failed, 0u);
 }
@@ -539,28 +539,28 @@ TEST(Sweep, TheEmittedSlurmScriptsRunTheShardsAndTheMerge) {
   // task the way Slurm would (SLURM_ARRAY_TASK_ID set), then the merge script.
   const std::string dir = temp_dir("slurm");
   const std::string file = write_sweep(dir, small_sweep_text());
-  const app::SweepPlan p = app::load_sweep(file);
+  const study::SweepPlan p = study::load_sweep(file);
   // An output path with a space, a quote and a $ in it: the scripts quote every path.
   const std::string out = dir + "/my out's $HOME";
-  const auto scripts = app::write_slurm(p, file, out, 3, DMPCSIM_BIN, 1);
+  const auto scripts = study::write_slurm(p, file, out, 3, DMPCSIM_BIN, 1);
   const std::string a = read(scripts[0]);
   EXPECT_NE(a.find("#SBATCH --array=1-3"), std::string::npos) << a;
   EXPECT_NE(a.find("--shard ${SLURM_ARRAY_TASK_ID}/3"), std::string::npos) << a;
   for (int i = 1; i <= 3; ++i)
     ASSERT_EQ(std::system(("SLURM_ARRAY_TASK_ID=" + std::to_string(i) + " bash '" + dir + "/my out'\\''s $HOME/sweep.slurm' > /dev/null").c_str()), 0);
   ASSERT_EQ(std::system(("bash '" + dir + "/my out'\\''s $HOME/merge.slurm' > /dev/null").c_str()), 0);
-  app::run_sweep(p, options(dir + "/all"));
+  study::run_sweep(p, options(dir + "/all"));
   EXPECT_EQ(read(out + "/merged/results.csv"), read(dir + "/all/results.csv"));
 }
 
 TEST(Sweep, TheSlurmScriptOfAThreadedSweepAsksForJobsTimesThreadsCpusAndPassesTheThreadsOn) {
   const std::string dir = temp_dir("slurm_threads");
   const std::string file = write_sweep(dir, small_sweep_text());
-  const app::SweepPlan p = app::load_sweep(file);
-  const std::string a = read(app::write_slurm(p, file, dir + "/out", 2, DMPCSIM_BIN, 3, 2)[0]);
+  const study::SweepPlan p = study::load_sweep(file);
+  const std::string a = read(study::write_slurm(p, file, dir + "/out", 2, DMPCSIM_BIN, 3, 2)[0]);
   EXPECT_NE(a.find("#SBATCH --cpus-per-task=6\n"), std::string::npos) << a;
   EXPECT_NE(a.find(" -j 3 --threads 2 --out "), std::string::npos) << a;
-  const std::string one = read(app::write_slurm(p, file, dir + "/out1", 2, DMPCSIM_BIN, 3, 1)[0]);
+  const std::string one = read(study::write_slurm(p, file, dir + "/out1", 2, DMPCSIM_BIN, 3, 1)[0]);
   EXPECT_NE(one.find("#SBATCH --cpus-per-task=3\n"), std::string::npos) << one;
   EXPECT_EQ(one.find("--threads"), std::string::npos) << one;
   // Both scripts run, and the threaded shard has the rows of the unthreaded one.
@@ -573,10 +573,10 @@ TEST(Sweep, WithDbEveryRunKeepsItsEventLog) {
   const std::string dir = temp_dir("db");
   std::string text = small_sweep_text();
   text.replace(text.find("seeds: 2"), 8, "seeds: 1");
-  const app::SweepPlan p = app::load_sweep(write_sweep(dir, text));
-  app::SweepOptions o = options(dir + "/out");
+  const study::SweepPlan p = study::load_sweep(write_sweep(dir, text));
+  study::SweepOptions o = options(dir + "/out");
   o.keep_logs = true;
-  EXPECT_EQ(app::run_sweep(p, o).ran, 4u);
+  EXPECT_EQ(study::run_sweep(p, o).ran, 4u);
   Database results(dir + "/out/results.sqlite", Database::Mode::read_only);
   for (int run = 0; run < 4; ++run) {
     char name[16];
@@ -613,10 +613,10 @@ bool no_child_left() {
 volatile std::sig_atomic_t g_sigterm = 0, g_sigint = 0;
 
 // small_sweep_text() with one seed (4 runs), loaded from a sweep file in `dir`.
-app::SweepPlan one_seed_plan(const std::string& dir) {
+study::SweepPlan one_seed_plan(const std::string& dir) {
   std::string text = small_sweep_text();
   text.replace(text.find("seeds: 2"), 8, "seeds: 1");
-  return app::load_sweep(write_sweep(dir, text));
+  return study::load_sweep(write_sweep(dir, text));
 }
 
 // While alive, `sig` sets `flag` (cleared first); the old action is restored after.
@@ -646,13 +646,13 @@ TEST(Sweep, ALaunchThatThrowsAfterTheFirstRunStartedLeavesNoChildBehind) {
   // Run 1's directory is taken by a regular file, so launching it throws (create_directories)
   // while run 0 (20 s of sleep) runs: the exception must not leave run 0 running.
   const std::string dir = temp_dir("throwing-launch");
-  const app::SweepPlan p = app::load_sweep(write_sweep(dir, small_sweep_text()));
-  app::SweepOptions o = options(dir + "/out", 2);
+  const study::SweepPlan p = study::load_sweep(write_sweep(dir, small_sweep_text()));
+  study::SweepOptions o = options(dir + "/out", 2);
   o.dmpcsim = sleeping_wrapper(dir);
   fs::create_directories(dir + "/out/runs");
   std::ofstream(dir + "/out/runs/r00001") << "not a directory\n";
   ASSERT_TRUE(no_child_left());
-  EXPECT_THROW(app::run_sweep(p, o), fs::filesystem_error);
+  EXPECT_THROW(study::run_sweep(p, o), fs::filesystem_error);
   EXPECT_TRUE(no_child_left()) << "run 0 was killed and reaped when the launch of run 1 threw";
 }
 
@@ -662,8 +662,8 @@ TEST(Sweep, ASigtermAfterTheStopCheckInterruptsTheRunningRunInsteadOfWaitingForI
   // then counts as failed: exit 0 without a summary). The sweep must wake, stop and
   // interrupt the run: pending, not failed.
   const std::string dir = temp_dir("sigterm");
-  const app::SweepPlan p = one_seed_plan(dir);
-  app::SweepOptions o = options(dir + "/out", 1);
+  const study::SweepPlan p = one_seed_plan(dir);
+  study::SweepOptions o = options(dir + "/out", 1);
   o.dmpcsim = sleeping_wrapper(dir);
   const CaughtSignal caught(SIGTERM, [](int) { g_sigterm = 1; }, g_sigterm);
   ASSERT_TRUE(caught.ok());
@@ -676,7 +676,7 @@ TEST(Sweep, ASigtermAfterTheStopCheckInterruptsTheRunningRunInsteadOfWaitingForI
     }
     return stop;
   };
-  const app::SweepReport r = app::run_sweep(p, o);
+  const study::SweepReport r = study::run_sweep(p, o);
   EXPECT_TRUE(r.interrupted);
   EXPECT_EQ(r.failed, 0u) << "the run was interrupted, not waited for";
   EXPECT_EQ(r.pending, 4u) << "the interrupted run and the three never launched";
@@ -690,8 +690,8 @@ TEST(Sweep, ARunEndedByTheGroupsCtrlCBeforeTheSweepSawItsOwnIsPendingNotFailed) 
   // exits 130 at once and the sweep's own SIGINT is raised (pending) between the run's end
   // and its reaping: the order that lost.
   const std::string dir = temp_dir("group-sigint");
-  const app::SweepPlan p = one_seed_plan(dir);
-  app::SweepOptions o = options(dir + "/out", 1);
+  const study::SweepPlan p = one_seed_plan(dir);
+  study::SweepOptions o = options(dir + "/out", 1);
   o.dmpcsim = dir + "/dmpcsim-interrupted";
   std::ofstream(o.dmpcsim) << "#!/bin/sh\nexit 130\n";
   fs::permissions(o.dmpcsim, fs::perms::owner_all);
@@ -702,7 +702,7 @@ TEST(Sweep, ARunEndedByTheGroupsCtrlCBeforeTheSweepSawItsOwnIsPendingNotFailed) 
     if (++polls == 2) ::raise(SIGINT);  // after the run ended (the first wait returned on it), before its reaping
     return g_sigint != 0;
   };
-  const app::SweepReport r = app::run_sweep(p, o);
+  const study::SweepReport r = study::run_sweep(p, o);
   EXPECT_TRUE(r.interrupted);
   EXPECT_EQ(r.failed, 0u) << "the run was interrupted with the sweep, not failed";
   EXPECT_EQ(r.pending, 4u) << "the interrupted run and the three never launched";
@@ -713,15 +713,15 @@ TEST(Sweep, ARunEndedByTheGroupsCtrlCBeforeTheSweepSawItsOwnIsPendingNotFailed) 
 TEST(Csv, NumbersAreTheShortestDecimalThatReadsBackAsTheSameDouble) {
   // Expectation: 0.1 + 0.2 is 0.30000000000000004 (17 digits needed), 0.3 is "0.3", 1e21
   // stays exact, NaN is an empty field.
-  EXPECT_EQ(dmpc::app::csv_number(0.1 + 0.2), "0.30000000000000004");
-  EXPECT_EQ(dmpc::app::csv_number(0.3), "0.3");
-  EXPECT_EQ(dmpc::app::csv_number(-2.45), "-2.45");
-  EXPECT_EQ(std::stod(dmpc::app::csv_number(1e21)), 1e21);
-  EXPECT_EQ(dmpc::app::csv_number(std::nan("")), "");
+  EXPECT_EQ(dmpc::study::csv_number(0.1 + 0.2), "0.30000000000000004");
+  EXPECT_EQ(dmpc::study::csv_number(0.3), "0.3");
+  EXPECT_EQ(dmpc::study::csv_number(-2.45), "-2.45");
+  EXPECT_EQ(std::stod(dmpc::study::csv_number(1e21)), 1e21);
+  EXPECT_EQ(dmpc::study::csv_number(std::nan("")), "");
 }
 
 TEST(Csv, FieldsWithCommasQuotesOrLineBreaksAreQuotedAndRowsKeepTheHeaderWidth) {
-  dmpc::app::CsvWriter w({"a", "b"});
+  dmpc::study::CsvWriter w({"a", "b"});
   w.row({"plain", "with, comma"});
   w.row({"say \"hi\"", "two\nlines"});
   EXPECT_EQ(w.text(), "a,b\nplain,\"with, comma\"\n\"say \"\"hi\"\"\",\"two\nlines\"\n");

@@ -13,7 +13,7 @@
 #include <sstream>
 #include <string>
 
-#include "dmpc/app/runner.hpp"
+#include "dmpc/run/runner.hpp"
 
 using namespace dmpc;
 
@@ -21,10 +21,10 @@ namespace {
 
 std::string scenario_file(const std::string& name) { return std::string(DMPC_SOURCE_DIR) + "/scenarios/" + name; }
 
-app::RunResult run_with(const app::RunConfig& rc, unsigned threads) {
-  app::RunOptions opt;
+study::RunResult run_with(const study::RunConfig& rc, unsigned threads) {
+  study::RunOptions opt;
   opt.threads = threads;
-  return app::run_scenario(rc, opt);
+  return study::run_scenario(rc, opt);
 }
 
 int exit_status(const std::string& cmd) {
@@ -42,11 +42,11 @@ std::string read_all(const std::string& path) {
 }  // namespace
 
 TEST(Threads, TheHundredRobotSwarmGivesTheSameFingerprintOnOneTwoAndThreeThreads) {
-  const app::RunConfig rc = app::load_scenario(scenario_file("swarm_100.textproto"), {{"duration_s", "1.5"}});
-  const app::RunResult one = run_with(rc, 1);
+  const study::RunConfig rc = study::load_scenario(scenario_file("swarm_100.textproto"), {{"duration_s", "1.5"}});
+  const study::RunResult one = run_with(rc, 1);
   ASSERT_GT(one.solves, 100u * 10u) << "every robot solves in every cycle";
   for (unsigned threads : {2u, 3u}) {
-    const app::RunResult r = run_with(rc, threads);
+    const study::RunResult r = run_with(rc, threads);
     EXPECT_EQ(r.fingerprint, one.fingerprint) << threads << " threads";
     EXPECT_EQ(r.trace_records, one.trace_records);
     EXPECT_EQ(r.events, one.events);

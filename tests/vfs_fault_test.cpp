@@ -27,10 +27,10 @@
 
 #include <gtest/gtest.h>
 
-#include "dmpc/app/replay.hpp"
-#include "dmpc/app/runner.hpp"
-#include "dmpc/app/summary.hpp"
-#include "dmpc/app/scenario.hpp"
+#include "dmpc/replay/replay.hpp"
+#include "dmpc/run/runner.hpp"
+#include "dmpc/run/summary.hpp"
+#include "dmpc/scenario/scenario.hpp"
 #include "dmpc/eventlog/writer.hpp"
 
 namespace {
@@ -184,8 +184,8 @@ void install_fault_vfs() {
 
 // A short paper run: two robots, one second (ten MPC cycles), flushed as dmpcsim
 // flushes: about every simulated second, so here once at the end.
-dmpc::app::RunConfig short_run() {
-  return dmpc::app::load_scenario(std::string(DMPC_SOURCE_DIR) + "/scenarios/paper.textproto",
+dmpc::study::RunConfig short_run() {
+  return dmpc::study::load_scenario(std::string(DMPC_SOURCE_DIR) + "/scenarios/paper.textproto",
                                   {{"duration_s", "1"}, {"robots.count", "2"}});
 }
 
@@ -195,16 +195,16 @@ dmpc::app::RunConfig short_run() {
 // kBatchRows rows instead of 50000, so that this short run commits several times and a
 // fault can fall between commits (a committed prefix, then the failure).
 constexpr std::size_t kBatchRows = 250;
-void run_with_log(const dmpc::app::RunConfig& rc, const std::string& path) {
-  auto log = std::make_unique<dmpc::eventlog::EventLogWriter>(path, dmpc::app::run_info(rc), kBatchRows);
-  dmpc::app::RunOptions opt;
+void run_with_log(const dmpc::study::RunConfig& rc, const std::string& path) {
+  auto log = std::make_unique<dmpc::eventlog::EventLogWriter>(path, dmpc::study::run_info(rc), kBatchRows);
+  dmpc::study::RunOptions opt;
   opt.extra_sink = log.get();
   opt.progress = [&log](double, double) { log->flush(); };
-  dmpc::app::RunResult res;
+  dmpc::study::RunResult res;
   try {
-    res = dmpc::app::run_scenario(rc, opt);
-    log->write_field(dmpc::app::field_grid(rc, res, 9));
-    log->finish("finished", "", res.fingerprint, res.events, dmpc::app::summary_json(res));
+    res = dmpc::study::run_scenario(rc, opt);
+    log->write_field(dmpc::study::field_grid(rc, res, 9));
+    log->finish("finished", "", res.fingerprint, res.events, dmpc::study::summary_json(res));
   } catch (const std::exception& e) {
     try {
       log->finish("failed", e.what());
@@ -234,7 +234,7 @@ struct LoopStats {
 };
 
 // One run with the Nth operation `op` failing; checks the outcome as the file comment says.
-void run_with_fault(const dmpc::app::RunConfig& rc, const std::string& path, Op op, long n, bool persistent, LoopStats& s) {
+void run_with_fault(const dmpc::study::RunConfig& rc, const std::string& path, Op op, long n, bool persistent, LoopStats& s) {
   std::error_code ec;
   for (const char* suffix : {"", "-wal", "-shm", "-journal", ".replaced"}) fs::remove(path + suffix, ec);
   const std::string what = std::string(kOpNames[op]) + " #" + std::to_string(n) + (persistent ? " and after" : "");
@@ -286,7 +286,7 @@ void run_with_fault(const dmpc::app::RunConfig& rc, const std::string& path, Op 
   std::ostringstream out;
   int verified = -1;
   try {
-    verified = dmpc::app::verify_log(path, out);
+    verified = dmpc::study::verify_log(path, out);
   } catch (const std::exception& e) {
     out << e.what();
   }
@@ -297,7 +297,7 @@ void run_with_fault(const dmpc::app::RunConfig& rc, const std::string& path, Op 
 // (persistent); returns the counts. The clean run's count of `op` bounds the loop.
 LoopStats fault_loop(Op op) {
   install_fault_vfs();
-  const dmpc::app::RunConfig rc = short_run();
+  const dmpc::study::RunConfig rc = short_run();
   // NOTE: on tmpfs when there is one: the loop's hundreds of runs and verifications would
   // otherwise spend most of their time in fsync. verify_log's own temporary log follows
   // TMPDIR.

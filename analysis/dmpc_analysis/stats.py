@@ -1,4 +1,4 @@
-"""The sweep's aggregates as app/src/stats.cpp computed them (docs/SWEEPS.md).
+"""The sweep's aggregates as study/sweep/src/stats.cpp computed them (docs/SWEEPS.md).
 
 Nothing is computed here: the sweep writes, in results.sqlite's `pooled` table, the
 aggregates (n, mean, sd, 95% interval, its method) of the runs grouped by no, one, two or

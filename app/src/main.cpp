@@ -8,7 +8,7 @@
 #include <google/protobuf/stubs/logging.h>
 
 #include "commands/command.hpp"
-#include "dmpc/app/scenario.hpp"
+#include "dmpc/scenario/scenario.hpp"
 
 extern const char* const dmpc_git_revision;  // generated at build time (app/cmake/git_revision.cmake)
 
@@ -58,7 +58,7 @@ int guarded(const std::string& cmd, const Runner& run) {
   } catch (const UsageError& e) {
     std::fprintf(stderr, "%s: error: %s; see %s --help\n", cmd.c_str(), e.what(), cmd.c_str());
     return kBadInput;
-  } catch (const dmpc::app::ScenarioError& e) {
+  } catch (const dmpc::study::ScenarioError& e) {
     std::fprintf(stderr, "%s: error: %s\n", cmd.c_str(), e.what());
     return kBadInput;
   } catch (const std::invalid_argument& e) {

@@ -10,7 +10,7 @@
 #include <boost/asio/ip/address_v4.hpp>
 
 #include "dmpc/agents/metrics.hpp"
-#include "dmpc/app/wiring.hpp"
+#include "dmpc/run/wiring.hpp"
 #include "dmpc/core/trace_kinds.hpp"
 
 namespace dmpc::live {
@@ -43,7 +43,7 @@ class DecodeErrorCounter final : public TraceSink {
 
 namespace {
 
-UdpConfig udp_config(const app::RunConfig& rc, const app::LiveSection& section, int robot) {
+UdpConfig udp_config(const study::RunConfig& rc, const study::LiveSection& section, int robot) {
   UdpConfig u;
   u.address = boost::asio::ip::make_address_v4(section.address);
   u.base_port = section.base_port;
@@ -56,12 +56,12 @@ UdpConfig udp_config(const app::RunConfig& rc, const app::LiveSection& section, 
 
 // The robots of this process, built as `run` builds them: every robot, or robot `only`
 // with the others as peers (node ids are robot indices either way).
-app::Robots build_team(Simulation& sim, UdpTransport& net, TraceSink& tee, const agents::Curve& curve, const app::RunConfig& rc,
+study::Robots build_team(Simulation& sim, UdpTransport& net, TraceSink& tee, const agents::Curve& curve, const study::RunConfig& rc,
                        int only) {
-  app::Robots robots;
+  study::Robots robots;
   for (std::size_t i = 0; i < rc.start.size(); ++i) {
     if (only < 0 || static_cast<int>(i) == only)
-      robots.push_back(app::make_robot(sim, net, tee, curve, rc, static_cast<int>(i)));
+      robots.push_back(study::make_robot(sim, net, tee, curve, rc, static_cast<int>(i)));
     else
       net.add_peer({rc.start[i].x(), rc.start[i].y()});
   }
@@ -70,16 +70,16 @@ app::Robots build_team(Simulation& sim, UdpTransport& net, TraceSink& tee, const
 
 // Crash and restart act on the robot (of this process); the scripted network (links,
 // partitions) is not emulated live, and the command refuses it before we get here.
-void schedule_faults(Simulation& sim, const app::Robots& robots, TraceSink& tee, const app::RunConfig& rc) {
+void schedule_faults(Simulation& sim, const study::Robots& robots, TraceSink& tee, const study::RunConfig& rc) {
   for (const auto& f : rc.faults) {
-    if (f.kind != app::FaultKind::node_crash && f.kind != app::FaultKind::node_restart) continue;
+    if (f.kind != study::FaultKind::node_crash && f.kind != study::FaultKind::node_restart) continue;
     agents::Robot* r = nullptr;
     for (const auto& x : robots)
       if (x->id() == f.a) r = x.get();
     if (!r) continue;  // another process's robot
     sim.schedule_at(Time{} + f.t, [r, &tee, &sim, f] {
-      tee.record(trace::to_record(trace::Topology{.change = app::to_string(f.kind), .a = f.a, .b = f.b}, sim.now()));
-      if (f.kind == app::FaultKind::node_crash) r->crash();
+      tee.record(trace::to_record(trace::Topology{.change = study::to_string(f.kind), .a = f.a, .b = f.b}, sim.now()));
+      if (f.kind == study::FaultKind::node_crash) r->crash();
       else r->restart();
     });
   }
@@ -87,7 +87,7 @@ void schedule_faults(Simulation& sim, const app::Robots& robots, TraceSink& tee,
 
 // The paced loop: run what is due, then wait for a datagram or the quantum. Returns false
 // if should_stop ended it before the end.
-bool pace(Simulation& sim, boost::asio::io_context& io, UdpTransport& net, RealtimeClock& clock, const app::RunConfig& rc,
+bool pace(Simulation& sim, boost::asio::io_context& io, UdpTransport& net, RealtimeClock& clock, const study::RunConfig& rc,
           const LiveOptions& opt, LiveFigures& fig) {
   const Time end = Time{} + rc.timing.dt * rc.timing.cycles;
   const double T = rc.timing.cycles * rc.timing.dt_s;
@@ -127,9 +127,9 @@ void finish_figures(LiveFigures& f) {
   f.real_lost = real_lost(f.net);
 }
 
-LiveResult run_live(const app::RunConfig& rc, const app::LiveSection& section, const LiveOptions& opt) {
+LiveResult run_live(const study::RunConfig& rc, const study::LiveSection& section, const LiveOptions& opt) {
   const auto wall0 = std::chrono::steady_clock::now();
-  auto curve = app::make_curve(rc);
+  auto curve = study::make_curve(rc);
   boost::asio::io_context io;
   Simulation sim;
   FingerprintSink fp;
@@ -140,7 +140,7 @@ LiveResult run_live(const app::RunConfig& rc, const app::LiveSection& section, c
   if (opt.extra_sink) tee.add(*opt.extra_sink);
   RealtimeClock clock(opt.time_scale);
   UdpTransport net(io, sim, rc.medium, udp_config(rc, section, opt.robot), tee, clock);
-  const app::Robots robots = build_team(sim, net, tee, *curve, rc, opt.robot);
+  const study::Robots robots = build_team(sim, net, tee, *curve, rc, opt.robot);
   schedule_faults(sim, robots, tee, rc);
   for (auto& r : robots) sim.spawn(r->run(), "robot " + std::to_string(r->id()));
   net.start();
@@ -154,9 +154,9 @@ LiveResult run_live(const app::RunConfig& rc, const app::LiveSection& section, c
   net.drain(std::chrono::milliseconds(20));
   if (completed) sim.run();
 
-  app::RunResult res;
+  study::RunResult res;
   res.messages = net.medium_stats();
-  app::gather_run(res, sim, fp, robots, rc, wall0);
+  study::gather_run(res, sim, fp, robots, rc, wall0);
   std::vector<agents::RobotStats> stats;
   for (auto& r : robots) {
     stats.push_back(r->stats());

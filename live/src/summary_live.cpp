@@ -29,7 +29,7 @@ void to_summary(const LiveFigures& f, summary::Live& out) {
 }
 
 summary::Summary live_summary(const LiveResult& r) {
-  summary::Summary s = app::to_summary(r.run);
+  summary::Summary s = study::to_summary(r.run);
   to_summary(r.live, *s.mutable_live());
   return s;
 }

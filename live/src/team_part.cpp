@@ -164,10 +164,10 @@ void write_part(const std::string& path, const LiveResult& r) {
   s += "figures " + u64(r.live.decode_errors) + " " + u64(r.live.cycles) + " " + u64(r.live.overruns) + " " + num(r.live.max_lag_s) + "\n";
   const std::uint16_t own = r.live.ports.at(static_cast<std::size_t>(r.run.states.empty() ? 0 : r.run.states[0].robot));
   s += "ports " + std::to_string(own) + "\n";
-  app::write_file_atomic(path, s);
+  study::write_file_atomic(path, s);
 }
 
-LiveResult merge_parts(const std::vector<std::string>& paths, const app::RunConfig& rc) {
+LiveResult merge_parts(const std::vector<std::string>& paths, const study::RunConfig& rc) {
   LiveResult team;
   team.run.scenario = rc.name;
   team.run.seed = rc.seed;
@@ -192,8 +192,8 @@ LiveResult merge_parts(const std::vector<std::string>& paths, const app::RunConf
     per_robot.push_back(&states[i]);
     stats.push_back(&team.robot_stats[i]);
   }
-  app::gather_states(team.run, per_robot, rc);
-  app::gather_robot_stats(team.run, stats);
+  study::gather_states(team.run, per_robot, rc);
+  study::gather_robot_stats(team.run, stats);
   finish_figures(team.live);
   return team;
 }

@@ -4,7 +4,7 @@
 #include <memory>
 
 #include "command.hpp"
-#include "dmpc/app/replay.hpp"
+#include "dmpc/replay/replay.hpp"
 
 namespace dmpc::cli {
 
@@ -46,7 +46,7 @@ Runner add_export_command(CLI::App& root) {
   sub->footer(kExportHelp);
   return [a] {
     catch_interrupts(true);  // SIGINT/SIGTERM: the CSVs written so far are removed, DIR is as it was
-    if (!app::export_csv(a->log, a->dir, std::cout, a->kept_only, [] { return interrupted(); })) {
+    if (!study::export_csv(a->log, a->dir, std::cout, a->kept_only, [] { return interrupted(); })) {
       std::fprintf(stderr, "dmpcsim export: error: interrupted; nothing written\n");
       return static_cast<int>(kInterrupted);
     }

@@ -42,16 +42,16 @@ Exit status: 0 ok, 1 the run failed, 2 bad scenario or usage, 130 interrupted.
 )";
 
 // What the live runtime does not emulate: refused rather than silently ignored.
-void refuse_unsupported(const app::RunConfig& rc) {
+void refuse_unsupported(const study::RunConfig& rc) {
   for (std::size_t i = 0; i < rc.faults.size(); ++i) {
     const auto k = rc.faults[i].kind;
-    if (k != app::FaultKind::node_crash && k != app::FaultKind::node_restart)
-      throw app::ScenarioError(rc.source + ": faults[" + std::to_string(i) + "].kind: '" + std::string(app::to_string(k)) +
+    if (k != study::FaultKind::node_crash && k != study::FaultKind::node_restart)
+      throw study::ScenarioError(rc.source + ": faults[" + std::to_string(i) + "].kind: '" + std::string(study::to_string(k)) +
                                    "' is not emulated by live mode (only node_crash and node_restart; docs/LIVE.md)",
                                "faults[" + std::to_string(i) + "].kind");
   }
   if (rc.medium.bandwidth_bps > 0 || rc.medium.queue_limit > 0)
-    throw app::ScenarioError(rc.source + ": network.bandwidth_bps: bandwidth and queue_limit are not emulated by live mode (docs/LIVE.md)",
+    throw study::ScenarioError(rc.source + ": network.bandwidth_bps: bandwidth and queue_limit are not emulated by live mode (docs/LIVE.md)",
                              "network.bandwidth_bps");
 }
 
@@ -61,7 +61,7 @@ std::int64_t parse_start_at(const std::string& v) {
 }
 
 // One process's run: the runtime's result as execute() takes it, and the part for --spawn.
-RuntimeResult run_one(const LiveSetup& s, const LiveArgs& a, const app::RunOptions& o) {
+RuntimeResult run_one(const LiveSetup& s, const LiveArgs& a, const study::RunOptions& o) {
   std::unique_ptr<eventlog::SpoolWriter> spool;
   if (!a.part.empty()) spool = std::make_unique<eventlog::SpoolWriter>(a.part + ".records");
   TeeSink tee;
@@ -101,7 +101,7 @@ int live_main(const LiveArgs& a) {
     throw UsageError("--robot needs a fixed live.base_port (e.g. --set live.base_port=47000): its peers are at base_port + j");
   RunOutputs out = a.out;
   out.say_interrupted = a.part.empty();  // a child of --spawn: the parent says it, once for the team
-  return execute(s.rc, out, live_runtime(s, [&s, &a](const app::RunOptions& o) { return run_one(s, a, o); }));
+  return execute(s.rc, out, live_runtime(s, [&s, &a](const study::RunOptions& o) { return run_one(s, a, o); }));
 }
 
 }  // namespace
@@ -109,23 +109,23 @@ int live_main(const LiveArgs& a) {
 LiveSetup load_live(const LiveArgs& a) {
   std::uint64_t seed = 0;
   if (!a.seed.empty()) seed = parse_unsigned("--seed", a.seed, "a non-negative integer");
-  if (seed > app::kMaxSeed) throw UsageError("--seed: " + a.seed + " is above 9223372036854775807 (2^63 - 1: the logs store seeds as signed 64-bit integers)");
-  std::vector<app::Override> sets = a.out.overrides();
-  auto load = [&] { return app::load_scenario(a.scenario, sets, a.seed.empty() ? nullptr : &seed, a.out.load_options()); };
+  if (seed > study::kMaxSeed) throw UsageError("--seed: " + a.seed + " is above 9223372036854775807 (2^63 - 1: the logs store seeds as signed 64-bit integers)");
+  std::vector<study::Override> sets = a.out.overrides();
+  auto load = [&] { return study::load_scenario(a.scenario, sets, a.seed.empty() ? nullptr : &seed, a.out.load_options()); };
   LiveSetup s{load(), {}, {}};
   try {
-    s.section = app::live_section(s.rc);
-  } catch (const app::ScenarioError& e) {
+    s.section = study::live_section(s.rc);
+  } catch (const study::ScenarioError& e) {
     // The values were checked with the scenario; what is left is the team's ports
     // (base_port + the robots' count): blame the last --set that wrote the field (or a
     // message around it), or the robots, as the scenario's own checks do.
     const std::string prefix = s.rc.source + ": ";
     const std::string what = e.what();
     for (auto o = a.out.sets.size(); o-- > 0;) {
-      const std::string path = app::parse_override(a.out.sets[o]).path;
+      const std::string path = study::parse_override(a.out.sets[o]).path;
       const bool robots = e.field() == "live.base_port" && (path == "robots" || path.rfind("robots.", 0) == 0);
       if ((e.field() == path || e.field().rfind(path + ".", 0) == 0 || robots) && what.rfind(prefix, 0) == 0)
-        throw app::ScenarioError("--set " + path + ": " + what.substr(prefix.size()), e.field(), {path});
+        throw study::ScenarioError("--set " + path + ": " + what.substr(prefix.size()), e.field(), {path});
     }
     throw;
   }
@@ -138,7 +138,7 @@ LiveSetup load_live(const LiveArgs& a) {
   }
   refuse_unsupported(s.rc);
   // The live changes go into the scenario itself (and so into the log's scenario text).
-  const auto changes = app::live_overrides(s.rc, s.section);
+  const auto changes = study::live_overrides(s.rc, s.section);
   for (const auto& c : changes) {
     sets.push_back(c.set);
     if (!c.note.empty()) s.notes.push_back(c.note);
@@ -147,7 +147,7 @@ LiveSetup load_live(const LiveArgs& a) {
   return s;
 }
 
-Runtime live_runtime(const LiveSetup& s, std::function<RuntimeResult(const app::RunOptions&)> run) {
+Runtime live_runtime(const LiveSetup& s, std::function<RuntimeResult(const study::RunOptions&)> run) {
   Runtime r;
   r.progress = "live";
   r.run = std::move(run);

@@ -5,7 +5,7 @@
 #include <functional>
 #include <string>
 
-#include "dmpc/app/scenario_live.hpp"
+#include "dmpc/scenario/scenario_live.hpp"
 #include "run_outputs.hpp"
 
 namespace dmpc::cli {
@@ -21,15 +21,15 @@ struct LiveArgs {
 
 // The scenario as the live run drives it (overrides, seed, time scale, checks applied).
 struct LiveSetup {
-  app::RunConfig rc;
-  app::LiveSection section;
+  study::RunConfig rc;
+  study::LiveSection section;
   std::vector<std::string> notes;  // the live section's changes to the scenario, said (Runtime::notes)
 };
 LiveSetup load_live(const LiveArgs& a);
 
 // A live runtime that `run` drives (one process: every robot, or a.robot only; --spawn:
 // the team's processes), with the setup's notes to say once the outputs are checked.
-Runtime live_runtime(const LiveSetup& s, std::function<RuntimeResult(const app::RunOptions&)> run);
+Runtime live_runtime(const LiveSetup& s, std::function<RuntimeResult(const study::RunOptions&)> run);
 
 // --spawn: starts one `dmpcsim live --robot i` per robot, waits for them (stopping them
 // on SIGINT or when one fails: no child outlives the command) and merges their records

@@ -156,7 +156,7 @@ std::vector<std::string> child_args(const LiveArgs& a, const LiveSetup& s, std::
 
 // Runs the children and merges their spools into the log (o.extra_sink) and their parts
 // into the team's result.
-RuntimeResult run_team(const LiveArgs& a, const LiveSetup& s, const fs::path& dir, const app::RunOptions& o) {
+RuntimeResult run_team(const LiveArgs& a, const LiveSetup& s, const fs::path& dir, const study::RunOptions& o) {
   const std::size_t n = s.rc.start.size();
   const auto wall0 = std::chrono::steady_clock::now();
   // Virtual time 0 for every child, far enough ahead for all of them to be bound by then.
@@ -232,7 +232,7 @@ int spawn_team(const LiveArgs& args) {
       fs::remove_all(d, e);
     }
   } cleanup{dir};
-  return execute(s.rc, a.out, live_runtime(s, [&](const app::RunOptions& o) { return run_team(a, s, dir, o); }));
+  return execute(s.rc, a.out, live_runtime(s, [&](const study::RunOptions& o) { return run_team(a, s, dir, o); }));
 }
 
 }  // namespace dmpc::cli

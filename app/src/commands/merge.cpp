@@ -3,7 +3,7 @@
 #include <memory>
 
 #include "command.hpp"
-#include "dmpc/app/sweep.hpp"
+#include "dmpc/sweep/sweep.hpp"
 
 namespace dmpc::cli {
 
@@ -30,8 +30,8 @@ struct MergeArgs {
 };
 
 int merge_main(const MergeArgs& a) {
-  const std::size_t missing = app::merge_sweeps(a.dirs, a.out);
-  const app::SweepPlan plan = app::stored_plan(a.out);
+  const std::size_t missing = study::merge_sweeps(a.dirs, a.out);
+  const study::SweepPlan plan = study::stored_plan(a.out);
   std::printf("merged %zu director%s into %s: %zu of %zu runs present\n  results: %s/results.sqlite, %s/results.csv\n",
               a.dirs.size(), a.dirs.size() == 1 ? "y" : "ies", a.out.c_str(), plan.runs.size() - missing, plan.runs.size(), a.out.c_str(), a.out.c_str());
   if (missing) {

@@ -11,7 +11,7 @@
 
 #include "command.hpp"
 #include "scenario.pb.h"
-#include "dmpc/app/replay.hpp"
+#include "dmpc/replay/replay.hpp"
 #include "run_outputs.hpp"
 
 namespace dmpc::cli {
@@ -66,16 +66,16 @@ input or usage, 130 interrupted.
 // messages without a recorded counterpart (and the seed is the recorded one, which keys
 // those draws), so it is refused rather than mostly ignored. A --set that leaves them as
 // logged (a sweep's own settings, given again) is taken.
-void refuse_channel_changes(const std::vector<std::string>& sets, const app::RunConfig& logged, const app::RunConfig& changed) {
+void refuse_channel_changes(const std::vector<std::string>& sets, const study::RunConfig& logged, const study::RunConfig& changed) {
   scenario::Scenario a, b;
   google::protobuf::TextFormat::ParseInfoTree ta, tb;
-  app::parse_text_format(logged.scenario_text, logged.source, a, ta);
-  app::parse_text_format(changed.scenario_text, changed.source, b, tb);
+  study::parse_text_format(logged.scenario_text, logged.source, a, ta);
+  study::parse_text_format(changed.scenario_text, changed.source, b, tb);
   using google::protobuf::util::MessageDifferencer;
   const bool channel = !MessageDifferencer::Equals(a.network().loss(), b.network().loss()) ||
                        !MessageDifferencer::Equals(a.network().latency(), b.network().latency());
   for (auto s = sets.size(); s-- > 0;) {  // the last one that wrote it
-    const app::Override o = app::parse_override(sets[s]);
+    const study::Override o = study::parse_override(sets[s]);
     const auto under = [&](std::string_view p) { return o.path == p || o.path.starts_with(std::string(p) + "."); };
     if (o.path == "seed" && o.value != std::to_string(logged.seed))  // the log's seed replaces it: compared as given
       throw UsageError("--set seed: --network-from-log keeps the logged run's seed (" + std::to_string(logged.seed) +
@@ -102,12 +102,12 @@ int replay_main(const ReplayArgs& a) {
   if (!a.robot.empty()) {
     if (outputs) throw UsageError("--robot takes no --set, --summary, --db, --db-level or --force");
     if (a.out.threads != 1) throw UsageError("--robot takes no --threads: one robot's solves run one after another");
-    return app::replay_robot(a.log, static_cast<int>(parse_unsigned("--robot", a.robot, "a robot number")), std::cout);
+    return study::replay_robot(a.log, static_cast<int>(parse_unsigned("--robot", a.robot, "a robot number")), std::cout);
   }
   if (a.verify) {
     if (outputs) throw UsageError("--verify takes no --set, --summary, --db, --db-level or --force");
     catch_interrupts(true);  // SIGINT/SIGTERM end the re-execution, and its temporary file goes
-    const int rc = app::verify_log(a.log, std::cout, [] { return interrupted(); }, a.out.threads);
+    const int rc = study::verify_log(a.log, std::cout, [] { return interrupted(); }, a.out.threads);
     if (rc == kInterrupted) std::fprintf(stderr, "dmpcsim replay: error: interrupted; nothing verified\n");
     return rc;
   }
@@ -116,9 +116,9 @@ int replay_main(const ReplayArgs& a) {
   out.origin = "network-from-log";
   check_db_path(out);  // before the log is read (and before anything is written); never the log itself
   check_summary_path(out);
-  const app::RunConfig rc = app::stored_scenario(a.log, a.out.overrides(), a.out.load_options());
-  refuse_channel_changes(a.out.sets, app::stored_scenario(a.log, {}, a.out.load_options()), rc);
-  const app::RecordedNetwork recorded(a.log);
+  const study::RunConfig rc = study::stored_scenario(a.log, a.out.overrides(), a.out.load_options());
+  refuse_channel_changes(a.out.sets, study::stored_scenario(a.log, {}, a.out.load_options()), rc);
+  const study::RecordedNetwork recorded(a.log);
   return execute(rc, out, &recorded);
 }
 

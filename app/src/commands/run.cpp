@@ -8,10 +8,10 @@
 #include <memory>
 
 #include "command.hpp"
-#include "dmpc/app/progress.hpp"
-#include "dmpc/app/replay.hpp"
-#include "dmpc/app/runner.hpp"
-#include "dmpc/app/summary.hpp"
+#include "dmpc/run/progress.hpp"
+#include "dmpc/replay/replay.hpp"
+#include "dmpc/run/runner.hpp"
+#include "dmpc/run/summary.hpp"
 #include "run_outputs.hpp"
 
 namespace dmpc::cli {
@@ -51,16 +51,16 @@ int run_main(RunArgs a) {
   a.out.inputs = {a.scenario};
   std::uint64_t seed = 0;
   if (!a.seed.empty()) seed = parse_unsigned("--seed", a.seed, "a non-negative integer");
-  if (seed > app::kMaxSeed) throw UsageError("--seed: " + a.seed + " is above 9223372036854775807 (2^63 - 1: the logs store seeds as signed 64-bit integers)");
-  const app::RunConfig rc =
-      app::load_scenario(a.scenario, a.out.overrides(), a.seed.empty() ? nullptr : &seed, a.out.load_options());
+  if (seed > study::kMaxSeed) throw UsageError("--seed: " + a.seed + " is above 9223372036854775807 (2^63 - 1: the logs store seeds as signed 64-bit integers)");
+  const study::RunConfig rc =
+      study::load_scenario(a.scenario, a.out.overrides(), a.seed.empty() ? nullptr : &seed, a.out.load_options());
   return execute(rc, a.out, nullptr);
 }
 
 // The log's finishing touches after the run, and the run's outputs.
-int finish_run(const app::RunConfig& rc, const RuntimeResult& r, const RunOutputs& out, eventlog::EventLogWriter* log) {
-  const app::RunResult& res = r.run;
-  if (log) log->write_field(app::field_grid(rc, res));
+int finish_run(const study::RunConfig& rc, const RuntimeResult& r, const RunOutputs& out, eventlog::EventLogWriter* log) {
+  const study::RunResult& res = r.run;
+  if (log) log->write_field(study::field_grid(rc, res));
   if (log && r.started_at) log->set_started_at(*r.started_at);
   if (interrupted()) {
     if (log) log->finish("interrupted", "", res.fingerprint, res.events);
@@ -69,7 +69,7 @@ int finish_run(const app::RunConfig& rc, const RuntimeResult& r, const RunOutput
                    log ? ("the log " + out.db + " holds every event up to then (status 'interrupted')").c_str() : "no summary written");
     return kInterrupted;
   }
-  const std::string json = app::summary_json(r.summary);
+  const std::string json = study::summary_json(r.summary);
   if (log) log->finish("finished", "", res.fingerprint, res.events, json);
   const bool to_stdout = out.summary == "-";
   if (to_stdout) {
@@ -77,10 +77,10 @@ int finish_run(const app::RunConfig& rc, const RuntimeResult& r, const RunOutput
     if (std::fflush(stdout) != 0 || std::ferror(stdout))
       throw std::runtime_error("--summary -: cannot write the summary to standard output (" + std::string(std::strerror(errno)) + ")");
   } else if (!out.summary.empty()) {
-    app::write_file_atomic(out.summary, json);
+    study::write_file_atomic(out.summary, json);
   }
   if (!out.quiet && !to_stdout) {
-    std::fputs(app::summary_text(res).c_str(), stdout);
+    std::fputs(study::summary_text(res).c_str(), stdout);
     std::fputs(r.text.c_str(), stdout);
   }
   return kOk;
@@ -88,21 +88,21 @@ int finish_run(const app::RunConfig& rc, const RuntimeResult& r, const RunOutput
 
 }  // namespace
 
-std::vector<app::Override> RunOutputs::overrides() const {
-  std::vector<app::Override> o;
-  for (const auto& s : sets) o.push_back(app::parse_override(s));
+std::vector<study::Override> RunOutputs::overrides() const {
+  std::vector<study::Override> o;
+  for (const auto& s : sets) o.push_back(study::parse_override(s));
   return o;
 }
 
-eventlog::RunInfo RunOutputs::log_info(const app::RunConfig& rc) const {
-  eventlog::RunInfo info = app::run_info(rc);
+eventlog::RunInfo RunOutputs::log_info(const study::RunConfig& rc) const {
+  eventlog::RunInfo info = study::run_info(rc);
   info.level = eventlog::level_from_name(db_level).value_or(eventlog::Level::full);
   info.origin = origin;
   return info;
 }
 
-app::LoadOptions RunOutputs::load_options() const {
-  app::LoadOptions o;
+study::LoadOptions RunOutputs::load_options() const {
+  study::LoadOptions o;
   o.allow_large = allow_large;
   return o;
 }
@@ -200,17 +200,17 @@ void check_summary_path(const RunOutputs& out) {
   check_output_dir(what, out.summary);  // written after the run, next to its path
 }
 
-int execute(const app::RunConfig& rc, const RunOutputs& out, const Runtime& runtime) {
+int execute(const study::RunConfig& rc, const RunOutputs& out, const Runtime& runtime) {
   check_db_path(out);  // before anything is written
   check_summary_path(out);
   for (const auto& n : runtime.notes) std::fprintf(stderr, "%s: note: %s\n", out.cmd.c_str(), n.c_str());
   // Valid but suspicious combinations (docs/SCENARIOS.md, "Warnings"); also in the summary.
   for (const auto& w : rc.warnings) std::fprintf(stderr, "%s: warning: %s\n", out.cmd.c_str(), w.c_str());
   catch_interrupts(true);
-  app::ProgressBar bar(!out.quiet && ::isatty(STDERR_FILENO));
+  study::ProgressBar bar(!out.quiet && ::isatty(STDERR_FILENO));
   std::unique_ptr<eventlog::EventLogWriter> log;
   if (!out.db.empty()) log = std::make_unique<eventlog::EventLogWriter>(out.db, out.log_info(rc));
-  app::RunOptions opt;
+  study::RunOptions opt;
   opt.extra_sink = log.get();
   opt.progress = [&bar, &log, &runtime](double t, double T) {
     if (log) log->flush();  // a committed batch per simulated second
@@ -242,13 +242,13 @@ int execute(const app::RunConfig& rc, const RunOutputs& out, const Runtime& runt
   return finish_run(rc, res, out, log.get());
 }
 
-int execute(const app::RunConfig& rc, const RunOutputs& out, const netsim::FateOracle* oracle) {
+int execute(const study::RunConfig& rc, const RunOutputs& out, const netsim::FateOracle* oracle) {
   Runtime sim;
-  sim.run = [&rc, oracle](app::RunOptions opt) {
+  sim.run = [&rc, oracle](study::RunOptions opt) {
     opt.oracle = oracle;
     RuntimeResult r;
-    r.run = app::run_scenario(rc, opt);
-    r.summary = app::to_summary(r.run);
+    r.run = study::run_scenario(rc, opt);
+    r.summary = study::to_summary(r.run);
     if (oracle) {
       r.summary.set_imposed_fates(r.run.imposed_fates);
       char b[128];

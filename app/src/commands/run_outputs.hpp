@@ -8,9 +8,9 @@
 
 #include <CLI/CLI.hpp>
 
-#include "dmpc/app/runner.hpp"
-#include "dmpc/app/scenario.hpp"
-#include "dmpc/app/summary.hpp"
+#include "dmpc/run/runner.hpp"
+#include "dmpc/scenario/scenario.hpp"
+#include "dmpc/run/summary.hpp"
 #include "dmpc/eventlog/writer.hpp"
 
 namespace dmpc::cli {
@@ -27,10 +27,10 @@ struct RunOutputs {
   unsigned threads = 1;             // --threads: cores for the robots' solves
   std::string origin = "run";       // run.origin of the log: run, network-from-log or live
   bool say_interrupted = true;      // false: a child of live --spawn, whose parent says it once
-  std::vector<app::Override> overrides() const;
-  app::LoadOptions load_options() const;
+  std::vector<study::Override> overrides() const;
+  study::LoadOptions load_options() const;
   // The run metadata of the --db log, at the --db-level.
-  eventlog::RunInfo log_info(const app::RunConfig& rc) const;
+  eventlog::RunInfo log_info(const study::RunConfig& rc) const;
 };
 
 // Declares --set, --allow-large, --summary, --db, --db-level, --force and --quiet on `sub`.
@@ -41,7 +41,7 @@ void add_threads_option(CLI::App& sub, unsigned& threads);
 
 // What a runtime gives back: the run, and what only it adds to the outputs.
 struct RuntimeResult {
-  app::RunResult run;
+  study::RunResult run;
   summary::Summary summary;  // the summary to write: the run's, and the runtime's own figures
   std::string text;          // printed after the text summary
   // The wall-clock time of virtual time 0, if not the log's creation (live: run.started_at).
@@ -51,7 +51,7 @@ struct RuntimeResult {
 // extra sink, progress, stop on SIGINT); `progress` names its time in the progress bar.
 struct Runtime {
   const char* progress = "simulated";
-  std::function<RuntimeResult(const app::RunOptions&)> run;
+  std::function<RuntimeResult(const study::RunOptions&)> run;
   // Printed as "note:" lines once the outputs are checked, before the warnings (live: the
   // live section's changes to the scenario), so that no note precedes a usage error.
   std::vector<std::string> notes;
@@ -59,9 +59,9 @@ struct Runtime {
 
 // Runs `rc` with the outputs under `runtime` (virtual time: run_scenario; live mode:
 // commands/live.cpp). Returns the exit status (0, or 130 when interrupted).
-int execute(const app::RunConfig& rc, const RunOutputs& out, const Runtime& runtime);
+int execute(const study::RunConfig& rc, const RunOutputs& out, const Runtime& runtime);
 // The same in virtual time; `oracle`: recorded fates to impose, or nullptr.
-int execute(const app::RunConfig& rc, const RunOutputs& out, const netsim::FateOracle* oracle);
+int execute(const study::RunConfig& rc, const RunOutputs& out, const netsim::FateOracle* oracle);
 
 // Throws (exit status 2) unless --db may be written: not one of the inputs, a path that
 // eventlog::check_replaceable accepts (with --force: any regular file), in a directory that

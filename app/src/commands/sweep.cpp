@@ -7,7 +7,7 @@
 #include <thread>
 
 #include "command.hpp"
-#include "dmpc/app/sweep.hpp"
+#include "dmpc/sweep/sweep.hpp"
 
 namespace dmpc::cli {
 
@@ -45,24 +45,24 @@ status and error columns), 2 for a bad sweep file or usage, 130 if interrupted.
 
 struct SweepArgs {
   std::string file, shard;
-  app::SweepOptions opt;
+  study::SweepOptions opt;
   unsigned slurm = 0;
   bool quiet = false;
 };
 
-int emit_slurm(const SweepArgs& a, const app::SweepPlan& plan, unsigned jobs) {
-  const auto paths = app::write_slurm(plan, a.file, a.opt.out_dir, a.slurm, a.opt.dmpcsim, jobs, a.opt.threads);
+int emit_slurm(const SweepArgs& a, const study::SweepPlan& plan, unsigned jobs) {
+  const auto paths = study::write_slurm(plan, a.file, a.opt.out_dir, a.slurm, a.opt.dmpcsim, jobs, a.opt.threads);
   if (a.slurm > plan.runs.size())
     std::fprintf(stderr, "dmpcsim sweep: warning: --emit-slurm %u shards for %zu runs: %zu of the array's tasks have no run\n",
                  a.slurm, plan.runs.size(), a.slurm - plan.runs.size());
   std::printf("wrote %s and %s (%zu runs in %u shards). Submit with:\n  jid=$(sbatch --parsable %s)\n  sbatch "
               "--dependency=afterok:$jid %s\n",
-              paths[0].c_str(), paths[1].c_str(), plan.runs.size(), a.slurm, app::shell_word(paths[0]).c_str(),
-              app::shell_word(paths[1]).c_str());
+              paths[0].c_str(), paths[1].c_str(), plan.runs.size(), a.slurm, study::shell_word(paths[0]).c_str(),
+              study::shell_word(paths[1]).c_str());
   return kOk;
 }
 
-void print_report(const app::SweepPlan& plan, const app::SweepOptions& opt, const app::SweepReport& rep, double wall) {
+void print_report(const study::SweepPlan& plan, const study::SweepOptions& opt, const study::SweepReport& rep, double wall) {
   const auto s = [](std::size_t n) { return n == 1 ? "" : "s"; };
   std::printf("sweep %s: %zu run%s in this %s (%zu combination%s x %zu seed%s in all); %zu already done, %zu ran, %zu failed, "
               "%zu not run; %.1f s on %u worker%s\n  results: %s/results.sqlite, %s/results.csv\n",
@@ -73,8 +73,8 @@ void print_report(const app::SweepPlan& plan, const app::SweepOptions& opt, cons
 }
 
 int sweep_main(SweepArgs& a, bool jobs_given) {
-  if (!a.shard.empty()) a.opt.shard = app::parse_shard(a.shard);
-  const app::SweepPlan plan = app::load_sweep(a.file);
+  if (!a.shard.empty()) a.opt.shard = study::parse_shard(a.shard);
+  const study::SweepPlan plan = study::load_sweep(a.file);
   a.opt.dmpcsim = self_binary();
   if (a.slurm) return emit_slurm(a, plan, jobs_given ? a.opt.jobs : 1);
   // Without SA_RESTART, so that a signal to this process alone (kill, a batch system)
@@ -83,7 +83,7 @@ int sweep_main(SweepArgs& a, bool jobs_given) {
   a.opt.progress = !a.quiet && ::isatty(STDERR_FILENO);
   a.opt.should_stop = [] { return interrupted(); };
   const auto t0 = std::chrono::steady_clock::now();
-  const app::SweepReport rep = app::run_sweep(plan, a.opt);
+  const study::SweepReport rep = study::run_sweep(plan, a.opt);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (!a.quiet || rep.interrupted) print_report(plan, a.opt, rep, wall);
   if (rep.interrupted) {

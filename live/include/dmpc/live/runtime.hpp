@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
-#include "dmpc/app/runner.hpp"
-#include "dmpc/app/scenario_live.hpp"
+#include "dmpc/run/runner.hpp"
+#include "dmpc/scenario/scenario_live.hpp"
 #include "dmpc/live/udp_transport.hpp"
 
 namespace dmpc::live {
@@ -50,7 +50,7 @@ struct LiveFigures {
 };
 
 struct LiveResult {
-  app::RunResult run;
+  study::RunResult run;
   LiveFigures live;
   // What the robots of this process measured, for a merge of one process per robot.
   std::vector<agents::RobotStats> robot_stats;
@@ -59,7 +59,7 @@ struct LiveResult {
 // The figures that follow from the counts and samples in f.net (quantiles, real loss).
 void finish_figures(LiveFigures& f);
 
-LiveResult run_live(const app::RunConfig& rc, const app::LiveSection& section, const LiveOptions& opt);
+LiveResult run_live(const study::RunConfig& rc, const study::LiveSection& section, const LiveOptions& opt);
 
 // A base port at which `n` consecutive UDP ports of `address` are free now (a team of
 // processes needs fixed ports; another program may still take one before they bind).

@@ -3,7 +3,7 @@
 // summary of `run` plus the `live` object (docs/SUMMARY.md).
 #include <string>
 
-#include "dmpc/app/summary.hpp"
+#include "dmpc/run/summary.hpp"
 #include "dmpc/live/runtime.hpp"
 
 namespace dmpc::live {

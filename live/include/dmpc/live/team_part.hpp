@@ -20,6 +20,6 @@ void write_part(const std::string& path, const LiveResult& r);
 // counts joined, the live figures summed (latency quantiles over every sample, the largest
 // lag), the metrics computed over the whole team. The fingerprint and the trace record
 // count are the merged stream's: the caller sets them. Throws naming a malformed part.
-LiveResult merge_parts(const std::vector<std::string>& paths, const app::RunConfig& rc);
+LiveResult merge_parts(const std::vector<std::string>& paths, const study::RunConfig& rc);
 
 }  // namespace dmpc::live

@@ -1,0 +1,68 @@
+#pragma once
+// Working with a run's event log after the run, one file each: verification by
+// re-execution (replay_verify.cpp), one robot re-driven (replay_redrive.cpp), the
+// recorded network as an oracle (replay_oracle.cpp), CSV export (replay_export.cpp), the
+// run metadata (run_info.cpp). Every one opens the log with open_log() (log_file.hpp).
+#include <functional>
+#include <iosfwd>
+#include <map>
+#include <optional>
+#include <tuple>
+#include <string>
+
+#include "dmpc/run/runner.hpp"
+#include "dmpc/eventlog/writer.hpp"
+
+namespace dmpc::study {
+
+// The run metadata the log writer records for a scenario.
+eventlog::RunInfo run_info(const RunConfig& rc);
+// phi on an n x n grid covering the run's start positions and trajectories (with a
+// margin), for the log's field_grid table.
+eventlog::EventLogWriter::FieldGrid field_grid(const RunConfig& rc, const RunResult& r, int n = 81);
+
+// Re-executes the run stored in `db_path` (its scenario text and seed) and compares every
+// row of events, messages, states and admm (measured solve times excepted) with the
+// re-execution (a log of level full only: else std::invalid_argument naming the level). Returns 0 if identical, 1 otherwise, after printing the first divergent
+// row (both versions) to `out`. A log of a run that did not finish is compared as a
+// prefix, re-executed only to the prefix's end. The re-execution's temporary log (in
+// TMPDIR) is checked against the free space first and removed on every exit; polled
+// between simulated seconds and while comparing, `should_stop` (e.g. SIGINT) ends it
+// early, and then it returns 130. `threads`: as RunOptions::threads (the same stream).
+int verify_log(const std::string& db_path, std::ostream& out, const std::function<bool()>& should_stop = {},
+               unsigned threads = 1);
+
+// Re-drives robot `robot` alone from its logged inbox: the messages delivered to it are
+// injected at their logged times and in their logged order relative to the robot's own
+// records, and every record the robot produces (plant steps, cycle starts, ADMM
+// iterations, applied theta, its broadcasts with their payloads) is compared with the
+// log. Returns 0 if all match, 1 after printing the first mismatch (both versions).
+int replay_robot(const std::string& db_path, int robot, std::ostream& out);
+
+// The network realisation recorded in a log, as an oracle for the medium.
+class RecordedNetwork final : public netsim::FateOracle {
+ public:
+  explicit RecordedNetwork(const std::string& db_path);
+  std::size_t size() const { return fates_.size(); }
+
+ private:
+  std::optional<netsim::RecordedFate> do_lookup(netsim::NodeId src, netsim::NodeId dst, netsim::MessageMeta m) const override;
+  std::map<std::tuple<int, int, std::uint32_t, std::uint32_t, std::uint32_t>, netsim::RecordedFate> fates_;
+};
+
+// The scenario stored in a log, with `overrides` applied (for replays).
+RunConfig stored_scenario(const std::string& db_path, const std::vector<Override>& overrides,
+                          const LoadOptions& options = {});
+
+// Writes the views trajectories, message_fates, residuals and the tables run, robots,
+// topology and events as CSV files (with a header row) into `dir`. A log of a lower level
+// than full (docs/EVENTLOG.md, "Log levels") is refused (std::invalid_argument, naming the
+// level needed) unless `kept_only`: then the tables it keeps are written (level states:
+// trajectories, residuals, run, robots, topology, message_counts; summary: run, robots).
+// Every CSV is written under a temporary name first and renamed into place at the end, so
+// that a stop (`should_stop` true, polled between tables and every few thousand rows)
+// leaves DIR as it was: then it returns false, the temporary files removed.
+bool export_csv(const std::string& db_path, const std::string& dir, std::ostream& out, bool kept_only = false,
+                const std::function<bool()>& should_stop = {});
+
+}  // namespace dmpc::study

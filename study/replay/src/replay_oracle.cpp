@@ -1,0 +1,65 @@
+// The network realisation recorded in a log, imposed on a re-run
+// (replay --network-from-log).
+#include "dmpc/replay/replay.hpp"
+#include "log_file.hpp"
+
+#include <map>
+
+#include "dmpc/netsim/transmitter.hpp"
+
+namespace dmpc::study {
+
+using eventlog::Statement;
+
+RecordedNetwork::RecordedNetwork(const std::string& db_path) {
+  const auto log = open_log(db_path);
+  log->require_full("replay --network-from-log");  // it imposes each message's recorded fate
+  eventlog::Database& db = log->db;
+  // The recorded run's own transmitter settings separate each recorded delay into its
+  // transmission part (queueing + serialisation, re-derived by replaying the senders'
+  // transmitters over the logged broadcasts) and the latency draw, which is imposed.
+  const netsim::MediumConfig recorded = log->config().medium;
+  std::map<std::int64_t, netsim::Transmitter> tx;  // by sender
+  std::map<std::int64_t, Time> tx_end;             // by message id
+  Statement q(db, "SELECT id, src, dst, kind, cycle, iteration, fate, t_ns, t_sent_ns, t_recv_ns, size_bytes FROM messages "
+                  "ORDER BY event_seq");
+  while (q.step()) {
+    const std::int64_t id = q.get_int(0), src = q.get_int(1);
+    if (q.is_null(2)) {  // the broadcast itself
+      tx_end[id] = tx[src].offer(Time::from_ns(q.get_int(7)), static_cast<std::size_t>(q.get_int(10)),
+                                 recorded.bandwidth_bps, recorded.queue_limit).end;
+      continue;
+    }
+    const std::string fate = q.get_text(6);
+    std::optional<netsim::Fate> f;
+    for (std::size_t i = 0; i < netsim::kFateCount; ++i)
+      if (netsim::kFateNames[i] == fate) f = static_cast<netsim::Fate>(i);
+    if (!f) throw eventlog::SqliteError(db_path + ": messages.fate '" + fate + "' is not a known fate");
+    netsim::RecordedFate rf;
+    switch (*f) {
+      case netsim::Fate::delivered: {
+        rf.loss = netsim::Fate::delivered;
+        const auto end = tx_end.find(id);
+        if (end == tx_end.end())
+          throw eventlog::SqliteError(db_path + ": message " + std::to_string(id) + " delivered but never broadcast");
+        rf.latency = Time::from_ns(q.get_int(9)) - end->second;
+        break;
+      }
+      case netsim::Fate::random_loss:
+      case netsim::Fate::burst_loss: rf.loss = *f; break;
+      case netsim::Fate::decode_error: continue;  // decided by the receiver; the 'delivered' row stands
+      default: break;  // decided by a deterministic stage: nothing random to impose
+    }
+    fates_[{static_cast<int>(src), static_cast<int>(q.get_int(2)), static_cast<std::uint32_t>(q.get_int(3)),
+            static_cast<std::uint32_t>(q.get_int(4)), static_cast<std::uint32_t>(q.get_int(5))}] = rf;
+  }
+}
+
+std::optional<netsim::RecordedFate> RecordedNetwork::do_lookup(netsim::NodeId src, netsim::NodeId dst,
+                                                               netsim::MessageMeta m) const {
+  auto it = fates_.find({src, dst, m.kind, m.cycle, m.iteration});
+  if (it == fates_.end()) return std::nullopt;
+  return it->second;
+}
+
+}  // namespace dmpc::study

@@ -1,0 +1,233 @@
+// Re-driving one robot alone from its logged inbox (replay --robot I).
+#include <algorithm>
+#include <array>
+#include <map>
+#include <ostream>
+#include <iomanip>
+#include <sstream>
+
+#include "dmpc/replay/replay.hpp"
+#include "dmpc/run/wiring.hpp"
+#include "dmpc/core/trace_kinds.hpp"
+#include "log_file.hpp"
+
+namespace dmpc::study {
+
+using eventlog::Database;
+using eventlog::Statement;
+
+namespace {
+
+// One item of a robot's logged history, in log (seq) order.
+struct LogItem {
+  enum class Type { own, delivery, fault };
+  Type type = Type::own;
+  std::int64_t seq = 0, t_ns = 0;
+  std::string kind, detail, payload;
+  std::int64_t peer = -1, a = 0, b = 0, c = 0, d = 0;
+  int nv = 0;
+  std::array<double, 6> v{};
+  int src = -1;  // delivery: sender
+};
+
+// `logged`: an item of the log (its seq is the log's); a re-driven one has no seq.
+std::string describe(const LogItem& it, bool logged = true) {
+  std::ostringstream o;
+  if (logged) o << "seq=" << it.seq << " ";
+  o << "t_ns=" << it.t_ns << " " << it.kind;
+  if (it.type == LogItem::Type::delivery) o << " from " << it.src << " (message " << it.a << ")";
+  else o << " a=" << it.a << " b=" << it.b << " c=" << it.c << " d=" << it.d << (it.detail.empty() ? "" : " cause=" + it.detail);
+  o << std::setprecision(17);  // round-trip: a mismatch in the last bit shows
+  for (int i = 0; i < it.nv; ++i) o << " v" << i << "=" << it.v[static_cast<std::size_t>(i)];
+  if (!it.payload.empty() && it.type == LogItem::Type::own) o << " payload=" << it.payload.size() << " bytes";
+  return o.str();
+}
+
+LogItem from_record(const TraceRecord& r) {
+  LogItem it;
+  it.t_ns = r.t.ns();
+  it.kind = std::string(r.kind);
+  it.detail = std::string(r.cause);
+  it.peer = r.peer;
+  it.a = r.a;
+  it.b = r.b;
+  it.c = r.c;
+  it.d = r.d;
+  it.nv = r.nv;
+  it.v = r.v;
+  it.payload = std::string(r.blob);
+  return it;
+}
+
+// Equal as the log would store them; message ids of broadcasts are global counters of the
+// whole run and are not compared (the robot runs alone here).
+bool same(const LogItem& logged, const LogItem& now) {
+  if (logged.kind != now.kind || logged.t_ns != now.t_ns || logged.detail != now.detail || logged.nv != now.nv) return false;
+  if (logged.kind != trace::MsgTx::kName && logged.a != now.a) return false;
+  if (logged.b != now.b || logged.c != now.c || logged.d != now.d) return false;
+  if (logged.kind == trace::MsgTx::kName && logged.payload != now.payload) return false;
+  for (int i = 0; i < logged.nv; ++i)
+    if (logged.v[static_cast<std::size_t>(i)] != now.v[static_cast<std::size_t>(i)]) return false;
+  return true;
+}
+
+std::vector<LogItem> robot_history(Database& db, int robot) {
+  std::vector<LogItem> items;
+  Statement own(db,
+                "SELECT e.seq, e.t_ns, e.kind, coalesce(e.peer, -1), e.a, e.b, e.c, e.d, coalesce(e.detail, ''), e.v0, e.v1, e.v2, e.v3, "
+                "e.v4, e.v5, CASE WHEN e.kind = 'msg.tx' THEN (SELECT b.payload FROM broadcasts b WHERE b.event_seq = e.seq) END "
+                "FROM events e WHERE e.robot = ? AND e.kind NOT IN ('msg.rx', 'topology') ORDER BY e.seq");
+  own.bind(1, static_cast<std::int64_t>(robot));
+  while (own.step()) {
+    LogItem it;
+    it.seq = own.get_int(0);
+    it.t_ns = own.get_int(1);
+    it.kind = own.get_text(2);
+    it.peer = own.get_int(3);
+    it.a = own.get_int(4);
+    it.b = own.get_int(5);
+    it.c = own.get_int(6);
+    it.d = own.get_int(7);
+    it.detail = own.get_text(8);
+    for (int i = 0; i < 6 && !own.is_null(9 + i); ++i) it.v[static_cast<std::size_t>(it.nv++)] = own.get_double(9 + i);
+    it.payload = own.get_text(15);
+    items.push_back(std::move(it));
+  }
+  // The payloads of the broadcasts, by message id.
+  std::map<std::int64_t, std::string> payloads;
+  {
+    Statement p(db, "SELECT id, payload FROM broadcasts");
+    while (p.step()) payloads.emplace(p.get_int(0), p.get_text(1));
+  }
+  // Deliveries to the robot, by column (the messages view), as the medium handed them over.
+  Statement del(db,
+                "SELECT event_seq, t_ns, src, id, kind, cycle, iteration, t_sent_ns FROM messages "
+                "WHERE dst = ? AND fate = 'delivered' ORDER BY event_seq");
+  del.bind(1, static_cast<std::int64_t>(robot));
+  while (del.step()) {
+    LogItem it;
+    it.type = LogItem::Type::delivery;
+    it.kind = "delivery";
+    it.seq = del.get_int(0);
+    it.t_ns = del.get_int(1);
+    it.src = static_cast<int>(del.get_int(2));
+    it.a = del.get_int(3);  // message id
+    it.b = MessageLabel{static_cast<std::uint32_t>(del.get_int(4)), static_cast<std::uint32_t>(del.get_int(5)),
+                        static_cast<std::uint32_t>(del.get_int(6))}
+               .packed();
+    it.d = del.get_int(7);  // send time
+    if (const auto p = payloads.find(it.a); p != payloads.end()) it.payload = p->second;
+    items.push_back(std::move(it));
+  }
+  Statement flt(db, "SELECT seq, t_ns, detail FROM events WHERE kind = 'topology' AND robot = ? AND detail IN ('node_crash', 'node_restart')");
+  flt.bind(1, static_cast<std::int64_t>(robot));
+  while (flt.step()) {
+    LogItem it;
+    it.type = LogItem::Type::fault;
+    it.seq = flt.get_int(0);
+    it.t_ns = flt.get_int(1);
+    it.kind = flt.get_text(2);
+    items.push_back(std::move(it));
+  }
+  std::sort(items.begin(), items.end(), [](const LogItem& x, const LogItem& y) { return x.seq < y.seq; });
+  return items;
+}
+
+// Compares the robot's records with the log as they are produced, and injects the logged
+// deliveries that come right after each record at the same instant.
+class Redrive final : public TraceSink {
+ public:
+  Redrive(int robot, std::vector<LogItem> items) : robot_(robot), items_(std::move(items)) {}
+  agents::Robot* r = nullptr;
+  std::size_t ptr = 0;
+  bool diverged = false;
+  std::string report;
+  std::uint64_t own = 0, injected = 0;
+
+  // Injects consecutive non-own items at time t_ns.
+  void inject_at(std::int64_t t_ns) {
+    while (!diverged && ptr < items_.size() && items_[ptr].type != LogItem::Type::own && items_[ptr].t_ns == t_ns) {
+      const LogItem& it = items_[ptr++];
+      ++injected;
+      if (it.type == LogItem::Type::fault) {
+        if (it.kind == "node_crash") r->crash();
+        else r->restart();
+      } else {
+        r->on_receive(netsim::Delivery{it.src, robot_, static_cast<std::uint64_t>(it.a), netsim::MessageMeta::unpack(it.b),
+                                       it.payload, Time::from_ns(it.d)});
+      }
+    }
+  }
+  const std::vector<LogItem>& items() const { return items_; }
+
+ private:
+  void do_record(const TraceRecord& rec) override {
+    if (diverged || rec.node != robot_ || rec.kind == trace::MsgRx::kName || rec.kind == trace::Topology::kName) return;
+    LogItem now = from_record(rec);
+    if (ptr >= items_.size() || items_[ptr].type != LogItem::Type::own || !same(items_[ptr], now)) {
+      diverged = true;
+      std::ostringstream o;
+      o << "robot " << robot_ << ": first mismatch after " << own << " matching records and " << injected << " injected deliveries:\n"
+        << "  logged:      " << (ptr < items_.size() ? describe(items_[ptr]) : std::string("(the log has nothing more)")) << "\n"
+        << "  re-driven:   " << describe(now, false) << "\n";
+      report = o.str();
+      return;
+    }
+    ++ptr;
+    ++own;
+    inject_at(rec.t.ns());
+  }
+  int robot_;
+  std::vector<LogItem> items_;
+};
+
+}  // namespace
+
+int replay_robot(const std::string& db_path, int robot, std::ostream& out) {
+  const auto log = open_log(db_path);
+  const RunConfig rc = log->config();
+  log->require_reproducible("replay --robot", rc, false);
+  log->require_full("replay --robot");  // it injects the logged deliveries, payloads and all
+  Database& db = log->db;
+  if (robot < 0 || robot >= static_cast<int>(rc.start.size()))
+    throw std::invalid_argument("--robot " + std::to_string(robot) + ": the run has robots 0.." + std::to_string(rc.start.size() - 1));
+  Redrive drive(robot, robot_history(db, robot));
+
+  auto curve = make_curve(rc);
+  Simulation sim;
+  netsim::Medium medium(sim, rc.medium, drive);
+  // The other robots are absent: placeholders far away keep robot ids equal to node ids.
+  struct Nobody final : netsim::Receiver {
+    void on_receive(const netsim::Delivery&) override {}
+  } nobody;
+  for (int k = 0; k < robot; ++k) medium.add_node({1e9 + 10.0 * k, 1e9}, nobody);
+  const auto r = make_robot(sim, medium, drive, *curve, rc, robot);
+  drive.r = r.get();
+  sim.spawn(r->run(), "robot " + std::to_string(robot));
+  const auto& items = drive.items();
+  while (!drive.diverged && drive.ptr < items.size()) {
+    const LogItem& next = items[drive.ptr];
+    if (next.type != LogItem::Type::own) {
+      const Time t = Time::from_ns(next.t_ns);
+      if (sim.now() < t) sim.run_before(t);  // the robot's own records up to t are checked meanwhile
+      if (!drive.diverged && drive.ptr < items.size() && items[drive.ptr].type != LogItem::Type::own &&
+          items[drive.ptr].t_ns == sim.now().ns())
+        drive.inject_at(sim.now().ns());
+      continue;
+    }
+    if (!sim.step()) {
+      out << "robot " << robot << ": the re-driven robot stopped, but the log goes on:\n  logged:      " << describe(next) << "\n";
+      return 1;
+    }
+  }
+  if (!drive.diverged) sim.run();  // nothing may follow the last logged record
+  if (drive.diverged) {
+    out << drive.report;
+    return 1;
+  }
+  out << "robot " << robot << ": " << drive.own << " records re-driven from " << drive.injected
+      << " logged deliveries and faults match the log\n";
+  return 0;
+}
+
+}  // namespace dmpc::study

@@ -1,0 +1,83 @@
+#include "sweep_dir.hpp"
+
+#include <cctype>
+#include <charconv>
+#include <cstdio>
+
+#include "dmpc/run/runner.hpp"
+#include "dmpc/run/summary.hpp"
+
+namespace dmpc::study::sweep_dir {
+
+namespace fs = std::filesystem;
+
+std::string run_dir_name(std::size_t index) {
+  char b[32];
+  std::snprintf(b, sizeof b, "r%05zu", index);
+  return b;
+}
+
+RunState run_state(const fs::path& rd, const std::string& scenario_text) {
+  const fs::path sc = rd / "scenario.textproto";
+  if (!fs::exists(sc)) return RunState::none;
+  if (read_text_file(sc.string(), "run scenario") != scenario_text) return RunState::none;  // another version of the sweep
+  if (fs::exists(rd / "summary.json")) {
+    // A summary that does not parse (a damaged file) is no result: the run is run again.
+    const std::string f = (rd / "summary.json").string();
+    try {
+      parse_summary_json(read_text_file(f, "run summary"), f);
+    } catch (const std::exception&) {
+      return RunState::damaged;
+    }
+    return RunState::ok;
+  }
+  if (fs::exists(rd / "error.txt")) return RunState::failed;
+  return RunState::none;
+}
+
+void write_plan_files(const SweepPlan& plan, const std::string& dir) {
+  const std::string s = (fs::path(dir) / "sweep.textproto").string();
+  const std::string b = (fs::path(dir) / "base.textproto").string();
+  const bool stored = fs::exists(s) && fs::exists(b);
+  const bool same = stored && read_text_file(s, "sweep file") == plan.sweep_text && read_text_file(b, "scenario file") == plan.base_text;
+  if (stored) {
+    // An edited version of the same sweep resumes here (its unchanged runs are kept); a
+    // sweep of another name, or one whose name cannot be read, would replace another
+    // study's plan and runs: refused, before anything is written.
+    std::string other;
+    try {
+      other = stored_sweep_name(dir);
+    } catch (const std::exception& e) {
+      throw ScenarioError("--out " + dir + " holds a sweep whose sweep.textproto cannot be read (" + e.what() +
+                          "): give this sweep a directory of its own");
+    }
+    if (other != plan.name)
+      throw ScenarioError("--out " + dir + " holds another sweep, '" + other + "' (its sweep.textproto); this one is '" + plan.name +
+                          "': give it a directory of its own (an edited version of the same sweep, by name, resumes there)");
+  }
+  create_output_dir(dir, "--out");
+  create_output_dir((fs::path(dir) / "runs").string(), "--out");
+  if (stored) {
+    if (same) return;
+    std::fprintf(stderr, "dmpcsim sweep: warning: %s holds another version of this sweep; runs whose scenario changed will run again\n",
+                 dir.c_str());
+  }
+  write_file_atomic(s, plan.sweep_text);
+  write_file_atomic(b, plan.base_text);
+  write_file_atomic((fs::path(dir) / "sources.txt").string(), plan.source + "\n" + plan.base_source + "\n");
+}
+
+std::string column_name(const std::string& path) {
+  std::string o;
+  for (char c : path) o += (std::isalnum(static_cast<unsigned char>(c)) ? c : '_');
+  return o;
+}
+
+bool parse_number(const std::string& s, double& out) {
+  if (s.empty()) return false;
+  const char* end = s.data() + s.size();
+  const auto r = std::from_chars(s.data(), end, out);
+  return r.ec == std::errc() && r.ptr == end;
+}
+
+}  // namespace dmpc::study::sweep_dir
