@@ -326,3 +326,56 @@ TEST(Trace, EveryBroadcastAndEveryDecisionIsRecordedWithItsCause) {
   EXPECT_EQ(rs[2].cause, "out_of_range");
   EXPECT_EQ(n.medium->stats().offered, 2u);
 }
+
+// The Path is the one decision chain of both runtimes (the Medium and the live transport):
+// the first stage that stops a message names its fate, in the order range, node, link,
+// queue, loss. Each query below fails every stage from one point on; the fate must be the
+// earliest failing stage's.
+TEST(Path, TheFirstFailingStageInTheChainNamesTheFate) {
+  LossConfig certain_loss;
+  certain_loss.model = LossKind::bernoulli;
+  certain_loss.p = 1.0;
+  Path path(RangeConfig{.range = 1.0}, certain_loss, LatencyConfig{});
+  const PathQuery all_fail{.src = 0, .dst = 1, .distance = 2.0, .key = LinkDraw{1, 0, 1, 0}, .src_up = false, .dst_up = false,
+                           .link_up = false, .queue_full = true};
+  PathQuery q = all_fail;
+  EXPECT_EQ(path.decide(q).fate, Fate::out_of_range);
+  q.distance = 0.5;
+  EXPECT_EQ(path.decide(q).fate, Fate::node_down);
+  q.src_up = true;
+  EXPECT_EQ(path.decide(q).fate, Fate::node_down);  // the receiver is still down
+  q.dst_up = true;
+  EXPECT_EQ(path.decide(q).fate, Fate::link_down);
+  q.link_up = true;
+  EXPECT_EQ(path.decide(q).fate, Fate::queue_full);
+  q.queue_full = false;
+  EXPECT_EQ(path.decide(q).fate, Fate::random_loss);
+}
+
+// A recorded decision replaces the loss model's, and its latency draw the latency model's;
+// a recorded message that never reached the loss stage (no `loss`) leaves the models to decide.
+TEST(Path, ARecordedNetworkImposesOnlyTheLossDecisionAndTheLatencyDraw) {
+  struct Oracle final : FateOracle {
+    std::optional<RecordedFate> rec;
+    std::optional<RecordedFate> do_lookup(NodeId, NodeId, MessageMeta) const override { return rec; }
+  } oracle;
+  Path path(RangeConfig{.range = 1.0}, LossConfig{}, LatencyConfig{.base_s = 0.010});
+  path.set_oracle(&oracle);
+  PathQuery q{.src = 0, .dst = 1, .distance = 0.5, .key = LinkDraw{1, 0, 1, 0}};
+  oracle.rec = RecordedFate{.loss = Fate::burst_loss, .latency = {}};
+  PathDecision d = path.decide(q);
+  EXPECT_EQ(d.fate, Fate::burst_loss);
+  EXPECT_TRUE(d.imposed);
+  oracle.rec = RecordedFate{.loss = Fate::delivered, .latency = Duration::nanoseconds(3'000'000)};
+  d = path.decide(q);
+  EXPECT_EQ(d.fate, Fate::delivered);
+  EXPECT_EQ(d.latency.ns(), 3'000'000);
+  oracle.rec = RecordedFate{};  // recorded, but stopped before the loss stage
+  d = path.decide(q);
+  EXPECT_FALSE(d.imposed);
+  EXPECT_EQ(d.latency.ns(), 10'000'000);
+  // A deterministic stage of this run still comes first: the recorded fate does not override it.
+  oracle.rec = RecordedFate{.loss = Fate::delivered, .latency = {}};
+  q.link_up = false;
+  EXPECT_EQ(path.decide(q).fate, Fate::link_down);
+}

@@ -30,8 +30,7 @@ struct UdpTransport::Node {
 
 UdpTransport::UdpTransport(asio::io_context& io, Simulation& sim, const netsim::MediumConfig& medium, const UdpConfig& cfg,
                            TraceSink& trace, const RealtimeClock& clock)
-    : io_(io), sim_(sim), mcfg_(medium), cfg_(cfg), trace_(trace), clock_(clock), range_(netsim::make_range_gate(medium.range)),
-      loss_(netsim::make_loss_model(medium.loss)), latency_(netsim::make_latency_model(medium.latency)) {
+    : io_(io), sim_(sim), mcfg_(medium), cfg_(cfg), trace_(trace), clock_(clock), path_(medium.range, medium.loss, medium.latency) {
   if (mcfg_.trace_radius <= 0) mcfg_.trace_radius = 2 * mcfg_.range.range;
   if (cfg_.max_datagram_bytes < kHeaderBytes) throw std::invalid_argument("max_datagram_bytes is smaller than the header");
 }
@@ -128,8 +127,9 @@ std::uint64_t UdpTransport::do_broadcast(NodeId src, netsim::Bytes bytes, netsim
       const auto dst = static_cast<NodeId>(d);
       const double dist = netsim::distance(s.pos, nodes_[d]->pos);
       if (dst == src || !(dist <= mcfg_.trace_radius)) continue;
-      const Fate f = range_->reaches(dist, netsim::LinkDraw{mcfg_.seed, src, dst, seq}) ? Fate::node_down : Fate::out_of_range;
-      trace_rx(now, src, dst, id, meta, bytes->size(), f, now);
+      const netsim::PathDecision pd = path_.decide(netsim::PathQuery{
+          .src = src, .dst = dst, .distance = dist, .key = netsim::LinkDraw{mcfg_.seed, src, dst, seq}, .meta = meta, .src_up = false});
+      trace_rx(now, src, dst, id, meta, bytes->size(), pd.fate, now);
     }
     return id;
   }
@@ -223,14 +223,12 @@ void UdpTransport::decide(NodeId dst, const Header& h, Time t_read, std::shared_
     return;
   }
   if (!(dist <= mcfg_.trace_radius)) return;  // not a receiver, as in the Medium
-  const netsim::LinkDraw k{mcfg_.seed, src, dst, h.seq};
-  // Range first, as in the Medium: node_down counts only what a neighbour was sent.
-  Fate f = Fate::delivered;
-  if (!range_->reaches(dist, k)) f = Fate::out_of_range;
-  else if (!d.up) f = Fate::node_down;
-  else f = loss_->drops(k);
-  if (f != Fate::delivered) {
-    trace_rx(t_read, src, dst, h.message_id, h.label, size, f, t_sent);
+  // The Medium's chain (netsim/path.hpp): range, node down, loss, latency. Links, partitions
+  // and the transmit queue are not emulated live (docs/LIVE.md).
+  const netsim::PathDecision pd = path_.decide(netsim::PathQuery{
+      .src = src, .dst = dst, .distance = dist, .key = netsim::LinkDraw{mcfg_.seed, src, dst, h.seq}, .meta = h.label, .dst_up = d.up});
+  if (pd.fate != Fate::delivered) {
+    trace_rx(t_read, src, dst, h.message_id, h.label, size, pd.fate, t_sent);
     return;
   }
   auto deliver = [this, src, dst, id = h.message_id, label = h.label, payload, t_sent] {
@@ -242,9 +240,8 @@ void UdpTransport::decide(NodeId dst, const Header& h, Time t_read, std::shared_
     trace_rx(sim_.now(), src, dst, id, label, payload->size(), Fate::delivered, t_sent);
     rn.rx->on_receive(netsim::Delivery{src, dst, id, label, *payload, t_sent});
   };
-  const Duration extra = latency_->delay(k);
-  if (extra.ns() <= 0) deliver();
-  else sim_.schedule_at(t_read + extra, std::move(deliver));
+  if (pd.latency.ns() <= 0) deliver();
+  else sim_.schedule_at(t_read + pd.latency, std::move(deliver));
 }
 
 void UdpTransport::trace_rx(Time t, NodeId src, NodeId dst, std::uint64_t id, netsim::MessageMeta meta, std::size_t bytes, Fate f,

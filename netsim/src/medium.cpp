@@ -15,8 +15,7 @@ std::uint64_t link_key(NodeId a, NodeId b) {
 }  // namespace
 
 Medium::Medium(Simulation& sim, const MediumConfig& cfg, TraceSink& trace)
-    : sim_(sim), cfg_(cfg), trace_(trace), range_(make_range_gate(cfg.range)), loss_(make_loss_model(cfg.loss)),
-      latency_(make_latency_model(cfg.latency)) {
+    : sim_(sim), cfg_(cfg), trace_(trace), path_(cfg.range, cfg.loss, cfg.latency) {
   if (cfg_.trace_radius <= 0) cfg_.trace_radius = 2 * cfg_.range.range;
   // Contract checks only: the scenario loader refuses these with the field's location.
   if (!(cfg_.trace_radius >= cfg_.range.range) || !std::isfinite(cfg_.trace_radius))
@@ -144,27 +143,18 @@ std::uint64_t Medium::broadcast(NodeId src, Bytes bytes, MessageMeta meta) {
   const std::vector<Node::Near>& receivers = near(src);
   for (const Node::Near& r : receivers) {
     const NodeId dst = r.id;
-    const LinkDraw k{cfg_.seed, src, dst, seq};
+    const Node& d = nodes_[static_cast<std::size_t>(dst)];
     // The deterministic stages are evaluated against this run; a recorded network
-    // (replay --network-from-log) supplies only what was random: the loss decision and
-    // the latency draw of the corresponding message.
-    // Range comes first: a receiver out of range is not a neighbour, whatever else holds,
-    // so that node_down and link_down count only messages a neighbour was sent (a loss).
-    Fate f = Fate::delivered;
-    std::optional<RecordedFate> rec;
-    if (!range_->reaches(r.distance, k)) f = Fate::out_of_range;
-    else if (!s.up || !nodes_[static_cast<std::size_t>(dst)].up) f = Fate::node_down;
-    else if (!link_up(src, dst)) f = Fate::link_down;
-    else if (queue_full) f = Fate::queue_full;
-    else if (oracle_ && (rec = oracle_->lookup(src, dst, meta)) && rec->loss) {
-      f = *rec->loss;
-      ++imposed_;
-    } else f = loss_->drops(k);
-    if (f != Fate::delivered) {
-      trace_rx(now, src, dst, id, meta, size, f, 0, now);
+    // (replay --network-from-log) supplies only what was random (path.hpp).
+    const PathDecision pd = path_.decide(PathQuery{.src = src, .dst = dst, .distance = r.distance,
+                                                   .key = LinkDraw{cfg_.seed, src, dst, seq}, .meta = meta, .src_up = s.up,
+                                                   .dst_up = d.up, .link_up = link_up(src, dst), .queue_full = queue_full});
+    imposed_ += pd.imposed ? 1 : 0;
+    if (pd.fate != Fate::delivered) {
+      trace_rx(now, src, dst, id, meta, size, pd.fate, 0, now);
       continue;
     }
-    const Time arrival = tx_end + (rec && rec->latency ? *rec->latency : latency_->delay(k));
+    const Time arrival = tx_end + pd.latency;
     if (arrival == now) {
       deliver(src, dst, id, meta, bytes, now, 0.0);
       continue;
@@ -178,9 +168,9 @@ std::uint64_t Medium::broadcast(NodeId src, Bytes bytes, MessageMeta meta) {
       slot = static_cast<std::uint32_t>(pool.slots.size());
       pool.slots.emplace_back();
     }
-    Pending& pd = pool.slots[slot];
-    pd = Pending{this, &pool, src, dst, id, meta, bytes, now, arrival - now, slot};
-    sim_.schedule_at(arrival, Action{&Medium::arrive, &pd});
+    Pending& p = pool.slots[slot];
+    p = Pending{this, &pool, src, dst, id, meta, bytes, now, arrival - now, slot};
+    sim_.schedule_at(arrival, Action{&Medium::arrive, &p});
   }
   return id;
 }

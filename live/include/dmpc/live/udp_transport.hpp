@@ -36,6 +36,7 @@
 #include "dmpc/core/trace.hpp"
 #include "dmpc/live/framing.hpp"
 #include "dmpc/netsim/medium.hpp"
+#include "dmpc/netsim/path.hpp"
 #include "dmpc/netsim/models.hpp"
 #include "dmpc/netsim/transport.hpp"
 
@@ -161,9 +162,7 @@ class UdpTransport final : public netsim::Transport {
   UdpConfig cfg_;
   TraceSink& trace_;
   const RealtimeClock& clock_;
-  std::unique_ptr<netsim::RangeGate> range_;
-  std::unique_ptr<netsim::LossModel> loss_;
-  std::unique_ptr<netsim::LatencyModel> latency_;
+  netsim::Path path_;  // the Medium's decision chain, on the receiving side
   std::vector<std::unique_ptr<Node>> nodes_;
   std::uint64_t next_id_ = 1;
   bool events_ = true;

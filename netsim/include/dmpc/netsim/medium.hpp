@@ -1,7 +1,8 @@
 #pragma once
 // Medium: a broadcast channel over virtual time. A broadcast is offered to every node
-// within the trace radius of the sender, and each receiver gets its own decision, taken in
-// this order (the first stage that stops the message names its fate):
+// within the trace radius of the sender, and each receiver gets its own decision, taken by
+// the Path (path.hpp) that the live transport uses too, in this order (the first stage that
+// stops the message names its fate):
 //
 //   out_of_range (range gate) -> node_down (sender or receiver)
 //   -> link_down (scripted link or partition) -> queue_full (sender's transmit queue)
@@ -38,6 +39,7 @@
 #include "dmpc/core/spatial_hash.hpp"
 #include "dmpc/core/trace.hpp"
 #include "dmpc/netsim/models.hpp"
+#include "dmpc/netsim/path.hpp"
 #include "dmpc/netsim/transmitter.hpp"
 #include "dmpc/netsim/transport.hpp"
 
@@ -45,29 +47,7 @@ namespace dmpc::netsim {
 
 // Bytes, Delivery and Receiver: transport.hpp.
 
-// Imposes the randomness of a recorded network realisation (dmpcsim replay
-// --network-from-log) on a run whose controller may differ. Only what was random is
-// imposed, for the message with the same key (src, dst, kind, cycle, iteration):
-//   - `loss`: the loss model's decision (delivered, random_loss or burst_loss), present
-//     when the recorded message reached the loss stage;
-//   - `latency`: the latency draw (arrival minus end of transmission), present when the
-//     recorded message was delivered.
-// Node state, links, partitions, range, the transmit queue and bandwidth are evaluated
-// against the new run, at the new positions. A message that passes them but has no
-// recorded loss decision is decided by the scenario's models, keyed as usual. An imposed
-// decision does not advance a stateful loss model (Gilbert-Elliott): see docs/EVENTLOG.md.
-struct RecordedFate {
-  std::optional<Fate> loss;
-  std::optional<Duration> latency;
-};
-class FateOracle {
- public:
-  virtual ~FateOracle() = default;
-  std::optional<RecordedFate> lookup(NodeId src, NodeId dst, MessageMeta m) const { return do_lookup(src, dst, m); }
-
- private:
-  virtual std::optional<RecordedFate> do_lookup(NodeId src, NodeId dst, MessageMeta m) const = 0;
-};
+// FateOracle, RecordedFate (a recorded network imposed on a run): path.hpp.
 
 struct MediumConfig {
   RangeConfig range;
@@ -114,7 +94,7 @@ class Medium final : public Transport {
 
   // Imposes recorded loss decisions and latency draws (nullptr: none). The oracle must
   // outlive the medium's use. imposed() counts the loss decisions taken from it.
-  void set_oracle(const FateOracle* o) { oracle_ = o; }
+  void set_oracle(const FateOracle* o) { path_.set_oracle(o); }
   std::uint64_t imposed() const { return imposed_; }
 
   // Records a receiver-side decision (decode_error) on a message sent at t_sent, so that
@@ -178,9 +158,7 @@ class Medium final : public Transport {
   Simulation& sim_;
   MediumConfig cfg_;
   TraceSink& trace_;
-  std::unique_ptr<RangeGate> range_;
-  std::unique_ptr<LossModel> loss_;
-  std::unique_ptr<LatencyModel> latency_;
+  Path path_;
   std::vector<Node> nodes_;
   SpatialHash<NodeId> grid_{1.0};  // cells of the trace radius (set by the constructor)
   std::unordered_map<std::uint64_t, bool> link_down_;            // lookup only; never iterated
@@ -189,7 +167,6 @@ class Medium final : public Transport {
   std::uint64_t positions_epoch_ = 1;  // advanced whenever a node is added or moves
   std::uint64_t next_id_ = 1;
   MediumStats stats_;
-  const FateOracle* oracle_ = nullptr;
   std::uint64_t imposed_ = 0;
 };
 

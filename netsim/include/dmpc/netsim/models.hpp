@@ -67,7 +67,7 @@ class LatencyModel {
 };
 
 // The configurations are typed: a model is an enum, never a string, and a config that
-// reaches these types has been validated at the boundary (dmpc::app's scenario loader,
+// reaches these types has been validated at the boundary (dmpc::study's scenario loader,
 // docs/SCENARIOS.md). The factories below still refuse a config that breaks a model's
 // invariant (std::invalid_argument), as a contract check for programmatic callers.
 enum class RangeKind { unit_disk, linear };
