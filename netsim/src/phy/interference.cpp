@@ -1,0 +1,140 @@
+#include "dmpc/netsim/phy/interference.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+namespace dmpc::netsim::phy {
+
+Interference::Interference(double noise_w) : noise_w_(noise_w) {
+  if (!std::isfinite(noise_w) || noise_w <= 0) throw std::invalid_argument("noise_w must be finite and > 0");
+  signals_.reserve(16);
+  times_.reserve(34);
+  chunks_.reserve(33);
+}
+
+void Interference::add(SignalId id, Time start, Time end, double power_w) {
+  if (end < start) throw std::invalid_argument("signal end must not be before its start");
+  if (!std::isfinite(power_w) || power_w < 0) throw std::invalid_argument("signal power_w must be finite and >= 0");
+  if (find(id)) throw std::invalid_argument("signal id " + std::to_string(id) + " is already on the air");
+  signals_.push_back({id, start, end, power_w});
+}
+
+void Interference::prune(Time t) {
+  std::erase_if(signals_, [t](const Signal& s) { return s.end <= t; });
+}
+
+const Signal* Interference::find(SignalId id) const {
+  for (const auto& s : signals_)
+    if (s.id == id) return &s;
+  return nullptr;
+}
+
+const Signal& Interference::get(SignalId id) const {
+  const Signal* s = find(id);
+  if (!s) throw std::invalid_argument("unknown signal id " + std::to_string(id));
+  return *s;
+}
+
+double Interference::energy_w(Time t) const {
+  double sum = 0;
+  for (const auto& s : signals_)
+    if (s.start <= t && t < s.end) sum += s.power_w;
+  return sum;
+}
+
+double Interference::interference_before_w(Time t, SignalId exclude) const {
+  double sum = 0;
+  for (const auto& s : signals_)
+    if (s.id != exclude && s.start < t && t <= s.end) sum += s.power_w;
+  return sum;
+}
+
+Time Interference::energy_below_at(double threshold_w, Time t) {
+  if (energy_w(t) < threshold_w) return t;
+  // Energy only changes at a start or an end; the first such time after t where it is
+  // below the threshold is the answer.
+  times_.clear();
+  for (const auto& s : signals_) {
+    if (s.start > t) times_.push_back(s.start);
+    if (s.end > t) times_.push_back(s.end);
+  }
+  std::sort(times_.begin(), times_.end());
+  for (Time c : times_)
+    if (energy_w(c) < threshold_w) return c;
+  return Time::max();  // only for threshold_w <= 0: never below
+}
+
+std::span<const SinrChunk> Interference::sinr_chunks(SignalId id, Time from, Time to) {
+  const Signal& f = get(id);
+  from = std::max(from, f.start);
+  to = std::min(to, f.end);
+  chunks_.clear();
+  if (!(from < to)) return {};
+  times_.clear();
+  times_.push_back(from);
+  times_.push_back(to);
+  for (const auto& s : signals_) {
+    if (s.id == id) continue;
+    if (s.start > from && s.start < to) times_.push_back(s.start);
+    if (s.end > from && s.end < to) times_.push_back(s.end);
+  }
+  std::sort(times_.begin(), times_.end());
+  times_.erase(std::unique(times_.begin(), times_.end()), times_.end());
+  for (std::size_t i = 0; i + 1 < times_.size(); ++i) {
+    const Time a = times_[i];
+    double other = 0;
+    for (const auto& s : signals_)
+      if (s.id != id && s.start <= a && a < s.end) other += s.power_w;
+    chunks_.push_back({a, times_[i + 1], f.power_w / (noise_w_ + other)});
+  }
+  return chunks_;
+}
+
+double Interference::min_sinr(SignalId id) {
+  const Signal& f = get(id);
+  double m = std::numeric_limits<double>::infinity();
+  for (const auto& c : sinr_chunks(id, f.start, f.end)) m = std::min(m, c.sinr);
+  return std::isinf(m) ? f.power_w / noise_w_ : m;  // a zero-length signal: its SNR
+}
+
+std::uint64_t bits_in(std::uint64_t rate_bps, Duration d) {
+  if (d.ns() <= 0) return 0;
+  const auto ns = static_cast<std::uint64_t>(d.ns());
+  constexpr std::uint64_t kNsPerS = 1'000'000'000;
+  // rate * (q + r / 1e9) without overflow for rates < 1.8e10 b/s.
+  return rate_bps * (ns / kNsPerS) + rate_bps * (ns % kNsPerS) / kNsPerS;
+}
+
+double chunks_success(std::span<const SinrChunk> chunks, const OfdmMode& mode, const ErrorRateModel& model) {
+  double p = 1.0;
+  for (const auto& c : chunks) p *= model.chunk_success_rate(mode, c.sinr, bits_in(mode.data_rate_bps, c.end - c.start));
+  return p;
+}
+
+FrameSuccess frame_success(Interference& interference, SignalId id, const OfdmMode& mode,
+                           const OfdmStandard& standard, const ErrorRateModel& model) {
+  const Signal* f = interference.find(id);
+  if (!f) throw std::invalid_argument("unknown signal id " + std::to_string(id));
+  const Time start = f->start, end = f->end;
+  const Time header_start = start + standard.timing.preamble;
+  const Time payload_start = header_start + standard.timing.signal;
+  FrameSuccess r;
+  r.header = chunks_success(interference.sinr_chunks(id, header_start, payload_start), standard.header_mode(), model);
+  r.payload = chunks_success(interference.sinr_chunks(id, payload_start, end), mode, model);
+  return r;
+}
+
+FrameSuccess frame_success_alone(double sinr, Duration duration, const OfdmMode& mode, const OfdmStandard& standard,
+                                 const ErrorRateModel& model) {
+  const Duration header = std::min(standard.timing.signal, std::max(Duration{}, duration - standard.timing.preamble));
+  const Duration payload = std::max(Duration{}, duration - phy_header_duration(standard.timing));
+  FrameSuccess r;
+  r.header = model.chunk_success_rate(standard.header_mode(), sinr, bits_in(standard.header_mode().data_rate_bps, header));
+  r.payload = model.chunk_success_rate(mode, sinr, bits_in(mode.data_rate_bps, payload));
+  return r;
+}
+
+}  // namespace dmpc::netsim::phy
