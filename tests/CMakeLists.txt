@@ -98,3 +98,7 @@ add_dependencies(log_level_test dmpcsim)
 # --threads N gives the stream of --threads 1 (docs/DETERMINISM.md, "Multi-core runs").
 dmpc_test(threads_test SOURCES threads_test.cpp LIBS dmpc::app)
 target_compile_definitions(threads_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
+
+# The physical layer models (netsim/phy): path loss, fading, OFDM timing, error rates,
+# interference, reception.
+dmpc_test(netsim_phy_test SOURCES netsim_phy_test.cpp LIBS dmpc::netsim)
