@@ -426,8 +426,9 @@ struct Rx {
   OfdmMode m6 = s.header_mode();
   PhyReceiver phy;
   explicit Rx(PhyConfig c = {}) : phy(c, standard_80211a(), std::make_shared<NistErrorRateModel>()) {}
-  StartDecision start(SignalId id, Duration t0, double dbm, Duration len = 160_us) {
-    return phy.on_signal_start(id, at(t0), at(t0 + len), dbm, m6, 100);
+  // u = 0.5 unless said: the caller's keyed uniform for the frame.
+  StartDecision start(SignalId id, Duration t0, double dbm, Duration len = 160_us, double u = 0.5) {
+    return phy.on_signal_start(id, at(t0), at(t0 + len), dbm, m6, 100, u);
   }
 };
 PhyConfig with_capture() {
@@ -440,8 +441,8 @@ PhyConfig with_capture() {
 TEST(Reception, ALoneFrameWellAboveTheNoiseIsDelivered) {
   // -70 dBm over a -93.97 dBm floor: SNR 24 dB, success ~1 at 6 Mb/s.
   Rx rx;
-  EXPECT_EQ(rx.start(1, 0_us, -70), StartDecision::detecting);
-  const auto o = rx.phy.on_signal_end(1, at(160_us), 0.999);
+  EXPECT_EQ(rx.start(1, 0_us, -70, 160_us, 0.999), StartDecision::detecting);
+  const auto o = rx.phy.on_signal_end(1, at(160_us));
   EXPECT_EQ(o.reason, RxReason::delivered);
   EXPECT_FALSE(o.detected);
   EXPECT_NEAR(o.min_sinr_db, 23.966, 1e-3);
@@ -453,7 +454,7 @@ TEST(Reception, ALoneFrameBelowTheSensitivityIsOnlyEnergy) {
   Rx rx;
   EXPECT_EQ(rx.start(1, 0_us, -105), StartDecision::below_sensitivity);
   EXPECT_FALSE(rx.phy.locked());
-  EXPECT_EQ(rx.phy.on_signal_end(1, at(160_us), 0.0).reason, RxReason::below_sensitivity);
+  EXPECT_EQ(rx.phy.on_signal_end(1, at(160_us)).reason, RxReason::below_sensitivity);
 }
 
 TEST(Reception, AFrameBelowThePreambleMinimumRssiNeverLocksAndCountsAsBelowSensitivity) {
@@ -463,26 +464,27 @@ TEST(Reception, AFrameBelowThePreambleMinimumRssiNeverLocksAndCountsAsBelowSensi
   EXPECT_EQ(rx.start(1, 0_us, -90), StartDecision::detecting);
   EXPECT_FALSE(rx.phy.cca_busy(at(5_us)));
   EXPECT_FALSE(rx.phy.locked());
-  const auto o = rx.phy.on_signal_end(1, at(160_us), 0.0);
+  const auto o = rx.phy.on_signal_end(1, at(160_us));
   EXPECT_EQ(o.reason, RxReason::below_sensitivity);
   EXPECT_FALSE(o.detected);
 }
 
 TEST(Reception, TwoEqualOverlappingFramesAreACollisionForTheFirstAndPreambleMissedForTheSecond) {
-  // A -70 dBm [0, 160) locks at 4 us; B -70 dBm [10, 170) arrives while A is locked and is
-  // not 5 dB stronger: dropped. A's SINR over [10, 160) is -10 log10(1 + 10^(-23.966/10))
-  // = -0.0174 dB: BPSK 1/2 Pe clamps to 1, success 0, though alone it would succeed.
+  // A -70 dBm [0, 160) locks at 4 us and its SIGNAL field [16, 20) is clean; B -70 dBm
+  // [30, 190) arrives while A is locked, past the capture window and not 5 dB stronger:
+  // dropped. A's SINR over [30, 160) is -10 log10(1 + 10^(-23.966/10)) = -0.0174 dB: BPSK
+  // 1/2 Pe clamps to 1, payload success 0, though alone it would succeed.
   Rx rx(with_capture());
   rx.start(1, 0_us, -70);
-  EXPECT_EQ(rx.start(2, 10_us, -70), StartDecision::busy);
+  EXPECT_EQ(rx.start(2, 30_us, -70), StartDecision::busy);
   ASSERT_TRUE(rx.phy.locked());
   EXPECT_EQ(*rx.phy.locked(), 1u);
-  const auto a = rx.phy.on_signal_end(1, at(160_us), 0.5);
+  const auto a = rx.phy.on_signal_end(1, at(160_us));
   EXPECT_EQ(a.reason, RxReason::collision);
   EXPECT_TRUE(a.detected);  // the MAC defers EIFS
   EXPECT_EQ(a.success_probability, 0.0);
   EXPECT_NEAR(a.min_sinr_db, -0.0174, 1e-4);
-  const auto b = rx.phy.on_signal_end(2, at(170_us), 0.5);
+  const auto b = rx.phy.on_signal_end(2, at(190_us));
   EXPECT_EQ(b.reason, RxReason::preamble_missed);
   EXPECT_FALSE(b.detected);
 }
@@ -495,8 +497,8 @@ TEST(Reception, TwoEqualFramesInOneDetectionWindowBothMissTheirPreambles) {
   rx.start(2, 2_us, -70);
   EXPECT_FALSE(rx.phy.cca_busy(at(7_us)) && rx.phy.locked());
   EXPECT_FALSE(rx.phy.locked());
-  EXPECT_EQ(rx.phy.on_signal_end(1, at(160_us), 0.5).reason, RxReason::preamble_missed);
-  EXPECT_EQ(rx.phy.on_signal_end(2, at(162_us), 0.5).reason, RxReason::preamble_missed);
+  EXPECT_EQ(rx.phy.on_signal_end(1, at(160_us)).reason, RxReason::preamble_missed);
+  EXPECT_EQ(rx.phy.on_signal_end(2, at(162_us)).reason, RxReason::preamble_missed);
 }
 
 TEST(Reception, AStrongerFrameInTheSameDetectionWindowWins) {
@@ -509,8 +511,8 @@ TEST(Reception, AStrongerFrameInTheSameDetectionWindowWins) {
   (void)rx.phy.cca_busy(at(5_us));
   ASSERT_TRUE(rx.phy.locked());
   EXPECT_EQ(*rx.phy.locked(), 2u);
-  EXPECT_EQ(rx.phy.on_signal_end(1, at(160_us), 0.5).reason, RxReason::preamble_missed);
-  EXPECT_EQ(rx.phy.on_signal_end(2, at(161_us), 0.5).reason, RxReason::delivered);
+  EXPECT_EQ(rx.phy.on_signal_end(1, at(160_us)).reason, RxReason::preamble_missed);
+  EXPECT_EQ(rx.phy.on_signal_end(2, at(161_us)).reason, RxReason::delivered);
 }
 
 TEST(Reception, AStrongLateFrameIsCapturedWithinTheCaptureWindow) {
@@ -524,10 +526,10 @@ TEST(Reception, AStrongLateFrameIsCapturedWithinTheCaptureWindow) {
   (void)rx.phy.cca_busy(at(14_us));
   ASSERT_TRUE(rx.phy.locked());
   EXPECT_EQ(*rx.phy.locked(), 2u);
-  const auto a = rx.phy.on_signal_end(1, at(160_us), 0.5);
+  const auto a = rx.phy.on_signal_end(1, at(160_us));
   EXPECT_EQ(a.reason, RxReason::collision);
   EXPECT_FALSE(a.detected);
-  const auto b = rx.phy.on_signal_end(2, at(170_us), 0.5);
+  const auto b = rx.phy.on_signal_end(2, at(170_us));
   EXPECT_EQ(b.reason, RxReason::delivered);
   EXPECT_NEAR(b.min_sinr_db, 14.9452, 1e-4);
 }
@@ -544,8 +546,8 @@ TEST(Reception, CaptureNeedsTheMarginAndTheWindow) {
     Rx rx(with_capture());
     rx.start(1, 0_us, -75);
     EXPECT_EQ(rx.start(2, 30_us, -50), StartDecision::busy);
-    EXPECT_EQ(rx.phy.on_signal_end(1, at(160_us), 0.5).reason, RxReason::collision);
-    EXPECT_EQ(rx.phy.on_signal_end(2, at(190_us), 0.5).reason, RxReason::preamble_missed);
+    EXPECT_EQ(rx.phy.on_signal_end(1, at(160_us)).reason, RxReason::collision);
+    EXPECT_EQ(rx.phy.on_signal_end(2, at(190_us)).reason, RxReason::preamble_missed);
   }
   {
     // Capture disabled (ns-3's default): no switch however strong.
@@ -559,14 +561,14 @@ TEST(Reception, ATransmittingNodeReceivesNothingAndLosesTheFrameItWasReceiving) 
   Rx rx;
   rx.phy.on_tx_start(at(0_us), at(100_us));
   EXPECT_EQ(rx.start(1, 10_us, -50), StartDecision::transmitting);
-  EXPECT_EQ(rx.phy.on_signal_end(1, at(170_us), 0.5).reason, RxReason::half_duplex);
+  EXPECT_EQ(rx.phy.on_signal_end(1, at(170_us)).reason, RxReason::half_duplex);
   // Locked onto B, then the node transmits at 250 us: B is lost.
   rx.start(2, 200_us, -60);
   (void)rx.phy.cca_busy(at(210_us));
   ASSERT_TRUE(rx.phy.locked());
   rx.phy.on_tx_start(at(250_us), at(300_us));
   EXPECT_FALSE(rx.phy.locked());
-  const auto b = rx.phy.on_signal_end(2, at(360_us), 0.5);
+  const auto b = rx.phy.on_signal_end(2, at(360_us));
   EXPECT_EQ(b.reason, RxReason::half_duplex);
   EXPECT_FALSE(b.detected);
 }
@@ -581,7 +583,7 @@ TEST(Reception, ThresholdRuleDeliversIffTheMinimumSinrReachesIt) {
   {
     Rx rx(c);
     rx.start(1, 0_us, -80);
-    const auto o = rx.phy.on_signal_end(1, at(160_us), 0.99);
+    const auto o = rx.phy.on_signal_end(1, at(160_us));
     EXPECT_EQ(o.reason, RxReason::delivered);
     EXPECT_EQ(o.success_probability, 1.0);
   }
@@ -589,22 +591,22 @@ TEST(Reception, ThresholdRuleDeliversIffTheMinimumSinrReachesIt) {
     Rx rx(c);
     rx.start(1, 0_us, -80);
     rx.start(2, 50_us, -86);
-    const auto o = rx.phy.on_signal_end(1, at(160_us), 0.0);
+    const auto o = rx.phy.on_signal_end(1, at(160_us));
     EXPECT_EQ(o.reason, RxReason::collision);
     EXPECT_NEAR(o.min_sinr_db, 5.3564, 1e-4);
-    EXPECT_EQ(rx.phy.on_signal_end(2, at(210_us), 0.0).reason, RxReason::below_sensitivity);  // -86 < -82
+    EXPECT_EQ(rx.phy.on_signal_end(2, at(210_us)).reason, RxReason::below_sensitivity);  // -86 < -82
   }
 }
 
 TEST(Reception, ErrorModelSuccessIsTheCallersUniformAgainstTheProbability) {
   // -81 dBm (SNR 12.97 dB, above the -82 dBm preamble minimum) at 54 Mb/s: 64-QAM 3/4
-  // needs ~20 dB, so p ~ 0 and it fails alone too: below_sensitivity, yet it was locked to
-  // its end, so detected (the MAC defers EIFS).
+  // needs ~20 dB, so p ~ 0 and it fails alone too: below_sensitivity; its header (BPSK
+  // 1/2 at 13 dB) passed, so it was received in error: detected (the MAC defers EIFS).
   Rx rx;
   const auto m54 = *rx.s.mode_for_rate(54'000'000);
   const Duration t54 = airtime(m54, rx.s.timing, 100);  // 36 us
-  rx.phy.on_signal_start(1, at(0_us), at(t54), -81, m54, 100);
-  const auto o = rx.phy.on_signal_end(1, at(t54), 0.0);
+  rx.phy.on_signal_start(1, at(0_us), at(t54), -81, m54, 100, 0.0);
+  const auto o = rx.phy.on_signal_end(1, at(t54));
   EXPECT_LT(o.success_probability, 1e-6);
   EXPECT_EQ(o.reason, RxReason::below_sensitivity);
   EXPECT_TRUE(o.detected);
@@ -612,43 +614,105 @@ TEST(Reception, ErrorModelSuccessIsTheCallersUniformAgainstTheProbability) {
   // fails (and fails alone with that u: below_sensitivity, detected).
   Rx rx2;
   const auto m24 = *rx2.s.mode_for_rate(24'000'000);
-  rx2.phy.on_signal_start(1, at(0_us), at(56_us), -81, m24, 100);
-  const auto d = rx2.phy.on_signal_end(1, at(56_us), 0.0);
+  rx2.phy.on_signal_start(1, at(0_us), at(56_us), -81, m24, 100, 0.0);
+  const auto d = rx2.phy.on_signal_end(1, at(56_us));
   ASSERT_GT(d.success_probability, 0.01);
   ASSERT_LT(d.success_probability, 0.99);
   EXPECT_EQ(d.reason, RxReason::delivered);
-  rx2.phy.on_signal_start(2, at(100_us), at(156_us), -81, m24, 100);
-  const auto f = rx2.phy.on_signal_end(2, at(156_us), std::nextafter(d.success_probability, 1.0));
+  rx2.phy.on_signal_start(2, at(100_us), at(156_us), -81, m24, 100, std::nextafter(d.success_probability, 1.0));
+  const auto f = rx2.phy.on_signal_end(2, at(156_us));
   EXPECT_EQ(f.success_probability, d.success_probability);
   EXPECT_EQ(f.reason, RxReason::below_sensitivity);
   EXPECT_TRUE(f.detected);
 }
 
+TEST(Reception, AHeaderHitByInterferenceReleasesTheLockAtTheEndOfTheSignalField) {
+  // A -70 dBm [0, 160) locks at 4 us. B -70 dBm at 17 us lands in A's SIGNAL field
+  // [16, 20): over [17, 20) its SINR is -0.017 dB, 18 BPSK 1/2 bits with Pe clamped to 1,
+  // so P_header = 0 and the lock is released at 20 us (ns-3 L_SIG_FAILURE): A is a
+  // collision, not detected (no EIFS). B arrived while A was locked: preamble_missed.
+  // C -60 dBm at 30 us finds the receiver free: its SINR over A + B is
+  // 10 log10(1e-6 mW / (2e-7 + 4.01e-10) mW) = 6.981 dB >= 4 dB, it locks and, BPSK 1/2
+  // at ~7 dB, is delivered.
+  Rx rx;
+  rx.start(1, 0_us, -70);
+  EXPECT_EQ(rx.start(2, 17_us, -70), StartDecision::busy);
+  EXPECT_TRUE(rx.phy.locked());
+  EXPECT_FALSE(rx.phy.cca_busy(at(20_us)) && rx.phy.locked());
+  EXPECT_FALSE(rx.phy.locked());
+  EXPECT_EQ(rx.start(3, 30_us, -60), StartDecision::detecting);
+  (void)rx.phy.cca_busy(at(34_us));
+  ASSERT_TRUE(rx.phy.locked());
+  EXPECT_EQ(*rx.phy.locked(), 3u);
+  const auto a = rx.phy.on_signal_end(1, at(160_us));
+  EXPECT_EQ(a.reason, RxReason::collision);
+  EXPECT_FALSE(a.detected);
+  EXPECT_EQ(rx.phy.on_signal_end(2, at(177_us)).reason, RxReason::preamble_missed);
+  const auto c = rx.phy.on_signal_end(3, at(190_us));
+  EXPECT_EQ(c.reason, RxReason::delivered);
+  EXPECT_NEAR(c.min_sinr_db, 6.981, 1e-3);
+}
+
+TEST(Reception, SensitivityIsNormalisedToTheChannelWidth) {
+  // 802.11p (10 MHz): -101 dBm + 10 log10(10/20) = -104.01 dBm, as ns-3. A -103 dBm frame
+  // is processed (it still misses the -82 dBm preamble minimum), a -105 dBm one is not.
+  PhyReceiver phy({}, standard_80211p(), std::make_shared<NistErrorRateModel>());
+  const auto m = standard_80211p().header_mode();
+  EXPECT_EQ(phy.on_signal_start(1, at(0_us), at(200_us), -103, m, 100, 0.5), StartDecision::detecting);
+  EXPECT_EQ(phy.on_signal_start(2, at(10_us), at(210_us), -105, m, 100, 0.5), StartDecision::below_sensitivity);
+}
+
 TEST(Reception, CcaIsBusyWhileLockedOrAboveTheEnergyThresholdAndSaysUntilWhen) {
-  // A -70 dBm [0, 200) locked; B -61 dBm [10, 300) arrives while locked (capture off):
-  // busy until 300 us: the lock holds to 200, then B alone is >= -62 dBm until 300.
+  // A -70 dBm [0, 200) locked (its SIGNAL field clean); B -61 dBm [30, 300) arrives while
+  // locked (capture off): busy until 300 us: the lock holds to 200, then B is on the air.
   Rx rx;
   rx.start(1, 0_us, -70, 200_us);
-  rx.start(2, 10_us, -61, 290_us);
+  rx.start(2, 30_us, -61, 270_us);
   EXPECT_TRUE(rx.phy.cca_busy(at(50_us)));
   EXPECT_EQ(rx.phy.busy_until(at(50_us)), at(300_us));
-  rx.phy.on_signal_end(1, at(200_us), 0.5);
+  rx.phy.on_signal_end(1, at(200_us));
   EXPECT_TRUE(rx.phy.cca_busy(at(250_us)));
   EXPECT_EQ(rx.phy.busy_until(at(250_us)), at(300_us));
-  rx.phy.on_signal_end(2, at(300_us), 0.5);
+  rx.phy.on_signal_end(2, at(300_us));
   EXPECT_FALSE(rx.phy.cca_busy(at(300_us)));
   EXPECT_EQ(rx.phy.busy_until(at(300_us)), at(300_us));
 }
 
-TEST(Reception, CcaIgnoresEnergyBelowTheThresholdOnceTheLockEnds) {
-  // Same, B at -65 dBm (< -62): busy until A's end at 200 us only.
-  Rx rx;
-  rx.start(1, 0_us, -70, 200_us);
-  rx.start(2, 10_us, -65, 290_us);
-  EXPECT_EQ(rx.phy.busy_until(at(50_us)), at(200_us));
-  rx.phy.on_signal_end(1, at(200_us), 0.5);
-  EXPECT_FALSE(rx.phy.cca_busy(at(250_us)));
-  EXPECT_EQ(rx.phy.busy_until(at(250_us)), at(250_us));
+TEST(Reception, CcaHoldsARecognisedFrameBelowTheEnergyThresholdButNotAWeakerOne) {
+  // B -65 dBm (< -62 dBm ED, >= -82 dBm CCA sensitivity) is a recognised frame: busy until
+  // its end at 300 us. B' -85 dBm (< -82) is not: idle once A ends at 200 us, the total
+  // energy -85 dBm being far below -62 dBm.
+  {
+    Rx rx;
+    rx.start(1, 0_us, -70, 200_us);
+    rx.start(2, 30_us, -65, 270_us);
+    EXPECT_EQ(rx.phy.busy_until(at(50_us)), at(300_us));
+    rx.phy.on_signal_end(1, at(200_us));
+    EXPECT_TRUE(rx.phy.cca_busy(at(250_us)));
+  }
+  {
+    Rx rx;
+    rx.start(1, 0_us, -70, 200_us);
+    rx.start(2, 30_us, -85, 270_us);
+    EXPECT_EQ(rx.phy.busy_until(at(50_us)), at(200_us));
+    rx.phy.on_signal_end(1, at(200_us));
+    EXPECT_FALSE(rx.phy.cca_busy(at(250_us)));
+    EXPECT_EQ(rx.phy.busy_until(at(250_us)), at(250_us));
+  }
+}
+
+TEST(Reception, CcaIsBusyOnEnergyAloneAboveTheEdThreshold) {
+  // Energy alone holds CCA only for signals the PHY does not process: with
+  // rx_sensitivity_dbm = -50, two -64 dBm frames are both "too weak to process", yet
+  // together they are -64 + 3.01 = -60.99 dBm >= -62: busy while both are on the air.
+  PhyConfig c;
+  c.rx_sensitivity_dbm = -50;
+  Rx rx(c);
+  EXPECT_EQ(rx.start(1, 0_us, -64, 100_us), StartDecision::below_sensitivity);
+  EXPECT_FALSE(rx.phy.cca_busy(at(10_us)));
+  rx.start(2, 20_us, -64, 100_us);
+  EXPECT_TRUE(rx.phy.cca_busy(at(50_us)));
+  EXPECT_EQ(rx.phy.busy_until(at(50_us)), at(100_us));
 }
 
 TEST(Reception, CcaIsBusyWhileTransmitting) {
@@ -663,6 +727,6 @@ TEST(Reception, RefusesTimeGoingBackwardsAndUnknownIds) {
   Rx rx;
   rx.start(1, 50_us, -70);
   EXPECT_THROW(rx.start(2, 10_us, -70), std::invalid_argument);
-  EXPECT_THROW(rx.phy.on_signal_end(9, at(210_us), 0.5), std::invalid_argument);
-  EXPECT_THROW(rx.phy.on_signal_end(1, at(210_us), 1.0), std::invalid_argument);
+  EXPECT_THROW(rx.phy.on_signal_end(9, at(210_us)), std::invalid_argument);
+  EXPECT_THROW(rx.start(3, 60_us, -70, 160_us, 1.0), std::invalid_argument);
 }

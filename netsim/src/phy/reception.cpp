@@ -40,6 +40,7 @@ const PhyConfig& checked(const PhyConfig& c) {
   require_finite(c.noise_figure_db, "noise_figure_db");
   require_finite(c.rx_sensitivity_dbm, "rx_sensitivity_dbm");
   require_finite(c.cca_ed_threshold_dbm, "cca_ed_threshold_dbm");
+  require_finite(c.cca_sensitivity_dbm, "cca_sensitivity_dbm");
   require_finite(c.preamble_snr_threshold_db, "preamble_snr_threshold_db");
   require_finite(c.preamble_min_rssi_dbm, "preamble_min_rssi_dbm");
   require_finite(c.capture_margin_db, "capture_margin_db");
@@ -57,7 +58,8 @@ PhyReceiver::PhyReceiver(const PhyConfig& config, const OfdmStandard& standard,
       standard_(standard),
       model_(std::move(model)),
       interference_(thermal_noise_w(standard.timing.channel_width_hz, config.noise_figure_db)),
-      ed_w_(dbm_to_w(config.cca_ed_threshold_dbm)) {
+      ed_w_(dbm_to_w(config.cca_ed_threshold_dbm)),
+      sensitivity_dbm_(config.rx_sensitivity_dbm + ratio_to_db(standard.timing.channel_width_hz / 20e6)) {
   if (!model_) throw std::invalid_argument("error rate model must not be null");
   frames_.reserve(16);
 }
@@ -81,16 +83,32 @@ std::size_t PhyReceiver::index_of(SignalId id) const {
 
 void PhyReceiver::advance(Time t) {
   if (t < now_) throw std::invalid_argument("PhyReceiver: calls must come in non-decreasing time");
-  // Close the detection windows that end by t, earliest first (ties: earliest arrival).
+  // Run the internal deadlines due by t, earliest first (ties: earliest arrival): the end
+  // of each detection window, and the end of the locked frame's SIGNAL field. Frames
+  // detect only while nothing is locked, so the two kinds never compete.
+  const bool judge_header = config_.rule == DecisionRule::error_model;
   for (;;) {
     std::optional<std::size_t> next;
+    Time next_due = Time::max();
     for (std::size_t i = 0; i < frames_.size(); ++i) {
-      if (frames_[i].stage != Stage::detecting) continue;
-      const Time due = frames_[i].start + config_.preamble_detection_duration;
-      if (due <= t && (!next || due < frames_[*next].start + config_.preamble_detection_duration)) next = i;
+      const Tracked& f = frames_[i];
+      Time due;
+      if (f.stage == Stage::detecting)
+        due = f.start + config_.preamble_detection_duration;
+      else if (f.stage == Stage::locked && judge_header && !f.header_checked)
+        due = std::min(f.end, f.start + phy_header_duration(standard_.timing));
+      else
+        continue;
+      if (due <= t && due < next_due) {
+        next = i;
+        next_due = due;
+      }
     }
     if (!next) break;
-    end_detection(*next, frames_[*next].start + config_.preamble_detection_duration);
+    if (frames_[*next].stage == Stage::detecting)
+      end_detection(*next, next_due);
+    else
+      end_header(*next);
   }
   now_ = t;
 }
@@ -118,19 +136,33 @@ void PhyReceiver::end_detection(std::size_t i, Time at) {
     if (o.stage == Stage::detecting) o.stage = Stage::lost_detection;
 }
 
+void PhyReceiver::end_header(std::size_t i) {
+  Tracked& f = frames_[i];
+  f.header_checked = true;
+  const Time header_start = f.start + standard_.timing.preamble;
+  const Time header_end = header_start + standard_.timing.signal;
+  // Every signal overlapping the SIGNAL field has started by now, so this is final.
+  const double p = chunks_success(interference_.sinr_chunks(f.id, header_start, header_end),
+                                  standard_.header_mode(), *model_);
+  if (f.u < p) return;
+  f.stage = Stage::header_failed;  // ns-3: AbortCurrentReception(L_SIG_FAILURE)
+  if (locked_ == i) locked_.reset();
+}
+
 StartDecision PhyReceiver::on_signal_start(SignalId id, Time start, Time end, double rx_power_dbm,
-                                           const OfdmMode& mode, std::uint64_t bytes) {
+                                           const OfdmMode& mode, std::uint64_t bytes, double u) {
   require_finite(rx_power_dbm, "rx_power_dbm");
+  if (!(u >= 0.0 && u < 1.0)) throw std::invalid_argument("u must be a uniform in [0, 1)");
   advance(start);
   if (locked_ && !locking(start)) locked_.reset();  // it ended; its outcome comes at on_signal_end
   const double power_w = dbm_to_w(rx_power_dbm);
   interference_.add(id, start, end, power_w);
-  Tracked f{id, start, end, power_w, rx_power_dbm, mode, bytes, Stage::detecting};
+  Tracked f{id, start, end, power_w, rx_power_dbm, mode, bytes, u, Stage::detecting, false};
   StartDecision d = StartDecision::detecting;
   if (tx_start_ <= start && start < tx_end_) {
     f.stage = Stage::half_duplex;
     d = StartDecision::transmitting;
-  } else if (rx_power_dbm < config_.rx_sensitivity_dbm) {
+  } else if (rx_power_dbm < sensitivity_dbm_) {
     f.stage = Stage::below_sensitivity;
     d = StartDecision::below_sensitivity;
   } else if (locked_) {
@@ -147,6 +179,7 @@ StartDecision PhyReceiver::on_signal_start(SignalId id, Time start, Time end, do
       d = StartDecision::busy;
     }
   }
+  f.recognised = f.stage != Stage::below_sensitivity && rx_power_dbm >= config_.cca_sensitivity_dbm;
   frames_.push_back(f);
   return d;
 }
@@ -161,16 +194,15 @@ void PhyReceiver::on_tx_start(Time start, Time end) {
   locked_.reset();
 }
 
-bool PhyReceiver::alone_ok(const Tracked& f, double u) const {
-  if (f.rssi_dbm < config_.rx_sensitivity_dbm) return false;
+bool PhyReceiver::alone_ok(const Tracked& f) const {
+  if (f.rssi_dbm < sensitivity_dbm_) return false;
   const double snr = f.power_w / interference_.noise_w();
   if (!preamble_detected(f.rssi_dbm, snr)) return false;
   if (config_.rule == DecisionRule::sinr_threshold) return ratio_to_db(snr) >= config_.sinr_threshold_db;
-  return u < frame_success_alone(snr, f.end - f.start, f.mode, standard_, *model_).total();
+  return f.u < frame_success_alone(snr, f.end - f.start, f.mode, standard_, *model_).total();
 }
 
-RxOutcome PhyReceiver::on_signal_end(SignalId id, Time t, double u) {
-  if (!(u >= 0.0 && u < 1.0)) throw std::invalid_argument("u must be a uniform in [0, 1)");
+RxOutcome PhyReceiver::on_signal_end(SignalId id, Time t) {
   advance(t);
   const std::size_t i = index_of(id);
   const Tracked f = frames_[i];
@@ -189,22 +221,26 @@ RxOutcome PhyReceiver::on_signal_end(SignalId id, Time t, double u) {
       else
         p = out.min_sinr_db >= config_.sinr_threshold_db ? 1.0 : 0.0;
       out.success_probability = p;
-      if (u < p) {
+      if (f.u < p) {
         out.reason = RxReason::delivered;
       } else {
-        out.reason = alone_ok(f, u) ? RxReason::collision : RxReason::below_sensitivity;
+        out.reason = alone_ok(f) ? RxReason::collision : RxReason::below_sensitivity;
         out.detected = true;
       }
       break;
     }
+    case Stage::header_failed:
+      out.success_probability = frame_success(interference_, id, f.mode, standard_, *model_).total();
+      out.reason = alone_ok(f) ? RxReason::collision : RxReason::below_sensitivity;
+      break;
     case Stage::captured_away:
-      out.reason = alone_ok(f, u) ? RxReason::collision : RxReason::below_sensitivity;
+      out.reason = alone_ok(f) ? RxReason::collision : RxReason::below_sensitivity;
       break;
     case Stage::detecting:  // shorter than the detection window: never locked
     case Stage::busy:
     case Stage::lost_detection:
     case Stage::failed_detection:
-      out.reason = alone_ok(f, u) ? RxReason::preamble_missed : RxReason::below_sensitivity;
+      out.reason = alone_ok(f) ? RxReason::preamble_missed : RxReason::below_sensitivity;
       break;
   }
   if (locked_ == i) locked_.reset();
@@ -221,6 +257,8 @@ bool PhyReceiver::cca_busy(Time t) {
   advance(t);
   if (tx_start_ <= t && t < tx_end_) return true;
   if (locking(t)) return true;
+  for (const auto& f : frames_)
+    if (f.recognised && f.start <= t && t < f.end) return true;
   return interference_.energy_w(t) >= ed_w_;
 }
 
@@ -231,6 +269,8 @@ Time PhyReceiver::busy_until(Time t) {
     Time next = at;
     if (tx_start_ <= next && next < tx_end_) next = tx_end_;
     if (locked_ && frames_[*locked_].end > next) next = frames_[*locked_].end;
+    for (const auto& f : frames_)
+      if (f.recognised && f.start <= next && next < f.end) next = f.end;
     next = interference_.energy_below_at(ed_w_, next);
     if (next == at) return at;
     at = next;

@@ -2,37 +2,46 @@
 // One node's PHY receiver: a state machine driven by calls, with no Simulation inside. The
 // medium calls on_signal_start / on_signal_end for every signal that reaches this node
 // (in non-decreasing time order), on_tx_start when the node transmits; the MAC asks
-// cca_busy / busy_until. It follows ns-3's PhyEntity (src/wifi/model/phy-entity.cc,
-// ns-3.37..3.40) with ThresholdPreambleDetectionModel and SimpleFrameCaptureModel, for the
-// 802.11 OFDM PHY of clause 17, and INET's reception steps:
+// cca_busy / busy_until. It follows ns-3's PhyEntity and OfdmPhy (src/wifi/model/
+// phy-entity.cc, ofdm-phy.cc, ns-3.37..3.40) with ThresholdPreambleDetectionModel and
+// SimpleFrameCaptureModel, for the 802.11 OFDM PHY of clause 17, in INET's steps:
 //
-//   arrival     on_signal_start: the signal's power is added to the interference
-//               (always, whatever happens to the frame), then
-//                 transmitting now                   -> half_duplex (dropped)
-//                 rx power < rx_sensitivity_dbm      -> below_sensitivity (energy only;
-//                                                       ns-3's WifiPhy "too weak to process")
+//   arrival     on_signal_start(..., u): the signal's power is added to the interference
+//               (always, whatever happens to the frame; ns-3's SpectrumWifiPhy does the
+//               same, YansWifiChannel drops a signal below the sensitivity before the
+//               PHY), then
+//                 transmitting now                   -> half_duplex (dropped, ns-3 TXING)
+//                 rx power < sensitivity             -> below_sensitivity (energy only)
 //                 locked onto a frame, capture rule  -> captured: the locked frame is
 //                                                       dropped, the new one is listened to
 //                 locked onto a frame, otherwise     -> busy: dropped (ns-3 RXING /
 //                                                       BUSY_DECODING_PREAMBLE)
 //                 not locked                         -> detecting
+//               The sensitivity is rx_sensitivity_dbm per 20 MHz, as ns-3 normalises it:
+//               rx_sensitivity_dbm + 10 log10(width / 20 MHz) (-104 dBm at 10 MHz).
 //   listening   preamble detection: at start + preamble_detection_duration (4 us), among
 //               the frames still detecting only the strongest (ties: the earliest) may
 //               lock on, and it does iff rssi >= preamble_min_rssi_dbm (-82) and
 //               SNR >= preamble_snr_threshold_db (4), SNR = P / (N + interference just
 //               before that instant). When it locks, every other detecting frame is dropped;
 //               a weaker frame whose window ends first is dropped (ns-3 picks maxEvent).
-//   reception   locked from detection to the frame's end; the lock is lost to a capture
+//   reception   locked from detection on. At start + preamble + SIGNAL the PHY header is
+//               judged (error_model rule only): it passes iff u < P_header over the SIGNAL
+//               field; if not, the lock is released there (ns-3: L_SIG_FAILURE, ABORT) and
+//               the receiver may sync to a later frame. The lock is also lost to a capture
 //               or to on_tx_start.
-//   interference, SNIR, decision   on_signal_end(id, t, u): the SINR chunks over the
-//               frame (interference.hpp) and the decision rule:
-//                 error_model      delivered iff u < P_header * P_payload (ns-3 draws the
-//                                  header and the payload separately; one uniform u in
-//                                  [0, 1) compared with the product has the same law);
-//                 sinr_threshold   delivered iff min SINR over the frame >= sinr_threshold_db.
+//   interference, SNIR, decision   on_signal_end(id, t): the SINR chunks over the frame
+//               (interference.hpp) and the decision rule:
+//                 error_model      delivered iff u < P_header * P_payload. ns-3 draws the
+//                                  header and the payload separately; one uniform u with
+//                                  "header ok iff u < P_header" and "delivered iff
+//                                  u < P_header P_payload" has the same joint law, so
+//                                  the caller's single keyed draw decides both.
+//                 sinr_threshold   delivered iff min SINR over the frame >= sinr_threshold_db
+//                                  (no header step; u is not used).
 //
 // Capture (ns-3 SimpleFrameCaptureModel, used only when capture_enabled; ns-3's
-// YansWifiPhyHelper installs no frame capture model by default, hence false here): a new
+// WifiPhyHelper installs no frame capture model by default, hence false here): a new
 // frame arriving at t while frame L is locked takes over iff
 //     t <= time L's preamble was detected + capture_window   (FrameCaptureModel::IsInCaptureWindow)
 //  && t <= L.start + capture_window                           (CaptureNewFrame)
@@ -40,32 +49,41 @@
 // with capture_window = 16 us. The new frame then goes through preamble detection like any
 // other (ns-3: AbortCurrentReception(FRAME_CAPTURE_PACKET_SWITCH), StartPreambleDetectionPeriod).
 //
-// Outcomes (RxReason), decided at on_signal_end with the caller's uniform u, in this order:
+// Outcomes (RxReason), decided at on_signal_end, the first that applies:
 //   half_duplex        the node was transmitting when the frame started, or started to
 //                      transmit while listening to / locked onto it.
-//   below_sensitivity  the frame would be lost even alone: rx power < rx_sensitivity_dbm,
-//                      or its preamble would fail detection with noise only, or the rule
-//                      fails with noise only (error_model: u >= P_alone, the same u).
+//   below_sensitivity  the frame would be lost even alone: rx power < the sensitivity, or
+//                      its preamble would fail detection with noise only, or the rule fails
+//                      with noise only (error_model: u >= P_alone, with the same u).
 //   delivered          locked to the end and the rule succeeds.
 //   collision          it would have succeeded alone but failed because of interference:
-//                      locked to the end and the rule failed, or captured away.
+//                      its header or payload failed, or it was captured away.
 //   preamble_missed    it would have succeeded alone but was never locked onto: it arrived
 //                      while another frame was locked and did not capture it, it lost the
 //                      detection window to a stronger preamble, or its preamble SNR fell
 //                      below the threshold because of interference.
-// `detected` (the MAC's EIFS trigger, ns-3's RxEndError) is true only for a frame that was
-// locked to its end and then not delivered.
+// `detected` (the MAC's EIFS trigger, ns-3's NotifyRxEndError) is true only for a frame
+// whose header passed and whose payload then failed; a header failure or a capture aborts
+// the reception without it, as in ns-3 (802.11-2016 10.3.2.3.7 would also count a
+// PHY-RXEND error on the header; ns-3 does not, and neither do we).
 //
-// Timing ties: internal deadlines (end of a detection window) at time <= t run before a
-// call at t, so a signal that starts exactly when a window closes is not in that window.
-// A locked frame stops locking at its end even if its on_signal_end comes after another
-// call at the same time.
+// Timing ties: internal deadlines (end of a detection window, end of the SIGNAL field) at
+// time <= t run before a call at t, so a signal that starts exactly when a window closes
+// is not in that window. A locked frame stops locking at its end even if its
+// on_signal_end comes after another call at the same time.
 //
-// Departures from ns-3, all deliberate: a PHY header (SIGNAL) failure is decided at the
-// frame's end, so the receiver stays locked until then (ns-3 unlocks at the header's end
-// and may sync to another frame); CCA has only the energy-detection threshold and the lock
-// (ns-3.37+ also holds CCA busy at -82 dBm "CCA sensitivity" for an undecodable but
-// recognised PPDU); one spatial stream, no A-MPDU, no channel bonding.
+// CCA (17.3.10.6, ns-3's PhyEntity::GetCcaIndication): busy while transmitting, while a
+// frame is locked, while the total energy is >= cca_ed_threshold_dbm (-62), and while a
+// recognised Wi-Fi frame is on the air: one that reached the PHY (at or above the
+// sensitivity) with rx power >= cca_sensitivity_dbm (-82, ns-3's CcaSensitivity), whether
+// locked, dropped or lost to half duplex. ns-3 holds that last kind busy until the total
+// energy drops below -82 dBm; we hold it until the frame ends, which differs only when
+// other signals keep the sum above -82 dBm after it.
+//
+// Departures from ns-3, all deliberate: the CCA rule just above; a frame counts as
+// recognised from its first instant (ns-3: after its 4 us detection window); one spatial
+// stream, no A-MPDU, no channel bonding; bits per chunk are floored in integer arithmetic
+// (interference.hpp).
 //
 // Invariants: calls come in non-decreasing time (else std::invalid_argument); every
 // started signal is ended exactly once; memory stays bounded by the signals on the air.
@@ -89,8 +107,9 @@ enum class DecisionRule : std::uint8_t { error_model, sinr_threshold };
 struct PhyConfig {
   double tx_power_dbm = 16.0206;          // WifiPhy TxPowerStart/End (40 mW); for the medium
   double noise_figure_db = 7.0;           // WifiPhy RxNoiseFigure
-  double rx_sensitivity_dbm = -101.0;     // WifiPhy RxSensitivity
+  double rx_sensitivity_dbm = -101.0;     // WifiPhy RxSensitivity, per 20 MHz
   double cca_ed_threshold_dbm = -62.0;    // WifiPhy CcaEdThreshold
+  double cca_sensitivity_dbm = -82.0;     // WifiPhy CcaSensitivity (recognised Wi-Fi frames)
   double preamble_snr_threshold_db = 4.0; // ThresholdPreambleDetectionModel Threshold
   double preamble_min_rssi_dbm = -82.0;   // ThresholdPreambleDetectionModel MinimumRssi
   Duration preamble_detection_duration = Duration::nanoseconds(4'000);  // WifiPhy PreambleDetectionDuration
@@ -112,7 +131,8 @@ struct RxOutcome {
   bool detected = false;             // locked to the end, not delivered: the MAC defers EIFS
   double rssi_dbm = 0;
   double min_sinr_db = 0;            // over the whole frame, with interference
-  double success_probability = 0;    // under the rule with interference; 0 if never locked to the end
+  double success_probability = 0;    // under the rule with interference for a frame that was locked
+                                     // (header * payload); 0 for one never locked
   std::uint64_t bytes = 0;           // as given at the start
 };
 
@@ -123,17 +143,21 @@ class PhyReceiver {
   PhyReceiver(const PhyConfig& config, const OfdmStandard& standard, std::shared_ptr<const ErrorRateModel> model);
 
   // A signal of `bytes` sent in `mode` reaches the antenna over [start, end) at rx_power_dbm.
+  // u: the caller's keyed uniform in [0, 1) for this frame at this receiver (e.g.
+  // LinkDraw{seed, src, dst, seq}.uniform("phy.rx")); it decides header and payload.
   StartDecision on_signal_start(SignalId id, Time start, Time end, double rx_power_dbm, const OfdmMode& mode,
-                                std::uint64_t bytes);
+                                std::uint64_t bytes, double u);
   // This node transmits over [start, end): whatever it was receiving is lost.
   void on_tx_start(Time start, Time end);
-  // The signal ends at t (its end as given); u is the caller's keyed uniform in [0, 1).
-  RxOutcome on_signal_end(SignalId id, Time t, double u);
+  // The signal ends at t (its end as given): its outcome.
+  RxOutcome on_signal_end(SignalId id, Time t);
 
-  // Energy >= cca_ed_threshold_dbm, or a frame locked, or transmitting.
+  // Transmitting, or a frame locked, or energy >= cca_ed_threshold_dbm, or a recognised
+  // frame on the air (see CCA above).
   bool cca_busy(Time t);
   // The first time >= t at which cca_busy would turn false given the signals known now and
-  // the current lock (a frame still in its detection window counts by its energy only).
+  // the current lock (a lock that may still come, or a header that may still fail, is not
+  // foreseen).
   Time busy_until(Time t);
 
   std::optional<SignalId> locked() const;
@@ -141,22 +165,26 @@ class PhyReceiver {
   const PhyConfig& config() const { return config_; }
 
  private:
-  enum class Stage : std::uint8_t { detecting, locked, busy, lost_detection, failed_detection, captured_away,
-                                    half_duplex, below_sensitivity };
+  enum class Stage : std::uint8_t { detecting, locked, busy, lost_detection, failed_detection, header_failed,
+                                    captured_away, half_duplex, below_sensitivity };
   struct Tracked {
     SignalId id;
     Time start, end;
     double power_w, rssi_dbm;
     OfdmMode mode;
     std::uint64_t bytes;
+    double u;
     Stage stage;
+    bool recognised;  // holds CCA busy while on the air
+    bool header_checked = false;
   };
 
   void advance(Time t);
   void end_detection(std::size_t i, Time at);
+  void end_header(std::size_t i);
   bool locking(Time t) const;
   bool preamble_detected(double rssi_dbm, double snr) const;
-  bool alone_ok(const Tracked& f, double u) const;
+  bool alone_ok(const Tracked& f) const;
   std::size_t index_of(SignalId id) const;
 
   PhyConfig config_;
@@ -164,6 +192,7 @@ class PhyReceiver {
   std::shared_ptr<const ErrorRateModel> model_;
   Interference interference_;
   double ed_w_;
+  double sensitivity_dbm_;  // normalised to the channel width
   std::vector<Tracked> frames_;  // arrival order
   std::optional<std::size_t> locked_;
   Time now_{};
