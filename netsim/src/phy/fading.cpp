@@ -43,7 +43,10 @@ double gamma_unit_scale(RngStream& s, double shape) {
 
 double RayleighFading::do_power_gain(const FadingKey& k) const {
   RngStream s = stream_for(k);
-  return s.exponential(1.0);
+  // Exp(1) by inversion from a uniform on the open interval (0, 1) (53 bits, centred), so
+  // the gain is never exactly 0 and 10 log10(G) stays finite.
+  const double v = (static_cast<double>(s.next_u64() >> 11) + 0.5) * 0x1.0p-53;
+  return -std::log(v);
 }
 
 NakagamiFading::NakagamiFading(double m) : m_(m) {

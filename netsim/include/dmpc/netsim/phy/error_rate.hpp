@@ -4,9 +4,10 @@
 // over its piecewise-constant SINR chunks (interference.hpp), as in ns-3's
 // InterferenceHelper.
 //
-// NistErrorRateModel ports ns-3's NistErrorRateModel (src/wifi/model/nist-error-rate-model.cc,
-// unchanged from ns-3.37 through 3.40; Pei and Henderson, "Validation of OFDM error rate
-// model in ns-3", Boeing, 2010) for the clause 17 modes:
+// NistErrorRateModel ports ns-3's NistErrorRateModel (src/wifi/model/nist-error-rate-model.cc;
+// the same formulas in ns-3-dev before and after its 3.37 reformatting and in 3.40; Pei
+// and Henderson, "Validation of OFDM error rate model in ns-3", Boeing, 2010) for the
+// clause 17 modes:
 //   uncoded BER   BPSK 0.5 erfc(sqrt(s)); QPSK 0.5 erfc(sqrt(s/2));
 //                 M-QAM (sqrt(M) - 1) / (sqrt(M) log2 sqrt(M)) erfc(sqrt(s / (2 (M-1) / 3)))
 //                 (ns-3's integer division (2 (M-1)) / 3 is exact for M = 16 and 64);
@@ -14,8 +15,8 @@
 //                 (1/2: 0.5 (36 D^10 + 211 D^12 + ...), 2/3 and 3/4: 1/(2b) (...)), Pe <= 1;
 //   chunk         (1 - Pe)^bits; a BER of exactly 0 gives 1.
 //
-// Not the ns-3 default: ns-3.37's YansWifiPhyHelper installs TableBasedErrorRateModel,
-// which maps non-HT OFDM modes onto HT MCS 0..6 (BPSK 1/2 = MCS0, QPSK 1/2 = 1, QPSK 3/4 = 2,
+// Not the ns-3 default: YansWifiPhyHelper's constructor (ns-3.3x through 3.40) installs
+// TableBasedErrorRateModel (src/wifi/model/table-based-error-rate-model.cc), which maps non-HT OFDM modes onto HT MCS 0..6 (BPSK 1/2 = MCS0, QPSK 1/2 = 1, QPSK 3/4 = 2,
 // 16-QAM 1/2 = 3, 16-QAM 3/4 = 4, 64-QAM 2/3 = 5, 64-QAM 3/4 = 6) and looks the SNR
 // (rounded to 0.01 dB) up in the AWGN BCC tables of error-rate-tables.cc (32-byte and
 // 1458-byte frames, split at 400 bytes, rescaled to the frame size), falling back to

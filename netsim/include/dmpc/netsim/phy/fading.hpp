@@ -31,7 +31,7 @@ struct FadingKey {
 class Fading {
  public:
   virtual ~Fading() = default;
-  // Linear power gain (> 0, or 1 for NoFading), mean 1.
+  // Linear power gain, always > 0 (so its dB value is finite), mean 1.
   double power_gain(const FadingKey& k) const { return do_power_gain(k); }
 
  private:

@@ -4,7 +4,7 @@
 //   rx_dbm = tx_dbm - path_loss.loss_db(d) - shadowing_db + 10 log10(fading_gain).
 //
 // Each model ports one ns-3 class of src/propagation/model/propagation-loss-model.cc
-// (ns-3 3.37..3.40 have the same code), including its behaviour at short range:
+// (read in ns-3.40; these functions predate 3.37), including their behaviour at short range:
 //   FriisPathLoss        FriisPropagationLossModel: L = -10 log10(lambda^2 / (16 pi^2 d^2 L_sys)),
 //                        lambda = c / f, c = 299792458 m/s; d <= 0 gives min_loss_db; the
 //                        result is max(L, min_loss_db). ns-3's SystemLoss is a linear

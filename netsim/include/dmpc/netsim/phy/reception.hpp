@@ -3,7 +3,7 @@
 // medium calls on_signal_start / on_signal_end for every signal that reaches this node
 // (in non-decreasing time order), on_tx_start when the node transmits; the MAC asks
 // cca_busy / busy_until. It follows ns-3's PhyEntity and OfdmPhy (src/wifi/model/
-// phy-entity.cc, ofdm-phy.cc, ns-3.37..3.40) with ThresholdPreambleDetectionModel and
+// phy-entity.cc, ofdm-phy.cc, read in ns-3.40) with ThresholdPreambleDetectionModel and
 // SimpleFrameCaptureModel, for the 802.11 OFDM PHY of clause 17, in INET's steps:
 //
 //   arrival     on_signal_start(..., u): the signal's power is added to the interference
@@ -85,6 +85,15 @@
 // stream, no A-MPDU, no channel bonding; bits per chunk are floored in integer arithmetic
 // (interference.hpp).
 //
+// How a medium drives one receiver per node, for a frame (src, seq) heard at node dst:
+//   rx_dbm = tx_dbm - path_loss.loss_db(d) - shadowing.loss_db(src, dst)
+//            + 10 log10(fading.power_gain({seed, src, dst, seq}))
+//   u      = LinkDraw{seed, src, dst, seq}.uniform("phy.rx")
+//   phy[dst].on_signal_start(id, t0 + delay, t0 + delay + airtime, rx_dbm, mode, bytes, u)
+//   ... at the end: phy[dst].on_signal_end(id, t_end) -> RxOutcome (delivered or a reason)
+// and phy[src].on_tx_start(t0, t0 + airtime) for the sender itself. The outcome depends
+// only on the calls, never on wall clock or container order.
+//
 // Invariants: calls come in non-decreasing time (else std::invalid_argument); every
 // started signal is ended exactly once; memory stays bounded by the signals on the air.
 #include <cstdint>
@@ -102,7 +111,7 @@ namespace dmpc::netsim::phy {
 
 enum class DecisionRule : std::uint8_t { error_model, sinr_threshold };
 
-// ns-3.37's defaults where it has one (WifiPhy, ThresholdPreambleDetectionModel,
+// ns-3's defaults (3.37..3.40) where it has one (WifiPhy, ThresholdPreambleDetectionModel,
 // SimpleFrameCaptureModel, FrameCaptureModel attributes).
 struct PhyConfig {
   double tx_power_dbm = 16.0206;          // WifiPhy TxPowerStart/End (40 mW); for the medium
