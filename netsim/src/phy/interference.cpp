@@ -110,7 +110,8 @@ std::uint64_t bits_in(std::uint64_t rate_bps, Duration d) {
 
 double chunks_success(std::span<const SinrChunk> chunks, const OfdmMode& mode, const ErrorRateModel& model) {
   double p = 1.0;
-  for (const auto& c : chunks) p *= model.chunk_success_rate(mode, c.sinr, bits_in(mode.data_rate_bps, c.end - c.start));
+  for (const auto& c : chunks)
+    p *= model.chunk_success_rate(mode, c.sinr, bits_in(mode.data_rate_bps, c.end - c.start));
   return p;
 }
 
@@ -132,7 +133,8 @@ FrameSuccess frame_success_alone(double sinr, Duration duration, const OfdmMode&
   const Duration header = std::min(standard.timing.signal, std::max(Duration{}, duration - standard.timing.preamble));
   const Duration payload = std::max(Duration{}, duration - phy_header_duration(standard.timing));
   FrameSuccess r;
-  r.header = model.chunk_success_rate(standard.header_mode(), sinr, bits_in(standard.header_mode().data_rate_bps, header));
+  const OfdmMode& h = standard.header_mode();
+  r.header = model.chunk_success_rate(h, sinr, bits_in(h.data_rate_bps, header));
   r.payload = model.chunk_success_rate(mode, sinr, bits_in(mode.data_rate_bps, payload));
   return r;
 }

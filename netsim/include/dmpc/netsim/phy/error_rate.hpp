@@ -16,7 +16,8 @@
 //   chunk         (1 - Pe)^bits; a BER of exactly 0 gives 1.
 //
 // Not the ns-3 default: YansWifiPhyHelper's constructor (ns-3.3x through 3.40) installs
-// TableBasedErrorRateModel (src/wifi/model/table-based-error-rate-model.cc), which maps non-HT OFDM modes onto HT MCS 0..6 (BPSK 1/2 = MCS0, QPSK 1/2 = 1, QPSK 3/4 = 2,
+// TableBasedErrorRateModel (src/wifi/model/table-based-error-rate-model.cc), which maps
+// the non-HT OFDM modes onto HT MCS 0..6 (BPSK 1/2 = MCS0, QPSK 1/2 = 1, QPSK 3/4 = 2,
 // 16-QAM 1/2 = 3, 16-QAM 3/4 = 4, 64-QAM 2/3 = 5, 64-QAM 3/4 = 6) and looks the SNR
 // (rounded to 0.01 dB) up in the AWGN BCC tables of error-rate-tables.cc (32-byte and
 // 1458-byte frames, split at 400 bytes, rescaled to the frame size), falling back to
