@@ -723,6 +723,30 @@ TEST(Reception, CcaIsBusyWhileTransmitting) {
   EXPECT_FALSE(rx.phy.cca_busy(at(110_us)));
 }
 
+TEST(Reception, KeepsOnlyTheSignalsThatCanStillMatter) {
+  // 1000 frames of 160 us, a new one every 100 us, so two overlap at a time: after each
+  // end, only the signals overlapping a pending frame remain (at most 2).
+  Rx rx;
+  for (int k = 0; k < 1000; ++k) {
+    const auto t0 = Duration::nanoseconds(100'000LL * k);
+    rx.start(static_cast<SignalId>(k), t0, -70);
+    if (k > 0) rx.phy.on_signal_end(static_cast<SignalId>(k - 1), at(t0 + 60_us));
+    EXPECT_LE(rx.phy.signals_tracked(), 2u);
+    EXPECT_LE(rx.phy.frames_pending(), 2u);
+  }
+}
+
+TEST(Reception, RefusesAnImpossibleConfigurationNamingTheField) {
+  PhyConfig c;
+  c.cca_ed_threshold_dbm = NAN;
+  EXPECT_NE(invalid_argument_of([&] { PhyReceiver(c, standard_80211a(), std::make_shared<NistErrorRateModel>()); })
+                .find("cca_ed_threshold_dbm"),
+            std::string::npos);
+  EXPECT_THROW(PhyReceiver({}, standard_80211a(), nullptr), std::invalid_argument);
+  EXPECT_EQ(to_string(RxReason::preamble_missed), "preamble_missed");
+  EXPECT_EQ(to_string(StartDecision::captured), "captured");
+}
+
 TEST(Reception, RefusesTimeGoingBackwardsAndUnknownIds) {
   Rx rx;
   rx.start(1, 50_us, -70);

@@ -170,6 +170,10 @@ class PhyReceiver {
   Time busy_until(Time t);
 
   std::optional<SignalId> locked() const;
+  // Signals kept for interference and frames awaiting their end (bounded by what is on
+  // the air plus what overlaps a pending frame).
+  std::size_t signals_tracked() const { return interference_.size(); }
+  std::size_t frames_pending() const { return frames_.size(); }
   double noise_w() const { return interference_.noise_w(); }
   const PhyConfig& config() const { return config_; }
 
