@@ -129,6 +129,10 @@ struct PhyConfig {
   double sinr_threshold_db = 10.0;        // only for DecisionRule::sinr_threshold
 };
 
+// What on_signal_start did with the frame (the arrival step above): detecting = listening
+// to its preamble; captured = it took over the locked frame and is now detecting; busy =
+// dropped, another frame is locked; below_sensitivity = energy only; transmitting = half
+// duplex.
 enum class StartDecision : std::uint8_t { detecting, captured, busy, below_sensitivity, transmitting };
 enum class RxReason : std::uint8_t { delivered, collision, below_sensitivity, half_duplex, preamble_missed };
 std::string_view to_string(StartDecision d);
@@ -137,7 +141,7 @@ std::string_view to_string(RxReason r);
 struct RxOutcome {
   SignalId id = 0;
   RxReason reason = RxReason::below_sensitivity;
-  bool detected = false;             // locked to the end, not delivered: the MAC defers EIFS
+  bool detected = false;             // header passed, payload failed: the MAC defers EIFS
   double rssi_dbm = 0;
   double min_sinr_db = 0;            // over the whole frame, with interference
   double success_probability = 0;    // under the rule with interference for a frame that was locked
