@@ -42,7 +42,9 @@
 
 #include <time.h>
 #include <cmath>
+#include <algorithm>
 #include <cstring>
+#include <climits>
 #include <cstdio>
 #include <fstream>
 #include <map>
@@ -79,6 +81,10 @@ static std::vector<NodeSpec> g_nodes;
 static std::vector<Ptr<WifiNetDevice>> g_dev;
 static std::map<Mac48Address, uint32_t> g_macToNode;
 static std::vector<uint64_t> g_sent;           // per sender: frames handed to the MAC
+static std::vector<std::vector<int64_t>> g_enqNs; // per sender, per seq: when handed to the MAC
+// Access delay = PhyTxBegin - hand-over to the MAC.  Exactly DIFS (34 us) means the DCF
+// sent without backoff; the histogram in whole slots beyond DIFS shows the backoff law.
+static int64_t g_delayMin = INT64_MAX, g_delayMax = 0, g_delaySum = 0, g_delayN = 0, g_delayDifs = 0;
 static std::vector<std::vector<Pair>> g_pair;  // [sender][receiver]
 static uint64_t g_macDrop = 0, g_macExpired = 0, g_txBegin = 0, g_txSizeBad = 0;
 static uint32_t g_txSizeSeen = 0;
@@ -87,6 +93,7 @@ static void Send(uint32_t i)
 {
     uint8_t buf[2048] = {0};
     uint64_t seq = g_sent[i]++;
+    g_enqNs[i].push_back(Simulator::Now().GetNanoSeconds());
     std::memcpy(buf, &i, 4); // sender id travels in the payload: no MAC address lookup
     std::memcpy(buf + 4, &seq, 8);
     Ptr<Packet> p = Create<Packet>(buf, g_mpdu - kOverhead);
@@ -131,9 +138,27 @@ static void RxError(uint32_t r, Ptr<const Packet> p, double)
         g_pair[s][r].rxError++;
 }
 
-static void TxBegin(Ptr<const Packet> p, double)
+static int64_t g_difsNs;
+
+static void TxBegin(uint32_t node, Ptr<const Packet> p, double)
 {
     g_txBegin++;
+    Ptr<Packet> c = p->Copy();
+    WifiMacHeader h;
+    LlcSnapHeader llc;
+    c->RemoveHeader(h);
+    c->RemoveHeader(llc);
+    uint8_t b[12];
+    uint64_t seq;
+    if (c->CopyData(b, 12) == 12 && (std::memcpy(&seq, b + 4, 8), seq < g_enqNs[node].size()))
+    {
+        int64_t d = Simulator::Now().GetNanoSeconds() - g_enqNs[node][seq];
+        g_delayMin = std::min(g_delayMin, d);
+        g_delayMax = std::max(g_delayMax, d);
+        g_delaySum += d;
+        g_delayN++;
+        g_delayDifs += d == g_difsNs;
+    }
     g_txSizeSeen = p->GetSize();
     if (p->GetSize() != g_mpdu)
         g_txSizeBad++;
@@ -309,6 +334,7 @@ int main(int argc, char** argv)
 
     g_dev.resize(g_n);
     g_sent.assign(g_n, 0);
+    g_enqNs.assign(g_n, {});
     g_pair.assign(g_n, std::vector<Pair>(g_n));
     for (uint32_t i = 0; i < g_n; ++i)
     {
@@ -317,7 +343,7 @@ int main(int argc, char** argv)
         nodes.Get(i)->RegisterProtocolHandler(MakeCallback(&Rx), kProto, g_dev[i]);
         Ptr<WifiPhy> p = g_dev[i]->GetPhy();
         p->TraceConnectWithoutContext("PhyRxDrop", MakeBoundCallback(&PhyDrop, i));
-        p->TraceConnectWithoutContext("PhyTxBegin", MakeCallback(&TxBegin));
+        p->TraceConnectWithoutContext("PhyTxBegin", MakeBoundCallback(&TxBegin, i));
         p->GetState()->TraceConnectWithoutContext("RxError", MakeBoundCallback(&RxError, i));
         Ptr<WifiMacQueue> q = g_dev[i]->GetMac()->GetTxop()->GetWifiMacQueue();
         q->TraceConnectWithoutContext("DropBeforeEnqueue", MakeCallback(&QueueDrop));
@@ -376,12 +402,35 @@ int main(int argc, char** argv)
         tv.SetMode(WifiMode("OfdmRate6Mbps"));
         tv.SetPreambleType(WIFI_PREAMBLE_LONG);
         tv.SetChannelWidth(20);
+        // The error model as the PHY holds it, plus the two classic ones for comparison:
+        // frame success for one chunk of the whole MPDU at a constant SINR.
+        Ptr<ErrorRateModel> erm = ih->GetErrorRateModel();
+        Ptr<ErrorRateModel> yans = CreateObject<YansErrorRateModel>();
+        Ptr<ErrorRateModel> nist = CreateObject<NistErrorRateModel>();
+        WifiTxVector ev;
+        ev.SetMode(WifiMode("OfdmRate6Mbps"));
+        ev.SetPreambleType(WIFI_PREAMBLE_LONG);
+        ev.SetChannelWidth(20);
+        for (double db = -4.0; db <= 6.01; db += 0.5)
+        {
+            double snr = std::pow(10.0, db / 10.0);
+            std::printf("CONFIG per_6mbps mpdu_bytes=%u sinr_db=%.1f installed=%.6f yans=%.6f "
+                        "nist=%.6f\n",
+                        g_mpdu, db, 1 - erm->GetChunkSuccessRate(ev.GetMode(), ev, snr, 8 * g_mpdu),
+                        1 - yans->GetChunkSuccessRate(ev.GetMode(), ev, snr, 8 * g_mpdu),
+                        1 - nist->GetChunkSuccessRate(ev.GetMode(), ev, snr, 8 * g_mpdu));
+        }
         std::printf("CONFIG airtime mpdu_bytes=%u payload_bytes=%u duration_us=%.0f\n", g_mpdu,
                     g_mpdu - kOverhead,
                     WifiPhy::CalculateTxDuration(g_mpdu, tv, WIFI_PHY_BAND_5GHZ).GetMicroSeconds() *
                         1.0);
     }
 
+    {
+        Ptr<WifiPhy> p0 = g_dev[0]->GetPhy();
+        g_difsNs = (p0->GetSifs() + g_dev[0]->GetMac()->GetTxop()->GetAifsn() * p0->GetSlot())
+                       .GetNanoSeconds();
+    }
     for (uint32_t i = 0; i < g_n; ++i)
         if (g_nodes[i].period > 0 && g_nodes[i].offset < g_T)
             Simulator::ScheduleWithContext(i, Seconds(g_nodes[i].offset), &Send, i);
@@ -424,14 +473,17 @@ int main(int argc, char** argv)
                 "on_air=%llu mac_drop_full=%llu mac_drop_expired=%llu queued_at_end=%llu "
                 "expected=%llu delivered=%llu delivered_in_reach=%llu delivery_ratio=%.6f "
                 "rx_error_in_reach=%llu unaccounted_in_reach=%lld phy_tx_size=%u phy_tx_size_mismatch=%llu events=%llu "
-                "setup_cpu_s=%.3f run_cpu_s=%.3f cpu_per_frame_us=%.2f\n",
+                "access_delay_us_min=%.3f access_delay_us_mean=%.3f access_delay_us_max=%.3f "
+                "access_at_difs=%llu setup_cpu_s=%.3f run_cpu_s=%.3f cpu_per_frame_us=%.2f\n",
                 argv[1], g_n, g_T, g_mpdu, reachDbm, (unsigned long long)sent,
                 (unsigned long long)g_txBegin, (unsigned long long)g_macDrop,
                 (unsigned long long)g_macExpired, (unsigned long long)queued,
                 (unsigned long long)expected, (unsigned long long)delivered,
                 (unsigned long long)deliveredInReach,
                 expected ? (double)deliveredInReach / expected : 0.0, (unsigned long long)rxErr,
-                (long long)unaccounted, g_txSizeSeen, (unsigned long long)g_txSizeBad, (unsigned long long)events, c1 - c0,
+                (long long)unaccounted, g_txSizeSeen, (unsigned long long)g_txSizeBad, (unsigned long long)events,
+                g_delayN ? g_delayMin / 1e3 : 0.0, g_delayN ? g_delaySum / 1e3 / g_delayN : 0.0,
+                g_delayMax / 1e3, (unsigned long long)g_delayDifs, c1 - c0,
                 c2 - c1, sent ? 1e6 * (c2 - c1) / sent : 0.0);
     for (auto& d : dropsAll)
         std::printf("DROP reason=%s in_reach=%llu all=%llu\n", d.first.c_str(),

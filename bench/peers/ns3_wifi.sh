@@ -1,7 +1,8 @@
 #!/bin/bash
 # Peer baseline for dmpcsim's shared channel: ns-3 3.37 802.11a 6 Mb/s broadcast DCF
 # (ns3_wifi.cc) on the workloads of wifi_workloads.py, one process at a time.
-# Writes bench/peers/ns3_wifi_results.csv (the committed reference) and keeps the raw
+# Writes bench/peers/ns3_wifi_results.csv and ns3_wifi_config.txt (the attribute values
+# ns-3 ran with; both committed as the reference) and keeps the raw
 # output, workload files and per-pair CSVs in ${TMPDIR:-/tmp}/ns3_wifi_runs.
 # Usage: ns3_wifi.sh [case-name-regex]   (default: all cases; a subset does not
 #        overwrite the committed CSV but writes the table to stdout)
@@ -13,8 +14,11 @@
 # MAC), delivery_ratio (delivered/expected; pair rows: delivered/frames, reach not
 # applied, so the curve shows where the edge really is), mac_drop (queue full +
 # expired), rx_error (PHY decode failures), the PHY drop counts by
-# WifiPhyRxfailureReason for in-reach pairs, unaccounted, events, cpu_s (Simulator::Run
-# process CPU), cpu_per_frame_us.
+# WifiPhyRxfailureReason for in-reach pairs, unaccounted (in-reach receptions with no
+# trace at all: below RxSensitivity, or still queued), access_at_difs (frames sent
+# exactly DIFS = 34 us after reaching the MAC, i.e. without backoff), access_mean_us /
+# access_max_us (MAC hand-over to PhyTxBegin), events (ns-3 events executed), cpu_s
+# (process CPU inside Simulator::Run), cpu_per_frame_us (cpu_s / frames).
 set -eu
 here=$(cd "$(dirname "$0")" && pwd)
 tmp=${TMPDIR:-/tmp}
@@ -30,7 +34,8 @@ rm -rf "$runs"
 mkdir -p "$runs"
 python3 "$here/wifi_workloads.py" "$runs"
 # The configuration ns-3 actually ran with, once (docs/CHANNEL_NS3.md quotes it).
-"$bin" "$runs/pair_10.txt" >"$runs/config.txt"
+"$bin" "$runs/pair_10.txt" | grep -v '^RESULT' >"$runs/config.txt"
+[[ $filter != . ]] || cp "$runs/config.txt" "$here/ns3_wifi_config.txt"
 tail -n +2 "$runs/cases.tsv" | while IFS=$'\t' read -r name kind n per dist dur; do
     [[ $name =~ $filter ]] || continue
     "$bin" "$runs/$name.txt" --quiet --pairs="$runs/$name.pairs.csv" >"$runs/$name.out"
@@ -46,7 +51,8 @@ REASONS = ["PREAMBLE_DETECT_FAILURE", "BUSY_DECODING_PREAMBLE",
            "L_SIG_FAILURE"]
 cols = ["case", "kind", "n", "period_s", "distance_m", "duration_s", "frames", "expected",
         "delivered", "delivery_ratio", "mac_drop", "rx_error"] + \
-       [r.lower() for r in REASONS] + ["other_drop", "unaccounted", "events", "cpu_s",
+       [r.lower() for r in REASONS] + ["other_drop", "unaccounted", "access_at_difs",
+                                       "access_mean_us", "access_max_us", "events", "cpu_s",
                                        "cpu_per_frame_us"]
 rows = []
 for c in csv.DictReader(open(os.path.join(runs, "cases.tsv")), delimiter="\t"):
@@ -80,7 +86,9 @@ for c in csv.DictReader(open(os.path.join(runs, "cases.tsv")), delimiter="\t"):
                delivery_ratio=f"{dlv / exp:.4f}" if exp else "",
                mac_drop=int(res["mac_drop_full"]) + int(res["mac_drop_expired"]),
                rx_error=rxe, other_drop=sum(v for k, v in drops.items() if k not in REASONS),
-               unaccounted=unacc, events=res["events"], cpu_s=res["run_cpu_s"],
+               unaccounted=unacc, access_at_difs=res["access_at_difs"],
+               access_mean_us=res["access_delay_us_mean"], access_max_us=res["access_delay_us_max"],
+               events=res["events"], cpu_s=res["run_cpu_s"],
                cpu_per_frame_us=res["cpu_per_frame_us"])
     for r in REASONS:
         row[r.lower()] = drops.get(r, 0)
