@@ -12,6 +12,7 @@ Cases
       offsets uniform in [0, period) from the LCG below keyed by (n, period).
   line_20_{stag,rand}: 20 nodes on the x axis, SPACING_M apart, period 20 ms, 10 s.
   pair_<d>: node 0 at the origin sends every 10 ms for 10 s; node 1 at d m never sends.
+  micro_defer_{idle,busy}: three senders queued within 105 us, see the code.
 
 Reach at 6 Mb/s: rx power = 16.0206 - 46.6777 - 30 log10(d) dBm (LogDistance, 1 m,
 exponent 3) must reach the preamble detection floor of -82 dBm (ns-3's
@@ -102,6 +103,18 @@ def main():
               f"{name}: node 0 sends every 10 ms, node 1 at {d} m listens", 10.0,
               [(0.0, 0.0, 0.0, 0.010), (float(d), 0.0, 0.0, 0.0)])
         cases.append((name, "pair", 2, 0.010, float(d), 10.0))
+
+    # Micro cases pinning the DCF access rules: 4 nodes on the 3 m circle, node 3 only
+    # listens; A (node 0) is queued at 1 ms, B and C 20/25 us after A (idle medium, A is
+    # still waiting its DIFS: B and C take no backoff, then find A on the air and defer)
+    # or 100/105 us after A (medium busy: each draws a backoff).  Period 10 ms, 10 s.
+    xy = [(3 * math.cos(2 * math.pi * i / 4), 3 * math.sin(2 * math.pi * i / 4)) for i in range(4)]
+    for name, db, dc in (("micro_defer_idle", 20e-6, 25e-6), ("micro_defer_busy", 100e-6, 105e-6)):
+        offs = [0.001, 0.001 + db, 0.001 + dc]
+        write(os.path.join(out, name + ".txt"),
+              f"{name}: A at 1 ms, B {db * 1e6:.0f} us and C {dc * 1e6:.0f} us later, node 3 listens",
+              10.0, [(x, y, o, 0.010) for (x, y), o in zip(xy, offs)] + [(xy[3][0], xy[3][1], 0.0, 0.0)])
+        cases.append((name, "micro", 4, 0.010, 6.0, 10.0))
 
     with open(os.path.join(out, "cases.tsv"), "w") as f:
         f.write("case\tkind\tn\tperiod_s\tdistance_m\tduration_s\n")
