@@ -420,8 +420,11 @@ int main(int argc, char** argv)
                         1 - yans->GetChunkSuccessRate(ev.GetMode(), ev, snr, 8 * g_mpdu),
                         1 - nist->GetChunkSuccessRate(ev.GetMode(), ev, snr, 8 * g_mpdu));
         }
-        std::printf("CONFIG airtime mpdu_bytes=%u payload_bytes=%u duration_us=%.0f\n", g_mpdu,
-                    g_mpdu - kOverhead,
+        std::printf("CONFIG airtime mpdu_bytes=%u payload_bytes=%u preamble_detection_us=%.0f "
+                    "preamble_and_header_us=%.0f duration_us=%.0f\n",
+                    g_mpdu, g_mpdu - kOverhead,
+                    WifiPhy::GetPreambleDetectionDuration().GetMicroSeconds() * 1.0,
+                    WifiPhy::CalculatePhyPreambleAndHeaderDuration(tv).GetMicroSeconds() * 1.0,
                     WifiPhy::CalculateTxDuration(g_mpdu, tv, WIFI_PHY_BAND_5GHZ).GetMicroSeconds() *
                         1.0);
     }
