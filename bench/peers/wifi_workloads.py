@@ -7,8 +7,8 @@ usage: wifi_workloads.py OUTDIR
 
 Cases
   cluster_<n>_<period_ms>_{stag,rand}: n in 5 10 20 40 on a circle of radius 3 m,
-      period 100 50 20 10 5 2 ms, 100-byte MPDUs, duration min(10 s, 500 periods) so the
-      fast cases stay a few CPU seconds.  stag: node i at offset i*period/n.  rand:
+      period 100 50 20 10 5 2 ms, 100-byte MPDUs, duration min(10 s, 500 periods,
+      10000 frames in all) so each case stays a few CPU seconds.  stag: node i at offset i*period/n.  rand:
       offsets uniform in [0, period) from the LCG below keyed by (n, period).
   line_20_{stag,rand}: 20 nodes on the x axis, SPACING_M apart, period 20 ms, 10 s.
   pair_<d>: node 0 at the origin sends every 10 ms for 10 s; node 1 at d m never sends.
@@ -63,7 +63,8 @@ def main():
     for n in (5, 10, 20, 40):
         for per_ms in (100, 50, 20, 10, 5, 2):
             per = per_ms / 1000
-            dur = min(10.0, 500 * per)
+            # at most 500 periods and 10000 frames: the costliest case stays ~5 CPU s
+            dur = min(10.0, 500 * per, 10000 * per / n)
             xy = [(3 * math.cos(2 * math.pi * i / n), 3 * math.sin(2 * math.pi * i / n))
                   for i in range(n)]
             for variant in ("stag", "rand"):
