@@ -6,7 +6,9 @@
 //
 //   duration_s <T>                    simulated seconds; sends happen at t < T
 //   mpdu_bytes <B>                    bytes of each frame on the air: MAC header (24)
-//                                     + LLC/SNAP (8) + payload + FCS (4); B >= 44
+//                                     + LLC/SNAP (8) + payload + FCS (4); 48 <= B <=
+//                                     2304 (the payload carries the sender id and a
+//                                     sequence number, 12 bytes)
 //   node <id> <x_m> <y_m> <offset_s> <period_s>
 //                                     one line per node, ids 0..n-1 in order; the node
 //                                     sends one broadcast frame at offset_s,
@@ -28,7 +30,12 @@
 //   >= X dBm (default: the preamble detection model's MinimumRssi, -82 dBm), i.e. a
 //   frame alone on the medium would be received.
 //
-// Output: one "RESULT" line with the totals, then one "DROP" line per PHY drop reason
+// The 36-byte overhead is checked on every run: PhyTxBegin's packet (MAC header + LLC/SNAP
+// + payload + FCS) must be mpdu_bytes long (phy_tx_size, phy_tx_size_mismatch=0).
+//
+// Output: one "RESULT" line with the totals (frames sent, MAC queue drops, receptions
+// expected over in-reach pairs, delivered, decode errors, access delay from Send to
+// PhyTxBegin, events, CPU), then one "DROP" line per PHY drop reason
 // seen (WifiPhyRxfailureReason names, counted only for in-reach (sender, receiver)
 // pairs, plus the total over all pairs).  --pairs writes
 //   sender,receiver,distance_m,rx_dbm,in_reach,sent,delivered,rx_error,<reason...>
