@@ -3,7 +3,8 @@
 # interference, the per-node reception state machine), std and core only.
 add_library(dmpc_netsim src/models.cpp src/medium.cpp
   src/phy/path_loss.cpp src/phy/shadowing.cpp src/phy/fading.cpp src/phy/ofdm.cpp
-  src/phy/error_rate.cpp src/phy/interference.cpp src/phy/reception.cpp)
+  src/phy/error_rate.cpp src/phy/table_error_rate.cpp src/phy/error_rate_tables.cpp
+  src/phy/interference.cpp src/phy/reception.cpp)
 add_library(dmpc::netsim ALIAS dmpc_netsim)
 target_include_directories(dmpc_netsim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dmpc_netsim PUBLIC dmpc::core)
