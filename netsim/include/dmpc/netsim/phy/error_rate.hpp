@@ -21,8 +21,9 @@
 // 16-QAM 1/2 = 3, 16-QAM 3/4 = 4, 64-QAM 2/3 = 5, 64-QAM 3/4 = 6) and looks the SNR
 // (rounded to 0.01 dB) up in the AWGN BCC tables of error-rate-tables.cc (32-byte and
 // 1458-byte frames, split at 400 bytes, rescaled to the frame size), falling back to
-// YansErrorRateModel for BPSK 3/4 (9 Mb/s), which has no MCS. Those tables (thousands of
-// numbers) are not ported; NIST is the documented alternative ns-3 ships and validates.
+// YansErrorRateModel for BPSK 3/4 (9 Mb/s), which has no MCS. That model and its Yans
+// fallback are ported in table_error_rate.hpp (TableErrorRateModel, YansErrorRateModel);
+// NIST is the documented alternative ns-3 ships and validates.
 #include <cstdint>
 
 #include "dmpc/netsim/phy/ofdm.hpp"
