@@ -108,3 +108,4 @@ target_compile_definitions(threads_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURC
 dmpc_test(netsim_phy_test SOURCES netsim_phy_test.cpp LIBS dmpc::netsim)
 # ns-3's default (table-based) error rate model and its Yans fallback.
 dmpc_test(netsim_error_tables_test SOURCES netsim_error_tables_test.cpp LIBS dmpc::netsim)
+dmpc_test(netsim_channel_test SOURCES netsim_channel_test.cpp LIBS dmpc::netsim)

@@ -22,6 +22,7 @@ Medium::Medium(Simulation& sim, const MediumConfig& cfg, TraceSink& trace)
     throw std::invalid_argument("trace_radius_m must be finite and >= range_m");
   if (!(cfg_.bandwidth_bps >= 0) || !std::isfinite(cfg_.bandwidth_bps)) throw std::invalid_argument("bandwidth_bps must be finite and >= 0");
   grid_ = SpatialHash<NodeId>(cfg_.trace_radius);
+  if (cfg_.radio.mac != MacKind::ideal) radio_ = std::make_unique<RadioChannel>(sim_, cfg_.radio, cfg_.seed, *this);
   pool_ = std::make_shared<Pool>();
   sim_.keep_alive(pool_);
 }
@@ -37,6 +38,7 @@ NodeId Medium::add_node(Point p, Receiver& rx) {
   nodes_.push_back(n);
   grid_.insert(n.cell, id);
   ++positions_epoch_;
+  if (radio_) radio_->add_node(p);
   return id;
 }
 
@@ -48,6 +50,7 @@ void Medium::set_position(NodeId id, Point p) {
   const auto c = grid_.cell_of(p.x, p.y);
   grid_.move(n.cell, c, id);
   n.cell = c;
+  if (radio_) radio_->moved(id, p);
 }
 
 void Medium::set_link_up(NodeId from, NodeId to, bool up) {
@@ -88,6 +91,12 @@ void Medium::report(NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, 
     stats_.bytes_delivered -= bytes;
   }
   trace_rx(sim_.now(), src, dst, id, meta, bytes, f, 0, t_sent);
+}
+
+void Medium::radio_fate(NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, const Bytes& bytes, Time t_sent, Fate f) {
+  const Time now = sim_.now();
+  trace_rx(now, src, dst, id, meta, bytes->size(), f, (now - t_sent).seconds(), t_sent);
+  if (f == Fate::delivered) nodes_[static_cast<std::size_t>(dst)].rx->on_receive(Delivery{src, dst, id, meta, *bytes, t_sent});
 }
 
 void Medium::deliver(NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, const Bytes& b, Time t_sent, double delay) {
@@ -133,6 +142,22 @@ std::uint64_t Medium::broadcast(NodeId src, Bytes bytes, MessageMeta meta) {
       trace::MsgTx{.src = src, .id = static_cast<std::int64_t>(id), .label = meta, .size_bytes = static_cast<std::int64_t>(size),
                    .payload = *bytes},
       now));
+
+  if (radio_) {
+    // The logical stages decide who is a neighbour (range, node, link); the air decides
+    // the rest at the frame's end (radio.hpp). A sender that is down transmits nothing.
+    std::vector<Candidate> candidates;
+    for (const Node::Near& r : near(src)) {
+      const Node& d = nodes_[static_cast<std::size_t>(r.id)];
+      const PathDecision pd = path_.decide(PathQuery{.src = src, .dst = r.id, .distance = r.distance,
+                                                     .key = LinkDraw{cfg_.seed, src, r.id, seq}, .meta = meta, .src_up = s.up,
+                                                     .dst_up = d.up, .link_up = link_up(src, r.id)});
+      if (pd.fate != Fate::delivered) trace_rx(now, src, r.id, id, meta, size, pd.fate, 0, now);
+      else candidates.push_back({r.id});
+    }
+    if (s.up) radio_->send(src, id, seq, meta, std::move(bytes), now, std::move(candidates));
+    return id;
+  }
 
   // Transmitter: FIFO queue with an optional limit.
   const Transmitter::Slot slot_tx = s.tx.offer(now, size, cfg_.bandwidth_bps, cfg_.queue_limit);

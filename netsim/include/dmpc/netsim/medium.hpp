@@ -40,6 +40,7 @@
 #include "dmpc/core/trace.hpp"
 #include "dmpc/netsim/models.hpp"
 #include "dmpc/netsim/path.hpp"
+#include "dmpc/netsim/radio.hpp"
 #include "dmpc/netsim/transmitter.hpp"
 #include "dmpc/netsim/transport.hpp"
 
@@ -57,6 +58,11 @@ struct MediumConfig {
   std::uint32_t queue_limit = 0;  // 0: unlimited
   double trace_radius = 0;    // 0: 2 * range
   std::uint64_t seed = 0;
+  // A shared wireless channel (radio.hpp) when radio.mac is dcf or tdma: frames then take
+  // airtime, contend and interfere, and the loss, latency and bandwidth stages above are
+  // not used (the scenario loader refuses them); the range gate stays the logical one
+  // that decides who is a neighbour (docs/CHANNEL.md).
+  RadioConfig radio;
 };
 
 struct MediumStats {
@@ -69,7 +75,7 @@ struct MediumStats {
 
 // The simulated Transport. Its own methods are non-virtual (callers that hold a Medium
 // call them directly); the Transport hooks forward to them.
-class Medium final : public Transport {
+class Medium final : public Transport, public RadioChannel::Sink {
  public:
   Medium(Simulation& sim, const MediumConfig& cfg, TraceSink& trace);
   Medium(const Medium&) = delete;
@@ -102,6 +108,8 @@ class Medium final : public Transport {
   void report(NodeId src, NodeId dst, std::uint64_t message_id, MessageMeta meta, std::size_t bytes, Fate f, Time t_sent);
 
   const MediumStats& stats() const { return stats_; }
+  // The shared wireless channel, or nullptr on the ideal channel.
+  const RadioChannel* radio() const { return radio_.get(); }
   const MediumConfig& config() const { return cfg_; }
 
  private:
@@ -153,12 +161,17 @@ class Medium final : public Transport {
                 Time t_sent);
   void deliver(NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, const Bytes& b, Time t_sent, double delay);
   bool link_up(NodeId a, NodeId b) const;
+  // RadioChannel::Sink
+  void radio_fate(NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, const Bytes& bytes, Time t_sent, Fate f) override;
+  bool radio_node_up(NodeId n) const override { return node_up(n); }
+  bool radio_link_up(NodeId from, NodeId to) const override { return link_up(from, to); }
   const std::vector<Node::Near>& near(NodeId src);
 
   Simulation& sim_;
   MediumConfig cfg_;
   TraceSink& trace_;
   Path path_;
+  std::unique_ptr<RadioChannel> radio_;
   std::vector<Node> nodes_;
   SpatialHash<NodeId> grid_{1.0};  // cells of the trace radius (set by the constructor)
   std::unordered_map<std::uint64_t, bool> link_down_;            // lookup only; never iterated

@@ -24,6 +24,14 @@ inline double distance(Point a, Point b) {
 using MessageMeta = dmpc::MessageLabel;
 
 // The fate of one message at one receiver; every decision is traced with one of these.
+// The codes are stable (the log's `fates` table and receptions.fate store them): new fates
+// are appended. The last five are decided by a physical channel (docs/CHANNEL.md):
+//   collision          the frame would have been received alone; interference made it fail
+//   below_sensitivity  too weak to be received even alone (path loss, fading, noise)
+//   half_duplex        the receiver was transmitting during the frame
+//   mac_queue_full     the sender's MAC queue was full: the frame never went on the air
+//   preamble_missed    the receiver was locked onto another frame, or interference hid the
+//                      preamble; alone it would have been received
 enum class Fate : std::uint8_t {
   delivered,
   out_of_range,
@@ -33,10 +41,16 @@ enum class Fate : std::uint8_t {
   node_down,
   queue_full,
   decode_error,
+  collision,
+  below_sensitivity,
+  half_duplex,
+  mac_queue_full,
+  preamble_missed,
 };
-constexpr std::size_t kFateCount = 8;
+constexpr std::size_t kFateCount = 13;
 constexpr std::array<std::string_view, kFateCount> kFateNames{
-    "delivered", "out_of_range", "random_loss", "burst_loss", "link_down", "node_down", "queue_full", "decode_error"};
+    "delivered", "out_of_range",      "random_loss", "burst_loss",     "link_down",      "node_down",      "queue_full",
+    "decode_error", "collision", "below_sensitivity", "half_duplex", "mac_queue_full", "preamble_missed"};
 constexpr std::string_view to_string(Fate f) { return kFateNames[static_cast<std::size_t>(f)]; }
 
 }  // namespace dmpc::netsim

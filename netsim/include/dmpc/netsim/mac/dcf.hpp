@@ -1,0 +1,196 @@
+#pragma once
+// DcfMac: one node's 802.11 channel access for group-addressed (broadcast) frames, the DCF
+// of IEEE 802.11-2016 clause 10.3 (10.3.2.3 IFS, 10.3.4.2 basic access, 10.3.4.3 backoff)
+// as ns-3 3.37 implements it (ChannelAccessManager + Txop of a non-QoS AdhocWifiMac; read
+// in ns-3 3.40 and confirmed by runs of ns-3 3.37, docs/CHANNEL.md). A broadcast frame has no
+// ACK and is never retried, so the contention window never doubles: every backoff is
+// uniform in [0, cw], cw = CWmin.
+//
+// The medium, as this node senses it, comes in through three notifications whose ends are
+// known when they start (ns-3's NotifyRxStart/CcaBusyStart/TxStart with their durations):
+//   busy(now, until)      CCA busy (energy, a locked frame, a recognised frame) until `until`;
+//   rx_end(now, ok)       a locked reception ended; !ok (payload error) arms EIFS;
+//   tx(now, end)          this node transmits until `end`.
+// From them, as ns-3's GetAccessGrantStart:
+//   grant = max(busy_end + SIFS, rx_end + SIFS (+ EIFS - DIFS after a payload error),
+//               tx_end + SIFS) + aifsn * slot                       (aifsn 2: DIFS)
+// and the backoff counts whole idle slots from max(backoff_start, grant) (ns-3's
+// UpdateBackoff, for a non-QoS Txop: a slot counts at its end). A busy period freezes the
+// count; it resumes an AIFS (or EIFS) after the medium is idle again.
+//
+// The access rule for a frame queued when the queue is empty and no backoff is pending:
+//   ns3 (default)   medium idle: no backoff, the frame goes out AIFS after it was queued
+//                   (or after the medium is idle again, if it turns busy meanwhile: still no
+//                   backoff); medium busy: a backoff is drawn. This is 10.3.4.2's "transmit
+//                   if the medium is idle for DIFS" as ns-3 has it; stations that queue at
+//                   the same instant (robots at the start of a cycle) therefore collide.
+//   always_backoff  every such frame draws a backoff, and goes out AIFS plus that many
+//                   idle slots later: a de-synchronising variant (and what the one-shot
+//                   burst validation assumes).
+// After every transmission a new backoff is drawn (post-backoff, 10.3.4.3 and ns-3's
+// NotifyChannelReleased), which counts down even while the queue is empty. At t = 0 every
+// node draws one too (ns-3's Txop::DoInitialize).
+//
+// Backoff draws come from a keyed stream (seed, "mac.backoff", node), draw k for the
+// node's k-th backoff: they never depend on other nodes' draws.
+//
+// Invariants: notifications come in non-decreasing time; the queue never holds more than
+// queue_limit frames (0: unlimited); next_access() is the only time a frame can leave.
+#include <cstdint>
+#include <deque>
+#include <optional>
+
+#include "dmpc/core/rng.hpp"
+#include "dmpc/core/time.hpp"
+
+namespace dmpc::netsim::mac {
+
+enum class AccessRule : std::uint8_t { ns3, always_backoff };
+// How a frozen backoff counts the busy period that froze it:
+//   dcf   not at all: the count resumes where it stopped, an AIFS after the medium is idle
+//         again (ns-3's non-QoS Txop, 10.3.4.3);
+//   edca  as one slot: a counter that was running when the medium turned busy is
+//         decremented once at the AIFS boundary (10.22.2.4, ns-3's QoS Txop: "decrement
+//         once at the slot boundary at the end of AIFS"); a backoff drawn at the end of
+//         the station's own transmission is not. This is the slot of Bianchi's chain, in
+//         which every station's counter moves once per slot, idle or busy.
+enum class SlotCounting : std::uint8_t { dcf, edca };
+
+struct DcfConfig {
+  Duration slot = Duration::nanoseconds(9'000);
+  Duration sifs = Duration::nanoseconds(16'000);
+  std::uint32_t aifsn = 2;                              // 2: DIFS = SIFS + 2 slots (DCF)
+  std::uint32_t cw = 15;                                // CWmin; 2^k - 1
+  Duration eifs_minus_difs = Duration::nanoseconds(60'000);  // SIFS + ACK at the lowest rate (11a: 16 + 44 us)
+  bool eifs = true;                                     // false: every station waits AIFS after any busy period
+  AccessRule rule = AccessRule::ns3;
+  SlotCounting counting = SlotCounting::dcf;
+  std::uint32_t queue_limit = 500;                      // ns-3's WifiMacQueue MaxSize 500p; 0: unlimited
+};
+
+template <class Frame>
+class DcfMac {
+ public:
+  DcfMac(const DcfConfig& cfg, std::uint64_t seed, std::uint64_t node)
+      : cfg_(cfg), rng_(seed, stream_key("mac.backoff", node)) {
+    generate_backoff(Time{});
+  }
+
+  // Queues a frame at `now`; false (and the frame is dropped) if the queue is full.
+  bool enqueue(Frame& f, Time now) {  // moves from f only when it is queued
+    if (cfg_.queue_limit > 0 && queue_.size() >= cfg_.queue_limit) return false;
+    update_backoff(now);
+    if (queue_.empty() && slots_ == 0) {
+      // ns-3 NeedBackoffUponAccess: a frame that finds the queue empty and no backoff.
+      if (cfg_.rule == AccessRule::always_backoff) {
+        generate_backoff(now);
+        backoff_start_ = now + aifs();
+      } else if (busy(now)) {
+        generate_backoff(now);
+      } else {
+        backoff_start_ = now + aifs();  // immediate access once the medium stays idle for AIFS
+      }
+    }
+    queue_.push_back(std::move(f));
+    return true;
+  }
+
+  // The medium notifications (see the class comment).
+  void busy(Time now, Time until) {
+    update_backoff(now);
+    if (until > busy_end_) busy_end_ = until;
+  }
+  void rx_start(Time now, Time until) {
+    update_backoff(now);
+    if (until > rx_end_) rx_end_ = until;
+  }
+  void rx_end(Time now, bool ok) {
+    update_backoff(now);
+    rx_end_ = now;
+    rx_ok_ = ok;
+  }
+  void tx(Time now, Time end) {
+    update_backoff(now);
+    tx_end_ = end;
+    // A reception under way is aborted by the transmission (ns-3 NotifyTxStartNow).
+    if (rx_end_ > now) {
+      rx_end_ = now;
+      rx_ok_ = true;
+    }
+  }
+  // The transmission that tx() announced has ended: post-backoff.
+  void tx_done(Time now) { generate_backoff(now); }
+
+  // When the head of the queue may go out if nothing changes: nullopt with an empty queue.
+  std::optional<Time> next_access() const {
+    if (queue_.empty()) return std::nullopt;
+    return backoff_end();
+  }
+  // At `now` == a time next_access() gave (or later): the frame to transmit, if the backoff
+  // has really run out (a busy period since may have pushed it back: ask next_access again).
+  std::optional<Frame> take(Time now) {
+    update_backoff(now);
+    if (queue_.empty() || backoff_end() > now) return std::nullopt;
+    Frame f = std::move(queue_.front());
+    queue_.pop_front();
+    return f;
+  }
+
+  bool busy(Time now) const { return busy_end_ > now || rx_end_ > now || tx_end_ > now; }
+  std::size_t queued() const { return queue_.size(); }
+  std::uint32_t backoff_slots() const { return slots_; }
+  // The slots of the node's last backoff draw, and how many it has drawn.
+  std::uint32_t last_draw() const { return last_draw_; }
+  std::uint64_t draws() const { return rng_.counter(); }
+
+ private:
+  Duration aifs() const { return cfg_.sifs + cfg_.slot * static_cast<std::int64_t>(cfg_.aifsn); }
+  Time grant_start() const {
+    Time g = busy_end_ + cfg_.sifs;
+    Time rx = rx_end_ + cfg_.sifs;
+    if (!rx_ok_ && cfg_.eifs) rx = rx + cfg_.eifs_minus_difs;
+    if (rx > g) g = rx;
+    const Time tx = tx_end_ + cfg_.sifs;
+    if (tx > g) g = tx;
+    return g + cfg_.slot * static_cast<std::int64_t>(cfg_.aifsn);
+  }
+  Time backoff_start_for() const {
+    const Time g = grant_start();
+    return backoff_start_ > g ? backoff_start_ : g;
+  }
+  // edca: the busy period that froze a running counter counts as one slot, taken at the
+  // AIFS boundary (grant - AIFS is when the medium went idle; a counter started before that
+  // was running or frozen through the busy period).
+  std::uint32_t busy_slot() const {
+    return cfg_.counting == SlotCounting::edca && slots_ > 0 && backoff_start_ < grant_start() - aifs() ? 1u : 0u;
+  }
+  Time backoff_end() const {
+    return backoff_start_for() + cfg_.slot * static_cast<std::int64_t>(slots_ - busy_slot());
+  }
+  void update_backoff(Time now) {
+    const Time bs = backoff_start_for();
+    if (bs > now || slots_ == 0) return;
+    const std::uint32_t extra = busy_slot();
+    const auto idle = static_cast<std::uint64_t>((now - bs).ns() / cfg_.slot.ns());
+    const std::uint64_t elapsed = idle + extra;
+    const auto n = static_cast<std::uint32_t>(elapsed < slots_ ? elapsed : slots_);
+    slots_ -= n;
+    // The idle slots counted end here; the busy slot took no time of its own.
+    backoff_start_ = bs + cfg_.slot * static_cast<std::int64_t>(n - (n >= extra ? extra : n));
+  }
+  void generate_backoff(Time now) {
+    last_draw_ = static_cast<std::uint32_t>(rng_.next_u64() % (static_cast<std::uint64_t>(cfg_.cw) + 1));
+    slots_ = last_draw_;
+    backoff_start_ = now;
+  }
+
+  DcfConfig cfg_;
+  RngStream rng_;
+  std::deque<Frame> queue_;
+  std::uint32_t slots_ = 0, last_draw_ = 0;
+  Time backoff_start_{};
+  Time busy_end_{}, rx_end_{}, tx_end_{};
+  bool rx_ok_ = true;
+};
+
+}  // namespace dmpc::netsim::mac

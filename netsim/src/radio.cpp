@@ -1,0 +1,394 @@
+#include "dmpc/netsim/radio.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <stdexcept>
+
+#include "dmpc/core/rng.hpp"
+#include "dmpc/netsim/models.hpp"
+#include "dmpc/netsim/phy/table_error_rate.hpp"
+#include "dmpc/netsim/phy/units.hpp"
+
+namespace dmpc::netsim {
+
+std::string_view to_string(MacKind k) {
+  switch (k) {
+    case MacKind::ideal: return "ideal";
+    case MacKind::dcf: return "dcf";
+    case MacKind::tdma: return "tdma";
+  }
+  return "?";
+}
+
+namespace {
+
+// A broadcast as the MAC queues it.
+struct Frame {
+  std::uint64_t id = 0, seq = 0;
+  NodeId src = 0;
+  MessageMeta meta{};
+  Bytes bytes;
+  Time t_sent{};
+  std::uint32_t mpdu = 0;
+  std::vector<Candidate> cand;  // by dst, ascending
+};
+
+Fate fate_of(phy::RxReason r) {
+  switch (r) {
+    case phy::RxReason::delivered: return Fate::delivered;
+    case phy::RxReason::collision: return Fate::collision;
+    case phy::RxReason::below_sensitivity: return Fate::below_sensitivity;
+    case phy::RxReason::half_duplex: return Fate::half_duplex;
+    case phy::RxReason::preamble_missed: return Fate::preamble_missed;
+  }
+  return Fate::below_sensitivity;
+}
+
+std::unique_ptr<phy::PathLoss> make_path_loss(const RadioConfig& c) {
+  switch (c.path_loss) {
+    case PathLossKind::friis: return std::make_unique<phy::FriisPathLoss>(c.frequency_hz);
+    case PathLossKind::log_distance:
+      return std::make_unique<phy::LogDistancePathLoss>(c.exponent, c.reference_distance_m, c.reference_loss_db);
+    case PathLossKind::two_ray_ground:
+      return std::make_unique<phy::TwoRayGroundPathLoss>(c.frequency_hz, c.antenna_height_m, c.antenna_height_m);
+  }
+  throw std::invalid_argument("unknown path loss model");
+}
+
+std::unique_ptr<phy::Fading> make_fading(const RadioConfig& c) {
+  switch (c.fading) {
+    case FadingKind::none: return std::make_unique<phy::NoFading>();
+    case FadingKind::rayleigh: return std::make_unique<phy::RayleighFading>();
+    case FadingKind::nakagami: return std::make_unique<phy::NakagamiFading>(c.nakagami_m);
+  }
+  throw std::invalid_argument("unknown fading model");
+}
+
+}  // namespace
+
+struct RadioChannel::Impl {
+  struct Near {
+    NodeId id;
+    double mean_dbm;  // tx power - path loss - shadowing
+  };
+  struct Node {
+    Node(Impl* m, NodeId i, Point p, SpatialHash<NodeId>::Cell c, phy::PhyReceiver r)
+        : impl(m), id(i), pos(p), cell(c), phy(std::move(r)) {}
+    Impl* impl;
+    NodeId id;
+    Point pos;
+    SpatialHash<NodeId>::Cell cell;
+    phy::PhyReceiver phy;
+    std::optional<mac::DcfMac<Frame>> dcf;
+    std::optional<mac::TdmaMac<Frame>> tdma;
+    bool timer_pending = false;
+    Time timer_at{};
+    EventId timer{};
+    Time busy_from{}, busy_to{};  // the busy interval being accumulated
+    std::uint64_t busy_ns = 0;
+    std::vector<Near> near;
+    std::uint64_t near_epoch = 0;
+  };
+  struct AirFrame {
+    Impl* impl;
+    Frame f;
+    Time start, end;
+    std::vector<NodeId> reached;  // ascending
+  };
+
+  Simulation& sim;
+  RadioConfig cfg;
+  std::uint64_t seed;
+  Sink& sink;
+  const phy::OfdmStandard& standard;
+  phy::OfdmMode mode;
+  std::shared_ptr<const phy::ErrorRateModel> model;
+  std::unique_ptr<phy::PathLoss> path_loss;
+  std::unique_ptr<phy::Fading> fading;
+  phy::LogNormalShadowing shadowing;
+  double radius;
+  SpatialHash<NodeId> grid;
+  std::deque<Node> nodes;  // stable addresses: timers point at them
+  std::uint64_t epoch = 1;
+  std::uint64_t next_signal = 1;
+  RadioStats stats;
+
+  Impl(Simulation& s, const RadioConfig& c, std::uint64_t sd, Sink& sk, double r)
+      : sim(s), cfg(c), seed(sd), sink(sk), standard(c.standard ? *c.standard : phy::standard_80211a()),
+        mode(*standard.mode_for_rate(c.rate_bps)), model(c.error_model == ErrorModelKind::nist ? std::shared_ptr<const phy::ErrorRateModel>(std::make_shared<phy::NistErrorRateModel>())
+                                                         : std::make_shared<phy::TableErrorRateModel>()),
+        path_loss(make_path_loss(c)), fading(make_fading(c)), shadowing(c.shadowing_sigma_db, sd), radius(r), grid(r) {}
+
+  double mean_dbm(NodeId a, NodeId b, double d) const {
+    return cfg.phy.tx_power_dbm - path_loss->loss_db(d) - (cfg.shadowing_sigma_db > 0 ? shadowing.loss_db(a, b) : 0.0);
+  }
+
+  const std::vector<Near>& near(Node& s) {
+    if (s.near_epoch == epoch) return s.near;
+    s.near.clear();
+    grid.near(s.cell, [&](NodeId n) {
+      if (n == s.id) return;
+      const double d = distance(s.pos, nodes[static_cast<std::size_t>(n)].pos);
+      if (d <= radius) s.near.push_back({n, mean_dbm(s.id, n, d)});
+    });
+    std::sort(s.near.begin(), s.near.end(), [](const Near& a, const Near& b) { return a.id < b.id; });
+    s.near_epoch = epoch;
+    return s.near;
+  }
+
+  Duration airtime_of(std::uint32_t mpdu) const { return phy::airtime(mode, standard.timing, mpdu); }
+
+  // Busy accounting: the union of the busy intervals the node senses.
+  static void account(Node& n, Time from, Time to) {
+    if (to <= from) return;
+    if (from > n.busy_to) {
+      n.busy_ns += static_cast<std::uint64_t>((n.busy_to - n.busy_from).ns());
+      n.busy_from = from;
+      n.busy_to = to;
+    } else if (to > n.busy_to) {
+      n.busy_to = to;
+    }
+  }
+
+  // The node's PHY has changed: tell its MAC how long the medium stays busy.
+  void sense(Node& n) {
+    const Time now = sim.now();
+    if (!n.phy.cca_busy(now)) return;
+    const Time until = n.phy.busy_until(now);
+    account(n, now, until);
+    if (n.dcf) n.dcf->busy(now, until);
+  }
+
+  static void timer_action(void* p, bool run) {
+    if (!run) return;  // teardown: the channel may be gone
+    auto* n = static_cast<Node*>(p);
+    n->timer_pending = false;
+    n->impl->on_timer(*n);
+  }
+
+  void arm(Node& n) {
+    const Time now = sim.now();
+    std::optional<Time> t = n.dcf ? n.dcf->next_access() : n.tdma->next_access(now);
+    if (!t) return;
+    if (*t < now) t = now;
+    if (n.timer_pending) {
+      if (n.timer_at <= *t) return;  // it fires first and re-arms
+      sim.cancel(n.timer);
+    }
+    n.timer_pending = true;
+    n.timer_at = *t;
+    n.timer = sim.schedule_at(*t, Action{&Impl::timer_action, &n});
+  }
+
+  void on_timer(Node& n) {
+    const Time now = sim.now();
+    std::optional<Frame> f = n.dcf ? n.dcf->take(now) : n.tdma->take(now);
+    if (f) transmit(n, std::move(*f));
+    else arm(n);
+  }
+
+  void refuse(Frame& f) {
+    ++stats.mac_queue_full;
+    for (const Candidate& c : f.cand) sink.radio_fate(f.src, c.dst, f.id, f.meta, f.bytes, f.t_sent, Fate::mac_queue_full);
+  }
+
+  // TDMA's frame has one slot per node: it is laid out once the team is complete, at the
+  // first frame.
+  void ensure_tdma() {
+    if (cfg.mac != MacKind::tdma || nodes.front().tdma) return;
+    mac::TdmaConfig t;
+    t.guard = cfg.tdma_guard;
+    t.slot = tdma_slot(cfg, *this);
+    t.nodes = static_cast<std::uint32_t>(nodes.size());
+    t.queue_limit = cfg.dcf.queue_limit;
+    for (auto& n : nodes) n.tdma.emplace(t, static_cast<std::uint32_t>(n.id));
+  }
+  static Duration tdma_slot(const RadioConfig& c, const Impl& m) {
+    return m.airtime_of((c.tdma_slot_bytes ? c.tdma_slot_bytes : 512) + c.mac_overhead_bytes) + c.tdma_guard;
+  }
+
+  void enqueue(Frame f) {
+    ensure_tdma();
+    Node& n = nodes[static_cast<std::size_t>(f.src)];
+    const Time now = sim.now();
+    bool ok;
+    if (n.dcf) ok = n.dcf->enqueue(f, now);
+    else ok = n.tdma->enqueue(f, airtime_of(f.mpdu));
+    if (!ok) {
+      refuse(f);
+      return;
+    }
+    arm(n);
+  }
+
+  void transmit(Node& s, Frame f) {
+    const Time now = sim.now();
+    const Duration dur = airtime_of(f.mpdu);
+    const Time end = now + dur;
+    ++stats.frames;
+    stats.bytes_on_air += f.mpdu;
+    stats.airtime_ns += static_cast<std::uint64_t>(dur.ns());
+    s.phy.on_tx_start(now, end);
+    if (s.dcf) s.dcf->tx(now, end);
+    account(s, now, end);
+    auto* af = new AirFrame{this, std::move(f), now, end, {}};
+    // Reaches the receivers in an event of its own at this instant, after every access
+    // already due now (the class comment); leaves the air at `end`.
+    sim.schedule_at(now, Action{&Impl::on_air_action, af});
+  }
+
+  static void on_air_action(void* p, bool run) {
+    auto* af = static_cast<AirFrame*>(p);
+    if (!run) {
+      delete af;
+      return;
+    }
+    af->impl->on_air(af);
+  }
+  static void off_air_action(void* p, bool run) {
+    auto* af = static_cast<AirFrame*>(p);
+    if (run) af->impl->off_air(*af);
+    delete af;
+  }
+
+  void on_air(AirFrame* af) {
+    Node& s = nodes[static_cast<std::size_t>(af->f.src)];
+    const NodeId src = s.id;
+    for (const Near& r : near(s)) {
+      if (!sink.radio_node_up(r.id) || !sink.radio_link_up(src, r.id)) continue;
+      Node& rn = nodes[static_cast<std::size_t>(r.id)];
+      const double gain = cfg.fading == FadingKind::none ? 1.0 : fading->power_gain({seed, src, r.id, af->f.seq});
+      const double rx_dbm = r.mean_dbm + 10.0 * std::log10(gain);
+      const double u = LinkDraw{seed, src, r.id, af->f.seq}.uniform("phy.rx");
+      rn.phy.on_signal_start(af->f.id, af->start, af->end, rx_dbm, mode, af->f.mpdu, u);
+      af->reached.push_back(r.id);
+      sense(rn);
+      arm(rn);
+    }
+    sim.schedule_at(af->end, Action{&Impl::off_air_action, af});
+  }
+
+  void off_air(AirFrame& af) {
+    const Time now = sim.now();
+    const Frame& f = af.f;
+    auto cand = f.cand.begin();
+    bool collided = false;
+    auto fate_to = [&](NodeId dst, Fate fate) {
+      if (fate == Fate::collision) collided = true;
+      sink.radio_fate(f.src, dst, f.id, f.meta, f.bytes, f.t_sent, fate);
+    };
+    // Candidates that the signal never reached (down, link down, or beyond the radius).
+    auto unreached = [&](NodeId dst) {
+      fate_to(dst, !sink.radio_node_up(dst) ? Fate::node_down : !sink.radio_link_up(f.src, dst) ? Fate::link_down : Fate::below_sensitivity);
+    };
+    for (NodeId r : af.reached) {
+      Node& rn = nodes[static_cast<std::size_t>(r)];
+      const phy::RxOutcome out = rn.phy.on_signal_end(f.id, now);
+      if (rn.dcf) {
+        if (out.reason == phy::RxReason::delivered) rn.dcf->rx_end(now, true);
+        else if (out.detected) rn.dcf->rx_end(now, false);
+      }
+      while (cand != f.cand.end() && cand->dst < r) unreached((cand++)->dst);
+      if (cand != f.cand.end() && cand->dst == r) {
+        ++cand;
+        fate_to(r, sink.radio_node_up(r) ? fate_of(out.reason) : Fate::node_down);
+      }
+      sense(rn);
+      arm(rn);
+    }
+    while (cand != f.cand.end()) unreached((cand++)->dst);
+    if (collided) ++stats.frames_collided;
+    Node& s = nodes[static_cast<std::size_t>(f.src)];
+    if (s.dcf) s.dcf->tx_done(now);
+    sense(s);
+    arm(s);
+  }
+};
+
+namespace {
+double bisect_radius(const RadioChannel& ch, double floor_dbm) {
+  // The largest distance at which the mean power (shadowing at +3 sigma) is above floor_dbm.
+  double lo = 0, hi = 1;
+  while (ch.mean_rx_dbm(hi) >= floor_dbm && hi < 1e7) hi *= 2;
+  for (int i = 0; i < 100; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (ch.mean_rx_dbm(mid) >= floor_dbm ? lo : hi) = mid;
+  }
+  return hi;
+}
+}  // namespace
+
+RadioChannel::RadioChannel(Simulation& sim, const RadioConfig& cfg, std::uint64_t seed, Sink& sink) : cfg_(cfg) {
+  if (cfg_.mac == MacKind::ideal) throw std::invalid_argument("RadioChannel: mac is ideal");
+  const phy::OfdmStandard& st = cfg_.standard ? *cfg_.standard : phy::standard_80211a();
+  if (!st.mode_for_rate(cfg_.rate_bps)) throw std::invalid_argument("RadioChannel: the standard has no such rate");
+  cfg_.standard = &st;
+  cfg_.dcf.slot = st.timing.slot;
+  cfg_.dcf.sifs = st.timing.sifs;
+  cfg_.dcf.eifs_minus_difs = phy::eifs(st, 2) - phy::difs(st.timing);
+  // The radius needs the path loss: build it once through a temporary Impl-free call.
+  impl_ = std::make_unique<Impl>(sim, cfg_, seed, sink, 1.0);
+  radius_ = bisect_radius(*this, noise_floor_dbm() - cfg_.interference_cutoff_db - 3.0 * cfg_.shadowing_sigma_db);
+  impl_->radius = radius_;
+  impl_->grid = SpatialHash<NodeId>(radius_);
+}
+
+RadioChannel::~RadioChannel() = default;
+
+double RadioChannel::noise_floor_dbm() const {
+  return phy::w_to_dbm(phy::thermal_noise_w(cfg_.standard->timing.channel_width_hz, cfg_.phy.noise_figure_db));
+}
+double RadioChannel::mean_rx_dbm(double d) const { return cfg_.phy.tx_power_dbm - impl_->path_loss->loss_db(d); }
+Duration RadioChannel::airtime(std::size_t payload_bytes) const {
+  return impl_->airtime_of(static_cast<std::uint32_t>(payload_bytes + cfg_.mac_overhead_bytes));
+}
+
+void RadioChannel::add_node(Point p) {
+  Impl& m = *impl_;
+  const auto id = static_cast<NodeId>(m.nodes.size());
+  m.nodes.emplace_back(&m, id, p, m.grid.cell_of(p.x, p.y), phy::PhyReceiver(cfg_.phy, *cfg_.standard, m.model));
+  Impl::Node& n = m.nodes.back();
+  m.grid.insert(n.cell, id);
+  if (cfg_.mac == MacKind::dcf) {
+    n.dcf.emplace(cfg_.dcf, m.seed, static_cast<std::uint64_t>(id));
+  }
+  ++m.epoch;
+}
+
+void RadioChannel::moved(NodeId id, Point p) {
+  Impl& m = *impl_;
+  Impl::Node& n = m.nodes[static_cast<std::size_t>(id)];
+  n.pos = p;
+  const auto c = m.grid.cell_of(p.x, p.y);
+  m.grid.move(n.cell, c, id);
+  n.cell = c;
+  ++m.epoch;
+}
+
+void RadioChannel::send(NodeId src, std::uint64_t id, std::uint64_t seq, MessageMeta meta, Bytes bytes, Time t_sent,
+                        std::vector<Candidate> candidates) {
+  Impl& m = *impl_;
+  Frame f{id, seq, src, meta, std::move(bytes), t_sent, 0, std::move(candidates)};
+  f.mpdu = static_cast<std::uint32_t>(f.bytes->size() + cfg_.mac_overhead_bytes);
+  if (cfg_.send_jitter.ns() > 0) {
+    RngStream r(m.seed, stream_key("send_jitter", static_cast<std::uint64_t>(src)), seq);
+    const auto delay = Duration::nanoseconds(static_cast<std::int64_t>(r.uniform01() * static_cast<double>(cfg_.send_jitter.ns())));
+    m.sim.schedule_after(delay, [&m, fr = std::move(f)]() mutable { m.enqueue(std::move(fr)); });
+    return;
+  }
+  m.enqueue(std::move(f));
+}
+
+const RadioStats& RadioChannel::stats() const {
+  Impl& m = *impl_;
+  m.stats.busy_ns.assign(m.nodes.size(), 0);
+  for (std::size_t i = 0; i < m.nodes.size(); ++i) {
+    const auto& n = m.nodes[i];
+    const Time to = std::min(n.busy_to, m.sim.now());
+    m.stats.busy_ns[i] = n.busy_ns + static_cast<std::uint64_t>(std::max<std::int64_t>(0, (to - n.busy_from).ns()));
+  }
+  return m.stats;
+}
+
+}  // namespace dmpc::netsim

@@ -1,0 +1,215 @@
+// The shared wireless channel (netsim/radio.hpp, mac/dcf.hpp, mac/tdma.hpp) against the
+// models it must reproduce: airtime on the air, Bianchi's saturated broadcast without
+// backoff doubling, the synchronised one-shot burst, TDMA's collision-free slots, and the
+// keyed draws' independence from thread count and run order.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+#include <numbers>
+
+#include "dmpc/core/simulation.hpp"
+#include "dmpc/core/trace.hpp"
+#include "dmpc/netsim/medium.hpp"
+
+using namespace dmpc;
+using namespace dmpc::netsim;
+
+namespace {
+
+struct Count final : Receiver {
+  std::uint64_t got = 0;
+  void on_receive(const Delivery&) override { ++got; }
+};
+
+// n nodes on a circle of radius 1 m (all in reach of each other, powers equal within
+// 0.1 dB), a logical range that takes them all in, 802.11a at 6 Mb/s, the paper's
+// log-distance path loss, the SINR-threshold rule (no capture: two overlapping frames fail).
+struct Cluster {
+  Simulation sim;
+  NullSink trace;
+  std::unique_ptr<Medium> medium;
+  std::vector<std::unique_ptr<Count>> boxes;
+  Cluster(int n, const RadioConfig& radio, std::uint64_t seed = 7) {
+    MediumConfig c;
+    c.range.range = 100;
+    c.seed = seed;
+    c.radio = radio;
+    medium = std::make_unique<Medium>(sim, c, trace);
+    for (int i = 0; i < n; ++i) {
+      boxes.push_back(std::make_unique<Count>());
+      const double a = 2 * std::numbers::pi * i / n;
+      medium->add_node({std::cos(a), std::sin(a)}, *boxes.back());
+    }
+  }
+  Bytes payload(std::size_t n) const { return std::make_shared<const std::string>(n, 'x'); }
+  // Delivered receptions over all decided ones, so far.
+  double delivery() const {
+    const auto& s = medium->stats();
+    std::uint64_t all = 0;
+    for (auto v : s.fate) all += v;
+    return all ? static_cast<double>(s.fate[0]) / static_cast<double>(all) : 0.0;
+  }
+};
+
+RadioConfig dcf(std::uint32_t cw, bool eifs, mac::AccessRule rule, mac::SlotCounting counting = mac::SlotCounting::dcf) {
+  RadioConfig r;
+  r.dcf.counting = counting;
+  r.mac = MacKind::dcf;
+  r.dcf.cw = cw;
+  r.dcf.eifs = eifs;
+  r.dcf.rule = rule;
+  r.dcf.queue_limit = 0;
+  r.phy.rule = phy::DecisionRule::sinr_threshold;
+  r.phy.sinr_threshold_db = 10;
+  return r;
+}
+
+struct SaturatedCase {
+  int n;
+  std::uint32_t cw;
+};
+
+class Saturated : public ::testing::TestWithParam<SaturatedCase> {};
+
+// Bianchi (2000) with a constant window (broadcast frames are never retried, so CW never
+// doubles): every station transmits in a slot with probability tau = 2 / (CW + 2), and a
+// frame reaches a given receiver iff none of the n - 1 others (the receiver included, half
+// duplex) transmits in the same slot: delivery = (1 - tau)^(n - 1). The model assumes every
+// station waits the same after a busy medium, so EIFS is off. Every node holds a frame at
+// all times (its queue is filled far beyond what the run can send).
+TEST_P(Saturated, BroadcastDeliveryMatchesBianchiWithoutBackoffDoubling) {
+  const auto [n, cw] = GetParam();
+  Cluster c(n, dcf(cw, false, mac::AccessRule::ns3, mac::SlotCounting::edca));
+  const int frames = 1'600'000 / n + 2'000;
+  for (int i = 0; i < n; ++i)
+    for (int k = 0; k < frames; ++k) c.medium->broadcast(i, c.payload(100), {});
+  // Stop while every queue still holds frames (a frame takes >= 242 us on the air + DIFS).
+  const double tau = 2.0 / (cw + 2.0);
+  const double expected = std::pow(1 - tau, n - 1);
+  c.sim.run_until(Time::from_ns(static_cast<std::int64_t>(frames * 0.5 * 250e3)));
+  const double got = c.delivery();
+  EXPECT_NEAR(got, expected, 0.02 * expected) << "got " << got << " expected " << expected << " n " << n << " cw " << cw << " frames " << c.medium->radio()->stats().frames;
+}
+
+INSTANTIATE_TEST_SUITE_P(Channel, Saturated,
+                         ::testing::Values(SaturatedCase{2, 15}, SaturatedCase{5, 15}, SaturatedCase{10, 15}, SaturatedCase{20, 15},
+                                           SaturatedCase{2, 31}, SaturatedCase{5, 31}, SaturatedCase{10, 31}, SaturatedCase{20, 31},
+                                           SaturatedCase{2, 63}, SaturatedCase{5, 63}, SaturatedCase{10, 63},
+                                           SaturatedCase{20, 63}),
+                         [](const auto& info) { return "n" + std::to_string(info.param.n) + "_cw" + std::to_string(info.param.cw); });
+
+struct BurstCase {
+  int n;
+  std::uint32_t cw;
+};
+class Burst : public ::testing::TestWithParam<BurstCase> {};
+
+// A synchronised one-shot burst: every node queues one frame at the same instant and each
+// draws a backoff b uniform in [0, CW] (the always_backoff rule). All count the same idle
+// slots and freeze on the same busy periods, so a frame collides iff another node drew the
+// same b: it reaches a receiver with probability (CW / (CW + 1))^(n - 1). EIFS is off, so
+// that every node waits the same after a busy medium. The bursts are 20 ms apart, long
+// enough for every queue to drain and every post-backoff to run out.
+TEST_P(Burst, DeliveryMatchesTheChanceThatNoOtherNodeDrewTheSameSlot) {
+  const auto [n, cw] = GetParam();
+  Cluster c(n, dcf(cw, false, mac::AccessRule::always_backoff));
+  const int bursts = 60'000 / n;
+  for (int b = 0; b < bursts; ++b)
+    c.sim.schedule_at(Time::from_ns(20'000'000LL * (b + 1)), [&c, n] {
+      for (int i = 0; i < n; ++i) c.medium->broadcast(i, c.payload(100), {});
+    });
+  c.sim.run();
+  const double expected = std::pow(cw / (cw + 1.0), n - 1);
+  EXPECT_NEAR(c.delivery(), expected, 0.02 * expected) << "n " << n << " cw " << cw;
+}
+
+INSTANTIATE_TEST_SUITE_P(Channel, Burst,
+                         ::testing::Values(BurstCase{2, 15}, BurstCase{5, 15}, BurstCase{10, 15}, BurstCase{5, 31},
+                                           BurstCase{10, 63}, BurstCase{20, 63}),
+                         [](const auto& info) { return "n" + std::to_string(info.param.n) + "_cw" + std::to_string(info.param.cw); });
+
+// ns-3's rule for a frame that finds an idle medium and no backoff pending: it goes out
+// DIFS later, without a backoff, so nodes that queue at the same instant always collide;
+// the delay of a lone frame is exactly DIFS + airtime (34 us + 20 us + ceil((16 + 6 +
+// 8 * 136) / 24) * 4 us = 242 us for a 100-byte payload, 136 bytes on the air at 6 Mb/s).
+TEST(Channel, AFrameQueuedOnAnIdleMediumLeavesAfterDifsAndSynchronisedOnesAllCollide) {
+  Cluster lone(2, dcf(15, true, mac::AccessRule::ns3));
+  Time got{};
+  struct At final : Receiver {
+    Simulation* sim;
+    Time* at;
+    void on_receive(const Delivery&) override { *at = sim->now(); }
+  } at;
+  at.sim = &lone.sim;
+  at.at = &got;
+  // Replace node 1's receiver: a fresh medium with the timing receiver.
+  Simulation sim;
+  NullSink trace;
+  MediumConfig mc;
+  mc.range.range = 100;
+  mc.radio = dcf(15, true, mac::AccessRule::ns3);
+  Medium m(sim, mc, trace);
+  Count quiet;
+  at.sim = &sim;
+  m.add_node({0, 0}, quiet);
+  m.add_node({1, 0}, at);
+  sim.schedule_at(Time::from_ns(5'000'000), [&] { m.broadcast(0, lone.payload(100), {}); });  // initial backoffs have run out
+  sim.run();
+  EXPECT_EQ((got - Time::from_ns(5'000'000)).ns(), 242'000);
+  EXPECT_EQ(m.radio()->airtime(100).ns(), 208'000);
+
+  Cluster sync(5, dcf(15, true, mac::AccessRule::ns3));
+  for (int b = 0; b < 20; ++b)
+    sync.sim.schedule_at(Time::from_ns(10'000'000LL * (b + 1)), [&sync] {
+      for (int i = 0; i < 5; ++i) sync.medium->broadcast(i, sync.payload(100), {});
+    });
+  sync.sim.run();
+  EXPECT_EQ(sync.medium->stats().fate[0], 0u);
+  EXPECT_EQ(sync.medium->stats().fate[static_cast<std::size_t>(Fate::half_duplex)] +
+                sync.medium->stats().fate[static_cast<std::size_t>(Fate::collision)] +
+                sync.medium->stats().fate[static_cast<std::size_t>(Fate::preamble_missed)],
+            20u * 5 * 4);
+}
+
+// TDMA: one slot per node, so no two frames ever overlap and every frame is delivered,
+// however synchronised the senders; a frame waits for its node's slot.
+TEST(Channel, TdmaNeverCollidesAndAFrameWaitsForItsNodesSlot) {
+  RadioConfig r;
+  r.mac = MacKind::tdma;
+  r.tdma_slot_bytes = 200;
+  r.tdma_guard = Duration::nanoseconds(10'000);
+  Cluster c(8, r);
+  for (int b = 0; b < 50; ++b)
+    c.sim.schedule_at(Time::from_ns(50'000'000LL * b), [&c] {
+      for (int i = 0; i < 8; ++i)
+        for (int k = 0; k < 3; ++k) c.medium->broadcast(i, c.payload(150), {});
+    });
+  c.sim.run();
+  EXPECT_EQ(c.delivery(), 1.0);
+  EXPECT_EQ(c.medium->stats().fate[0], 50u * 8 * 3 * 7);
+  // A frame larger than the slot cannot be sent.
+  c.medium->broadcast(0, c.payload(300), {});
+  c.sim.run();
+  EXPECT_EQ(c.medium->stats().fate[static_cast<std::size_t>(Fate::mac_queue_full)], 7u);
+}
+
+// Every draw is keyed (backoff, reception, fading): the same seed gives the same fates, and
+// another seed other ones.
+TEST(Channel, TheSameSeedGivesTheSameFatesAndAnotherSeedOthers) {
+  auto run = [](std::uint64_t seed) {
+    RadioConfig r = dcf(15, true, mac::AccessRule::always_backoff);
+    r.fading = FadingKind::rayleigh;
+    Cluster c(10, r, seed);
+    for (int b = 0; b < 200; ++b)
+      c.sim.schedule_at(Time::from_ns(5'000'000LL * (b + 1)), [&c] {
+        for (int i = 0; i < 10; ++i) c.medium->broadcast(i, c.payload(100), {});
+      });
+    c.sim.run();
+    return c.medium->stats().fate;
+  };
+  EXPECT_EQ(run(1), run(1));
+  EXPECT_NE(run(1), run(2));
+}
+
+}  // namespace
