@@ -85,6 +85,8 @@ void convert_controller(const scenario::Controller& c, const Check& C, const Lim
 void convert_solver(const scenario::Scenario& sc, const Check& C, const Limits& lim, RunConfig& rc);
 void convert_timing(const scenario::Timing& t, const Check& C, const Limits& lim, RunConfig& rc);
 void convert_network(const scenario::Network& n, const Check& C, RunConfig& rc);
+// network.channel (scenario_channel.cpp); after timing, called by convert_network.
+void convert_channel(const scenario::Network& n, const Check& C, RunConfig& rc);
 void convert_faults(const scenario::Scenario& sc, const Check& C, const Limits& lim, RunConfig& rc);
 void collect_warnings(const scenario::Scenario& sc, const Check& C, RunConfig& rc);
 

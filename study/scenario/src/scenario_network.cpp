@@ -130,6 +130,7 @@ void convert_network(const scenario::Network& n, const Check& C, RunConfig& rc) 
   m.trace_radius = n.has_trace_radius_m()
                        ? C.real(P({"network", "trace_radius_m"}), n.trace_radius_m(), m.range.range, 2e6, "m (at least range_m)")
                        : 2 * m.range.range;
+  convert_channel(n, C, rc);
 }
 
 void convert_faults(const scenario::Scenario& sc, const Check& C, const Limits& lim, RunConfig& rc) {
