@@ -161,6 +161,7 @@ RunResult run_scenario(const RunConfig& rc, const RunOptions& opt) {
   RunResult res;
   res.messages = medium.stats();
   res.imposed_fates = medium.imposed();
+  res.channel = channel_figures(medium);
   gather_run(res, sim, fp, robots, rc, wall0, opt.keep_states);
   return res;
 }

@@ -67,6 +67,7 @@ summary::Summary to_summary(const RunResult& r) {
   if (m.convergence_time >= 0) s.set_convergence_time_s(m.convergence_time);
   for (double w : m.angular_speed) s.add_angular_speed(w);
   set_messages(*s.mutable_messages(), r);
+  set_channel(s, r);
   s.set_bytes(r.messages.bytes_sent);
   set_stat(*s.mutable_admm()->mutable_primal_residual(), r.primal);
   set_stat(*s.mutable_admm()->mutable_dual_residual(), r.dual);
@@ -261,7 +262,7 @@ std::string summary_text(const RunResult& r) {
                 static_cast<unsigned long long>(r.solves), r.solve_s.mean * 1e6, r.solve_s.p99 * 1e6, r.solve_s.max * 1e6,
                 static_cast<unsigned long long>(r.solve_failures), static_cast<unsigned long long>(r.events),
                 r.fingerprint.c_str());
-  return b;
+  return b + channel_text(r);
 }
 
 }  // namespace dmpc::study

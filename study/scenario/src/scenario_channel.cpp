@@ -15,6 +15,8 @@
 
 namespace dmpc::study::detail {
 
+namespace phy = netsim::phy;
+
 namespace {
 
 const Path kChannel = P({"network", "channel"});

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -41,6 +42,13 @@ struct RunResult {
   std::uint64_t events = 0;
   std::uint64_t trace_records = 0;
   std::uint64_t imposed_fates = 0;  // decisions taken from a recorded network
+  // The shared wireless channel's figures (absent on the ideal channel).
+  struct Channel {
+    std::string mac, phy;
+    netsim::RadioStats stats;
+    double interference_radius_m = 0;
+  };
+  std::optional<Channel> channel;
   std::string fingerprint;
   std::vector<std::string> warnings;  // the scenario's warnings (from the run configuration)
   std::vector<agents::StateRecord> states;  // by time, then robot (empty unless kept: RunOptions)
@@ -67,6 +75,8 @@ struct RunOptions {
 };
 
 RunResult run_scenario(const RunConfig& rc, const RunOptions& opt = {});
+// The shared wireless channel's figures of a medium (nullopt on the ideal channel).
+std::optional<RunResult::Channel> channel_figures(const netsim::Medium& medium);
 
 // What both runtimes (run_scenario and the live mode) gather from their robots after a run.
 using Robots = std::vector<std::unique_ptr<agents::Robot>>;

@@ -29,6 +29,10 @@ std::string reproducible_differences(const summary::Summary& a, const summary::S
 
 // A readable summary for the terminal.
 std::string summary_text(const RunResult& r);
+// The shared wireless channel's part (summary_channel.cpp): the summary's `channel`
+// message and the terminal's `channel` line ("" on the ideal channel).
+void set_channel(summary::Summary& s, const RunResult& r);
+std::string channel_text(const RunResult& r);
 // A time as the terminal texts print it: two decimals ("29.80", "0.10", "1234.50").
 std::string seconds_text(double t);
 
