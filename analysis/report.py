@@ -24,10 +24,24 @@ import tempfile
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
-from dmpc_analysis import run_plots, sweep_plots  # noqa: E402
-from dmpc_analysis.db import readonly_uri  # noqa: E402
-
 PROG = "dmpcsim report"
+
+
+def _require_modules():
+    """The analysis needs numpy and matplotlib: an interpreter without them (DMPC_PYTHON
+    naming a bare Python) gets one line naming the module and the interpreter, exit 2."""
+    import importlib.util
+    for module in ("numpy", "matplotlib"):  # found, not imported: matplotlib's import can talk on stderr
+        if importlib.util.find_spec(module) is None:
+            print(f"{PROG}: error: the Python interpreter {sys.executable} has no module {module}; install it "
+                  f"(Debian: python3-{module}) or set DMPC_PYTHON to an interpreter that has it", file=sys.stderr)
+            sys.exit(2)
+
+
+_require_modules()
+
+from dmpc_analysis import logfile, run_plots, sweep_plots  # noqa: E402
+
 MODES = ["auto", "detail", "aggregated"]
 DEFAULT_BUDGET_MB = 5.0
 
@@ -37,18 +51,10 @@ class Refused(Exception):
 
 
 def kind_of(path):
-    db = sqlite3.connect(readonly_uri(path), uri=True)
     try:
-        names = {r[0] for r in db.execute("SELECT name FROM sqlite_master")}
-    except sqlite3.DatabaseError as e:
-        raise Refused(f"{path}: not an SQLite file ({e})")
-    finally:
-        db.close()
-    if {"run", "records"} <= names:
-        return "run"
-    if {"sweep", "runs", "combinations"} <= names:
-        return "sweep"
-    raise Refused(f"{path}: neither a dmpcsim event log nor sweep results")
+        return logfile.kind_of(path)
+    except logfile.LogError as e:
+        raise Refused(str(e))
 
 
 def budget_mb(text):
@@ -91,14 +97,10 @@ def replay_options(a, env):
 def check_input(p, mode, knob):
     """Everything about the input that can be refused: (kind, source). Opens nothing for
     writing."""
-    if not p.exists():
-        raise Refused(f"{p}: no such file")
-    if p.is_dir():
-        raise Refused(f"{p}: a directory; give a run log or a sweep directory")
-    kind = kind_of(p)
+    kind = kind_of(p)  # refuses what is not a regular file before opening it (logfile.check_path)
     try:
         db = run_plots.open_log(p) if kind == "run" else sweep_plots.open_results(p)
-    except (ValueError, sqlite3.DatabaseError) as e:  # another schema version, tables missing
+    except (ValueError, sqlite3.DatabaseError) as e:  # logfile.LogError: another schema version, a bad value, ...
         raise Refused(str(e) if str(e).startswith(str(p)) else f"{p}: {e}")
     try:
         if kind == "run" and mode == "detail" and run_plots.log_level(db) != "summary":
@@ -191,7 +193,17 @@ def write_report(out, missing, generate):
 
 
 def main(argv=None, env=None):
+    try:
+        return _main(argv, env)
+    except logfile.Interrupted:
+        print(f"{PROG}: error: interrupted; nothing written", file=sys.stderr)
+        return 130
+
+
+def _main(argv, env):
     env = os.environ if env is None else env
+    if argv is None:  # the command line (not a test calling main): signals end it with 130
+        logfile.install_signal_handlers()
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("path", help="run.sqlite, a sweep directory or its results.sqlite")
     ap.add_argument("-o", "--out", required=True, help="the report directory (created if needed)")
@@ -206,12 +218,15 @@ def main(argv=None, env=None):
     out = pathlib.Path(os.path.normpath(a.out))  # newA/../repB is repB, as the shell and dmpcsim read it
     try:
         mode, budget, knob = replay_options(a, env)
-        if p.is_dir():
-            p = p / "results.sqlite"
+        if p.is_dir():  # a sweep directory: its files are checked, named inside it
+            p = logfile.check_sweep_dir(p)
         kind = check_input(p, mode, knob)
         missing = check_output(out)
     except Refused as e:
-        print(f"{PROG}: error: {e}", file=sys.stderr)
+        print(f"{PROG}: error: {logfile.one_line(e)}", file=sys.stderr)
+        return 2
+    except logfile.LogError as e:
+        print(f"{PROG}: error: {logfile.one_line(e)}", file=sys.stderr)
         return 2
 
     def generate(d):
@@ -222,20 +237,27 @@ def main(argv=None, env=None):
     try:
         data = write_report(out, missing, generate)
     except Refused as e:
-        print(f"{PROG}: error: {e}", file=sys.stderr)
+        print(f"{PROG}: error: {logfile.one_line(e)}", file=sys.stderr)
         return 2
     except run_plots.LevelError as e:  # checked above; kept for safety
         print(f"{PROG}: error: {p}: {e}", file=sys.stderr)
         return 2
+    except logfile.LogError as e:  # found while reading a figure's data
+        print(f"{PROG}: error: {logfile.one_line(e)}; nothing written", file=sys.stderr)
+        return 2
     except sqlite3.DatabaseError as e:
-        print(f"{PROG}: error: {p}: cannot read it ({e}); nothing written", file=sys.stderr)
+        print(f"{PROG}: error: {p}: cannot read it ({logfile.one_line(e, 200)}); nothing written", file=sys.stderr)
         return 2
     except OSError as e:
         print(f"{PROG}: error: {out}: cannot write the report ({e.strerror or e}); nothing written", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, logfile.Interrupted):
         print(f"{PROG}: error: interrupted; nothing written", file=sys.stderr)
         return 130
+    except Exception as e:  # noqa: BLE001 - a log from elsewhere must never end in a traceback (issue #30)
+        print(f"{PROG}: error: {p}: cannot make a report from it ({type(e).__name__}: "
+              f"{logfile.one_line(e, 200)}); nothing written", file=sys.stderr)
+        return 2
     replay = data.pop("replay", None)
     for name, note in data.pop("notes", []):
         print(f"{name}: {note}")

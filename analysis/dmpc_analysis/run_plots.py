@@ -4,57 +4,37 @@ Each ``*_data`` function returns exactly what its figure plots, so that tests ca
 the figures against independent SQL queries; each ``plot_*`` function draws one figure
 and returns the data it drew.
 """
-import json
 from collections import defaultdict
 
 import numpy as np
 
 from . import graph
-from .db import open_readonly, save_figure
+from . import logfile
+from .db import save_figure
 
 FATE_ORDER = ["delivered", "random_loss", "burst_loss", "out_of_range", "link_down", "node_down",
               "queue_full", "decode_error"]
 CONVERGENCE_PHI = 0.05  # the summary's convergence threshold (docs/SUMMARY.md)
 
 
-SCHEMA_VERSION = 5  # eventlog::kSchemaVersion: the column names read here (theta1_m_s, ...)
+SCHEMA_VERSION = logfile.SCHEMA_VERSION  # eventlog::kSchemaVersion: the column names read here (theta1_m_s, ...)
 
 
 def open_log(path):
-    db = open_readonly(path, ["run", "records", "messages", "states"],
-                       f"a dmpcsim event log (schema version {SCHEMA_VERSION}; docs/EVENTLOG.md)")
-    try:
-        (version,) = db.execute("SELECT schema_version FROM run").fetchone()
-    except BaseException:
-        db.close()
-        raise
-    if version != SCHEMA_VERSION:
-        db.close()
-        raise ValueError(f"{path}: event-log schema version {version}, this analysis reads version {SCHEMA_VERSION} "
-                         "(docs/EVENTLOG.md); re-run the scenario to get a current log")
-    return db
-
-
-
-# The summary is protobuf's JSON mapping of proto/summary.proto (docs/SUMMARY.md), which
-# writes 64-bit integers as strings ("sent": "52800"). Counts come back as ints here; the
-# string fields (names, the hex fingerprint, warnings) stay strings.
-_SUMMARY_STRINGS = {"scenario", "fingerprint", "warnings"}
+    """The log, validated and read-only (logfile.open_log: every check of issue #30)."""
+    return logfile.open_log(path)
 
 
 def load_summary(text):
-    def fix(obj):
-        return {k: (int(v) if k not in _SUMMARY_STRINGS and isinstance(v, str) and v.lstrip("-").isdigit() else v)
-                for k, v in obj.items()}
-    return json.loads(text, object_hook=fix)
+    """run.summary_json as a dict, counts as ints (protobuf's JSON writes 64-bit integers
+    as strings)."""
+    return logfile.parse_summary("summary_json", text, logfile.MAX_ROBOTS)
 
 
 def log_level(db):
     """What the log keeps (run.db_level; docs/EVENTLOG.md, "Log levels"): full, states or
     summary. A log written before levels existed is full."""
-    if not db.execute("SELECT 1 FROM pragma_table_info('run') WHERE name = 'db_level'").fetchone():
-        return "full"
-    return db.execute("SELECT db_level FROM run WHERE id = 1").fetchone()[0]
+    return logfile.run_row(db)["db_level"]  # checked by logfile.check_run
 
 
 LEVELS = ["summary", "states", "full"]  # each keeps what the ones before it keep
@@ -73,13 +53,16 @@ def require_level(db, needed, what):
     return level
 
 
+NAME_CHARS = 80  # a scenario name in titles and tables: a 200 KB one must not make a 2-million-pixel figure
+
+
 def run_info(db):
-    name, seed, status, fp, events, summary = db.execute(
-        "SELECT scenario_name, seed, status, fingerprint, events, summary_json FROM run WHERE id = 1").fetchone()
+    run = logfile.run_row(db)  # validated by logfile.check_run
+    name, seed, status, fp, events = (run[k] for k in ("scenario_name", "seed", "status", "fingerprint", "events"))
     robots = db.execute("SELECT robot, x0_m, y0_m, radius_m FROM robots ORDER BY robot").fetchall()
     return {
-        "scenario": name, "seed": seed, "status": status, "fingerprint": fp, "events": events,
-        "summary": load_summary(summary) if summary else None,
+        "scenario": logfile.clip(name or "", NAME_CHARS), "seed": seed, "status": status, "fingerprint": fp, "events": events,
+        "summary": run["summary"],
         "robots": len(robots), "radius_m": robots[0][3] if robots else float("nan"),
         "start": [(r[1], r[2]) for r in robots],
         "level": log_level(db),

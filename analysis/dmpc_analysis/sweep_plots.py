@@ -12,7 +12,8 @@ from collections import OrderedDict
 import numpy as np
 
 from . import stats
-from .db import open_readonly, save_figure
+from . import logfile
+from .db import save_figure
 
 METRICS = [
     ("collided", "collision rate", "runs with a collision (fraction)"),
@@ -28,7 +29,7 @@ EMPTY_TEXT = {"convergence_time_s": "no run converged: no convergence time to sh
 
 
 def open_results(path):
-    return open_readonly(path, ["sweep", "axes", "runs", "combinations"], "a dmpcsim sweep results file (docs/SWEEPS.md)")
+    return logfile.open_results(path)
 
 
 def axes(db):
