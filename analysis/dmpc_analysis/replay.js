@@ -594,7 +594,7 @@
     document.getElementById('robot-title').innerHTML =
       '<span class="sw" style="background:' + robotColor(i) + '"></span> cycle ' + p.cycle;
     document.getElementById('robot-state').textContent =
-      'x = ' + fmt(p.x, 3) + ' m, y = ' + fmt(p.y, 3) + ' m, \u03b81 = ' + fmt(p.theta1, 3) + ', \u03b82 = ' + fmt(p.theta2, 3) +
+      'x = ' + fmt(p.x, 3) + ' m, y = ' + fmt(p.y, 3) + ' m, \u03b81 = ' + fmt(p.theta1, 3) + ' m/s, \u03b82 = ' + fmt(p.theta2, 3) + ' m/s' +
       (PHI ? ', \u03c6 = ' + fmt(p.phi, 4) : '') + ' (sample at ' + fmt(p.sample_t, 2) + ' s)';
     plotTheta(i);
     plotResiduals(i);
@@ -690,7 +690,7 @@
     for (let k = 0; k < S; k++) { t.push(T[k]); a.push(TH1[k * N + i]); b.push(TH2[k * N + i]); }
     miniPlot('theta-plot', [{ t: t, y: a, color: robotColor(i), label: '\u03b81' },
                             { t: t, y: b, color: robotColor(i), dash: [4, 3], label: '\u03b82' }],
-             cur.t, { t0: T[0], t1: T[S - 1], title: '\u03b8(t), applied', step: true });
+             cur.t, { t0: T[0], t1: T[S - 1], title: '\u03b8(t) [m/s], applied', step: true });
   }
   function plotResiduals(i) {
     const t = [], p = [], d = [];
@@ -701,7 +701,7 @@
       t.push(CT[c]); p.push(DETAIL && last < 0 ? NaN : PRIMAL[o]); d.push(DETAIL && last < 0 ? NaN : DUAL[o]);
     }
     miniPlot('res-plot', [{ t: t, y: p, color: '#1f5fbf', label: 'primal' }, { t: t, y: d, color: '#e08a00', dash: [4, 3], label: 'dual' }],
-             cur.t, { t0: T[0], t1: T[S - 1], title: 'ADMM residuals after the last iteration (log)', log: true });
+             cur.t, { t0: T[0], t1: T[S - 1], title: 'ADMM residuals [m/s] after the last iteration (log)', log: true });
   }
 
   // OMNeT++-style sequence chart of one cycle: one lane per robot (the selected one and its

@@ -336,7 +336,7 @@ def plot_theta(db, info, outdir, plt):
         ax.plot([], [], ls="-", marker=mk, mfc="none", ms=4, color=c, lw=1, label=f"robot {robot}")
     ax.plot([], [], "k-", lw=1, label="θ1 (solid)")
     ax.plot([], [], "k--", lw=1, label="θ2 (dashed)")
-    paths = _finish(fig, ax, plt, info, outdir, "theta", "Applied parameters θ1 and θ2", "t [s]", "θ (dimensionless)", legend_outside=True)
+    paths = _finish(fig, ax, plt, info, outdir, "theta", "Applied parameters θ1 and θ2", "t [s]", "θ [m/s]", legend_outside=True)
     return paths, th
 
 
@@ -372,7 +372,7 @@ def plot_residuals(db, info, outdir, plt):
         ax.set_ylim(lo, hi)
     if clipped:
         ax.plot([], [], "v", color="gray", ms=5, label=f"below the axis ({clipped} steps)")
-    paths = _finish(fig, ax, plt, info, outdir, "residuals", "ADMM residuals per MPC step", "t [s]", "residual after the last ADMM iteration")
+    paths = _finish(fig, ax, plt, info, outdir, "residuals", "ADMM residuals per MPC step", "t [s]", "residual after the last ADMM iteration [m/s]")
     return paths, (t, p, d)
 
 
