@@ -388,6 +388,9 @@ def check_values(conn, tables, n):
             # CASE: SQLite's AND does not promise to skip json_type on text that is not JSON
             checks.append(("decisions", "CASE WHEN decisions IS NULL THEN 1 WHEN json_valid(decisions) "
                                         "THEN json_type(decisions) = 'array' ELSE 0 END"))
+        if table in ("fates", "message_kinds"):  # the viewer stores codes as bytes
+            key = "fate" if table == "fates" else "kind"
+            checks.append((key, f"{key} BETWEEN 0 AND 255"))
         if table == "topology":
             checks.append(("a", f"a IS NULL OR a BETWEEN 0 AND {n} - 1"))
             checks.append(("b", f"b IS NULL OR b BETWEEN 0 AND {n} - 1"))

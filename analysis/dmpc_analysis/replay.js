@@ -34,6 +34,8 @@
   const S = T.length;
   const CYC = dec(D.cycles), CT = dec(D.cycle_t), C = CYC.length;
   const NB = dec(D.nb), ITERS = dec(D.iters);
+  // messages thrown away as stale per (kept) cycle: shown beside the losses
+  const STALE_C = D.stale_per_cycle ? dec(D.stale_per_cycle) : new Uint32Array(C);
   const PRIMAL = dec(D.primal), DUAL = dec(D.dual);
   const PROX = { k: dec(D.prox.k), i: dec(D.prox.i), j: dec(D.prox.j), d: dec(D.prox.d) };
   const proxOff = new Uint32Array(S + 1);  // proximity rows per sample
@@ -68,8 +70,11 @@
   const sampleAt = t => Math.max(0, upper(T, t));
   const cycleAt = t => Math.max(0, upper(CT, t));
   const num = v => (Number.isFinite(v) ? v : null);
-  const isLoss = f => f >= 2;  // every fate but delivered (0) and out_of_range (1)
+  // Fates by code, from the log's fates table (M.fates): every one but delivered and
+  // out_of_range is a loss, also one added to the simulator after this page was written.
   const fateName = f => FATES[f] || 'unknown';
+  const isLossName = name => name !== 'delivered' && name !== 'out_of_range';
+  const isLoss = f => isLossName(fateName(f));
   // A phase of a cycle: -1 the beacons, k >= 0 the update and consensus messages of ADMM iteration k.
   const phaseOf = b => (MSG.kind[b] === 1 ? -1 : MSG.iter[b]);
 
@@ -118,13 +123,13 @@
     }
     return { t: t, sample_t: T[k], cycle: C ? CYC[c] : null, cycle_t: C ? CT[c] : null, iteration: phase,
              mode: M.mode, cycle_stride: M.cycle_stride, positions: positions, edges: C ? edgesOf(c, phase) : [],
-             out_of_range_total: AGG ? AGG.oor[c] : undefined, collisions: collisions, near_misses: near_misses };
+             out_of_range_total: AGG ? AGG.oor[c] : undefined, collisions: collisions, near_misses: near_misses,
+             stale: C ? STALE_C[c] : 0 };
   }
 
   // ---- colours -----------------------------------------------------------------------
-  const FATE_COLOR = { delivered: '#2e9e3e', out_of_range: '#a0a0a0', random_loss: '#e0201b', burst_loss: '#b0179c',
-                       link_down: '#7a4a12', node_down: '#ff6f00', queue_full: '#d4a000', decode_error: '#00838f',
-                       unknown: '#000000' };
+  // One colour per fate of the log's table, chosen by replay.py (logdata.fate_color).
+  const FATE_COLOR = Object.assign({ unknown: '#000000' }, M.fate_colors);
   const PALETTE = ['#1f5fbf', '#e08a00', '#138d90', '#6a3fb5', '#a0522d', '#c2185b', '#37474f', '#7cb342',
                    '#0097a7', '#5d4037'];
   function robotColor(i) {
@@ -376,16 +381,21 @@
     stripBase.width = W; stripBase.height = H;
     const g = stripBase.getContext('2d');
     g.fillStyle = '#fff'; g.fillRect(0, 0, W, H);
-    let maxShare = 0;
-    for (let c = 0; c < C; c++) maxShare = Math.max(maxShare, lossShare[c]);
+    let maxShare = 0, maxStale = 0;
+    for (let c = 0; c < C; c++) { maxShare = Math.max(maxShare, lossShare[c]); maxStale = Math.max(maxStale, STALE_C[c]); }
     for (let c = 0; c < C; c++) {
       const x0 = Math.floor(c * W / C), w = Math.max(1, Math.floor((c + 1) * W / C) - x0);
       const h = maxShare ? Math.round((H - 12) * lossShare[c] / maxShare) : 0;
       g.fillStyle = 'rgba(224,32,27,0.65)'; g.fillRect(x0, H - h, w, h);
       if (proxMark[c]) { g.fillStyle = proxMark[c] === 2 ? '#8b0000' : '#ff9800'; g.fillRect(x0, 0, w, 8); }
+      if (STALE_C[c]) {  // stale messages: a blue tick under the axis, its height their count
+        const hs = Math.max(1, Math.round(6 * STALE_C[c] / maxStale));
+        g.fillStyle = '#1f5fbf'; g.fillRect(x0, H - hs, w, hs);
+      }
     }
     g.font = '10px sans-serif';
-    const label = 'share of decisions lost per cycle, out of range aside (max ' + (100 * maxShare).toFixed(0) + '%)';
+    const label = 'share of decisions lost per cycle, out of range aside (max ' + (100 * maxShare).toFixed(0) + '%)' +
+      (M.stale_total ? '; blue: stale messages thrown away (' + M.stale_total + ' in all)' : '');
     g.fillStyle = 'rgba(255,255,255,0.8)'; g.fillRect(2, 10, g.measureText(label).width + 4, 12);
     g.fillStyle = '#333'; g.fillText(label, 4, 20);
   })();
@@ -406,6 +416,7 @@
     document.getElementById('clock').textContent =
       't = ' + st.t.toFixed(2) + ' s  cycle ' + st.cycle + '/' + (C ? CYC[C - 1] : 0) +
       (M.cycle_stride > 1 ? ' (+' + (M.cycle_stride - 1) + ' aggregated)' : '') + '  ' + phaseLabel(cur.phase) +
+      '  lost ' + (C ? (100 * lossShare[cur.c]).toFixed(0) : 0) + '%, stale ' + st.stale +
       (cur.playing ? '  (playing ' + cur.speed + '\u00d7)' : '');
     slider.value = cur.c;
   }
@@ -582,9 +593,11 @@
   }
 
   const fmt = (v, d) => (v === null || v === undefined ? '–' : (+v).toFixed(d));
-  const SHORT = { delivered: '\u2713', out_of_range: '\u00b7', random_loss: '\u2717RL', burst_loss: '\u2717BL',
-                  link_down: '\u2717LD', node_down: '\u2717ND', queue_full: '\u2717QF', decode_error: '\u2717DE',
-                  missing: '?', unknown: '\u2717?' };
+  // A loss is shown as \u2717 and its name's initials (a random loss RL, a link down LD, ...),
+  // for every fate of the log's table.
+  const initials = f => f.split('_').map(w => w.charAt(0).toUpperCase()).join('');
+  const SHORT = { delivered: '\u2713', out_of_range: '\u00b7', missing: '?', unknown: '\u2717?' };
+  for (const f of FATES) if (isLossName(f)) SHORT[f] = '\u2717' + initials(f);
   const cellClass = f => (f === 'delivered' ? 'f-delivered' : f === 'out_of_range' ? 'f-oor' : f === 'missing' ? 'f-missing' : 'f-lost');
   function esc(s) { return String(s).replace(/[&<>"]/g, ch => ({ '&': '&amp;', '<': '&lt;', '>': '&gt;', '"': '&quot;' }[ch])); }
 
@@ -630,7 +643,9 @@
         h += '</tr>';
       }
       if (!senders.length) h += '<tr><td colspan="' + (cols.length + 1) + '" class="muted">no robot within range this cycle: nothing expected, nothing received</td></tr>';
-      box.innerHTML = h + '</table><div class="muted">\u2713 delivered, \u2717 lost (RL random, BL burst, LD link down, ND node down, QF queue full, DE decode error), \u00b7 out of range, ? expected but not sent</div>';
+      box.innerHTML = h + '</table><div class="muted">\u2713 delivered, \u2717 lost (' +
+        FATES.filter(isLossName).map(f => initials(f) + ' ' + f.replace(/_/g, ' ')).join(', ') +
+        '), \u00b7 out of range, ? expected but not sent</div>';
     } else {
       sum.innerHTML = '<b>Inbox</b> (aggregated over ' + (M.cycle_stride > 1 ? M.cycle_stride + ' cycles' : 'the cycle') +
         ': decisions per sender and fate)';
@@ -798,7 +813,7 @@
   const legend = document.getElementById('legend');
   const li = (color, text, dash) => '<span><span class="k" style="border-top-color:' + color + ';' + (dash ? 'border-top-style:dashed' : '') + '"></span>' + esc(text) + '</span>';
   legend.innerHTML = li('#111', 'curve \u03c6 = 0') + li(FATE_COLOR.delivered, 'delivered (half-line from the sender)') +
-    ['random_loss', 'burst_loss', 'link_down', 'node_down', 'queue_full', 'decode_error'].map(f => li(FATE_COLOR[f], f.replace('_', ' '))).join('') +
+    FATES.filter(isLossName).map(f => li(FATE_COLOR[f], f.replace(/_/g, ' '))).join('') +
     li(FATE_COLOR.out_of_range, 'out of range (not a loss)' + (SHOW_OOR ? '' : ': hidden above 60 robots'), true) +
     li('#c00000', 'collision (< 2r)') + li('#ff9800', 'near miss (safety circle; < ' + M.near_miss_factor + '\u00b72r)') +
     '<span class="muted">each robot draws the half of an edge next to it: its messages to the other robot, the delivered share in green from the sender, then the lost share in the colour of the most frequent cause; circles: safety radius r; trails: last ' + TRAIL_S + ' s; wheel zooms, drag pans, double-click resets</span>';
@@ -827,6 +842,14 @@
     cycles: () => Array.from(CYC),
     cycleTimes: () => Array.from(CT),
   };
-  draw();
+  // replay.html#t=30 opens at t = 30 s (a link to a moment of the run); so does changing the hash.
+  function seekHash() {
+    const m = /^#t=([0-9]*\.?[0-9]+)$/.exec(location.hash);
+    if (!m) return false;
+    seek(Math.min(Math.max(parseFloat(m[1]), S ? T[0] : 0), S ? T[S - 1] : 0));
+    return true;
+  }
+  window.addEventListener('hashchange', seekHash);
+  if (!seekHash()) draw();
   window.replay.ready = true;
 })();

@@ -14,7 +14,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from .run_plots import field_grid, open_log, require_level, run_info
+from .logdata import fate_color, fate_names, field_grid, kind_names, open_log, require_level, run_info
 
 HERE = pathlib.Path(__file__).resolve().parent
 # The page without its data: the template and the script, and a margin for the title.
@@ -22,11 +22,13 @@ TEMPLATE_BYTES = len((HERE / "replay.html").read_bytes()) + len((HERE / "replay.
 # The default budget for replay.html, in bytes (docs/VIEWER.md). Above it the message
 # detail is replaced by aggregates per MPC cycle and directed edge.
 BUDGET_BYTES = 5_000_000
-FATES = ["delivered", "out_of_range", "random_loss", "burst_loss", "link_down", "node_down", "queue_full",
-         "decode_error"]
-KINDS = ["unspecified", "beacon", "update", "consensus"]
 NEAR_MISS_FACTOR = 1.1  # a near miss: 2r <= distance < 1.1 * 2r (a collision: below 2r)
-SPECIAL_FATE = 255       # a fate code that the fates table does not name
+OUT_OF_RANGE = 1         # fates code 1 (logfile.check_values requires it): not a loss
+
+
+def dense_names(names):
+    """{code: name} as a list indexed by code (a gap: 'code_<k>')."""
+    return [names.get(k, f"code_{k}") for k in range(max(names, default=-1) + 1)]
 
 
 def _b64(a):
@@ -118,7 +120,7 @@ def _prox_arrays(prox, ks):
 def _messages(db, cycle_index):
     """Broadcasts in (cycle, send order), each with its receiver decisions in record order.
     Returns (broadcast columns, decision columns, orphan decision count)."""
-    fate_code = {name: code for code, name in db.execute("SELECT fate, name FROM fates")}
+    fate_code = {name: code for code, name in fate_names(db).items()}
     bc = defaultdict(list)
     dec = defaultdict(list)
     orphans = 0
@@ -143,7 +145,7 @@ def _messages(db, cycle_index):
             continue
         bc["ndec"][-1] += 1
         dec["dst"].append(dst)
-        dec["fate"].append(fate_code.get(fate, SPECIAL_FATE))
+        dec["fate"].append(fate_code[fate])  # messages joins the fates table: every name has a code
         dec["delay"].append(np.nan if delay_s is None else delay_s)
     return bc, dec, orphans
 
@@ -156,21 +158,22 @@ def _counts(counts):
     return enc(counts, "u1" if top <= 0xFF else "u2" if top <= 0xFFFF else "u4")
 
 
-def _aggregate(bc, dec, kept, n):
+def _aggregate(bc, dec, kept, n, nf):
     """Per kept cycle and directed edge (src, dst): decision counts per fate code, over the cycles from that kept cycle up to the next one, for the edges with at
     least one decision other than out_of_range; and the out_of_range count per kept cycle.
-    `kept`: the indices of the kept cycles, ascending, starting at 0."""
+    `kept`: the indices of the kept cycles, ascending, starting at 0; `nf`: the number of
+    fate codes (the fates table's largest + 1)."""
     ndec = np.asarray(bc["ndec"], dtype=np.int64)
     src = np.repeat(np.asarray(bc["src"], dtype=np.int64), ndec)
     block = np.searchsorted(np.asarray(kept), np.repeat(np.asarray(bc["cycle"], dtype=np.int64), ndec), side="right") - 1
     dst = np.asarray(dec["dst"], dtype=np.int64)
-    fate = np.minimum(np.asarray(dec["fate"], dtype=np.int64), len(FATES) - 1)  # unnamed codes count as the last
+    fate = np.asarray(dec["fate"], dtype=np.int64)
     nk = len(kept)
-    oor = np.bincount(block[fate == 1], minlength=nk)
+    oor = np.bincount(block[fate == OUT_OF_RANGE], minlength=nk)
     key = (block * n + src) * n + dst
     keys, inverse = np.unique(key, return_inverse=True)
-    counts = np.bincount(inverse * len(FATES) + fate, minlength=len(keys) * len(FATES)).reshape(-1, len(FATES))
-    keep = counts.sum(1) > counts[:, 1]
+    counts = np.bincount(inverse * nf + fate, minlength=len(keys) * nf).reshape(-1, nf)
+    keep = counts.sum(1) > counts[:, OUT_OF_RANGE]
     keys, counts = keys[keep], counts[keep]
     kb, ks, kd = keys // (n * n), (keys // n) % n, keys % n
     offsets = np.concatenate([[0], np.cumsum(np.bincount(kb, minlength=nk))])
@@ -183,26 +186,25 @@ def _aggregate(bc, dec, kept, n):
     }
 
 
-def _aggregate_counts(db, cycle_index, kept, n):
+def _aggregate_counts(db, cycle_index, kept, n, nf):
     """_aggregate's result from a log of level states: its message_counts (per cycle, kind,
     edge and fate; out_of_range per sender) hold exactly what the aggregates sum."""
     kept = np.asarray(kept)
     nk = len(kept)
     oor = np.zeros(nk, dtype=np.int64)
-    per = defaultdict(lambda: np.zeros(len(FATES), dtype=np.int64))
-    for cycle, src, dst, fate, k in db.execute(
-            "SELECT m.cycle, m.src, m.dst, f.name, sum(m.messages) FROM message_counts m JOIN fates f ON f.fate = m.fate "
-            "GROUP BY m.cycle, m.src, m.dst, f.name"):
+    per = defaultdict(lambda: np.zeros(nf, dtype=np.int64))
+    for cycle, src, dst, code, k in db.execute(
+            "SELECT m.cycle, m.src, m.dst, m.fate, sum(m.messages) FROM message_counts m JOIN fates f ON f.fate = m.fate "
+            "GROUP BY m.cycle, m.src, m.dst, m.fate"):
         if cycle not in cycle_index:
             continue
         b = int(np.searchsorted(kept, cycle_index[cycle], side="right") - 1)
-        code = FATES.index(fate) if fate in FATES else len(FATES) - 1
-        if code == 1:
+        if code == OUT_OF_RANGE:
             oor[b] += k
         elif dst is not None:
             per[(b, src, dst)][code] += k
     keys = sorted(per)
-    counts = np.array([per[k] for k in keys], dtype=np.int64).reshape(-1, len(FATES))
+    counts = np.array([per[k] for k in keys], dtype=np.int64).reshape(-1, nf)
     kb = np.array([k[0] for k in keys], dtype=np.int64)
     offsets = np.concatenate([[0], np.cumsum(np.bincount(kb, minlength=nk))])
     return {
@@ -226,6 +228,8 @@ def replay_data(db, mode="auto", budget_bytes=BUDGET_BYTES):
     if level != "full":
         mode = "aggregated"  # from message_counts
     info = run_info(db)
+    fates = dense_names(fate_names(db))
+    kinds = dense_names(kind_names(db))
     n = info["robots"]
     radius = info["radius_m"]
     robots = db.execute("SELECT robot, x0_m, y0_m FROM robots ORDER BY robot").fetchall()
@@ -279,8 +283,10 @@ def replay_data(db, mode="auto", budget_bytes=BUDGET_BYTES):
                      "fingerprint": info["fingerprint"], "robots": n, "radius_m": radius, "n_max": n_max,
                      "mode": "detail" if detail else "aggregated", "budget_bytes": budget_bytes,
                      "cycle_stride": stride,
-                     "fates": FATES, "kinds": KINDS, "near_miss_factor": NEAR_MISS_FACTOR, "bbox": bbox,
-                     "orphan_decisions": orphans, "summary": info["summary"]},
+                     "fates": fates, "kinds": kinds,
+                     "fate_colors": {f: fate_color(f, code=k) for k, f in enumerate(fates)},
+                     "near_miss_factor": NEAR_MISS_FACTOR, "bbox": bbox,
+                     "orphan_decisions": orphans, "summary": info["summary"], "stale_total": len(stale)},
             "start": [[r[1], r[2]] for r in robots],
             "curve": _curve(grid),
             "times": enc(times_ns[ks] * 1e-9, "f8"),
@@ -295,6 +301,10 @@ def replay_data(db, mode="auto", budget_bytes=BUDGET_BYTES):
             "prox": _prox_arrays(prox, ks),
             "topology": topo,
             "down": down,
+            # messages thrown away as stale (msg.stale: arrived after their waiting window)
+            # per kept cycle (a block of `stride` cycles), in both modes, beside the losses
+            "stale_per_cycle": enc(np.bincount(np.searchsorted(kept, [s[0] for s in stale], side="right") - 1,
+                                               minlength=len(kept)) if stale else np.zeros(len(kept)), "u4"),
         }
         if grid is not None:
             gx, gy, gphi = grid
@@ -318,7 +328,8 @@ def replay_data(db, mode="auto", budget_bytes=BUDGET_BYTES):
             last = (np.maximum(iters, 1) - 1)[kept]
             d["primal"] = enc(np.take_along_axis(primal[kept], last[:, :, None], 2)[:, :, 0], "f4")
             d["dual"] = enc(np.take_along_axis(dual[kept], last[:, :, None], 2)[:, :, 0], "f4")
-            d["agg"] = _aggregate(bc, dec, kept, n) if level == "full" else _aggregate_counts(db, cycle_index, kept, n)
+            d["agg"] = (_aggregate(bc, dec, kept, n, len(fates)) if level == "full"
+                        else _aggregate_counts(db, cycle_index, kept, n, len(fates)))
         return d
 
     fits = lambda d: len(json.dumps(d)) <= budget_bytes - TEMPLATE_BYTES  # noqa: E731

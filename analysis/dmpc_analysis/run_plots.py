@@ -8,65 +8,13 @@ from collections import defaultdict
 
 import numpy as np
 
-from . import graph
-from . import logfile
+from . import graph, logfile, replay
 from .db import save_figure
+# What replay.py reads too (one shared module, so that the two do not import each other):
+from .logdata import (FATE_COLORS, LEVELS, NAME_CHARS, SCHEMA_VERSION, LevelError, fate_color,  # noqa: F401
+                      fate_names, field_grid, load_summary, log_level, open_log, require_level, run_info)
 
-FATE_ORDER = ["delivered", "random_loss", "burst_loss", "out_of_range", "link_down", "node_down",
-              "queue_full", "decode_error"]
 CONVERGENCE_PHI = 0.05  # the summary's convergence threshold (docs/SUMMARY.md)
-
-
-SCHEMA_VERSION = logfile.SCHEMA_VERSION  # eventlog::kSchemaVersion: the column names read here (theta1_m_s, ...)
-
-
-def open_log(path):
-    """The log, validated and read-only (logfile.open_log: every check of issue #30)."""
-    return logfile.open_log(path)
-
-
-def load_summary(text):
-    """run.summary_json as a dict, counts as ints (protobuf's JSON writes 64-bit integers
-    as strings)."""
-    return logfile.parse_summary("summary_json", text, logfile.MAX_ROBOTS)
-
-
-def log_level(db):
-    """What the log keeps (run.db_level; docs/EVENTLOG.md, "Log levels"): full, states or
-    summary. A log written before levels existed is full."""
-    return logfile.run_row(db)["db_level"]  # checked by logfile.check_run
-
-
-LEVELS = ["summary", "states", "full"]  # each keeps what the ones before it keep
-
-
-class LevelError(ValueError):
-    """An analysis that the log's level cannot serve; names the level it needs."""
-
-
-def require_level(db, needed, what):
-    level = log_level(db)
-    if LEVELS.index(level) < LEVELS.index(needed):
-        levels = " or ".join(f"'{x}'" for x in LEVELS[LEVELS.index(needed):])
-        raise LevelError(f"{what} needs a log of level {levels}, but this log is of level '{level}' "
-                         f"(dmpcsim run --db-level; docs/EVENTLOG.md, \"Log levels\")")
-    return level
-
-
-NAME_CHARS = 80  # a scenario name in titles and tables: a 200 KB one must not make a 2-million-pixel figure
-
-
-def run_info(db):
-    run = logfile.run_row(db)  # validated by logfile.check_run
-    name, seed, status, fp, events = (run[k] for k in ("scenario_name", "seed", "status", "fingerprint", "events"))
-    robots = db.execute("SELECT robot, x0_m, y0_m, radius_m FROM robots ORDER BY robot").fetchall()
-    return {
-        "scenario": logfile.clip(name or "", NAME_CHARS), "seed": seed, "status": status, "fingerprint": fp, "events": events,
-        "summary": run["summary"],
-        "robots": len(robots), "radius_m": robots[0][3] if robots else float("nan"),
-        "start": [(r[1], r[2]) for r in robots],
-        "level": log_level(db),
-    }
 
 
 # ---- data ----------------------------------------------------------------------------
@@ -83,16 +31,6 @@ def _per_robot(db, columns):
 def trajectories_data(db):
     """Per robot: arrays t_s, x_m, y_m."""
     return _per_robot(db, ["t_s", "x_m", "y_m"])
-
-
-def field_grid(db):
-    rows = db.execute("SELECT ix, iy, x_m, y_m, phi FROM field_grid ORDER BY iy, ix").fetchall()
-    if not rows:
-        return None
-    nx = max(r[0] for r in rows) + 1
-    ny = max(r[1] for r in rows) + 1
-    a = np.array(rows, dtype=float)
-    return a[:, 2].reshape(ny, nx), a[:, 3].reshape(ny, nx), a[:, 4].reshape(ny, nx)
 
 
 def common_samples(db):
@@ -172,7 +110,9 @@ def fates_data(db, bin_s=1.0):
     counts = {}
     for b, fate, n in rows:
         counts.setdefault(fate, np.zeros(nb))[b] = n
-    fates = [f for f in FATE_ORDER if f in counts] + sorted(f for f in counts if f not in FATE_ORDER)
+    # in the order of the log's fates table (by code), then any name it does not list
+    order = list(fate_names(db).values())
+    fates = [f for f in order if f in counts] + sorted(f for f in counts if f not in order)
     return np.arange(nb) * bin_s, {f: counts[f] for f in fates}
 
 
@@ -239,7 +179,36 @@ def graph_data(db):
     return (np.array([start[c] * 1e-9 for c in cycles]), np.array([len(e) for e in es]), np.array(l2), es)
 
 
+def fault_times(db):
+    """The scripted faults of the run (the topology table: link_down, node_crash, partition,
+    heal, ...), as [(t_s, label)] in time order."""
+    out = []
+    for t_ns, kind, a, b in db.execute("SELECT t_ns, kind, a, b FROM topology ORDER BY t_ns, event_seq"):
+        who = "" if kind in ("partition", "heal") else f" {a}" if kind.startswith("node") else f" {a}-{b}"
+        out.append((t_ns * 1e-9, logfile.clip(f"{kind}{who}", 30)))
+    return out
+
+
+def component_counts(n, edge_sets):
+    """The number of connected components of each graph (graph.components): 1 when the
+    team is connected."""
+    return np.array([graph.components(n, e)[1] for e in edge_sets], dtype=np.int64)
+
+
 # ---- figures -------------------------------------------------------------------------
+
+def mark_faults(axes, faults, legend=True):
+    """A dotted vertical line at each fault time on each time axis, its label at the top
+    of the first, and one legend entry."""
+    for k, ax in enumerate(axes):
+        for t, label in faults:
+            ax.axvline(t, color="#6a1b9a", ls=":", lw=1.2, zorder=1)
+            if k == 0:
+                ax.annotate(label, (t, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -2),
+                            textcoords="offset points", fontsize=7, color="#6a1b9a", va="top", rotation=90)
+    if faults and legend:
+        axes[0].plot([], [], color="#6a1b9a", ls=":", lw=1.2, label="fault (topology)")
+
 
 def _title(info, what):
     return f"{what}: {info['scenario']} (seed {info['seed']})"
@@ -263,8 +232,7 @@ def _finish(fig, ax, plt, info, outdir, name, title, xlabel, ylabel, legend_outs
 # another (all robots end on the curve) stay distinguishable in print and for colour-blind readers.
 LINE_STYLES = ["-", "--", "-.", ":"]
 MARKERS = ["o", "s", "^", "v", "D", "P", "X", "*", "<", ">"]
-FATE_COLORS = {"delivered": "#2e9e3e", "out_of_range": "#a0a0a0", "random_loss": "#e0201b", "burst_loss": "#b0179c",
-               "link_down": "#7a4a12", "node_down": "#ff6f00", "queue_full": "#d4a000", "decode_error": "#00838f"}
+
 
 
 def line_style(k, colors):
@@ -336,6 +304,7 @@ def plot_theta(db, info, outdir, plt):
         ax.plot([], [], ls="-", marker=mk, mfc="none", ms=4, color=c, lw=1, label=f"robot {robot}")
     ax.plot([], [], "k-", lw=1, label="θ1 (solid)")
     ax.plot([], [], "k--", lw=1, label="θ2 (dashed)")
+    mark_faults([ax], fault_times(db))
     paths = _finish(fig, ax, plt, info, outdir, "theta", "Applied parameters θ1 and θ2", "t [s]", "θ [m/s]", legend_outside=True)
     return paths, th
 
@@ -345,6 +314,7 @@ def plot_min_distance(db, info, outdir, plt):
     fig, ax = plt.subplots(figsize=(7.5, 3.6))
     ax.plot(t, d, lw=1.2, label="min pairwise distance")
     ax.axhline(2 * info["radius_m"], color="r", ls="--", lw=1, label=f"2r = {2 * info['radius_m']:g} m (collision below)")
+    mark_faults([ax], fault_times(db))
     paths = _finish(fig, ax, plt, info, outdir, "min_distance", "Minimum distance between robots", "t [s]", "distance [m]")
     return paths, (t, d)
 
@@ -357,6 +327,7 @@ def plot_phi(db, info, outdir, plt):
         plot_log_clipped(ax, t, m, lo, lw=1.2, label="max over robots of |φ(x_i)|")
         ax.set_ylim(lo, hi)
     ax.axhline(CONVERGENCE_PHI, color="gray", ls=":", lw=1, label=f"convergence threshold {CONVERGENCE_PHI:g}")
+    mark_faults([ax], fault_times(db))
     paths = _finish(fig, ax, plt, info, outdir, "max_phi", "Distance to the curve", "t [s]", "max |φ| (curve units)")
     return paths, (t, m)
 
@@ -372,6 +343,7 @@ def plot_residuals(db, info, outdir, plt):
         ax.set_ylim(lo, hi)
     if clipped:
         ax.plot([], [], "v", color="gray", ms=5, label=f"below the axis ({clipped} steps)")
+    mark_faults([ax], fault_times(db))
     paths = _finish(fig, ax, plt, info, outdir, "residuals", "ADMM residuals per MPC step", "t [s]", "residual after the last ADMM iteration [m/s]")
     return paths, (t, p, d)
 
@@ -384,7 +356,8 @@ def plot_fates(db, info, outdir, plt):
     offered = {f: v for f, v in counts.items() if f != "out_of_range"}
     if offered:
         a1.stackplot(t, *offered.values(), labels=list(offered), step="post",
-                     colors=[FATE_COLORS.get(f, "k") for f in offered])
+                     colors=[fate_color(f, db) for f in offered])
+    mark_faults([a1, a2], fault_times(db))
     a1.set_ylabel("decisions per second")
     a1.set_title(_title(info, "Message fates: delivered and lost (by cause)"))
     a1.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
@@ -402,14 +375,21 @@ def plot_fates(db, info, outdir, plt):
 
 def plot_graph(db, info, outdir, plt):
     t, ne, l2, edges = graph_data(db)
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 5.0), sharex=True)
+    comps = component_counts(info["robots"], edges)
+    fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(7.5, 6.4), sharex=True)
+    faults = fault_times(db)
+    mark_faults([a1, a2, a3], faults)
     a1.step(t, ne, where="post", lw=1, label="edges (beacon delivered either way)")
     a1.set_ylabel("edges")
     a1.legend(fontsize=8)
     a2.step(t, l2, where="post", lw=1, color="C1", label="algebraic connectivity λ₂")
     a2.set_ylabel("λ₂ of the Laplacian")
-    a2.set_xlabel("t [s]")
     a2.legend(fontsize=8)
+    a3.step(t, comps, where="post", lw=1, color="C2",
+            label=f"connected components (1: connected; most {comps.max() if len(comps) else 0})")
+    a3.set_ylabel("components")
+    a3.set_xlabel("t [s]")
+    a3.legend(fontsize=8)
     a1.set_title(_title(info, "Communication graph per MPC step"))
     paths = save_figure(fig, outdir, "comm_graph")
     plt.close(fig)
@@ -423,7 +403,7 @@ FIGURES = [
     ("max_phi", "max |φ| over time", plot_phi),
     ("residuals", "ADMM primal and dual residuals (log scale)", plot_residuals),
     ("message_fates", "Message fates over time: delivered and lost, stacked by cause; out of range (not a loss) apart", plot_fates),
-    ("comm_graph", "Communication graph: edges and algebraic connectivity λ₂", plot_graph),
+    ("comm_graph", "Communication graph: edges, algebraic connectivity λ₂ and connected components", plot_graph),
 ]
 
 
@@ -456,6 +436,10 @@ def summary_rows(info):
                 lost = {k: n for k, n in g("messages", "dropped").items() if k != "out_of_range" and n}
                 rows.append(("lost (by cause)", f"{sum(lost.values())}" + (
                     " (" + ", ".join(f"{k} {n}" for k, n in lost.items()) + ")" if lost else "")))
+                # beside the losses: delivered, but after the robot had left the message's cycle
+                stale = g("messages", "stale")
+                rows.append(("stale (delivered after their waiting window, thrown away)",
+                             "none" if stale is None else stale))
     return rows
 
 
@@ -500,7 +484,6 @@ def _report(db, path, outdir, replay_mode, replay_budget):
             continue
         data[name] = d
         figs.append((caption, paths[0].name, paths[1].name))
-    from . import replay
     links = []
     try:
         size, mode = replay.write_replay(db, outdir / "replay.html", replay_mode, replay_budget or replay.BUDGET_BYTES)

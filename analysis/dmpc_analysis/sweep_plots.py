@@ -13,6 +13,7 @@ import numpy as np
 
 from . import stats
 from . import logfile
+from .logfile import clip
 from .db import save_figure
 
 METRICS = [
@@ -119,10 +120,22 @@ def _norm(label):
     return _fmt(v)
 
 
+def shown(label, limit=40):
+    """A value label as a tick or legend shows it: a string value keeps its quotes in
+    results.sqlite and results.csv ('"bernoulli"', the text format's), not on a figure;
+    clipped (a label from elsewhere can be any length)."""
+    label = str(label)
+    if len(label) >= 2 and label[0] == label[-1] == '"':
+        label = label[1:-1]
+    return clip(label, limit)
+
+
 def plot(db, ax_list, metric, title, ylabel, x_axis, lines, pooled, outdir, plt, sweep_name):
     data = series(db, ax_list, metric, x_axis, lines)
     xlabels = next(iter(data.values()))[0]
     xs = [_num(l) for l in xlabels]
+    # A categorical axis (a string-valued field such as network.loss.model): its values
+    # have no order, so its points are not joined by lines nor by a band between them.
     numeric = all(v is not None for v in xs)
     pos = np.array(xs if numeric else range(len(xlabels)), dtype=float)
     fig, ax = plt.subplots(figsize=(7.0, 4.2))
@@ -135,12 +148,15 @@ def plot(db, ax_list, metric, title, ylabel, x_axis, lines, pooled, outdir, plt,
         mean = np.array([p[1] for p in pts])
         lo = np.array([p[3] for p in pts])
         hi = np.array([p[4] for p in pts])
-        label = ", ".join(f"{n} = {v}" for n, v in zip(lines, k)) or "all runs"
-        shift = pos + (idx - (count - 1) / 2) * 0.012 * span
-        line, = ax.plot(shift, mean, ls=LINE_STYLES[idx % len(LINE_STYLES)], marker=MARKERS[idx % len(MARKERS)],
+        label = ", ".join(f"{n} = {shown(v)}" for n, v in zip(lines, k)) or "all runs"
+        # categorical: points dodged further apart, so that each category's group reads as one
+        shift = pos + (idx - (count - 1) / 2) * (0.012 * span if numeric else min(0.08, 0.6 / max(1, count)))
+        line, = ax.plot(shift, mean, ls=LINE_STYLES[idx % len(LINE_STYLES)] if numeric else "none",
+                        marker=MARKERS[idx % len(MARKERS)],
                         lw=1.3, ms=max(3.0, 8.0 - 1.2 * idx), mfc="none", mew=1.3, label=label, zorder=3 + idx)
         ok = ~(np.isnan(lo) | np.isnan(hi))
-        ax.fill_between(shift[ok], lo[ok], hi[ok], color=line.get_color(), alpha=0.12, lw=0)
+        if numeric:
+            ax.fill_between(shift[ok], lo[ok], hi[ok], color=line.get_color(), alpha=0.12, lw=0)
         # The bootstrap interval need not be centred on the mean (nor, for a skewed sample,
         # contain it): the band shows it as it is; the bars are clipped at the mean.
         ax.errorbar(shift[ok], mean[ok], yerr=[np.maximum(mean[ok] - lo[ok], 0), np.maximum(hi[ok] - mean[ok], 0)], fmt="none",
@@ -151,16 +167,32 @@ def plot(db, ax_list, metric, title, ylabel, x_axis, lines, pooled, outdir, plt,
         ax.text(0.5, 0.5, empty, transform=ax.transAxes, ha="center", va="center", color="#777")
     if not numeric:
         ax.set_xticks(pos)
-        ax.set_xticklabels(xlabels)
+        ax.set_xticklabels([shown(l) for l in xlabels])
+        ax.set_xlim(pos.min() - 0.5, pos.max() + 0.5)
     ax.set_xlabel(axis_label(next(a for a in ax_list if a[0] == x_axis)))
     ax.set_ylabel(ylabel)
     sub = f"\n(pooled over {', '.join(pooled)})" if pooled else ""
-    ax.set_title(f"{sweep_name}: {title} against {x_axis} (mean, 95% CI band){sub}", fontsize=10)
+    ax.set_title(f"{clip(sweep_name, 60)}: {title} against {clip(x_axis, 40)} "
+                 f"(mean, 95% CI {'band' if numeric else 'bars'}){sub}", fontsize=10)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     name = f"sweep_{metric}_vs_{x_axis}"
     paths = save_figure(fig, outdir, name)
     plt.close(fig)
     return name, paths, data, empty  # empty: what the figure says instead of values, or None
+
+
+def caveats(metric, data):
+    """What a caption must add about the points drawn: intervals from two runs, and for
+    the convergence time how many runs it is the mean of."""
+    pts = [p for _, ps in data.values() for p in ps]
+    out = []
+    if metric == "convergence_time_s":
+        converged, runs = sum(p[0] for p in pts), sum(p[5] for p in pts)
+        out.append(f"{converged} of {runs} runs converged; the times are theirs")
+    if any(p[0] == 2 for p in pts):
+        out.append("some points rest on n = 2 runs: an interval from two values (bootstrap or Wilson) "
+                   "says little about the spread")
+    return out
 
 
 def distinct_text(runs, failed, distinct):
@@ -206,6 +238,8 @@ def _report(db, results_path, outdir, source):
                 caption += f", pooled over {', '.join(pooled)}"
             if empty:
                 caption += f" (empty: {empty})"
+            for note in caveats(metric, d):
+                caption += f"; {note}"
             figs.append((caption, paths[0].name, paths[1].name))
     failed = db.execute("SELECT count(*) FROM runs WHERE status = 'failed'").fetchone()[0]
     overview = [("sweep", name), ("runs planned", planned), ("runs present", present), ("failed runs", failed),

@@ -46,3 +46,226 @@ def test_theta_and_the_residuals_are_labelled_in_m_per_s(crash):
     js = (PACKAGE / "replay.js").read_text(encoding="utf-8") if (PACKAGE / "replay.js").exists() else \
         "".join(p.read_text(encoding="utf-8") for p in sorted((PACKAGE / "replay").glob("*.js")))
     assert "fmt(p.theta1, 3) + ' m/s" in js and "\\u03b8(t) [m/s]" in js
+
+
+# ---- B3: no import cycle in the package -----------------------------------------------
+
+def package_imports():
+    """{module: set of package modules it imports}, at any depth of its code (an import
+    inside a function is an import too)."""
+    mods = {p.stem for p in PACKAGE.glob("*.py")}
+    out = {}
+    for m in mods:
+        deps = set()
+        for node in ast.walk(ast.parse((PACKAGE / f"{m}.py").read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and node.level == 1:
+                deps |= {node.module} if node.module else {a.name for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("dmpc_analysis"):
+                deps |= {node.module.split(".")[1]} if "." in node.module else {a.name for a in node.names}
+        out[m] = {d.split(".")[0] for d in deps} & mods
+    return out
+
+
+def test_the_package_has_no_import_cycle():
+    graph = package_imports()
+    assert "replay" in graph["run_plots"] and "run_plots" not in graph["replay"]
+
+    def visit(m, path):
+        assert m not in path, f"import cycle: {' -> '.join(path + [m])}"
+        for d in graph[m]:
+            visit(d, path + [m])
+    for m in graph:
+        visit(m, [])
+
+
+# ---- B2: fates and kinds from the log's tables ----------------------------------------
+
+def test_no_hand_kept_list_of_fates_in_the_figures_or_the_viewer():
+    for f in ("run_plots.py", "replay.py", "replay.js"):
+        path = PACKAGE / f
+        if path.exists():
+            text = path.read_text(encoding="utf-8")
+            assert "random_loss" not in text and "burst_loss" not in text, f
+
+
+@pytest.fixture(scope="module")
+def new_fate(crash, tmp_path_factory):
+    """The crash log with a fate the simulator does not have yet: its random losses
+    renamed 'collision' under a new code 8."""
+    from log_copies import damaged_copy
+    log, _, _ = crash
+    d = tmp_path_factory.mktemp("newfate")
+    bad = damaged_copy(log, d / "run.sqlite", [
+        "INSERT INTO fates VALUES (8, 'collision')",
+        "UPDATE broadcasts SET decisions = replace(decisions, ',2]', ',8]') WHERE decisions LIKE '%,2]%'",
+        "UPDATE arrivals SET fate = 8 WHERE fate = 2"])
+    return bad, d
+
+
+def test_a_fate_the_table_adds_shows_in_the_fates_figure_and_the_viewer(new_fate):
+    from dmpc_analysis import logdata, replay
+    log, d = new_fate
+    c = sqlite3.connect(log)
+    expected = c.execute("SELECT count(*) FROM broadcasts b, json_each(b.decisions) j "
+                         "WHERE json_extract(j.value, '$[1]') = 8").fetchone()[0]
+    expected += c.execute("SELECT count(*) FROM arrivals WHERE fate = 8").fetchone()[0]
+    assert expected > 100
+    data = run_plots.report(log, d / "report")
+    _, counts = data["message_fates"]
+    assert "collision" in counts and counts["collision"].sum() == expected and "random_loss" not in counts
+    assert "collision" in (d / "report" / "message_fates.svg").read_text()
+    rd = replay.replay_data(logdata.open_log(log), "detail")
+    assert rd["meta"]["fates"][8] == "collision"
+    colour = rd["meta"]["fate_colors"]["collision"]
+    assert colour.startswith("#") and colour not in ("#000000", logdata.FATE_COLORS["delivered"])
+    fates = replay._b64  # the decisions carry code 8
+    import base64
+    import numpy as np
+    codes = np.frombuffer(base64.b64decode(rd["msg"]["fate"]["b"]), dtype=np.uint8)
+    assert (codes == 8).sum() == expected
+    assert rd["meta"]["kinds"] == [r[0] for r in c.execute("SELECT name FROM message_kinds ORDER BY kind")]
+    del fates
+
+
+# ---- B1: staleness beside the losses --------------------------------------------------
+
+def test_stale_messages_are_in_the_summary_table_and_the_viewer_data(crash):
+    from dmpc_analysis import logdata, replay
+    import base64
+    import numpy as np
+    log, out, _ = crash
+    c = sqlite3.connect(log)
+    stale = c.execute("SELECT count(*) FROM records WHERE kind = 'msg.stale'").fetchone()[0]
+    assert stale > 0
+    index = (out / "index.html").read_text()
+    row = index[index.index("lost (by cause)"):]
+    assert f"<th>stale (delivered after their waiting window, thrown away)</th><td>{stale}</td>" in row[:400]
+    per_cycle = dict(c.execute("SELECT a, count(*) FROM records WHERE kind = 'msg.stale' GROUP BY a"))
+    for mode in ("detail", "aggregated"):
+        d = replay.replay_data(logdata.open_log(log), mode)
+        got = np.frombuffer(base64.b64decode(d["stale_per_cycle"]["b"]), dtype="<u4")
+        cycles = np.frombuffer(base64.b64decode(d["cycles"]["b"]), dtype="<i4")
+        assert d["meta"]["stale_total"] == stale and got.sum() == stale
+        if d["meta"]["cycle_stride"] == 1:
+            assert {int(k): int(v) for k, v in zip(cycles, got) if v} == per_cycle
+
+
+# ---- B6: fault times on the time series, components of the graph ----------------------
+
+def test_fault_times_are_marked_on_the_time_series(crash):
+    log, out, _ = crash
+    c = sqlite3.connect(log)
+    rows = c.execute("SELECT t_ns, kind, a FROM topology ORDER BY t_ns").fetchall()
+    assert rows and rows[0][1] == "node_crash"
+    from dmpc_analysis import logdata
+    faults = run_plots.fault_times(logdata.open_log(log))
+    assert [f[0] for f in faults] == [r[0] * 1e-9 for r in rows]
+    for name in ("theta", "min_distance", "max_phi", "residuals", "message_fates", "comm_graph"):
+        svg = (out / f"{name}.svg").read_text()
+        assert f"node_crash {rows[0][2]}" in svg and "fault (topology)" in svg, name
+    assert "node_crash" not in (out / "trajectories.svg").read_text()
+
+
+def test_the_comm_graph_gives_its_connected_component_count(crash):
+    log, out, data = crash
+    c = sqlite3.connect(log)
+    n = c.execute("SELECT count(*) FROM robots").fetchone()[0]
+    t, _, _, _ = data["comm_graph"]
+    starts = [r[0] for r in c.execute(
+        "SELECT cycle FROM messages WHERE dst IS NULL AND kind = 1 GROUP BY cycle ORDER BY cycle")]
+    expected = []
+    for cycle in starts:  # components by breadth-first search over the delivered beacons
+        adj = {i: set() for i in range(n)}
+        for s, d in c.execute("SELECT src, dst FROM messages WHERE cycle = ? AND kind = 1 AND fate = 'delivered'", (cycle,)):
+            adj[s].add(d)
+            adj[d].add(s)
+        seen, count = set(), 0
+        for i in range(n):
+            if i not in seen:
+                count += 1
+                todo = [i]
+                while todo:
+                    j = todo.pop()
+                    if j not in seen:
+                        seen.add(j)
+                        todo.extend(adj[j])
+        expected.append(count)
+    got = run_plots.component_counts(n, data["comm_graph"][3])
+    assert len(got) == len(t) == len(expected) and got.tolist() == expected
+    assert max(expected) > 1  # the crashed robot is cut off
+    assert "connected components" in (out / "comm_graph.svg").read_text()
+
+
+# ---- B8: an interpreter without numpy or matplotlib -------------------------------------
+
+def test_an_interpreter_without_numpy_gets_one_line_naming_it(crash, tmp_path):
+    """DMPC_PYTHON naming a bare Python (a venv without the system's packages)."""
+    venv = tmp_path / "bare"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
+    bare = venv / "bin" / "python3"
+    assert subprocess.run([str(bare), "-c", "import numpy"], capture_output=True).returncode != 0
+    log, _, _ = crash
+    r = subprocess.run([str(bare), str(ROOT / "analysis" / "report.py"), "-o", str(tmp_path / "out"), "--", str(log)],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    lines = r.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("dmpcsim report: error: "), r.stderr
+    assert "numpy" in lines[0] and str(bare) in lines[0]
+    assert not (tmp_path / "out").exists()
+
+
+# ---- B7: sweep figures with a string-valued axis --------------------------------------
+
+@pytest.fixture(scope="module")
+def model_sweep(tmp_path_factory):
+    d = tmp_path_factory.mktemp("msweep")
+    f = d / "s.textproto"
+    f.write_text(f'name: "m"\nbase: "{ROOT / "scenarios" / "paper.textproto"}"\nset: "duration_s=1"\n'
+                 'set: "network.loss.mean_burst=5"\n'
+                 'axes { field: "network.loss.model" values: ["\\"bernoulli\\"", "\\"gilbert_elliott\\""] name: "model" }\n'
+                 'axes { field: "network.loss.p" values: ["0.1", "0.3"] name: "loss" zip: "rate" }\n'
+                 'axes { field: "network.loss.mean_loss" values: ["0.1", "0.3"] name: "ge_loss" zip: "rate" }\n'
+                 'seeds: 2\n')
+    r = subprocess.run([DMPCSIM, "sweep", str(f), "-j", "1", "--out", str(d / "out"), "--quiet"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    return d / "out"
+
+
+def test_a_string_axis_is_drawn_as_categories_without_quotes(model_sweep, tmp_path, monkeypatch):
+    from matplotlib.collections import PolyCollection
+    from dmpc_analysis import sweep_plots
+    figs = {}
+    orig = sweep_plots.save_figure
+
+    def keep(fig, outdir, name):
+        figs[name] = fig
+        return orig(fig, outdir, name)
+    monkeypatch.setattr(sweep_plots, "save_figure", keep)
+    sweep_plots.report(model_sweep / "results.sqlite", tmp_path)
+    c = sqlite3.connect(model_sweep / "results.sqlite")
+    assert c.execute("SELECT label FROM axis_values WHERE axis = 0 ORDER BY position").fetchall() == \
+        [('"bernoulli"',), ('"gilbert_elliott"',)]  # results.sqlite keeps the quotes
+    ax = figs["sweep_min_distance_m_vs_model"].axes[0]
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["bernoulli", "gilbert_elliott"]
+    means = [l for l in ax.get_lines() if not l.get_label().startswith("_")]
+    assert means and all(l.get_linestyle() == "None" for l in means), "categories are not joined by lines"
+    assert not any(isinstance(col, PolyCollection) for col in ax.collections), "no band between categories"
+    ax = figs["sweep_min_distance_m_vs_loss"].axes[0]  # the numeric axis keeps its lines, the legend loses the quotes
+    labels = [l.get_label() for l in ax.get_lines() if not l.get_label().startswith("_")]
+    assert labels == ["model = bernoulli", "model = gilbert_elliott"]
+    assert all(l.get_linestyle() != "None" for l in ax.get_lines() if not l.get_label().startswith("_"))
+
+
+def test_sweep_captions_say_how_many_converged_and_warn_of_n_2(model_sweep, tmp_path):
+    from dmpc_analysis import sweep_plots
+    sweep_plots.report(model_sweep / "results.sqlite", tmp_path)
+    index = (tmp_path / "index.html").read_text()
+    c = sqlite3.connect(model_sweep / "results.sqlite")
+    ok, converged = c.execute("SELECT count(*), count(convergence_time_s) FROM runs WHERE status = 'ok'").fetchone()
+    assert ok == 8
+    captions = [line for line in index.splitlines() if "<figcaption>" in line]
+    conv = [x for x in captions if "<figcaption>convergence time against" in x]
+    assert conv and all(f"{converged} of {ok} runs converged" in x for x in conv), conv
+    dist = [x for x in captions if "<figcaption>minimum distance against model" in x]
+    assert dist and all("n = 2 runs" in x for x in dist)

@@ -476,3 +476,22 @@ def test_every_cycle_of_other_scenarios_shows_the_logged_fates_without_errors(pa
     want = dict(c.execute("SELECT fate, count(*) FROM messages WHERE dst IS NOT NULL AND cycle IN "
                           "(SELECT a FROM records WHERE kind = 'cycle.begin') GROUP BY fate").fetchall())
     assert totals == want
+
+
+def test_stale_messages_show_beside_the_losses_and_a_hash_opens_at_its_time(loss_log, loss_page, page):
+    """Issue #29: the stale count of the cycle (msg.stale) in state() and on the clock
+    line beside the loss share; replay.html#t=2.5 opens at t = 2.5 s."""
+    c = db(loss_log)
+    per_cycle = dict(c.execute("SELECT a, count(*) FROM records WHERE kind = 'msg.stale' GROUP BY a"))
+    assert per_cycle
+    b = page(loss_page)
+    for cycle in sorted(per_cycle)[:5] + [0]:
+        b.execute_script(f"window.replay.seekCycle({cycle})")
+        st = b.execute_script("return window.replay.state(window.replay.current().t)")
+        assert st["stale"] == per_cycle.get(cycle, 0), cycle
+        clock = b.find_element(By.ID, "clock").text
+        assert f"stale {per_cycle.get(cycle, 0)}" in clock and "lost " in clock
+    b.get(pathlib.Path(loss_page).resolve().as_uri() + "#t=2.5")
+    assert b.execute_script("return !!(window.replay && window.replay.ready)")
+    cur = b.execute_script("return window.replay.current()")
+    assert cur["t"] == pytest.approx(2.5) and cur["cycle"] == sql_cycle(c, 2.5)
