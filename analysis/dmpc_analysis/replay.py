@@ -17,8 +17,23 @@ import numpy as np
 from .logdata import fate_color, fate_names, field_grid, kind_names, open_log, require_level, run_info
 
 HERE = pathlib.Path(__file__).resolve().parent
+# The viewer's script, in files (viewer/, each a part of the page: data and model, view,
+# timeline, robot panel, sequence chart, page and API), inlined in this order into one
+# strict function scope of replay.html, which stays one self-contained file (file://, no
+# module loading, which browsers refuse from file:// anyway).
+VIEWER_SCRIPTS = ["data.js", "view.js", "timeline.js", "panel.js", "sequence.js", "page.js"]
+
+
+def viewer_script():
+    """The viewer's JavaScript, as replay.html inlines it."""
+    parts = [(HERE / "viewer" / f).read_text(encoding="utf-8") for f in VIEWER_SCRIPTS]
+    return ("// dmpcsim replay viewer (plain JS, no libraries): analysis/dmpc_analysis/viewer/*.js; data: the\n"
+            "// JSON in #replay-data, written by analysis/dmpc_analysis/replay.py; docs/VIEWER.md.\n"
+            "(function () {\n  'use strict';\n" + "\n".join(parts) + "})();\n")
+
+
 # The page without its data: the template and the script, and a margin for the title.
-TEMPLATE_BYTES = len((HERE / "replay.html").read_bytes()) + len((HERE / "replay.js").read_bytes()) + 1024
+TEMPLATE_BYTES = len((HERE / "replay.html").read_bytes()) + len(viewer_script().encode("utf-8")) + 1024
 # The default budget for replay.html, in bytes (docs/VIEWER.md). Above it the message
 # detail is replaced by aggregates per MPC cycle and directed edge.
 BUDGET_BYTES = 5_000_000
@@ -351,7 +366,7 @@ def write_replay(db, outfile, mode="auto", budget_bytes=BUDGET_BYTES):
     """Writes the self-contained replay page; returns (its size in bytes, the data's mode)."""
     d = replay_data(db, mode, budget_bytes)
     page = (HERE / "replay.html").read_text(encoding="utf-8")
-    script = (HERE / "replay.js").read_text(encoding="utf-8")
+    script = viewer_script()
     data = json.dumps(d, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
     title = html.escape(f"dmpcsim replay: {d['meta']['scenario']} (seed {d['meta']['seed']})")
     page = (page.replace("__TITLE__", title)

@@ -40,11 +40,10 @@ def test_theta_and_the_residuals_are_labelled_in_m_per_s(crash):
     theta = (out / "theta.svg").read_text()
     assert "θ [m/s]" in theta and "dimensionless" not in theta
     assert "[m/s]" in (out / "residuals.svg").read_text()
-    for f in PACKAGE.glob("*.*"):  # no label anywhere calls theta dimensionless
+    for f in [p for p in PACKAGE.rglob("*.*") if p.suffix in (".py", ".js", ".html")]:  # no label calls theta dimensionless
         text = f.read_text(encoding="utf-8")
         assert "θ (dimensionless)" not in text and "\\u03b8 (dimensionless)" not in text, f
-    js = (PACKAGE / "replay.js").read_text(encoding="utf-8") if (PACKAGE / "replay.js").exists() else \
-        "".join(p.read_text(encoding="utf-8") for p in sorted((PACKAGE / "replay").glob("*.js")))
+    js = "".join(p.read_text(encoding="utf-8") for p in sorted(PACKAGE.rglob("*.js")))
     assert "fmt(p.theta1, 3) + ' m/s" in js and "\\u03b8(t) [m/s]" in js
 
 
@@ -81,11 +80,9 @@ def test_the_package_has_no_import_cycle():
 # ---- B2: fates and kinds from the log's tables ----------------------------------------
 
 def test_no_hand_kept_list_of_fates_in_the_figures_or_the_viewer():
-    for f in ("run_plots.py", "replay.py", "replay.js"):
-        path = PACKAGE / f
-        if path.exists():
-            text = path.read_text(encoding="utf-8")
-            assert "random_loss" not in text and "burst_loss" not in text, f
+    for path in [PACKAGE / "run_plots.py", PACKAGE / "replay.py"] + sorted(PACKAGE.rglob("*.js")):
+        text = path.read_text(encoding="utf-8")
+        assert "random_loss" not in text and "burst_loss" not in text, path
 
 
 @pytest.fixture(scope="module")
@@ -269,3 +266,21 @@ def test_sweep_captions_say_how_many_converged_and_warn_of_n_2(model_sweep, tmp_
     assert conv and all(f"{converged} of {ok} runs converged" in x for x in conv), conv
     dist = [x for x in captions if "<figcaption>minimum distance against model" in x]
     assert dist and all("n = 2 runs" in x for x in dist)
+
+
+# ---- B4: the viewer's script in files ---------------------------------------------------
+
+def test_the_viewer_script_is_in_files_inlined_into_one_page(crash):
+    from dmpc_analysis import replay
+    _, out, _ = crash
+    assert not (PACKAGE / "replay.js").exists(), "the 832-line function is split"
+    files = [PACKAGE / "viewer" / f for f in replay.VIEWER_SCRIPTS]
+    assert len(files) >= 5 and all(f.is_file() for f in files)
+    assert max(len(f.read_text(encoding="utf-8").splitlines()) for f in files) < 260
+    page = (out / "replay.html").read_text(encoding="utf-8")
+    assert "<script src" not in page and "import " not in page.split("replay-data")[0]  # self-contained
+    for f in files:  # each file's code is in the page, in order
+        body = f.read_text(encoding="utf-8").replace("</script", "<\\/script")
+        assert body in page, f.name
+    at = [page.index(f.read_text(encoding="utf-8")[:300]) for f in files]
+    assert at == sorted(at)
