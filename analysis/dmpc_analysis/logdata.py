@@ -19,7 +19,7 @@ def open_log(path):
 def load_summary(text):
     """run.summary_json as a dict, counts as ints (protobuf's JSON writes 64-bit integers
     as strings)."""
-    return logfile.parse_summary("summary_json", text, logfile.MAX_ROBOTS)
+    return logfile.parse_summary("summary_json", text)
 
 
 def log_level(db):

@@ -459,6 +459,7 @@ def check_run(conn):
         raise LogError(f"{path}: table robots, column robot: ids {lo}..{hi}, not 0..{n - 1}")
     if row["summary_json"] is not None:
         row["summary"] = parse_summary(path, row["summary_json"], n)
+
     else:
         row["summary"] = None
     return row, n
@@ -472,7 +473,7 @@ def _count(text):
 _SUMMARY_STRINGS = {"scenario", "fingerprint", "warnings"}
 
 
-def parse_summary(path, text, n):
+def parse_summary(path, text, n=None):
     """run.summary_json as a dict, its counts as ints; LogError if it is not a JSON object,
     or a field the report reads has the wrong type."""
     def fix(obj):
@@ -486,6 +487,11 @@ def parse_summary(path, text, n):
 
     def bad(field, what):
         return LogError(f"{path}: table run, column summary_json, row id = 1: field {field} is not {what}")
+
+    team = s.get("robots")
+    if n is not None and team is not None and team != n:  # the run's team against the robots table
+        raise LogError(f"{path}: table run, column summary_json, row id = 1: field robots is {clip(repr(team), 20)}, "
+                       f"but the robots table has {n} robots")
 
     def number(v):
         return isinstance(v, (int, float)) and not isinstance(v, bool)
@@ -509,12 +515,13 @@ def parse_summary(path, text, n):
                 raise bad(f"{group}.{k}", "a number")
     per = s.get("per_robot")
     if per is not None:
-        if not isinstance(per, list) or len(per) > n or not all(isinstance(r, dict) for r in per):
-            raise bad("per_robot", f"a list of at most {n} objects")
+        top = MAX_ROBOTS if n is None else n
+        if not isinstance(per, list) or len(per) > top or not all(isinstance(r, dict) for r in per):
+            raise bad("per_robot", f"a list of at most {top} objects")
         for r in per:  # shown as they are in index.html (a summary log's table); the robot id must be one
             if "robot" in r and not (isinstance(r["robot"], int) and not isinstance(r["robot"], bool)
-                                     and 0 <= r["robot"] < n):
-                raise bad("per_robot.robot", f"a robot id below {n}")
+                                     and 0 <= r["robot"] < top):
+                raise bad("per_robot.robot", f"a robot id below {top}")
     return s
 
 
@@ -545,8 +552,8 @@ def open_log(path):
             # a log written before the application_id was set: known by its run table
             names = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
             if app != 0:
-                raise LogError(f"{path}: an SQLite database of another application (application_id {app}), "
-                               "not a dmpcsim event log")
+                raise LogError(f"{path}: an SQLite database of another application (application_id {app}, "
+                               f"not dmpcsim's {APPLICATION_ID}), not a dmpcsim event log")
             if "run" not in names:
                 raise LogError(f"{path}: neither a dmpcsim event log nor sweep results")
         stmts, tables, views = schema()

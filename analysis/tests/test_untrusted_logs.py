@@ -122,6 +122,7 @@ def test_an_empty_file_and_another_applications_database_are_refused(tmp_path):
     ("UPDATE run SET summary_json = '{\"messages\": {\"sent\": \"many\"}}'", ["summary_json", "messages.sent"]),
     ("DELETE FROM run", ["table run: no run row"]),
     ("DELETE FROM robots", ["table robots is empty"]),
+    ("DELETE FROM robots WHERE robot = 7", ["field robots is 8", "robots table has 7 robots"]),
     ("UPDATE run SET db_level = 'everything'", ["table run, column db_level, row id = 1", "'everything'"]),
     ("UPDATE run SET status = 'exploded'", ["table run, column status", "'exploded'"]),
     ("UPDATE run SET schema_version = 'five'", ["schema version 'five'"]),
