@@ -345,8 +345,8 @@ _RANGE = {
     "ix": f"BETWEEN 0 AND {MAX_GRID}", "iy": f"BETWEEN 0 AND {MAX_GRID}",
     "radius_m": f"> 0 AND radius_m <= {MAX_ABS}",
 }
-_CODES = {("broadcasts", "kind"): "message_kinds", ("arrivals", "fate"): "fates", ("edge_counts", "fate"): "fates",
-          ("admm", "status"): None}
+# Codes that must be listed in the log's own tables.
+_CODES = {("broadcasts", "kind"): "message_kinds", ("arrivals", "fate"): "fates", ("edge_counts", "fate"): "fates"}
 _KEYS = {"run": "id", "robots": "robot", "field_grid": "ix || ',' || iy", "message_kinds": "kind", "fates": "fate",
          "records": "seq", "broadcasts": "event_seq", "arrivals": "event_seq", "states": "event_seq",
          "admm": "event_seq", "edge_counts": "rowid", "topology": "rowid"}
@@ -366,7 +366,8 @@ def check_values(conn, tables, n):
                 continue
             cond = _type_ok(name, decl, notnull)
             rng = _RANGE.get(name)
-            if rng and not (table == "robots" and name == "robot") and not (table == "records" and name in ("robot",)):
+            # (robots.robot defines the range; records' robot may be NULL and is checked below)
+            if rng and not (table == "robots" and name == "robot") and not (table == "records" and name == "robot"):
                 cond += f" AND ({name} IS NULL OR {name} {rng.format(n=n)})"
             ref = _CODES.get((table, name))
             if ref:

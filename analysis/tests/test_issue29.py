@@ -107,10 +107,13 @@ def test_a_fate_the_table_adds_shows_in_the_fates_figure_and_the_viewer(new_fate
                          "WHERE json_extract(j.value, '$[1]') = 8").fetchone()[0]
     expected += c.execute("SELECT count(*) FROM arrivals WHERE fate = 8").fetchone()[0]
     assert expected > 100
-    data = run_plots.report(log, d / "report")
-    _, counts = data["message_fates"]
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    db = logdata.open_log(log)
+    paths, (_, counts) = run_plots.plot_fates(db, run_plots.run_info(db), d, plt)  # the figure alone
     assert "collision" in counts and counts["collision"].sum() == expected and "random_loss" not in counts
-    assert "collision" in (d / "report" / "message_fates.svg").read_text()
+    assert "collision" in paths[1].read_text()
     rd = replay.replay_data(logdata.open_log(log), "detail")
     assert rd["meta"]["fates"][8] == "collision"
     colour = rd["meta"]["fate_colors"]["collision"]
@@ -170,10 +173,13 @@ def test_the_comm_graph_gives_its_connected_component_count(crash):
     t, _, _, _ = data["comm_graph"]
     starts = [r[0] for r in c.execute(
         "SELECT cycle FROM messages WHERE dst IS NULL AND kind = 1 GROUP BY cycle ORDER BY cycle")]
+    delivered = {}
+    for cycle, s, d in c.execute("SELECT cycle, src, dst FROM messages WHERE kind = 1 AND fate = 'delivered'"):
+        delivered.setdefault(cycle, []).append((s, d))
     expected = []
     for cycle in starts:  # components by breadth-first search over the delivered beacons
         adj = {i: set() for i in range(n)}
-        for s, d in c.execute("SELECT src, dst FROM messages WHERE cycle = ? AND kind = 1 AND fate = 'delivered'", (cycle,)):
+        for s, d in delivered.get(cycle, []):
             adj[s].add(d)
             adj[d].add(s)
         seen, count = set(), 0

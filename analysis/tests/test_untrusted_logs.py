@@ -144,18 +144,19 @@ def test_a_bad_value_is_named_by_table_column_and_row(log, tmp_path, sql, words)
 
 def test_the_logs_own_views_are_never_read(log, tmp_path):
     """A replaced view (here: an endless recursive one) is shadowed by the analysis's own
-    TEMP views of eventlog/schema.sql: the report is that of the unchanged log."""
+    TEMP views of eventlog/schema.sql: reading it gives the unchanged log's rows, at once.
+    (test_damaged_logs.py runs the whole report on such a log.)"""
     bad = damaged_copy(log, tmp_path / "v.sqlite", [
         "DROP VIEW trajectories",
         "CREATE VIEW trajectories AS WITH RECURSIVE r(t_s) AS (SELECT 0 UNION ALL SELECT t_s + 1 FROM r) "
         "SELECT t_s, 0 AS robot, 0 AS x_m, 0 AS y_m, 0 AS theta1_m_s, 0 AS theta2_m_s, 0 AS phi FROM r"])
     t0 = time.monotonic()
-    r = report(bad, tmp_path / "out", timeout=120)
-    assert r.returncode == 0, r.stderr[-2000:]
-    assert time.monotonic() - t0 < 60
     conn = logfile.open_log(bad)
     n = conn.execute("SELECT count(*) FROM trajectories").fetchone()[0]
     assert n == sqlite3.connect(log).execute("SELECT count(*) FROM states").fetchone()[0]
+    assert time.monotonic() - t0 < 10
+    assert "RECURSIVE" in sqlite3.connect(bad).execute(
+        "SELECT sql FROM sqlite_master WHERE name = 'trajectories'").fetchone()[0]  # the log's own is still there
 
 
 def test_a_query_that_runs_too_long_is_stopped(log, tmp_path, monkeypatch):
