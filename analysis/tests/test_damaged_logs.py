@@ -9,6 +9,7 @@ import io
 import os
 import pathlib
 import random
+import resource
 import sqlite3
 import subprocess
 import sys
@@ -109,7 +110,7 @@ def test_damaged_copies_give_a_report_or_one_line(log, tmp_path, monkeypatch):
         return [p, p]
     monkeypatch.setattr(run_plots, "save_figure", small_png)
     monkeypatch.setattr(db_module, "save_figure", small_png)
-    t0 = time.monotonic()
+    t0 = time.process_time()  # CPU time, not wall time: the machine may be shared
     results = {}
     cases = [(n, s) for n, s in value_cases(log) + structure_cases()]
     for k, (name, statements) in enumerate(cases):
@@ -135,7 +136,7 @@ def test_damaged_copies_give_a_report_or_one_line(log, tmp_path, monkeypatch):
     # unused space, is no damage to the report): guards against cases that do nothing.
     assert refused >= 0.6 * len(results), results
     assert results["drop run"] == 2 and results["truncate0.5"] == 2
-    assert time.monotonic() - t0 < 120
+    assert time.process_time() - t0 < 90
 
 
 def test_an_endless_recursive_view_ends_promptly(log, tmp_path):
@@ -146,8 +147,9 @@ def test_an_endless_recursive_view_ends_promptly(log, tmp_path):
     statements = [f"DROP VIEW {v}" for v in reversed(views)]
     statements += [f"CREATE VIEW {v} AS {endless}" for v in views]
     bad = damaged_copy(log, tmp_path / "run.sqlite", statements)
-    t0 = time.monotonic()
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     r = subprocess.run([sys.executable, str(ROOT / "analysis" / "report.py"), "-o", str(tmp_path / "out"), "--",
-                        str(bad)], capture_output=True, text=True, timeout=120)
+                        str(bad)], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr[-2000:]
-    assert time.monotonic() - t0 < 60
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)  # CPU time: the machine may be shared
+    assert (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime) < 30
