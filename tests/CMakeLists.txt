@@ -55,7 +55,9 @@ find_program(DMPC_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
 if(DMPC_PYTHON3)
   add_test(NAME Analysis.pytest
     COMMAND ${DMPC_PYTHON3} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/analysis/tests)
-  set_tests_properties(Analysis.pytest PROPERTIES TIMEOUT 300
+  # ~3 minutes on an idle machine since the damaged-log property tests (#30); the bound is
+  # for a loaded 2-core machine.
+  set_tests_properties(Analysis.pytest PROPERTIES TIMEOUT 1200
     ENVIRONMENT "DMPCSIM=$<TARGET_FILE:dmpcsim>;DMPC_SOURCE_DIR=${PROJECT_SOURCE_DIR};MPLBACKEND=Agg")
 else()
   message(WARNING "/usr/bin/python3 not found: the analysis tests (pytest) are not registered; run cmake/setup-debian.sh")
