@@ -85,17 +85,21 @@ def test_no_hand_kept_list_of_fates_in_the_figures_or_the_viewer():
         assert "random_loss" not in text and "burst_loss" not in text, path
 
 
+# A code one past the fates dmpcsim writes (13 of them: 0 delivered .. 12 preamble_missed).
+NEW = 13
+
+
 @pytest.fixture(scope="module")
 def new_fate(crash, tmp_path_factory):
-    """The crash log with a fate the simulator does not have yet: its random losses
-    renamed 'collision' under a new code 8."""
+    """The crash log with a fate the simulator does not have: its random losses renamed
+    'jammed' under a new code, one past the log's last."""
     from log_copies import damaged_copy
     log, _, _ = crash
     d = tmp_path_factory.mktemp("newfate")
     bad = damaged_copy(log, d / "run.sqlite", [
-        "INSERT INTO fates VALUES (8, 'collision')",
-        "UPDATE broadcasts SET decisions = replace(decisions, ',2]', ',8]') WHERE decisions LIKE '%,2]%'",
-        "UPDATE arrivals SET fate = 8 WHERE fate = 2"])
+        f"INSERT INTO fates VALUES ({NEW}, 'jammed')",
+        f"UPDATE broadcasts SET decisions = replace(decisions, ',2]', ',{NEW}]') WHERE decisions LIKE '%,2]%'",
+        f"UPDATE arrivals SET fate = {NEW} WHERE fate = 2"])
     return bad, d
 
 
@@ -103,26 +107,26 @@ def test_a_fate_the_table_adds_shows_in_the_fates_figure_and_the_viewer(new_fate
     from dmpc_analysis import logdata, replay
     log, d = new_fate
     c = sqlite3.connect(log)
-    expected = c.execute("SELECT count(*) FROM broadcasts b, json_each(b.decisions) j "
-                         "WHERE json_extract(j.value, '$[1]') = 8").fetchone()[0]
-    expected += c.execute("SELECT count(*) FROM arrivals WHERE fate = 8").fetchone()[0]
+    expected = c.execute(f"SELECT count(*) FROM broadcasts b, json_each(b.decisions) j "
+                         f"WHERE json_extract(j.value, '$[1]') = {NEW}").fetchone()[0]
+    expected += c.execute(f"SELECT count(*) FROM arrivals WHERE fate = {NEW}").fetchone()[0]
     assert expected > 100
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     db = logdata.open_log(log)
     paths, (_, counts) = run_plots.plot_fates(db, run_plots.run_info(db), d, plt)  # the figure alone
-    assert "collision" in counts and counts["collision"].sum() == expected and "random_loss" not in counts
-    assert "collision" in paths[1].read_text()
+    assert "jammed" in counts and counts["jammed"].sum() == expected and "random_loss" not in counts
+    assert "jammed" in paths[1].read_text()
     rd = replay.replay_data(logdata.open_log(log), "detail")
-    assert rd["meta"]["fates"][8] == "collision"
-    colour = rd["meta"]["fate_colors"]["collision"]
+    assert rd["meta"]["fates"][NEW] == "jammed"
+    colour = rd["meta"]["fate_colors"]["jammed"]
     assert colour.startswith("#") and colour not in ("#000000", logdata.FATE_COLORS["delivered"])
-    fates = replay._b64  # the decisions carry code 8
+    fates = replay._b64  # the decisions carry the new code
     import base64
     import numpy as np
     codes = np.frombuffer(base64.b64decode(rd["msg"]["fate"]["b"]), dtype=np.uint8)
-    assert (codes == 8).sum() == expected
+    assert (codes == NEW).sum() == expected
     assert rd["meta"]["kinds"] == [r[0] for r in c.execute("SELECT name FROM message_kinds ORDER BY kind")]
     del fates
 
