@@ -15,6 +15,8 @@
 
 namespace dmpc::study::detail {
 
+namespace phy = netsim::phy;  // the channel's PHY types, spelled as in netsim
+
 namespace {
 
 const Path kChannel = P({"network", "channel"});
