@@ -212,4 +212,35 @@ TEST(Channel, TheSameSeedGivesTheSameFatesAndAnotherSeedOthers) {
   EXPECT_NE(run(1), run(2));
 }
 
+// ns-3's PHY tells the MAC of a Wi-Fi frame only when its 4 us preamble detection window
+// ends (phy::PhyConfig::cca_after_detection). A and B queue on an idle medium, B `gap_us`
+// later: neither takes a backoff (the ns3 rule), A goes out at +34 us and B's access is
+// due at gap + 34 us. With the flag and a gap under 4 us, B does not know of A yet,
+// transmits and both frames are lost everywhere: half duplex between A and B, and at a
+// listener as far from both (SINR 0 dB < the 4 dB preamble threshold). A gap over 4 us,
+// or the flag off, lets B defer, and all four receptions succeed.
+TEST(Channel, AStationWhoseAccessFallsInAnotherFramesPreambleWindowTransmitsWhenCcaWaitsForDetection) {
+  auto delivered = [](bool after_detection, std::int64_t gap_ns) {
+    Simulation sim;
+    NullSink trace;
+    MediumConfig mc;
+    mc.range.range = 100;
+    mc.radio.mac = MacKind::dcf;
+    mc.radio.phy.cca_after_detection = after_detection;
+    Medium m(sim, mc, trace);
+    Count a, b, l;
+    m.add_node({0, 0}, a);
+    m.add_node({2, 0}, b);
+    m.add_node({1, 1.7}, l);
+    const Bytes p = std::make_shared<const std::string>(64, 'x');
+    sim.schedule_at(Time::from_ns(5'000'000), [&] { m.broadcast(0, p, {}); });  // initial backoffs have run out
+    sim.schedule_at(Time::from_ns(5'000'000 + gap_ns), [&] { m.broadcast(1, p, {}); });
+    sim.run();
+    return m.stats().fate[0];
+  };
+  EXPECT_EQ(delivered(true, 2'000), 0u);
+  EXPECT_EQ(delivered(true, 6'000), 4u);
+  EXPECT_EQ(delivered(false, 2'000), 4u);
+}
+
 }  // namespace

@@ -266,7 +266,21 @@ struct RadioChannel::Impl {
       sense(rn);
       arm(rn);
     }
+    // ns-3's PHY tells the MAC of a Wi-Fi frame only when its preamble window ends
+    // (phy::PhyConfig::cca_after_detection): sense again then. The frame is still on the
+    // air (airtime >= preamble > window), so `af` is alive.
+    if (cfg.phy.cca_after_detection && !af->reached.empty())
+      sim.schedule_at(af->start + cfg.phy.preamble_detection_duration, Action{&Impl::detected_action, af});
     sim.schedule_at(af->end, Action{&Impl::off_air_action, af});
+  }
+  static void detected_action(void* p, bool run) {
+    if (!run) return;  // teardown: off_air_action frees the frame
+    auto* af = static_cast<AirFrame*>(p);
+    for (NodeId r : af->reached) {
+      Node& rn = af->impl->nodes[static_cast<std::size_t>(r)];
+      af->impl->sense(rn);
+      af->impl->arm(rn);
+    }
   }
 
   void off_air(AirFrame& af) {

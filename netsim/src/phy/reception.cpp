@@ -257,9 +257,17 @@ bool PhyReceiver::cca_busy(Time t) {
   advance(t);
   if (tx_start_ <= t && t < tx_end_) return true;
   if (locking(t)) return true;
-  for (const auto& f : frames_)
+  double hidden_w = 0;  // energy of frames still in their detection window (cca_after_detection)
+  for (const auto& f : frames_) {
+    const bool in_window = config_.cca_after_detection && f.stage != Stage::below_sensitivity &&
+                           t < f.start + config_.preamble_detection_duration;
+    if (in_window) {
+      if (f.start <= t && t < f.end) hidden_w += f.power_w;
+      continue;
+    }
     if (f.recognised && f.start <= t && t < f.end) return true;
-  return interference_.energy_w(t) >= ed_w_;
+  }
+  return interference_.energy_w(t) - hidden_w >= ed_w_;
 }
 
 Time PhyReceiver::busy_until(Time t) {
@@ -270,7 +278,9 @@ Time PhyReceiver::busy_until(Time t) {
     if (tx_start_ <= next && next < tx_end_) next = tx_end_;
     if (locked_ && frames_[*locked_].end > next) next = frames_[*locked_].end;
     for (const auto& f : frames_)
-      if (f.recognised && f.start <= next && next < f.end) next = f.end;
+      if (f.recognised && f.start <= next && next < f.end &&
+          !(config_.cca_after_detection && next < f.start + config_.preamble_detection_duration))
+        next = f.end;
     next = interference_.energy_below_at(ed_w_, next);
     if (next == at) return at;
     at = next;

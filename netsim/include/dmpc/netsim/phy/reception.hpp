@@ -81,7 +81,10 @@
 // other signals keep the sum above -82 dBm after it.
 //
 // Departures from ns-3, all deliberate: the CCA rule just above; a frame counts as
-// recognised from its first instant (ns-3: after its 4 us detection window); one spatial
+// recognised from its first instant (ns-3: after its 4 us detection window; with
+// cca_after_detection, as ns-3: neither recognised nor counted for energy detection before
+// start + preamble_detection_duration; busy_until still counts its energy from its start,
+// which matters only when another cause keeps the medium busy into those 4 us); one spatial
 // stream, no A-MPDU, no channel bonding; bits per chunk are floored in integer arithmetic
 // (interference.hpp).
 //
@@ -123,6 +126,14 @@ struct PhyConfig {
   double preamble_min_rssi_dbm = -82.0;   // ThresholdPreambleDetectionModel MinimumRssi
   Duration preamble_detection_duration = Duration::nanoseconds(4'000);  // WifiPhy PreambleDetectionDuration
   bool capture_enabled = false;           // ns-3 installs no frame capture model by default
+  // false: a recognised frame holds CCA busy from its first instant (and its energy counts
+  // for energy detection at once). true: as ns-3, whose PHY tells the MAC nothing while a
+  // Wi-Fi preamble is in its detection window: a frame (not below the sensitivity) counts
+  // for CCA only from start + preamble_detection_duration, so a station whose access falls
+  // in those 4 us transmits and collides (docs/CHANNEL_VALIDATION.md: cluster_40_100_rand).
+  // The medium must then sense again at that instant (radio.cpp does). Off by default so
+  // that existing scenarios keep their fingerprints; `dmpcsim traffic` turns it on.
+  bool cca_after_detection = false;
   double capture_margin_db = 5.0;         // SimpleFrameCaptureModel Margin
   Duration capture_window = Duration::nanoseconds(16'000);  // FrameCaptureModel CaptureWindow
   DecisionRule rule = DecisionRule::error_model;
