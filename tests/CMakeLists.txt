@@ -109,3 +109,5 @@ dmpc_test(netsim_phy_test SOURCES netsim_phy_test.cpp LIBS dmpc::netsim)
 # ns-3's default (table-based) error rate model and its Yans fallback.
 dmpc_test(netsim_error_tables_test SOURCES netsim_error_tables_test.cpp LIBS dmpc::netsim)
 dmpc_test(netsim_channel_test SOURCES netsim_channel_test.cpp LIBS dmpc::netsim)
+# Traffic-only runs of the shared channel: the ns-3 peer's workload format, lone pairs.
+dmpc_test(netsim_traffic_test SOURCES netsim_traffic_test.cpp LIBS dmpc::netsim)
