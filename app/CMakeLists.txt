@@ -22,7 +22,7 @@ else()
 endif()
 
 add_executable(dmpcsim src/main.cpp src/commands/common.cpp src/commands/run.cpp src/commands/replay.cpp
-  src/commands/export.cpp src/commands/sweep.cpp src/commands/merge.cpp src/commands/report.cpp src/commands/live.cpp src/commands/live_spawn.cpp
+  src/commands/export.cpp src/commands/sweep.cpp src/commands/merge.cpp src/commands/report.cpp src/commands/live.cpp src/commands/live_spawn.cpp src/commands/traffic.cpp
   ${DMPC_GIT_REVISION_CPP})
 add_dependencies(dmpcsim dmpc_git_revision)
 target_link_libraries(dmpcsim PRIVATE dmpc::replay dmpc::sweep dmpc::run dmpc::scenario dmpc::eventlog dmpc::live CLI11::CLI11)

@@ -25,7 +25,7 @@ import subprocess
 import sys
 import tempfile
 
-COMMANDS = ["run", "replay", "export", "sweep", "merge", "report", "live"]
+COMMANDS = ["run", "replay", "export", "sweep", "merge", "report", "live", "traffic"]
 
 # What a directory written by a command holds, by the option that names it.
 DIR_FILES = {

@@ -81,7 +81,7 @@ int main(int argc, char** argv) {
   root.footer(kMainFooter);
   const std::vector<Runner> runners{add_run_command(root),   add_replay_command(root), add_export_command(root),
                                     add_sweep_command(root), add_merge_command(root),  add_report_command(root),
-                                    add_live_command(root)};
+                                    add_live_command(root),  add_traffic_command(root)};
   const std::string cmd = who(argc, argv, root);
   try {
     root.parse(argc, argv);

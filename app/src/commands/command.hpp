@@ -32,6 +32,7 @@ Runner add_sweep_command(CLI::App& root);
 Runner add_merge_command(CLI::App& root);
 Runner add_report_command(CLI::App& root);
 Runner add_live_command(CLI::App& root);  // commands/live.cpp: links dmpc::live (Asio)
+Runner add_traffic_command(CLI::App& root);  // commands/traffic.cpp: the channel alone, on an ns-3 workload
 
 // Set by SIGINT and SIGTERM once a command installs the handler.
 bool interrupted();
