@@ -9,7 +9,10 @@
 # bench/peers/compare_ns3_speed.csv (speed) unless a case regex is given, and prints both
 # tables (markdown) to stdout. Raw outputs stay in ${TMPDIR:-/tmp}/compare_ns3.
 #
-# usage: compare_ns3.sh [case-regex]      (BUILD=dir: the build tree, default ./build)
+# usage: compare_ns3.sh [case-regex]      (BUILD=dir: the build tree, default ./build;
+#        OURS_ARGS="...": extra options of dmpcsim traffic, e.g. --seed 2 or
+#        --cca-at-signal-start; NO_SPEED=1: delivery only, no ns-3 or BM_Channel run;
+#        with a regex, OURS_ARGS or NO_SPEED nothing is written but stdout)
 #   needs dmpcsim and bench_channel built:
 #   cmake --build build --target dmpcsim bench_channel
 set -eu
@@ -36,10 +39,10 @@ python3 "$here/wifi_workloads.py" "$work/cases"
 
 # Ours on every case; ns-3 (timing only) on the BM_Channel cases; each process timed
 # from outside as well (wall, including start-up and set-up).
-python3 - "$work" "$dmpcsim" "$ns3bin" "$filter" <<'EOF'
+python3 - "$work" "$dmpcsim" "$ns3bin" "$filter" "${OURS_ARGS:-}" "${NO_SPEED:-}" <<'EOF'
 import csv, os, re, subprocess, sys, time
-work, dmpcsim, ns3, filt = sys.argv[1:]
-bm = {f"cluster_{n}_{p}_stag" for n in (5, 10, 20, 40) for p in (100, 20, 5, 2)}
+work, dmpcsim, ns3, filt, extra, no_speed = sys.argv[1:]
+bm = set() if no_speed else {f"cluster_{n}_{p}_stag" for n in (5, 10, 20, 40) for p in (100, 20, 5, 2)}
 walls = open(os.path.join(work, "walls.tsv"), "w")
 for c in csv.DictReader(open(os.path.join(work, "cases", "cases.tsv")), delimiter="\t"):
     name = c["case"]
@@ -47,7 +50,7 @@ for c in csv.DictReader(open(os.path.join(work, "cases", "cases.tsv")), delimite
         continue
     f = os.path.join(work, "cases", name + ".txt")
     t0 = time.monotonic()
-    subprocess.run([dmpcsim, "traffic", f, "--json", os.path.join(work, "ours", name + ".json")],
+    subprocess.run([dmpcsim, "traffic", f, "--json", os.path.join(work, "ours", name + ".json")] + extra.split(),
                    check=True, stdout=subprocess.DEVNULL)
     walls.write(f"{name}\tours\t{time.monotonic() - t0:.6f}\n")
     if name in bm:
@@ -57,11 +60,15 @@ for c in csv.DictReader(open(os.path.join(work, "cases", "cases.tsv")), delimite
         open(os.path.join(work, "ns3", name + ".out"), "w").write(out)
     print(name, file=sys.stderr)
 EOF
-"$bench" --benchmark_filter=BM_Channel --benchmark_format=json --benchmark_min_time=0.2 >"$work/bench.json" 2>/dev/null
+if [[ -z ${NO_SPEED:-} ]]; then
+    "$bench" --benchmark_filter=BM_Channel --benchmark_format=json --benchmark_min_time=0.2 >"$work/bench.json" 2>/dev/null
+else
+    echo '{"benchmarks": []}' >"$work/bench.json"
+fi
 
 delivery=$here/compare_ns3_results.csv
 speed=$here/compare_ns3_speed.csv
-[[ $filter == . ]] || { delivery=/dev/null; speed=/dev/null; }
+[[ $filter == . && -z ${OURS_ARGS:-} && -z ${NO_SPEED:-} ]] || { delivery=/dev/null; speed=/dev/null; }
 python3 - "$work" "$here/ns3_wifi_results.csv" "$delivery" "$speed" <<'EOF'
 import csv, json, os, sys
 work, ref, out_d, out_s = sys.argv[1:]

@@ -186,7 +186,9 @@ TrafficResult run_traffic(const Workload& w, const TrafficOptions& opt) {
   const std::size_t n = w.nodes.size();
   Simulation sim;
   PairCounter counter(n, opt.trace);
-  Medium medium(sim, ns3_medium_config(w.mpdu_bytes, opt.seed), counter);
+  MediumConfig mc = ns3_medium_config(w.mpdu_bytes, opt.seed);
+  mc.radio.phy.cca_after_detection = opt.cca_after_detection;
+  Medium medium(sim, mc, counter);
   std::vector<Discard> boxes(n);
   for (std::size_t i = 0; i < n; ++i) medium.add_node(w.nodes[i].pos, boxes[i]);
   const Bytes payload = std::make_shared<const std::string>(w.mpdu_bytes - medium.config().radio.mac_overhead_bytes, 'x');

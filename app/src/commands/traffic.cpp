@@ -36,6 +36,7 @@ struct TrafficArgs {
   std::string file, db, json, seed;
   double reach_dbm = -82.0;
   bool force = false;
+  bool cca_at_start = false;
 };
 
 void write_json(const std::string& path, const netsim::Workload& w, const netsim::TrafficResult& r) {
@@ -84,6 +85,7 @@ int traffic_main(const TrafficArgs& a) {
   const netsim::Workload w = netsim::read_workload(a.file);
   netsim::TrafficOptions opt;
   opt.reach_dbm = a.reach_dbm;
+  opt.cca_after_detection = !a.cca_at_start;
   if (!a.seed.empty()) opt.seed = parse_unsigned("--seed", a.seed, "a non-negative integer");
   std::unique_ptr<eventlog::EventLogWriter> log;
   if (!a.db.empty()) {
@@ -138,6 +140,8 @@ Runner add_traffic_command(CLI::App& root) {
   sub->add_flag("--force", a->force, "with --db: replace any regular file");
   sub->add_option("--json", a->json, "write the results and every pair as JSON")->type_name("FILE");
   sub->add_option("--reach-dbm", a->reach_dbm, "a receiver is in reach at a mean rx power >= this (default -82)")->type_name("DBM");
+  sub->add_flag("--cca-at-signal-start", a->cca_at_start,
+                "ablation: a frame holds CCA busy from its first instant, as scenarios do, not from the end of its 4 us preamble window as ns-3");
   sub->add_option("--seed", a->seed, "the seed of the channel's keyed draws (default 1)")->type_name("N");
   sub->footer(kTrafficHelp);
   return [a] { return traffic_main(*a); };

@@ -69,6 +69,7 @@ struct TrafficOptions {
   std::uint64_t seed = 1;
   Duration drain = Duration::from_seconds(1.0);  // run past T, as ns3_wifi.cc (its queue's MaxDelay is 0.5 s)
   TraceSink* trace = nullptr;                    // also receives every record (e.g. an event log)
+  bool cca_after_detection = true;               // false: CCA from a frame's first instant (the scenarios' default), an ablation
 };
 
 struct TrafficPair {
