@@ -131,9 +131,10 @@ struct PhyConfig {
   // Wi-Fi preamble is in its detection window: a frame (not below the sensitivity) counts
   // for CCA only from start + preamble_detection_duration, so a station whose access falls
   // in those 4 us transmits and collides (docs/CHANNEL_VALIDATION.md: cluster_40_100_rand).
-  // The medium must then sense again at that instant (radio.cpp does). Off by default so
-  // that existing scenarios keep their fingerprints; `dmpcsim traffic` turns it on.
-  bool cca_after_detection = false;
+  // The medium must then sense again at that instant (radio.cpp does). On by default: it
+  // is ns-3's behaviour and a real radio's (a CCA takes microseconds to notice a signal);
+  // false counts a frame from its first instant (dmpcsim traffic --cca-at-signal-start).
+  bool cca_after_detection = true;
   double capture_margin_db = 5.0;         // SimpleFrameCaptureModel Margin
   Duration capture_window = Duration::nanoseconds(16'000);  // FrameCaptureModel CaptureWindow
   DecisionRule rule = DecisionRule::error_model;
