@@ -9,6 +9,14 @@
 namespace dmpc::eventlog {
 
 namespace {
+// The progress handler of an untrusted connection runs every kTickOps virtual-machine
+// steps (about 0.1-1 ms): often enough to answer a signal well within a second, rarely
+// enough to cost nothing measurable. The budget, kReadBudgetTicks of them (10^11 steps,
+// hours of work), is far above the largest read of the largest log we write (verify's
+// compare of a long run: some 10^9 steps); it only ends queries that would never end.
+constexpr int kTickOps = 10000;
+constexpr std::uint64_t kReadBudgetTicks = 10'000'000;
+
 // Process-wide SQLite configuration, before its first use: no memory statistics (they take
 // a global mutex on every allocation, which the log writer's thread would contend for).
 void configure_sqlite_once() {
@@ -159,7 +167,51 @@ Database::~Database() {
 }
 
 void Database::fail(const std::string& what) const {
-  throw SqliteError(path_ + ": " + what + ": " + sqlite3_errmsg(db_));
+  if (guard_ && guard_->stopped) throw ReadInterrupted(path_ + ": interrupted while reading");
+  if (guard_ && guard_->exhausted)
+    throw UnreadableDatabase(path_ + ": " + what + ": the query ran past the work budget of a dmpcsim log's largest read (" +
+                             std::to_string(kReadBudgetTicks) + " x " + std::to_string(kTickOps) +
+                             " SQLite steps): not a dmpcsim event log, or a damaged one");
+  const std::string msg = path_ + ": " + what + ": " + sqlite3_errmsg(db_);
+  if (guard_) throw UnreadableDatabase(msg);
+  throw SqliteError(msg);
+}
+
+int Database::on_progress(void* p) {
+  auto* g = static_cast<Guard*>(p);
+  if (g->stop && g->stop()) return g->stopped = true, 1;
+  if (++g->ticks > kReadBudgetTicks) return g->exhausted = true, 1;
+  return 0;
+}
+
+void Database::guard_untrusted(std::function<bool()> stop) {
+  guard_ = std::make_unique<Guard>();
+  guard_->stop = std::move(stop);
+  // Defensive mode: no writes to sqlite_master, no PRAGMA writable_schema tricks, no
+  // shadow-table writes; and the schema's own functions and virtual tables do not run
+  // (trusted_schema off: a view or index of the file calling a function with side effects
+  // is an error, not a call).
+  sqlite3_db_config(db_, SQLITE_DBCONFIG_DEFENSIVE, 1, nullptr);
+  sqlite3_db_config(db_, SQLITE_DBCONFIG_TRUSTED_SCHEMA, 0, nullptr);
+  sqlite3_db_config(db_, SQLITE_DBCONFIG_ENABLE_TRIGGER, 0, nullptr);  // read-only anyway: no trigger can have a reason to run
+  // Limits: what a dmpcsim log needs, with room (a payload is a few kB, a stored scenario
+  // or summary some MB at most; our SQL and the schema's views are short and shallow). A
+  // row or statement over them is refused with SQLite's own "too big" error.
+  sqlite3_limit(db_, SQLITE_LIMIT_LENGTH, 64 << 20);
+  sqlite3_limit(db_, SQLITE_LIMIT_SQL_LENGTH, 1 << 20);
+  sqlite3_limit(db_, SQLITE_LIMIT_COLUMN, 200);
+  sqlite3_limit(db_, SQLITE_LIMIT_EXPR_DEPTH, 200);
+  sqlite3_limit(db_, SQLITE_LIMIT_COMPOUND_SELECT, 50);
+  sqlite3_limit(db_, SQLITE_LIMIT_ATTACHED, 0);
+  sqlite3_limit(db_, SQLITE_LIMIT_LIKE_PATTERN_LENGTH, 100);
+  sqlite3_limit(db_, SQLITE_LIMIT_VARIABLE_NUMBER, 20);
+  sqlite3_limit(db_, SQLITE_LIMIT_TRIGGER_DEPTH, 1);
+  // NOTE: no sqlite3_hard_heap_limit64: it is process-wide (it would bound the log writer
+  // of verify's re-execution too) and SQLite enforces it only with memory statistics on,
+  // which configure_sqlite_once() turns off for the writer's speed. Memory is bounded by
+  // the length limit above, a small page cache and no memory map instead.
+  exec("PRAGMA trusted_schema = OFF; PRAGMA cache_size = -16384; PRAGMA mmap_size = 0");
+  sqlite3_progress_handler(db_, kTickOps, &Database::on_progress, guard_.get());
 }
 
 void Database::exec(std::string_view sql) {
@@ -168,6 +220,7 @@ void Database::exec(std::string_view sql) {
   if (sqlite3_exec(db_, s.c_str(), nullptr, nullptr, &err) != SQLITE_OK) {
     const std::string msg = err ? err : "unknown error";
     sqlite3_free(err);
+    if (guard_) fail("cannot run '" + s.substr(0, 60) + "'");  // by the guard's kind of error
     throw SqliteError(path_ + ": " + msg);
   }
 }
@@ -232,6 +285,18 @@ std::string Statement::get_text(int i) const {
   return p ? std::string(reinterpret_cast<const char*>(p), static_cast<std::size_t>(sqlite3_column_bytes(st_, i))) : std::string();
 }
 std::string Statement::column_name(int i) const { return sqlite3_column_name(st_, i); }
+
+int Statement::index(std::string_view name) const {
+  if (names_.empty())
+    for (int i = 0; i < columns(); ++i) names_.emplace(sqlite3_column_name(st_, i), i);  // the first of equal names
+  const auto it = names_.find(std::string(name));
+  if (it == names_.end()) {
+    const char* sql = sqlite3_sql(st_);
+    throw SqliteError(db_.path() + ": no column '" + std::string(name) + "' in the result of '" +
+                      std::string(sql ? sql : "").substr(0, 80) + "'");
+  }
+  return it->second;
+}
 
 bool Statement::same_column(int i, const Statement& o, int j) const {
   const int t = sqlite3_column_type(st_, i);

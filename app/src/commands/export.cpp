@@ -4,6 +4,7 @@
 #include <memory>
 
 #include "command.hpp"
+#include "dmpc/eventlog/sqlite.hpp"
 #include "dmpc/replay/replay.hpp"
 
 namespace dmpc::cli {
@@ -22,11 +23,15 @@ refused (exit status 2) unless --kept-only is given, which writes the tables it 
 (states: trajectories, residuals, run, robots, topology, message_counts; summary: run,
 robots; docs/EVENTLOG.md, "Log levels").
 
+LOG is checked first as dmpcsim replay checks it (dmpcsim replay --help): a file that
+is not a readable dmpcsim event log of this schema version gets exit status 2.
+
 examples:
   dmpcsim run scenarios/paper.textproto --set duration_s=2 --db export.sqlite --quiet
   dmpcsim export export.sqlite --csv export_csv
 
-Exit status: 0 ok, 1 a failure reading or writing, 2 bad input or usage, 130 interrupted
+Exit status: 0 ok, 1 a failure writing, 2 bad input or usage (LOG not a readable dmpcsim
+log), 130 interrupted
 (SIGINT or SIGTERM: nothing written, DIR as it was; every CSV is renamed into place at the end).
 )";
 
@@ -46,7 +51,13 @@ Runner add_export_command(CLI::App& root) {
   sub->footer(kExportHelp);
   return [a] {
     catch_interrupts(true);  // SIGINT/SIGTERM: the CSVs written so far are removed, DIR is as it was
-    if (!study::export_csv(a->log, a->dir, std::cout, a->kept_only, [] { return interrupted(); })) {
+    study::stop_log_reads_when([] { return interrupted(); });  // a query of the log answers within a second
+    bool done = false;
+    try {
+      done = study::export_csv(a->log, a->dir, std::cout, a->kept_only, [] { return interrupted(); });
+    } catch (const eventlog::ReadInterrupted&) {
+    }
+    if (!done) {
       std::fprintf(stderr, "dmpcsim export: error: interrupted; nothing written\n");
       return static_cast<int>(kInterrupted);
     }

@@ -11,6 +11,7 @@
 
 #include "command.hpp"
 #include "scenario.pb.h"
+#include "dmpc/eventlog/sqlite.hpp"
 #include "dmpc/replay/replay.hpp"
 #include "run_outputs.hpp"
 
@@ -46,8 +47,17 @@ dmpcsim log unless --force).
 are injected at their logged times, in their logged order relative to its own records,
 and everything it decides (plant steps, ADMM iterations, applied theta, its broadcasts
 byte for byte) is compared with the log. Exit status 0 if all match; otherwise the
-first mismatch is printed in both versions and the exit status is 1. For debugging one
-robot. Takes no --set, --summary or --db.
+first mismatch is printed in both versions and the exit status is 1. The log of a run
+that did not finish (interrupted, failed, killed) is compared as a prefix. For
+debugging one robot. Takes no --set, --summary or --db. A live run's log is refused:
+its solves took wall-clock time, which a re-drive in virtual time does not reproduce.
+
+Every mode first checks that LOG is a dmpcsim event log of this schema version: a
+regular file (a FIFO, directory or device is refused unopened), dmpcsim's application
+id and schema version, the schema's tables, columns and views, a known run status and a
+stored scenario within the scenario limits (--allow-large lifts them) whose robots are
+the log's. A log that fails any check, or that SQLite cannot read, gets exit status 2
+(docs/RELIABILITY.md, "Reading logs you did not write").
 
 --threads N (--verify, --network-from-log) runs the re-execution's solves on N threads,
 with the same event stream as one; the logged run may have used any number.
@@ -59,7 +69,8 @@ examples:
   dmpcsim replay replay.sqlite --robot 3
 
 Exit status: 0 identical (or the re-run finished), 1 a mismatch or a failed run, 2 bad
-input or usage, 130 interrupted.
+input or usage (LOG not a readable dmpcsim log of this version), 130 interrupted
+(SIGINT or SIGTERM, answered within a second).
 )";
 
 // --network-from-log imposes the recorded channel: a change of it would decide only the
@@ -94,7 +105,7 @@ struct ReplayArgs {
   RunOutputs out;
 };
 
-int replay_main(const ReplayArgs& a) {
+int replay_mode(const ReplayArgs& a) {
   const int modes = a.verify + a.from_log + !a.robot.empty();
   if (modes != 1) throw UsageError("give exactly one of --verify, --network-from-log and --robot I");
   const bool outputs =
@@ -102,12 +113,12 @@ int replay_main(const ReplayArgs& a) {
   if (!a.robot.empty()) {
     if (outputs) throw UsageError("--robot takes no --set, --summary, --db, --db-level or --force");
     if (a.out.threads != 1) throw UsageError("--robot takes no --threads: one robot's solves run one after another");
-    return study::replay_robot(a.log, static_cast<int>(parse_unsigned("--robot", a.robot, "a robot number")), std::cout);
+    return study::replay_robot(a.log, static_cast<int>(parse_unsigned("--robot", a.robot, "a robot number")), std::cout,
+                               a.out.load_options());
   }
   if (a.verify) {
     if (outputs) throw UsageError("--verify takes no --set, --summary, --db, --db-level or --force");
-    catch_interrupts(true);  // SIGINT/SIGTERM end the re-execution, and its temporary file goes
-    const int rc = study::verify_log(a.log, std::cout, [] { return interrupted(); }, a.out.threads);
+    const int rc = study::verify_log(a.log, std::cout, [] { return interrupted(); }, a.out.threads, a.out.load_options());
     if (rc == kInterrupted) std::fprintf(stderr, "dmpcsim replay: error: interrupted; nothing verified\n");
     return rc;
   }
@@ -118,8 +129,22 @@ int replay_main(const ReplayArgs& a) {
   check_summary_path(out);
   const study::RunConfig rc = study::stored_scenario(a.log, a.out.overrides(), a.out.load_options());
   refuse_channel_changes(a.out.sets, study::stored_scenario(a.log, {}, a.out.load_options()), rc);
-  const study::RecordedNetwork recorded(a.log);
+  const study::RecordedNetwork recorded(a.log, a.out.load_options());
   return execute(rc, out, &recorded);
+}
+
+int replay_main(const ReplayArgs& a) {
+  // SIGINT/SIGTERM end every mode within a second, whatever the log holds: the log's
+  // queries poll the flag (study::stop_log_reads_when), verify's re-execution too (and
+  // its temporary file goes).
+  catch_interrupts(true);
+  study::stop_log_reads_when([] { return interrupted(); });
+  try {
+    return replay_mode(a);
+  } catch (const eventlog::ReadInterrupted&) {
+    std::fprintf(stderr, "dmpcsim replay: error: interrupted while reading %s; nothing compared\n", a.log.c_str());
+    return kInterrupted;
+  }
 }
 
 }  // namespace

@@ -75,7 +75,7 @@ bool export_csv(const std::string& db_path, const std::string& dir, std::ostream
                               : w == "topology"       ? " ORDER BY rowid"
                               : w == "message_counts" ? " ORDER BY cycle, src, dst, kind, fate IS NULL, fate, messages, bytes"
                                                       : "";
-    Statement q(db, "SELECT * FROM " + w + order);
+    Statement q(db, LogFile::sql("SELECT * FROM " + w + order));
     std::vector<std::string> header;
     for (int i = 0; i < q.columns(); ++i) header.push_back(q.column_name(i));
     CsvWriter csv(header);

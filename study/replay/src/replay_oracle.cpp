@@ -4,6 +4,7 @@
 #include "log_file.hpp"
 
 #include <map>
+#include <stdexcept>
 
 #include "dmpc/netsim/transmitter.hpp"
 
@@ -11,8 +12,8 @@ namespace dmpc::study {
 
 using eventlog::Statement;
 
-RecordedNetwork::RecordedNetwork(const std::string& db_path) {
-  const auto log = open_log(db_path);
+RecordedNetwork::RecordedNetwork(const std::string& db_path, const LoadOptions& options) {
+  const auto log = open_log(db_path, options);
   log->require_full("replay --network-from-log");  // it imposes each message's recorded fate
   eventlog::Database& db = log->db;
   // The recorded run's own transmitter settings separate each recorded delay into its
@@ -21,28 +22,28 @@ RecordedNetwork::RecordedNetwork(const std::string& db_path) {
   const netsim::MediumConfig recorded = log->config().medium;
   std::map<std::int64_t, netsim::Transmitter> tx;  // by sender
   std::map<std::int64_t, Time> tx_end;             // by message id
-  Statement q(db, "SELECT id, src, dst, kind, cycle, iteration, fate, t_ns, t_sent_ns, t_recv_ns, size_bytes FROM messages "
-                  "ORDER BY event_seq");
+  Statement q(db, LogFile::sql("SELECT id, src, dst, kind, cycle, iteration, fate, t_ns, t_sent_ns, t_recv_ns, size_bytes "
+                               "FROM messages ORDER BY event_seq"));
   while (q.step()) {
-    const std::int64_t id = q.get_int(0), src = q.get_int(1);
-    if (q.is_null(2)) {  // the broadcast itself
-      tx_end[id] = tx[src].offer(Time::from_ns(q.get_int(7)), static_cast<std::size_t>(q.get_int(10)),
+    const std::int64_t id = q.get_int("id"), src = q.get_int("src");
+    if (q.is_null("dst")) {  // the broadcast itself
+      tx_end[id] = tx[src].offer(Time::from_ns(q.get_int("t_ns")), static_cast<std::size_t>(q.get_int("size_bytes")),
                                  recorded.bandwidth_bps, recorded.queue_limit).end;
       continue;
     }
-    const std::string fate = q.get_text(6);
+    const std::string fate = q.get_text("fate");
     std::optional<netsim::Fate> f;
     for (std::size_t i = 0; i < netsim::kFateCount; ++i)
       if (netsim::kFateNames[i] == fate) f = static_cast<netsim::Fate>(i);
-    if (!f) throw eventlog::SqliteError(db_path + ": messages.fate '" + fate + "' is not a known fate");
+    if (!f) throw std::invalid_argument(db_path + ": messages.fate '" + fate + "' is not a fate of this dmpcsim's");
     netsim::RecordedFate rf;
     switch (*f) {
       case netsim::Fate::delivered: {
         rf.loss = netsim::Fate::delivered;
         const auto end = tx_end.find(id);
         if (end == tx_end.end())
-          throw eventlog::SqliteError(db_path + ": message " + std::to_string(id) + " delivered but never broadcast");
-        rf.latency = Time::from_ns(q.get_int(9)) - end->second;
+          throw std::invalid_argument(db_path + ": message " + std::to_string(id) + " delivered but never broadcast");
+        rf.latency = Time::from_ns(q.get_int("t_recv_ns")) - end->second;
         break;
       }
       case netsim::Fate::random_loss:
@@ -50,8 +51,8 @@ RecordedNetwork::RecordedNetwork(const std::string& db_path) {
       case netsim::Fate::decode_error: continue;  // decided by the receiver; the 'delivered' row stands
       default: break;  // decided by a deterministic stage: nothing random to impose
     }
-    fates_[{static_cast<int>(src), static_cast<int>(q.get_int(2)), static_cast<std::uint32_t>(q.get_int(3)),
-            static_cast<std::uint32_t>(q.get_int(4)), static_cast<std::uint32_t>(q.get_int(5))}] = rf;
+    fates_[{static_cast<int>(src), static_cast<int>(q.get_int("dst")), static_cast<std::uint32_t>(q.get_int("kind")),
+            static_cast<std::uint32_t>(q.get_int("cycle")), static_cast<std::uint32_t>(q.get_int("iteration"))}] = rf;
   }
 }
 

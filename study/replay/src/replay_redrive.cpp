@@ -9,6 +9,7 @@
 #include "dmpc/replay/replay.hpp"
 #include "dmpc/run/wiring.hpp"
 #include "dmpc/core/trace_kinds.hpp"
+#include "dmpc/run/summary.hpp"
 #include "log_file.hpp"
 
 namespace dmpc::study {
@@ -73,60 +74,66 @@ bool same(const LogItem& logged, const LogItem& now) {
 
 std::vector<LogItem> robot_history(Database& db, int robot) {
   std::vector<LogItem> items;
-  Statement own(db,
-                "SELECT e.seq, e.t_ns, e.kind, coalesce(e.peer, -1), e.a, e.b, e.c, e.d, coalesce(e.detail, ''), e.v0, e.v1, e.v2, e.v3, "
-                "e.v4, e.v5, CASE WHEN e.kind = 'msg.tx' THEN (SELECT b.payload FROM broadcasts b WHERE b.event_seq = e.seq) END "
-                "FROM events e WHERE e.robot = ? AND e.kind NOT IN ('msg.rx', 'topology') ORDER BY e.seq");
+  Statement own(db, LogFile::sql(
+                "SELECT e.seq AS seq, e.t_ns AS t_ns, e.kind AS kind, coalesce(e.peer, -1) AS peer, e.a AS a, e.b AS b, e.c AS c, "
+                "e.d AS d, coalesce(e.detail, '') AS detail, e.v0 AS v0, e.v1 AS v1, e.v2 AS v2, e.v3 AS v3, e.v4 AS v4, e.v5 AS v5, "
+                "CASE WHEN e.kind = 'msg.tx' THEN (SELECT b.payload FROM broadcasts b WHERE b.event_seq = e.seq) END AS payload "
+                "FROM events e WHERE e.robot = ? AND e.kind NOT IN ('msg.rx', 'topology') ORDER BY e.seq"));
   own.bind(1, static_cast<std::int64_t>(robot));
   while (own.step()) {
     LogItem it;
-    it.seq = own.get_int(0);
-    it.t_ns = own.get_int(1);
-    it.kind = own.get_text(2);
-    it.peer = own.get_int(3);
-    it.a = own.get_int(4);
-    it.b = own.get_int(5);
-    it.c = own.get_int(6);
-    it.d = own.get_int(7);
-    it.detail = own.get_text(8);
-    for (int i = 0; i < 6 && !own.is_null(9 + i); ++i) it.v[static_cast<std::size_t>(it.nv++)] = own.get_double(9 + i);
-    it.payload = own.get_text(15);
+    it.seq = own.get_int("seq");
+    it.t_ns = own.get_int("t_ns");
+    it.kind = own.get_text("kind");
+    it.peer = own.get_int("peer");
+    it.a = own.get_int("a");
+    it.b = own.get_int("b");
+    it.c = own.get_int("c");
+    it.d = own.get_int("d");
+    it.detail = own.get_text("detail");
+    static constexpr std::array<const char*, 6> kV{"v0", "v1", "v2", "v3", "v4", "v5"};  // the values, up to the first NULL
+    for (const char* v : kV) {
+      if (own.is_null(v)) break;
+      it.v[static_cast<std::size_t>(it.nv++)] = own.get_double(v);
+    }
+    it.payload = own.get_text("payload");
     items.push_back(std::move(it));
   }
   // The payloads of the broadcasts, by message id.
   std::map<std::int64_t, std::string> payloads;
   {
     Statement p(db, "SELECT id, payload FROM broadcasts");
-    while (p.step()) payloads.emplace(p.get_int(0), p.get_text(1));
+    while (p.step()) payloads.emplace(p.get_int("id"), p.get_text("payload"));
   }
   // Deliveries to the robot, by column (the messages view), as the medium handed them over.
-  Statement del(db,
+  Statement del(db, LogFile::sql(
                 "SELECT event_seq, t_ns, src, id, kind, cycle, iteration, t_sent_ns FROM messages "
-                "WHERE dst = ? AND fate = 'delivered' ORDER BY event_seq");
+                "WHERE dst = ? AND fate = 'delivered' ORDER BY event_seq"));
   del.bind(1, static_cast<std::int64_t>(robot));
   while (del.step()) {
     LogItem it;
     it.type = LogItem::Type::delivery;
     it.kind = "delivery";
-    it.seq = del.get_int(0);
-    it.t_ns = del.get_int(1);
-    it.src = static_cast<int>(del.get_int(2));
-    it.a = del.get_int(3);  // message id
-    it.b = MessageLabel{static_cast<std::uint32_t>(del.get_int(4)), static_cast<std::uint32_t>(del.get_int(5)),
-                        static_cast<std::uint32_t>(del.get_int(6))}
+    it.seq = del.get_int("event_seq");
+    it.t_ns = del.get_int("t_ns");
+    it.src = static_cast<int>(del.get_int("src"));
+    it.a = del.get_int("id");  // the message id, as a delivery record carries it
+    it.b = MessageLabel{static_cast<std::uint32_t>(del.get_int("kind")), static_cast<std::uint32_t>(del.get_int("cycle")),
+                        static_cast<std::uint32_t>(del.get_int("iteration"))}
                .packed();
-    it.d = del.get_int(7);  // send time
+    it.d = del.get_int("t_sent_ns");
     if (const auto p = payloads.find(it.a); p != payloads.end()) it.payload = p->second;
     items.push_back(std::move(it));
   }
-  Statement flt(db, "SELECT seq, t_ns, detail FROM events WHERE kind = 'topology' AND robot = ? AND detail IN ('node_crash', 'node_restart')");
+  Statement flt(db, LogFile::sql("SELECT seq, t_ns, detail FROM events WHERE kind = 'topology' AND robot = ? AND detail IN "
+                                 "('node_crash', 'node_restart')"));
   flt.bind(1, static_cast<std::int64_t>(robot));
   while (flt.step()) {
     LogItem it;
     it.type = LogItem::Type::fault;
-    it.seq = flt.get_int(0);
-    it.t_ns = flt.get_int(1);
-    it.kind = flt.get_text(2);
+    it.seq = flt.get_int("seq");
+    it.t_ns = flt.get_int("t_ns");
+    it.kind = flt.get_text("detail");
     items.push_back(std::move(it));
   }
   std::sort(items.begin(), items.end(), [](const LogItem& x, const LogItem& y) { return x.seq < y.seq; });
@@ -183,8 +190,8 @@ class Redrive final : public TraceSink {
 
 }  // namespace
 
-int replay_robot(const std::string& db_path, int robot, std::ostream& out) {
-  const auto log = open_log(db_path);
+int replay_robot(const std::string& db_path, int robot, std::ostream& out, const LoadOptions& options) {
+  const auto log = open_log(db_path, options);
   const RunConfig rc = log->config();
   log->require_reproducible("replay --robot", rc, false);
   log->require_full("replay --robot");  // it injects the logged deliveries, payloads and all
@@ -220,13 +227,21 @@ int replay_robot(const std::string& db_path, int robot, std::ostream& out) {
       return 1;
     }
   }
-  if (!drive.diverged) sim.run();  // nothing may follow the last logged record
+  // Nothing may follow the last record of a finished run's log. A run that did not finish
+  // (interrupted, failed, killed) logged a prefix of its events: the robot would go on
+  // past it, which the log cannot confirm or refute, so the comparison ends there.
+  const bool prefix = !log->finished();
+  if (!drive.diverged && !prefix) sim.run();
   if (drive.diverged) {
     out << drive.report;
     return 1;
   }
   out << "robot " << robot << ": " << drive.own << " records re-driven from " << drive.injected
-      << " logged deliveries and faults match the log\n";
+      << " logged deliveries and faults match the log";
+  if (prefix)
+    out << " (the log is of a run that did not finish, status '" << log->status << "': compared as a prefix, to its last record at t = "
+        << seconds_text(items.empty() ? 0.0 : static_cast<double>(items.back().t_ns) * 1e-9) << " s)";
+  out << "\n";
   return 0;
 }
 

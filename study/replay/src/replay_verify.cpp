@@ -42,13 +42,13 @@ std::int64_t last_time_ns(Database& db) {
   for (const char* sql : {
            "SELECT t_ns FROM records ORDER BY seq DESC LIMIT 1",
            "SELECT t_ns FROM broadcasts ORDER BY event_seq DESC LIMIT 1",
-           "SELECT b.t_ns + a.delay_ns FROM (SELECT tx_seq, delay_ns FROM arrivals ORDER BY event_seq DESC LIMIT 1) a "
+           "SELECT b.t_ns + a.delay_ns AS t_ns FROM (SELECT tx_seq, delay_ns FROM arrivals ORDER BY event_seq DESC LIMIT 1) a "
            "JOIN broadcasts b ON b.event_seq = a.tx_seq",
            "SELECT t_ns FROM states ORDER BY event_seq DESC LIMIT 1",
            "SELECT t_ns FROM admm ORDER BY event_seq DESC LIMIT 1",
        }) {
     Statement q(db, sql);
-    if (q.step() && !q.is_null(0)) last = std::max(last, q.get_int(0));
+    if (q.step() && !q.is_null("t_ns")) last = std::max(last, q.get_int("t_ns"));
   }
   return last;
 }
@@ -98,8 +98,8 @@ bool re_execute(const RunConfig& rc, const std::string& path, const std::functio
 
 // "dmpcsim VERSION (git REVISION)" of the log's writer.
 std::string written_by(Database& db) {
-  Statement q(db, "SELECT coalesce(dmpcsim_version, '?'), coalesce(git_revision, '?') FROM run WHERE id = 1");
-  return q.step() ? "dmpcsim " + q.get_text(0) + " (git " + q.get_text(1) + ")" : "an unknown dmpcsim";
+  Statement q(db, "SELECT coalesce(dmpcsim_version, '?') AS version, coalesce(git_revision, '?') AS revision FROM run WHERE id = 1");
+  return q.step() ? "dmpcsim " + q.get_text("version") + " (git " + q.get_text("revision") + ")" : "an unknown dmpcsim";
 }
 
 // A finished log's run row against the re-execution: its fingerprint, event count and
@@ -119,18 +119,18 @@ bool same_run_row(Database& logged, Database& fresh, const RunResult& r, std::os
   };
   Statement q(logged, "SELECT fingerprint, events, summary_json FROM run WHERE id = 1");
   if (!q.step()) return false;
-  const std::string fp = q.is_null(0) ? "NULL" : q.get_text(0);
+  const std::string fp = q.is_null("fingerprint") ? "NULL" : q.get_text("fingerprint");
   if (fp != r.fingerprint)
     return mismatch("the run's fingerprint differs: logged " + fp + ", re-executed " + r.fingerprint +
                     " (the rows are identical: the run row was edited, or is another run's)\n");
-  const std::string events = q.is_null(1) ? "NULL" : std::to_string(q.get_int(1));
+  const std::string events = q.is_null("events") ? "NULL" : std::to_string(q.get_int("events"));
   if (events != std::to_string(r.events))
     return mismatch("the run's event count differs: logged " + events + ", re-executed " + std::to_string(r.events) + "\n");
-  has_summary = !q.is_null(2);
+  has_summary = !q.is_null("summary_json");
   if (!has_summary) return true;  // a log written without one (by the library, not dmpcsim run): nothing shown to compare
   summary::Summary stored;
   try {
-    stored = parse_summary_json(q.get_text(2), "run.summary_json");
+    stored = parse_summary_json(q.get_text("summary_json"), "run.summary_json");
   } catch (const std::exception& e) {
     out << "the run's summary does not parse: " << e.what() << "\n";
     return false;
@@ -149,7 +149,7 @@ enum class Compared { same, diverged, stopped };
 Compared compare_table(Database& logged, Database& fresh, const std::string& table, const std::string& cols, bool prefix,
                        const std::function<bool()>& stopped, std::ostream& out, std::uint64_t& rows) {
   const std::string order = table == "events" ? " ORDER BY seq" : table == "robots" ? " ORDER BY robot" : " ORDER BY event_seq";
-  Statement a(logged, "SELECT " + cols + " FROM " + table + order);
+  Statement a(logged, LogFile::sql("SELECT " + cols + " FROM " + table + order));  // the log: through our own views
   Statement b(fresh, "SELECT " + cols + " FROM " + table + order);
   const auto diverged = [&](std::uint64_t row, const std::string& what) {
     out << "first divergence in " << table << " at row " << row << what;
@@ -175,13 +175,14 @@ Compared compare_table(Database& logged, Database& fresh, const std::string& tab
 
 }  // namespace
 
-int verify_log(const std::string& db_path, std::ostream& out, const std::function<bool()>& should_stop, unsigned threads) {
-  const auto log = open_log(db_path);
+int verify_log(const std::string& db_path, std::ostream& out, const std::function<bool()>& should_stop, unsigned threads,
+               const LoadOptions& options) {
+  const auto log = open_log(db_path, options);
   RunConfig rc = log->config();
   log->require_reproducible("replay --verify", rc);  // before the level: no re-run at level full would do
   log->require_full("replay --verify");              // it compares every record
   Database& logged = log->db;
-  const bool prefix = log->status != "finished";
+  const bool prefix = !log->finished();
   if (prefix) shorten_to_prefix(logged, rc);
   const bool stop_given = static_cast<bool>(should_stop);
   const std::function<bool()> stopped = [&] { return stop_given && should_stop(); };

@@ -3,8 +3,10 @@
 // Statement is finalized by its destructor, a Transaction rolls back in its destructor
 // unless committed and never throws there. Every error names the database file.
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <stdexcept>
+#include <unordered_map>
 #include <string>
 #include <string_view>
 
@@ -15,6 +17,21 @@ struct sqlite3_context;
 namespace dmpc::eventlog {
 
 class SqliteError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// An error reading a database opened as untrusted input (Database::guard_untrusted): the
+// file cannot be read as what it claims to be, which is bad input (exit status 2), not a
+// failure of dmpcsim's (SqliteError, 1).
+class UnreadableDatabase : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
+// A query on an untrusted database ended by its stop predicate (SIGINT or SIGTERM): the
+// command exits 130.
+class ReadInterrupted : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
@@ -60,13 +77,28 @@ class Database {
   // `INSERT INTO t SELECT * FROM name` copies all its rows: no parameters are bound and one
   // statement runs per batch instead of one per row. `source` must outlive the connection.
   void attach_rows(const std::string& name, const std::string& columns, const RowSource* source);
+  // Hardens a read-only connection to a file someone else may have written, before its
+  // first query (docs/RELIABILITY.md, "Reading logs you did not write"): defensive mode,
+  // no functions or virtual tables run from the file's schema (trusted_schema off),
+  // SQLite's limits lowered to what a dmpcsim log needs, and a progress handler that
+  // polls `stop` (a signal) and a work budget, so that no query runs unbounded whatever
+  // the file holds. From then on every SQLite error on this connection is an
+  // UnreadableDatabase (a stop: ReadInterrupted).
+  void guard_untrusted(std::function<bool()> stop);
   sqlite3* handle() const { return db_; }
   const std::string& path() const { return path_; }
   [[noreturn]] void fail(const std::string& what) const;
 
  private:
+  struct Guard {
+    std::function<bool()> stop;
+    std::uint64_t ticks = 0;  // progress-handler calls so far
+    bool stopped = false, exhausted = false;
+  };
+  static int on_progress(void* guard);
   std::string path_;
   sqlite3* db_ = nullptr;
+  std::unique_ptr<Guard> guard_;  // set by guard_untrusted
 };
 
 class Statement {
@@ -89,6 +121,16 @@ class Statement {
   bool step();
   void reset();
   int columns() const;
+  // Columns by name (SQLiteCpp's getColumn("name")): the index of the result column
+  // `name`, mapped once per prepared statement; a name the statement does not return is
+  // an SqliteError naming it and the statement. Read a row by name, so that a column
+  // added to a SELECT cannot shift the others; the positional forms are for code that
+  // walks every column (compare, describe, export).
+  int index(std::string_view name) const;
+  bool is_null(std::string_view name) const { return is_null(index(name)); }
+  std::int64_t get_int(std::string_view name) const { return get_int(index(name)); }
+  double get_double(std::string_view name) const { return get_double(index(name)); }
+  std::string get_text(std::string_view name) const { return get_text(index(name)); }
   bool is_null(int i) const;
   std::int64_t get_int(int i) const;
   double get_double(int i) const;
@@ -103,6 +145,7 @@ class Statement {
  private:
   Database& db_;
   sqlite3_stmt* st_ = nullptr;
+  mutable std::unordered_map<std::string, int> names_;  // result column -> index, filled on first use
 };
 
 class Transaction {

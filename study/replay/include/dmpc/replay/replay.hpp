@@ -29,20 +29,23 @@ eventlog::EventLogWriter::FieldGrid field_grid(const RunConfig& rc, const RunRes
 // TMPDIR) is checked against the free space first and removed on every exit; polled
 // between simulated seconds and while comparing, `should_stop` (e.g. SIGINT) ends it
 // early, and then it returns 130. `threads`: as RunOptions::threads (the same stream).
+// `options`: the limits the stored scenario is loaded with (on unless --allow-large).
 int verify_log(const std::string& db_path, std::ostream& out, const std::function<bool()>& should_stop = {},
-               unsigned threads = 1);
+               unsigned threads = 1, const LoadOptions& options = {});
 
 // Re-drives robot `robot` alone from its logged inbox: the messages delivered to it are
 // injected at their logged times and in their logged order relative to the robot's own
 // records, and every record the robot produces (plant steps, cycle starts, ADMM
 // iterations, applied theta, its broadcasts with their payloads) is compared with the
-// log. Returns 0 if all match, 1 after printing the first mismatch (both versions).
-int replay_robot(const std::string& db_path, int robot, std::ostream& out);
+// log. Returns 0 if all match, 1 after printing the first mismatch (both versions). The
+// log of a run that did not finish (interrupted, failed, killed) is compared as a prefix:
+// the robot is re-driven to the log's last record of it, and nothing after it is asked.
+int replay_robot(const std::string& db_path, int robot, std::ostream& out, const LoadOptions& options = {});
 
 // The network realisation recorded in a log, as an oracle for the medium.
 class RecordedNetwork final : public netsim::FateOracle {
  public:
-  explicit RecordedNetwork(const std::string& db_path);
+  explicit RecordedNetwork(const std::string& db_path, const LoadOptions& options = {});
   std::size_t size() const { return fates_.size(); }
 
  private:
@@ -50,7 +53,14 @@ class RecordedNetwork final : public netsim::FateOracle {
   std::map<std::tuple<int, int, std::uint32_t, std::uint32_t, std::uint32_t>, netsim::RecordedFate> fates_;
 };
 
-// The scenario stored in a log, with `overrides` applied (for replays).
+// Every log opened after this call has `stop` polled by its queries (a progress handler):
+// true ends the query with eventlog::ReadInterrupted, so that a signal is answered within
+// a second whatever the log holds. Process-wide, as a signal is; the commands set it to
+// their SIGINT/SIGTERM flag.
+void stop_log_reads_when(std::function<bool()> stop);
+
+// The scenario stored in a log, with `overrides` applied (for replays), loaded with the
+// scenario limits of `options` (on by default: the stored scenario is the file's claim).
 RunConfig stored_scenario(const std::string& db_path, const std::vector<Override>& overrides,
                           const LoadOptions& options = {});
 
