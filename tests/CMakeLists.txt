@@ -102,3 +102,15 @@ add_dependencies(log_level_test dmpcsim)
 # --threads N gives the stream of --threads 1 (docs/DETERMINISM.md, "Multi-core runs").
 dmpc_test(threads_test SOURCES threads_test.cpp LIBS dmpc::replay dmpc::sweep dmpc::run dmpc::scenario)
 target_compile_definitions(threads_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
+
+# Logs we did not write (issue #30): every reading command as a subprocess, under a deadline.
+dmpc_test(hostile_log_test SOURCES hostile_log_test.cpp LIBS dmpc::eventlog SQLite::SQLite3)
+target_compile_definitions(hostile_log_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
+add_dependencies(hostile_log_test dmpcsim)
+# Columns by name (issue #29): no positional column read outside the SQLite wrapper, and
+# the check names one in its fixture.
+add_test(NAME NamedColumns.NoSourceReadsAColumnByPosition
+  COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/check_named_columns.cmake)
+add_test(NAME NamedColumns.TheCheckNamesAPositionalRead
+  COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/fixtures/named_columns -P ${CMAKE_CURRENT_SOURCE_DIR}/check_named_columns.cmake)
+set_tests_properties(NamedColumns.TheCheckNamesAPositionalRead PROPERTIES PASS_REGULAR_EXPRESSION "positional.cpp:2: ")
