@@ -56,6 +56,7 @@ struct Spawn {
   std::optional<std::chrono::milliseconds> signal_after;    // send `sig` then
   int sig = SIGTERM;
   std::chrono::milliseconds deadline{20000};                // killed (SIGKILL) after this: a hang
+  std::vector<std::pair<std::string, std::string>> env;     // set in the child
 };
 
 // Runs dmpcsim with `args` in a child process, stdout and stderr to files.
@@ -69,6 +70,7 @@ Outcome run_dmpcsim(const std::vector<std::string>& args, const Spawn& how = {})
     ::dup2(o, 1);
     ::dup2(e, 2);
     if (how.uid && (::setgid(*how.uid) != 0 || ::setuid(*how.uid) != 0)) _exit(126);
+    for (const auto& [k, v] : how.env) ::setenv(k.c_str(), v.c_str(), 1);
     std::vector<std::string> copy = args;
     std::string bin = DMPCSIM_BIN;
     std::vector<char*> argv{bin.data()};
@@ -308,6 +310,25 @@ TEST(HostileLog, ReplayRobotComparesAKilledRunsLogAsAPrefix) {
   const Outcome o = run_dmpcsim({"replay", p, "--robot", "3"});
   EXPECT_EQ(o.status, 1) << o.out << o.err;
   EXPECT_NE(o.out.find("first mismatch"), std::string::npos) << o.out;
+}
+
+TEST(HostileLog, ABadTmpdirIsNamedWithExitStatus2) {
+  // verify's re-execution writes its temporary log there (was "filesystem error:
+  // temp_directory_path", exit 1).
+  const Outcome o = run_dmpcsim({"replay", base_log(), "--verify"}, {.env = {{"TMPDIR", "/nonexistent-dmpc-tmp"}}});
+  EXPECT_EQ(o.status, 2) << o.err;
+  EXPECT_EQ(o.err.rfind("dmpcsim replay: error: TMPDIR=/nonexistent-dmpc-tmp: No such file or directory;", 0), 0u) << o.err;
+}
+
+TEST(HostileLog, AMergeOfAGarbageStoredSweepNamesTheCopyInTheDirectory) {
+  const std::string sweep = std::string(DMPC_SOURCE_DIR) + "/app/examples/sweep_small.textproto";
+  const std::string a = (test_dir() / "shard1").string(), b = (test_dir() / "shard2").string();
+  ASSERT_EQ(run_dmpcsim({"sweep", sweep, "--shard", "1/2", "--out", a, "--quiet"}, {.deadline = std::chrono::milliseconds(120000)}).status, 0);
+  ASSERT_EQ(run_dmpcsim({"sweep", sweep, "--shard", "2/2", "--out", b, "--quiet"}, {.deadline = std::chrono::milliseconds(120000)}).status, 0);
+  std::ofstream(b + "/sweep.textproto") << "garbage {{{\n";
+  const Outcome o = run_dmpcsim({"merge", a, b, "--out", (test_dir() / "merged").string()});
+  EXPECT_EQ(o.status, 2) << o.err;
+  EXPECT_EQ(o.err.rfind("dmpcsim merge: error: " + b + "/sweep.textproto:1:", 0), 0u) << "the copy, not " << sweep << ": " << o.err;
 }
 
 TEST(NamedColumns, AColumnIsReadByItsNameAndAMissingNameIsAnErrorNamingIt) {

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <filesystem>
 #include <ostream>
 #include <stdexcept>
@@ -187,7 +188,13 @@ int verify_log(const std::string& db_path, std::ostream& out, const std::functio
   const bool stop_given = static_cast<bool>(should_stop);
   const std::function<bool()> stopped = [&] { return stop_given && should_stop(); };
 
-  const std::filesystem::path tmp_dir = std::filesystem::temp_directory_path();
+  std::error_code tmp_ec;
+  const std::filesystem::path tmp_dir = std::filesystem::temp_directory_path(tmp_ec);
+  if (tmp_ec) {  // named, not "filesystem error: temp_directory_path"
+    const char* env = std::getenv("TMPDIR");
+    throw std::invalid_argument(std::string("TMPDIR=") + (env ? env : "") + ": " + tmp_ec.message() +
+                                "; the re-execution's temporary log goes there: set TMPDIR to a writable directory with room");
+  }
   check_free_space(db_path, tmp_dir);
   const std::string tmp = (tmp_dir / ("dmpcsim-verify-" + std::to_string(::getpid()) + ".sqlite")).string();
   struct Cleanup {
