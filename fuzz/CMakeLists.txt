@@ -2,13 +2,14 @@
 #   -DDMPC_FUZZ=ON (clang): fuzz_<target>, libFuzzer executables with ASan and UBSan;
 #   otherwise: fuzz_<target>_replay, the same target under a plain main that runs the
 #   seed corpus and every past finding (regressions/<target>/), registered as a ctest test.
-set(DMPC_FUZZ_TARGETS scenario_text set_override sweep_file wire_receive eventlog_replay)
+set(DMPC_FUZZ_TARGETS scenario_text set_override sweep_file wire_receive eventlog_replay log_open)
 set(test_names
   scenario_text "Fuzz.ScenarioTextSeedsAndPastFindingsAreAcceptedOrRefusedCleanly"
   set_override "Fuzz.SetOverrideSeedsAndPastFindingsAreAcceptedOrRefusedCleanly"
   sweep_file "Fuzz.SweepFileSeedsAndPastFindingsArePlannedOrRefusedCleanly"
   wire_receive "Fuzz.WireMessageSeedsAndPastFindingsNeverStopARobot"
-  eventlog_replay "Fuzz.CorruptedEventLogSeedsAndPastFindingsFailWithAnErrorNamingTheLog")
+  eventlog_replay "Fuzz.CorruptedEventLogSeedsAndPastFindingsFailWithAnErrorNamingTheLog"
+  log_open "Fuzz.MutatedEventLogSeedsAndPastFindingsAreReadOrRefusedAsBadInput")
 
 foreach(t IN LISTS DMPC_FUZZ_TARGETS)
   if(DMPC_FUZZ)
@@ -28,6 +29,13 @@ foreach(t IN LISTS DMPC_FUZZ_TARGETS)
   target_compile_definitions(${exe} PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   dmpc_warnings(${exe})
 endforeach()
+find_package(SQLite3 REQUIRED)
+# log_open's mutations edit the log with SQL.
+if(DMPC_FUZZ)
+  target_link_libraries(fuzz_log_open PRIVATE SQLite::SQLite3)
+else()
+  target_link_libraries(fuzz_log_open_replay PRIVATE SQLite::SQLite3)
+endif()
 
 if(NOT DMPC_FUZZ)
   # The wire_receive seeds are real Envelopes; this tool writes them (only when asked for).

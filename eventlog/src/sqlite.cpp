@@ -210,7 +210,10 @@ void Database::guard_untrusted(std::function<bool()> stop) {
   // of verify's re-execution too) and SQLite enforces it only with memory statistics on,
   // which configure_sqlite_once() turns off for the writer's speed. Memory is bounded by
   // the length limit above, a small page cache and no memory map instead.
-  exec("PRAGMA trusted_schema = OFF; PRAGMA cache_size = -16384; PRAGMA mmap_size = 0");
+  // The first statement reads the file's schema: a damaged one is said as such.
+  if (sqlite3_exec(db_, "PRAGMA trusted_schema = OFF; PRAGMA cache_size = -16384; PRAGMA mmap_size = 0", nullptr, nullptr, nullptr) !=
+      SQLITE_OK)
+    fail("cannot read its schema");
   sqlite3_progress_handler(db_, kTickOps, &Database::on_progress, guard_.get());
 }
 

@@ -242,6 +242,20 @@ std::unique_ptr<LogFile> open_log(const std::string& path, const LoadOptions& op
   return std::make_unique<LogFile>(path, options);
 }
 
+std::uint64_t read_whole_log(const std::string& db_path) {
+  const auto log = open_log(db_path);
+  std::vector<std::string> names;
+  for (const auto& [table, cols] : expected_schema().tables) names.push_back(table);
+  for (const auto& [view, sql] : expected_schema().views) names.push_back(view);
+  std::uint64_t rows = 0;
+  for (const auto& name : names) {
+    eventlog::Statement q(log->db, LogFile::sql("SELECT * FROM " + name));
+    for (; q.step(); ++rows)
+      for (int i = 0; i < q.columns(); ++i) (void)q.describe(i);  // every value read once, as export reads it
+  }
+  return rows;
+}
+
 RunConfig stored_scenario(const std::string& db_path, const std::vector<Override>& overrides, const LoadOptions& options) {
   return open_log(db_path, options)->config(overrides);
 }

@@ -59,6 +59,13 @@ class RecordedNetwork final : public netsim::FateOracle {
 // their SIGINT/SIGTERM flag.
 void stop_log_reads_when(std::function<bool()> stop);
 
+// Opens the log at `db_path` as every command does (its checks: docs/RELIABILITY.md,
+// "Reading logs you did not write") and reads every table and view of the schema once,
+// through the reader's own SQL; returns the rows read. Throws what the commands would
+// (std::invalid_argument or ScenarioError naming the file: exit status 2). For the
+// fuzz target log_open: the open path and one read of each table, without a re-run.
+std::uint64_t read_whole_log(const std::string& db_path);
+
 // The scenario stored in a log, with `overrides` applied (for replays), loaded with the
 // scenario limits of `options` (on by default: the stored scenario is the file's claim).
 RunConfig stored_scenario(const std::string& db_path, const std::vector<Override>& overrides,
