@@ -20,8 +20,11 @@ examples:
   dmpcsim sweep app/examples/sweep_small.textproto --shard 2/2 --out small_2 --quiet
   dmpcsim merge small_1 small_2 --out small_merged
 
+A stored sweep.textproto or base.textproto that does not load is named as the copy in
+its directory (DIR/sweep.textproto), not as the sweep file it was copied from.
+
 Exit status: 0 ok, 1 runs missing from every input, 2 bad input or usage (e.g. the
-inputs hold different sweeps).
+inputs hold different sweeps, or a directory's stored sweep does not load).
 )";
 
 struct MergeArgs {
