@@ -312,6 +312,15 @@ TEST(HostileLog, ReplayRobotComparesAKilledRunsLogAsAPrefix) {
   EXPECT_NE(o.out.find("first mismatch"), std::string::npos) << o.out;
 }
 
+TEST(HostileLog, ReplayRobotRefusesALiveLogWithItsReason) {
+  // A live run's solves take their wall-clock time (live sets compute_time measured): a
+  // re-drive in virtual time would time the robot's records by this machine's solves.
+  const Outcome o = run_dmpcsim({"replay", edited_log("live.sqlite", "UPDATE run SET origin = 'live'"), "--robot", "1"});
+  EXPECT_EQ(o.status, 2) << o.err;
+  EXPECT_NE(o.err.find("this log is of a live run (run.origin 'live'), whose solves took their wall-clock time"), std::string::npos)
+      << o.err;
+}
+
 TEST(HostileLog, ABadTmpdirIsNamedWithExitStatus2) {
   // verify's re-execution writes its temporary log there (was "filesystem error:
   // temp_directory_path", exit 1).
