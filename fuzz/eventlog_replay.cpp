@@ -7,7 +7,7 @@
 //
 // and a patch of length 0 truncates the file at its offset. Contract: both commands
 // either succeed or throw an exception whose message names the log file (dmpcsim prints
-// it and exits 1); the unpatched log (empty input) verifies. Anything else is a finding,
+// it and exits 2 for a log it cannot read); the unpatched log (empty input) verifies. Anything else is a finding,
 // as are the sanitizers' reports. SQLite itself is not instrumented (Debian's library),
 // so coverage is of our reader code.
 //

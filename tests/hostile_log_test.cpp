@@ -329,11 +329,32 @@ TEST(HostileLog, ABadTmpdirIsNamedWithExitStatus2) {
   EXPECT_EQ(o.err.rfind("dmpcsim replay: error: TMPDIR=/nonexistent-dmpc-tmp: No such file or directory;", 0), 0u) << o.err;
 }
 
+// The two shards of the small example sweep, in fresh directories named after `tag`.
+std::pair<std::string, std::string> two_shards(const std::string& tag) {
+  const std::string sweep = std::string(DMPC_SOURCE_DIR) + "/app/examples/sweep_small.textproto";
+  const std::string a = (test_dir() / (tag + "1")).string(), b = (test_dir() / (tag + "2")).string();
+  EXPECT_EQ(run_dmpcsim({"sweep", sweep, "--shard", "1/2", "--out", a, "--quiet"}, {.deadline = std::chrono::milliseconds(120000)}).status, 0);
+  EXPECT_EQ(run_dmpcsim({"sweep", sweep, "--shard", "2/2", "--out", b, "--quiet"}, {.deadline = std::chrono::milliseconds(120000)}).status, 0);
+  return {a, b};
+}
+
+TEST(HostileLog, AMergeRefusesAFifoInARunDirectoryWithoutOpeningIt) {
+  const auto [a, b] = two_shards("fifo-shard");
+  std::string summary;
+  for (const auto& e : fs::directory_iterator(b + "/runs"))
+    if (fs::exists(e.path() / "summary.json")) summary = (e.path() / "summary.json").string();
+  ASSERT_FALSE(summary.empty());
+  fs::remove(summary);
+  ASSERT_EQ(::mkfifo(summary.c_str(), 0644), 0);
+  const Outcome o = run_dmpcsim({"merge", a, b, "--out", (test_dir() / "fifo-merged").string()});
+  EXPECT_FALSE(o.timed_out) << "merge opened the FIFO";
+  EXPECT_EQ(o.status, 2) << o.err;
+  EXPECT_EQ(o.err.rfind("dmpcsim merge: error: " + summary + ": is not a regular file", 0), 0u) << o.err;
+}
+
 TEST(HostileLog, AMergeOfAGarbageStoredSweepNamesTheCopyInTheDirectory) {
   const std::string sweep = std::string(DMPC_SOURCE_DIR) + "/app/examples/sweep_small.textproto";
-  const std::string a = (test_dir() / "shard1").string(), b = (test_dir() / "shard2").string();
-  ASSERT_EQ(run_dmpcsim({"sweep", sweep, "--shard", "1/2", "--out", a, "--quiet"}, {.deadline = std::chrono::milliseconds(120000)}).status, 0);
-  ASSERT_EQ(run_dmpcsim({"sweep", sweep, "--shard", "2/2", "--out", b, "--quiet"}, {.deadline = std::chrono::milliseconds(120000)}).status, 0);
+  const auto [a, b] = two_shards("shard");
   std::ofstream(b + "/sweep.textproto") << "garbage {{{\n";
   const Outcome o = run_dmpcsim({"merge", a, b, "--out", (test_dir() / "merged").string()});
   EXPECT_EQ(o.status, 2) << o.err;

@@ -17,11 +17,21 @@ std::string run_dir_name(std::size_t index) {
   return b;
 }
 
+bool present(const fs::path& path) {
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (ec && ec != std::errc::no_such_file_or_directory)
+    throw ScenarioError(path.string() + ": cannot be examined (" + ec.message() + ")");
+  if (!fs::exists(st)) return false;
+  if (!fs::is_regular_file(st)) throw ScenarioError(path.string() + ": is not a regular file (a FIFO, directory or device?)");
+  return true;
+}
+
 RunState run_state(const fs::path& rd, const std::string& scenario_text) {
   const fs::path sc = rd / "scenario.textproto";
-  if (!fs::exists(sc)) return RunState::none;
+  if (!present(sc)) return RunState::none;
   if (read_text_file(sc.string(), "run scenario") != scenario_text) return RunState::none;  // another version of the sweep
-  if (fs::exists(rd / "summary.json")) {
+  if (present(rd / "summary.json")) {
     // A summary that does not parse (a damaged file) is no result: the run is run again.
     const std::string f = (rd / "summary.json").string();
     try {
@@ -31,14 +41,14 @@ RunState run_state(const fs::path& rd, const std::string& scenario_text) {
     }
     return RunState::ok;
   }
-  if (fs::exists(rd / "error.txt")) return RunState::failed;
+  if (present(rd / "error.txt")) return RunState::failed;
   return RunState::none;
 }
 
 void write_plan_files(const SweepPlan& plan, const std::string& dir) {
   const std::string s = (fs::path(dir) / "sweep.textproto").string();
   const std::string b = (fs::path(dir) / "base.textproto").string();
-  const bool stored = fs::exists(s) && fs::exists(b);
+  const bool stored = present(s) && present(b);
   const bool same = stored && read_text_file(s, "sweep file") == plan.sweep_text && read_text_file(b, "scenario file") == plan.base_text;
   if (stored) {
     // An edited version of the same sweep resumes here (its unchanged runs are kept); a

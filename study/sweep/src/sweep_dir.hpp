@@ -11,6 +11,12 @@ namespace dmpc::study::sweep_dir {
 // "r00042": the directory of run 42 under DIR/runs.
 std::string run_dir_name(std::size_t index);
 
+// Whether the file `path` of a sweep directory is there: false if absent, true if a
+// regular file. Anything else is refused (ScenarioError naming it, exit status 2) before
+// it is opened: a FIFO would block the read, and a directory or a loop of symbolic links
+// is no result either.
+bool present(const std::filesystem::path& path);
+
 enum class RunState { ok, failed, none, damaged };
 // A run directory's state; `none` also when it holds another scenario (another version
 // of the sweep), so that such a run runs again; `damaged`: its summary.json does not parse

@@ -20,6 +20,7 @@ namespace {
 // the copy in `dir` (the one to mend or remove), not the original sweep file they were
 // copied from (sources.txt), which may be fine or long gone.
 SweepPlan plan_in(const std::string& dir) {
+  for (const char* f : {"sweep.textproto", "base.textproto", "sources.txt"}) (void)sweep_dir::present(fs::path(dir) / f);  // before any open
   try {
     return stored_plan(dir);
   } catch (const ScenarioError& e) {
