@@ -113,8 +113,10 @@ int replay_mode(const ReplayArgs& a) {
   if (!a.robot.empty()) {
     if (outputs) throw UsageError("--robot takes no --set, --summary, --db, --db-level or --force");
     if (a.out.threads != 1) throw UsageError("--robot takes no --threads: one robot's solves run one after another");
-    return study::replay_robot(a.log, static_cast<int>(parse_unsigned("--robot", a.robot, "a robot number")), std::cout,
-                               a.out.load_options());
+    const int rc = study::replay_robot(a.log, static_cast<int>(parse_unsigned("--robot", a.robot, "a robot number")), std::cout,
+                                       a.out.load_options(), [] { return interrupted(); });
+    if (rc == kInterrupted) std::fprintf(stderr, "dmpcsim replay: error: interrupted; robot not compared to the end\n");
+    return rc;
   }
   if (a.verify) {
     if (outputs) throw UsageError("--verify takes no --set, --summary, --db, --db-level or --force");

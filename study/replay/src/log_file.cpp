@@ -152,7 +152,7 @@ void LogFile::check_schema() {
     eventlog::Statement v(db, "SELECT schema_version FROM run WHERE id = 1");
     if (!v.step()) refuse(db.path(), "has no run row, not a dmpcsim event log (or one whose run never started)");
     if (v.get_int("schema_version") != eventlog::kSchemaVersion)
-      refuse(db.path(), "is an event log of schema version " + v.describe(0) + ", this dmpcsim reads version " +
+      refuse(db.path(), "is an event log of schema version " + v.describe(v.index("schema_version")) + ", this dmpcsim reads version " +
                             std::to_string(eventlog::kSchemaVersion) + " (docs/EVENTLOG.md)");
   }
   const Schema& want = expected_schema();

@@ -190,7 +190,8 @@ class Redrive final : public TraceSink {
 
 }  // namespace
 
-int replay_robot(const std::string& db_path, int robot, std::ostream& out, const LoadOptions& options) {
+int replay_robot(const std::string& db_path, int robot, std::ostream& out, const LoadOptions& options,
+                 const std::function<bool()>& should_stop) {
   const auto log = open_log(db_path, options);
   const RunConfig rc = log->config();
   log->require_reproducible("replay --robot", rc, false);
@@ -212,7 +213,8 @@ int replay_robot(const std::string& db_path, int robot, std::ostream& out, const
   drive.r = r.get();
   sim.spawn(r->run(), "robot " + std::to_string(robot));
   const auto& items = drive.items();
-  while (!drive.diverged && drive.ptr < items.size()) {
+  for (std::uint64_t n = 0; !drive.diverged && drive.ptr < items.size(); ++n) {
+    if ((n & 0xff) == 0xff && should_stop && should_stop()) return 130;  // a signal: nothing compared past here
     const LogItem& next = items[drive.ptr];
     if (next.type != LogItem::Type::own) {
       const Time t = Time::from_ns(next.t_ns);

@@ -20,7 +20,9 @@ std::string run_dir_name(std::size_t index) {
 bool present(const fs::path& path) {
   std::error_code ec;
   const fs::file_status st = fs::status(path, ec);
-  if (ec && ec != std::errc::no_such_file_or_directory)
+  // A missing file, or a path through a regular file (not_a_directory), is not there, as
+  // fs::exists says; any other error (a loop of links, no permission) is named.
+  if (ec && ec != std::errc::no_such_file_or_directory && ec != std::errc::not_a_directory)
     throw ScenarioError(path.string() + ": cannot be examined (" + ec.message() + ")");
   if (!fs::exists(st)) return false;
   if (!fs::is_regular_file(st)) throw ScenarioError(path.string() + ": is not a regular file (a FIFO, directory or device?)");

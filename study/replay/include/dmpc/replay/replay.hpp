@@ -40,7 +40,10 @@ int verify_log(const std::string& db_path, std::ostream& out, const std::functio
 // log. Returns 0 if all match, 1 after printing the first mismatch (both versions). The
 // log of a run that did not finish (interrupted, failed, killed) is compared as a prefix:
 // the robot is re-driven to the log's last record of it, and nothing after it is asked.
-int replay_robot(const std::string& db_path, int robot, std::ostream& out, const LoadOptions& options = {});
+// Polled between the re-driven robot's events, `should_stop` (e.g. SIGINT) ends it
+// early, and then it returns 130.
+int replay_robot(const std::string& db_path, int robot, std::ostream& out, const LoadOptions& options = {},
+                 const std::function<bool()>& should_stop = {});
 
 // The network realisation recorded in a log, as an oracle for the medium.
 class RecordedNetwork final : public netsim::FateOracle {
