@@ -113,3 +113,14 @@ dmpc_test(netsim_error_tables_test SOURCES netsim_error_tables_test.cpp LIBS dmp
 dmpc_test(netsim_channel_test SOURCES netsim_channel_test.cpp LIBS dmpc::netsim)
 # Traffic-only runs of the shared channel: the ns-3 peer's workload format, lone pairs.
 dmpc_test(netsim_traffic_test SOURCES netsim_traffic_test.cpp LIBS dmpc::netsim)
+# Logs we did not write (issue #30): every reading command as a subprocess, under a deadline.
+dmpc_test(hostile_log_test SOURCES hostile_log_test.cpp LIBS dmpc::eventlog SQLite::SQLite3)
+target_compile_definitions(hostile_log_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
+add_dependencies(hostile_log_test dmpcsim)
+# Columns by name (issue #29): no positional column read outside the SQLite wrapper, and
+# the check names one in its fixture.
+add_test(NAME NamedColumns.NoSourceReadsAColumnByPosition
+  COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/check_named_columns.cmake)
+add_test(NAME NamedColumns.TheCheckNamesAPositionalRead
+  COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/fixtures/named_columns -P ${CMAKE_CURRENT_SOURCE_DIR}/check_named_columns.cmake)
+set_tests_properties(NamedColumns.TheCheckNamesAPositionalRead PROPERTIES PASS_REGULAR_EXPRESSION "positional.cpp:2: ")
