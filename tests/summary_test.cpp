@@ -144,7 +144,7 @@ TEST(SummaryText, SaysOutOfRangeApartFromLoss) {
   r.messages.fate[0] = 10;
   r.messages.fate[1] = 124190;
   std::string t = study::summary_text(r);
-  EXPECT_NE(t.find("0 lost, 124190 to receivers out of range (not neighbours)"), std::string::npos) << t;
+  EXPECT_NE(t.find("0 lost, 0 stale (arrived after their window), 124190 to receivers out of range (not neighbours)"), std::string::npos) << t;
   EXPECT_EQ(t.find("dropped"), std::string::npos) << t;
   EXPECT_EQ(study::to_summary(r).messages().lost(), 0u);
   EXPECT_EQ(study::to_summary(r).messages().dropped().out_of_range(), 124190u);
@@ -153,7 +153,20 @@ TEST(SummaryText, SaysOutOfRangeApartFromLoss) {
   EXPECT_EQ(study::to_summary(r).messages().lost(), 9u) << "random_loss + node_down";
   r.messages.fate[5] = 0;
   t = study::summary_text(r);
-  EXPECT_NE(t.find("7 lost (random_loss=7), 124190 to receivers out of range"), std::string::npos) << t;
+  EXPECT_NE(t.find("7 lost (random_loss=7), 0 stale (arrived after their window), 124190 to receivers out of range"), std::string::npos) << t;
+}
+
+TEST(SummaryText, SaysStaleDeliveriesBesideTheLosses) {
+  // paper_latency: 26967 delivered, 0 lost, but 5484 of the deliveries arrived after their
+  // window and were thrown away: to the controller those are losses, so the network line
+  // shows them next to "lost", not only the JSON's messages.stale.
+  study::RunResult r = sample_result();
+  r.messages.fate = {};
+  r.messages.fate[0] = 26967;
+  r.stale_messages = 5484;
+  const std::string t = study::summary_text(r);
+  EXPECT_NE(t.find("26967 delivered, 0 lost, 5484 stale (arrived after their window)"), std::string::npos) << t;
+  EXPECT_EQ(study::to_summary(r).messages().stale(), 5484u);
 }
 
 TEST(Summary, NonFiniteNumbersAreWrittenAsProtobufStringsAndReadBack) {

@@ -242,7 +242,7 @@ std::string summary_text(const RunResult& r) {
                 "  safety        min distance %.3f m (a collision is below 2r), %d colliding pair(s)%s\n"
                 "  convergence   final max|phi| %.2e, converged (max|phi| < 0.05 for good) %s\n"
                 "  circulation   angular speed %.3f .. %.3f rad/s over the last %.3g s, %s\n"
-                "  network       %llu broadcasts, %llu delivered, %llu lost%s%s, %llu to receivers out of range (not neighbours), %llu bytes sent\n"
+                "  network       %llu broadcasts, %llu delivered, %llu lost%s%s, %llu stale (arrived after their window), %llu to receivers out of range (not neighbours), %llu bytes sent\n"
                 "  admm          %.2f iterations/cycle, final primal residual mean %.2e max %.2e\n"
                 "  cycles        %llu ended at n_max, %llu by a solve overrun, %llu by an exhausted window, %llu by a crash\n"
                 "  solves        %llu, mean %.1f us, p99 %.1f us, max %.1f us, %llu failed\n"
@@ -255,6 +255,8 @@ std::string summary_text(const RunResult& r) {
                 wmin, wmax, m.angular_window, same_dir ? (wmin > 0 ? "all counter-clockwise" : "all clockwise") : "directions differ",
                 static_cast<unsigned long long>(r.messages.sent), static_cast<unsigned long long>(r.messages.fate[0]),
                 static_cast<unsigned long long>(lost), causes.empty() ? "" : " (", causes.empty() ? "" : (causes.substr(1) + ")").c_str(),
+                // Stale deliveries are losses to the controller (thrown away unread), so they stand beside them.
+                static_cast<unsigned long long>(r.stale_messages),
                 static_cast<unsigned long long>(not_neighbour), static_cast<unsigned long long>(r.messages.bytes_sent), r.iterations_mean, r.primal.mean, r.primal.max,
                 static_cast<unsigned long long>(r.cycle_ends.n_max), static_cast<unsigned long long>(r.cycle_ends.solve_overrun),
                 static_cast<unsigned long long>(r.cycle_ends.window_exhausted), static_cast<unsigned long long>(r.cycle_ends.crashed),
