@@ -102,3 +102,12 @@ add_dependencies(log_level_test dmpcsim)
 # --threads N gives the stream of --threads 1 (docs/DETERMINISM.md, "Multi-core runs").
 dmpc_test(threads_test SOURCES threads_test.cpp LIBS dmpc::replay dmpc::sweep dmpc::run dmpc::scenario)
 target_compile_definitions(threads_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
+
+# θ has one unit, m/s, wherever a unit of it is written (docs, C++ messages, proto comments,
+# analysis labels); the self-test shows the check failing on each kind of wrong unit.
+if(DMPC_PYTHON3)
+  add_test(NAME ThetaUnit.EveryUnitOfThetaIsMetresPerSecond
+    COMMAND ${DMPC_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/theta_unit_test.py ${PROJECT_SOURCE_DIR})
+  add_test(NAME ThetaUnit.CheckFailsOnEachKindOfWrongUnit
+    COMMAND ${DMPC_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/theta_unit_test.py ${PROJECT_SOURCE_DIR} --self-test)
+endif()

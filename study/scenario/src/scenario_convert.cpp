@@ -230,13 +230,13 @@ void convert_controller(const scenario::Controller& c, const Check& C, const Lim
   cc.weights.eta3 = val(c.has_eta3(), c.eta3(), 5, "eta3", 0, Check::closed);
   cc.weights.zeta = val(c.has_zeta(), c.zeta(), 10, "zeta", 0, Check::open);
   cc.weights.eps = val(c.has_eps(), c.eps(), 4 * rc.robot_radius * rc.robot_radius, "eps", 0, Check::closed);
-  cc.theta_max = c.has_theta_max() ? C.real(P({"controller", "theta_max"}), c.theta_max(), 0, 1e3, "rad/s", Check::open) : 1;
+  cc.theta_max = c.has_theta_max() ? C.real(P({"controller", "theta_max"}), c.theta_max(), 0, 1e3, "m/s", Check::open) : 1;
   const double tm = cc.theta_max;
   auto theta_d = [&](bool has, double v, const char* name) {
     if (has && std::isfinite(v) && std::abs(v) > tm)  // blamed on a --set of theta_max too, which made it so
       C.loc().fail({P({"controller", name}), P({"controller", "theta_max"})},
-                   "|" + num(v) + "| is above theta_max = " + num(tm) + " rad/s (|theta_d| <= theta_max)");
-    return has ? C.real(P({"controller", name}), v, -tm, tm, "rad/s (|theta_d| <= theta_max)") : 0.5;
+                   "|" + num(v) + "| is above theta_max = " + num(tm) + " m/s (|theta_d| <= theta_max)");
+    return has ? C.real(P({"controller", name}), v, -tm, tm, "m/s (|theta_d| <= theta_max)") : 0.5;
   };
   cc.weights.theta_d = {theta_d(c.has_theta_d1(), c.theta_d1(), "theta_d1"), theta_d(c.has_theta_d2(), c.theta_d2(), "theta_d2")};
   if (!c.has_theta_d1() && std::abs(cc.weights.theta_d[0]) > tm)
