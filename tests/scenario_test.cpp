@@ -395,6 +395,16 @@ TEST(ScenarioWarnings, MeaninglessCombinationsAreCollectedAsWarnings) {
   EXPECT_TRUE(load_scenario(paper_path(), {{"solver.tol", "0.001"}}).warnings.empty()) << "the newton backend uses it";
 }
 
+TEST(ScenarioWarnings, MeasuredComputeTimeIsSaidToBeNotReproducible) {
+  // compute_time measured turns wall-clock solve times into virtual delays: each run gets
+  // another fingerprint, and replay --verify refuses the log; the run says so up front.
+  const auto rc = load_scenario(paper_path(), {{"timing.compute_time", "measured"}});
+  ASSERT_EQ(rc.warnings.size(), 1u);
+  EXPECT_EQ(rc.warnings[0].rfind("timing.compute_time: \"measured\"", 0), 0u) << rc.warnings[0];
+  EXPECT_NE(rc.warnings[0].find("not reproducible"), std::string::npos) << rc.warnings[0];
+  EXPECT_TRUE(load_scenario(paper_path(), {{"timing.compute_time", "fixed"}}).warnings.empty());
+}
+
 // ---- Files (issue 16, sections 4 and 8) ----
 
 TEST(ScenarioFiles, ADirectoryAnEmptyFileAndAnEndlessFileGetClearErrors) {

@@ -222,9 +222,6 @@ int execute(const study::RunConfig& rc, const RunOutputs& out, const Runtime& ru
   opt.should_stop = [] { return interrupted(); };
   opt.threads = out.threads;
   opt.keep_states = false;  // what is written needs only the metrics and the extent (the log has the states)
-  if (out.threads > 1 && rc.timing.compute == agents::ComputeTime::measured)
-    std::fprintf(stderr, "%s: warning: timing.compute_time \"measured\" depends on the solves' wall time, which depends on the threads: "
-                         "this run is not reproducible (docs/DETERMINISM.md)\n", out.cmd.c_str());
   RuntimeResult res;
   try {
     res = runtime.run(opt);

@@ -268,6 +268,12 @@ void collect_warnings(const scenario::Scenario& sc, const Check& C, RunConfig& r
                           " does not loosen the ipopt backend, which solves to Ipopt's tol = 1e-12 and uses solver.tol only to accept a "
                           "stalled search direction as converged (docs/SCENARIOS.md)");
   const auto& tm = rc.timing;
+  // Said up front (stderr and the summary), since nothing else in the outputs shows it: the
+  // fingerprint differs at every run, and replay --verify refuses the log (log_file.cpp).
+  if (tm.compute == agents::ComputeTime::measured)
+    rc.warnings.push_back("timing.compute_time: \"measured\" makes each solve's wall-clock time its compute delay: this run is not "
+                          "reproducible (another event stream and fingerprint at every run, on the --threads used too; replay "
+                          "--verify refuses its log; docs/DETERMINISM.md)");
   const double range = rc.medium.range.range, r2 = 2 * rc.robot_radius;
   if (range < r2)
     rc.warnings.push_back("network.range_m: " + num(range) + " m is smaller than 2 robots.radius_m = " + num(r2) +
