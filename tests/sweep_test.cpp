@@ -91,16 +91,6 @@ std::string expect_error(const std::string& text) {
 
 }  // namespace
 
-TEST(SweepStats, StudentTQuantilesMatchTheTables) {
-  // t(0.975, dof) from published tables (10 significant digits).
-  EXPECT_NEAR(study::student_t_quantile(0.975, 1), 12.70620474, 1e-7);
-  EXPECT_NEAR(study::student_t_quantile(0.975, 2), 4.302652730, 1e-8);
-  EXPECT_NEAR(study::student_t_quantile(0.975, 4), 2.776445105, 1e-8);
-  EXPECT_NEAR(study::student_t_quantile(0.975, 10), 2.228138852, 1e-8);
-  EXPECT_NEAR(study::student_t_quantile(0.975, 30), 2.042272456, 1e-8);
-  EXPECT_NEAR(study::student_t_quantile(0.025, 4), -2.776445105, 1e-8);
-}
-
 TEST(SweepStats, ConfidenceIntervalsMatchAHandComputation) {
   // {1, 2, 3, 4, 5}: mean 3, sd sqrt(10 / 4) = 1.58113883.
   const study::Aggregate a = study::aggregate({1, 2, 3, 4, 5}, false);
@@ -209,7 +199,8 @@ TEST(SweepStats, BootstrapIntervalsStayWithinTheValuesAndAreReproducibleToTheBit
   // The example: min distances {0.57, 0.0, 0.25, ...} whose t interval is
   // "0.274 [-0.0213, 0.57]" style; here one near-zero run among five.
   const std::vector<double> md{0.57, 0.003, 0.41, 0.12, 0.27};
-  const double half = study::student_t_quantile(0.975, 4) * study::aggregate(md, false).sd / std::sqrt(5.0);
+  constexpr double t975_dof4 = 2.776445105;  // Student's t(0.975, 4 degrees of freedom), from published tables
+  const double half = t975_dof4 * study::aggregate(md, false).sd / std::sqrt(5.0);
   EXPECT_LT(study::aggregate(md, false).mean - half, 0) << "the t interval would leave [0, inf)";
   EXPECT_GE(study::aggregate(md, false).ci_low, 0.003);
   // Another seed gives other resamples (and still an interval within the values).

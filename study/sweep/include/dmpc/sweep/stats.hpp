@@ -19,10 +19,6 @@
 
 namespace dmpc::study {
 
-// The p-quantile of Student's t distribution with `dof` degrees of freedom (dof >= 1),
-// to about 1e-12 relative.
-double student_t_quantile(double p, double dof);
-
 // The bootstrap's defaults: its seed and the number of resamples.
 constexpr std::uint64_t kBootstrapSeed = 1;
 constexpr std::size_t kBootstrapResamples = 4000;
