@@ -111,3 +111,8 @@ if(DMPC_PYTHON3)
   add_test(NAME ThetaUnit.CheckFailsOnEachKindOfWrongUnit
     COMMAND ${DMPC_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/theta_unit_test.py ${PROJECT_SOURCE_DIR} --self-test)
 endif()
+
+# dmpcsim run through the binary: what its summary records (provenance, drain, interrupts).
+dmpc_test(run_command_test SOURCES run_command_test.cpp LIBS dmpc::run dmpc::scenario)
+target_compile_definitions(run_command_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
+add_dependencies(run_command_test dmpcsim)

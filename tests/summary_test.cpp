@@ -236,3 +236,28 @@ TEST(SummaryMetrics, AbsentAndNonFiniteValuesAreMissing) {
   EXPECT_TRUE(std::isnan(m.at("final_max_abs_phi")));
   EXPECT_EQ(m.at("messages.dropped.random_loss"), 3);
 }
+
+TEST(Summary, ProvenanceKeepsASmallScenarioTextAndOnlyTheHashOfALargeOne) {
+  dmpc::summary::Summary s = study::to_summary(sample_result());
+  study::set_provenance(s, {.overrides = {"admm.n_max=1"}, .scenario_text = "name: \"x\"\n", .origin = "run", .version = "9.9", .revision = "abc"});
+  EXPECT_EQ(s.provenance().scenario_text(), "name: \"x\"\n");
+  EXPECT_EQ(s.provenance().scenario_fnv1a(), study::fnv1a_hex("name: \"x\"\n"));
+  EXPECT_EQ(s.provenance().scenario_fnv1a().size(), 16u);
+  EXPECT_EQ(study::fnv1a_hex(""), "cbf29ce484222325") << "FNV-1a's offset basis";
+  const std::string big(study::kSummaryScenarioTextMax + 1, '#');
+  study::set_provenance(s, {.scenario_text = big});
+  EXPECT_TRUE(s.provenance().scenario_text().empty());
+  EXPECT_EQ(s.provenance().scenario_fnv1a(), study::fnv1a_hex(big));
+  EXPECT_EQ(s.provenance().overrides_size(), 0) << "set anew, not appended";
+}
+
+TEST(Summary, ReplayVerifyDoesNotCompareHowTheRunWasStarted) {
+  // A re-execution runs the stored scenario, without the --set that made it, maybe with
+  // another build: its provenance differs, what it did does not.
+  const dmpc::summary::Summary a = study::to_summary(sample_result());
+  dmpc::summary::Summary b = a;
+  study::set_provenance(b, {.overrides = {"duration_s=1"}, .scenario_text = "t", .version = "1", .revision = "r"});
+  EXPECT_EQ(study::reproducible_differences(a, b), "");
+  b.set_drain_s(0.25);
+  EXPECT_NE(study::reproducible_differences(a, b), "");
+}

@@ -10,8 +10,6 @@
 #include "commands/command.hpp"
 #include "dmpc/scenario/scenario.hpp"
 
-extern const char* const dmpc_git_revision;  // generated at build time (app/cmake/git_revision.cmake)
-
 namespace {
 
 using namespace dmpc::cli;
@@ -23,7 +21,7 @@ Exit status: 0 success, 1 run failed or mismatch, 2 bad input or usage, 130 inte
 )";
 
 std::string version_text() {
-  return std::string("dmpcsim ") + DMPC_VERSION + " (git " + dmpc_git_revision + ", " + DMPC_BUILD_TYPE + " build)";
+  return "dmpcsim " + dmpcsim_version() + " (git " + dmpcsim_revision() + ", " + DMPC_BUILD_TYPE + " build)";
 }
 
 // "dmpcsim run" for the command being run, "dmpcsim" before one is known.

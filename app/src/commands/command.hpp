@@ -44,4 +44,9 @@ std::uint64_t parse_unsigned(const std::string& opt, const std::string& v, const
 // The running dmpcsim binary (for child processes).
 std::string self_binary();
 
+// This build's version (CMake's project version) and git revision (git describe at build
+// time, app/cmake/git_revision.cmake): what --version prints and a summary records.
+std::string dmpcsim_version();
+std::string dmpcsim_revision();
+
 }  // namespace dmpc::cli

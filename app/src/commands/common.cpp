@@ -4,7 +4,12 @@
 
 #include "command.hpp"
 
+extern const char* const dmpc_git_revision;  // generated at build time (app/cmake/git_revision.cmake)
+
 namespace dmpc::cli {
+
+std::string dmpcsim_version() { return DMPC_VERSION; }
+std::string dmpcsim_revision() { return dmpc_git_revision; }
 
 namespace {
 volatile std::sig_atomic_t g_interrupted = 0;

@@ -26,7 +26,8 @@ same scenario and seed give the same event stream and fingerprint.
 replaces only a dmpcsim log: any other file is refused (exit status 2) unless --force is
 given; a directory, symbolic link, device or the scenario itself is never replaced. It is committed every simulated second, so after a crash the file
 opens with every committed batch; SIGINT or SIGTERM commits what is pending, marks the
-run 'interrupted' and exits with status 130. --db-level states keeps the states, ADMM
+run 'interrupted' and exits with status 130, after writing --summary of the run up to then
+(marked "interrupted": true). --db-level states keeps the states, ADMM
 iterations and other records but counts the messages per cycle, edge and fate instead of
 logging each one (for large teams); summary keeps only the run row and its summary
 (docs/EVENTLOG.md, "Log levels").
@@ -62,15 +63,16 @@ int finish_run(const study::RunConfig& rc, const RuntimeResult& r, const RunOutp
   const study::RunResult& res = r.run;
   if (log) log->write_field(study::field_grid(rc, res));
   if (log && r.started_at) log->set_started_at(*r.started_at);
-  if (interrupted()) {
-    if (log) log->finish("interrupted", "", res.fingerprint, res.events);
-    if (out.say_interrupted)
-      std::fprintf(stderr, "%s: error: interrupted at t = %.1f s; %s\n", out.cmd.c_str(), res.sim_time_s,
-                   log ? ("the log " + out.db + " holds every event up to then (status 'interrupted')").c_str() : "no summary written");
-    return kInterrupted;
-  }
-  const std::string json = study::summary_json(r.summary);
-  if (log) log->finish("finished", "", res.fingerprint, res.events, json);
+  summary::Summary sum = r.summary;
+  // What was run: a summary read alone (a sweep's, a colleague's) must say it.
+  study::set_provenance(sum, {.overrides = out.sets, .scenario_text = rc.scenario_text, .origin = out.origin,
+                              .version = dmpcsim_version(), .revision = dmpcsim_revision()});
+  // An interrupted run still writes the summary asked for, of the run up to then and
+  // marked `interrupted`, so that the hours of a long run are not lost with it.
+  const bool stopped = interrupted();
+  if (stopped) sum.set_interrupted(true);
+  const std::string json = study::summary_json(sum);
+  if (log) log->finish(stopped ? "interrupted" : "finished", "", res.fingerprint, res.events, stopped ? "" : json);
   const bool to_stdout = out.summary == "-";
   if (to_stdout) {
     std::fputs(json.c_str(), stdout);
@@ -78,6 +80,15 @@ int finish_run(const study::RunConfig& rc, const RuntimeResult& r, const RunOutp
       throw std::runtime_error("--summary -: cannot write the summary to standard output (" + std::string(std::strerror(errno)) + ")");
   } else if (!out.summary.empty()) {
     study::write_file_atomic(out.summary, json);
+  }
+  if (stopped) {
+    std::string kept;
+    if (log) kept = "the log " + out.db + " holds every event up to then (status 'interrupted')";
+    if (!out.summary.empty()) kept += (kept.empty() ? "" : "; ") + std::string("the summary ") + (to_stdout ? "on standard output" : out.summary) + " is of the run up to then (\"interrupted\": true)";
+    if (out.say_interrupted)
+      std::fprintf(stderr, "%s: error: interrupted at t = %.1f s; %s\n", out.cmd.c_str(), res.sim_time_s,
+                   kept.empty() ? "nothing written" : kept.c_str());
+    return kInterrupted;
   }
   if (!out.quiet && !to_stdout) {
     std::fputs(study::summary_text(res).c_str(), stdout);

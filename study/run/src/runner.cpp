@@ -20,8 +20,8 @@ namespace dmpc::study {
 namespace {
 
 // Runs to the end one simulated second at a time, reporting progress and polling for a
-// stop between seconds.
-void run_in_seconds(Simulation& sim, const RunConfig& rc, const RunOptions& opt) {
+// stop between seconds. Returns false if stopped early.
+bool run_in_seconds(Simulation& sim, const RunConfig& rc, const RunOptions& opt) {
   const double T = rc.timing.cycles * rc.timing.dt_s;
   const Time end = Time{} + rc.timing.dt * rc.timing.cycles;
   for (int s = 1;; ++s) {
@@ -29,12 +29,13 @@ void run_in_seconds(Simulation& sim, const RunConfig& rc, const RunOptions& opt)
     sim.run_until(chunk);
     if (opt.progress) opt.progress(sim.now().seconds(), T);
     if (chunk >= end) break;
-    if (opt.should_stop && opt.should_stop()) return;
+    if (opt.should_stop && opt.should_stop()) return false;
   }
   // run_until(end) ran the robots' final plant step at `end`; what is still queued (messages
   // in flight, whose delivery the latency model puts after the end) runs now, so that
   // their fates are in the log and the counts. The live runtime does the same.
   sim.run();
+  return true;
 }
 
 // Mean (summed in ascending order), nearest-rank p99 and max.
@@ -156,9 +157,10 @@ RunResult run_scenario(const RunConfig& rc, const RunOptions& opt) {
     });
   }
   for (auto& r : robots) sim.spawn(r->run(), "robot " + std::to_string(r->id()));
-  run_in_seconds(sim, rc, opt);
+  const bool completed = run_in_seconds(sim, rc, opt);
 
   RunResult res;
+  res.interrupted = !completed;
   res.messages = medium.stats();
   res.imposed_fates = medium.imposed();
   gather_run(res, sim, fp, robots, rc, wall0, opt.keep_states);
@@ -170,7 +172,11 @@ void gather_run(RunResult& res, const Simulation& sim, const FingerprintSink& fp
   res.scenario = rc.name;
   res.seed = rc.seed;
   res.robots = static_cast<int>(robots.size());
-  res.sim_time_s = sim.now().seconds();
+  // The duration apart from the drain of the messages still in flight at its end, which
+  // the summary reports on its own (sim_time_s is then the scenario's duration_s).
+  const Time end = Time{} + rc.timing.dt * rc.timing.cycles;
+  res.sim_time_s = std::min(sim.now(), end).seconds();
+  res.drain_s = sim.now() > end ? (sim.now() - end).seconds() : 0.0;
   gather_states(res, robots, rc, keep_states);
   gather_robot_stats(res, robots);
   res.events = sim.events_executed();

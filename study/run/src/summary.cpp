@@ -9,6 +9,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "dmpc/core/rng.hpp"
 #include "dmpc/core/time.hpp"
 
 namespace dmpc::study {
@@ -59,6 +60,8 @@ summary::Summary to_summary(const RunResult& r) {
   s.set_seed(r.seed);
   s.set_robots(r.robots);
   s.set_sim_time_s(exact_seconds(r.sim_time_s));
+  s.set_drain_s(exact_seconds(r.drain_s));
+  s.set_interrupted(r.interrupted);
   s.set_wall_s(r.wall_s);
   s.set_min_distance_m(m.min_distance);
   s.set_collisions(m.collisions);
@@ -91,6 +94,23 @@ summary::Summary to_summary(const RunResult& r) {
     if (i < r.robot_cycle_ends.size()) set_cycle_ends(*rs.mutable_cycle_ends(), r.robot_cycle_ends[i]);
   }
   return s;
+}
+
+std::string fnv1a_hex(std::string_view text) {
+  char b[17];
+  std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(hash_label(text)));
+  return b;
+}
+
+void set_provenance(summary::Summary& s, const Provenance& p) {
+  summary::Provenance& out = *s.mutable_provenance();
+  out.Clear();
+  for (const auto& o : p.overrides) out.add_overrides(o);
+  out.set_scenario_fnv1a(fnv1a_hex(p.scenario_text));
+  if (p.scenario_text.size() <= kSummaryScenarioTextMax) out.set_scenario_text(p.scenario_text);
+  out.set_origin(p.origin);
+  out.set_dmpcsim_version(p.version);
+  out.set_git_revision(p.revision);
 }
 
 std::string summary_json(const summary::Summary& s) {
@@ -140,6 +160,10 @@ std::string reproducible_differences(const summary::Summary& a, const summary::S
   summary::Summary ra = a, rb = b;
   clear_wall_clock(ra);
   clear_wall_clock(rb);
+  // How a run was started is not what it did: a re-execution runs the stored scenario
+  // without the overrides that made it, and maybe with another build.
+  ra.clear_provenance();
+  rb.clear_provenance();
   std::string report;
   pb::util::MessageDifferencer d;
   d.ReportDifferencesToString(&report);

@@ -19,7 +19,9 @@ struct RunResult {
   std::string scenario;
   std::uint64_t seed = 0;
   int robots = 0;
-  double sim_time_s = 0;
+  double sim_time_s = 0;  // simulated time reached, at most the duration
+  double drain_s = 0;     // simulated time after the duration that the messages in flight took
+  bool interrupted = false;  // stopped early (RunOptions::should_stop)
   double wall_s = 0;
   agents::RunMetrics metrics;
   netsim::MediumStats messages;

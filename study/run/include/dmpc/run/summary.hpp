@@ -7,6 +7,7 @@
 // integers as strings, a "none" (no collision, never converged) as an absent field, and
 // other non-finite numbers as "NaN", "Infinity" or "-Infinity".
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -17,6 +18,23 @@ namespace dmpc::study {
 
 summary::Summary to_summary(const RunResult& r);
 
+// What was run, as the command knows it (the summary's `provenance`). The version and
+// revision come from the command (app/), which is built with them; this library is not.
+struct Provenance {
+  std::vector<std::string> overrides;  // --set PATH=VALUE, in order
+  std::string scenario_text;           // the effective scenario (RunConfig::scenario_text)
+  std::string origin = "run";          // run, network-from-log or live
+  std::string version, revision;
+};
+// The largest effective scenario text copied into the summary; a larger one is named by
+// its hash only (the --db log keeps every text: run.scenario_text).
+inline constexpr std::size_t kSummaryScenarioTextMax = 8192;
+// Sets s.provenance from `p`: the overrides, the scenario text's FNV-1a hash (and the text
+// when at most kSummaryScenarioTextMax bytes), the origin, version and revision.
+void set_provenance(summary::Summary& s, const Provenance& p);
+// The FNV-1a 64-bit hash of `text` as 16 hex digits (the summary's scenario_fnv1a).
+std::string fnv1a_hex(std::string_view text);
+
 // The JSON text of a summary (pretty-printed, ends with a newline).
 std::string summary_json(const summary::Summary& s);
 std::string summary_json(const RunResult& r);
@@ -24,7 +42,8 @@ std::string summary_json(const RunResult& r);
 summary::Summary parse_summary_json(const std::string& json, const std::string& source);
 
 // The differences of two summaries' reproducible parts (every field but the measured
-// wall-clock ones, dmpc.summary.wall_clock, at any depth), as text ("" if none).
+// wall-clock ones, dmpc.summary.wall_clock, at any depth, and the provenance: how the run
+// was started, not what it did), as text ("" if none).
 std::string reproducible_differences(const summary::Summary& a, const summary::Summary& b);
 
 // A readable summary for the terminal.
