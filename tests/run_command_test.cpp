@@ -128,3 +128,17 @@ TEST(RunSummary, MeasuredComputeTimeIsWarnedOnStderrAndInTheSummary) {
   ASSERT_EQ(s.warnings_size(), 1);
   EXPECT_NE(s.warnings(0).find("not reproducible"), std::string::npos) << s.warnings(0);
 }
+
+TEST(RunCommand, DashReadsTheScenarioFromStandardInput) {
+  const std::string d = fresh_dir("stdin");
+  std::string out, err;
+  ASSERT_EQ(sh(d, "$DMPCSIM run - --set duration_s=1 --quiet --summary - < " + paper(), &out, &err), 0) << err;
+  const dmpc::summary::Summary s = study::parse_summary_json(out, "stdout");
+  EXPECT_EQ(s.scenario(), "paper");
+  EXPECT_EQ(s.sim_time_s(), 1.0);
+  // Errors name <stdin>:LINE:COL; exit status 2.
+  EXPECT_EQ(sh(d, "printf 'name: \"t\"\\nrobots {\\n' | $DMPCSIM run - --quiet", &out, &err), 2);
+  EXPECT_EQ(err, "dmpcsim run: error: <stdin>:2:8: robots: '{' is never closed: the input ends before its '}'\n");
+  EXPECT_EQ(sh(d, "printf 'duration_s: -1\\n' | $DMPCSIM run - --quiet", &out, &err), 2);
+  EXPECT_EQ(err.rfind("dmpcsim run: error: <stdin>:1:1: duration_s:", 0), 0u) << err;
+}

@@ -646,3 +646,34 @@ TEST(ScenarioCli, BadInputsExitWithStatus2NameTheirOriginAndWriteNothing) {
   }
   std::filesystem::remove_all(dir);
 }
+
+// ---- Issue #29, item 5: truncated files, cleared fields ----
+
+TEST(ScenarioSyntax, AnUnclosedBraceIsNamedWithItsLine) {
+  // protobuf says "3:1: Expected identifier, got: " at the end of the file, which names
+  // neither the brace nor where it opened.
+  Refusal r = refusal("name: \"t\"\nrobots {\n");
+  ASSERT_TRUE(r.refused);
+  EXPECT_EQ(r.what, "t.textproto:2:8: robots: '{' is never closed: the file ends before its '}'");
+  EXPECT_EQ(r.field, "robots");
+  // The innermost open message, by its path; braces in strings and comments do not count.
+  r = refusal("name: \"a { b\"  # {\nnetwork {\n  loss <\n    p: 0.1\n");
+  ASSERT_TRUE(r.refused);
+  EXPECT_EQ(r.what, "t.textproto:3:8: network.loss: '<' is never closed: the file ends before its '>'");
+  // An error before the end stays protobuf's own.
+  r = refusal("robots {\n  no_such: 1\n");
+  ASSERT_TRUE(r.refused);
+  EXPECT_NE(r.what.find("t.textproto:2:10: Message type \"dmpc.scenario.Robots\" has no field named \"no_such\""), std::string::npos) << r.what;
+}
+
+TEST(ScenarioOverrides, ClearingAFieldWithoutAValidDefaultSaysTheClearingCausedIt) {
+  // --set PATH= clears: duration_s takes its default (60 s) and runs; robots has none.
+  EXPECT_EQ(load_scenario(paper_path(), {{"duration_s", ""}}).duration_s, 60.0);
+  const Refusal r = paper_with({{"robots", ""}});
+  ASSERT_TRUE(r.refused);
+  EXPECT_EQ(r.what, "--set robots: robots: no robots: give start positions or count (--set robots= cleared it, and its default is not valid here)");
+  // A value given after the clearing is not a clearing.
+  const Refusal v = paper_with({{"robots", ""}, {"robots", "{ count: 0 }"}});
+  ASSERT_TRUE(v.refused);
+  EXPECT_EQ(v.what.find("cleared it"), std::string::npos) << v.what;
+}

@@ -22,6 +22,12 @@ constexpr const char* kRunHelp = R"(
 Runs the scenario in virtual time and prints a summary. The run is deterministic: the
 same scenario and seed give the same event stream and fingerprint.
 
+--set PATH=VALUE overrides one field, in the order given. An empty value, --set PATH=,
+clears the field: it is then as if the file had not written it, so a field with a default
+takes its default (--set duration_s= runs the default 60 s), and one without (robots) is
+refused, the error saying that the --set cleared it. The summary records the --set
+arguments, the effective scenario and its hash (docs/SUMMARY.md, "provenance").
+
 --db FILE logs every event to the SQLite file FILE (schema in docs/EVENTLOG.md). It
 replaces only a dmpcsim log: any other file is refused (exit status 2) unless --force is
 given; a directory, symbolic link, device or the scenario itself is never replaced. It is committed every simulated second, so after a crash the file
@@ -49,7 +55,7 @@ struct RunArgs {
 };
 
 int run_main(RunArgs a) {
-  a.out.inputs = {a.scenario};
+  if (a.scenario != study::kStdinPath) a.out.inputs = {a.scenario};  // standard input is no file an output could replace
   std::uint64_t seed = 0;
   if (!a.seed.empty()) seed = parse_unsigned("--seed", a.seed, "a non-negative integer");
   if (seed > study::kMaxSeed) throw UsageError("--seed: " + a.seed + " is above 9223372036854775807 (2^63 - 1: the logs store seeds as signed 64-bit integers)");
@@ -122,7 +128,7 @@ void add_run_outputs(CLI::App& sub, RunOutputs& o) {
   sub.add_option("--set", o.sets,
                  "overrides one scenario field (PATH=VALUE), e.g. --set network.loss.model=bernoulli --set network.loss.p=0.2, --set admm.n_max=3, "
                  "--set curve.params.a=0.05, --set faults[0].t_s=12, --set 'network.loss={model: \"bernoulli\" p: 0.1}'; "
-                 "PATH= clears the field, and an index one past a list's end appends (docs/SCENARIOS.md). "
+                 "PATH= (an empty value) clears the field back to its default, and an index one past a list's end appends (docs/SCENARIOS.md). "
                  "Repeatable; applied in order")
       ->allow_extra_args(false);
   sub.add_flag("--allow-large", o.allow_large,
@@ -272,7 +278,7 @@ int execute(const study::RunConfig& rc, const RunOutputs& out, const netsim::Fat
 Runner add_run_command(CLI::App& root) {
   auto a = std::make_shared<RunArgs>();
   CLI::App* sub = root.add_subcommand("run", "run one scenario file (text-format dmpc.scenario.Scenario)");
-  sub->add_option("SCENARIO", a->scenario, "the scenario file")->required();
+  sub->add_option("SCENARIO", a->scenario, "the scenario file, or - to read it from standard input (errors name <stdin>:LINE:COL)")->required();
   sub->add_option("--seed", a->seed, "overrides the scenario's seed (every random draw derives from it)")->type_name("N");
   add_run_outputs(*sub, a->out);
   add_threads_option(*sub, a->out.threads);

@@ -4,9 +4,11 @@
 #include <google/protobuf/text_format.h>
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <memory>
 
 #include "dmpc/scenario/scenario_live.hpp"
@@ -47,15 +49,76 @@ class Collector final : public pb::io::ErrorCollector {
   explicit Collector(std::string source) : source_(std::move(source)) {}
   void AddError(int line, pb::io::ColumnNumber col, const std::string& msg) override {
     if (!first_.empty()) return;
+    line_ = line;
+    col_ = col;
     first_ = (source_.empty() ? "" : source_ + ":") + std::to_string(line + 1) + ":" + std::to_string(col + 1) + ": " + explained(msg);
   }
   void AddWarning(int, pb::io::ColumnNumber, const std::string&) override {}
   const std::string& first() const { return first_; }
+  int line() const { return line_; }  // of the first error, 0-based
+  int col() const { return col_; }
 
  private:
   std::string source_;
   std::string first_;
+  int line_ = -1, col_ = -1;
 };
+
+// A message ('{' or '<') that the text opens and never closes: where it opens (0-based)
+// and the dotted path of the fields it is in.
+struct Unclosed {
+  int line = -1, col = -1;
+  std::string field;
+  char brace = '{';
+};
+
+// The innermost message left open at the end of `text` (line -1 if none), and the 0-based
+// position of the text's last non-blank character. Strings and # comments are skipped.
+Unclosed unclosed_message(const std::string& text, int& last_line, int& last_col) {
+  struct Open {
+    int line, col;
+    std::string name;
+    char brace;
+  };
+  std::vector<Open> open;
+  std::string word;  // the last field name seen, for the brace after it
+  int line = 0, col = 0;
+  last_line = last_col = -1;
+  for (std::size_t i = 0; i < text.size(); ++i, ++col) {
+    const char c = text[i];
+    if (c == '\n') {
+      ++line;
+      col = -1;
+      continue;
+    }
+    if (c != ' ' && c != '\t' && c != '\r') last_line = line, last_col = col;
+    if (c == '#') {
+      while (i + 1 < text.size() && text[i + 1] != '\n') ++i, ++col;
+    } else if (c == '"' || c == '\'') {
+      for (++i, ++col; i < text.size() && text[i] != c && text[i] != '\n'; ++i, ++col)
+        if (text[i] == '\\' && i + 1 < text.size()) ++i, ++col;
+      if (i < text.size()) last_line = line, last_col = col;
+      if (i < text.size() && text[i] == '\n') --i, --col;  // an unterminated string: the tokenizer's error, not ours
+    } else if (std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '[' || c == ']' || c == '.') {
+      if (col == 0 || !(std::isalnum(static_cast<unsigned char>(text[i - 1])) || text[i - 1] == '_' || text[i - 1] == '.' ||
+                        text[i - 1] == '[' || text[i - 1] == ']'))
+        word.clear();
+      word += c;
+    } else if (c == '{' || c == '<') {
+      open.push_back({line, col, word, c});
+      word.clear();
+    } else if ((c == '}' || c == '>') && !open.empty()) {
+      open.pop_back();
+    }
+  }
+  Unclosed u;
+  if (open.empty()) return u;
+  u.line = open.back().line;
+  u.col = open.back().col;
+  u.brace = open.back().brace;
+  for (const auto& o : open) u.field += (u.field.empty() ? "" : ".") + o.name;
+  return u;
+}
 
 }  // namespace
 
@@ -64,7 +127,20 @@ void parse_text_format(const std::string& text, const std::string& source, pb::M
   Collector errors(source);
   parser.RecordErrorsTo(&errors);
   parser.WriteLocationsTo(&tree);
-  if (!parser.ParseFromString(text, &msg)) throw ScenarioError(errors.first().empty() ? source + ": parse error" : errors.first());
+  if (parser.ParseFromString(text, &msg)) return;
+  // A file that ends inside a message (an unclosed `robots {`, a truncated copy) gets
+  // protobuf's error at its end ("Expected identifier, got: "), which names neither the
+  // brace nor its line: name them.
+  int last_line = -1, last_col = -1;
+  const Unclosed u = unclosed_message(text, last_line, last_col);
+  const bool at_end = errors.line() > last_line || (errors.line() == last_line && errors.col() > last_col);
+  if (u.line >= 0 && at_end) {
+    const char close = u.brace == '{' ? '}' : '>';
+    throw ScenarioError(source + ":" + std::to_string(u.line + 1) + ":" + std::to_string(u.col + 1) + ": " + u.field + ": '" + u.brace +
+                            "' is never closed: the " + (source == "<stdin>" ? "input" : "file") + " ends before its '" + close + "'",
+                        u.field);
+  }
+  throw ScenarioError(errors.first().empty() ? source + ": parse error" : errors.first());
 }
 
 namespace {
@@ -265,28 +341,41 @@ RunConfig load_scenario_text(const std::string& text, const std::string& source,
   return rc;
 }
 
-std::string read_text_file(const std::string& path, const std::string& what, std::size_t max_bytes) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw ScenarioError(path + ": is a directory, not a " + what);
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ScenarioError(path + ": cannot open the " + what);
-  // Read at most max_bytes + 1, so that an endless input (/dev/zero, a pipe) ends.
+namespace {
+
+// At most max_bytes + 1 of `in`, so that an endless input (/dev/zero, a pipe) ends.
+std::string read_capped(std::istream& in, const std::string& name, const std::string& what, std::size_t max_bytes) {
   std::string out;
   char buf[65536];
   while (in && out.size() <= max_bytes) {
     in.read(buf, sizeof buf);
     out.append(buf, static_cast<std::size_t>(in.gcount()));
   }
-  if (in.bad()) throw ScenarioError(path + ": cannot read the " + what);
-  if (out.size() > max_bytes) throw ScenarioError(path + ": the " + what + " is larger than " + std::to_string(max_bytes) + " bytes");
+  if (in.bad()) throw ScenarioError(name + ": cannot read the " + what);
+  if (out.size() > max_bytes) throw ScenarioError(name + ": the " + what + " is larger than " + std::to_string(max_bytes) + " bytes");
   return out;
+}
+
+}  // namespace
+
+std::string read_text_file(const std::string& path, const std::string& what, std::size_t max_bytes) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw ScenarioError(path + ": is a directory, not a " + what);
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ScenarioError(path + ": cannot open the " + what);
+  return read_capped(in, path, what, max_bytes);
 }
 
 RunConfig load_scenario(const std::string& path, const std::vector<Override>& overrides, const std::uint64_t* seed_override,
                         const LoadOptions& options) {
-  const std::string text = read_text_file(path, "scenario file", options.max_file_bytes);
-  if (text.find_first_not_of(" \t\r\n") == std::string::npos) throw ScenarioError(path + ": the scenario file is empty");
-  return load_scenario_text(text, path, overrides, seed_override, options);
+  // "-" is standard input, named <stdin> in errors (as <stdin>:LINE:COL).
+  const bool std_in = path == kStdinPath;
+  const std::string source = std_in ? "<stdin>" : path;
+  const std::string text =
+      std_in ? read_capped(std::cin, source, "scenario", options.max_file_bytes) : read_text_file(path, "scenario file", options.max_file_bytes);
+  if (text.find_first_not_of(" \t\r\n") == std::string::npos)
+    throw ScenarioError(source + (std_in ? ": the scenario on standard input is empty" : ": the scenario file is empty"));
+  return load_scenario_text(text, source, overrides, seed_override, options);
 }
 
 std::function<std::unique_ptr<agents::Solver>()> solver_factory(const RunConfig& rc) {

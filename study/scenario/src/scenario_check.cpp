@@ -100,14 +100,22 @@ void Locator::fail(std::initializer_list<Path> paths, const std::string& msg) co
     for (const auto& s : blamed(dotted(p)))
       if (std::find(sets.begin(), sets.end(), s) == sets.end()) sets.push_back(s);
   if (!sets.empty()) {
-    std::string where;
-    for (const auto& s : sets)
+    std::string where, cleared;
+    for (const auto& s : sets) {
       for (const auto& o : overrides_)
         if (o.path == s) {
           where += (where.empty() ? "--set " : ", --set ") + o.path;
           break;
         }
-    throw ScenarioError(where + ": " + field + ": " + msg, field, sets);
+      // PATH= clears a field back to its default; where the field has none that the
+      // scenario can run with, the error says that the clearing caused it.
+      for (auto o = overrides_.rbegin(); o != overrides_.rend(); ++o)
+        if (o->path == s) {
+          if (o->value.empty() && cleared.empty()) cleared = " (--set " + s + "= cleared it, and its default is not valid here)";
+          break;
+        }
+    }
+    throw ScenarioError(where + ": " + field + ": " + msg + cleared, field, sets);
   }
   int line, col;
   if (file_location(first, false, line, col))

@@ -25,7 +25,9 @@ RunState run_state(const fs::path& rd, const std::string& scenario_text) {
     // A summary that does not parse (a damaged file) is no result: the run is run again.
     const std::string f = (rd / "summary.json").string();
     try {
-      parse_summary_json(read_text_file(f, "run summary"), f);
+      // An interrupted run writes the summary of its part (marked so): not a result, so
+      // the run is run again, as one that wrote nothing.
+      if (parse_summary_json(read_text_file(f, "run summary"), f).interrupted()) return RunState::none;
     } catch (const std::exception&) {
       return RunState::damaged;
     }

@@ -114,7 +114,11 @@ struct RunConfig {
   std::vector<std::string> warnings;
 };
 
-// Reads (with a size cap), applies overrides (in order), validates. Throws ScenarioError.
+// The path that load_scenario reads from standard input (errors name it <stdin>).
+inline constexpr std::string_view kStdinPath = "-";
+
+// Reads (with a size cap; kStdinPath: standard input), applies overrides (in order),
+// validates. Throws ScenarioError.
 RunConfig load_scenario(const std::string& path, const std::vector<Override>& overrides = {},
                         const std::uint64_t* seed_override = nullptr, const LoadOptions& options = {});
 // The same from text already in memory (`source` names it in errors).
