@@ -719,3 +719,26 @@ TEST(Csv, FieldsWithCommasQuotesOrLineBreaksAreQuotedAndRowsKeepTheHeaderWidth) 
   EXPECT_EQ(w.rows(), 2u);
   EXPECT_THROW(w.row({"only one"}), std::logic_error);
 }
+
+TEST(SweepPlan, SetOnTheCommandLineMeansWhatASetLineMeans) {
+  // `dmpcsim sweep FILE --set duration_s=1` is the file with `set: "duration_s=1"` after
+  // its own set lines: the same runs, and the stored sweep text says so.
+  const std::string dir = temp_dir("cli_set");
+  const std::string file = write_sweep(dir, small_sweep_text());
+  const study::SweepPlan cli = study::load_sweep(file, {"duration_s=1", "admm.n_max=7"});
+  const std::string by_line = small_sweep_text() + "set: \"duration_s=1\"\nset: \"admm.n_max=7\"\n";
+  const study::SweepPlan lines = study::load_sweep(write_sweep(temp_dir("cli_set_lines"), by_line));
+  ASSERT_EQ(cli.runs.size(), lines.runs.size());
+  for (std::size_t i = 0; i < cli.runs.size(); ++i) EXPECT_EQ(cli.runs[i].scenario_text, lines.runs[i].scenario_text) << i;
+  EXPECT_NE(cli.runs[0].scenario_text.find("duration_s: 1"), std::string::npos);
+  EXPECT_NE(cli.sweep_text.find("# dmpcsim sweep --set\nset: \"duration_s=1\"\nset: \"admm.n_max=7\"\n"), std::string::npos) << cli.sweep_text;
+  // A value with quotes survives as a string literal.
+  const study::SweepPlan q = study::load_sweep(file, {"network.loss.model=\"bernoulli\""});
+  EXPECT_NE(q.sweep_text.find("set: \"network.loss.model=\\\"bernoulli\\\"\""), std::string::npos) << q.sweep_text;
+  try {
+    study::load_sweep(file, {"duration_s"});
+    ADD_FAILURE() << "no error for a --set without =";
+  } catch (const study::ScenarioError& e) {
+    EXPECT_EQ(std::string(e.what()), "--set duration_s: expected path.to.field=value");
+  }
+}

@@ -35,8 +35,13 @@ job array of SHARDS shards, -j cores each) and DIR/merge.slurm, and runs nothing
 --threads compose (-j 2 --threads 2 keeps up to 4 threads busy). The results do not
 depend on either.
 
+--set PATH=VALUE means what a set: line of the sweep file means (applied after them, in
+order): the stored DIR/sweep.textproto gets the lines, and a resume with other --set values
+is a resume of an edited sweep (its unchanged runs are kept).
+
 examples:
   dmpcsim sweep app/examples/sweep_small.textproto --out small -j 2 --quiet
+  dmpcsim sweep app/examples/sweep_small.textproto --set duration_s=1 --out short -j 2 --quiet
   dmpcsim sweep app/examples/sweep_small.textproto --out slurm --emit-slurm 2
 
 Exit status: 0 when every run of the shard was attempted (some may have failed: see the
@@ -45,6 +50,7 @@ status and error columns), 2 for a bad sweep file or usage, 130 if interrupted.
 
 struct SweepArgs {
   std::string file, shard;
+  std::vector<std::string> sets;  // --set PATH=VALUE, as the sweep file's set: lines
   study::SweepOptions opt;
   unsigned slurm = 0;
   bool quiet = false;
@@ -74,7 +80,7 @@ void print_report(const study::SweepPlan& plan, const study::SweepOptions& opt, 
 
 int sweep_main(SweepArgs& a, bool jobs_given) {
   if (!a.shard.empty()) a.opt.shard = study::parse_shard(a.shard);
-  const study::SweepPlan plan = study::load_sweep(a.file);
+  const study::SweepPlan plan = study::load_sweep(a.file, a.sets);
   a.opt.dmpcsim = self_binary();
   if (a.slurm) return emit_slurm(a, plan, jobs_given ? a.opt.jobs : 1);
   // Without SA_RESTART, so that a signal to this process alone (kill, a batch system)
@@ -106,6 +112,10 @@ Runner add_sweep_command(CLI::App& root) {
   sub->add_option("--threads", a->opt.threads,
                   "threads of each run (dmpcsim run --threads): -j runs at a time, each on N threads; the results are the same")
       ->type_name("N")->check(CLI::Range(1u, 256u));
+  sub->add_option("--set", a->sets,
+                  "overrides one scenario field of every run (PATH=VALUE, as dmpcsim run --set), applied after the sweep "
+                  "file's own set: lines and before the axes; the same as a set: line (docs/SWEEPS.md). Repeatable")
+      ->allow_extra_args(false);
   sub->add_option("--shard", a->shard, "run only shard I of N (see below)")->type_name("I/N");
   sub->add_flag("--db", a->opt.keep_logs, "keep every run's event log (runs/rNNNNN/run.sqlite)");
   sub->add_flag("--retry-failed", a->opt.retry_failed, "run again the runs recorded as failed (default: keep their error)");

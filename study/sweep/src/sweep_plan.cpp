@@ -311,8 +311,38 @@ SweepPlan load_sweep_text(const std::string& sweep_text, const std::string& sour
   return build_plan(sw, tree, sweep_text, source, base_text, base_source);
 }
 
-SweepPlan load_sweep(const std::string& path) {
-  const std::string text = read_text_file(path, "sweep file");
+namespace {
+
+// `text` as a text-format string literal: quotes, backslashes and control bytes escaped.
+std::string string_literal(const std::string& text) {
+  std::string out = "\"";
+  for (const char c : text) {
+    if (c == '"' || c == '\\') out += '\\', out += c;
+    else if (c == '\n') out += "\\n";
+    else if (static_cast<unsigned char>(c) < 0x20) {
+      char b[8];
+      std::snprintf(b, sizeof b, "\\%03o", static_cast<unsigned char>(c));
+      out += b;
+    } else out += c;
+  }
+  return out + "\"";
+}
+
+}  // namespace
+
+SweepPlan load_sweep(const std::string& path, const std::vector<std::string>& sets) {
+  std::string text = read_text_file(path, "sweep file");
+  // `dmpcsim sweep --set` means what a `set:` line means: the sweep's text gets the line,
+  // so that the stored sweep.textproto (resume, merge, report) holds the sweep as it ran.
+  // A malformed one is refused here, by its option: no line of the file is to blame.
+  if (!sets.empty()) {
+    if (!text.empty() && text.back() != '\n') text += '\n';
+    text += "# dmpcsim sweep --set\n";
+    for (const auto& o : sets) {
+      parse_override(o);  // "--set ARG: expected path.to.field=value"
+      text += "set: " + string_literal(o) + "\n";
+    }
+  }
   sweep::Sweep sw;
   pb::TextFormat::ParseInfoTree tree;
   parse_text_format(text, path, sw, tree);

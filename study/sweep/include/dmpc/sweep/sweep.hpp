@@ -54,7 +54,9 @@ struct SweepPlan {
 // Reads and expands a sweep file; every run's scenario is validated up front. Errors are
 // ScenarioError naming the sweep file (line, column and field where it applies), or the
 // combination and the scenario field.
-SweepPlan load_sweep(const std::string& path);
+// `sets`: `dmpcsim sweep --set PATH=VALUE`, applied as `set:` lines after the file's own
+// (the plan's sweep_text has them, marked by a comment line).
+SweepPlan load_sweep(const std::string& path, const std::vector<std::string>& sets = {});
 // The same from texts in memory (as stored in a sweep directory).
 SweepPlan load_sweep_text(const std::string& sweep_text, const std::string& source, const std::string& base_text,
                           const std::string& base_source);
