@@ -742,3 +742,25 @@ TEST(SweepPlan, SetOnTheCommandLineMeansWhatASetLineMeans) {
     EXPECT_EQ(std::string(e.what()), "--set duration_s: expected path.to.field=value");
   }
 }
+
+TEST(SweepResults, AStringAxisValueIsStoredBare) {
+  // values: ["\"bernoulli\"", ...] are text-format strings; the runs' axis column (and the
+  // CSV, and axis_values.label) held them with their quotes: "\"bernoulli\"".
+  const std::string dir = temp_dir("string_axis"), out = dir + "/out";
+  const std::string text = "name: \"models\"\nbase: \"" + base_path() + "\"\nset: \"duration_s=0.5\"\n"
+                           "axes { field: \"network.loss.model\" values: [\"\\\"none\\\"\", \"\\\"bernoulli\\\"\"] name: \"model\" }\n";
+  const study::SweepPlan p = study::load_sweep(write_sweep(dir, text));
+  ASSERT_EQ(p.axes.size(), 1u);
+  EXPECT_EQ(p.axes[0].labels, (std::vector<std::string>{"none", "bernoulli"}));
+  EXPECT_EQ(p.axes[0].values[1], "\"bernoulli\"") << "the value stays text format: it is what --set takes";
+  study::run_sweep(p, options(out));
+  Database db(out + "/results.sqlite", Database::Mode::read_only);
+  Statement s(db, "SELECT model FROM runs ORDER BY run");
+  ASSERT_TRUE(s.step());
+  EXPECT_EQ(s.get_text(0), "none");
+  ASSERT_TRUE(s.step());
+  EXPECT_EQ(s.get_text(0), "bernoulli");
+  const std::string csv = read(out + "/results.csv");
+  EXPECT_NE(csv.find(",bernoulli,"), std::string::npos) << csv.substr(0, 400);
+  EXPECT_EQ(csv.find("\"bernoulli"), std::string::npos);
+}

@@ -1,5 +1,6 @@
 // Sweep plans: a sweep file expanded into its runs, each run's scenario validated before
 // any runs (dmpc/sweep/sweep.hpp, docs/SWEEPS.md).
+#include <google/protobuf/io/tokenizer.h>
 #include <google/protobuf/text_format.h>
 
 #include <algorithm>
@@ -62,6 +63,17 @@ std::string format_number(double v) {
 }
 
 // Axis i of the sweep, its values expanded and checked.
+// An axis value's label when none is given: the value, but a string value bare (the
+// text-format value "\"gilbert_elliott\"" labels its runs gilbert_elliott in
+// results.sqlite and results.csv, not with its quotes).
+std::string default_label(const std::string& value) {
+  const bool literal = value.size() >= 2 && (value.front() == '"' || value.front() == '\'') && value.back() == value.front();
+  if (!literal) return value;
+  std::string bare;
+  pb::io::Tokenizer::ParseString(value, &bare);
+  return bare;
+}
+
 SweepAxis read_axis(const sweep::Axis& a, int i, const SweepLocator& L) {
   const std::string at = "axes[" + std::to_string(i) + "]";
   SweepAxis ax;
@@ -87,7 +99,7 @@ SweepAxis read_axis(const sweep::Axis& a, int i, const SweepLocator& L) {
     throw ScenarioError(L.at_axis(i, "labels") + at + ".labels: " + std::to_string(a.labels_size()) + " labels for " +
                         std::to_string(ax.values.size()) + " values");
   for (std::size_t k = 0; k < ax.values.size(); ++k)
-    ax.labels.push_back(a.labels_size() > 0 ? a.labels(static_cast<int>(k)) : ax.values[k]);
+    ax.labels.push_back(a.labels_size() > 0 ? a.labels(static_cast<int>(k)) : default_label(ax.values[k]));
   ax.name = a.name().empty() ? column_name(ax.field) : a.name();
   if (column_name(ax.name) != ax.name)
     throw ScenarioError(L.at_axis(i, "name") + at + ".name: '" + ax.name + "' is not a column name (letters, digits, _)");
