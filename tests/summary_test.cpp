@@ -261,3 +261,27 @@ TEST(Summary, ReplayVerifyDoesNotCompareHowTheRunWasStarted) {
   b.set_drain_s(0.25);
   EXPECT_NE(study::reproducible_differences(a, b), "");
 }
+
+TEST(SummaryFates, TheDroppedFieldsAreTheFatesAfterDeliveredInOrder) {
+  // One list of fates: netsim::kFateNames (C++) and summary.proto's Dropped (the JSON).
+  // summary.cpp finds each Dropped field by the fate's name; this fails at test time on a
+  // fate without a field, a field without a fate, or the two lists in another order.
+  const pb::Descriptor& d = *dmpc::summary::Dropped::descriptor();
+  ASSERT_EQ(dmpc::netsim::kFateNames[0], std::string_view("delivered"));
+  ASSERT_EQ(static_cast<std::size_t>(d.field_count()), dmpc::netsim::kFateCount - 1)
+      << "netsim::kFateNames has " << dmpc::netsim::kFateCount << " fates (delivered and the drops); Dropped has " << d.field_count()
+      << " fields";
+  for (std::size_t f = 1; f < dmpc::netsim::kFateCount; ++f) {
+    const pb::FieldDescriptor& field = *d.field(static_cast<int>(f - 1));
+    EXPECT_EQ(field.name(), std::string(dmpc::netsim::kFateNames[f])) << "Dropped's field " << f << " is not fate " << f;
+    EXPECT_EQ(field.number(), static_cast<int>(f)) << field.name() << ": field numbers follow the fates";
+    EXPECT_EQ(field.cpp_type(), pb::FieldDescriptor::CPPTYPE_UINT64) << field.name();
+  }
+  // And every fate's count reaches its field.
+  study::RunResult r = sample_result();
+  for (std::size_t f = 0; f < dmpc::netsim::kFateCount; ++f) r.messages.fate[f] = 100 + f;
+  const dmpc::summary::Summary s = study::to_summary(r);
+  const pb::Reflection& refl = *s.messages().dropped().GetReflection();
+  for (std::size_t f = 1; f < dmpc::netsim::kFateCount; ++f)
+    EXPECT_EQ(refl.GetUInt64(s.messages().dropped(), d.field(static_cast<int>(f - 1))), 100 + f) << dmpc::netsim::kFateNames[f];
+}
