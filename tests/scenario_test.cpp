@@ -15,6 +15,7 @@
 
 #include "dmpc/run/runner.hpp"
 #include "dmpc/scenario/scenario.hpp"
+#include "dmpc/scenario/format.hpp"
 #include "dmpc/sweep/sweep.hpp"
 
 using namespace dmpc;
@@ -676,4 +677,18 @@ TEST(ScenarioOverrides, ClearingAFieldWithoutAValidDefaultSaysTheClearingCausedI
   const Refusal v = paper_with({{"robots", ""}, {"robots", "{ count: 0 }"}});
   ASSERT_TRUE(v.refused);
   EXPECT_EQ(v.what.find("cleared it"), std::string::npos) << v.what;
+}
+
+TEST(Format, OneHelperGivesEachPrecisionTheTextsUsed) {
+  // The texts that had their own formatters: messages (shortest round trip, integers in
+  // full), live notes (%g), the live overrides (%.17g), sweep ranges (%.12g), times (%.2f).
+  EXPECT_EQ(format_number(0.1), "0.1");
+  EXPECT_EQ(format_number(1e17), "100000000000000000");
+  EXPECT_EQ(format_number(1e300), "1e+300");
+  EXPECT_EQ(format_number(std::nan("")), "nan");
+  EXPECT_EQ(format_number(1.0 / 3, 6), "0.333333");
+  EXPECT_EQ(format_number(0.1 * 3, 12), "0.3");
+  EXPECT_EQ(format_number(0.1 * 3, 17), "0.30000000000000004");
+  EXPECT_EQ(format_fixed(29.8, 2), "29.80");
+  EXPECT_EQ(format_fixed(1e300, 2).size(), 304u);
 }

@@ -11,6 +11,7 @@
 
 #include "dmpc/core/rng.hpp"
 #include "dmpc/core/time.hpp"
+#include "dmpc/scenario/format.hpp"
 
 namespace dmpc::study {
 
@@ -236,11 +237,7 @@ const std::vector<std::string>& summary_metric_names() {
 
 bool is_rate_metric(const std::string& name) { return name == "collided" || name == "converged"; }
 
-std::string seconds_text(double t) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.2f", t);
-  return b;
-}
+std::string seconds_text(double t) { return format_fixed(t, 2); }
 
 std::string summary_text(const RunResult& r) {
   const auto& m = r.metrics;

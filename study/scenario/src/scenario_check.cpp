@@ -1,5 +1,7 @@
 #include "scenario_check.hpp"
 
+#include "dmpc/scenario/format.hpp"
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -34,12 +36,7 @@ Limits limits(bool allow_large) {
   return {1'000'000, 1'000'000, 1e9, 2'147'483'647, 100'000, 1'000'000, 10'000'000, 2'147'483'647};
 }
 
-std::string num(double v) {
-  if (std::isfinite(v) && v == std::floor(v) && std::abs(v) < 1e18) return std::to_string(static_cast<long long>(v));
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
+std::string num(double v) { return format_number(v, kShortest); }
 
 std::vector<std::string> Locator::blamed(const std::string& field) const {
   // The override of this field or of an enclosing one; else every override inside it (an

@@ -6,22 +6,15 @@
 #include <cstdio>
 
 #include "dmpc/scenario/scenario_live.hpp"
+#include "dmpc/scenario/format.hpp"
 
 namespace dmpc::study {
 
 namespace {
 
-std::string num(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%g", v);
-  return b;
-}
-
-std::string num17(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
+// Notes print printf's 6 significant digits; the overrides' values must read back exactly.
+std::string num(double v) { return format_number(v, 6); }
+std::string num17(double v) { return format_number(v, 17); }
 
 [[noreturn]] void fail(const RunConfig& rc, const std::string& field, const std::string& msg) {
   throw ScenarioError(rc.source + ": live." + field + ": " + msg, "live." + field);

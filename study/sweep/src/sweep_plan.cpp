@@ -12,6 +12,7 @@
 #include <set>
 
 #include "dmpc/run/summary.hpp"
+#include "dmpc/scenario/format.hpp"
 #include "dmpc/sweep/sweep.hpp"
 #include "sweep.pb.h"
 #include "sweep_dir.hpp"
@@ -55,12 +56,8 @@ class SweepLocator {
   const pb::TextFormat::ParseInfoTree* tree_;
 };
 
-std::string format_number(double v) {
-  // Twelve significant digits: from + i * step without the last-bit noise (0.30000000000000004).
-  char b[64];
-  std::snprintf(b, sizeof b, "%.12g", v);
-  return b;
-}
+// Twelve significant digits: from + i * step without the last-bit noise (0.30000000000000004).
+std::string range_value(double v) { return format_number(v, 12); }
 
 // Axis i of the sweep, its values expanded and checked.
 // An axis value's label when none is given: the value, but a string value bare (the
@@ -90,7 +87,7 @@ SweepAxis read_axis(const sweep::Axis& a, int i, const SweepLocator& L) {
     if (!(r.to() >= r.from())) throw ScenarioError(L.at_axis(i, "range") + at + ".range: to must not be below from");
     const double n = std::floor((r.to() - r.from()) / r.step() * (1 + 1e-9) + 1e-9);
     if (n > 100000) throw ScenarioError(L.at_axis(i, "range") + at + ".range: more than 100000 values");
-    for (int k = 0; k <= static_cast<int>(n); ++k) ax.values.push_back(format_number(r.from() + k * r.step()));
+    for (int k = 0; k <= static_cast<int>(n); ++k) ax.values.push_back(range_value(r.from() + k * r.step()));
   } else {
     for (const auto& v : a.values()) ax.values.push_back(v);
   }
