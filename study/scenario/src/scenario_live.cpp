@@ -90,21 +90,16 @@ std::vector<LiveOverride> live_overrides(const RunConfig& rc, const LiveSection&
   return out;
 }
 
-std::vector<std::string> adapt_for_live(RunConfig& rc, const LiveSection& s) {
+std::vector<std::string> adapt_for_live(RunConfig& rc, const LiveSection& s, const LoadOptions& options) {
+  // The live rules are live_overrides' alone: applied as overrides of the effective
+  // scenario, so that the typed config and its scenario text (the log's) agree.
+  std::vector<Override> sets;
   std::vector<std::string> notes;
-  auto& t = rc.timing;
-  if (t.compute != agents::ComputeTime::measured || t.compute_factor != s.time_scale)
-    notes.push_back("compute time is the real one (timing.compute_time = measured, factor = time scale " + num(s.time_scale) + ")");
-  t.compute = agents::ComputeTime::measured;
-  t.compute_factor = s.time_scale;
-  auto fill = [&](Duration& w, double v, const char* name) {
-    if (w.ns() != 0) return;
-    w = Duration::from_seconds(v);
-    notes.push_back(std::string("timing.") + name + " is 0 in the scenario; live uses live." + name + " = " + num(v) + " s");
-  };
-  fill(t.beacon_window, s.beacon_window_s, "beacon_window_s");
-  fill(t.update_window, s.update_window_s, "update_window_s");
-  fill(t.z_window, s.z_window_s, "z_window_s");
+  for (const auto& c : live_overrides(rc, s)) {
+    sets.push_back(c.set);
+    if (!c.note.empty()) notes.push_back(c.note);
+  }
+  if (!sets.empty()) rc = load_scenario_text(rc.scenario_text, rc.source, sets, nullptr, options);
   return notes;
 }
 

@@ -36,9 +36,9 @@ struct LiveOverride {
 };
 std::vector<LiveOverride> live_overrides(const RunConfig& rc, const LiveSection& s);
 
-// `rc` as a live run drives it: compute time measured (a solve takes the time it takes,
-// times the time scale, in virtual time) and the zero waiting windows replaced by the
-// section's. Returns the notes to print (what was replaced).
-std::vector<std::string> adapt_for_live(RunConfig& rc, const LiveSection& s);
+// `rc` as a live run drives it: `rc` reloaded from its scenario text with
+// live_overrides (the one statement of the live rules), so rc.scenario_text says what
+// live runs. Returns the notes to print (what was replaced).
+std::vector<std::string> adapt_for_live(RunConfig& rc, const LiveSection& s, const LoadOptions& options = {});
 
 }  // namespace dmpc::study
