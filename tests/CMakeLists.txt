@@ -124,3 +124,16 @@ add_test(NAME NamedColumns.NoSourceReadsAColumnByPosition
 add_test(NAME NamedColumns.TheCheckNamesAPositionalRead
   COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/fixtures/named_columns -P ${CMAKE_CURRENT_SOURCE_DIR}/check_named_columns.cmake)
 set_tests_properties(NamedColumns.TheCheckNamesAPositionalRead PROPERTIES PASS_REGULAR_EXPRESSION "positional.cpp:2: ")
+# θ has one unit, m/s, wherever a unit of it is written (docs, C++ messages, proto comments,
+# analysis labels); the self-test shows the check failing on each kind of wrong unit.
+if(DMPC_PYTHON3)
+  add_test(NAME ThetaUnit.EveryUnitOfThetaIsMetresPerSecond
+    COMMAND ${DMPC_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/theta_unit_test.py ${PROJECT_SOURCE_DIR})
+  add_test(NAME ThetaUnit.CheckFailsOnEachKindOfWrongUnit
+    COMMAND ${DMPC_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/theta_unit_test.py ${PROJECT_SOURCE_DIR} --self-test)
+endif()
+
+# dmpcsim run through the binary: what its summary records (provenance, drain, interrupts).
+dmpc_test(run_command_test SOURCES run_command_test.cpp LIBS dmpc::run dmpc::scenario)
+target_compile_definitions(run_command_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
+add_dependencies(run_command_test dmpcsim)

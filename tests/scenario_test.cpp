@@ -15,6 +15,7 @@
 
 #include "dmpc/run/runner.hpp"
 #include "dmpc/scenario/scenario.hpp"
+#include "dmpc/scenario/format.hpp"
 #include "dmpc/sweep/sweep.hpp"
 
 using namespace dmpc;
@@ -395,6 +396,16 @@ TEST(ScenarioWarnings, MeaninglessCombinationsAreCollectedAsWarnings) {
   EXPECT_TRUE(load_scenario(paper_path(), {{"solver.tol", "0.001"}}).warnings.empty()) << "the newton backend uses it";
 }
 
+TEST(ScenarioWarnings, MeasuredComputeTimeIsSaidToBeNotReproducible) {
+  // compute_time measured turns wall-clock solve times into virtual delays: each run gets
+  // another fingerprint, and replay --verify refuses the log; the run says so up front.
+  const auto rc = load_scenario(paper_path(), {{"timing.compute_time", "measured"}});
+  ASSERT_EQ(rc.warnings.size(), 1u);
+  EXPECT_EQ(rc.warnings[0].rfind("timing.compute_time: \"measured\"", 0), 0u) << rc.warnings[0];
+  EXPECT_NE(rc.warnings[0].find("not reproducible"), std::string::npos) << rc.warnings[0];
+  EXPECT_TRUE(load_scenario(paper_path(), {{"timing.compute_time", "fixed"}}).warnings.empty());
+}
+
 // ---- Files (issue 16, sections 4 and 8) ----
 
 TEST(ScenarioFiles, ADirectoryAnEmptyFileAndAnEndlessFileGetClearErrors) {
@@ -635,4 +646,49 @@ TEST(ScenarioCli, BadInputsExitWithStatus2NameTheirOriginAndWriteNothing) {
     EXPECT_FALSE(std::filesystem::exists(summary)) << args;
   }
   std::filesystem::remove_all(dir);
+}
+
+// ---- Issue #29, item 5: truncated files, cleared fields ----
+
+TEST(ScenarioSyntax, AnUnclosedBraceIsNamedWithItsLine) {
+  // protobuf says "3:1: Expected identifier, got: " at the end of the file, which names
+  // neither the brace nor where it opened.
+  Refusal r = refusal("name: \"t\"\nrobots {\n");
+  ASSERT_TRUE(r.refused);
+  EXPECT_EQ(r.what, "t.textproto:2:8: robots: '{' is never closed: the file ends before its '}'");
+  EXPECT_EQ(r.field, "robots");
+  // The innermost open message, by its path; braces in strings and comments do not count.
+  r = refusal("name: \"a { b\"  # {\nnetwork {\n  loss <\n    p: 0.1\n");
+  ASSERT_TRUE(r.refused);
+  EXPECT_EQ(r.what, "t.textproto:3:8: network.loss: '<' is never closed: the file ends before its '>'");
+  // An error before the end stays protobuf's own.
+  r = refusal("robots {\n  no_such: 1\n");
+  ASSERT_TRUE(r.refused);
+  EXPECT_NE(r.what.find("t.textproto:2:10: Message type \"dmpc.scenario.Robots\" has no field named \"no_such\""), std::string::npos) << r.what;
+}
+
+TEST(ScenarioOverrides, ClearingAFieldWithoutAValidDefaultSaysTheClearingCausedIt) {
+  // --set PATH= clears: duration_s takes its default (60 s) and runs; robots has none.
+  EXPECT_EQ(load_scenario(paper_path(), {{"duration_s", ""}}).duration_s, 60.0);
+  const Refusal r = paper_with({{"robots", ""}});
+  ASSERT_TRUE(r.refused);
+  EXPECT_EQ(r.what, "--set robots: robots: no robots: give start positions or count (--set robots= cleared it, and its default is not valid here)");
+  // A value given after the clearing is not a clearing.
+  const Refusal v = paper_with({{"robots", ""}, {"robots", "{ count: 0 }"}});
+  ASSERT_TRUE(v.refused);
+  EXPECT_EQ(v.what.find("cleared it"), std::string::npos) << v.what;
+}
+
+TEST(Format, OneHelperGivesEachPrecisionTheTextsUsed) {
+  // The texts that had their own formatters: messages (shortest round trip, integers in
+  // full), live notes (%g), the live overrides (%.17g), sweep ranges (%.12g), times (%.2f).
+  EXPECT_EQ(format_number(0.1), "0.1");
+  EXPECT_EQ(format_number(1e17), "100000000000000000");
+  EXPECT_EQ(format_number(1e300), "1e+300");
+  EXPECT_EQ(format_number(std::nan("")), "nan");
+  EXPECT_EQ(format_number(1.0 / 3, 6), "0.333333");
+  EXPECT_EQ(format_number(0.1 * 3, 12), "0.3");
+  EXPECT_EQ(format_number(0.1 * 3, 17), "0.30000000000000004");
+  EXPECT_EQ(format_fixed(29.8, 2), "29.80");
+  EXPECT_EQ(format_fixed(1e300, 2).size(), 304u);
 }

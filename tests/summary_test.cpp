@@ -144,7 +144,7 @@ TEST(SummaryText, SaysOutOfRangeApartFromLoss) {
   r.messages.fate[0] = 10;
   r.messages.fate[1] = 124190;
   std::string t = study::summary_text(r);
-  EXPECT_NE(t.find("0 lost, 124190 to receivers out of range (not neighbours)"), std::string::npos) << t;
+  EXPECT_NE(t.find("0 lost, 0 stale (arrived after their window), 124190 to receivers out of range (not neighbours)"), std::string::npos) << t;
   EXPECT_EQ(t.find("dropped"), std::string::npos) << t;
   EXPECT_EQ(study::to_summary(r).messages().lost(), 0u);
   EXPECT_EQ(study::to_summary(r).messages().dropped().out_of_range(), 124190u);
@@ -153,7 +153,20 @@ TEST(SummaryText, SaysOutOfRangeApartFromLoss) {
   EXPECT_EQ(study::to_summary(r).messages().lost(), 9u) << "random_loss + node_down";
   r.messages.fate[5] = 0;
   t = study::summary_text(r);
-  EXPECT_NE(t.find("7 lost (random_loss=7), 124190 to receivers out of range"), std::string::npos) << t;
+  EXPECT_NE(t.find("7 lost (random_loss=7), 0 stale (arrived after their window), 124190 to receivers out of range"), std::string::npos) << t;
+}
+
+TEST(SummaryText, SaysStaleDeliveriesBesideTheLosses) {
+  // paper_latency: 26967 delivered, 0 lost, but 5484 of the deliveries arrived after their
+  // window and were thrown away: to the controller those are losses, so the network line
+  // shows them next to "lost", not only the JSON's messages.stale.
+  study::RunResult r = sample_result();
+  r.messages.fate = {};
+  r.messages.fate[0] = 26967;
+  r.stale_messages = 5484;
+  const std::string t = study::summary_text(r);
+  EXPECT_NE(t.find("26967 delivered, 0 lost, 5484 stale (arrived after their window)"), std::string::npos) << t;
+  EXPECT_EQ(study::to_summary(r).messages().stale(), 5484u);
 }
 
 TEST(Summary, NonFiniteNumbersAreWrittenAsProtobufStringsAndReadBack) {
@@ -222,4 +235,53 @@ TEST(SummaryMetrics, AbsentAndNonFiniteValuesAreMissing) {
   EXPECT_EQ(m.at("collided"), 1);
   EXPECT_TRUE(std::isnan(m.at("final_max_abs_phi")));
   EXPECT_EQ(m.at("messages.dropped.random_loss"), 3);
+}
+
+TEST(Summary, ProvenanceKeepsASmallScenarioTextAndOnlyTheHashOfALargeOne) {
+  dmpc::summary::Summary s = study::to_summary(sample_result());
+  study::set_provenance(s, {.overrides = {"admm.n_max=1"}, .scenario_text = "name: \"x\"\n", .origin = "run", .version = "9.9", .revision = "abc"});
+  EXPECT_EQ(s.provenance().scenario_text(), "name: \"x\"\n");
+  EXPECT_EQ(s.provenance().scenario_fnv1a(), study::fnv1a_hex("name: \"x\"\n"));
+  EXPECT_EQ(s.provenance().scenario_fnv1a().size(), 16u);
+  EXPECT_EQ(study::fnv1a_hex(""), "cbf29ce484222325") << "FNV-1a's offset basis";
+  const std::string big(study::kSummaryScenarioTextMax + 1, '#');
+  study::set_provenance(s, {.scenario_text = big});
+  EXPECT_TRUE(s.provenance().scenario_text().empty());
+  EXPECT_EQ(s.provenance().scenario_fnv1a(), study::fnv1a_hex(big));
+  EXPECT_EQ(s.provenance().overrides_size(), 0) << "set anew, not appended";
+}
+
+TEST(Summary, ReplayVerifyDoesNotCompareHowTheRunWasStarted) {
+  // A re-execution runs the stored scenario, without the --set that made it, maybe with
+  // another build: its provenance differs, what it did does not.
+  const dmpc::summary::Summary a = study::to_summary(sample_result());
+  dmpc::summary::Summary b = a;
+  study::set_provenance(b, {.overrides = {"duration_s=1"}, .scenario_text = "t", .version = "1", .revision = "r"});
+  EXPECT_EQ(study::reproducible_differences(a, b), "");
+  b.set_drain_s(0.25);
+  EXPECT_NE(study::reproducible_differences(a, b), "");
+}
+
+TEST(SummaryFates, TheDroppedFieldsAreTheFatesAfterDeliveredInOrder) {
+  // One list of fates: netsim::kFateNames (C++) and summary.proto's Dropped (the JSON).
+  // summary.cpp finds each Dropped field by the fate's name; this fails at test time on a
+  // fate without a field, a field without a fate, or the two lists in another order.
+  const pb::Descriptor& d = *dmpc::summary::Dropped::descriptor();
+  ASSERT_EQ(dmpc::netsim::kFateNames[0], std::string_view("delivered"));
+  ASSERT_EQ(static_cast<std::size_t>(d.field_count()), dmpc::netsim::kFateCount - 1)
+      << "netsim::kFateNames has " << dmpc::netsim::kFateCount << " fates (delivered and the drops); Dropped has " << d.field_count()
+      << " fields";
+  for (std::size_t f = 1; f < dmpc::netsim::kFateCount; ++f) {
+    const pb::FieldDescriptor& field = *d.field(static_cast<int>(f - 1));
+    EXPECT_EQ(field.name(), std::string(dmpc::netsim::kFateNames[f])) << "Dropped's field " << f << " is not fate " << f;
+    EXPECT_EQ(field.number(), static_cast<int>(f)) << field.name() << ": field numbers follow the fates";
+    EXPECT_EQ(field.cpp_type(), pb::FieldDescriptor::CPPTYPE_UINT64) << field.name();
+  }
+  // And every fate's count reaches its field.
+  study::RunResult r = sample_result();
+  for (std::size_t f = 0; f < dmpc::netsim::kFateCount; ++f) r.messages.fate[f] = 100 + f;
+  const dmpc::summary::Summary s = study::to_summary(r);
+  const pb::Reflection& refl = *s.messages().dropped().GetReflection();
+  for (std::size_t f = 1; f < dmpc::netsim::kFateCount; ++f)
+    EXPECT_EQ(refl.GetUInt64(s.messages().dropped(), d.field(static_cast<int>(f - 1))), 100 + f) << dmpc::netsim::kFateNames[f];
 }

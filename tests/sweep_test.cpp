@@ -91,16 +91,6 @@ std::string expect_error(const std::string& text) {
 
 }  // namespace
 
-TEST(SweepStats, StudentTQuantilesMatchTheTables) {
-  // t(0.975, dof) from published tables (10 significant digits).
-  EXPECT_NEAR(study::student_t_quantile(0.975, 1), 12.70620474, 1e-7);
-  EXPECT_NEAR(study::student_t_quantile(0.975, 2), 4.302652730, 1e-8);
-  EXPECT_NEAR(study::student_t_quantile(0.975, 4), 2.776445105, 1e-8);
-  EXPECT_NEAR(study::student_t_quantile(0.975, 10), 2.228138852, 1e-8);
-  EXPECT_NEAR(study::student_t_quantile(0.975, 30), 2.042272456, 1e-8);
-  EXPECT_NEAR(study::student_t_quantile(0.025, 4), -2.776445105, 1e-8);
-}
-
 TEST(SweepStats, ConfidenceIntervalsMatchAHandComputation) {
   // {1, 2, 3, 4, 5}: mean 3, sd sqrt(10 / 4) = 1.58113883.
   const study::Aggregate a = study::aggregate({1, 2, 3, 4, 5}, false);
@@ -209,7 +199,8 @@ TEST(SweepStats, BootstrapIntervalsStayWithinTheValuesAndAreReproducibleToTheBit
   // The issue's example: min distances {0.57, 0.0, 0.25, ...} whose t interval is
   // "0.274 [-0.0213, 0.57]" style; here one near-zero run among five.
   const std::vector<double> md{0.57, 0.003, 0.41, 0.12, 0.27};
-  const double half = study::student_t_quantile(0.975, 4) * study::aggregate(md, false).sd / std::sqrt(5.0);
+  constexpr double t975_dof4 = 2.776445105;  // Student's t(0.975, 4 degrees of freedom), from published tables
+  const double half = t975_dof4 * study::aggregate(md, false).sd / std::sqrt(5.0);
   EXPECT_LT(study::aggregate(md, false).mean - half, 0) << "the t interval would leave [0, inf)";
   EXPECT_GE(study::aggregate(md, false).ci_low, 0.003);
   // Another seed gives other resamples (and still an interval within the values).
@@ -727,4 +718,49 @@ TEST(Csv, FieldsWithCommasQuotesOrLineBreaksAreQuotedAndRowsKeepTheHeaderWidth) 
   EXPECT_EQ(w.text(), "a,b\nplain,\"with, comma\"\n\"say \"\"hi\"\"\",\"two\nlines\"\n");
   EXPECT_EQ(w.rows(), 2u);
   EXPECT_THROW(w.row({"only one"}), std::logic_error);
+}
+
+TEST(SweepPlan, SetOnTheCommandLineMeansWhatASetLineMeans) {
+  // `dmpcsim sweep FILE --set duration_s=1` is the file with `set: "duration_s=1"` after
+  // its own set lines: the same runs, and the stored sweep text says so.
+  const std::string dir = temp_dir("cli_set");
+  const std::string file = write_sweep(dir, small_sweep_text());
+  const study::SweepPlan cli = study::load_sweep(file, {"duration_s=1", "admm.n_max=7"});
+  const std::string by_line = small_sweep_text() + "set: \"duration_s=1\"\nset: \"admm.n_max=7\"\n";
+  const study::SweepPlan lines = study::load_sweep(write_sweep(temp_dir("cli_set_lines"), by_line));
+  ASSERT_EQ(cli.runs.size(), lines.runs.size());
+  for (std::size_t i = 0; i < cli.runs.size(); ++i) EXPECT_EQ(cli.runs[i].scenario_text, lines.runs[i].scenario_text) << i;
+  EXPECT_NE(cli.runs[0].scenario_text.find("duration_s: 1"), std::string::npos);
+  EXPECT_NE(cli.sweep_text.find("# dmpcsim sweep --set\nset: \"duration_s=1\"\nset: \"admm.n_max=7\"\n"), std::string::npos) << cli.sweep_text;
+  // A value with quotes survives as a string literal.
+  const study::SweepPlan q = study::load_sweep(file, {"network.loss.model=\"bernoulli\""});
+  EXPECT_NE(q.sweep_text.find("set: \"network.loss.model=\\\"bernoulli\\\"\""), std::string::npos) << q.sweep_text;
+  try {
+    study::load_sweep(file, {"duration_s"});
+    ADD_FAILURE() << "no error for a --set without =";
+  } catch (const study::ScenarioError& e) {
+    EXPECT_EQ(std::string(e.what()), "--set duration_s: expected path.to.field=value");
+  }
+}
+
+TEST(SweepResults, AStringAxisValueIsStoredBare) {
+  // values: ["\"bernoulli\"", ...] are text-format strings; the runs' axis column (and the
+  // CSV, and axis_values.label) held them with their quotes: "\"bernoulli\"".
+  const std::string dir = temp_dir("string_axis"), out = dir + "/out";
+  const std::string text = "name: \"models\"\nbase: \"" + base_path() + "\"\nset: \"duration_s=0.5\"\n"
+                           "axes { field: \"network.loss.model\" values: [\"\\\"none\\\"\", \"\\\"bernoulli\\\"\"] name: \"model\" }\n";
+  const study::SweepPlan p = study::load_sweep(write_sweep(dir, text));
+  ASSERT_EQ(p.axes.size(), 1u);
+  EXPECT_EQ(p.axes[0].labels, (std::vector<std::string>{"none", "bernoulli"}));
+  EXPECT_EQ(p.axes[0].values[1], "\"bernoulli\"") << "the value stays text format: it is what --set takes";
+  study::run_sweep(p, options(out));
+  Database db(out + "/results.sqlite", Database::Mode::read_only);
+  Statement s(db, "SELECT model FROM runs ORDER BY run");
+  ASSERT_TRUE(s.step());
+  EXPECT_EQ(s.get_text(0), "none");
+  ASSERT_TRUE(s.step());
+  EXPECT_EQ(s.get_text(0), "bernoulli");
+  const std::string csv = read(out + "/results.csv");
+  EXPECT_NE(csv.find(",bernoulli,"), std::string::npos) << csv.substr(0, 400);
+  EXPECT_EQ(csv.find("\"bernoulli"), std::string::npos);
 }

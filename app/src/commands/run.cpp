@@ -22,11 +22,18 @@ constexpr const char* kRunHelp = R"(
 Runs the scenario in virtual time and prints a summary. The run is deterministic: the
 same scenario and seed give the same event stream and fingerprint.
 
+--set PATH=VALUE overrides one field, in the order given. An empty value, --set PATH=,
+clears the field: it is then as if the file had not written it, so a field with a default
+takes its default (--set duration_s= runs the default 60 s), and one without (robots) is
+refused, the error saying that the --set cleared it. The summary records the --set
+arguments, the effective scenario and its hash (docs/SUMMARY.md, "provenance").
+
 --db FILE logs every event to the SQLite file FILE (schema in docs/EVENTLOG.md). It
 replaces only a dmpcsim log: any other file is refused (exit status 2) unless --force is
 given; a directory, symbolic link, device or the scenario itself is never replaced. It is committed every simulated second, so after a crash the file
 opens with every committed batch; SIGINT or SIGTERM commits what is pending, marks the
-run 'interrupted' and exits with status 130. --db-level states keeps the states, ADMM
+run 'interrupted' and exits with status 130, after writing --summary of the run up to then
+(marked "interrupted": true). --db-level states keeps the states, ADMM
 iterations and other records but counts the messages per cycle, edge and fate instead of
 logging each one (for large teams); summary keeps only the run row and its summary
 (docs/EVENTLOG.md, "Log levels").
@@ -48,7 +55,7 @@ struct RunArgs {
 };
 
 int run_main(RunArgs a) {
-  a.out.inputs = {a.scenario};
+  if (a.scenario != study::kStdinPath) a.out.inputs = {a.scenario};  // standard input is no file an output could replace
   std::uint64_t seed = 0;
   if (!a.seed.empty()) seed = parse_unsigned("--seed", a.seed, "a non-negative integer");
   if (seed > study::kMaxSeed) throw UsageError("--seed: " + a.seed + " is above 9223372036854775807 (2^63 - 1: the logs store seeds as signed 64-bit integers)");
@@ -62,15 +69,16 @@ int finish_run(const study::RunConfig& rc, const RuntimeResult& r, const RunOutp
   const study::RunResult& res = r.run;
   if (log) log->write_field(study::field_grid(rc, res));
   if (log && r.started_at) log->set_started_at(*r.started_at);
-  if (interrupted()) {
-    if (log) log->finish("interrupted", "", res.fingerprint, res.events);
-    if (out.say_interrupted)
-      std::fprintf(stderr, "%s: error: interrupted at t = %.1f s; %s\n", out.cmd.c_str(), res.sim_time_s,
-                   log ? ("the log " + out.db + " holds every event up to then (status 'interrupted')").c_str() : "no summary written");
-    return kInterrupted;
-  }
-  const std::string json = study::summary_json(r.summary);
-  if (log) log->finish("finished", "", res.fingerprint, res.events, json);
+  summary::Summary sum = r.summary;
+  // What was run: a summary read alone (a sweep's, a colleague's) must say it.
+  study::set_provenance(sum, {.overrides = out.sets, .scenario_text = rc.scenario_text, .origin = out.origin,
+                              .version = dmpcsim_version(), .revision = dmpcsim_revision()});
+  // An interrupted run still writes the summary asked for, of the run up to then and
+  // marked `interrupted`, so that the hours of a long run are not lost with it.
+  const bool stopped = interrupted();
+  if (stopped) sum.set_interrupted(true);
+  const std::string json = study::summary_json(sum);
+  if (log) log->finish(stopped ? "interrupted" : "finished", "", res.fingerprint, res.events, stopped ? "" : json);
   const bool to_stdout = out.summary == "-";
   if (to_stdout) {
     std::fputs(json.c_str(), stdout);
@@ -78,6 +86,15 @@ int finish_run(const study::RunConfig& rc, const RuntimeResult& r, const RunOutp
       throw std::runtime_error("--summary -: cannot write the summary to standard output (" + std::string(std::strerror(errno)) + ")");
   } else if (!out.summary.empty()) {
     study::write_file_atomic(out.summary, json);
+  }
+  if (stopped) {
+    std::string kept;
+    if (log) kept = "the log " + out.db + " holds every event up to then (status 'interrupted')";
+    if (!out.summary.empty()) kept += (kept.empty() ? "" : "; ") + std::string("the summary ") + (to_stdout ? "on standard output" : out.summary) + " is of the run up to then (\"interrupted\": true)";
+    if (out.say_interrupted)
+      std::fprintf(stderr, "%s: error: interrupted at t = %.1f s; %s\n", out.cmd.c_str(), res.sim_time_s,
+                   kept.empty() ? "nothing written" : kept.c_str());
+    return kInterrupted;
   }
   if (!out.quiet && !to_stdout) {
     std::fputs(study::summary_text(res).c_str(), stdout);
@@ -111,7 +128,7 @@ void add_run_outputs(CLI::App& sub, RunOutputs& o) {
   sub.add_option("--set", o.sets,
                  "overrides one scenario field (PATH=VALUE), e.g. --set network.loss.model=bernoulli --set network.loss.p=0.2, --set admm.n_max=3, "
                  "--set curve.params.a=0.05, --set faults[0].t_s=12, --set 'network.loss={model: \"bernoulli\" p: 0.1}'; "
-                 "PATH= clears the field, and an index one past a list's end appends (docs/SCENARIOS.md). "
+                 "PATH= (an empty value) clears the field back to its default, and an index one past a list's end appends (docs/SCENARIOS.md). "
                  "Repeatable; applied in order")
       ->allow_extra_args(false);
   sub.add_flag("--allow-large", o.allow_large,
@@ -222,9 +239,6 @@ int execute(const study::RunConfig& rc, const RunOutputs& out, const Runtime& ru
   opt.should_stop = [] { return interrupted(); };
   opt.threads = out.threads;
   opt.keep_states = false;  // what is written needs only the metrics and the extent (the log has the states)
-  if (out.threads > 1 && rc.timing.compute == agents::ComputeTime::measured)
-    std::fprintf(stderr, "%s: warning: timing.compute_time \"measured\" depends on the solves' wall time, which depends on the threads: "
-                         "this run is not reproducible (docs/DETERMINISM.md)\n", out.cmd.c_str());
   RuntimeResult res;
   try {
     res = runtime.run(opt);
@@ -264,7 +278,7 @@ int execute(const study::RunConfig& rc, const RunOutputs& out, const netsim::Fat
 Runner add_run_command(CLI::App& root) {
   auto a = std::make_shared<RunArgs>();
   CLI::App* sub = root.add_subcommand("run", "run one scenario file (text-format dmpc.scenario.Scenario)");
-  sub->add_option("SCENARIO", a->scenario, "the scenario file")->required();
+  sub->add_option("SCENARIO", a->scenario, "the scenario file, or - to read it from standard input (errors name <stdin>:LINE:COL)")->required();
   sub->add_option("--seed", a->seed, "overrides the scenario's seed (every random draw derives from it)")->type_name("N");
   add_run_outputs(*sub, a->out);
   add_threads_option(*sub, a->out.threads);

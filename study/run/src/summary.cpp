@@ -9,7 +9,9 @@
 #include <limits>
 #include <stdexcept>
 
+#include "dmpc/core/rng.hpp"
 #include "dmpc/core/time.hpp"
+#include "dmpc/scenario/format.hpp"
 
 namespace dmpc::study {
 
@@ -59,6 +61,8 @@ summary::Summary to_summary(const RunResult& r) {
   s.set_seed(r.seed);
   s.set_robots(r.robots);
   s.set_sim_time_s(exact_seconds(r.sim_time_s));
+  s.set_drain_s(exact_seconds(r.drain_s));
+  s.set_interrupted(r.interrupted);
   s.set_wall_s(r.wall_s);
   s.set_min_distance_m(m.min_distance);
   s.set_collisions(m.collisions);
@@ -92,6 +96,23 @@ summary::Summary to_summary(const RunResult& r) {
     if (i < r.robot_cycle_ends.size()) set_cycle_ends(*rs.mutable_cycle_ends(), r.robot_cycle_ends[i]);
   }
   return s;
+}
+
+std::string fnv1a_hex(std::string_view text) {
+  char b[17];
+  std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(hash_label(text)));
+  return b;
+}
+
+void set_provenance(summary::Summary& s, const Provenance& p) {
+  summary::Provenance& out = *s.mutable_provenance();
+  out.Clear();
+  for (const auto& o : p.overrides) out.add_overrides(o);
+  out.set_scenario_fnv1a(fnv1a_hex(p.scenario_text));
+  if (p.scenario_text.size() <= kSummaryScenarioTextMax) out.set_scenario_text(p.scenario_text);
+  out.set_origin(p.origin);
+  out.set_dmpcsim_version(p.version);
+  out.set_git_revision(p.revision);
 }
 
 std::string summary_json(const summary::Summary& s) {
@@ -141,6 +162,10 @@ std::string reproducible_differences(const summary::Summary& a, const summary::S
   summary::Summary ra = a, rb = b;
   clear_wall_clock(ra);
   clear_wall_clock(rb);
+  // How a run was started is not what it did: a re-execution runs the stored scenario
+  // without the overrides that made it, and maybe with another build.
+  ra.clear_provenance();
+  rb.clear_provenance();
   std::string report;
   pb::util::MessageDifferencer d;
   d.ReportDifferencesToString(&report);
@@ -213,11 +238,7 @@ const std::vector<std::string>& summary_metric_names() {
 
 bool is_rate_metric(const std::string& name) { return name == "collided" || name == "converged"; }
 
-std::string seconds_text(double t) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.2f", t);
-  return b;
-}
+std::string seconds_text(double t) { return format_fixed(t, 2); }
 
 std::string summary_text(const RunResult& r) {
   const auto& m = r.metrics;
@@ -243,7 +264,7 @@ std::string summary_text(const RunResult& r) {
                 "  safety        min distance %.3f m (a collision is below 2r), %d colliding pair(s)%s\n"
                 "  convergence   final max|phi| %.2e, converged (max|phi| < 0.05 for good) %s\n"
                 "  circulation   angular speed %.3f .. %.3f rad/s over the last %.3g s, %s\n"
-                "  network       %llu broadcasts, %llu delivered, %llu lost%s%s, %llu to receivers out of range (not neighbours), %llu bytes sent\n"
+                "  network       %llu broadcasts, %llu delivered, %llu lost%s%s, %llu stale (arrived after their window), %llu to receivers out of range (not neighbours), %llu bytes sent\n"
                 "  admm          %.2f iterations/cycle, final primal residual mean %.2e max %.2e\n"
                 "  cycles        %llu ended at n_max, %llu by a solve overrun, %llu by an exhausted window, %llu by a crash\n"
                 "  solves        %llu, mean %.1f us, p99 %.1f us, max %.1f us, %llu failed\n"
@@ -256,6 +277,8 @@ std::string summary_text(const RunResult& r) {
                 wmin, wmax, m.angular_window, same_dir ? (wmin > 0 ? "all counter-clockwise" : "all clockwise") : "directions differ",
                 static_cast<unsigned long long>(r.messages.sent), static_cast<unsigned long long>(r.messages.fate[0]),
                 static_cast<unsigned long long>(lost), causes.empty() ? "" : " (", causes.empty() ? "" : (causes.substr(1) + ")").c_str(),
+                // Stale deliveries are losses to the controller (thrown away unread), so they stand beside them.
+                static_cast<unsigned long long>(r.stale_messages),
                 static_cast<unsigned long long>(not_neighbour), static_cast<unsigned long long>(r.messages.bytes_sent), r.iterations_mean, r.primal.mean, r.primal.max,
                 static_cast<unsigned long long>(r.cycle_ends.n_max), static_cast<unsigned long long>(r.cycle_ends.solve_overrun),
                 static_cast<unsigned long long>(r.cycle_ends.window_exhausted), static_cast<unsigned long long>(r.cycle_ends.crashed),

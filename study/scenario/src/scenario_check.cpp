@@ -1,5 +1,7 @@
 #include "scenario_check.hpp"
 
+#include "dmpc/scenario/format.hpp"
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -34,12 +36,7 @@ Limits limits(bool allow_large) {
   return {1'000'000, 1'000'000, 1e9, 2'147'483'647, 100'000, 1'000'000, 10'000'000, 2'147'483'647};
 }
 
-std::string num(double v) {
-  if (std::isfinite(v) && v == std::floor(v) && std::abs(v) < 1e18) return std::to_string(static_cast<long long>(v));
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
+std::string num(double v) { return format_number(v, kShortest); }
 
 std::vector<std::string> Locator::blamed(const std::string& field) const {
   // The override of this field or of an enclosing one; else every override inside it (an
@@ -100,14 +97,22 @@ void Locator::fail(std::initializer_list<Path> paths, const std::string& msg) co
     for (const auto& s : blamed(dotted(p)))
       if (std::find(sets.begin(), sets.end(), s) == sets.end()) sets.push_back(s);
   if (!sets.empty()) {
-    std::string where;
-    for (const auto& s : sets)
+    std::string where, cleared;
+    for (const auto& s : sets) {
       for (const auto& o : overrides_)
         if (o.path == s) {
           where += (where.empty() ? "--set " : ", --set ") + o.path;
           break;
         }
-    throw ScenarioError(where + ": " + field + ": " + msg, field, sets);
+      // PATH= clears a field back to its default; where the field has none that the
+      // scenario can run with, the error says that the clearing caused it.
+      for (auto o = overrides_.rbegin(); o != overrides_.rend(); ++o)
+        if (o->path == s) {
+          if (o->value.empty() && cleared.empty()) cleared = " (--set " + s + "= cleared it, and its default is not valid here)";
+          break;
+        }
+    }
+    throw ScenarioError(where + ": " + field + ": " + msg + cleared, field, sets);
   }
   int line, col;
   if (file_location(first, false, line, col))

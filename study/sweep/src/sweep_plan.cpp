@@ -1,5 +1,6 @@
 // Sweep plans: a sweep file expanded into its runs, each run's scenario validated before
 // any runs (dmpc/sweep/sweep.hpp, docs/SWEEPS.md).
+#include <google/protobuf/io/tokenizer.h>
 #include <google/protobuf/text_format.h>
 
 #include <algorithm>
@@ -11,6 +12,7 @@
 #include <set>
 
 #include "dmpc/run/summary.hpp"
+#include "dmpc/scenario/format.hpp"
 #include "dmpc/sweep/sweep.hpp"
 #include "sweep.pb.h"
 #include "sweep_dir.hpp"
@@ -54,14 +56,21 @@ class SweepLocator {
   const pb::TextFormat::ParseInfoTree* tree_;
 };
 
-std::string format_number(double v) {
-  // Twelve significant digits: from + i * step without the last-bit noise (0.30000000000000004).
-  char b[64];
-  std::snprintf(b, sizeof b, "%.12g", v);
-  return b;
-}
+// Twelve significant digits: from + i * step without the last-bit noise (0.30000000000000004).
+std::string range_value(double v) { return format_number(v, 12); }
 
 // Axis i of the sweep, its values expanded and checked.
+// An axis value's label when none is given: the value, but a string value bare (the
+// text-format value "\"gilbert_elliott\"" labels its runs gilbert_elliott in
+// results.sqlite and results.csv, not with its quotes).
+std::string default_label(const std::string& value) {
+  const bool literal = value.size() >= 2 && (value.front() == '"' || value.front() == '\'') && value.back() == value.front();
+  if (!literal) return value;
+  std::string bare;
+  pb::io::Tokenizer::ParseString(value, &bare);
+  return bare;
+}
+
 SweepAxis read_axis(const sweep::Axis& a, int i, const SweepLocator& L) {
   const std::string at = "axes[" + std::to_string(i) + "]";
   SweepAxis ax;
@@ -78,7 +87,7 @@ SweepAxis read_axis(const sweep::Axis& a, int i, const SweepLocator& L) {
     if (!(r.to() >= r.from())) throw ScenarioError(L.at_axis(i, "range") + at + ".range: to must not be below from");
     const double n = std::floor((r.to() - r.from()) / r.step() * (1 + 1e-9) + 1e-9);
     if (n > 100000) throw ScenarioError(L.at_axis(i, "range") + at + ".range: more than 100000 values");
-    for (int k = 0; k <= static_cast<int>(n); ++k) ax.values.push_back(format_number(r.from() + k * r.step()));
+    for (int k = 0; k <= static_cast<int>(n); ++k) ax.values.push_back(range_value(r.from() + k * r.step()));
   } else {
     for (const auto& v : a.values()) ax.values.push_back(v);
   }
@@ -87,7 +96,7 @@ SweepAxis read_axis(const sweep::Axis& a, int i, const SweepLocator& L) {
     throw ScenarioError(L.at_axis(i, "labels") + at + ".labels: " + std::to_string(a.labels_size()) + " labels for " +
                         std::to_string(ax.values.size()) + " values");
   for (std::size_t k = 0; k < ax.values.size(); ++k)
-    ax.labels.push_back(a.labels_size() > 0 ? a.labels(static_cast<int>(k)) : ax.values[k]);
+    ax.labels.push_back(a.labels_size() > 0 ? a.labels(static_cast<int>(k)) : default_label(ax.values[k]));
   ax.name = a.name().empty() ? column_name(ax.field) : a.name();
   if (column_name(ax.name) != ax.name)
     throw ScenarioError(L.at_axis(i, "name") + at + ".name: '" + ax.name + "' is not a column name (letters, digits, _)");
@@ -311,8 +320,38 @@ SweepPlan load_sweep_text(const std::string& sweep_text, const std::string& sour
   return build_plan(sw, tree, sweep_text, source, base_text, base_source);
 }
 
-SweepPlan load_sweep(const std::string& path) {
-  const std::string text = read_text_file(path, "sweep file");
+namespace {
+
+// `text` as a text-format string literal: quotes, backslashes and control bytes escaped.
+std::string string_literal(const std::string& text) {
+  std::string out = "\"";
+  for (const char c : text) {
+    if (c == '"' || c == '\\') out += '\\', out += c;
+    else if (c == '\n') out += "\\n";
+    else if (static_cast<unsigned char>(c) < 0x20) {
+      char b[8];
+      std::snprintf(b, sizeof b, "\\%03o", static_cast<unsigned char>(c));
+      out += b;
+    } else out += c;
+  }
+  return out + "\"";
+}
+
+}  // namespace
+
+SweepPlan load_sweep(const std::string& path, const std::vector<std::string>& sets) {
+  std::string text = read_text_file(path, "sweep file");
+  // `dmpcsim sweep --set` means what a `set:` line means: the sweep's text gets the line,
+  // so that the stored sweep.textproto (resume, merge, report) holds the sweep as it ran.
+  // A malformed one is refused here, by its option: no line of the file is to blame.
+  if (!sets.empty()) {
+    if (!text.empty() && text.back() != '\n') text += '\n';
+    text += "# dmpcsim sweep --set\n";
+    for (const auto& o : sets) {
+      parse_override(o);  // "--set ARG: expected path.to.field=value"
+      text += "set: " + string_literal(o) + "\n";
+    }
+  }
   sweep::Sweep sw;
   pb::TextFormat::ParseInfoTree tree;
   parse_text_format(text, path, sw, tree);
