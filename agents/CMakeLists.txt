@@ -16,7 +16,8 @@ add_library(dmpc_agents
   src/curve_registry.cpp ${curve_sources}
   src/field.cpp src/prediction.cpp src/problem.cpp
   src/solver.cpp src/projected_newton.cpp src/ipopt_solver.cpp
-  src/admm.cpp src/controller.cpp src/team.cpp src/metrics.cpp src/robot.cpp
+  src/admm.cpp src/controller.cpp src/team.cpp src/metrics.cpp
+  src/robot.cpp src/cycle_phases.cpp src/plant.cpp src/wire_codec.cpp
   src/spatial_grid.cpp src/comm_graph.cpp)
 add_library(dmpc::agents ALIAS dmpc_agents)
 target_sources(dmpc_agents PRIVATE src/inbox.cpp)

@@ -30,6 +30,10 @@
 // an update naming a robot outside the team or one robot twice) is a decode_error.
 // A state or applied theta that becomes NaN or infinite fails the run (robot, time, cause).
 // A crashed robot is silent and stands still (theta = 0); on restart it starts afresh.
+//
+// The implementation, one concept a file: the robot coroutine and its receive path
+// (robot.cpp), the cycle phases of Algorithm 1 (cycle_phases.cpp), the plant (plant.cpp),
+// the wire codec (wire_codec.{hpp,cpp}: protobuf stays out of this header).
 #include <functional>
 #include <map>
 #include <memory>
@@ -42,7 +46,6 @@
 #include "dmpc/core/mailbox.hpp"
 #include "dmpc/core/trace.hpp"
 #include "dmpc/netsim/transport.hpp"
-#include "wire.pb.h"
 
 namespace dmpc::agents {
 
@@ -80,11 +83,16 @@ struct RobotStats {
   std::uint64_t cycles_n_max = 0, solve_overruns = 0, windows_exhausted = 0, cycles_crashed = 0;
 };
 
+// wire_codec.hpp, private to agents/.
+class WireEncoder;
+struct Encoded;
+
 class Robot final : public netsim::Receiver {
  public:
   using SolverFactory = std::function<std::unique_ptr<Solver>()>;
   Robot(Simulation& sim, netsim::Transport& medium, TraceSink& trace, int id, const Curve& curve,
         const ControllerConfig& cfg, SolverFactory solver, const RobotTiming& timing, Vec2 start);
+  ~Robot() override;
 
   Task<void> run();
   void on_receive(const netsim::Delivery& d) override;
@@ -105,24 +113,17 @@ class Robot final : public netsim::Receiver {
     NeighbourInfo info;
   };
 
+  // The plant (plant.cpp).
   void advance_plant(Time t);
   void trace_plant();
   void record_state(Time t);
-  void send(wire::Envelope& env);
-  // send() in two halves: the encoding into a buffer no pending delivery holds (it touches
-  // only this robot, so it may run in the solve's batch on another thread), then the
-  // broadcast (on the engine thread).
-  std::shared_ptr<std::string> encode(wire::Envelope& env);
-  void transmit(const wire::Envelope& env, std::shared_ptr<std::string> bytes);
-  // The update of iteration k from the controller's pairs, encoded.
-  std::shared_ptr<std::string> encode_update(std::uint32_t k);
+  [[noreturn]] void fail_non_finite(Time t, const char* what, const std::string& detail) const;
+  // Sending and receiving (robot.cpp; the bytes: wire_codec.cpp).
+  void transmit(Encoded e);
   void absorb(const InboxMessage& m);
-  bool well_formed(const wire::Envelope& env) const;
-  bool decode(const netsim::Delivery& d, InboxMessage& m) const;
   std::uint64_t clock_cycle() const;
   std::size_t inbox_capacity() const;
   std::size_t team_size() const;
-  [[noreturn]] void fail_non_finite(Time t, const char* what, const std::string& detail) const;
   template <class Pred>
   Task<void> collect_until(Time deadline, Pred done);
   std::vector<NeighbourInfo> neighbour_set(int c);
@@ -135,12 +136,12 @@ class Robot final : public netsim::Receiver {
   Task<void> beacon_phase(Time t0, Time t_end);
   void begin_cycle(int c);
   Task<CycleOutcome> iterate(int c, Time t_end);
-  Task<void> exchange_updates(std::uint32_t k, Time t_end, std::shared_ptr<std::string> update);
+  Task<void> exchange_updates(std::uint32_t k, Time t_end, Encoded update);
   Task<void> exchange_z(std::uint32_t k, Time t_end);
   const std::vector<Contribution>& contributions(std::uint32_t k);
   void apply(int c, const CycleOutcome& out);
   template <class Kind>
-  void emit(const Kind& k);  // a trace record of a kind of core/trace_kinds.hpp, at now()
+  void emit(const Kind& k);  // a trace record of a kind of core/trace_kinds.hpp, at now() (robot_trace.hpp)
 
   Simulation& sim_;
   netsim::Transport& medium_;
@@ -155,10 +156,8 @@ class Robot final : public netsim::Receiver {
   Mailbox<InboxMessage> inbox_;
   Inbox cycles_;                                // by cycle; past cycles are dropped
   std::map<int, Heard> heard_;                  // last beacon per robot (hold policy)
-  // The messages being sent, reused with their sub-messages (robot.cpp, "Sending").
-  wire::Envelope tx_beacon_, tx_update_, tx_consensus_;
-  std::vector<std::shared_ptr<std::string>> tx_bytes_;
-  std::vector<Contribution> contrib_;  // contributions()' result, reused  // encodings; one is reused once no delivery holds it
+  std::unique_ptr<WireEncoder> tx_;             // the messages being sent, reused (wire_codec.hpp)
+  std::vector<Contribution> contrib_;           // contributions()' result, reused
   std::vector<int> xi_;                         // neighbours of the current cycle
   std::uint32_t cycle_ = 0;
   Vec2 x_, applied_;
