@@ -765,3 +765,131 @@ TEST(LiveSection, AFixedComputeTimeIsReplacedByTheMeasuredOneWithItsFieldAndSaid
 
 }  // namespace
 }  // namespace dmpc
+
+namespace dmpc {
+namespace {
+
+// ---- Limits and warnings (docs/LIVE.md, "Limits and warnings") ----
+// The decisions are a function of the figures (live::assess), tested on figures made by
+// hand; the runs below provoke each condition by construction (a stalled loop, peers
+// that do not exist, windows shorter than any real latency), never by racing the machine.
+
+bool has(const std::vector<std::string>& v, const std::string& part) {
+  for (const auto& s : v)
+    if (s.find(part) != std::string::npos) return true;
+  return false;
+}
+
+live::LiveFigures figures_of(std::size_t cycles, double lag_s, double time_scale) {
+  live::LiveFigures f;
+  f.time_scale = time_scale;
+  f.cycle_lag_s.assign(cycles, lag_s);
+  f.net.datagrams_sent = 100;
+  f.net.team_datagrams_read = 100;
+  f.net.latency_ns = {1000};  // 1 us
+  live::finish_figures(f);
+  return f;
+}
+
+study::RunConfig live_paper(double duration_s, std::vector<study::Override> sets = {}) {
+  sets.insert(sets.begin(), {"duration_s", std::to_string(duration_s)});
+  return study::load_scenario(scenario_file("paper.textproto"), sets);
+}
+
+TEST(LiveLimits, AssessWarnsOfEachConditionAndFailsOnlyOnALagSustainedBeyondTheLimit) {
+  study::RunConfig rc = live_paper(1);  // dt 0.1 s: warn above 10 ms of lag, fail above 100 ms
+  study::adapt_for_live(rc, study::live_section(rc));  // the live windows: 10, 5 and 5 ms
+  live::LiveFigures f = figures_of(10, 0.002, 1);
+  live::assess(f, rc);
+  EXPECT_TRUE(f.warnings.empty()) << f.warnings.front();
+  EXPECT_TRUE(f.failure.empty());
+  EXPECT_DOUBLE_EQ(f.sustainable_scale, 0.1 * 0.1 / 0.002);  // 10 % of dt over the lag's wall seconds: x5
+
+  f.time_scale = 4;  // the same virtual lag at x4 is a quarter of the wall seconds: x20
+  live::assess(f, rc);
+  EXPECT_DOUBLE_EQ(f.sustainable_scale, 20);
+
+  f = figures_of(10, 0.002, 1);
+  f.cycle_lag_s[3] = 0.02;  // one cycle beyond 10 % of dt
+  live::assess(f, rc);
+  EXPECT_TRUE(has(f.warnings, "lagged more than 10% of dt (10.0 ms virtual) in 1 of 10 cycles (largest 20.0 ms)"));
+  EXPECT_TRUE(f.failure.empty());
+
+  f.cycle_lag_s[4] = f.cycle_lag_s[5] = 0.12;  // 2 of 10 beyond dt: under the limit (more than 25 % fails)
+  live::assess(f, rc);
+  EXPECT_TRUE(f.failure.empty()) << f.failure;
+  f.cycle_lag_s[6] = 0.12;  // 3 of 10
+  live::assess(f, rc);
+  EXPECT_NE(f.failure.find("lagged more than 100% of dt in 30% of the cycles (the limit is 25%)"), std::string::npos) << f.failure;
+  EXPECT_NE(f.failure.find("this machine sustains about x"), std::string::npos) << f.failure;
+
+  f = figures_of(10, 0.002, 4);
+  f.net.latency_ns = {2'000'000};  // 2 ms x 4 = 8 ms > the 5 ms windows
+  live::finish_figures(f);
+  live::assess(f, rc);
+  EXPECT_TRUE(has(f.warnings, "exceeds the shortest waiting window, 5 ms")) << (f.warnings.empty() ? "" : f.warnings.front());
+  f.net.latency_ns = {1'000'000};  // 4 ms: within
+  live::finish_figures(f);
+  live::assess(f, rc);
+  EXPECT_FALSE(has(f.warnings, "waiting window"));
+
+  f = figures_of(10, 0.002, 1);
+  f.net.team_datagrams_read = 97;
+  live::finish_figures(f);
+  live::assess(f, rc);
+  EXPECT_TRUE(has(f.warnings, "3 of 100 datagrams sent were never read"));
+}
+
+TEST(LiveLimits, AStalledLoopWarnsFailsAndCountsTheCyclesItClosedLateAsExhaustedWindows) {
+  // Every pass of the loop sleeps 250 ms (1 s of virtual time at x4): every jump of the
+  // loop covers ten cycles whose windows close when the wall clock is already past their
+  // end. In virtual time they reach n_max; what happened is that their windows ran out.
+  LiveRun run{paper(2), {}, {}};
+  live::LiveOptions opt;
+  opt.after_pass = [] { std::this_thread::sleep_for(std::chrono::milliseconds(250)); };
+  run_live(run, temp_path("stalled.sqlite"), opt);
+  const live::LiveFigures& f = run.res.live;
+  EXPECT_FALSE(f.failure.empty());
+  EXPECT_NE(f.failure.find("sustains about x"), std::string::npos) << f.failure;
+  EXPECT_TRUE(has(f.warnings, "the event loop lagged more than 10% of dt"));
+  EXPECT_TRUE(has(run.res.run.warnings, "lagged more than 100% of dt")) << "the summary's warnings must have the failure";
+  EXPECT_GT(f.late_cycles, 0u);
+  std::uint64_t exhausted = 0, late = 0;
+  for (const auto& st : run.res.robot_stats) {
+    exhausted += st.windows_exhausted;
+    late += st.cycles_late;
+  }
+  EXPECT_EQ(late, f.late_cycles);
+  EXPECT_GE(exhausted, late);
+  EXPECT_GE(run.res.run.cycle_ends.window_exhausted, late);
+  std::filesystem::remove(temp_path("stalled.sqlite"));
+}
+
+TEST(LiveLimits, DatagramsToPeersThatNoProcessReadsAreRealLossAndWarned) {
+  // Robot 0 alone, its peers at ports that nobody reads: every datagram it sends is lost.
+  const std::uint16_t port = live::free_port_block("127.0.0.1", 8);
+  LiveRun run{live_paper(1, {{"live.base_port", std::to_string(port)}}), {}, {}};
+  live::LiveOptions opt;
+  opt.robot = 0;
+  run_live(run, temp_path("alone.sqlite"), opt);
+  EXPECT_GT(run.res.live.real_lost, 0u);
+  EXPECT_TRUE(has(run.res.live.warnings, "datagrams sent were never read"));
+  EXPECT_TRUE(has(run.res.run.warnings, "datagrams sent were never read"));
+  std::filesystem::remove(temp_path("alone.sqlite"));
+}
+
+TEST(LiveLimits, WindowsShorterThanAnyRealLatencyTimesTheScaleAreWarned) {
+  // 0.1 us windows at x100: a datagram would have to cross loopback in 1 ns of wall time.
+  study::RunConfig rc = live_paper(1, {{"timing.beacon_window_s", "1e-7"}, {"timing.update_window_s", "1e-7"}, {"timing.z_window_s", "1e-7"}});
+  study::LiveSection s = study::live_section(rc);
+  s.time_scale = 100;
+  study::adapt_for_live(rc, s);
+  live::LiveOptions opt;
+  opt.time_scale = 100;
+  const live::LiveResult res = live::run_live(rc, s, opt);
+  ASSERT_FALSE(res.live.net.latency_ns.empty());
+  EXPECT_TRUE(has(res.live.warnings, "exceeds the shortest waiting window")) << (res.live.warnings.empty() ? "" : res.live.warnings.front());
+}
+
+}  // namespace
+}  // namespace dmpc

@@ -64,6 +64,11 @@ Duration Robot::compute_delay(double wall_s) const {
 Task<void> Robot::beacon_phase(Time t0, Time t_end) {
   transmit(tx_->beacon(cycle_, x_, ctl_->theta_self()));
   co_await collect_until(std::min(t0 + timing_.beacon_window, t_end), [] { return false; });
+  note_if_late(trace::cycle_end::window_beacon, t_end);
+}
+
+void Robot::note_if_late(std::string_view reason, Time t_end) {
+  if (real_now_ && late_.empty() && real_now_() >= t_end) late_ = reason;
 }
 
 // Xi_i(c) from the beacons heard (and held), and the controller's cycle set-up.
@@ -118,10 +123,13 @@ Task<Robot::CycleOutcome> Robot::iterate(int c, Time t_end) {
                          .primal_residual = out.residuals.primal, .dual_residual = out.residuals.dual, .cost = sr.cost,
                          .status = static_cast<std::int64_t>(sr.status), .solve_time_s = wall});
   }
-  // n_max reached counts as n_max even if the last iteration ended at t_end.
+  // n_max reached counts as n_max even if the last iteration ended at t_end; a live cycle
+  // whose window closed after its end in real time (note_if_late) counts as that window's.
   const std::string_view reason = !cycle_live_                    ? trace::cycle_end::crashed
+                                  : !late_.empty()                ? late_
                                   : out.iterations >= cfg_.n_max ? trace::cycle_end::n_max
                                                                   : ran_out;
+  if (!late_.empty() && cycle_live_) ++stats_.cycles_late;
   if (reason == trace::cycle_end::crashed) ++stats_.cycles_crashed;
   else if (reason == trace::cycle_end::n_max) ++stats_.cycles_n_max;
   else if (reason == trace::cycle_end::solve_overrun) ++stats_.solve_overruns;
@@ -140,6 +148,7 @@ Task<void> Robot::exchange_updates(std::uint32_t k, Time t_end, Encoded update) 
   transmit(std::move(update));
   co_await collect_until(std::min(sim_.now() + timing_.update_window, t_end),
                          [&] { return cycles_.have_all_updates(cycle_, k); });
+  note_if_late(trace::cycle_end::window_update, t_end);
 }
 
 // Computes z_i from the updates received, broadcasts it, and takes the neighbours' z of
@@ -148,6 +157,7 @@ Task<void> Robot::exchange_z(std::uint32_t k, Time t_end) {
   transmit(tx_->consensus(cycle_, k, ctl_->compute_z(contributions(k))));
   co_await collect_until(std::min(sim_.now() + timing_.z_window, t_end),
                          [&] { return cycles_.have_all_z(cycle_, k); });
+  note_if_late(trace::cycle_end::window_z, t_end);
   if (!cycle_live_) co_return;
   for (int j : xi_)  // z_j of iteration k; if it is missing the last value stays
     if (const Vec2* z = cycles_.z(cycle_, j, k)) ctl_->set_neighbour_z(j, *z);

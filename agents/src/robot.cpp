@@ -118,6 +118,7 @@ Task<void> Robot::run() {
     // A crash ends the cycle; a restart within it does not revive it: the robot, with its
     // fresh controller, joins at the next cycle's beacon phase.
     cycle_live_ = true;
+    late_ = {};
     cycle_ = static_cast<std::uint32_t>(c);
     cycles_.drop_before(cycle_);
     co_await beacon_phase(t0, t_end);

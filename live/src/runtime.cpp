@@ -103,10 +103,32 @@ bool pace(Simulation& sim, boost::asio::io_context& io, UdpTransport& net, Realt
   fig.clock_zero = std::chrono::system_clock::now() - std::chrono::duration_cast<std::chrono::system_clock::duration>(
                                                           std::chrono::duration<double>(clock.now().seconds() / clock.scale()));
   int next_second = 1;
+  const std::int64_t dt_ns = std::max<std::int64_t>(rc.timing.dt.ns(), 1);
+  fig.cycle_lag_s.assign(static_cast<std::size_t>(std::max(rc.timing.cycles, 0)), 0.0);
+  Time ran_to{};  // every event up to this instant has run (sim.now() is the last event's time, which may be earlier)
   for (;;) {
-    const Time target = std::min(end, std::max(sim.now(), clock.now()));
+    const Time wall = clock.now();
+    const Time target = std::min(end, std::max(sim.now(), wall));
     sim.run_until(target);
-    fig.max_lag_s = std::max(fig.max_lag_s, (clock.now() - target).seconds());
+    const Time after = clock.now();
+    fig.max_lag_s = std::max(fig.max_lag_s, (after - target).seconds());
+    // How late the loop ran the cycles due in this pass, at least: every cycle has events
+    // at its start (the robots' plant step), and an event due at max(c dt, ran_to) ran
+    // no earlier than this pass began (the loop was waiting for the quantum, or running
+    // the previous pass). The last one also ran at most `after - target` after its time.
+    if (!fig.cycle_lag_s.empty() && target > ran_to) {
+      const auto last = static_cast<std::int64_t>(fig.cycle_lag_s.size()) - 1;
+      const std::int64_t c0 = std::min(ran_to.ns() / dt_ns, last), c1 = std::min((target.ns() - 1) / dt_ns, last);
+      for (std::int64_t c = c0; c <= c1; ++c) {
+        double lag = (wall - std::max(Time{} + rc.timing.dt * c, ran_to)).seconds();
+        if (c == c1) lag = std::max(lag, (after - target).seconds());
+        auto& slot = fig.cycle_lag_s[static_cast<std::size_t>(c)];
+        slot = std::max(slot, lag);
+        fig.max_lag_s = std::max(fig.max_lag_s, slot);
+      }
+    }
+    ran_to = std::max(ran_to, target);
+    if (opt.after_pass) opt.after_pass();
     if (target >= end) return true;
     if (sim.now().seconds() >= next_second) {
       ++next_second;
@@ -142,7 +164,11 @@ LiveResult run_live(const study::RunConfig& rc, const study::LiveSection& sectio
   UdpTransport net(io, sim, rc.medium, udp_config(rc, section, opt.robot), tee, clock);
   const study::Robots robots = build_team(sim, net, tee, *curve, rc, opt.robot);
   schedule_faults(sim, robots, tee, rc);
-  for (auto& r : robots) sim.spawn(r->run(), "robot " + std::to_string(r->id()));
+  for (auto& r : robots) {
+    // Read only, to count cycles whose windows the loop closed late (RobotStats::cycles_late).
+    r->set_real_clock([&clock] { return clock.now(); });
+    sim.spawn(r->run(), "robot " + std::to_string(r->id()));
+  }
   net.start();
   LiveFigures fig;
   fig.time_scale = opt.time_scale;
@@ -164,13 +190,77 @@ LiveResult run_live(const study::RunConfig& rc, const study::LiveSection& sectio
       ++fig.cycles;
       if (n < rc.controller.n_max) ++fig.overruns;
     }
+    fig.late_cycles += r->stats().cycles_late;
   }
+  if (!completed)  // the cycles never reached say nothing about the lag
+    fig.cycle_lag_s.resize(std::min(fig.cycle_lag_s.size(), static_cast<std::size_t>(sim.now().ns() / std::max<std::int64_t>(rc.timing.dt.ns(), 1))));
 
   fig.net = net.stats();
   for (std::size_t i = 0; i < net.size(); ++i) fig.ports.push_back(net.port(static_cast<netsim::NodeId>(i)));
   fig.decode_errors = decode_errors.n;
   finish_figures(fig);
+  assess(fig, rc);
+  res.warnings.insert(res.warnings.end(), fig.warnings.begin(), fig.warnings.end());
+  if (!fig.failure.empty()) res.warnings.push_back(fig.failure);
   return LiveResult{std::move(res), std::move(fig), std::move(stats)};
+}
+
+namespace {
+std::string fmt(const char* f, double a, double b = 0, double c = 0, double d = 0) {
+  char buf[512];
+  std::snprintf(buf, sizeof buf, f, a, b, c, d);
+  return buf;
+}
+}  // namespace
+
+void assess(LiveFigures& f, const study::RunConfig& rc) {
+  f.warnings.clear();
+  f.failure.clear();
+  const double dt = rc.timing.dt_s, K = f.time_scale;
+  // The sustainable scale: the loop's lag in wall seconds is the machine's (a pass's work,
+  // the solves of one process run one after the other, the wait for the quantum); at scale
+  // K' it is K' times as long in virtual time. Take the lag of 90 % of the cycles, as
+  // measured at this K, and the K' at which it would stay below kLagWarnShare dt. A lag
+  // that accumulates (the loop never catches up) makes it an underestimate: conservative.
+  std::vector<double> lag = f.cycle_lag_s;
+  std::size_t warn = 0, fail = 0;
+  for (double l : lag) {
+    warn += l > kLagWarnShare * dt;
+    fail += l > kLagFailShare * dt;
+  }
+  if (!lag.empty()) {
+    std::sort(lag.begin(), lag.end());
+    const double p90_wall = lag[std::min(lag.size() - 1, static_cast<std::size_t>(0.9 * static_cast<double>(lag.size())))] / K;
+    f.sustainable_scale = p90_wall > 0 ? std::min(kMaxTimeScale, kLagWarnShare * dt / p90_wall) : kMaxTimeScale;
+  }
+  const double n = static_cast<double>(lag.size());
+  if (warn > 0)
+    f.warnings.push_back(fmt("live: the event loop lagged more than %.0f%% of dt (%.1f ms virtual) in %.0f of %.0f cycles",
+                             kLagWarnShare * 100, kLagWarnShare * dt * 1e3, static_cast<double>(warn), n) +
+                         fmt(" (largest %.1f ms)", lag.back() * 1e3) +
+                         fmt(": its events ran late, and messages read late miss their windows; this machine sustains about "
+                             "x%.3g for this scenario (docs/LIVE.md)", f.sustainable_scale) +
+                         (f.late_cycles ? fmt("; %.0f robot-cycles closed a window after the cycle's end in real time",
+                                              static_cast<double>(f.late_cycles))
+                                        : std::string()));
+  // A message is late for a window when its real latency x K exceeds the window.
+  double window = 0;
+  for (Duration w : {rc.timing.beacon_window, rc.timing.update_window, rc.timing.z_window})
+    if (w.ns() > 0 && (window == 0 || w.seconds() < window)) window = w.seconds();
+  if (window > 0 && !f.net.latency_ns.empty() && f.latency_p99_s * K > window)
+    f.warnings.push_back(fmt("live: the real latency p99 %.3g ms x time scale %g = %.3g ms (virtual) exceeds the shortest "
+                             "waiting window, %.3g ms: messages miss their windows", f.latency_p99_s * 1e3, K,
+                             f.latency_p99_s * K * 1e3, window * 1e3) +
+                         fmt(" (the windows hold this latency up to about x%.3g)", window / f.latency_p99_s));
+  if (f.real_lost > 0)
+    f.warnings.push_back(fmt("live: %.0f of %.0f datagrams sent were never read (lost for real, not emulated: e.g. a socket's "
+                             "receive buffer overflowed while the loop lagged)", static_cast<double>(f.real_lost),
+                             static_cast<double>(f.net.datagrams_sent + f.net.raw_sent)));
+  if (n > 0 && static_cast<double>(fail) > kLagFailCycles * n)
+    f.failure = fmt("live: the event loop lagged more than %.0f%% of dt in %.0f%% of the cycles (the limit is %.0f%%): "
+                    "the run did not keep time at x", kLagFailShare * 100, 100.0 * static_cast<double>(fail) / n, kLagFailCycles * 100) +
+                fmt("%g; this machine sustains about x%.3g for this scenario (from the loop's lag; docs/LIVE.md)", K,
+                    f.sustainable_scale);
 }
 
 std::uint16_t free_port_block(const std::string& address, std::size_t n) {
@@ -195,16 +285,16 @@ std::uint16_t free_port_block(const std::string& address, std::size_t n) {
 
 std::string live_text(const LiveFigures& f) {
   using ull = unsigned long long;
-  char b[640];
+  char b[800];
   std::snprintf(b, sizeof b,
                 "  live          time scale %g, %zu UDP sockets, %llu process(es); %llu datagrams sent, %llu read, %llu lost for real, %llu send errors\n"
                 "  real latency  p50 %.1f us, p99 %.1f us (wall clock, send to read); %llu implausible stamps left out\n"
-                "  deadlines     %llu of %llu robot-cycles ended before n_max iterations; event loop lag max %.2f ms (virtual)\n"
+                "  deadlines     %llu of %llu robot-cycles ended before n_max iterations, %llu closed a window after the cycle's end in real time; event loop lag max %.2f ms (virtual)\n"
                 "  decode errors %llu",
                 f.time_scale, f.ports.size(), static_cast<ull>(f.processes), static_cast<ull>(f.net.datagrams_sent + f.net.raw_sent),
                 static_cast<ull>(f.net.team_datagrams_read), static_cast<ull>(f.real_lost), static_cast<ull>(f.net.send_errors),
                 f.latency_p50_s * 1e6, f.latency_p99_s * 1e6, static_cast<ull>(f.net.implausible_stamps), static_cast<ull>(f.overruns),
-                static_cast<ull>(f.cycles), f.max_lag_s * 1e3, static_cast<ull>(f.decode_errors));
+                static_cast<ull>(f.cycles), static_cast<ull>(f.late_cycles), f.max_lag_s * 1e3, static_cast<ull>(f.decode_errors));
   std::string out = b;
   const char* sep = " (";
   for (std::size_t i = 1; i < kDecodeFailureCount; ++i) {
@@ -213,7 +303,10 @@ std::string live_text(const LiveFigures& f) {
     sep = ", ";
   }
   if (std::string(sep) == ", ") out += ")";
-  return out + "\n";
+  char k[160];
+  std::snprintf(k, sizeof k, "\n  sustainable   about x%.3g on this machine (the loop's lag below %.0f%% of dt in 90%% of the cycles)",
+                f.sustainable_scale, kLagWarnShare * 100);
+  return out + k + "\n";
 }
 
 }  // namespace dmpc::live

@@ -87,12 +87,13 @@ void read_stats(const Part& p, agents::RobotStats& st) {
   st.stale_messages = counts[1];
   st.decode_errors = counts[2];
   st.future_messages = counts[3];
-  const auto ends = p.u("cycle_ends");  // n_max solve_overrun window_exhausted crashed
-  if (ends.size() != 4) throw std::runtime_error(p.path() + ": cycle_ends needs 4 values");
+  const auto ends = p.u("cycle_ends");  // n_max solve_overrun window_exhausted crashed late
+  if (ends.size() != 5) throw std::runtime_error(p.path() + ": cycle_ends needs 5 values");
   st.cycles_n_max = ends[0];
   st.solve_overruns = ends[1];
   st.windows_exhausted = ends[2];
   st.cycles_crashed = ends[3];
+  st.cycles_late = ends[4];
   const auto pr = p.d("primal"), du = p.d("dual");
   for (std::size_t i = 0; i < pr.size() && i < du.size(); ++i) st.final_residuals.push_back({pr[i], du[i]});
   for (auto n : p.u("iterations")) st.iterations_completed.push_back(static_cast<int>(n));
@@ -132,6 +133,13 @@ void add_run(const Part& p, LiveResult& team) {
   team.live.overruns += static_cast<std::uint64_t>(fig[2]);
   team.live.max_lag_s = std::max(team.live.max_lag_s, fig[3]);
   for (auto port : p.u("ports")) team.live.ports.push_back(static_cast<std::uint16_t>(port));
+  // A team's cycle lagged as much as its most lagging process did in it.
+  const auto lag = p.d("cycle_lag");
+  if (team.live.cycle_lag_s.size() < lag.size()) team.live.cycle_lag_s.resize(lag.size(), 0.0);
+  for (std::size_t c = 0; c < lag.size(); ++c) team.live.cycle_lag_s[c] = std::max(team.live.cycle_lag_s[c], lag[c]);
+  const auto late = p.u("late_cycles");
+  if (late.size() != 1) throw std::runtime_error(p.path() + ": late_cycles needs 1 value");
+  team.live.late_cycles += late[0];
 }
 
 }  // namespace
@@ -148,7 +156,7 @@ void write_part(const std::string& path, const LiveResult& r) {
   s += "robot_counts " + std::to_string(st.solve_failures) + " " + u64(st.stale_messages) + " " + u64(st.decode_errors) + " " +
        u64(st.future_messages) + "\n";
   s += "cycle_ends " + u64(st.cycles_n_max) + " " + u64(st.solve_overruns) + " " + u64(st.windows_exhausted) + " " +
-       u64(st.cycles_crashed) + "\n";
+       u64(st.cycles_crashed) + " " + u64(st.cycles_late) + "\n";
   s += line("primal", st.final_residuals.begin(), st.final_residuals.end(), [](const auto& x) { return num(x.primal); });
   s += line("dual", st.final_residuals.begin(), st.final_residuals.end(), [](const auto& x) { return num(x.dual); });
   s += line("iterations", st.iterations_completed.begin(), st.iterations_completed.end(), u64);
@@ -162,6 +170,8 @@ void write_part(const std::string& path, const LiveResult& r) {
   s += line("refused", n.refused.begin(), n.refused.end(), u64);
   s += line("latency_ns", n.latency_ns.begin(), n.latency_ns.end(), u64);
   s += "figures " + u64(r.live.decode_errors) + " " + u64(r.live.cycles) + " " + u64(r.live.overruns) + " " + num(r.live.max_lag_s) + "\n";
+  s += line("cycle_lag", r.live.cycle_lag_s.begin(), r.live.cycle_lag_s.end(), dbl);
+  s += "late_cycles " + u64(r.live.late_cycles) + "\n";
   const std::uint16_t own = r.live.ports.at(static_cast<std::size_t>(r.run.states.empty() ? 0 : r.run.states[0].robot));
   s += "ports " + std::to_string(own) + "\n";
   study::write_file_atomic(path, s);

@@ -33,12 +33,21 @@ addresses (start them all with the same --start-at).
 
 A live run is not reproducible: its fingerprint names this run only.
 
+A live run must keep time, and says when it does not (docs/LIVE.md, "Limits and
+warnings"). It warns (stderr and the summary's warnings) when the event loop lags more
+than 10% of dt in a cycle, when the real latency p99 x K exceeds the shortest waiting
+window, or when datagrams are lost for real (sent, never read). It fails (exit 1, its log
+and summary written) when the loop lags more than dt (a whole period) in more than 25%
+of the cycles. The time scale this machine sustains for a scenario is printed after the summary
+("sustainable  about xS", from the loop's lag at the scale run): to find it, run the
+scenario briefly at a low scale first, e.g. --time-scale 1 --set duration_s=5.
+
 examples:
   dmpcsim live scenarios/paper.textproto --time-scale 4 --set duration_s=10
   dmpcsim live scenarios/paper_loss10.textproto --time-scale 4 --set duration_s=5 --db live.sqlite --summary live.json --quiet
   dmpcsim live scenarios/paper.textproto --spawn --time-scale 4 --set duration_s=5 --db team.sqlite --quiet
 
-Exit status: 0 ok, 1 the run failed, 2 bad scenario or usage, 130 interrupted.
+Exit status: 0 ok, 1 the run failed or did not keep time (above), 2 bad scenario or usage, 130 interrupted.
 )";
 
 // What the live runtime does not emulate: refused rather than silently ignored.
@@ -61,7 +70,7 @@ std::int64_t parse_start_at(const std::string& v) {
 }
 
 // One process's run: the runtime's result as execute() takes it, and the part for --spawn.
-RuntimeResult run_one(const LiveSetup& s, const LiveArgs& a, const study::RunOptions& o) {
+RuntimeResult run_one(const LiveSetup& s, const LiveArgs& a, const study::RunOptions& o, LiveVerdict& verdict) {
   std::unique_ptr<eventlog::SpoolWriter> spool;
   if (!a.part.empty()) spool = std::make_unique<eventlog::SpoolWriter>(a.part + ".records");
   TeeSink tee;
@@ -77,6 +86,7 @@ RuntimeResult run_one(const LiveSetup& s, const LiveArgs& a, const study::RunOpt
   opt.robot = a.robot;
   opt.start_at_ns = parse_start_at(a.start_at);
   const live::LiveResult res = live::run_live(s.rc, s.section, opt);
+  verdict = {res.live.warnings, res.live.failure};
   if (spool) {
     spool->close();
     live::write_part(a.part + ".part", res);
@@ -101,7 +111,10 @@ int live_main(const LiveArgs& a) {
     throw UsageError("--robot needs a fixed live.base_port (e.g. --set live.base_port=47000): its peers are at base_port + j");
   RunOutputs out = a.out;
   out.say_interrupted = a.part.empty();  // a child of --spawn: the parent says it, once for the team
-  return execute(s.rc, out, live_runtime(s, [&s, &a](const study::RunOptions& o) { return run_one(s, a, o); }));
+  LiveVerdict verdict;
+  const int status = execute(s.rc, out, live_runtime(s, [&](const study::RunOptions& o) { return run_one(s, a, o, verdict); }));
+  // A child of --spawn: the parent judges the team from every part, once.
+  return a.part.empty() ? live_verdict(status, verdict) : status;
 }
 
 }  // namespace
@@ -145,6 +158,14 @@ LiveSetup load_live(const LiveArgs& a) {
   }
   if (!changes.empty()) s.rc = load();
   return s;
+}
+
+int live_verdict(int status, const LiveVerdict& v) {
+  if (status != kOk) return status;
+  for (const auto& w : v.warnings) std::fprintf(stderr, "dmpcsim live: warning: %s\n", w.c_str());
+  if (v.failure.empty()) return status;
+  std::fprintf(stderr, "dmpcsim live: error: %s\n", v.failure.c_str());
+  return kFailed;
 }
 
 Runtime live_runtime(const LiveSetup& s, std::function<RuntimeResult(const study::RunOptions&)> run) {

@@ -31,6 +31,16 @@ LiveSetup load_live(const LiveArgs& a);
 // the team's processes), with the setup's notes to say once the outputs are checked.
 Runtime live_runtime(const LiveSetup& s, std::function<RuntimeResult(const study::RunOptions&)> run);
 
+// What a live run found about keeping time (live::assess): its warnings, and a failure
+// if its lag went beyond the limit.
+struct LiveVerdict {
+  std::vector<std::string> warnings;
+  std::string failure;
+};
+// After execute(): says the warnings on stderr; a run that went beyond the limit fails
+// (exit 1) with the failure, its outputs written as for any run. Other statuses pass.
+int live_verdict(int status, const LiveVerdict& v);
+
 // --spawn: starts one `dmpcsim live --robot i` per robot, waits for them (stopping them
 // on SIGINT or when one fails: no child outlives the command) and merges their records
 // and results into one run, which execute() writes as a live run of one process would.

@@ -156,7 +156,8 @@ std::vector<std::string> child_args(const LiveArgs& a, const LiveSetup& s, std::
 
 // Runs the children and merges their spools into the log (o.extra_sink) and their parts
 // into the team's result.
-RuntimeResult run_team(const LiveArgs& a, const LiveSetup& s, const fs::path& dir, const study::RunOptions& o) {
+RuntimeResult run_team(const LiveArgs& a, const LiveSetup& s, const fs::path& dir, const study::RunOptions& o,
+                       LiveVerdict& verdict) {
   const std::size_t n = s.rc.start.size();
   const auto wall0 = std::chrono::steady_clock::now();
   // Virtual time 0 for every child, far enough ahead for all of them to be bound by then.
@@ -199,6 +200,10 @@ RuntimeResult run_team(const LiveArgs& a, const LiveSetup& s, const fs::path& di
   team.run.fingerprint = fp.hex();
   team.run.trace_records = fp.records();
   team.live.time_scale = s.section.time_scale;
+  live::assess(team.live, s.rc);  // the team's lag: per cycle, its most lagging process's
+  team.run.warnings.insert(team.run.warnings.end(), team.live.warnings.begin(), team.live.warnings.end());
+  if (!team.live.failure.empty()) team.run.warnings.push_back(team.live.failure);
+  verdict = {team.live.warnings, team.live.failure};
   team.run.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   const auto zero = std::chrono::system_clock::now() - std::chrono::nanoseconds(live::RealtimeClock::wall_ns() - start_at);
   return RuntimeResult{team.run, live::live_summary(team), live::live_text(team.live),
@@ -232,7 +237,9 @@ int spawn_team(const LiveArgs& args) {
       fs::remove_all(d, e);
     }
   } cleanup{dir};
-  return execute(s.rc, a.out, live_runtime(s, [&](const study::RunOptions& o) { return run_team(a, s, dir, o); }));
+  LiveVerdict verdict;
+  const int status = execute(s.rc, a.out, live_runtime(s, [&](const study::RunOptions& o) { return run_team(a, s, dir, o, verdict); }));
+  return live_verdict(status, verdict);
 }
 
 }  // namespace dmpc::cli

@@ -38,6 +38,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "dmpc/agents/controller.hpp"
@@ -81,6 +82,11 @@ struct RobotStats {
   // How its cycles' iterations ended (the cycle.end reasons): n_max, a solve overran the
   // cycle, a waiting window (beacon, update or z) reached the cycle's end, it crashed.
   std::uint64_t cycles_n_max = 0, solve_overruns = 0, windows_exhausted = 0, cycles_crashed = 0;
+  // Live only (set_real_clock): cycles in which a waiting window closed when the real
+  // clock had passed the cycle's end, counted in windows_exhausted too. In virtual time
+  // such a cycle may reach n_max, but the loop ran it late: the messages that arrived in
+  // real time in its windows were not read when the windows closed.
+  std::uint64_t cycles_late = 0;
 };
 
 // wire_codec.hpp, private to agents/.
@@ -98,6 +104,10 @@ class Robot final : public netsim::Receiver {
   void on_receive(const netsim::Delivery& d) override;
   void crash();
   void restart();
+  // The live runtime's clock (virtual time of the wall clock): a cycle whose window closes
+  // after its end by this clock counts as a window exhausted (RobotStats::cycles_late).
+  // Read only, never acted on; unset in simulated runs, whose streams it cannot change.
+  void set_real_clock(std::function<Time()> now) { real_now_ = std::move(now); }
 
   int id() const { return id_; }
   netsim::NodeId node() const { return node_; }
@@ -140,6 +150,8 @@ class Robot final : public netsim::Receiver {
   Task<void> exchange_z(std::uint32_t k, Time t_end);
   const std::vector<Contribution>& contributions(std::uint32_t k);
   void apply(int c, const CycleOutcome& out);
+  // After a window of the phase `reason` closed: notes the cycle late if the real clock is past t_end.
+  void note_if_late(std::string_view reason, Time t_end);
   template <class Kind>
   void emit(const Kind& k);  // a trace record of a kind of core/trace_kinds.hpp, at now() (robot_trace.hpp)
 
@@ -165,6 +177,8 @@ class Robot final : public netsim::Receiver {
   Time plant_t_{};
   bool crashed_ = false;
   bool cycle_live_ = false;  // the current cycle runs: set as it starts, cleared by a crash
+  std::function<Time()> real_now_;  // set_real_clock
+  std::string_view late_;           // the first window of this cycle that closed late by real_now_, or empty
   std::vector<StateRecord> states_;
   RobotStats stats_;
 };

@@ -32,7 +32,20 @@ struct LiveOptions {
   // The steady-clock reading (RealtimeClock::wall_ns) at which virtual time 0 is, the same
   // for every process of a team; 0: when the loop starts.
   std::int64_t start_at_ns = 0;
+  // Called after every pass of the loop (run what is due, then wait), on its thread: tests
+  // stall the loop with it, to provoke lag by construction rather than by racing the machine.
+  std::function<void()> after_pass;
 };
+
+// When a live run warns, and when it fails (docs/LIVE.md, "Limits and warnings"). The lag of
+// a cycle is the largest lag of the event loop while the cycle was due: how late, in virtual
+// time, the loop ran an event of that cycle at most.
+inline constexpr double kLagWarnShare = 0.1;   // warn when a cycle's lag exceeds this share of dt
+// A run in which a quarter of the cycles ran more than a whole period late did not run in
+// real time; below that, a loaded machine's stalls are warned of, not failed on.
+inline constexpr double kLagFailShare = 1.0;   // fail when the lag exceeds this share of dt ...
+inline constexpr double kLagFailCycles = 0.25; // ... in more than this share of the cycles
+inline constexpr double kMaxTimeScale = 100;   // the largest --time-scale
 
 // What only a live run measures.
 struct LiveFigures {
@@ -47,7 +60,17 @@ struct LiveFigures {
   std::uint64_t real_lost = 0;         // datagrams sent by the team and never read (real_lost())
   std::uint64_t processes = 1;         // processes of the team
   std::chrono::system_clock::time_point clock_zero;  // wall-clock (UTC) time of virtual time 0
+  std::vector<double> cycle_lag_s;     // per cycle, the loop's largest lag while it was due (virtual seconds)
+  std::uint64_t late_cycles = 0;       // robot-cycles whose window closed after the cycle's end in real time
+  // assess(): what the run says about this machine.
+  double sustainable_scale = 0;        // the time scale at which the loop's lag would stay below kLagWarnShare dt
+  std::vector<std::string> warnings;   // also in the summary's warnings and on stderr
+  std::string failure;                 // non-empty: the lag was sustained beyond the limit (exit 1)
 };
+
+// Fills f.sustainable_scale, f.warnings and f.failure from the figures (after
+// finish_figures) and the scenario as the live run ran it. Deterministic in the figures.
+void assess(LiveFigures& f, const study::RunConfig& rc);
 
 struct LiveResult {
   study::RunResult run;
