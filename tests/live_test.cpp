@@ -403,7 +403,7 @@ TEST(LiveSpawn, EightProcessesMergeIntoOneLogWithEveryRobotThatReportReads) {
   const std::string db = temp_path("spawn.sqlite"), sim_db = temp_path("spawn-sim.sqlite"), json = temp_path("spawn.json");
   const std::string paper_file = scenario_file("paper.textproto");
   const std::string bin = DMPCSIM_BIN;
-  ASSERT_EQ(run_command(bin + " live " + paper_file + " --spawn --time-scale 4 --set duration_s=3 --db " + db + " --summary " + json +
+  ASSERT_EQ(run_command(bin + " live --allow-lag " + paper_file + " --spawn --time-scale 4 --set duration_s=3 --db " + db + " --summary " + json +
                         " --quiet 2> /dev/null"),
             0);
   ASSERT_EQ(run_command(bin + " run " + paper_file + " --set duration_s=1 --db " + sim_db + " --quiet"), 0);
@@ -517,7 +517,7 @@ void spawn_eight(SpawnedTeam& t, const std::string& db, const char* duration, co
       const int fd = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
       if (fd >= 0) ::dup2(fd, 2);
     }
-    ::execl(DMPCSIM_BIN, DMPCSIM_BIN, "live", scenario_file("paper.textproto").c_str(), "--spawn", "--set", duration, "--db",
+    ::execl(DMPCSIM_BIN, DMPCSIM_BIN, "live", "--allow-lag", scenario_file("paper.textproto").c_str(), "--spawn", "--set", duration, "--db",
             db.c_str(), "--quiet", static_cast<char*>(nullptr));
     ::_exit(127);
   }
@@ -654,7 +654,8 @@ TEST(LiveSpawn, ARobotProcessStillRunningWellAfterTheRunsEndFailsTheRunNamingIt)
   std::vector<int> robots;
   ASSERT_NO_FATAL_FAILURE(spawn_eight(t, db, "duration_s=1", err, robots));
   const std::string robot = cmdline_of(robots[5]);
-  const auto at = robot.find("/robot");
+  // The last "/robot": its part, DIR/robot<i> (the checkout's own path may hold "/robot" too).
+  const auto at = robot.rfind("/robot");
   ASSERT_NE(at, std::string::npos);
   const std::string index = robot.substr(at + 6, robot.find_first_not_of("0123456789", at + 6) - at - 6);
   ASSERT_NO_FATAL_FAILURE(wait_until_catching(robots[5], SIGTERM));
@@ -681,7 +682,7 @@ TEST(LiveReplay, NetworkFromLogImposesTheLiveRunsDelaysOnASimulatedRunOfTheScena
   // the real latency x K, imposed (docs/REPLAY.md; no bandwidth, so no transmission time).
   const std::string db = temp_path("replay-live.sqlite"), re = temp_path("replay-sim.sqlite");
   const std::string bin = DMPCSIM_BIN, paper_file = scenario_file("paper.textproto");
-  ASSERT_EQ(run_command(bin + " live " + paper_file + " --time-scale 4 --set duration_s=2 --db " + db + " --quiet 2> /dev/null"), 0);
+  ASSERT_EQ(run_command(bin + " live --allow-lag " + paper_file + " --time-scale 4 --set duration_s=2 --db " + db + " --quiet 2> /dev/null"), 0);
   EXPECT_NE(query_text(db, "SELECT scenario_text FROM run").find("compute_time: \"measured\""), std::string::npos);
   EXPECT_NE(query_text(db, "SELECT scenario_text FROM run").find("beacon_window_s: 0.01"), std::string::npos);
   ASSERT_EQ(run_command(bin + " replay " + db + " --network-from-log --db " + re + " --quiet"), 0);

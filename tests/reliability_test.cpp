@@ -449,7 +449,7 @@ TEST(NoClobber, ADbLogInADirectoryThatCannotTakeItIsAUsageErrorNamingTheDirector
   EXPECT_NE(err.find("does not exist"), std::string::npos) << err;
   EXPECT_FALSE(fs::exists(dir + "/missing"));
   // The notes are still said, once, when the run goes ahead.
-  ASSERT_EQ(dmpcsim("live " + paper_path() + " --set duration_s=0.1 --time-scale 4 --quiet", &err), 0) << err;
+  ASSERT_EQ(dmpcsim("live --allow-lag " + paper_path() + " --set duration_s=0.1 --time-scale 4 --quiet", &err), 0) << err;
   const std::string note = "note: timing.beacon_window_s is 0 in the scenario";
   ASSERT_NE(err.find(note), std::string::npos) << err;
   EXPECT_EQ(err.find(note, err.find(note) + 1), std::string::npos) << "said twice: " << err;

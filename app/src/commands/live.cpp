@@ -38,9 +38,10 @@ warnings"). It warns (stderr and the summary's warnings) when the event loop lag
 than 10% of dt in a cycle, when the real latency p99 x K exceeds the shortest waiting
 window, or when datagrams are lost for real (sent, never read). It fails (exit 1, its log
 and summary written) when the loop lags more than dt (a whole period) in more than 25%
-of the cycles. The time scale this machine sustains for a scenario is printed after the summary
-("sustainable  about xS", from the loop's lag at the scale run): to find it, run the
-scenario briefly at a low scale first, e.g. --time-scale 1 --set duration_s=5.
+of the cycles (--allow-lag: a warning instead). The time scale this machine sustains for
+a scenario is printed after the summary ("sustainable  about xS", from the loop's lag at
+the scale run): to find it, run the scenario briefly at a low scale first, e.g.
+--time-scale 1 --set duration_s=5.
 
 examples:
   dmpcsim live scenarios/paper.textproto --time-scale 4 --set duration_s=10
@@ -114,7 +115,7 @@ int live_main(const LiveArgs& a) {
   LiveVerdict verdict;
   const int status = execute(s.rc, out, live_runtime(s, [&](const study::RunOptions& o) { return run_one(s, a, o, verdict); }));
   // A child of --spawn: the parent judges the team from every part, once.
-  return a.part.empty() ? live_verdict(status, verdict) : status;
+  return a.part.empty() ? live_verdict(status, verdict, a.allow_lag) : status;
 }
 
 }  // namespace
@@ -160,10 +161,14 @@ LiveSetup load_live(const LiveArgs& a) {
   return s;
 }
 
-int live_verdict(int status, const LiveVerdict& v) {
+int live_verdict(int status, const LiveVerdict& v, bool allow_lag) {
   if (status != kOk) return status;
   for (const auto& w : v.warnings) std::fprintf(stderr, "dmpcsim live: warning: %s\n", w.c_str());
   if (v.failure.empty()) return status;
+  if (allow_lag) {
+    std::fprintf(stderr, "dmpcsim live: warning: %s (--allow-lag: not failed)\n", v.failure.c_str());
+    return status;
+  }
   std::fprintf(stderr, "dmpcsim live: error: %s\n", v.failure.c_str());
   return kFailed;
 }
@@ -184,6 +189,9 @@ Runner add_live_command(CLI::App& root) {
   sub->add_option("SCENARIO", a->scenario, "the scenario file")->required();
   sub->add_option("--seed", a->seed, "overrides the scenario's seed (the emulated loss and latency draws derive from it)")->type_name("N");
   sub->add_option("--time-scale", a->time_scale, "virtual seconds per wall second (default live.time_scale, 1)")->type_name("K");
+  sub->add_flag("--allow-lag", a->allow_lag,
+               "a run whose loop lagged beyond the limit (below) is warned of and exits 0 instead of failing: "
+               "for runs that test the machinery, not the machine");
   sub->add_flag("--spawn", a->spawn, "one process per robot; their logs are merged into one run log (--db) and summary");
   sub->add_option("--robot", a->robot, "runs robot I only, on its own socket; its peers at live.base_port + j")
       ->type_name("I")->check(CLI::NonNegativeNumber);

@@ -14,6 +14,7 @@ struct LiveArgs {
   std::string scenario, seed, time_scale;
   int robot = -1;          // --robot I: only robot I in this process
   bool spawn = false;      // --spawn: one child process per robot, their logs merged
+  bool allow_lag = false;  // --allow-lag: a run that did not keep time warns instead of failing
   std::string start_at;    // --start-at NS: steady-clock start shared by a team's processes
   std::string part;        // --part PREFIX: write PREFIX.records (spool) and PREFIX.part (for --spawn)
   RunOutputs out;
@@ -38,8 +39,9 @@ struct LiveVerdict {
   std::string failure;
 };
 // After execute(): says the warnings on stderr; a run that went beyond the limit fails
-// (exit 1) with the failure, its outputs written as for any run. Other statuses pass.
-int live_verdict(int status, const LiveVerdict& v);
+// (exit 1) with the failure, its outputs written as for any run, unless `allow_lag`
+// (then the failure is one more warning). Other statuses pass.
+int live_verdict(int status, const LiveVerdict& v, bool allow_lag);
 
 // --spawn: starts one `dmpcsim live --robot i` per robot, waits for them (stopping them
 // on SIGINT or when one fails: no child outlives the command) and merges their records

@@ -239,7 +239,7 @@ int spawn_team(const LiveArgs& args) {
   } cleanup{dir};
   LiveVerdict verdict;
   const int status = execute(s.rc, a.out, live_runtime(s, [&](const study::RunOptions& o) { return run_team(a, s, dir, o, verdict); }));
-  return live_verdict(status, verdict);
+  return live_verdict(status, verdict, a.allow_lag);
 }
 
 }  // namespace dmpc::cli
