@@ -403,7 +403,7 @@ TEST(LiveSpawn, EightProcessesMergeIntoOneLogWithEveryRobotThatReportReads) {
   const std::string db = temp_path("spawn.sqlite"), sim_db = temp_path("spawn-sim.sqlite"), json = temp_path("spawn.json");
   const std::string paper_file = scenario_file("paper.textproto");
   const std::string bin = DMPCSIM_BIN;
-  ASSERT_EQ(run_command(bin + " live " + paper_file + " --spawn --time-scale 4 --set duration_s=3 --db " + db + " --summary " + json +
+  ASSERT_EQ(run_command(bin + " live --allow-lag " + paper_file + " --spawn --time-scale 4 --set duration_s=3 --db " + db + " --summary " + json +
                         " --quiet 2> /dev/null"),
             0);
   ASSERT_EQ(run_command(bin + " run " + paper_file + " --set duration_s=1 --db " + sim_db + " --quiet"), 0);
@@ -517,7 +517,7 @@ void spawn_eight(SpawnedTeam& t, const std::string& db, const char* duration, co
       const int fd = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
       if (fd >= 0) ::dup2(fd, 2);
     }
-    ::execl(DMPCSIM_BIN, DMPCSIM_BIN, "live", scenario_file("paper.textproto").c_str(), "--spawn", "--set", duration, "--db",
+    ::execl(DMPCSIM_BIN, DMPCSIM_BIN, "live", "--allow-lag", scenario_file("paper.textproto").c_str(), "--spawn", "--set", duration, "--db",
             db.c_str(), "--quiet", static_cast<char*>(nullptr));
     ::_exit(127);
   }
@@ -654,7 +654,8 @@ TEST(LiveSpawn, ARobotProcessStillRunningWellAfterTheRunsEndFailsTheRunNamingIt)
   std::vector<int> robots;
   ASSERT_NO_FATAL_FAILURE(spawn_eight(t, db, "duration_s=1", err, robots));
   const std::string robot = cmdline_of(robots[5]);
-  const auto at = robot.find("/robot");
+  // The last "/robot": its part, DIR/robot<i> (the checkout's own path may hold "/robot" too).
+  const auto at = robot.rfind("/robot");
   ASSERT_NE(at, std::string::npos);
   const std::string index = robot.substr(at + 6, robot.find_first_not_of("0123456789", at + 6) - at - 6);
   ASSERT_NO_FATAL_FAILURE(wait_until_catching(robots[5], SIGTERM));
@@ -681,7 +682,7 @@ TEST(LiveReplay, NetworkFromLogImposesTheLiveRunsDelaysOnASimulatedRunOfTheScena
   // the real latency x K, imposed (docs/REPLAY.md; no bandwidth, so no transmission time).
   const std::string db = temp_path("replay-live.sqlite"), re = temp_path("replay-sim.sqlite");
   const std::string bin = DMPCSIM_BIN, paper_file = scenario_file("paper.textproto");
-  ASSERT_EQ(run_command(bin + " live " + paper_file + " --time-scale 4 --set duration_s=2 --db " + db + " --quiet 2> /dev/null"), 0);
+  ASSERT_EQ(run_command(bin + " live --allow-lag " + paper_file + " --time-scale 4 --set duration_s=2 --db " + db + " --quiet 2> /dev/null"), 0);
   EXPECT_NE(query_text(db, "SELECT scenario_text FROM run").find("compute_time: \"measured\""), std::string::npos);
   EXPECT_NE(query_text(db, "SELECT scenario_text FROM run").find("beacon_window_s: 0.01"), std::string::npos);
   ASSERT_EQ(run_command(bin + " replay " + db + " --network-from-log --db " + re + " --quiet"), 0);
@@ -761,6 +762,134 @@ TEST(LiveSection, AFixedComputeTimeIsReplacedByTheMeasuredOneWithItsFieldAndSaid
             std::string::npos)
       << file_text(err);
   std::filesystem::remove(err);
+}
+
+}  // namespace
+}  // namespace dmpc
+
+namespace dmpc {
+namespace {
+
+// ---- Limits and warnings (docs/LIVE.md, "Limits and warnings") ----
+// The decisions are a function of the figures (live::assess), tested on figures made by
+// hand; the runs below provoke each condition by construction (a stalled loop, peers
+// that do not exist, windows shorter than any real latency), never by racing the machine.
+
+bool has(const std::vector<std::string>& v, const std::string& part) {
+  for (const auto& s : v)
+    if (s.find(part) != std::string::npos) return true;
+  return false;
+}
+
+live::LiveFigures figures_of(std::size_t cycles, double lag_s, double time_scale) {
+  live::LiveFigures f;
+  f.time_scale = time_scale;
+  f.cycle_lag_s.assign(cycles, lag_s);
+  f.net.datagrams_sent = 100;
+  f.net.team_datagrams_read = 100;
+  f.net.latency_ns = {1000};  // 1 us
+  live::finish_figures(f);
+  return f;
+}
+
+study::RunConfig live_paper(double duration_s, std::vector<study::Override> sets = {}) {
+  sets.insert(sets.begin(), {"duration_s", std::to_string(duration_s)});
+  return study::load_scenario(scenario_file("paper.textproto"), sets);
+}
+
+TEST(LiveLimits, AssessWarnsOfEachConditionAndFailsOnlyOnALagSustainedBeyondTheLimit) {
+  study::RunConfig rc = live_paper(1);  // dt 0.1 s: warn above 10 ms of lag, fail above 100 ms
+  study::adapt_for_live(rc, study::live_section(rc));  // the live windows: 10, 5 and 5 ms
+  live::LiveFigures f = figures_of(10, 0.002, 1);
+  live::assess(f, rc);
+  EXPECT_TRUE(f.warnings.empty()) << f.warnings.front();
+  EXPECT_TRUE(f.failure.empty());
+  EXPECT_DOUBLE_EQ(f.sustainable_scale, 0.1 * 0.1 / 0.002);  // 10 % of dt over the lag's wall seconds: x5
+
+  f.time_scale = 4;  // the same virtual lag at x4 is a quarter of the wall seconds: x20
+  live::assess(f, rc);
+  EXPECT_DOUBLE_EQ(f.sustainable_scale, 20);
+
+  f = figures_of(10, 0.002, 1);
+  f.cycle_lag_s[3] = 0.02;  // one cycle beyond 10 % of dt
+  live::assess(f, rc);
+  EXPECT_TRUE(has(f.warnings, "lagged more than 10% of dt (10.0 ms virtual) in 1 of 10 cycles (largest 20.0 ms)"));
+  EXPECT_TRUE(f.failure.empty());
+
+  f.cycle_lag_s[4] = f.cycle_lag_s[5] = 0.12;  // 2 of 10 beyond dt: under the limit (more than 25 % fails)
+  live::assess(f, rc);
+  EXPECT_TRUE(f.failure.empty()) << f.failure;
+  f.cycle_lag_s[6] = 0.12;  // 3 of 10
+  live::assess(f, rc);
+  EXPECT_NE(f.failure.find("lagged more than 100% of dt in 30% of the cycles (the limit is 25%)"), std::string::npos) << f.failure;
+  EXPECT_NE(f.failure.find("this machine sustains about x"), std::string::npos) << f.failure;
+
+  f = figures_of(10, 0.002, 4);
+  f.net.latency_ns = {2'000'000};  // 2 ms x 4 = 8 ms > the 5 ms windows
+  live::finish_figures(f);
+  live::assess(f, rc);
+  EXPECT_TRUE(has(f.warnings, "exceeds the shortest waiting window, 5 ms")) << (f.warnings.empty() ? "" : f.warnings.front());
+  f.net.latency_ns = {1'000'000};  // 4 ms: within
+  live::finish_figures(f);
+  live::assess(f, rc);
+  EXPECT_FALSE(has(f.warnings, "waiting window"));
+
+  f = figures_of(10, 0.002, 1);
+  f.net.team_datagrams_read = 97;
+  live::finish_figures(f);
+  live::assess(f, rc);
+  EXPECT_TRUE(has(f.warnings, "3 of 100 datagrams sent were never read"));
+}
+
+TEST(LiveLimits, AStalledLoopWarnsFailsAndCountsTheCyclesItClosedLateAsExhaustedWindows) {
+  // Every pass of the loop sleeps 250 ms (1 s of virtual time at x4): every jump of the
+  // loop covers ten cycles whose windows close when the wall clock is already past their
+  // end. In virtual time they reach n_max; what happened is that their windows ran out.
+  LiveRun run{paper(2), {}, {}};
+  live::LiveOptions opt;
+  opt.after_pass = [] { std::this_thread::sleep_for(std::chrono::milliseconds(250)); };
+  run_live(run, temp_path("stalled.sqlite"), opt);
+  const live::LiveFigures& f = run.res.live;
+  EXPECT_FALSE(f.failure.empty());
+  EXPECT_NE(f.failure.find("sustains about x"), std::string::npos) << f.failure;
+  EXPECT_TRUE(has(f.warnings, "the event loop lagged more than 10% of dt"));
+  EXPECT_TRUE(has(run.res.run.warnings, "lagged more than 100% of dt")) << "the summary's warnings must have the failure";
+  EXPECT_GT(f.late_cycles, 0u);
+  std::uint64_t exhausted = 0, late = 0;
+  for (const auto& st : run.res.robot_stats) {
+    exhausted += st.windows_exhausted;
+    late += st.cycles_late;
+  }
+  EXPECT_EQ(late, f.late_cycles);
+  EXPECT_GE(exhausted, late);
+  EXPECT_GE(run.res.run.cycle_ends.window_exhausted, late);
+  std::filesystem::remove(temp_path("stalled.sqlite"));
+}
+
+TEST(LiveLimits, DatagramsToPeersThatNoProcessReadsAreRealLossAndWarned) {
+  // Robot 0 alone, its peers at ports that nobody reads: every datagram it sends is lost.
+  const std::uint16_t port = live::free_port_block("127.0.0.1", 8);
+  LiveRun run{live_paper(1, {{"live.base_port", std::to_string(port)}}), {}, {}};
+  live::LiveOptions opt;
+  opt.robot = 0;
+  run_live(run, temp_path("alone.sqlite"), opt);
+  EXPECT_GT(run.res.live.real_lost, 0u);
+  EXPECT_TRUE(has(run.res.live.warnings, "datagrams sent were never read"));
+  EXPECT_TRUE(has(run.res.run.warnings, "datagrams sent were never read"));
+  std::filesystem::remove(temp_path("alone.sqlite"));
+}
+
+TEST(LiveLimits, WindowsShorterThanAnyRealLatencyTimesTheScaleAreWarned) {
+  // 0.1 us windows at x100: a datagram would have to cross loopback in 1 ns of wall time.
+  study::RunConfig rc = live_paper(1, {{"timing.beacon_window_s", "1e-7"}, {"timing.update_window_s", "1e-7"}, {"timing.z_window_s", "1e-7"}});
+  study::LiveSection s = study::live_section(rc);
+  s.time_scale = 100;
+  study::adapt_for_live(rc, s);
+  live::LiveOptions opt;
+  opt.time_scale = 100;
+  const live::LiveResult res = live::run_live(rc, s, opt);
+  ASSERT_FALSE(res.live.net.latency_ns.empty());
+  EXPECT_TRUE(has(res.live.warnings, "exceeds the shortest waiting window")) << (res.live.warnings.empty() ? "" : res.live.warnings.front());
 }
 
 }  // namespace

@@ -33,12 +33,22 @@ addresses (start them all with the same --start-at).
 
 A live run is not reproducible: its fingerprint names this run only.
 
+A live run must keep time, and says when it does not (docs/LIVE.md, "Limits and
+warnings"). It warns (stderr and the summary's warnings) when the event loop lags more
+than 10% of dt in a cycle, when the real latency p99 x K exceeds the shortest waiting
+window, or when datagrams are lost for real (sent, never read). It fails (exit 1, its log
+and summary written) when the loop lags more than dt (a whole period) in more than 25%
+of the cycles (--allow-lag: a warning instead). The time scale this machine sustains for
+a scenario is printed after the summary ("sustainable  about xS", from the loop's lag at
+the scale run): to find it, run the scenario briefly at a low scale first, e.g.
+--time-scale 1 --set duration_s=5.
+
 examples:
   dmpcsim live scenarios/paper.textproto --time-scale 4 --set duration_s=10
   dmpcsim live scenarios/paper_loss10.textproto --time-scale 4 --set duration_s=5 --db live.sqlite --summary live.json --quiet
   dmpcsim live scenarios/paper.textproto --spawn --time-scale 4 --set duration_s=5 --db team.sqlite --quiet
 
-Exit status: 0 ok, 1 the run failed, 2 bad scenario or usage, 130 interrupted.
+Exit status: 0 ok, 1 the run failed or did not keep time (above), 2 bad scenario or usage, 130 interrupted.
 )";
 
 // What the live runtime does not emulate: refused rather than silently ignored.
@@ -61,7 +71,7 @@ std::int64_t parse_start_at(const std::string& v) {
 }
 
 // One process's run: the runtime's result as execute() takes it, and the part for --spawn.
-RuntimeResult run_one(const LiveSetup& s, const LiveArgs& a, const study::RunOptions& o) {
+RuntimeResult run_one(const LiveSetup& s, const LiveArgs& a, const study::RunOptions& o, LiveVerdict& verdict) {
   std::unique_ptr<eventlog::SpoolWriter> spool;
   if (!a.part.empty()) spool = std::make_unique<eventlog::SpoolWriter>(a.part + ".records");
   TeeSink tee;
@@ -77,6 +87,7 @@ RuntimeResult run_one(const LiveSetup& s, const LiveArgs& a, const study::RunOpt
   opt.robot = a.robot;
   opt.start_at_ns = parse_start_at(a.start_at);
   const live::LiveResult res = live::run_live(s.rc, s.section, opt);
+  verdict = {res.live.warnings, res.live.failure};
   if (spool) {
     spool->close();
     live::write_part(a.part + ".part", res);
@@ -101,7 +112,10 @@ int live_main(const LiveArgs& a) {
     throw UsageError("--robot needs a fixed live.base_port (e.g. --set live.base_port=47000): its peers are at base_port + j");
   RunOutputs out = a.out;
   out.say_interrupted = a.part.empty();  // a child of --spawn: the parent says it, once for the team
-  return execute(s.rc, out, live_runtime(s, [&s, &a](const study::RunOptions& o) { return run_one(s, a, o); }));
+  LiveVerdict verdict;
+  const int status = execute(s.rc, out, live_runtime(s, [&](const study::RunOptions& o) { return run_one(s, a, o, verdict); }));
+  // A child of --spawn: the parent judges the team from every part, once.
+  return a.part.empty() ? live_verdict(status, verdict, a.allow_lag) : status;
 }
 
 }  // namespace
@@ -147,6 +161,18 @@ LiveSetup load_live(const LiveArgs& a) {
   return s;
 }
 
+int live_verdict(int status, const LiveVerdict& v, bool allow_lag) {
+  if (status != kOk) return status;
+  for (const auto& w : v.warnings) std::fprintf(stderr, "dmpcsim live: warning: %s\n", w.c_str());
+  if (v.failure.empty()) return status;
+  if (allow_lag) {
+    std::fprintf(stderr, "dmpcsim live: warning: %s (--allow-lag: not failed)\n", v.failure.c_str());
+    return status;
+  }
+  std::fprintf(stderr, "dmpcsim live: error: %s\n", v.failure.c_str());
+  return kFailed;
+}
+
 Runtime live_runtime(const LiveSetup& s, std::function<RuntimeResult(const study::RunOptions&)> run) {
   Runtime r;
   r.progress = "live";
@@ -163,6 +189,9 @@ Runner add_live_command(CLI::App& root) {
   sub->add_option("SCENARIO", a->scenario, "the scenario file")->required();
   sub->add_option("--seed", a->seed, "overrides the scenario's seed (the emulated loss and latency draws derive from it)")->type_name("N");
   sub->add_option("--time-scale", a->time_scale, "virtual seconds per wall second (default live.time_scale, 1)")->type_name("K");
+  sub->add_flag("--allow-lag", a->allow_lag,
+               "a run whose loop lagged beyond the limit (below) is warned of and exits 0 instead of failing: "
+               "for runs that test the machinery, not the machine");
   sub->add_flag("--spawn", a->spawn, "one process per robot; their logs are merged into one run log (--db) and summary");
   sub->add_option("--robot", a->robot, "runs robot I only, on its own socket; its peers at live.base_port + j")
       ->type_name("I")->check(CLI::NonNegativeNumber);

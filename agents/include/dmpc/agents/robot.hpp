@@ -30,10 +30,15 @@
 // an update naming a robot outside the team or one robot twice) is a decode_error.
 // A state or applied theta that becomes NaN or infinite fails the run (robot, time, cause).
 // A crashed robot is silent and stands still (theta = 0); on restart it starts afresh.
+//
+// The implementation, one concept a file: the robot coroutine and its receive path
+// (robot.cpp), the cycle phases of Algorithm 1 (cycle_phases.cpp), the plant (plant.cpp),
+// the wire codec (wire_codec.{hpp,cpp}: protobuf stays out of this header).
 #include <functional>
 #include <map>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "dmpc/agents/controller.hpp"
@@ -42,7 +47,6 @@
 #include "dmpc/core/mailbox.hpp"
 #include "dmpc/core/trace.hpp"
 #include "dmpc/netsim/transport.hpp"
-#include "wire.pb.h"
 
 namespace dmpc::agents {
 
@@ -78,18 +82,32 @@ struct RobotStats {
   // How its cycles' iterations ended (the cycle.end reasons): n_max, a solve overran the
   // cycle, a waiting window (beacon, update or z) reached the cycle's end, it crashed.
   std::uint64_t cycles_n_max = 0, solve_overruns = 0, windows_exhausted = 0, cycles_crashed = 0;
+  // Live only (set_real_clock): cycles in which a waiting window closed when the real
+  // clock had passed the cycle's end, counted in windows_exhausted too. In virtual time
+  // such a cycle may reach n_max, but the loop ran it late: the messages that arrived in
+  // real time in its windows were not read when the windows closed.
+  std::uint64_t cycles_late = 0;
 };
+
+// wire_codec.hpp, private to agents/.
+class WireEncoder;
+struct Encoded;
 
 class Robot final : public netsim::Receiver {
  public:
   using SolverFactory = std::function<std::unique_ptr<Solver>()>;
   Robot(Simulation& sim, netsim::Transport& medium, TraceSink& trace, int id, const Curve& curve,
         const ControllerConfig& cfg, SolverFactory solver, const RobotTiming& timing, Vec2 start);
+  ~Robot() override;
 
   Task<void> run();
   void on_receive(const netsim::Delivery& d) override;
   void crash();
   void restart();
+  // The live runtime's clock (virtual time of the wall clock): a cycle whose window closes
+  // after its end by this clock counts as a window exhausted (RobotStats::cycles_late).
+  // Read only, never acted on; unset in simulated runs, whose streams it cannot change.
+  void set_real_clock(std::function<Time()> now) { real_now_ = std::move(now); }
 
   int id() const { return id_; }
   netsim::NodeId node() const { return node_; }
@@ -105,24 +123,17 @@ class Robot final : public netsim::Receiver {
     NeighbourInfo info;
   };
 
+  // The plant (plant.cpp).
   void advance_plant(Time t);
   void trace_plant();
   void record_state(Time t);
-  void send(wire::Envelope& env);
-  // send() in two halves: the encoding into a buffer no pending delivery holds (it touches
-  // only this robot, so it may run in the solve's batch on another thread), then the
-  // broadcast (on the engine thread).
-  std::shared_ptr<std::string> encode(wire::Envelope& env);
-  void transmit(const wire::Envelope& env, std::shared_ptr<std::string> bytes);
-  // The update of iteration k from the controller's pairs, encoded.
-  std::shared_ptr<std::string> encode_update(std::uint32_t k);
+  [[noreturn]] void fail_non_finite(Time t, const char* what, const std::string& detail) const;
+  // Sending and receiving (robot.cpp; the bytes: wire_codec.cpp).
+  void transmit(Encoded e);
   void absorb(const InboxMessage& m);
-  bool well_formed(const wire::Envelope& env) const;
-  bool decode(const netsim::Delivery& d, InboxMessage& m) const;
   std::uint64_t clock_cycle() const;
   std::size_t inbox_capacity() const;
   std::size_t team_size() const;
-  [[noreturn]] void fail_non_finite(Time t, const char* what, const std::string& detail) const;
   template <class Pred>
   Task<void> collect_until(Time deadline, Pred done);
   std::vector<NeighbourInfo> neighbour_set(int c);
@@ -135,12 +146,14 @@ class Robot final : public netsim::Receiver {
   Task<void> beacon_phase(Time t0, Time t_end);
   void begin_cycle(int c);
   Task<CycleOutcome> iterate(int c, Time t_end);
-  Task<void> exchange_updates(std::uint32_t k, Time t_end, std::shared_ptr<std::string> update);
+  Task<void> exchange_updates(std::uint32_t k, Time t_end, Encoded update);
   Task<void> exchange_z(std::uint32_t k, Time t_end);
   const std::vector<Contribution>& contributions(std::uint32_t k);
   void apply(int c, const CycleOutcome& out);
+  // After a window of the phase `reason` closed: notes the cycle late if the real clock is past t_end.
+  void note_if_late(std::string_view reason, Time t_end);
   template <class Kind>
-  void emit(const Kind& k);  // a trace record of a kind of core/trace_kinds.hpp, at now()
+  void emit(const Kind& k);  // a trace record of a kind of core/trace_kinds.hpp, at now() (robot_trace.hpp)
 
   Simulation& sim_;
   netsim::Transport& medium_;
@@ -155,10 +168,8 @@ class Robot final : public netsim::Receiver {
   Mailbox<InboxMessage> inbox_;
   Inbox cycles_;                                // by cycle; past cycles are dropped
   std::map<int, Heard> heard_;                  // last beacon per robot (hold policy)
-  // The messages being sent, reused with their sub-messages (robot.cpp, "Sending").
-  wire::Envelope tx_beacon_, tx_update_, tx_consensus_;
-  std::vector<std::shared_ptr<std::string>> tx_bytes_;
-  std::vector<Contribution> contrib_;  // contributions()' result, reused  // encodings; one is reused once no delivery holds it
+  std::unique_ptr<WireEncoder> tx_;             // the messages being sent, reused (wire_codec.hpp)
+  std::vector<Contribution> contrib_;           // contributions()' result, reused
   std::vector<int> xi_;                         // neighbours of the current cycle
   std::uint32_t cycle_ = 0;
   Vec2 x_, applied_;
@@ -166,6 +177,8 @@ class Robot final : public netsim::Receiver {
   Time plant_t_{};
   bool crashed_ = false;
   bool cycle_live_ = false;  // the current cycle runs: set as it starts, cleared by a crash
+  std::function<Time()> real_now_;  // set_real_clock
+  std::string_view late_;           // the first window of this cycle that closed late by real_now_, or empty
   std::vector<StateRecord> states_;
   RobotStats stats_;
 };
