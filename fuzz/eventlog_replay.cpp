@@ -34,6 +34,7 @@
 #include "dmpc/run/summary.hpp"
 #include "dmpc/eventlog/sqlite.hpp"
 #include "fuzz_support.hpp"
+#include "tiny_log.hpp"
 
 namespace {
 
@@ -54,10 +55,7 @@ network { range_m: 1.0 }
 faults { t_s: 0.1 kind: "link_down" a: 0 b: 1 }
 )";
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
+using fuzz::slurp;
 
 struct Base {
   fs::path dir;
@@ -77,21 +75,7 @@ const Base& base() {
       std::error_code ec;
       fs::remove_all(fs::temp_directory_path() / ("dmpc-fuzz-eventlog-" + std::to_string(::getpid())), ec);
     });
-    const fs::path path = x.dir / "base.sqlite";
-    const study::RunConfig rc = study::load_scenario_text(kTiny, "log-fuzz");
-    {
-      eventlog::EventLogWriter w(path.string(), study::run_info(rc), 50000, eventlog::EventLogWriter::Mode::inline_);
-      study::RunOptions opt;
-      opt.extra_sink = &w;
-      const study::RunResult r = study::run_scenario(rc, opt);
-      w.write_field(study::field_grid(rc, r, 5));
-      w.finish("finished", "", r.fingerprint, r.events, study::summary_json(r));
-    }
-    {
-      eventlog::Database db(path.string(), eventlog::Database::Mode::read_write);
-      db.exec("PRAGMA journal_mode=DELETE; PRAGMA page_size=1024; VACUUM;");
-    }
-    x.log = slurp(path);
+    x.log = fuzz::write_tiny_log(kTiny, "log-fuzz", x.dir / "base.sqlite");
     if (const char* out = std::getenv("DMPC_FUZZ_EVENTLOG_BASE")) {  // for making seeds (fuzz/README.md)
       std::ofstream o(out, std::ios::binary);
       o << x.log;

@@ -42,6 +42,7 @@
 #include "dmpc/run/summary.hpp"
 #include "dmpc/eventlog/sqlite.hpp"
 #include "fuzz_support.hpp"
+#include "tiny_log.hpp"
 
 namespace {
 
@@ -67,10 +68,7 @@ constexpr const char* kTables[] = {"run",     "robots",     "field_grid", "messa
                                    "broadcasts", "arrivals", "states",     "admm",          "edge_counts", "topology"};
 constexpr std::size_t kPage = 1024;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
+using fuzz::slurp;
 
 struct Base {
   fs::path dir;
@@ -87,21 +85,7 @@ const Base& base() {
       std::error_code ec;
       fs::remove_all(fs::temp_directory_path() / ("dmpc-fuzz-open-" + std::to_string(::getpid())), ec);
     });
-    const fs::path path = x.dir / "base.sqlite";
-    const study::RunConfig rc = study::load_scenario_text(kTiny, "open-fuzz");
-    {
-      eventlog::EventLogWriter w(path.string(), study::run_info(rc), 50000, eventlog::EventLogWriter::Mode::inline_);
-      study::RunOptions opt;
-      opt.extra_sink = &w;
-      const study::RunResult r = study::run_scenario(rc, opt);
-      w.write_field(study::field_grid(rc, r, 5));
-      w.finish("finished", "", r.fingerprint, r.events, study::summary_json(r));
-    }
-    {
-      eventlog::Database db(path.string(), eventlog::Database::Mode::read_write);
-      db.exec("PRAGMA journal_mode=DELETE; PRAGMA page_size=1024; VACUUM;");
-    }
-    x.log = slurp(path);
+    x.log = fuzz::write_tiny_log(kTiny, "open-fuzz", x.dir / "base.sqlite");
     return x;
   }();
   return b;

@@ -892,5 +892,17 @@ TEST(LiveLimits, WindowsShorterThanAnyRealLatencyTimesTheScaleAreWarned) {
   EXPECT_TRUE(has(res.live.warnings, "exceeds the shortest waiting window")) << (res.live.warnings.empty() ? "" : res.live.warnings.front());
 }
 
+// A simulated shared channel has no live counterpart: live refuses it, naming the field,
+// rather than run the robots over the ideal channel's emulation and study another network.
+TEST(LiveScenario, ASharedWirelessChannelIsRefusedNamingTheField) {
+  study::RunConfig rc = study::load_scenario(scenario_file("paper_wifi.textproto"), {{"duration_s", "1"}});
+  try {
+    study::adapt_for_live(rc, study::live_section(rc));
+    FAIL() << "paper_wifi was taken by live";
+  } catch (const study::ScenarioError& e) {
+    EXPECT_NE(std::string(e.what()).find("network.channel.mac: dcf is a simulated shared channel"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace dmpc

@@ -252,7 +252,7 @@ def test_a_string_axis_is_drawn_as_categories_without_quotes(model_sweep, tmp_pa
     sweep_plots.report(model_sweep / "results.sqlite", tmp_path)
     c = sqlite3.connect(model_sweep / "results.sqlite")
     assert c.execute("SELECT label FROM axis_values WHERE axis = 0 ORDER BY position").fetchall() == \
-        [('"bernoulli"',), ('"gilbert_elliott"',)]  # results.sqlite keeps the quotes
+        [('bernoulli',), ('gilbert_elliott',)]  # stored bare since #29 (the figures strip an older results' quotes too)
     ax = figs["sweep_min_distance_m_vs_model"].axes[0]
     assert [t.get_text() for t in ax.get_xticklabels()] == ["bernoulli", "gilbert_elliott"]
     means = [l for l in ax.get_lines() if not l.get_label().startswith("_")]

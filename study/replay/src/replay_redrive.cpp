@@ -144,10 +144,14 @@ std::vector<LogItem> robot_history(Database& db, int robot) {
 // deliveries that come right after each record at the same instant.
 class Redrive final : public TraceSink {
  public:
-  Redrive(int robot, std::vector<LogItem> items) : robot_(robot), items_(std::move(items)) {}
+  // prefix: the log is of a run that did not finish; it may end in the middle of an
+  // engine step, so a record past its last one ends the comparison (past_end) instead of
+  // being a mismatch.
+  Redrive(int robot, std::vector<LogItem> items, bool prefix) : robot_(robot), items_(std::move(items)), prefix_(prefix) {}
   agents::Robot* r = nullptr;
   std::size_t ptr = 0;
   bool diverged = false;
+  bool past_end = false;
   std::string report;
   std::uint64_t own = 0, injected = 0;
 
@@ -169,7 +173,11 @@ class Redrive final : public TraceSink {
 
  private:
   void do_record(const TraceRecord& rec) override {
-    if (diverged || rec.node != robot_ || rec.kind == trace::MsgRx::kName || rec.kind == trace::Topology::kName) return;
+    if (diverged || past_end || rec.node != robot_ || rec.kind == trace::MsgRx::kName || rec.kind == trace::Topology::kName) return;
+    if (prefix_ && ptr >= items_.size()) {
+      past_end = true;
+      return;
+    }
     LogItem now = from_record(rec);
     if (ptr >= items_.size() || items_[ptr].type != LogItem::Type::own || !same(items_[ptr], now)) {
       diverged = true;
@@ -186,6 +194,7 @@ class Redrive final : public TraceSink {
   }
   int robot_;
   std::vector<LogItem> items_;
+  bool prefix_;
 };
 
 }  // namespace
@@ -199,7 +208,9 @@ int replay_robot(const std::string& db_path, int robot, std::ostream& out, const
   Database& db = log->db;
   if (robot < 0 || robot >= static_cast<int>(rc.start.size()))
     throw std::invalid_argument("--robot " + std::to_string(robot) + ": the run has robots 0.." + std::to_string(rc.start.size() - 1));
-  Redrive drive(robot, robot_history(db, robot));
+  // A run that did not finish (interrupted, failed, killed) logged a prefix of its events.
+  const bool prefix = !log->finished();
+  Redrive drive(robot, robot_history(db, robot), prefix);
 
   auto curve = make_curve(rc);
   Simulation sim;
@@ -229,10 +240,9 @@ int replay_robot(const std::string& db_path, int robot, std::ostream& out, const
       return 1;
     }
   }
-  // Nothing may follow the last record of a finished run's log. A run that did not finish
-  // (interrupted, failed, killed) logged a prefix of its events: the robot would go on
-  // past it, which the log cannot confirm or refute, so the comparison ends there.
-  const bool prefix = !log->finished();
+  // Nothing may follow the last record of a finished run's log. Past a prefix's last
+  // record the robot would go on, which the log cannot confirm or refute, so the
+  // comparison ends there.
   if (!drive.diverged && !prefix) sim.run();
   if (drive.diverged) {
     out << drive.report;

@@ -91,6 +91,15 @@ std::vector<LiveOverride> live_overrides(const RunConfig& rc, const LiveSection&
 }
 
 std::vector<std::string> adapt_for_live(RunConfig& rc, const LiveSection& s, const LoadOptions& options) {
+  // The live receiver emulates the ideal channel's stages (netsim/path.hpp) on top of the
+  // real network; a simulated shared channel has no live counterpart, and running without
+  // it would silently study another network.
+  if (rc.medium.radio.mac != netsim::MacKind::ideal)
+    throw ScenarioError(rc.source + ": network.channel.mac: " + std::string(netsim::to_string(rc.medium.radio.mac)) +
+                            " is a simulated shared channel, which dmpcsim live does not emulate (it emulates the ideal channel's "
+                            "range, loss and latency on real sockets): run the scenario with dmpcsim run, or set "
+                            "network.channel.mac ideal",
+                        "network.channel.mac");
   // The live rules are live_overrides' alone: applied as overrides of the effective
   // scenario, so that the typed config and its scenario text (the log's) agree.
   std::vector<Override> sets;
