@@ -64,6 +64,8 @@ else()
 endif()
 
 dmpc_test(scenario_test SOURCES scenario_test.cpp LIBS dmpc::replay dmpc::sweep dmpc::run dmpc::scenario)
+dmpc_test(scenario_channel_test SOURCES scenario_channel_test.cpp LIBS dmpc::scenario)
+target_compile_definitions(scenario_channel_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_compile_definitions(scenario_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
 add_dependencies(scenario_test dmpcsim)
 

@@ -11,6 +11,7 @@
 #include "dmpc/netsim/phy/ofdm.hpp"
 #include "dmpc/netsim/phy/path_loss.hpp"
 #include "dmpc/netsim/phy/units.hpp"
+#include "dmpc/scenario/format.hpp"
 #include "scenario_check.hpp"
 
 namespace dmpc::study::detail {
@@ -205,8 +206,9 @@ void convert_channel(const scenario::Network& n, const Check& C, RunConfig& rc) 
         const double mid = 0.5 * (lo + hi);
         (p.tx_power_dbm - pl->loss_db(mid) >= floor_dbm ? lo : hi) = mid;
       }
-      rc.warnings.push_back("network.channel.tx_power_dbm: " + num(p.tx_power_dbm) + " dBm reaches " + num(std::round(lo * 1000) / 1000) +
-                            " m (mean power " + num(floor_dbm) + " dBm), less than range_m " + num(range) +
+      const std::string reach = lo > 0 ? "reaches " + format_fixed(lo, 3) + " m" : "reaches no distance";
+      rc.warnings.push_back("network.channel.tx_power_dbm: " + num(p.tx_power_dbm) + " dBm " + reach + " (mean power " + num(floor_dbm) +
+                            " dBm), less than range_m " + num(range) +
                             " m: neighbours by the logical range beyond that can never hear each other");
     }
   }
@@ -214,8 +216,8 @@ void convert_channel(const scenario::Network& n, const Check& C, RunConfig& rc) 
     const std::uint32_t slot_bytes = r.tdma_slot_bytes ? r.tdma_slot_bytes : 512;
     const double frame_s = n_robots * (air(slot_bytes) + r.tdma_guard.seconds());
     if (frame_s > rc.timing.dt_s)
-      rc.warnings.push_back("network.channel.tdma: the TDMA frame (" + num(n_robots) + " slots of " + num(frame_s / n_robots * 1e3) +
-                            " ms = " + num(frame_s * 1e3) + " ms) is longer than dt (" + num(rc.timing.dt_s * 1e3) +
+      rc.warnings.push_back("network.channel.tdma: the TDMA frame (" + num(n_robots) + " slots of " + format_fixed(frame_s / n_robots * 1e3, 3) +
+                            " ms = " + format_fixed(frame_s * 1e3, 2) + " ms) is longer than dt (" + num(rc.timing.dt_s * 1e3) +
                             " ms): a robot cannot send even its beacon every cycle");
   }
   // The waiting windows against the airtime of one cycle's messages in one contention
@@ -224,6 +226,10 @@ void convert_channel(const scenario::Network& n, const Check& C, RunConfig& rc) 
   // + 24 per neighbour; 8 neighbours assumed). A window too short makes messages stale.
   const double per_frame_overhead = (st.timing.sifs + st.timing.slot * 2).seconds() + st.timing.slot.seconds() * r.dcf.cw / 2.0;
   const double domain = std::min(n_robots, 1.0 + 8.0);
+  // On TDMA a phase takes a whole frame whatever the messages' sizes: every robot waits for
+  // its own slot.
+  const double tdma_frame_s =
+      n_robots * (air(r.tdma_slot_bytes ? r.tdma_slot_bytes : 512) + r.tdma_guard.seconds());
   struct W {
     const char* field;
     double window_s, bytes;
@@ -231,10 +237,10 @@ void convert_channel(const scenario::Network& n, const Check& C, RunConfig& rc) 
   for (const W& w : {W{"timing.beacon_window_s", rc.timing.beacon_window.seconds(), 40},
                      W{"timing.update_window_s", rc.timing.update_window.seconds(), 40 + 24 * 8},
                      W{"timing.z_window_s", rc.timing.z_window.seconds(), 40 + 24 * 8}}) {
-    const double need = domain * (air(static_cast<std::uint64_t>(w.bytes)) + (tdma ? 0.0 : per_frame_overhead));
+    const double need = tdma ? tdma_frame_s : domain * (air(static_cast<std::uint64_t>(w.bytes)) + per_frame_overhead);
     if (w.window_s < need)
-      rc.warnings.push_back(std::string(w.field) + " " + num(w.window_s * 1e3) + " ms is shorter than the airtime " + num(need * 1e3) +
-                            " ms that " + num(domain) + " robots' messages of one phase need on " + mac +
+      rc.warnings.push_back(std::string(w.field) + " " + num(w.window_s * 1e3) + " ms is shorter than the airtime " + format_fixed(need * 1e3, 2) +
+                            " ms that " + (tdma ? "a TDMA frame of " + num(n_robots) + " slots takes" : num(domain) + " robots' messages of one phase need on " + mac) +
                             ": most of them will arrive after the window (stale)");
   }
 }
