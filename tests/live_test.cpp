@@ -752,9 +752,10 @@ TEST(LiveSection, ABadValueGivenWithSetIsBlamedOnThatSetNotOnTheFile) {
 TEST(LiveSection, AFixedComputeTimeIsReplacedByTheMeasuredOneWithItsFieldAndSaidSo) {
   // Live replaced compute_time by measured but kept compute_fixed_s, then refused that as
   // "set but ignored by measured; set compute_time: fixed too", which the user had done.
+  // --allow-lag: this checks the notes, not the machine (under the sanitizers x4 lags).
   const std::string err = temp_path("live-fixed.err");
   ASSERT_EQ(run_command(std::string(DMPCSIM_BIN) + " live " + scenario_file("paper.textproto") +
-                        " --time-scale 4 --set duration_s=0.3 --set timing.compute_time=fixed --set timing.compute_fixed_s=0.02 -q 2> " + err),
+                        " --time-scale 4 --allow-lag --set duration_s=0.3 --set timing.compute_time=fixed --set timing.compute_fixed_s=0.02 -q 2> " + err),
             0)
       << file_text(err);
   EXPECT_NE(file_text(err).find("note: compute time is the real one (timing.compute_time = measured, factor = time scale 4); "
