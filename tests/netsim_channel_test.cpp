@@ -79,7 +79,8 @@ class Saturated : public ::testing::TestWithParam<SaturatedCase> {};
 // station waits the same after a busy medium, so EIFS is off. Every node holds a frame at
 // all times (its queue is filled far beyond what the run can send).
 TEST_P(Saturated, BroadcastDeliveryMatchesBianchiWithoutBackoffDoubling) {
-  const auto [n, cw] = GetParam();
+  const int n = GetParam().n;  // not a structured binding: clang 14 cannot capture one
+  const std::uint32_t cw = GetParam().cw;
   Cluster c(n, dcf(cw, false, mac::AccessRule::ns3, mac::SlotCounting::edca));
   const int frames = 1'600'000 / n + 2'000;
   for (int i = 0; i < n; ++i)
@@ -112,7 +113,8 @@ class Burst : public ::testing::TestWithParam<BurstCase> {};
 // that every node waits the same after a busy medium. The bursts are 20 ms apart, long
 // enough for every queue to drain and every post-backoff to run out.
 TEST_P(Burst, DeliveryMatchesTheChanceThatNoOtherNodeDrewTheSameSlot) {
-  const auto [n, cw] = GetParam();
+  const int n = GetParam().n;  // not a structured binding: clang 14 cannot capture one
+  const std::uint32_t cw = GetParam().cw;
   Cluster c(n, dcf(cw, false, mac::AccessRule::always_backoff));
   const int bursts = 60'000 / n;
   for (int b = 0; b < bursts; ++b)
