@@ -246,3 +246,111 @@ TEST(Channel, AStationWhoseAccessFallsInAnotherFramesPreambleWindowTransmitsWhen
 }
 
 }  // namespace
+
+namespace {
+std::uint64_t fate_count(const Medium& m, Fate f) { return m.stats().fate[static_cast<std::size_t>(f)]; }
+}  // namespace
+
+// A sender that goes down with frames waiting (send jitter, MAC queue) transmits none of
+// them: the air stays silent and each candidate gets node_down.
+TEST(Channel, ASenderThatGoesDownWithFramesQueuedPutsNoneOnTheAir) {
+  RadioConfig r = dcf(15, true, mac::AccessRule::always_backoff);
+  r.send_jitter = Duration::nanoseconds(2'000'000);
+  Cluster c(4, r);
+  c.sim.schedule_at(Time::from_ns(5'000'000), [&c] {
+    for (int k = 0; k < 6; ++k) c.medium->broadcast(0, c.payload(300), {});  // ~0.5 ms each on the air
+    c.medium->broadcast(1, c.payload(100), {});
+  });
+  // Down 0.1 ms later: some of node 0's frames are still in their jitter, the rest queued
+  // behind the first (which may already be on the air).
+  c.sim.schedule_at(Time::from_ns(5'100'000), [&c] { c.medium->set_node_up(0, false); });
+  c.sim.run();
+  const RadioStats& s = c.medium->radio()->stats();
+  EXPECT_LE(s.frames, 2u);  // node 1's frame, and at most node 0's first
+  EXPECT_GE(s.sender_down, 5u);
+  EXPECT_EQ(s.frames + s.sender_down, 7u);
+  EXPECT_GE(fate_count(*c.medium, Fate::node_down), 5u * 3);
+}
+
+// A candidate's fate for a frame its signal never reached is judged when the frame goes on
+// the air: a receiver down then stays node_down even if it is back up before the frame ends,
+// and a link cut then is link_down.
+TEST(Channel, AnUnreachedCandidatesReasonIsJudgedAtAirTimeNotAtTheFramesEnd) {
+  RadioConfig r = dcf(15, true, mac::AccessRule::ns3);
+  Cluster c(3, r);
+  const Duration air = c.medium->radio()->airtime(1000);  // ~1.4 ms
+  ASSERT_GT(air.ns(), 1'000'000);
+  // The frame is queued at 5 ms on an idle medium and goes on the air at 5 ms + DIFS.
+  c.sim.schedule_at(Time::from_ns(5'000'000), [&c] { c.medium->broadcast(0, c.payload(1000), {}); });
+  c.sim.schedule_at(Time::from_ns(5'010'000), [&c] {  // before the air: within DIFS (34 us)
+    c.medium->set_node_up(1, false);
+  });
+  c.sim.schedule_at(Time::from_ns(5'040'000), [&c] {  // on the air now: receiver 1 back, link 0->2 cut
+    c.medium->set_node_up(1, true);
+    c.medium->set_link_up(0, 2, false);
+  });
+  c.sim.run();
+  // Node 1 was up at the broadcast (a candidate) but down when the frame went on the air.
+  EXPECT_EQ(fate_count(*c.medium, Fate::node_down), 1u);
+  EXPECT_EQ(fate_count(*c.medium, Fate::delivered), 1u);  // node 2: its link was up at air time
+  EXPECT_EQ(fate_count(*c.medium, Fate::link_down), 0u);
+}
+
+// EDCA slot counting gives the busy period's extra slot only to a counter that was running
+// when the medium turned busy: a backoff drawn during the busy period counts idle slots only.
+TEST(Channel, EdcaGivesTheBusySlotOnlyToACounterThatRanWhenTheMediumTurnedBusy) {
+  mac::DcfConfig cfg;
+  cfg.counting = mac::SlotCounting::edca;
+  cfg.cw = 1023;
+  const Duration aifs = cfg.sifs + cfg.slot * 2;
+  struct F {};
+  // Find a seed whose first two draws are >= 3 (the initial backoff and the next one).
+  for (std::uint64_t seed = 1; seed < 100; ++seed) {
+    mac::DcfMac<F> probe(cfg, seed, 0);
+    const std::uint32_t first = probe.backoff_slots();
+    probe.tx_done(Time{});
+    if (first < 3 || probe.last_draw() < 3) continue;
+    // A: the initial backoff counts from AIFS; the medium turns busy one idle slot later,
+    // while it still counts (first >= 3).
+    {
+      mac::DcfMac<F> m(cfg, seed, 0);
+      const Time busy_at = Time{} + aifs + cfg.slot;  // one idle slot counted
+      m.busy(busy_at, busy_at + Duration::nanoseconds(100'000));
+      F f;
+      ASSERT_TRUE(m.enqueue(f, busy_at));
+      const Time idle = busy_at + Duration::nanoseconds(100'000);
+      // Remaining first - 1 slots, minus the busy slot, after AIFS.
+      EXPECT_EQ(*m.next_access(), idle + cfg.sifs + cfg.slot * 2 + cfg.slot * static_cast<std::int64_t>(first - 2));
+    }
+    // B: the same, but the counter is drawn during the busy period (post-backoff of a
+    // transmission that ends inside it): no extra slot.
+    {
+      mac::DcfMac<F> m(cfg, seed, 0);
+      const Time busy_at = Time::from_ns(50'000'000);  // the initial backoff has long run out
+      m.busy(busy_at, busy_at + Duration::nanoseconds(100'000));
+      m.tx_done(busy_at + Duration::nanoseconds(10'000));  // draws the second backoff
+      const std::uint32_t drawn = m.backoff_slots();
+      ASSERT_EQ(drawn, m.last_draw());
+      F f;
+      ASSERT_TRUE(m.enqueue(f, busy_at + Duration::nanoseconds(20'000)));
+      const Time idle = busy_at + Duration::nanoseconds(100'000);
+      EXPECT_EQ(*m.next_access(), idle + cfg.sifs + cfg.slot * 2 + cfg.slot * static_cast<std::int64_t>(drawn));
+    }
+    return;
+  }
+  FAIL() << "no seed with two draws >= 3";
+}
+
+// Configurations the channel cannot run are refused when it is built or grown.
+TEST(Channel, APreambleWindowLongerThanTheShortestFrameAndALateTdmaNodeAreRefused) {
+  RadioConfig r = dcf(15, true, mac::AccessRule::ns3);
+  r.phy.preamble_detection_duration = Duration::nanoseconds(1'000'000);
+  EXPECT_THROW(Cluster(2, r), std::invalid_argument);
+
+  RadioConfig t;
+  t.mac = MacKind::tdma;
+  Cluster c(3, t);
+  c.medium->broadcast(0, c.payload(50), {});  // lays out the TDMA frame for 3 nodes
+  Count late;
+  EXPECT_THROW(c.medium->add_node({0, 0}, late), std::logic_error);
+}

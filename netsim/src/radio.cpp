@@ -4,6 +4,8 @@
 #include <cmath>
 #include <deque>
 #include <stdexcept>
+#include <string>
+#include <utility>
 
 #include "dmpc/core/rng.hpp"
 #include "dmpc/netsim/models.hpp"
@@ -95,6 +97,9 @@ struct RadioChannel::Impl {
     Frame f;
     Time start, end;
     std::vector<NodeId> reached;  // ascending
+    // Candidates the signal did not reach, with the reason as it stood when the frame went
+    // on the air (node down, link down, beyond the radius): ascending.
+    std::vector<std::pair<NodeId, Fate>> unreached;
   };
 
   Simulation& sim;
@@ -184,8 +189,21 @@ struct RadioChannel::Impl {
   void on_timer(Node& n) {
     const Time now = sim.now();
     std::optional<Frame> f = n.dcf ? n.dcf->take(now) : n.tdma->take(now);
-    if (f) transmit(n, std::move(*f));
-    else arm(n);
+    if (!f) {
+      arm(n);
+    } else if (!sink.radio_node_up(n.id)) {
+      // The sender went down while the frame waited for the air (queue, backoff, slot):
+      // it never transmits; its receivers get node_down, and the next frame waits its turn.
+      drop_sender_down(*f);
+      arm(n);
+    } else {
+      transmit(n, std::move(*f));
+    }
+  }
+
+  void drop_sender_down(const Frame& f) {
+    ++stats.sender_down;
+    for (const Candidate& c : f.cand) sink.radio_fate(f.src, c.dst, f.id, f.meta, f.bytes, f.t_sent, Fate::node_down);
   }
 
   void refuse(Frame& f) {
@@ -212,6 +230,10 @@ struct RadioChannel::Impl {
     ensure_tdma();
     Node& n = nodes[static_cast<std::size_t>(f.src)];
     const Time now = sim.now();
+    if (!sink.radio_node_up(f.src)) {  // down during the send jitter
+      drop_sender_down(f);
+      return;
+    }
     bool ok;
     if (n.dcf) ok = n.dcf->enqueue(f, now);
     else ok = n.tdma->enqueue(f, airtime_of(f.mpdu));
@@ -232,7 +254,7 @@ struct RadioChannel::Impl {
     s.phy.on_tx_start(now, end);
     if (s.dcf) s.dcf->tx(now, end);
     account(s, now, end);
-    auto* af = new AirFrame{this, std::move(f), now, end, {}};
+    auto* af = new AirFrame{this, std::move(f), now, end, {}, {}};
     // Reaches the receivers in an event of its own at this instant, after every access
     // already due now (the class comment); leaves the air at `end`.
     sim.schedule_at(now, Action{&Impl::on_air_action, af});
@@ -266,6 +288,15 @@ struct RadioChannel::Impl {
       sense(rn);
       arm(rn);
     }
+    // The candidates it did not reach, judged now, while the frame is on the air.
+    auto hit = af->reached.begin();
+    for (const Candidate& c : af->f.cand) {
+      while (hit != af->reached.end() && *hit < c.dst) ++hit;
+      if (hit != af->reached.end() && *hit == c.dst) continue;
+      af->unreached.emplace_back(c.dst, !sink.radio_node_up(c.dst)          ? Fate::node_down
+                                        : !sink.radio_link_up(src, c.dst) ? Fate::link_down
+                                                                          : Fate::below_sensitivity);
+    }
     // ns-3's PHY tells the MAC of a Wi-Fi frame only when its preamble window ends
     // (phy::PhyConfig::cca_after_detection): sense again then. The frame is still on the
     // air (airtime >= preamble > window), so `af` is alive.
@@ -292,9 +323,11 @@ struct RadioChannel::Impl {
       if (fate == Fate::collision) collided = true;
       sink.radio_fate(f.src, dst, f.id, f.meta, f.bytes, f.t_sent, fate);
     };
-    // Candidates that the signal never reached (down, link down, or beyond the radius).
+    // Candidates that the signal never reached, with the reason judged at on_air.
+    auto miss = af.unreached.begin();
     auto unreached = [&](NodeId dst) {
-      fate_to(dst, !sink.radio_node_up(dst) ? Fate::node_down : !sink.radio_link_up(f.src, dst) ? Fate::link_down : Fate::below_sensitivity);
+      while (miss != af.unreached.end() && miss->first < dst) ++miss;
+      fate_to(dst, miss != af.unreached.end() && miss->first == dst ? miss->second : Fate::below_sensitivity);
     };
     for (NodeId r : af.reached) {
       Node& rn = nodes[static_cast<std::size_t>(r)];
@@ -341,6 +374,16 @@ RadioChannel::RadioChannel(Simulation& sim, const RadioConfig& cfg, std::uint64_
   cfg_.dcf.slot = st.timing.slot;
   cfg_.dcf.sifs = st.timing.sifs;
   cfg_.dcf.eifs_minus_difs = phy::eifs(st, 2) - phy::difs(st.timing);
+  // The preamble-detection window ends while the frame is on the air (on_air relies on it):
+  // the shortest frame is the MAC overhead alone.
+  {
+    const phy::OfdmMode md = *st.mode_for_rate(cfg_.rate_bps);
+    const Duration shortest = phy::airtime(md, st.timing, cfg_.mac_overhead_bytes);
+    if (cfg_.phy.preamble_detection_duration.ns() < 0 || cfg_.phy.preamble_detection_duration >= shortest)
+      throw std::invalid_argument("RadioChannel: the preamble detection window (" +
+                                  std::to_string(cfg_.phy.preamble_detection_duration.ns()) +
+                                  " ns) must be shorter than the shortest frame's airtime (" + std::to_string(shortest.ns()) + " ns)");
+  }
   // The radius needs the path loss: build it once through a temporary Impl-free call.
   impl_ = std::make_unique<Impl>(sim, cfg_, seed, sink, 1.0);
   radius_ = bisect_radius(*this, noise_floor_dbm() - cfg_.interference_cutoff_db - 3.0 * cfg_.shadowing_sigma_db);
@@ -366,6 +409,11 @@ void RadioChannel::add_node(Point p) {
   m.grid.insert(n.cell, id);
   if (cfg_.mac == MacKind::dcf) {
     n.dcf.emplace(cfg_.dcf, m.seed, static_cast<std::uint64_t>(id));
+  } else if (cfg_.mac == MacKind::tdma && m.nodes.front().tdma) {
+    // The TDMA frame was laid out for the team at its first frame (ensure_tdma): a node
+    // that joins later has no slot. Say so rather than run a channel it cannot use.
+    throw std::logic_error("RadioChannel: TDMA needs every node before the first frame (node " + std::to_string(id) +
+                           " joined after the slots were laid out)");
   }
   ++m.epoch;
 }

@@ -224,7 +224,8 @@ void convert_channel(const scenario::Network& n, const Check& C, RunConfig& rc) 
   // domain: every robot's beacon must fit the beacon window, every robot's update the
   // update window, every z the z window (sizes: a beacon ~ 40 bytes, an update or a z ~ 40
   // + 24 per neighbour; 8 neighbours assumed). A window too short makes messages stale.
-  const double per_frame_overhead = (st.timing.sifs + st.timing.slot * 2).seconds() + st.timing.slot.seconds() * r.dcf.cw / 2.0;
+  const double per_frame_overhead =
+      (st.timing.sifs + st.timing.slot * static_cast<std::int64_t>(r.dcf.aifsn)).seconds() + st.timing.slot.seconds() * r.dcf.cw / 2.0;
   const double domain = std::min(n_robots, 1.0 + 8.0);
   // On TDMA a phase takes a whole frame whatever the messages' sizes: every robot waits for
   // its own slot.

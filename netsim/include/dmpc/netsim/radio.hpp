@@ -18,7 +18,12 @@
 //   off air     at the end of the airtime: each receiver's PHY gives the frame's outcome;
 //               a candidate receiver (a neighbour by the logical range) gets the fate
 //               delivered / collision / below_sensitivity / half_duplex / preamble_missed,
-//               or node_down if it went down meanwhile; the sender's MAC post-backoffs.
+//               or node_down if it went down meanwhile; a candidate the signal did not
+//               reach gets node_down / link_down / below_sensitivity as things stood
+//               when the frame went on the air; the sender's MAC post-backoffs.
+// A sender that goes down with frames queued (send jitter, MAC queue, backoff, TDMA slot)
+// transmits none of them: each is dropped when it would have gone on the air, node_down at
+// every candidate.
 // Propagation delay is not modelled (d/c is 3..300 ns over the ranges studied, far below a
 // 9 us slot); a signal reaches its receivers in an event at the instant it leaves, queued
 // after every channel access already due at that instant, so that two stations whose
@@ -84,6 +89,7 @@ struct RadioStats {
   std::uint64_t airtime_ns = 0;        // summed over frames
   std::uint64_t mac_queue_full = 0;    // frames refused by a MAC queue
   std::uint64_t frames_collided = 0;   // frames with at least one candidate lost to collision
+  std::uint64_t sender_down = 0;       // frames dropped because their sender went down before the air
   std::vector<std::uint64_t> busy_ns;  // per node: time sensed busy (CCA, receiving, transmitting)
 };
 

@@ -69,7 +69,7 @@ struct TrafficOptions {
   std::uint64_t seed = 1;
   Duration drain = Duration::from_seconds(1.0);  // run past T, as ns3_wifi.cc (its queue's MaxDelay is 0.5 s)
   TraceSink* trace = nullptr;                    // also receives every record (e.g. an event log)
-  bool cca_after_detection = true;               // false: CCA from a frame's first instant (the scenarios' default), an ablation
+  bool cca_after_detection = true;               // false: CCA from a frame's first instant, an ablation (the default, here and in scenarios, is ns-3's)
 };
 
 struct TrafficPair {

@@ -98,10 +98,12 @@ class DcfMac {
   // The medium notifications (see the class comment).
   void busy(Time now, Time until) {
     update_backoff(now);
+    note_busy_start(now);
     if (until > busy_end_) busy_end_ = until;
   }
   void rx_start(Time now, Time until) {
     update_backoff(now);
+    note_busy_start(now);
     if (until > rx_end_) rx_end_ = until;
   }
   void rx_end(Time now, bool ok) {
@@ -111,6 +113,7 @@ class DcfMac {
   }
   void tx(Time now, Time end) {
     update_backoff(now);
+    note_busy_start(now);
     tx_end_ = end;
     // A reception under way is aborted by the transmission (ns-3 NotifyTxStartNow).
     if (rx_end_ > now) {
@@ -159,10 +162,14 @@ class DcfMac {
     return backoff_start_ > g ? backoff_start_ : g;
   }
   // edca: the busy period that froze a running counter counts as one slot, taken at the
-  // AIFS boundary (grant - AIFS is when the medium went idle; a counter started before that
-  // was running or frozen through the busy period).
+  // AIFS boundary. Only a counter that was running (counting idle slots) when the medium
+  // turned busy earns it: not a backoff drawn during the busy period (a frame queued then,
+  // or the post-backoff of a transmission that a longer frame outlasts).
+  void note_busy_start(Time now) {
+    if (cfg_.counting == SlotCounting::edca && slots_ > 0 && !busy(now) && backoff_start_for() <= now) running_at_busy_ = true;
+  }
   std::uint32_t busy_slot() const {
-    return cfg_.counting == SlotCounting::edca && slots_ > 0 && backoff_start_ < grant_start() - aifs() ? 1u : 0u;
+    return cfg_.counting == SlotCounting::edca && slots_ > 0 && running_at_busy_ ? 1u : 0u;
   }
   Time backoff_end() const {
     return backoff_start_for() + cfg_.slot * static_cast<std::int64_t>(slots_ - busy_slot());
@@ -175,6 +182,7 @@ class DcfMac {
     const std::uint64_t elapsed = idle + extra;
     const auto n = static_cast<std::uint32_t>(elapsed < slots_ ? elapsed : slots_);
     slots_ -= n;
+    if (n > 0) running_at_busy_ = false;  // the busy slot, if any, is spent
     // The idle slots counted end here; the busy slot took no time of its own.
     backoff_start_ = bs + cfg_.slot * static_cast<std::int64_t>(n - (n >= extra ? extra : n));
   }
@@ -182,6 +190,7 @@ class DcfMac {
     last_draw_ = static_cast<std::uint32_t>(rng_.next_u64() % (static_cast<std::uint64_t>(cfg_.cw) + 1));
     slots_ = last_draw_;
     backoff_start_ = now;
+    running_at_busy_ = false;
   }
 
   DcfConfig cfg_;
@@ -191,6 +200,7 @@ class DcfMac {
   Time backoff_start_{};
   Time busy_end_{}, rx_end_{}, tx_end_{};
   bool rx_ok_ = true;
+  bool running_at_busy_ = false;  // edca: the counter ran when the medium last turned busy
 };
 
 }  // namespace dmpc::netsim::mac
