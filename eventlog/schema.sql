@@ -301,6 +301,22 @@ CREATE VIEW robot_convergence AS
   SELECT json_extract(p.value, '$.robot') AS robot, json_extract(p.value, '$.convergence_time_s') AS convergence_time_s
   FROM run, json_each(run.summary_json, '$.per_robot') p;
 
+-- The shared radio channel (network.channel.mac dcf or tdma, docs/CHANNEL.md), read from
+-- the records of its two kinds (added on 2026-12-24 without a version change: a log
+-- without them simply has no rows). air_frames: one row per frame on the air, level
+-- 'full' only; channel_cycles: per MPC cycle and robot, the channel as the robot sensed it
+-- over [cycle dt, (cycle + 1) dt), levels 'full' and 'states'.
+CREATE VIEW air_frames AS
+  SELECT seq AS event_seq, robot AS src, a AS id, (b >> 56) & 255 AS kind, (b >> 16) & 4294967295 AS cycle,
+         b & 65535 AS iteration, c AS t_start_ns, t_ns AS t_end_ns, d AS bytes_on_air,
+         CAST(v0 AS INTEGER) AS backoff_slots, CAST(v1 AS INTEGER) AS reached, CAST(v2 AS INTEGER) AS lost_to_traffic
+  FROM records WHERE kind = 'air.frame';
+
+CREATE VIEW channel_cycles AS
+  SELECT a AS cycle, robot, t_ns, b AS busy_ns, v0 AS busy_fraction, c AS frames_sent, d AS frames_collided,
+         CAST(v1 AS INTEGER) AS rx_lost_to_traffic
+  FROM records WHERE kind = 'channel.sample';
+
 -- @indexes
 -- Every table but admm is in simulation order by its primary key. After the run: states
 -- by robot (trajectories). For keyed lookups over the message tables, add one yourself:

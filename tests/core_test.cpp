@@ -670,7 +670,7 @@ TEST(TraceKinds, EveryKindHasItsOwnNameAndEveryFieldItsOwnNameAndSlot) {
       EXPECT_EQ(f.column.empty(), !own_table) << K::kName << "." << f.name;
     }
   });
-  EXPECT_EQ(kinds.size(), 12u);
+  EXPECT_EQ(kinds.size(), 14u);
 }
 
 TEST(TraceKinds, ToRecordPutsEveryFieldInItsDeclaredSlotAndFromReadsItBack) {

@@ -201,3 +201,45 @@ TEST_F(LogLevels, AnUnknownLevelOrALevelWithoutDbIsAUsageError) {
 }
 
 }  // namespace
+
+// The shared radio channel's rows (docs/EVENTLOG.md): one air.frame per frame at level
+// full, in agreement with the messages and with the per-cycle channel.sample rows, which
+// both full and states keep, the same.
+TEST(ChannelRows, FramesAgreeWithTheMessagesAndTheCycleRowsAndStatesKeepsOnlyTheCycleRows) {
+  const std::string full = temp_path("wifi-full.sqlite"), states = temp_path("wifi-states.sqlite");
+  for (const auto& [path, level] : {std::pair{full, "full"}, std::pair{states, "states"}}) {
+    const Output o = dmpcsim("run " + std::string(DMPC_SOURCE_DIR) + "/scenarios/paper_wifi.textproto --set duration_s=3 --quiet --db " +
+                             path + " --db-level " + level);
+    ASSERT_EQ(o.status, 0) << o.text;
+  }
+  {
+    Database db(full, Database::Mode::read_only);
+    // Every broadcast went on the air once (no sender was down, no queue was full).
+    EXPECT_EQ(count(db, "SELECT count(*) FROM air_frames"), count(db, "SELECT count(*) FROM broadcasts"));
+    EXPECT_EQ(count(db, "SELECT count(*) FROM air_frames a JOIN broadcasts b ON b.id = a.id "
+                        "WHERE b.src <> a.src OR b.cycle <> a.cycle OR b.kind <> a.kind OR a.t_start_ns < b.t_ns"), 0);
+    EXPECT_EQ(count(db, "SELECT count(*) FROM air_frames WHERE bytes_on_air <> (SELECT size_bytes FROM broadcasts b WHERE b.id = air_frames.id) + 36"), 0);
+    EXPECT_EQ(count(db, "SELECT count(*) FROM air_frames WHERE backoff_slots NOT BETWEEN 0 AND 15 OR t_end_ns <= t_start_ns"), 0);
+    EXPECT_GT(count(db, "SELECT count(*) FROM air_frames WHERE backoff_slots > 0"), 0);
+    // The frames' neighbours lost to the traffic are the decisions collision and preamble_missed.
+    EXPECT_EQ(count(db, "SELECT sum(lost_to_traffic) FROM air_frames"),
+              count(db, "SELECT count(*) FROM receptions r JOIN fates f ON f.fate = r.fate WHERE f.name IN ('collision', 'preamble_missed')"));
+    EXPECT_GT(count(db, "SELECT sum(lost_to_traffic) FROM air_frames"), 0);
+    // A cycle row counts the frames that went on the air in its cycle, and those of them lost.
+    EXPECT_EQ(count(db, "SELECT count(*) FROM (SELECT t_start_ns / 100000000 AS c, src, count(*) AS n FROM air_frames GROUP BY 1, 2) a "
+                        "LEFT JOIN channel_cycles k ON k.cycle = a.c AND k.robot = a.src WHERE k.frames_sent IS NOT a.n"), 0);
+    EXPECT_EQ(count(db, "SELECT sum(frames_sent) FROM channel_cycles"), count(db, "SELECT count(*) FROM air_frames"));
+    EXPECT_EQ(count(db, "SELECT sum(frames_collided) FROM channel_cycles"), count(db, "SELECT count(*) FROM air_frames WHERE lost_to_traffic > 0"));
+    EXPECT_EQ(count(db, "SELECT count(*) FROM channel_cycles"), 30 * 8);
+    EXPECT_EQ(count(db, "SELECT count(*) FROM channel_cycles WHERE busy_fraction <= 0 OR busy_fraction > 1 OR busy_ns <> CAST(round(busy_fraction * 1e8) AS INTEGER)"), 0);
+  }
+  Database s(states, Database::Mode::read_only);
+  EXPECT_EQ(count(s, "SELECT count(*) FROM air_frames"), 0);
+  Database db(full, Database::Mode::read_only);
+  db.exec("ATTACH '" + states + "' AS l");
+  EXPECT_EQ(count(db, "SELECT count(*) FROM (SELECT * FROM channel_cycles EXCEPT SELECT * FROM l.channel_cycles)"), 0);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM l.channel_cycles"), 30 * 8);
+  std::error_code ec;
+  for (const auto& p : {full, states})
+    for (const char* x : {"", "-wal", "-shm"}) std::filesystem::remove(p + x, ec);
+}

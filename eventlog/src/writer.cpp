@@ -95,6 +95,10 @@ bool EventLogWriter::Impl::counted(const TraceRecord& r) {
     ++skipped_;
     return true;
   }
+  if (trace::same_text(r.kind, trace::AirFrame::kName)) {  // summed per period in channel.sample, which is kept
+    ++skipped_;
+    return true;
+  }
   if (skipped_ > 0) {
     TraceRecord skip;
     skip.kind = kSkipped;

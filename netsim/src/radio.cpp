@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "dmpc/core/rng.hpp"
+#include "dmpc/core/trace_kinds.hpp"
 #include "dmpc/netsim/models.hpp"
 #include "dmpc/netsim/phy/table_error_rate.hpp"
 #include "dmpc/netsim/phy/units.hpp"
@@ -33,6 +34,7 @@ struct Frame {
   Bytes bytes;
   Time t_sent{};
   std::uint32_t mpdu = 0;
+  std::uint32_t backoff = 0;    // the backoff slots it waited out (set when the MAC lets it go)
   std::vector<Candidate> cand;  // by dst, ascending
 };
 
@@ -91,6 +93,9 @@ struct RadioChannel::Impl {
     std::uint64_t busy_ns = 0;
     std::vector<Near> near;
     std::uint64_t near_epoch = 0;
+    // This sample period's counts (channel.sample), and the busy total at its start.
+    std::int64_t sent = 0, collided = 0, rx_lost = 0;
+    std::uint64_t busy_at_sample = 0;
   };
   struct AirFrame {
     Impl* impl;
@@ -156,6 +161,44 @@ struct RadioChannel::Impl {
     }
   }
 
+  // The node's busy time so far (the union of what it sensed), up to `now`.
+  static std::uint64_t busy_total(const Node& n, Time now) {
+    const Time to = std::min(n.busy_to, now);
+    return n.busy_ns + static_cast<std::uint64_t>(std::max<std::int64_t>(0, (to - n.busy_from).ns()));
+  }
+
+  // channel.sample: at the end of each sample period, every node's view of it, in id order.
+  std::int64_t period_index = 0;
+  static void sample_action(void* p, bool run) {
+    if (run) static_cast<Impl*>(p)->sample();
+  }
+  void sample() {
+    const Time now = sim.now();
+    const double period_ns = static_cast<double>(cfg.sample_period.ns());
+    for (Node& n : nodes) {
+      const std::uint64_t total = busy_total(n, now);
+      const auto busy = static_cast<std::int64_t>(total - n.busy_at_sample);
+      sink.radio_trace(trace::to_record(trace::ChannelSample{.node = n.id,
+                                                             .period = period_index,
+                                                             .busy_ns = busy,
+                                                             .frames_sent = n.sent,
+                                                             .frames_collided = n.collided,
+                                                             .busy_fraction = static_cast<double>(busy) / period_ns,
+                                                             .rx_lost_to_traffic = static_cast<double>(n.rx_lost)},
+                                        now));
+      n.busy_at_sample = total;
+      n.sent = n.collided = n.rx_lost = 0;
+    }
+    ++period_index;
+    schedule_sample();
+  }
+  void schedule_sample() {
+    if (cfg.sample_period.ns() <= 0) return;
+    const Time next = Time{} + cfg.sample_period * (period_index + 1);
+    if (next > cfg.sample_until) return;
+    sim.schedule_at(next, Action{&Impl::sample_action, this});
+  }
+
   // The node's PHY has changed: tell its MAC how long the medium stays busy.
   void sense(Node& n) {
     const Time now = sim.now();
@@ -189,6 +232,7 @@ struct RadioChannel::Impl {
   void on_timer(Node& n) {
     const Time now = sim.now();
     std::optional<Frame> f = n.dcf ? n.dcf->take(now) : n.tdma->take(now);
+    if (f && n.dcf) f->backoff = n.dcf->taken_backoff_slots();
     if (!f) {
       arm(n);
     } else if (!sink.radio_node_up(n.id)) {
@@ -249,6 +293,7 @@ struct RadioChannel::Impl {
     const Duration dur = airtime_of(f.mpdu);
     const Time end = now + dur;
     ++stats.frames;
+    ++s.sent;
     stats.bytes_on_air += f.mpdu;
     stats.airtime_ns += static_cast<std::uint64_t>(dur.ns());
     s.phy.on_tx_start(now, end);
@@ -318,9 +363,12 @@ struct RadioChannel::Impl {
     const Time now = sim.now();
     const Frame& f = af.f;
     auto cand = f.cand.begin();
-    bool collided = false;
+    std::int64_t lost = 0;  // candidates lost to the traffic: collision or preamble_missed
     auto fate_to = [&](NodeId dst, Fate fate) {
-      if (fate == Fate::collision) collided = true;
+      if (fate == Fate::collision || fate == Fate::preamble_missed) {
+        ++lost;
+        ++nodes[static_cast<std::size_t>(dst)].rx_lost;
+      }
       sink.radio_fate(f.src, dst, f.id, f.meta, f.bytes, f.t_sent, fate);
     };
     // Candidates that the signal never reached, with the reason judged at on_air.
@@ -345,8 +393,20 @@ struct RadioChannel::Impl {
       arm(rn);
     }
     while (cand != f.cand.end()) unreached((cand++)->dst);
-    if (collided) ++stats.frames_collided;
     Node& s = nodes[static_cast<std::size_t>(f.src)];
+    if (lost > 0) {
+      ++stats.frames_collided;
+      ++s.collided;
+    }
+    sink.radio_trace(trace::to_record(trace::AirFrame{.src = f.src,
+                                                      .id = static_cast<std::int64_t>(f.id),
+                                                      .label = f.meta,
+                                                      .start = af.start,
+                                                      .bytes_on_air = f.mpdu,
+                                                      .backoff_slots = static_cast<double>(f.backoff),
+                                                      .reached = static_cast<double>(af.reached.size()),
+                                                      .lost_to_traffic = static_cast<double>(lost)},
+                                      now));
     if (s.dcf) s.dcf->tx_done(now);
     sense(s);
     arm(s);
@@ -389,6 +449,7 @@ RadioChannel::RadioChannel(Simulation& sim, const RadioConfig& cfg, std::uint64_
   radius_ = bisect_radius(*this, noise_floor_dbm() - cfg_.interference_cutoff_db - 3.0 * cfg_.shadowing_sigma_db);
   impl_->radius = radius_;
   impl_->grid = SpatialHash<NodeId>(radius_);
+  impl_->schedule_sample();
 }
 
 RadioChannel::~RadioChannel() = default;
@@ -431,7 +492,7 @@ void RadioChannel::moved(NodeId id, Point p) {
 void RadioChannel::send(NodeId src, std::uint64_t id, std::uint64_t seq, MessageMeta meta, Bytes bytes, Time t_sent,
                         std::vector<Candidate> candidates) {
   Impl& m = *impl_;
-  Frame f{id, seq, src, meta, std::move(bytes), t_sent, 0, std::move(candidates)};
+  Frame f{id, seq, src, meta, std::move(bytes), t_sent, 0, 0, std::move(candidates)};
   f.mpdu = static_cast<std::uint32_t>(f.bytes->size() + cfg_.mac_overhead_bytes);
   if (cfg_.send_jitter.ns() > 0) {
     RngStream r(m.seed, stream_key("send_jitter", static_cast<std::uint64_t>(src)), seq);
@@ -445,11 +506,7 @@ void RadioChannel::send(NodeId src, std::uint64_t id, std::uint64_t seq, Message
 const RadioStats& RadioChannel::stats() const {
   Impl& m = *impl_;
   m.stats.busy_ns.assign(m.nodes.size(), 0);
-  for (std::size_t i = 0; i < m.nodes.size(); ++i) {
-    const auto& n = m.nodes[i];
-    const Time to = std::min(n.busy_to, m.sim.now());
-    m.stats.busy_ns[i] = n.busy_ns + static_cast<std::uint64_t>(std::max<std::int64_t>(0, (to - n.busy_from).ns()));
-  }
+  for (std::size_t i = 0; i < m.nodes.size(); ++i) m.stats.busy_ns[i] = Impl::busy_total(m.nodes[i], m.sim.now());
   return m.stats;
 }
 

@@ -188,6 +188,8 @@ TrafficResult run_traffic(const Workload& w, const TrafficOptions& opt) {
   PairCounter counter(n, opt.trace);
   MediumConfig mc = ns3_medium_config(w.mpdu_bytes, opt.seed);
   mc.radio.phy.cca_after_detection = opt.cca_after_detection;
+  mc.radio.sample_period = Duration::from_seconds(0.1);  // channel.sample every 100 ms of the workload
+  mc.radio.sample_until = w.duration;
   Medium medium(sim, mc, counter);
   std::vector<Discard> boxes(n);
   for (std::size_t i = 0; i < n; ++i) medium.add_node(w.nodes[i].pos, boxes[i]);

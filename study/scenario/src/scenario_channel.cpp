@@ -184,6 +184,9 @@ void convert_channel(const scenario::Network& n, const Check& C, RunConfig& rc) 
     r.tdma_slot_bytes = static_cast<std::uint32_t>(C.count(ch("tdma", "slot_bytes"), c.tdma().slot_bytes(), 1, 4095, "bytes", false));
   }
   if (c.has_send_jitter_s()) r.send_jitter = C.duration(ch("send_jitter_s"), c.send_jitter_s(), 0, 10);
+  // channel.sample records, one per robot and MPC cycle (docs/EVENTLOG.md).
+  r.sample_period = rc.timing.dt;
+  r.sample_until = Time{} + rc.timing.dt * rc.timing.cycles;
 
   // Combinations that make a study meaningless: warnings (docs/CHANNEL.md, "Warnings").
   const phy::OfdmMode mode = *st.mode_for_rate(r.rate_bps);

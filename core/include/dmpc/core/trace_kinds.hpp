@@ -274,6 +274,55 @@ struct MsgFuture {
   }};
 };
 
+// A frame left the shared radio channel (netsim RadioChannel, mac dcf or tdma), at the end
+// of its airtime (the record's time). Level 'full' only: at 'states' the frames are
+// summed in channel.sample instead.
+struct AirFrame {
+  static constexpr std::string_view kName = "air.frame";
+  static constexpr LogTable kTable = LogTable::records, kAlso = LogTable::none;
+  std::int32_t src = -1;
+  std::int64_t id = 0;            // the message (msg.tx id)
+  MessageLabel label;             // its kind, cycle, iteration
+  Time start;                     // on the air from start to the record's time
+  std::int64_t bytes_on_air = 0;  // the MPDU: the message, the MAC header and the FCS
+  double backoff_slots = 0;       // the backoff slots it waited out (0: immediate access or TDMA)
+  double reached = 0;             // nodes its signal reached (within the interference radius, up)
+  double lost_to_traffic = 0;     // neighbours that lost it to collision or preamble_missed
+  static constexpr std::array<Field<AirFrame>, 8> kFields{{
+      {"src", "", Slot::node, &AirFrame::src, ""},
+      {"id", "", Slot::a, &AirFrame::id, ""},
+      {"label", "", Slot::b, &AirFrame::label, ""},
+      {"start", "ns", Slot::c, &AirFrame::start, ""},
+      {"bytes_on_air", "B", Slot::d, &AirFrame::bytes_on_air, ""},
+      {"backoff_slots", "", Slot::v0, &AirFrame::backoff_slots, ""},
+      {"reached", "", Slot::v1, &AirFrame::reached, ""},
+      {"lost_to_traffic", "", Slot::v2, &AirFrame::lost_to_traffic, ""},
+  }};
+};
+
+// One node's view of the shared radio channel over one sample period (the MPC cycle in a
+// run: [cycle dt, (cycle + 1) dt)), recorded at the period's end, node by node.
+struct ChannelSample {
+  static constexpr std::string_view kName = "channel.sample";
+  static constexpr LogTable kTable = LogTable::records, kAlso = LogTable::none;
+  std::int32_t node = -1;
+  std::int64_t period = 0;            // the period's index (the cycle)
+  std::int64_t busy_ns = 0;           // time the node sensed the medium busy (CCA, receiving, sending)
+  std::int64_t frames_sent = 0;       // frames it put on the air
+  std::int64_t frames_collided = 0;   // of those, frames a neighbour lost to collision or preamble_missed
+  double busy_fraction = 0;           // busy_ns / the period
+  double rx_lost_to_traffic = 0;      // frames of neighbours this node lost to collision or preamble_missed
+  static constexpr std::array<Field<ChannelSample>, 7> kFields{{
+      {"node", "", Slot::node, &ChannelSample::node, ""},
+      {"period", "", Slot::a, &ChannelSample::period, ""},
+      {"busy_ns", "ns", Slot::b, &ChannelSample::busy_ns, ""},
+      {"frames_sent", "", Slot::c, &ChannelSample::frames_sent, ""},
+      {"frames_collided", "", Slot::d, &ChannelSample::frames_collided, ""},
+      {"busy_fraction", "", Slot::v0, &ChannelSample::busy_fraction, ""},
+      {"rx_lost_to_traffic", "", Slot::v1, &ChannelSample::rx_lost_to_traffic, ""},
+  }};
+};
+
 // Calls f(std::type_identity<K>{}) for every kind, in this order.
 template <class F>
 constexpr void for_each_kind(F&& f) {
@@ -289,6 +338,8 @@ constexpr void for_each_kind(F&& f) {
   f(std::type_identity<RobotRestart>{});
   f(std::type_identity<MsgFuture>{});
   f(std::type_identity<CycleEnd>{});
+  f(std::type_identity<AirFrame>{});
+  f(std::type_identity<ChannelSample>{});
 }
 
 // The table of a kind by name (records for a kind not declared here).

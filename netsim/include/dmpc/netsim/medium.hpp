@@ -165,6 +165,7 @@ class Medium final : public Transport, public RadioChannel::Sink {
   void radio_fate(NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, const Bytes& bytes, Time t_sent, Fate f) override;
   bool radio_node_up(NodeId n) const override { return node_up(n); }
   bool radio_link_up(NodeId from, NodeId to) const override { return link_up(from, to); }
+  void radio_trace(const TraceRecord& r) override { trace_.record(r); }
   const std::vector<Node::Near>& near(NodeId src);
 
   Simulation& sim_;

@@ -20,7 +20,9 @@
 //               delivered / collision / below_sensitivity / half_duplex / preamble_missed,
 //               or node_down if it went down meanwhile; a candidate the signal did not
 //               reach gets node_down / link_down / below_sensitivity as things stood
-//               when the frame went on the air; the sender's MAC post-backoffs.
+//               when the frame went on the air; the sender's MAC post-backoffs; an
+//               air.frame record (trace_kinds.hpp) gives the frame's time on the air,
+//               bytes, backoff and the neighbours it lost to the traffic.
 // A sender that goes down with frames queued (send jitter, MAC queue, backoff, TDMA slot)
 // transmits none of them: each is dropped when it would have gone on the air, node_down at
 // every candidate.
@@ -42,6 +44,7 @@
 
 #include "dmpc/core/simulation.hpp"
 #include "dmpc/core/spatial_hash.hpp"
+#include "dmpc/core/trace.hpp"
 #include "dmpc/netsim/mac/dcf.hpp"
 #include "dmpc/netsim/mac/tdma.hpp"
 #include "dmpc/netsim/phy/error_rate.hpp"
@@ -80,6 +83,11 @@ struct RadioConfig {
   Duration tdma_guard = Duration::nanoseconds(10'000);
   std::uint32_t tdma_slot_bytes = 0;            // payload bytes a slot holds; 0: 512
   Duration send_jitter{};                       // uniform [0, send_jitter) before the MAC
+  // channel.sample records: every node's busy time and frame counts over [k P, (k + 1) P),
+  // recorded at (k + 1) P for every (k + 1) P <= sample_until (a run: P = dt, until the
+  // end). 0: none.
+  Duration sample_period{};
+  Time sample_until{};
 };
 
 // What the channel measured, for the summary.
@@ -109,6 +117,8 @@ class RadioChannel {
     virtual void radio_fate(NodeId src, NodeId dst, std::uint64_t id, MessageMeta meta, const Bytes& bytes, Time t_sent,
                             Fate f) = 0;
     virtual bool radio_node_up(NodeId n) const = 0;
+    // The channel's own records (air.frame at each frame's end, channel.sample).
+    virtual void radio_trace(const TraceRecord& r) = 0;
     virtual bool radio_link_up(NodeId from, NodeId to) const = 0;
   };
 

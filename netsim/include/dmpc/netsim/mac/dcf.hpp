@@ -91,6 +91,7 @@ class DcfMac {
         backoff_start_ = now + aifs();  // immediate access once the medium stays idle for AIFS
       }
     }
+    if (queue_.empty()) head_slots_ = slots_;  // what this frame will wait out, as things stand
     queue_.push_back(std::move(f));
     return true;
   }
@@ -122,7 +123,10 @@ class DcfMac {
     }
   }
   // The transmission that tx() announced has ended: post-backoff.
-  void tx_done(Time now) { generate_backoff(now); }
+  void tx_done(Time now) {
+    generate_backoff(now);
+    head_slots_ = slots_;  // the next frame in the queue, if any, waits out this draw
+  }
 
   // When the head of the queue may go out if nothing changes: nullopt with an empty queue.
   std::optional<Time> next_access() const {
@@ -136,8 +140,12 @@ class DcfMac {
     if (queue_.empty() || backoff_end() > now) return std::nullopt;
     Frame f = std::move(queue_.front());
     queue_.pop_front();
+    taken_slots_ = head_slots_;
     return f;
   }
+  // The backoff slots the frame take() last returned waited out: the draw it counted down
+  // (the rest of a post-backoff, when it found one running), 0 for an immediate access.
+  std::uint32_t taken_backoff_slots() const { return taken_slots_; }
 
   bool busy(Time now) const { return busy_end_ > now || rx_end_ > now || tx_end_ > now; }
   std::size_t queued() const { return queue_.size(); }
@@ -196,7 +204,7 @@ class DcfMac {
   DcfConfig cfg_;
   RngStream rng_;
   std::deque<Frame> queue_;
-  std::uint32_t slots_ = 0, last_draw_ = 0;
+  std::uint32_t slots_ = 0, last_draw_ = 0, head_slots_ = 0, taken_slots_ = 0;
   Time backoff_start_{};
   Time busy_end_{}, rx_end_{}, tx_end_{};
   bool rx_ok_ = true;
