@@ -6,7 +6,10 @@
 
 #include <cmath>
 #include <memory>
+#include <map>
 #include <numbers>
+#include <optional>
+#include <tuple>
 
 #include "dmpc/core/simulation.hpp"
 #include "dmpc/core/trace.hpp"
@@ -81,16 +84,25 @@ class Saturated : public ::testing::TestWithParam<SaturatedCase> {};
 TEST_P(Saturated, BroadcastDeliveryMatchesBianchiWithoutBackoffDoubling) {
   const int n = GetParam().n;  // not a structured binding: clang 14 cannot capture one
   const std::uint32_t cw = GetParam().cw;
-  Cluster c(n, dcf(cw, false, mac::AccessRule::ns3, mac::SlotCounting::edca));
-  const int frames = 1'600'000 / n + 2'000;
-  for (int i = 0; i < n; ++i)
-    for (int k = 0; k < frames; ++k) c.medium->broadcast(i, c.payload(100), {});
-  // Stop while every queue still holds frames (a frame takes >= 242 us on the air + DIFS).
+  // Pooled over four seeds: one seed's delivery has a standard deviation of about 1 %
+  // relative at n = 20 (measured over seeds 1..7: -2.0 .. +1.5 %), so that a single seed
+  // would miss 2 % now and then by chance alone; four put 2 % at about 4 sigma.
+  std::uint64_t delivered = 0, decided = 0, frames_on_air = 0;
+  for (std::uint64_t seed : {1, 2, 3, 4}) {
+    Cluster c(n, dcf(cw, false, mac::AccessRule::ns3, mac::SlotCounting::edca), seed);
+    const int frames = 800'000 / n + 1'000;
+    for (int i = 0; i < n; ++i)
+      for (int k = 0; k < frames; ++k) c.medium->broadcast(i, c.payload(100), {});
+    // Stop while every queue still holds frames (a frame takes >= 242 us on the air + DIFS).
+    c.sim.run_until(Time::from_ns(static_cast<std::int64_t>(frames * 0.5 * 250e3)));
+    for (auto v : c.medium->stats().fate) decided += v;
+    delivered += c.medium->stats().fate[0];
+    frames_on_air += c.medium->radio()->stats().frames;
+  }
   const double tau = 2.0 / (cw + 2.0);
   const double expected = std::pow(1 - tau, n - 1);
-  c.sim.run_until(Time::from_ns(static_cast<std::int64_t>(frames * 0.5 * 250e3)));
-  const double got = c.delivery();
-  EXPECT_NEAR(got, expected, 0.02 * expected) << "got " << got << " expected " << expected << " n " << n << " cw " << cw << " frames " << c.medium->radio()->stats().frames;
+  const double got = static_cast<double>(delivered) / static_cast<double>(decided);
+  EXPECT_NEAR(got, expected, 0.02 * expected) << "got " << got << " expected " << expected << " n " << n << " cw " << cw << " frames " << frames_on_air;
 }
 
 INSTANTIATE_TEST_SUITE_P(Channel, Saturated,
@@ -308,7 +320,7 @@ TEST(Channel, EdcaGivesTheBusySlotOnlyToACounterThatRanWhenTheMediumTurnedBusy) 
   for (std::uint64_t seed = 1; seed < 100; ++seed) {
     mac::DcfMac<F> probe(cfg, seed, 0);
     const std::uint32_t first = probe.backoff_slots();
-    probe.tx_done(Time{});
+    probe.tx_done(Time{}, 0);
     if (first < 3 || probe.last_draw() < 3) continue;
     // A: the initial backoff counts from AIFS; the medium turns busy one idle slot later,
     // while it still counts (first >= 3).
@@ -317,7 +329,7 @@ TEST(Channel, EdcaGivesTheBusySlotOnlyToACounterThatRanWhenTheMediumTurnedBusy) 
       const Time busy_at = Time{} + aifs + cfg.slot;  // one idle slot counted
       m.busy(busy_at, busy_at + Duration::nanoseconds(100'000));
       F f;
-      ASSERT_TRUE(m.enqueue(f, busy_at));
+      ASSERT_TRUE(m.enqueue(f, busy_at, 0));
       const Time idle = busy_at + Duration::nanoseconds(100'000);
       // Remaining first - 1 slots, minus the busy slot, after AIFS.
       EXPECT_EQ(*m.next_access(), idle + cfg.sifs + cfg.slot * 2 + cfg.slot * static_cast<std::int64_t>(first - 2));
@@ -328,11 +340,11 @@ TEST(Channel, EdcaGivesTheBusySlotOnlyToACounterThatRanWhenTheMediumTurnedBusy) 
       mac::DcfMac<F> m(cfg, seed, 0);
       const Time busy_at = Time::from_ns(50'000'000);  // the initial backoff has long run out
       m.busy(busy_at, busy_at + Duration::nanoseconds(100'000));
-      m.tx_done(busy_at + Duration::nanoseconds(10'000));  // draws the second backoff
+      m.tx_done(busy_at + Duration::nanoseconds(10'000), 0);  // draws the second backoff
       const std::uint32_t drawn = m.backoff_slots();
       ASSERT_EQ(drawn, m.last_draw());
       F f;
-      ASSERT_TRUE(m.enqueue(f, busy_at + Duration::nanoseconds(20'000)));
+      ASSERT_TRUE(m.enqueue(f, busy_at + Duration::nanoseconds(20'000), 1));
       const Time idle = busy_at + Duration::nanoseconds(100'000);
       EXPECT_EQ(*m.next_access(), idle + cfg.sifs + cfg.slot * 2 + cfg.slot * static_cast<std::int64_t>(drawn));
     }
@@ -353,4 +365,74 @@ TEST(Channel, APreambleWindowLongerThanTheShortestFrameAndALateTdmaNodeAreRefuse
   c.medium->broadcast(0, c.payload(50), {});  // lays out the TDMA frame for 3 nodes
   Count late;
   EXPECT_THROW(c.medium->add_node({0, 0}, late), std::logic_error);
+}
+
+namespace {
+// Keys by (src, kind, cycle, iteration), as a recorded log gives them (replay).
+struct KeyOracle final : FateOracle {
+  std::map<std::tuple<NodeId, std::uint32_t, std::uint32_t, std::uint32_t>, std::uint64_t> keys;
+  std::optional<RecordedFate> do_lookup(NodeId, NodeId, MessageMeta) const override { return std::nullopt; }
+  std::optional<std::uint64_t> do_recorded_key(NodeId src, MessageMeta m) const override {
+    const auto it = keys.find({src, m.kind, m.cycle, m.iteration});
+    return it == keys.end() ? std::nullopt : std::optional(it->second);
+  }
+};
+
+// A faded link, no contention: node 0 sends one message every 10 ms to node 1, 40 m away,
+// with Rayleigh fading (about a third are lost below the -82 dBm preamble threshold) and
+// 2 ms of send jitter. Returns, per message (by its iteration), the delivery delay or -1.
+std::map<std::uint32_t, std::int64_t> faded_link(int extra_first, const FateOracle* oracle) {
+  RadioConfig r = dcf(15, true, mac::AccessRule::always_backoff);
+  r.phy.rule = phy::DecisionRule::error_model;
+  r.fading = FadingKind::rayleigh;
+  r.send_jitter = Duration::nanoseconds(2'000'000);
+  Simulation sim;
+  NullSink trace;
+  MediumConfig mc;
+  mc.range.range = 100;
+  mc.seed = 11;
+  mc.radio = r;
+  Medium m(sim, mc, trace);
+  if (oracle) m.set_oracle(oracle);
+  struct Log final : Receiver {
+    std::map<std::uint32_t, std::int64_t> delay;
+    Simulation* sim;
+    void on_receive(const Delivery& d) override {
+      if (d.meta.kind == 1) delay[d.meta.iteration] = (sim->now() - d.t_sent).ns();
+    }
+  } log;
+  log.sim = &sim;
+  Count quiet;
+  m.add_node({0, 0}, quiet);
+  m.add_node({40, 0}, log);
+  const Bytes b = std::make_shared<const std::string>(100, 'x');
+  int k = 0;
+  for (int e = 0; e < extra_first; ++e, ++k)  // messages the other run never sent (kind 2)
+    sim.schedule_at(Time::from_ns(10'000'000LL * (k + 1)), [&m, b, e] { m.broadcast(0, b, MessageMeta{2, 0, static_cast<std::uint32_t>(e)}); });
+  for (std::uint32_t i = 0; i < 200; ++i, ++k)
+    sim.schedule_at(Time::from_ns(10'000'000LL * (k + 1)), [&m, b, i] { m.broadcast(0, b, MessageMeta{1, 0, i}); });
+  sim.run();
+  std::map<std::uint32_t, std::int64_t> out;
+  for (std::uint32_t i = 0; i < 200; ++i) out[i] = log.delay.contains(i) ? log.delay[i] : -1;
+  return out;
+}
+}  // namespace
+
+// Replay on a radio channel: a broadcast given its recorded key draws the recorded send
+// jitter, backoff, fading and reception uniform. Run B sends 37 messages that run A never
+// sent before the 200 they share, which shifts B's message counter: without the keys B's
+// shared messages meet other draws; with A's keys imposed, exactly A's.
+TEST(Channel, ABroadcastGivenItsRecordedKeyDrawsTheRecordedJitterBackoffAndFading) {
+  const auto a = faded_link(0, nullptr);
+  std::size_t lost = 0;
+  for (const auto& [i, d] : a) lost += d < 0;
+  ASSERT_GT(lost, 20u);
+  ASSERT_LT(lost, 180u);
+  const auto shifted = faded_link(37, nullptr);
+  std::size_t differ = 0;
+  for (const auto& [i, d] : a) differ += shifted.at(i) != d;
+  EXPECT_GT(differ, 100u) << "another counter, other draws";
+  KeyOracle keys;
+  for (std::uint32_t i = 0; i < 200; ++i) keys.keys[{0, 1, 0, i}] = i;  // A's counter: message i was A's i-th
+  EXPECT_EQ(faded_link(37, &keys), a);
 }

@@ -97,6 +97,9 @@ TEST(NetworkFromLog, UnchangedControllerReproducesTheRunExactlyUnderEveryNetwork
   const std::vector<std::pair<std::string, std::vector<study::Override>>> cases{
       {"paper_burst.textproto", {{"duration_s", "3"}}},
       {"paper_latency.textproto", {{"duration_s", "3"}}},
+      // A shared radio channel: every broadcast gets its recorded key, so the send jitter,
+      // backoffs, fading and reception draws are the recorded ones (docs/REPLAY.md).
+      {"paper_wifi.textproto", {{"duration_s", "3"}, {"network.channel.fading.model", "\"rayleigh\""}}},
       {"paper_loss10.textproto",
        {{"duration_s", "3"}, {"network.bandwidth_bps", "40000"}, {"network.queue_limit", "4"},
         {"network.latency", "{base_s: 0.002 jitter: \"uniform\" jitter_s: 0.001}"}}},
@@ -113,7 +116,7 @@ TEST(NetworkFromLog, UnchangedControllerReproducesTheRunExactlyUnderEveryNetwork
     const std::uint64_t loss_stage = a.messages.fate[0] + a.messages.fate[2] + a.messages.fate[3] +
                                      a.messages.fate[static_cast<std::size_t>(netsim::Fate::node_down)];
     EXPECT_LE(b.imposed_fates, loss_stage) << file << ": only loss-stage decisions are imposed";
-    EXPECT_GT(b.imposed_fates, 0u) << file;
+    if (file != "paper_wifi.textproto") EXPECT_GT(b.imposed_fates, 0u) << file;  // no loss model there: the air decides
     std::filesystem::remove(path);
   }
 }
@@ -162,4 +165,27 @@ TEST(NetworkFromLog, ChangedControllerKeepsTheRangeOfItsOwnGeometryAndTheRecorde
   EXPECT_GT(geometry_differs, 0u) << "the test must exercise pairs whose range differs between A and B";
   std::filesystem::remove(pa);
   std::filesystem::remove(pb);
+}
+
+TEST(NetworkFromLog, OnARadioChannelEveryRecordedBroadcastKeepsItsSendersMessageCounterAsItsKey) {
+  // The key a re-run's broadcast gets (netsim::FateOracle::recorded_key) is the recorded
+  // broadcast's sender counter: its place among its sender's broadcasts. A broadcast the
+  // recorded run never made has none.
+  const std::string path = temp_path("wifi.sqlite");
+  run_logged(study::load_scenario(scenario_file("paper_wifi.textproto"), {{"duration_s", "2"}}), path);
+  const study::RecordedNetwork rec(path);
+  Database db(path, Database::Mode::read_only);
+  Statement q(db, "SELECT src, kind, cycle, iteration FROM broadcasts ORDER BY event_seq");
+  std::map<int, std::uint64_t> counter;
+  std::size_t n = 0;
+  while (q.step()) {
+    const auto src = static_cast<netsim::NodeId>(q.get_int(0));
+    const netsim::MessageMeta m{static_cast<std::uint32_t>(q.get_int(1)), static_cast<std::uint32_t>(q.get_int(2)),
+                                static_cast<std::uint32_t>(q.get_int(3))};
+    EXPECT_EQ(rec.recorded_key(src, m), std::optional<std::uint64_t>(counter[static_cast<int>(src)]++));
+    ++n;
+  }
+  EXPECT_GT(n, 8u * 20 * 11 - 1);
+  EXPECT_FALSE(rec.recorded_key(0, netsim::MessageMeta{2, 999, 3}).has_value());
+  std::filesystem::remove(path);
 }

@@ -155,7 +155,12 @@ std::uint64_t Medium::broadcast(NodeId src, Bytes bytes, MessageMeta meta) {
       if (pd.fate != Fate::delivered) trace_rx(now, src, r.id, id, meta, size, pd.fate, 0, now);
       else candidates.push_back({r.id});
     }
-    if (s.up) radio_->send(src, id, seq, meta, std::move(bytes), now, std::move(candidates));
+    // The key of the frame's draws: the sender's message counter; in a replay the recorded
+    // broadcast's, and for a broadcast with no recorded counterpart one outside the
+    // recorded keys (the top bit set), so that no two frames share their draws.
+    std::uint64_t key = seq;
+    if (const FateOracle* o = path_.oracle()) key = o->recorded_key(src, meta).value_or(seq | (std::uint64_t{1} << 63));
+    if (s.up) radio_->send(src, id, key, meta, std::move(bytes), now, std::move(candidates));
     return id;
   }
 

@@ -279,7 +279,7 @@ struct RadioChannel::Impl {
       return;
     }
     bool ok;
-    if (n.dcf) ok = n.dcf->enqueue(f, now);
+    if (n.dcf) ok = n.dcf->enqueue(f, now, f.seq);
     else ok = n.tdma->enqueue(f, airtime_of(f.mpdu));
     if (!ok) {
       refuse(f);
@@ -407,7 +407,7 @@ struct RadioChannel::Impl {
                                                       .reached = static_cast<double>(af.reached.size()),
                                                       .lost_to_traffic = static_cast<double>(lost)},
                                       now));
-    if (s.dcf) s.dcf->tx_done(now);
+    if (s.dcf) s.dcf->tx_done(now, f.seq);
     sense(s);
     arm(s);
   }

@@ -37,9 +37,12 @@ message with a recorded counterpart, keyed by (src, dst, kind, cycle, iteration)
 recorded loss decision and latency draw are imposed. Node state, links, partitions,
 range, queues and bandwidth are evaluated afresh at the re-run's own positions, and
 messages without a recorded loss decision get the scenario's keyed draws
-(docs/REPLAY.md). This gives common random numbers across controller variants. With
---set left out it reproduces the logged run exactly. The channel is the recorded one:
-a --set that changes the seed, network.loss or network.latency is refused.
+(docs/REPLAY.md). On a shared radio channel (network.channel) the send jitter, backoff,
+fading and reception draws of each broadcast with a recorded counterpart (src, kind,
+cycle, iteration) are the recorded ones; collisions are evaluated afresh. This gives
+common random numbers across controller variants. With --set left out it reproduces the
+logged run exactly. The channel is the recorded one: a --set that changes the seed,
+network.loss, network.latency or network.channel is refused.
 --summary, --db and --quiet as for dmpcsim run (--db must not be LOG; it replaces only a
 dmpcsim log unless --force).
 
@@ -84,7 +87,8 @@ void refuse_channel_changes(const std::vector<std::string>& sets, const study::R
   study::parse_text_format(changed.scenario_text, changed.source, b, tb);
   using google::protobuf::util::MessageDifferencer;
   const bool channel = !MessageDifferencer::Equals(a.network().loss(), b.network().loss()) ||
-                       !MessageDifferencer::Equals(a.network().latency(), b.network().latency());
+                       !MessageDifferencer::Equals(a.network().latency(), b.network().latency()) ||
+                       !MessageDifferencer::Equals(a.network().channel(), b.network().channel());
   for (auto s = sets.size(); s-- > 0;) {  // the last one that wrote it
     const study::Override o = study::parse_override(sets[s]);
     const auto under = [&](std::string_view p) { return o.path == p || o.path.starts_with(std::string(p) + "."); };
@@ -92,10 +96,10 @@ void refuse_channel_changes(const std::vector<std::string>& sets, const study::R
       throw UsageError("--set seed: --network-from-log keeps the logged run's seed (" + std::to_string(logged.seed) +
                        "), which keys the draws it does not impose (docs/REPLAY.md); for another seed, run the scenario "
                        "(dmpcsim run --seed N)");
-    if (channel && (o.path == "network" || under("network.loss") || under("network.latency")))
-      throw UsageError("--set " + o.path + ": --network-from-log imposes the recorded loss decisions and latency draws "
-                       "(docs/REPLAY.md), so a changed channel model would decide only the messages without a recorded "
-                       "counterpart; to study another channel, run the scenario with it (dmpcsim run --set " + o.path + "=...)");
+    if (channel && (o.path == "network" || under("network.loss") || under("network.latency") || under("network.channel")))
+      throw UsageError("--set " + o.path + ": --network-from-log imposes the recorded loss decisions, latency draws and "
+                       "radio draws (docs/REPLAY.md), so a changed channel model would decide only the messages without a "
+                       "recorded counterpart; to study another channel, run the scenario with it (dmpcsim run --set " + o.path + "=...)");
   }
 }
 

@@ -22,11 +22,17 @@ RecordedNetwork::RecordedNetwork(const std::string& db_path, const LoadOptions& 
   const netsim::MediumConfig recorded = log->config().medium;
   std::map<std::int64_t, netsim::Transmitter> tx;  // by sender
   std::map<std::int64_t, Time> tx_end;             // by message id
+  std::map<std::int64_t, std::uint64_t> sent_by;   // broadcasts so far, by sender
   Statement q(db, LogFile::sql("SELECT id, src, dst, kind, cycle, iteration, fate, t_ns, t_sent_ns, t_recv_ns, size_bytes "
                                "FROM messages ORDER BY event_seq"));
   while (q.step()) {
     const std::int64_t id = q.get_int("id"), src = q.get_int("src");
     if (q.is_null("dst")) {  // the broadcast itself
+      // Its key: the sender's message counter, which counts the sender's broadcasts.
+      keys_.try_emplace({static_cast<int>(src), static_cast<std::uint32_t>(q.get_int("kind")),
+                         static_cast<std::uint32_t>(q.get_int("cycle")), static_cast<std::uint32_t>(q.get_int("iteration"))},
+                        sent_by[src]);
+      ++sent_by[src];
       tx_end[id] = tx[src].offer(Time::from_ns(q.get_int("t_ns")), static_cast<std::size_t>(q.get_int("size_bytes")),
                                  recorded.bandwidth_bps, recorded.queue_limit).end;
       continue;
@@ -60,6 +66,12 @@ std::optional<netsim::RecordedFate> RecordedNetwork::do_lookup(netsim::NodeId sr
                                                                netsim::MessageMeta m) const {
   auto it = fates_.find({src, dst, m.kind, m.cycle, m.iteration});
   if (it == fates_.end()) return std::nullopt;
+  return it->second;
+}
+
+std::optional<std::uint64_t> RecordedNetwork::do_recorded_key(netsim::NodeId src, netsim::MessageMeta m) const {
+  auto it = keys_.find({src, m.kind, m.cycle, m.iteration});
+  if (it == keys_.end()) return std::nullopt;
   return it->second;
 }
 

@@ -45,9 +45,15 @@ class FateOracle {
  public:
   virtual ~FateOracle() = default;
   std::optional<RecordedFate> lookup(NodeId src, NodeId dst, MessageMeta m) const { return do_lookup(src, dst, m); }
+  // The recorded broadcast's key on a shared radio channel (its sender's message counter
+  // then): the re-run's broadcast with the same (src, kind, cycle, iteration) draws its
+  // send jitter, backoffs, fading and reception uniforms with it, so that they are the
+  // recorded ones (radio.hpp). nullopt: no such recorded broadcast.
+  std::optional<std::uint64_t> recorded_key(NodeId src, MessageMeta m) const { return do_recorded_key(src, m); }
 
  private:
   virtual std::optional<RecordedFate> do_lookup(NodeId src, NodeId dst, MessageMeta m) const = 0;
+  virtual std::optional<std::uint64_t> do_recorded_key(NodeId, MessageMeta) const { return std::nullopt; }
 };
 
 // One receiver of one broadcast, with what the runtime knows of it.
@@ -79,6 +85,7 @@ class Path {
   // Recorded loss decisions and latency draws to impose (nullptr: none); the oracle must
   // outlive the path's use.
   void set_oracle(const FateOracle* o) { oracle_ = o; }
+  const FateOracle* oracle() const { return oracle_; }
   double range() const { return range_->range(); }
 
  private:

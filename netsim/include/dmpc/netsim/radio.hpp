@@ -36,7 +36,9 @@
 // sigma) from the sender is below the noise floor by more than `interference_cutoff_db`
 // is not reached at all; the radius follows from the path loss (interference_radius()).
 // Every draw is keyed: fading (seed, src, dst, frame), the reception uniform (seed, src,
-// dst, frame), shadowing (seed, pair), backoff (seed, node, draw), jitter (seed, src, seq).
+// dst, frame), shadowing (seed, pair), backoff (seed, node, frame: mac/dcf.hpp), jitter
+// (seed, src, frame), where `frame` is the key send() is given: the sender's message
+// counter, or in a replay the recorded message's (docs/REPLAY.md).
 #include <cstdint>
 #include <memory>
 #include <optional>

@@ -31,8 +31,12 @@
 // NotifyChannelReleased), which counts down even while the queue is empty. At t = 0 every
 // node draws one too (ns-3's Txop::DoInitialize).
 //
-// Backoff draws come from a keyed stream (seed, "mac.backoff", node), draw k for the
-// node's k-th backoff: they never depend on other nodes' draws.
+// Backoff draws are keyed by the frame they belong to, never by how many came before:
+// the initial draw is (seed, "mac.backoff", node) draw 0; a draw at enqueue (busy medium,
+// always_backoff) is (seed, "mac.backoff.access", node) at the frame's key; a post-backoff
+// is (seed, "mac.backoff.post", node) at the key of the frame just sent. The key is the
+// sender's message counter (RadioChannel), so that a replay that gives a message its
+// recorded key gives it its recorded backoffs too (docs/REPLAY.md).
 //
 // Invariants: notifications come in non-decreasing time; the queue never holds more than
 // queue_limit frames (0: unlimited); next_access() is the only time a frame can leave.
@@ -72,21 +76,22 @@ template <class Frame>
 class DcfMac {
  public:
   DcfMac(const DcfConfig& cfg, std::uint64_t seed, std::uint64_t node)
-      : cfg_(cfg), rng_(seed, stream_key("mac.backoff", node)) {
-    generate_backoff(Time{});
+      : cfg_(cfg), access_(seed, stream_key("mac.backoff.access", node)), post_(seed, stream_key("mac.backoff.post", node)) {
+    generate_backoff(Time{}, RngStream(seed, stream_key("mac.backoff", node)).at(0));
   }
 
-  // Queues a frame at `now`; false (and the frame is dropped) if the queue is full.
-  bool enqueue(Frame& f, Time now) {  // moves from f only when it is queued
+  // Queues a frame at `now` (`key`: its draws' key); false (and the frame is dropped) if
+  // the queue is full.
+  bool enqueue(Frame& f, Time now, std::uint64_t key) {  // moves from f only when it is queued
     if (cfg_.queue_limit > 0 && queue_.size() >= cfg_.queue_limit) return false;
     update_backoff(now);
     if (queue_.empty() && slots_ == 0) {
       // ns-3 NeedBackoffUponAccess: a frame that finds the queue empty and no backoff.
       if (cfg_.rule == AccessRule::always_backoff) {
-        generate_backoff(now);
+        generate_backoff(now, access_.at(key));
         backoff_start_ = now + aifs();
       } else if (busy(now)) {
-        generate_backoff(now);
+        generate_backoff(now, access_.at(key));
       } else {
         backoff_start_ = now + aifs();  // immediate access once the medium stays idle for AIFS
       }
@@ -122,9 +127,9 @@ class DcfMac {
       rx_ok_ = true;
     }
   }
-  // The transmission that tx() announced has ended: post-backoff.
-  void tx_done(Time now) {
-    generate_backoff(now);
+  // The transmission that tx() announced (of the frame with key `key`) has ended: post-backoff.
+  void tx_done(Time now, std::uint64_t key) {
+    generate_backoff(now, post_.at(key));
     head_slots_ = slots_;  // the next frame in the queue, if any, waits out this draw
   }
 
@@ -150,9 +155,8 @@ class DcfMac {
   bool busy(Time now) const { return busy_end_ > now || rx_end_ > now || tx_end_ > now; }
   std::size_t queued() const { return queue_.size(); }
   std::uint32_t backoff_slots() const { return slots_; }
-  // The slots of the node's last backoff draw, and how many it has drawn.
+  // The slots of the node's last backoff draw.
   std::uint32_t last_draw() const { return last_draw_; }
-  std::uint64_t draws() const { return rng_.counter(); }
 
  private:
   Duration aifs() const { return cfg_.sifs + cfg_.slot * static_cast<std::int64_t>(cfg_.aifsn); }
@@ -194,15 +198,15 @@ class DcfMac {
     // The idle slots counted end here; the busy slot took no time of its own.
     backoff_start_ = bs + cfg_.slot * static_cast<std::int64_t>(n - (n >= extra ? extra : n));
   }
-  void generate_backoff(Time now) {
-    last_draw_ = static_cast<std::uint32_t>(rng_.next_u64() % (static_cast<std::uint64_t>(cfg_.cw) + 1));
+  void generate_backoff(Time now, std::uint64_t raw) {
+    last_draw_ = static_cast<std::uint32_t>(raw % (static_cast<std::uint64_t>(cfg_.cw) + 1));
     slots_ = last_draw_;
     backoff_start_ = now;
     running_at_busy_ = false;
   }
 
   DcfConfig cfg_;
-  RngStream rng_;
+  RngStream access_, post_;
   std::deque<Frame> queue_;
   std::uint32_t slots_ = 0, last_draw_ = 0, head_slots_ = 0, taken_slots_ = 0;
   Time backoff_start_{};

@@ -53,7 +53,11 @@ class RecordedNetwork final : public netsim::FateOracle {
 
  private:
   std::optional<netsim::RecordedFate> do_lookup(netsim::NodeId src, netsim::NodeId dst, netsim::MessageMeta m) const override;
+  std::optional<std::uint64_t> do_recorded_key(netsim::NodeId src, netsim::MessageMeta m) const override;
   std::map<std::tuple<int, int, std::uint32_t, std::uint32_t, std::uint32_t>, netsim::RecordedFate> fates_;
+  // Each recorded broadcast's key on a radio channel (its sender's message counter), by
+  // (src, kind, cycle, iteration).
+  std::map<std::tuple<int, std::uint32_t, std::uint32_t, std::uint32_t>, std::uint64_t> keys_;
 };
 
 // Every log opened after this call has `stop` polled by its queries (a progress handler):
