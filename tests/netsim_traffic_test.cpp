@@ -42,7 +42,10 @@ TEST(TrafficWorkload, ABadLineIsRefusedWithTheFileAndLineNumber) {
   const std::string head = "duration_s 1\nmpdu_bytes 100\n";
   EXPECT_EQ(error_of(head + "node 0 0 0 0 0.01\nnode 2 0 0 0 0.01\n"),
             "w.txt:4: node id 2, expected 1 (ids 0..n-1 in order)");
-  EXPECT_EQ(error_of(head + "nodes 0 0 0 0 0.01\n"), "w.txt:3: unknown directive 'nodes' (duration_s, mpdu_bytes, node)");
+  EXPECT_EQ(error_of(head + "nodes 0 0 0 0 0.01\n"), "w.txt:3: unknown directive 'nodes' (duration_s, mpdu_bytes, arrivals, node)");
+  EXPECT_EQ(error_of(head + "arrivals bursty\nnode 0 0 0 0 0.01\n"), "w.txt:3: arrivals 'bursty': must be periodic or poisson");
+  EXPECT_EQ(error_of(head + "node 0 0 0 0 0.01\narrivals poisson\n"), "w.txt:4: arrivals after the first node line (headers come first)");
+  EXPECT_EQ(error_of(head + "arrivals poisson\narrivals poisson\n"), "w.txt:4: arrivals given twice");
   EXPECT_EQ(error_of(head + "node 0 0 zero 0 0.01\n"), "w.txt:3: y_m 'zero' is not a number");
   EXPECT_EQ(error_of(head + "node 0 0 0 0\n"), "w.txt:3: missing period_s");
   EXPECT_EQ(error_of(head + "node 0 0 0 0 0.01 7\n"), "w.txt:3: unexpected field '7'");
@@ -96,3 +99,25 @@ TEST(TrafficRun, StaggeredSendersThatNeverOverlapDeliverEverything) {
 }
 
 }  // namespace
+
+// Poisson senders: node 0 sends at rate 1 / 10 ms for 20 s, from a keyed stream. Over 20 s
+// the count is Poisson with mean 2000 (sd 45); the same seed gives the same sends, another
+// seed others; the periodic file sends exactly 2000.
+TEST(TrafficRun, APoissonSenderSendsAtItsMeanRateFromItsKeyedStream) {
+  const std::string nodes = "node 0 0 0 0 0.010\nnode 1 10 0 0 0\n";
+  const Workload periodic = parse_workload("duration_s 20\nmpdu_bytes 100\n" + nodes, "p");
+  const Workload poisson = parse_workload("duration_s 20\nmpdu_bytes 100\narrivals poisson\n" + nodes, "q");
+  EXPECT_FALSE(periodic.poisson);
+  EXPECT_TRUE(poisson.poisson);
+  EXPECT_EQ(run_traffic(periodic).frames, 2000u);
+  TrafficOptions o;
+  o.seed = 3;
+  const TrafficResult a = run_traffic(poisson, o);
+  EXPECT_NEAR(static_cast<double>(a.frames), 2000.0, 4 * 45.0);
+  EXPECT_NE(a.frames, 2000u);
+  EXPECT_EQ(run_traffic(poisson, o).frames, a.frames);
+  o.seed = 4;
+  EXPECT_NE(run_traffic(poisson, o).frames, a.frames);
+  // Alone on the air every frame is delivered, whatever the gaps.
+  EXPECT_EQ(a.delivered, a.frames);
+}

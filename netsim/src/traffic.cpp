@@ -9,6 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "dmpc/core/rng.hpp"
 #include "dmpc/core/simulation.hpp"
 
 namespace dmpc::netsim {
@@ -90,7 +91,7 @@ struct Discard final : Receiver {
 Workload parse_workload(std::string_view text, const std::string& name) {
   Workload w;
   w.name = name;
-  bool have_t = false, have_b = false;
+  bool have_t = false, have_b = false, have_arrivals = false;
   std::istringstream in{std::string(text)};
   std::string raw;
   std::size_t line = 0;
@@ -116,6 +117,15 @@ Workload parse_workload(std::string_view text, const std::string& name) {
         have_b = true;
       }
       no_more(ls, name, line);
+    } else if (key == "arrivals") {
+      if (!w.nodes.empty()) fail(name, line, "arrivals after the first node line (headers come first)");
+      if (have_arrivals) fail(name, line, "arrivals given twice");
+      std::string kind;
+      if (!(ls >> kind)) fail(name, line, "arrivals: missing periodic or poisson");
+      if (kind != "periodic" && kind != "poisson") fail(name, line, "arrivals '" + kind + "': must be periodic or poisson");
+      w.poisson = kind == "poisson";
+      have_arrivals = true;
+      no_more(ls, name, line);
     } else if (key == "node") {
       if (!have_t || !have_b) fail(name, line, "node line before duration_s and mpdu_bytes");
       const long long id = field<long long>(ls, name, line, "node id");
@@ -134,7 +144,7 @@ Workload parse_workload(std::string_view text, const std::string& name) {
       if (per > 0 && nd.period.ns() == 0) fail(name, line, "period_s is below 1 ns");
       w.nodes.push_back(nd);
     } else {
-      fail(name, line, "unknown directive '" + key + "' (duration_s, mpdu_bytes, node)");
+      fail(name, line, "unknown directive '" + key + "' (duration_s, mpdu_bytes, arrivals, node)");
     }
   }
   if (!have_t || !have_b || w.nodes.empty()) throw std::invalid_argument(name + ": needs duration_s, mpdu_bytes and node lines");
@@ -206,20 +216,30 @@ TrafficResult run_traffic(const Workload& w, const TrafficOptions& opt) {
     NodeId id;
     Duration period;
     Time end;
+    bool poisson;
+    RngStream gaps;  // poisson: draw k is the k-th gap
+    Duration gap() {
+      if (!poisson) return period;
+      return Duration::nanoseconds(std::llround(gaps.exponential(static_cast<double>(period.ns()))));
+    }
     static void fire(void* p, bool run) {
       auto* s = static_cast<Sender*>(p);
       if (!run) return;
       s->medium->broadcast(s->id, *s->payload, {});
       ++*s->sent;
-      const Time next = s->sim->now() + s->period;
+      const Time next = s->sim->now() + s->gap();
       if (next < s->end) s->sim->schedule_at(next, Action{&Sender::fire, s});
     }
   };
-  std::vector<Sender> senders(n);
+  std::vector<Sender> senders;
+  senders.reserve(n);
   for (std::size_t i = 0; i < n; ++i) {
     const TrafficNode& nd = w.nodes[i];
-    senders[i] = Sender{&sim, &medium, &payload, &sent[i], static_cast<NodeId>(i), nd.period, w.duration};
-    if (nd.period.ns() > 0 && nd.offset < w.duration) sim.schedule_at(nd.offset, Action{&Sender::fire, &senders[i]});
+    senders.push_back(Sender{&sim, &medium, &payload, &sent[i], static_cast<NodeId>(i), nd.period, w.duration, w.poisson,
+                             RngStream(opt.seed, stream_key("traffic.poisson", i))});
+    Sender& s = senders.back();
+    const Time first = w.poisson && nd.period.ns() > 0 ? nd.offset + s.gap() : nd.offset;
+    if (nd.period.ns() > 0 && first < w.duration) sim.schedule_at(first, Action{&Sender::fire, &s});
   }
 
   const double c1 = cpu_now();

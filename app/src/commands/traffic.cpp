@@ -15,7 +15,8 @@ namespace {
 
 constexpr const char* kTrafficHelp = R"(
 Runs a workload of the ns-3 peer (format: bench/peers/ns3_wifi.cc's header): static nodes
-send periodic broadcasts of mpdu_bytes on the air, with no controller, over the shared
+send periodic broadcasts of mpdu_bytes on the air (or, with the header line "arrivals
+poisson", Poisson ones of mean rate 1 / period_s), with no controller, over the shared
 channel configured as ns3_wifi.cc configures ns-3 (802.11a 6 Mb/s broadcast DCF,
 log-distance 3 / 1 m / 46.6777 dB, 16.0206 dBm, table error model). Prints the delivery
 ratio over in-reach pairs (mean rx power >= --reach-dbm, as ns3_wifi.cc), the fates of

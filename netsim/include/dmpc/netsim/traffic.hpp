@@ -8,6 +8,8 @@
 //   duration_s <T>                     sends happen at t < T
 //   mpdu_bytes <B>                     bytes on the air per frame, 48 <= B <= 2304
 //   node <id> <x_m> <y_m> <offset_s> <period_s>   ids 0..n-1 in order; period 0: never sends
+//   arrivals periodic|poisson          optional header (default periodic; ours only: the
+//                                      ns-3 peer refuses it as an unknown directive)
 //
 // '#' starts a comment to the end of the line, blank lines are ignored, fields are
 // separated by blanks. The parser accepts every file ns3_wifi.cc accepts that means what
@@ -17,7 +19,11 @@
 //
 // Times are converted as ns-3's Seconds(double) does: rounded to the nearest nanosecond.
 // Node i sends at offset + k * period (integer nanoseconds, as ns-3's Now() + period) for
-// every k >= 0 with the send time < T.
+// every k >= 0 with the send time < T. With `arrivals poisson` each node is a Poisson
+// source of mean rate 1 / period from its offset on: the first send at offset + E_0, the
+// k-th at the previous + E_k, E exponential with mean period, rounded to the nanosecond,
+// drawn from the keyed stream (seed, "traffic.poisson", node) draw k: the same seed gives
+// the same sends whatever the other nodes do.
 //
 // The medium matches ns3_wifi.cc's configuration (ns3_medium_config): 802.11a at 6 Mb/s,
 // log-distance 3 / 1 m / 46.6777 dB, 16.0206 dBm, the table error model, ns-3's access rule
@@ -53,6 +59,7 @@ struct Workload {
   std::string name;  // the file, for messages
   Time duration{};
   std::uint32_t mpdu_bytes = 0;
+  bool poisson = false;  // arrivals poisson: exponential gaps of mean `period`
   std::vector<TrafficNode> nodes;
 };
 
