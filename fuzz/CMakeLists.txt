@@ -2,14 +2,15 @@
 #   -DDMPC_FUZZ=ON (clang): fuzz_<target>, libFuzzer executables with ASan and UBSan;
 #   otherwise: fuzz_<target>_replay, the same target under a plain main that runs the
 #   seed corpus and every past finding (regressions/<target>/), registered as a ctest test.
-set(DMPC_FUZZ_TARGETS scenario_text set_override sweep_file wire_receive eventlog_replay log_open)
+set(DMPC_FUZZ_TARGETS scenario_text set_override sweep_file wire_receive eventlog_replay log_open traffic_workload)
 set(test_names
   scenario_text "Fuzz.ScenarioTextSeedsAndPastFindingsAreAcceptedOrRefusedCleanly"
   set_override "Fuzz.SetOverrideSeedsAndPastFindingsAreAcceptedOrRefusedCleanly"
   sweep_file "Fuzz.SweepFileSeedsAndPastFindingsArePlannedOrRefusedCleanly"
   wire_receive "Fuzz.WireMessageSeedsAndPastFindingsNeverStopARobot"
   eventlog_replay "Fuzz.CorruptedEventLogSeedsAndPastFindingsFailWithAnErrorNamingTheLog"
-  log_open "Fuzz.MutatedEventLogSeedsAndPastFindingsAreReadOrRefusedAsBadInput")
+  log_open "Fuzz.MutatedEventLogSeedsAndPastFindingsAreReadOrRefusedAsBadInput"
+  traffic_workload "Fuzz.TrafficWorkloadSeedsAndPastFindingsAreRunOrRefusedCleanly")
 
 foreach(t IN LISTS DMPC_FUZZ_TARGETS)
   if(DMPC_FUZZ)
