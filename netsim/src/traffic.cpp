@@ -198,6 +198,7 @@ TrafficResult run_traffic(const Workload& w, const TrafficOptions& opt) {
   PairCounter counter(n, opt.trace);
   MediumConfig mc = ns3_medium_config(w.mpdu_bytes, opt.seed);
   mc.radio.phy.cca_after_detection = opt.cca_after_detection;
+  mc.radio.interference_cutoff_db = opt.interference_cutoff_db;
   mc.radio.sample_period = Duration::from_seconds(0.1);  // channel.sample every 100 ms of the workload
   mc.radio.sample_until = w.duration;
   Medium medium(sim, mc, counter);

@@ -1,6 +1,7 @@
 // dmpcsim traffic: a traffic-only run of the shared wireless channel on a workload file of
 // the ns-3 peer (netsim/traffic.hpp), for validation against ns-3 (docs/CHANNEL_VALIDATION.md).
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <memory>
 #include <sstream>
@@ -38,6 +39,7 @@ struct TrafficArgs {
   double reach_dbm = -82.0;
   bool force = false;
   bool cca_at_start = false;
+  std::string cutoff_db;
 };
 
 void write_json(const std::string& path, const netsim::Workload& w, const netsim::TrafficResult& r) {
@@ -87,6 +89,13 @@ int traffic_main(const TrafficArgs& a) {
   netsim::TrafficOptions opt;
   opt.reach_dbm = a.reach_dbm;
   opt.cca_after_detection = !a.cca_at_start;
+  if (!a.cutoff_db.empty()) {
+    char* end = nullptr;
+    const double c = std::strtod(a.cutoff_db.c_str(), &end);
+    if (end == a.cutoff_db.c_str() || *end != '\0' || !(c >= 0 && c <= 200))
+      throw UsageError("--interference-cutoff-db '" + a.cutoff_db + "': must be a number of dB in [0, 200]");
+    opt.interference_cutoff_db = c;
+  }
   if (!a.seed.empty()) opt.seed = parse_unsigned("--seed", a.seed, "a non-negative integer");
   std::unique_ptr<eventlog::EventLogWriter> log;
   if (!a.db.empty()) {
@@ -142,7 +151,11 @@ Runner add_traffic_command(CLI::App& root) {
   sub->add_option("--json", a->json, "write the results and every pair as JSON")->type_name("FILE");
   sub->add_option("--reach-dbm", a->reach_dbm, "a receiver is in reach at a mean rx power >= this (default -82)")->type_name("DBM");
   sub->add_flag("--cca-at-signal-start", a->cca_at_start,
-                "ablation: a frame holds CCA busy from its first instant, as scenarios do, not from the end of its 4 us preamble window as ns-3");
+                "ablation: a frame holds CCA busy from its first instant, not from the end of its 4 us preamble window as in ns-3 (and in scenarios)");
+  sub->add_option("--interference-cutoff-db", a->cutoff_db,
+                  "a node is not reached by a frame whose mean power there is more than DB below the noise floor (default 10; "
+                  "docs/CHANNEL.md); a larger margin checks that the cut-off changes no delivery")
+      ->type_name("DB");
   sub->add_option("--seed", a->seed, "the seed of the channel's keyed draws (default 1)")->type_name("N");
   sub->footer(kTrafficHelp);
   return [a] { return traffic_main(*a); };

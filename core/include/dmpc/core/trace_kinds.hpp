@@ -308,8 +308,9 @@ struct ChannelSample {
   std::int32_t node = -1;
   std::int64_t period = 0;            // the period's index (the cycle)
   std::int64_t busy_ns = 0;           // time the node sensed the medium busy (CCA, receiving, sending)
-  std::int64_t frames_sent = 0;       // frames it put on the air
-  std::int64_t frames_collided = 0;   // of those, frames a neighbour lost to collision or preamble_missed
+  std::int64_t frames_sent = 0;       // frames it put on the air in the period (counted at their start)
+  std::int64_t frames_collided = 0;   // its frames that left the air in the period (counted at their end)
+                                      // with a neighbour lost to collision or preamble_missed
   double busy_fraction = 0;           // busy_ns / the period
   double rx_lost_to_traffic = 0;      // frames of neighbours this node lost to collision or preamble_missed
   static constexpr std::array<Field<ChannelSample>, 7> kFields{{

@@ -77,6 +77,7 @@ struct TrafficOptions {
   Duration drain = Duration::from_seconds(1.0);  // run past T, as ns3_wifi.cc (its queue's MaxDelay is 0.5 s)
   TraceSink* trace = nullptr;                    // also receives every record (e.g. an event log)
   bool cca_after_detection = true;               // false: CCA from a frame's first instant, an ablation (the default, here and in scenarios, is ns-3's)
+  double interference_cutoff_db = 10;            // RadioConfig::interference_cutoff_db
 };
 
 struct TrafficPair {
