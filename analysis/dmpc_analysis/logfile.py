@@ -353,6 +353,29 @@ _KEYS = {"run": "id", "robots": "robot", "field_grid": "ix || ',' || iy", "messa
 # The record kinds the analysis reads from `records`, and their integer fields' ranges.
 _RECORD_FIELDS = {"a": ("cycle.begin", "cycle.end", "theta.apply", "msg.stale"),
                   "b": ("cycle.begin", "theta.apply", "msg.stale")}
+# (column, kind, condition) of the channel's records: channel.sample (robot, a = cycle, b =
+# busy_ns, c = frames_sent, d = frames_collided, v0 = busy_fraction, v1 = rx_lost_to_traffic)
+# and air.frame (robot = sender, a = message id, b = label, c = start, t_ns = end, d =
+# bytes_on_air, v0 backoff_slots, v1 reached, v2 lost_to_traffic).
+_COUNT = "BETWEEN 0 AND 1000000000"
+_CHANNEL_FIELDS = [
+    ("robot", "channel.sample", "robot IS NOT NULL"),
+    ("a", "channel.sample", f"typeof(a) = 'integer' AND a BETWEEN 0 AND {MAX_CYCLE}"),
+    ("b", "channel.sample", f"typeof(b) = 'integer' AND b BETWEEN 0 AND {MAX_T_NS}"),
+    ("c", "channel.sample", f"typeof(c) = 'integer' AND c {_COUNT}"),
+    ("d", "channel.sample", f"typeof(d) = 'integer' AND d {_COUNT}"),
+    ("v0", "channel.sample", "v0 >= 0"),
+    ("v1", "channel.sample", f"v1 {_COUNT}"),
+    ("robot", "air.frame", "robot IS NOT NULL"),
+    ("a", "air.frame", "typeof(a) = 'integer' AND a >= 0"),
+    ("b", "air.frame", f"typeof(b) = 'integer' AND b >= 0 AND (b >> 16) & 4294967295 <= {MAX_CYCLE} "
+                       f"AND b & 65535 <= {MAX_ITERATION} AND (b >> 56) & 255 IN (SELECT kind FROM message_kinds)"),
+    ("c", "air.frame", "typeof(c) = 'integer' AND c BETWEEN 0 AND t_ns"),
+    ("d", "air.frame", f"typeof(d) = 'integer' AND d {_COUNT}"),
+    ("v0", "air.frame", f"v0 {_COUNT}"),
+    ("v1", "air.frame", f"v1 {_COUNT}"),
+    ("v2", "air.frame", f"v2 {_COUNT}"),
+]
 
 
 def check_values(conn, tables, n):
@@ -385,6 +408,10 @@ def check_values(conn, tables, n):
                 ks = ", ".join(f"'{k}'" for k in kinds)
                 checks.append((field, f"kind NOT IN ({ks}) OR (typeof({field}) = 'integer' AND {field} BETWEEN 0 AND {lim}"
                                       f" AND robot IS NOT NULL)"))
+            # The shared radio channel's records (channel.py, docs/EVENTLOG.md): a robot, integer
+            # slots in range, a frame that starts before it ends, counts that are not negative.
+            for field, kind, cond in _CHANNEL_FIELDS:
+                checks.append((field, f"kind <> '{kind}' OR coalesce({cond}, 0)"))
         if table == "broadcasts":
             # CASE: SQLite's AND does not promise to skip json_type on text that is not JSON
             checks.append(("decisions", "CASE WHEN decisions IS NULL THEN 1 WHEN json_valid(decisions) "
@@ -514,6 +541,16 @@ def parse_summary(path, text, n=None):
                         raise bad(f"{group}.{k}.{k2}", "a number")
             elif v is not None and not number(v):
                 raise bad(f"{group}.{k}", "a number")
+    ch = s.get("channel")  # a run on a shared radio channel (docs/SUMMARY.md): mac and phy are names
+    if ch is not None:
+        if not isinstance(ch, dict):
+            raise bad("channel", "an object")
+        for k, v in ch.items():
+            if k in ("mac", "phy"):
+                if not isinstance(v, str):
+                    raise bad(f"channel.{k}", "text")
+            elif v is not None and not number(v):
+                raise bad(f"channel.{k}", "a number")
     per = s.get("per_robot")
     if per is not None:
         top = MAX_ROBOTS if n is None else n

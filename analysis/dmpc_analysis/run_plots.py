@@ -8,7 +8,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from . import graph, logfile, replay
+from . import channel, graph, logfile, replay
 from .db import save_figure
 # What replay.py reads too (one shared module, so that the two do not import each other):
 from .logdata import (FATE_COLORS, LEVELS, NAME_CHARS, SCHEMA_VERSION, LevelError, fate_color,  # noqa: F401
@@ -396,6 +396,43 @@ def plot_graph(db, info, outdir, plt):
     return paths, (t, ne, l2, edges)
 
 
+def plot_channel(db, info, outdir, plt):
+    """The shared radio channel per MPC cycle (channel.channel_data): the busy fraction
+    (mean over robots, with the min-max band) and the collision loss (collision +
+    preamble_missed, of the air-decided decisions; half-duplex loss dashed), in %."""
+    d = channel.channel_data(db)
+    _, t, mean, lo, hi = d["busy"]
+    _, tl, coll, half, _ = d["loss"]
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 5.0), sharex=True)
+    mark_faults([a1, a2], fault_times(db))
+
+    def steps(x, *ys):  # each value held over its whole cycle, the last one too
+        return (np.append(x, x[-1] + d["dt_s"]),) + tuple(np.append(y, y[-1]) for y in ys)
+
+    if len(t):
+        te, lo, hi, mean = steps(t, lo, hi, mean)
+        a1.fill_between(te, 100 * lo, 100 * hi, step="post", color="#138d90", alpha=0.25, lw=0,
+                        label="min to max over robots")
+        a1.step(te, 100 * mean, where="post", color="#0b5d5f", lw=1.2, label="mean over robots")
+    a1.set_ylabel("medium sensed busy\n[% of the cycle]")
+    a1.set_ylim(bottom=0)
+    a1.set_title(_title(info, "Shared radio channel per MPC step"))
+    a1.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    if len(tl):
+        tl, coll, half = steps(tl, coll, half)
+        a2.step(tl, 100 * coll, where="post", color="#c2185b", lw=1.2,
+                label=f"collision loss (collision + preamble_missed; run {100 * d['collision_loss']:.2f} %)")
+        a2.step(tl, 100 * half, where="post", color="#5e35b1", lw=1, ls="--",
+                label=f"half-duplex loss (run {100 * d['half_duplex_loss']:.2f} %)")
+    a2.set_ylabel("lost to the traffic\n[% of air-decided]")
+    a2.set_ylim(bottom=0)
+    a2.set_xlabel(f"t [s] (MPC cycles of {d['dt_s']:g} s, messages by their cycle)")
+    a2.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    paths = save_figure(fig, outdir, "channel")
+    plt.close(fig)
+    return paths, d
+
+
 FIGURES = [
     ("trajectories", "Trajectories, the curve, start positions and safety circles at the end", plot_trajectories),
     ("theta", "θ1 (solid) and θ2 (dashed) over time", plot_theta),
@@ -405,6 +442,9 @@ FIGURES = [
     ("message_fates", "Message fates over time: delivered and lost, stacked by cause; out of range (not a loss) apart", plot_fates),
     ("comm_graph", "Communication graph: edges, algebraic connectivity λ₂ and connected components", plot_graph),
 ]
+# Drawn only for a log with channel records (a run on a shared radio channel; channel.has_channel).
+CHANNEL_FIGURE = ("channel", "Shared radio channel per MPC cycle: busy fraction (mean over robots, min-max band) and "
+                             "collision loss (collision + preamble_missed, of the air-decided decisions)", plot_channel)
 
 
 def summary_rows(info):
@@ -440,7 +480,24 @@ def summary_rows(info):
                 stale = g("messages", "stale")
                 rows.append(("stale (delivered after their waiting window, thrown away)",
                              "none" if stale is None else stale))
+    rows += channel_rows(s)
     return rows
+
+
+def channel_rows(s):
+    """The summary's channel figures (docs/SUMMARY.md), for a run on a shared radio channel."""
+    c = s.get("channel") if isinstance(s, dict) else None
+    if not isinstance(c, dict):
+        return []
+
+    def pct(v):
+        return f"{100 * v:.3g} %" if isinstance(v, (int, float)) and not isinstance(v, bool) else "none"
+
+    return [("channel (MAC, PHY)", ", ".join(str(c[k]) for k in ("mac", "phy") if c.get(k) is not None) or "none"),
+            ("channel busy fraction (mean over robots)", pct(c.get("busy_fraction_mean"))),
+            ("collision loss (collision + preamble_missed, of the air-decided decisions)", pct(c.get("collision_loss"))),
+            ("half-duplex loss", pct(c.get("half_duplex_loss"))),
+            ("frames on the air", "none" if c.get("frames") is None else c["frames"])]
 
 
 def per_robot_rows(info):
@@ -484,6 +541,14 @@ def _report(db, path, outdir, replay_mode, replay_budget):
             continue
         data[name] = d
         figs.append((caption, paths[0].name, paths[1].name))
+    if channel.has_channel(db):  # nothing for a log of the ideal channel
+        name, caption, fn = CHANNEL_FIGURE
+        paths, data[name] = fn(db, info, outdir, plt)
+        figs.append((caption, paths[0].name, paths[1].name))
+    elif info["level"] == "summary" and isinstance((info["summary"] or {}).get("channel"), dict):
+        notes.append((CHANNEL_FIGURE[0], "not drawn: the channel records need a log of level 'states' or 'full', "
+                                         "but this log is of level 'summary' (dmpcsim run --db-level; "
+                                         "docs/EVENTLOG.md, \"Log levels\")"))
     links = []
     try:
         size, mode = replay.write_replay(db, outdir / "replay.html", replay_mode, replay_budget or replay.BUDGET_BYTES)
