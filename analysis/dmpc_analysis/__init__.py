@@ -6,7 +6,7 @@ scenario files or calls the simulator.
 """
 
 # The pandas loaders (issue #28), imported on first use: `from dmpc_analysis import load_run`.
-_LOADERS = ("load_run", "load_sweep", "Run", "Sweep")
+_LOADERS = ("load_run", "load_sweep", "load_channel", "Run", "Sweep")
 
 
 def __getattr__(name):

@@ -7,6 +7,7 @@ before anything is read.
     run.states          # t_s, robot, x_m, y_m, theta1_m_s, theta2_m_s, phi
     run.fates           # one row per receiver decision; fate and kind categorical
     plot_theta(run, ax=ax)
+    ch = load_channel("run.sqlite")   # a shared radio channel: {"cycles": ..., "frames": ...}
 
 Each DataFrame is read on first use (one query of the log's base tables, through the
 views of eventlog/schema.sql that logfile.py creates), then kept. Columns carry their
@@ -126,6 +127,63 @@ class Run:
 def load_run(path):
     """A Run (validated: logfile.LogError if the file is not a sound dmpcsim log)."""
     return Run(path)
+
+
+# The columns of load_channel's DataFrames (docs: analysis/README.md, "The shared radio channel").
+CHANNEL_CYCLE_COLUMNS = ["cycle", "robot", "t_start_s", "t_end_s", "busy_s", "busy_fraction", "frames_sent",
+                         "frames_collided", "rx_lost_to_traffic"]
+CHANNEL_FRAME_COLUMNS = ["message_id", "src", "kind", "cycle", "iteration", "t_start_s", "t_end_s", "airtime_s",
+                         "bytes_on_air", "backoff_slots", "reached", "lost_to_traffic"]
+
+
+def load_channel(path):
+    """The shared radio channel of a run log (network.channel.mac dcf or tdma; docs/CHANNEL.md),
+    as {"cycles": DataFrame, "frames": DataFrame}, read through the validated open of
+    load_run (logfile.LogError for a missing, unreadable or invalid file). From the log's
+    `records` of kind channel.sample and air.frame (dmpc_analysis.channel).
+
+    "cycles": one row per MPC cycle and robot (levels full and states), by cycle and robot:
+      cycle, robot; t_start_s, t_end_s [s]: the cycle, [cycle dt, (cycle + 1) dt);
+      busy_s [s]: the time the robot sensed the medium busy in it (carrier sense, receiving
+      or sending); busy_fraction [1]: busy_s / dt; frames_sent: frames it put on the air
+      (counted at their start); frames_collided: of its frames, those a neighbour lost to
+      collision or preamble_missed (counted at their end); rx_lost_to_traffic: neighbours'
+      frames it lost to collision or preamble_missed.
+    "frames": one row per frame on the air (level full only; empty, with these columns, at
+      level states), by start time: message_id (broadcasts.id, the messages' message_id),
+      src, kind (categorical, the log's message_kinds), cycle and iteration (the message's),
+      t_start_s, t_end_s [s]: on the air from t_start_s to t_end_s; airtime_s [s];
+      bytes_on_air [B]: the MPDU (message, MAC header, FCS); backoff_slots: the backoff it
+      waited out (0: immediate access, or TDMA); reached: the nodes its signal reached;
+      lost_to_traffic: the neighbours that lost it to collision or preamble_missed.
+
+    A log of the ideal channel (or of level summary) gives two empty DataFrames."""
+    from . import channel
+    pd = _pandas()
+    db = logfile.open_log(path)
+    try:
+        dt = channel.period_ns(db) or 0
+        c = pd.DataFrame.from_records(channel.samples(db), columns=list(channel.SAMPLE_COLUMNS))
+        cycles = pd.DataFrame({
+            "cycle": c["cycle"].astype("int64"), "robot": c["robot"].astype("int64"),
+            "t_start_s": (c["cycle"] * dt / 1e9).astype(float), "t_end_s": (c["t_end_ns"] / 1e9).astype(float),
+            "busy_s": (c["busy_ns"] / 1e9).astype(float), "busy_fraction": c["busy_fraction"].astype(float),
+            "frames_sent": c["frames_sent"].astype("int64"), "frames_collided": c["frames_collided"].astype("int64"),
+            "rx_lost_to_traffic": c["rx_lost_to_traffic"].astype("int64")}, columns=CHANNEL_CYCLE_COLUMNS)
+        f = pd.DataFrame.from_records(channel.frames(db), columns=list(channel.FRAME_COLUMNS))
+        names = logdata.kind_names(db)
+        frames = pd.DataFrame({
+            "message_id": f["message_id"].astype("int64"), "src": f["src"].astype("int64"),
+            "kind": pd.Categorical([names.get(k) for k in f["kind"]], categories=list(names.values())),
+            "cycle": f["cycle"].astype("int64"), "iteration": f["iteration"].astype("int64"),
+            "t_start_s": (f["t_start_ns"] / 1e9).astype(float), "t_end_s": (f["t_end_ns"] / 1e9).astype(float),
+            "airtime_s": ((f["t_end_ns"] - f["t_start_ns"]) / 1e9).astype(float),
+            "bytes_on_air": f["bytes_on_air"].astype("int64"), "backoff_slots": f["backoff_slots"].astype("int64"),
+            "reached": f["reached"].astype("int64"), "lost_to_traffic": f["lost_to_traffic"].astype("int64")},
+            columns=CHANNEL_FRAME_COLUMNS)
+    finally:
+        db.close()
+    return {"cycles": cycles, "frames": frames}
 
 
 class Sweep:
