@@ -4,7 +4,8 @@ One self-contained HTML file (the page, its script and the data inline; no netwo
 it opens from file:// on an offline machine. The data are typed arrays, base64-encoded,
 in one JSON object; docs/VIEWER.md describes the encoding, the size budget and what the
 aggregated mode keeps. Everything comes from the log's tables and views
-(docs/EVENTLOG.md): robots, field_grid, states, admm, records, messages.
+(docs/EVENTLOG.md): robots, field_grid, states, admm, records, messages; and, for a run
+on a shared radio channel, its records channel.sample and air.frame (channel.py).
 """
 import base64
 import html
@@ -14,6 +15,7 @@ from collections import defaultdict
 
 import numpy as np
 
+from . import channel
 from .logdata import fate_color, fate_names, field_grid, kind_names, open_log, require_level, run_info
 
 HERE = pathlib.Path(__file__).resolve().parent
@@ -21,7 +23,7 @@ HERE = pathlib.Path(__file__).resolve().parent
 # timeline, robot panel, sequence chart, page and API), inlined in this order into one
 # strict function scope of replay.html, which stays one self-contained file (file://, no
 # module loading, which browsers refuse from file:// anyway).
-VIEWER_SCRIPTS = ["data.js", "view.js", "timeline.js", "panel.js", "sequence.js", "page.js"]
+VIEWER_SCRIPTS = ["data.js", "channel.js", "view.js", "timeline.js", "panel.js", "sequence.js", "page.js"]
 
 
 def viewer_script():
@@ -233,6 +235,76 @@ def _aggregate_counts(db, cycle_index, kept, n, nf):
 
 STRIDES = [1, 2, 5, 10, 20, 50, 100]
 
+# The frames on the air (air.frame, level full; docs/VIEWER.md) never decide the mode: the
+# page is chosen as without them, but with FRAME_FLOOR of the budget kept free, and the
+# frames get the room it leaves, at most FRAME_SHARE of the budget (at least FRAME_FLOOR).
+# Beyond that room, only the frames of one MPC cycle (the message's) in k are kept, k the
+# first of FRAME_STRIDES that fits; beyond the last, the earliest that fit.
+FRAME_SHARE = 0.4
+FRAME_FLOOR = 0.1
+FRAME_STRIDES = [1, 2, 5, 10, 20, 50, 100, 200, 500, 1000]
+
+
+def _uint(a):
+    """An array of counts in the smallest unsigned type that holds its largest value (f8 above u4)."""
+    a = np.asarray(a, dtype=np.int64)
+    top = int(a.max()) if a.size else 0
+    return enc(a, "u1" if top <= 0xFF else "u2" if top <= 0xFFFF else "u4" if top <= 0xFFFFFFFF else "f8")
+
+
+def _frames(rows, room_bytes):
+    """The frames on the air (channel.frames rows) for the page, in room_bytes of its JSON:
+    (their data, {frames_total, frames_kept, frame_stride, frames_until_s}), or (None, ...)
+    without frames. Sorted by start; the starts as deltas in ns (the first from 0), the
+    airtime in ns."""
+    info = {"frames_total": len(rows), "frames_kept": 0, "frame_stride": 1, "frames_until_s": None}
+    if not rows:
+        return None, info
+    a = np.array(rows, dtype=np.int64)
+    src, kind, cycle, it, t0, t1, lost = a[:, 1], a[:, 3], a[:, 4], a[:, 5], a[:, 6], a[:, 7], a[:, 11]
+    cols = lambda k: {"src": enc(src[k], "u2"), "kind": enc(kind[k], "u1"), "iter": _uint(it[k]),  # noqa: E731
+                      "lost": _uint(lost[k]), "dur": _uint(t1[k] - t0[k]), "dt0": _uint(np.diff(t0[k], prepend=0))}
+    per_frame = sum(len(v["b"]) for v in cols(slice(0, min(len(a), 1000))).values()) / min(len(a), 1000)
+    limit = max(1, int(room_bytes / per_frame))
+    stride = next((k for k in FRAME_STRIDES if int((cycle % k == 0).sum()) <= limit), FRAME_STRIDES[-1])
+    keep = np.nonzero(cycle % stride == 0)[0]
+    if len(keep) > limit:
+        info["frames_until_s"] = float(t0[keep[limit]] / 1e9)
+        keep = keep[:limit]
+    info.update(frames_kept=int(len(keep)), frame_stride=stride)
+    return cols(keep), info
+
+
+def _busy(db, cycle_index, C):
+    """Per cycle index: the channel.sample busy fractions' sum, count, min and max over the
+    robots (count 0, min/max NaN, for a cycle without samples)."""
+    total, count = np.zeros(C), np.zeros(C, dtype=np.int64)
+    lo, hi = np.full(C, np.inf), np.full(C, -np.inf)
+    for cycle, _, _, _, frac, *_ in channel.samples(db):
+        k = cycle_index.get(cycle)
+        if k is None or frac is None:
+            continue
+        total[k] += frac
+        count[k] += 1
+        lo[k] = min(lo[k], frac)
+        hi[k] = max(hi[k], frac)
+    return total, count, lo, hi
+
+
+def _busy_blocks(busy, kept, C):
+    """busy pooled over the kept cycles' blocks: mean, min and max over the robots and cycles (NaN: no samples)."""
+    total, count, lo, hi = busy
+    block = np.searchsorted(kept, np.arange(C), side="right") - 1
+    n = np.bincount(block, weights=count, minlength=len(kept))
+    s = np.bincount(block, weights=total, minlength=len(kept))
+    bl, bh = np.full(len(kept), np.inf), np.full(len(kept), -np.inf)
+    np.minimum.at(bl, block, lo)
+    np.maximum.at(bh, block, hi)
+    ok = n > 0
+    mean = np.where(ok, s / np.maximum(n, 1), np.nan)
+    return {"busy_mean": enc(mean, "f4"), "busy_min": enc(np.where(ok, bl, np.nan), "f4"),
+            "busy_max": enc(np.where(ok, bh, np.nan), "f4")}
+
 
 def replay_data(db, mode="auto", budget_bytes=BUDGET_BYTES):
     """The viewer's data (a JSON-able dict). mode: auto (aggregated above the budget),
@@ -282,6 +354,11 @@ def replay_data(db, mode="auto", budget_bytes=BUDGET_BYTES):
             down.append([robot, since.pop(robot) * 1e-9, t_ns * 1e-9])
     down += [[r, t * 1e-9, None] for r, t in sorted(since.items())]
     topo = [(t * 1e-9, k, a, b) for t, k, a, b in db.execute("SELECT t_ns, kind, a, b FROM topology ORDER BY t_ns")]
+    # The shared radio channel (none for the ideal channel: the page's data are as before)
+    has_channel = channel.has_channel(db)
+    if has_channel:
+        busy = _busy(db, cycle_index, C)
+        air_rows = channel.frames(db)
 
     xs = [v for v in (x[np.isfinite(x)].tolist() + [r[1] for r in robots]) if np.isfinite(v)]
     ys = [v for v in (y[np.isfinite(y)].tolist() + [r[2] for r in robots]) if np.isfinite(v)]
@@ -321,6 +398,9 @@ def replay_data(db, mode="auto", budget_bytes=BUDGET_BYTES):
             "stale_per_cycle": enc(np.bincount(np.searchsorted(kept, [s[0] for s in stale], side="right") - 1,
                                                minlength=len(kept)) if stale else np.zeros(len(kept)), "u4"),
         }
+        if has_channel:
+            d["meta"]["channel"] = dict(_frames([], 0)[1], frames_total=len(air_rows), level=level)
+            d["channel"] = _busy_blocks(busy, kept, C)  # the frames come last (with_frames)
         if grid is not None:
             gx, gy, gphi = grid
             d["field"] = {"nx": gx.shape[1], "ny": gx.shape[0], "x0": float(gx[0, 0]), "y0": float(gy[0, 0]),
@@ -347,17 +427,27 @@ def replay_data(db, mode="auto", budget_bytes=BUDGET_BYTES):
                         else _aggregate_counts(db, cycle_index, kept, n, len(fates)))
         return d
 
-    fits = lambda d: len(json.dumps(d)) <= budget_bytes - TEMPLATE_BYTES  # noqa: E731
+    room = lambda d: budget_bytes - TEMPLATE_BYTES - len(json.dumps(d))  # noqa: E731
+    reserve = FRAME_FLOOR * budget_bytes if has_channel and air_rows else 0
+    fits = lambda d: room(d) >= reserve  # noqa: E731
+
+    def with_frames(d):
+        if has_channel and air_rows:
+            frames, frames_info = _frames(air_rows, min(FRAME_SHARE * budget_bytes, max(reserve, room(d))))
+            d["channel"]["frames"] = frames
+            d["meta"]["channel"].update(frames_info)
+        return d
+
     if mode == "detail":
-        return build(True)
+        return with_frames(build(True))
     if mode == "auto":
         d = build(True)
         if fits(d):
-            return d
+            return with_frames(d)
     for stride in STRIDES:
         d = build(False, stride)
         if fits(d) or stride == STRIDES[-1]:
-            return d
+            return with_frames(d)
 
 
 

@@ -120,8 +120,10 @@
       const p = [PROX.i[r], PROX.j[r], PROX.d[r]];
       (PROX.d[r] < 2 * R ? collisions : near_misses).push(p);
     }
-    return { t: t, sample_t: T[k], cycle: C ? CYC[c] : null, cycle_t: C ? CT[c] : null, iteration: phase,
-             mode: M.mode, cycle_stride: M.cycle_stride, positions: positions, edges: C ? edgesOf(c, phase) : [],
-             out_of_range_total: AGG ? AGG.oor[c] : undefined, collisions: collisions, near_misses: near_misses,
-             stale: C ? STALE_C[c] : 0 };
+    const out = { t: t, sample_t: T[k], cycle: C ? CYC[c] : null, cycle_t: C ? CT[c] : null, iteration: phase,
+                  mode: M.mode, cycle_stride: M.cycle_stride, positions: positions, edges: C ? edgesOf(c, phase) : [],
+                  out_of_range_total: AGG ? AGG.oor[c] : undefined, collisions: collisions, near_misses: near_misses,
+                  stale: C ? STALE_C[c] : 0 };
+    if (CH) { out.busy = busyOf(c); if (AIR) out.air = airState(t); }  // a shared radio channel (channel.js)
+    return out;
   }

@@ -9,7 +9,8 @@
     '(any message delivered in ' + (M.cycle_stride > 1 ? 'these ' + M.cycle_stride + ' cycles' : 'this cycle') + ')';
   document.getElementById('runinfo').textContent = N + ' robots, ' +
     (M.cycle_stride > 1 ? C + ' blocks of ' + M.cycle_stride + ' MPC cycles' : C + ' MPC cycles') + ', r = ' + R + ' m, status ' + M.status +
-    (DOWN.length ? ', crashed robots grey and crossed' : '') + (M.orphan_decisions ? ', ' + M.orphan_decisions + ' decisions without a logged broadcast not shown' : '');
+    (DOWN.length ? ', crashed robots grey and crossed' : '') + (M.orphan_decisions ? ', ' + M.orphan_decisions + ' decisions without a logged broadcast not shown' : '') +
+    (CHM ? ', shared radio channel' + (CHS && CHS.mac ? ' (' + CHS.mac + (CHS.phy ? ', ' + CHS.phy : '') + ')' : '') + ': ' + channelNote() : '');
   const legend = document.getElementById('legend');
   const li = (color, text, dash) => '<span><span class="k" style="border-top-color:' + color + ';' + (dash ? 'border-top-style:dashed' : '') + '"></span>' + esc(text) + '</span>';
   legend.innerHTML = li('#111', 'curve \u03c6 = 0') + li(FATE_COLOR.delivered, 'delivered (half-line from the sender)') +
@@ -42,6 +43,14 @@
     cycles: () => Array.from(CYC),
     cycleTimes: () => Array.from(CT),
   };
+  if (CH) {  // a shared radio channel (channel.js)
+    window.replay.stepFrame = stepFrame;
+    window.replay.channel = () => ({
+      frames_total: CHM.frames_total, frames_kept: CHM.frames_kept, frame_stride: CHM.frame_stride,
+      frames_until_s: CHM.frames_until_s, note: channelNote(),
+      busy: { mean: Array.from(BUSY.mean, num), min: Array.from(BUSY.min, num), max: Array.from(BUSY.max, num) },
+      frames: AIR ? AIR.n : 0 });
+  }
   // replay.html#t=30 opens at t = 30 s (a link to a moment of the run); so does changing the hash.
   function seekHash() {
     const m = /^#t=([0-9]*\.?[0-9]+)$/.exec(location.hash);

@@ -70,9 +70,11 @@
   function phaseLabel(p) { return p === null ? 'whole cycle' : p === -1 ? 'beacons' : 'ADMM iteration ' + p; }
   function updateClock(st) {
     document.getElementById('clock').textContent =
-      't = ' + st.t.toFixed(2) + ' s  cycle ' + st.cycle + '/' + (C ? CYC[C - 1] : 0) +
+      't = ' + st.t.toFixed(AIR ? 6 : 2) + ' s  cycle ' + st.cycle + '/' + (C ? CYC[C - 1] : 0) +
       (M.cycle_stride > 1 ? ' (+' + (M.cycle_stride - 1) + ' aggregated)' : '') + '  ' + phaseLabel(cur.phase) +
       '  lost ' + (C ? (100 * lossShare[cur.c]).toFixed(0) : 0) + '%, stale ' + st.stale +
+      (st.busy && st.busy.mean !== null ? ', channel busy ' + (100 * st.busy.mean).toFixed(0) + '%' : '') +
+      (st.air ? ', ' + st.air.length + ' on the air' : '') +
       (cur.playing ? '  (playing ' + cur.speed + '\u00d7)' : '');
     slider.value = cur.c;
   }
@@ -128,6 +130,7 @@
       cur.t = Math.min(tEnd, cur.t + (now - lastFrame) / 1000 * cur.speed);
       const c = cycleAt(cur.t);
       if (c !== cur.c || cur.t >= tEnd) { cur.c = c; cur.phase = null; draw(); }
+      else if (AIR && N <= 200) draw();  // the frames on the air change within a cycle
       if (cur.t >= tEnd) { pause(); return; }
     }
     lastFrame = now;

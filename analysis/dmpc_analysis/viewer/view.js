@@ -179,9 +179,11 @@
         g.fillText(String(i), cx + discR + 2, cy - discR - 1);
       }
     }
+    if (AIR) drawAir(g, pos, st.air, discR);  // frames on the air: a ring on each sender (channel.js)
     drawScaleBar(g);
     updateClock(st);
     drawStrip();
+    drawAirStrip(st);
     updatePanel(st);
     return st;
   }
