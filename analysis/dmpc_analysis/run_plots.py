@@ -545,10 +545,11 @@ def _report(db, path, outdir, replay_mode, replay_budget):
         name, caption, fn = CHANNEL_FIGURE
         paths, data[name] = fn(db, info, outdir, plt)
         figs.append((caption, paths[0].name, paths[1].name))
-    elif info["level"] == "summary" and isinstance((info["summary"] or {}).get("channel"), dict):
-        notes.append((CHANNEL_FIGURE[0], "not drawn: the channel records need a log of level 'states' or 'full', "
-                                         "but this log is of level 'summary' (dmpcsim run --db-level; "
-                                         "docs/EVENTLOG.md, \"Log levels\")"))
+    elif isinstance((info["summary"] or {}).get("channel"), dict):  # a channel run whose log kept no records
+        try:
+            require_level(db, "states", f"the figure {CHANNEL_FIGURE[0]}")
+        except LevelError as e:
+            notes.append((CHANNEL_FIGURE[0], f"not drawn: {e}"))
     links = []
     try:
         size, mode = replay.write_replay(db, outdir / "replay.html", replay_mode, replay_budget or replay.BUDGET_BYTES)

@@ -57,7 +57,7 @@
   }
 
   // ---- drawing: rings on the senders (view.js calls drawAir) and the air strip -----------------
-  const AIR_OK = '#00838f', AIR_LOST = '#c2185b', AIR_WIN_S = 0.01;  // the strip's window: t +- 5 ms
+  const AIR_OK = '#00b8d4', AIR_LOST = '#d500f9', AIR_WIN_S = 0.01;  // ring colours (none of a fate or robot); the strip's window: t +- 5 ms
   function drawAir(g, pos, air, discR) {
     g.font = 'bold 11px sans-serif';
     for (const a of air) {

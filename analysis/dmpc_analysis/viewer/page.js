@@ -49,7 +49,7 @@
       frames_total: CHM.frames_total, frames_kept: CHM.frames_kept, frame_stride: CHM.frame_stride,
       frames_until_s: CHM.frames_until_s, note: channelNote(),
       busy: { mean: Array.from(BUSY.mean, num), min: Array.from(BUSY.min, num), max: Array.from(BUSY.max, num) },
-      frames: AIR ? AIR.n : 0 });
+      frames: AIR ? AIR.n : 0, colors: { on_air: AIR_OK, lost: AIR_LOST } });
   }
   // replay.html#t=30 opens at t = 30 s (a link to a moment of the run); so does changing the hash.
   function seekHash() {
