@@ -495,3 +495,140 @@ def test_stale_messages_show_beside_the_losses_and_a_hash_opens_at_its_time(loss
     assert b.execute_script("return !!(window.replay && window.replay.ready)")
     cur = b.execute_script("return window.replay.current()")
     assert cur["t"] == pytest.approx(2.5) and cur["cycle"] == sql_cycle(c, 2.5)
+
+
+# ---- the shared radio channel (network.channel.mac dcf; docs/VIEWER.md) ---------------------
+
+@pytest.fixture(scope="module")
+def wifi_log(work):
+    return make_log(work, "paper_wifi", "duration_s=2")
+
+
+@pytest.fixture(scope="module")
+def wifi_page(wifi_log, work):
+    out = work / "wifi.html"
+    replay.write_replay(replay.open_log(wifi_log), out)  # this tree's viewer (dmpcsim report runs the built one's)
+    return out
+
+
+def sql_air(c, t_ns):
+    """The frames on the air at t_ns (t_start <= t < t_end): {(src, kind name, iteration, t_start_s, t_end_s, lost)}."""
+    return {(s, k, it, a / 1e9, e / 1e9, lost) for s, k, it, a, e, lost in c.execute(
+        "SELECT f.src, m.name, f.iteration, f.t_start_ns, f.t_end_ns, f.lost_to_traffic FROM air_frames f "
+        "JOIN message_kinds m ON m.kind = f.kind WHERE f.t_start_ns <= ? AND f.t_end_ns > ?", (t_ns, t_ns))}
+
+
+def page_air(st):
+    return {(a["src"], a["kind"], a["iteration"], a["t_start"], a["t_end"], a["lost_to_traffic"]) for a in st["air"]}
+
+
+def ring_pixels(b, img, left, top, robot, colour, r0=6, r1=26):
+    """Pixels of `colour` (within 8 per channel) in the annulus r0..r1 px around the robot's disc."""
+    p = b.execute_script("const p = window.replay.state(window.replay.current().t).positions[arguments[0]];"
+                         "return window.replay.project(p.x, p.y)", robot)
+    n = 0
+    for dx in range(-r1, r1 + 1):
+        for dy in range(-r1, r1 + 1):
+            if r0 * r0 <= dx * dx + dy * dy <= r1 * r1:
+                got = img.getpixel((round(left + p[0] + dx), round(top + p[1] + dy)))
+                n += max(abs(g - w) for g, w in zip(got, colour)) <= 8
+    return n
+
+
+def test_channel_frames_on_the_air_are_the_logs_and_ringed_on_their_senders(page, wifi_page, wifi_log):
+    c = db(wifi_log)
+    b = page(wifi_page)
+    (n_frames,), = c.execute("SELECT count(*) FROM air_frames").fetchall()
+    ch = b.execute_script("return window.replay.channel()")
+    assert ch["frames"] == ch["frames_kept"] == ch["frames_total"] == n_frames > 1000 and "all shown" in ch["note"]
+    # the middle of: a frame a neighbour lost, one that all got, two on the air together, and a time without any
+    lost = c.execute("SELECT (t_start_ns + t_end_ns) / 2 FROM air_frames WHERE lost_to_traffic > 0 LIMIT 1").fetchone()[0]
+    clean = c.execute("SELECT (t_start_ns + t_end_ns) / 2 FROM air_frames WHERE lost_to_traffic = 0 AND cycle = 7 "
+                      "LIMIT 1").fetchone()[0]
+    both = c.execute("SELECT (max(a.t_start_ns, b.t_start_ns) + min(a.t_end_ns, b.t_end_ns)) / 2 FROM air_frames a "
+                     "JOIN air_frames b ON a.event_seq < b.event_seq AND a.t_start_ns < b.t_end_ns AND "
+                     "b.t_start_ns < a.t_end_ns LIMIT 1").fetchone()[0]
+    none = 15 * 100_000_000 - 1_000_000  # 1 ms before the end of cycle 14: its phases are over
+    assert not sql_air(c, none) and len(sql_air(c, both)) >= 2
+    colours = {k: _rgb(v) for k, v in ch["colors"].items()}
+    for t_ns in (lost, clean, both, none):
+        st = b.execute_script("return window.replay.seek(arguments[0])", t_ns / 1e9)
+        assert page_air(st) == sql_air(c, t_ns), t_ns
+        assert f"{len(st['air'])} on the air" in b.find_element(By.ID, "clock").text
+        busy = c.execute("SELECT avg(busy_fraction) FROM channel_cycles WHERE cycle = ?", (st["cycle"],)).fetchone()[0]
+        assert st["busy"]["mean"] == pytest.approx(busy, rel=1e-6)
+        img, (left, top) = _pixels(b)
+        for robot in range(8):
+            on = [a for a in st["air"] if a["src"] == robot]
+            want = colours["lost"] if any(a["lost_to_traffic"] for a in on) else colours["on_air"]
+            found = ring_pixels(b, img, left, top, robot, want)
+            assert (found > 20) == bool(on), (t_ns, robot, found)
+    # frame steps: the next and the previous frame start
+    b.execute_script("return window.replay.seek(arguments[0])", none / 1e9)
+    nxt = c.execute("SELECT min(t_start_ns) FROM air_frames WHERE t_start_ns > ?", (none,)).fetchone()[0]
+    b.find_element(By.ID, "b-fnext").click()
+    cur = b.execute_script("return window.replay.current()")
+    assert cur["t"] == nxt / 1e9 and page_air(b.execute_script("return window.replay.state(arguments[0])", cur["t"]))
+    prev = c.execute("SELECT max(t_start_ns) FROM air_frames WHERE t_start_ns < ?", (nxt,)).fetchone()[0]
+    b.find_element(By.ID, "b-fprev").click()
+    assert b.execute_script("return window.replay.current().t") == prev / 1e9
+    assert b.find_element(By.ID, "air").size["height"] > 40
+
+
+def test_playing_slowly_moves_the_channel_frames_within_a_cycle(page, wifi_page):
+    from selenium.webdriver.support.ui import Select
+    b = page(wifi_page)
+    b.execute_script("window.replay.seek(0.7065)")
+    Select(b.find_element(By.ID, "speed")).select_by_value("0.01")
+    b.find_element(By.ID, "b-play").click()
+    first = b.find_element(By.ID, "clock").text
+    deadline = time.monotonic() + 20
+    while b.find_element(By.ID, "clock").text == first and time.monotonic() < deadline:
+        time.sleep(0.05)
+    later = b.find_element(By.ID, "clock").text
+    b.find_element(By.ID, "b-play").click()
+    assert later != first and " cycle 7/" in first and " cycle 7/" in later, (first, later)
+
+
+def test_a_states_channel_log_shows_the_busy_fraction_and_the_ideal_channel_nothing_of_it(page, work, loss_log):
+    states = work / "wifi-states.sqlite"
+    r = subprocess.run([DMPCSIM, "run", str(ROOT / "scenarios" / "paper_wifi.textproto"), "--set", "duration_s=2",
+                        "--quiet", "--db", str(states), "--db-level", "states"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    out = work / "wifi-states.html"
+    replay.write_replay(replay.open_log(states), out)
+    b = page(out)
+    ch = b.execute_script("return window.replay.channel()")
+    assert ch["frames"] == 0 and "not in this log" in ch["note"] and "not in this log" in b.find_element(By.ID, "runinfo").text
+    st = b.execute_script("return window.replay.seekCycle(12)")
+    assert "air" not in st and not b.find_elements(By.ID, "b-fnext")
+    busy = db(states).execute("SELECT avg(busy_fraction) FROM channel_cycles WHERE cycle = 12").fetchone()[0]
+    assert st["busy"]["mean"] == pytest.approx(busy, rel=1e-6) and ch["busy"]["mean"][12] == st["busy"]["mean"]
+    # the ideal channel: no channel data, strip, buttons or speeds
+    ideal = work / "ideal.html"
+    replay.write_replay(replay.open_log(loss_log), ideal)
+    b = page(ideal)
+    assert b.execute_script("return window.replay.channel === undefined && window.replay.stepFrame === undefined")
+    st = b.execute_script("return window.replay.seek(2.0)")
+    assert "air" not in st and "busy" not in st and "on the air" not in b.find_element(By.ID, "clock").text
+    assert not b.find_elements(By.ID, "air") and not b.find_elements(By.ID, "b-fprev")
+    assert len(b.find_elements(By.CSS_SELECTOR, "#speed option")) == 6
+
+
+def test_a_page_short_of_room_shows_the_frames_of_one_cycle_in_k_and_says_so(page, wifi_log, work, monkeypatch):
+    c = db(wifi_log)
+    out = work / "wifi-capped.html"
+    frames = len(json.dumps(replay.replay_data(replay.open_log(wifi_log))["channel"]["frames"]))
+    # room for a quarter of the frames: their share and floor of the (default) budget made that small
+    monkeypatch.setattr(replay, "FRAME_SHARE", frames / 4 / replay.BUDGET_BYTES)
+    monkeypatch.setattr(replay, "FRAME_FLOOR", frames / 4 / replay.BUDGET_BYTES)
+    replay.write_replay(replay.open_log(wifi_log), out)
+    b = page(out)
+    ch = b.execute_script("return window.replay.channel()")
+    k = ch["frame_stride"]
+    assert k > 1 and ch["frames_kept"] < ch["frames_total"] and f"1 MPC cycle in {k}" in b.find_element(By.ID, "runinfo").text
+    for cycle in (k, k + 1):  # a kept cycle's frames show, a left-out one's do not
+        t_ns = c.execute("SELECT (t_start_ns + t_end_ns) / 2 FROM air_frames WHERE cycle = ? LIMIT 1", (cycle,)).fetchone()[0]
+        st = b.execute_script("return window.replay.state(arguments[0])", t_ns / 1e9)
+        want = {a for a in sql_air(c, t_ns)} if cycle % k == 0 else set()
+        assert page_air(st) == want and (want or cycle % k), cycle
