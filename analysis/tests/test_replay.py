@@ -543,15 +543,15 @@ def test_channel_frames_on_the_air_are_the_logs_and_ringed_on_their_senders(page
     assert ch["frames"] == ch["frames_kept"] == ch["frames_total"] == n_frames > 1000 and "all shown" in ch["note"]
     # the middle of: a frame a neighbour lost, one that all got, two on the air together, and a time without any
     lost = c.execute("SELECT (t_start_ns + t_end_ns) / 2 FROM air_frames WHERE lost_to_traffic > 0 LIMIT 1").fetchone()[0]
-    clean = c.execute("SELECT (t_start_ns + t_end_ns) / 2 FROM air_frames WHERE lost_to_traffic = 0 AND cycle = 7 "
-                      "LIMIT 1").fetchone()[0]
+    clean, start, end = c.execute("SELECT (t_start_ns + t_end_ns) / 2, t_start_ns, t_end_ns FROM air_frames "
+                                  "WHERE lost_to_traffic = 0 AND cycle = 7 LIMIT 1").fetchone()
     both = c.execute("SELECT (max(a.t_start_ns, b.t_start_ns) + min(a.t_end_ns, b.t_end_ns)) / 2 FROM air_frames a "
                      "JOIN air_frames b ON a.event_seq < b.event_seq AND a.t_start_ns < b.t_end_ns AND "
                      "b.t_start_ns < a.t_end_ns LIMIT 1").fetchone()[0]
     none = 15 * 100_000_000 - 1_000_000  # 1 ms before the end of cycle 14: its phases are over
     assert not sql_air(c, none) and len(sql_air(c, both)) >= 2
     colours = {k: _rgb(v) for k, v in ch["colors"].items()}
-    for t_ns in (lost, clean, both, none):
+    for t_ns in (lost, clean, both, none, start, end):  # on the air from its start, no longer at its end
         st = b.execute_script("return window.replay.seek(arguments[0])", t_ns / 1e9)
         assert page_air(st) == sql_air(c, t_ns), t_ns
         assert f"{len(st['air'])} on the air" in b.find_element(By.ID, "clock").text
