@@ -58,13 +58,27 @@ def samples(db):
         "ORDER BY a, robot, seq").fetchall()
 
 
-def frames(db):
+def frames(db, stride=1, limit=-1):
     """The air.frame records as rows of FRAME_COLUMNS, by start time (then record order).
-    kind, cycle and iteration are unpacked from the message's label."""
+    kind, cycle and iteration are unpacked from the message's label. stride: only the
+    frames of the messages of every stride-th cycle (cycle % stride = 0); limit: at most
+    that many (the earliest; -1: all)."""
     return db.execute(
         "SELECT seq, robot, a, (b >> 56) & 255, (b >> 16) & 4294967295, b & 65535, c, t_ns, d, "
         "CAST(v0 AS INTEGER), CAST(v1 AS INTEGER), CAST(v2 AS INTEGER) FROM records WHERE kind = 'air.frame' "
-        "ORDER BY c, seq").fetchall()
+        "AND ((b >> 16) & 4294967295) % ? = 0 ORDER BY c, seq LIMIT ?", (stride, limit)).fetchall()
+
+
+def frame_counts(db):
+    """{cycle: frames} of the messages of each cycle (by their label), without reading the frames."""
+    return dict(db.execute("SELECT (b >> 16) & 4294967295, count(*) FROM records WHERE kind = 'air.frame' "
+                           "GROUP BY 1").fetchall())
+
+
+def busy_per_cycle(db):
+    """Per cycle with samples: (cycle, sum, count, min, max) of the robots' busy fractions."""
+    return db.execute("SELECT a, sum(v0), count(v0), min(v0), max(v0) FROM records WHERE kind = 'channel.sample' "
+                      "GROUP BY a ORDER BY a").fetchall()
 
 
 def period_ns(db):

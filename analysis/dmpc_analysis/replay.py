@@ -252,27 +252,42 @@ def _uint(a):
     return enc(a, "u1" if top <= 0xFF else "u2" if top <= 0xFFFF else "u4" if top <= 0xFFFFFFFF else "f8")
 
 
-def _frames(rows, room_bytes):
-    """The frames on the air (channel.frames rows) for the page, in room_bytes of its JSON:
-    (their data, {frames_total, frames_kept, frame_stride, frames_until_s}), or (None, ...)
-    without frames. Sorted by start; the starts as deltas in ns (the first from 0), the
-    airtime in ns."""
-    info = {"frames_total": len(rows), "frames_kept": 0, "frame_stride": 1, "frames_until_s": None}
-    if not rows:
+def _frame_columns(rows):
+    """The page's columns of channel.frames rows: src, kind, iteration, lost_to_traffic,
+    the airtime [ns] and the starts as deltas [ns] (the first from 0), sorted by start."""
+    a = np.array(rows, dtype=np.int64).reshape(-1, len(channel.FRAME_COLUMNS))
+    t0, t1 = a[:, 6], a[:, 7]
+    return {"src": enc(a[:, 1], "u2"), "kind": enc(a[:, 3], "u1"), "iter": _uint(a[:, 5]), "lost": _uint(a[:, 11]),
+            "dur": _uint(t1 - t0), "dt0": _uint(np.diff(t0, prepend=0))}
+
+
+def _frames(db, counts, room_bytes):
+    """The frames on the air for the page, in room_bytes of its JSON: (their columns,
+    {frames_total, frames_kept, frame_stride, frames_until_s}), or (None, ...) without
+    frames. counts: channel.frame_counts. Only the kept frames are read from the log."""
+    total = sum(counts.values())
+    info = {"frames_total": total, "frames_kept": 0, "frame_stride": 1, "frames_until_s": None}
+    if not total:
         return None, info
-    a = np.array(rows, dtype=np.int64)
-    src, kind, cycle, it, t0, t1, lost = a[:, 1], a[:, 3], a[:, 4], a[:, 5], a[:, 6], a[:, 7], a[:, 11]
-    cols = lambda k: {"src": enc(src[k], "u2"), "kind": enc(kind[k], "u1"), "iter": _uint(it[k]),  # noqa: E731
-                      "lost": _uint(lost[k]), "dur": _uint(t1[k] - t0[k]), "dt0": _uint(np.diff(t0[k], prepend=0))}
-    per_frame = sum(len(v["b"]) for v in cols(slice(0, min(len(a), 1000))).values()) / min(len(a), 1000)
+    top_it, top_lost, top_dur = db.execute(
+        "SELECT max(b & 65535), max(CAST(v2 AS INTEGER)), max(t_ns - c) FROM records WHERE kind = 'air.frame'").fetchone()
+    width = lambda v: 1 if v <= 0xFF else 2 if v <= 0xFFFF else 4 if v <= 0xFFFFFFFF else 8  # noqa: E731
+    per_frame = 4 / 3 * (2 + 1 + width(top_it) + width(top_lost) + width(top_dur) + 4)  # base64 bytes
     limit = max(1, int(room_bytes / per_frame))
-    stride = next((k for k in FRAME_STRIDES if int((cycle % k == 0).sum()) <= limit), FRAME_STRIDES[-1])
-    keep = np.nonzero(cycle % stride == 0)[0]
-    if len(keep) > limit:
-        info["frames_until_s"] = float(t0[keep[limit]] / 1e9)
-        keep = keep[:limit]
-    info.update(frames_kept=int(len(keep)), frame_stride=stride)
-    return cols(keep), info
+    stride = next((k for k in FRAME_STRIDES if sum(n for c, n in counts.items() if c % k == 0) <= limit),
+                  FRAME_STRIDES[-1])
+    rows = channel.frames(db, stride, limit + 1)
+    n = min(limit, len(rows))
+    cols = _frame_columns(rows[:n])
+    size = len(json.dumps(cols))
+    while size > room_bytes and n > 1:  # wider deltas than estimated (strided frames far apart)
+        n = max(1, int(n * room_bytes / size) - 1)
+        cols = _frame_columns(rows[:n])
+        size = len(json.dumps(cols))
+    if n < len(rows):  # the earliest only: until the start of the first left out
+        info["frames_until_s"] = rows[n][6] / 1e9
+    info.update(frames_kept=n, frame_stride=stride)
+    return cols, info
 
 
 def _busy(db, cycle_index, C):
@@ -280,14 +295,11 @@ def _busy(db, cycle_index, C):
     robots (count 0, min/max NaN, for a cycle without samples)."""
     total, count = np.zeros(C), np.zeros(C, dtype=np.int64)
     lo, hi = np.full(C, np.inf), np.full(C, -np.inf)
-    for cycle, _, _, _, frac, *_ in channel.samples(db):
+    for cycle, s, n, mn, mx in channel.busy_per_cycle(db):
         k = cycle_index.get(cycle)
-        if k is None or frac is None:
+        if k is None or not n:
             continue
-        total[k] += frac
-        count[k] += 1
-        lo[k] = min(lo[k], frac)
-        hi[k] = max(hi[k], frac)
+        total[k], count[k], lo[k], hi[k] = s, n, mn, mx
     return total, count, lo, hi
 
 
@@ -358,7 +370,7 @@ def replay_data(db, mode="auto", budget_bytes=BUDGET_BYTES):
     has_channel = channel.has_channel(db)
     if has_channel:
         busy = _busy(db, cycle_index, C)
-        air_rows = channel.frames(db)
+        frame_counts = channel.frame_counts(db)  # the frames themselves are read once their room is known
 
     xs = [v for v in (x[np.isfinite(x)].tolist() + [r[1] for r in robots]) if np.isfinite(v)]
     ys = [v for v in (y[np.isfinite(y)].tolist() + [r[2] for r in robots]) if np.isfinite(v)]
@@ -399,7 +411,7 @@ def replay_data(db, mode="auto", budget_bytes=BUDGET_BYTES):
                                                minlength=len(kept)) if stale else np.zeros(len(kept)), "u4"),
         }
         if has_channel:
-            d["meta"]["channel"] = dict(_frames([], 0)[1], frames_total=len(air_rows), level=level)
+            d["meta"]["channel"] = dict(_frames(db, {}, 0)[1], frames_total=sum(frame_counts.values()), level=level)
             d["channel"] = _busy_blocks(busy, kept, C)  # the frames come last (with_frames)
         if grid is not None:
             gx, gy, gphi = grid
@@ -428,12 +440,12 @@ def replay_data(db, mode="auto", budget_bytes=BUDGET_BYTES):
         return d
 
     room = lambda d: budget_bytes - TEMPLATE_BYTES - len(json.dumps(d))  # noqa: E731
-    reserve = FRAME_FLOOR * budget_bytes if has_channel and air_rows else 0
+    reserve = FRAME_FLOOR * budget_bytes if has_channel and frame_counts else 0
     fits = lambda d: room(d) >= reserve  # noqa: E731
 
     def with_frames(d):
-        if has_channel and air_rows:
-            frames, frames_info = _frames(air_rows, min(FRAME_SHARE * budget_bytes, max(reserve, room(d))))
+        if has_channel and frame_counts:
+            frames, frames_info = _frames(db, frame_counts, min(FRAME_SHARE * budget_bytes, max(reserve, room(d))))
             d["channel"]["frames"] = frames
             d["meta"]["channel"].update(frames_info)
         return d
