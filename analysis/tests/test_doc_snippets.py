@@ -1,7 +1,8 @@
 """The ```python examples of the docs (docs/EVENTLOG.md, docs/SWEEPS.md, analysis/README.md)
 run as written: pandas is installed by cmake/setup-debian.sh, and each snippet reads the
-file it names (run.sqlite, out/loss/results.sqlite) from a scratch directory where a short
-run and a small sweep with the docs' axis names wrote them. Each snippet's DataFrames must
+file it names (run.sqlite, wifi.sqlite, out/loss/results.sqlite) from a scratch directory
+where short runs (one on the shared radio channel) and a small sweep with the docs' axis
+names wrote them. Each snippet's DataFrames must
 have rows: an example that reads an empty view or a wrong column fails here."""
 import os
 import pathlib
@@ -42,6 +43,11 @@ def scratch(tmp_path_factory):
     r = subprocess.run([DMPCSIM, "run", str(ROOT / "scenarios" / "paper_loss10.textproto"), "--set", "duration_s=3",
                         "--quiet", "--db", str(d / "run.sqlite")], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
+    # a run on the shared radio channel, for analysis/README.md's load_channel example
+    r = subprocess.run([DMPCSIM, "run", str(ROOT / "scenarios" / "paper_wifi.textproto"), "--set", "duration_s=2",
+                        "--quiet", "--db", str(d / "wifi.sqlite")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    (d / "analysis").symlink_to(ROOT / "analysis")  # `sys.path.insert(0, "analysis")` as from the source tree
     (d / "loss.textproto").write_text(SWEEP.format(base=ROOT / "scenarios" / "paper.textproto"))
     r = subprocess.run([DMPCSIM, "sweep", str(d / "loss.textproto"), "--out", str(d / "out" / "loss"), "-j", "2"],
                        capture_output=True, text=True)
