@@ -23,7 +23,9 @@ cycle that the air decided (delivered, collision, preamble_missed, half_duplex,
 below_sensitivity), the share lost to collision + preamble_missed; half-duplex loss the
 share lost to half_duplex. Messages are counted by their own cycle (their label), from
 the receptions at level full and from edge_counts at level states, which give the same
-counts.
+counts. (The denominator is the summary's, not every decision but out_of_range: the two
+differ only where a fate the air does not decide, such as random_loss, link_down,
+node_down or mac_queue_full, occurs; then the figure agrees with the summary.)
 """
 import numpy as np
 
@@ -45,10 +47,6 @@ def has_channel(db):
     """True if the log has channel records (a run on a shared radio channel, level full or
     states). A log of the ideal channel, or of level summary, has none."""
     return db.execute("SELECT 1 FROM records WHERE kind IN ('channel.sample', 'air.frame') LIMIT 1").fetchone() is not None
-
-
-def has_frames(db):
-    return db.execute("SELECT 1 FROM records WHERE kind = 'air.frame' LIMIT 1").fetchone() is not None
 
 
 def samples(db):

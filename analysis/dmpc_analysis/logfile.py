@@ -546,8 +546,8 @@ def parse_summary(path, text, n=None):
         if not isinstance(ch, dict):
             raise bad("channel", "an object")
         for k, v in ch.items():
-            if k in ("mac", "phy"):
-                if not isinstance(v, str):
+            if k in ("mac", "phy"):  # names (an all-digit one reads as a count: shown as it is)
+                if not isinstance(v, (str, int)) or isinstance(v, bool):
                     raise bad(f"channel.{k}", "text")
             elif v is not None and not number(v):
                 raise bad(f"channel.{k}", "a number")
