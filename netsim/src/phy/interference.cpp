@@ -76,18 +76,24 @@ std::span<const SinrChunk> Interference::sinr_chunks(SignalId id, Time from, Tim
   times_.clear();
   times_.push_back(from);
   times_.push_back(to);
+  // Only the signals that overlap [from, to) can be active in a chunk: the chunk sums run
+  // over them alone, in the order of signals_, so that each sum is the one a pass over
+  // every signal gives, bit for bit (the others add nothing), at a cost of overlapping
+  // signals x chunks instead of all signals x chunks.
+  overlapping_.clear();
   for (const auto& s : signals_) {
-    if (s.id == id) continue;
-    if (s.start > from && s.start < to) times_.push_back(s.start);
-    if (s.end > from && s.end < to) times_.push_back(s.end);
+    if (s.id == id || s.end <= from || s.start >= to) continue;
+    overlapping_.push_back(&s);
+    if (s.start > from) times_.push_back(s.start);
+    if (s.end < to) times_.push_back(s.end);
   }
   std::sort(times_.begin(), times_.end());
   times_.erase(std::unique(times_.begin(), times_.end()), times_.end());
   for (std::size_t i = 0; i + 1 < times_.size(); ++i) {
     const Time a = times_[i];
     double other = 0;
-    for (const auto& s : signals_)
-      if (s.id != id && s.start <= a && a < s.end) other += s.power_w;
+    for (const Signal* s : overlapping_)
+      if (s->start <= a && a < s->end) other += s->power_w;
     chunks_.push_back({a, times_[i + 1], f.power_w / (noise_w_ + other)});
   }
   return chunks_;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -86,10 +87,17 @@ void PhyReceiver::advance(Time t) {
   // Run the internal deadlines due by t, earliest first (ties: earliest arrival): the end
   // of each detection window, and the end of the locked frame's SIGNAL field. Frames
   // detect only while nothing is locked, so the two kinds never compete.
+  // next_deadline_ is a lower bound of the earliest deadline still pending (Time::max():
+  // none): before it there is nothing to run and no frame to scan, which is most calls on a
+  // dense channel, where most frames are energy only.
+  if (t < next_deadline_) {
+    now_ = t;
+    return;
+  }
   const bool judge_header = config_.rule == DecisionRule::error_model;
   for (;;) {
     std::optional<std::size_t> next;
-    Time next_due = Time::max();
+    Time next_due = Time::max(), later = Time::max();
     for (std::size_t i = 0; i < frames_.size(); ++i) {
       const Tracked& f = frames_[i];
       Time due;
@@ -102,9 +110,14 @@ void PhyReceiver::advance(Time t) {
       if (due <= t && due < next_due) {
         next = i;
         next_due = due;
+      } else if (due > t && due < later) {
+        later = due;
       }
     }
-    if (!next) break;
+    if (!next) {
+      next_deadline_ = later;
+      break;
+    }
     if (frames_[*next].stage == Stage::detecting)
       end_detection(*next, next_due);
     else
@@ -180,6 +193,7 @@ StartDecision PhyReceiver::on_signal_start(SignalId id, Time start, Time end, do
     }
   }
   f.recognised = f.stage != Stage::below_sensitivity && rx_power_dbm >= config_.cca_sensitivity_dbm;
+  if (f.stage == Stage::detecting) next_deadline_ = std::min(next_deadline_, f.start + config_.preamble_detection_duration);
   frames_.push_back(f);
   return d;
 }
@@ -210,7 +224,11 @@ RxOutcome PhyReceiver::on_signal_end(SignalId id, Time t) {
   out.id = id;
   out.rssi_dbm = f.rssi_dbm;
   out.bytes = f.bytes;
-  out.min_sinr_db = ratio_to_db(interference_.min_sinr(id));
+  // Only a frame the PHY locked onto is decoded: the SINR of any other (energy only, or
+  // never locked) is not evaluated; the pass over the overlapping signals is most of a
+  // dense channel's cost.
+  const bool was_locked = f.stage == Stage::locked || f.stage == Stage::header_failed || f.stage == Stage::captured_away;
+  out.min_sinr_db = was_locked ? ratio_to_db(interference_.min_sinr(id)) : std::numeric_limits<double>::quiet_NaN();
   switch (f.stage) {
     case Stage::half_duplex: out.reason = RxReason::half_duplex; break;
     case Stage::below_sensitivity: out.reason = RxReason::below_sensitivity; break;

@@ -87,6 +87,7 @@ class Interference {
   std::vector<Signal> signals_;
   std::vector<Time> times_;         // scratch
   std::vector<SinrChunk> chunks_;   // scratch
+  std::vector<const Signal*> overlapping_;  // scratch: the signals overlapping a sinr_chunks window
 };
 
 // Bits sent in `d` at `rate_bps`: floor(rate_bps * d), exact.

@@ -155,7 +155,7 @@ struct RxOutcome {
   RxReason reason = RxReason::below_sensitivity;
   bool detected = false;             // header passed, payload failed: the MAC defers EIFS
   double rssi_dbm = 0;
-  double min_sinr_db = 0;            // over the whole frame, with interference
+  double min_sinr_db = 0;            // over the whole frame, with interference; NaN for a frame never locked onto (not evaluated)
   double success_probability = 0;    // under the rule with interference for a frame that was locked
                                      // (header * payload); 0 for one never locked
   std::uint64_t bytes = 0;           // as given at the start
@@ -225,6 +225,7 @@ class PhyReceiver {
   std::vector<Tracked> frames_;  // arrival order
   std::optional<std::size_t> locked_;
   Time now_{};
+  Time next_deadline_ = Time::max();  // a lower bound of the earliest pending deadline (advance)
   Time last_detected_{};
   Time tx_start_{}, tx_end_{};
 };
