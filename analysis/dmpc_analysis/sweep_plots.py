@@ -2,10 +2,21 @@
 
 For each axis x (one per zip group) and each of the metrics below: the metric's mean
 against x with its 95% confidence band, one line per combination of the other axes, as
-long as that makes at most MAX_LINES lines; otherwise one line per n_max (or a single
-line), pooling the runs over the other axes. The statistics are read from results.sqlite's
-`pooled` table, which the sweep wrote with the aggregates of the combinations table
-(stats.py): nothing is recomputed here.
+long as that makes at most MAX_LINES lines. Otherwise the figure is faceted: one panel
+per value of one of the other dimensions (the facet: the one with the fewest values that
+is not admm.n_max), one line per combination of the rest (or, if those are still more than
+MAX_LINES, one line per n_max, pooling the runs over the others). Where no facet fits (no
+candidate with at most MAX_PANELS values, or a grouping the pooled table does not hold),
+one line per n_max (or a single line), pooling the runs over the other axes, as before.
+The statistics are read from results.sqlite's `pooled` table, which the sweep wrote with
+the aggregates of the combinations table (stats.py): nothing is recomputed here, but for
+the stale share (stale / delivered messages per run), a ratio of two metrics that the
+sweep does not aggregate: its figure shows the mean of the runs' shares and their range
+(stats.run_ratio), said so in its title and caption.
+
+The channel figures (busy fraction, collision loss, stale share) are drawn only for a
+sweep with runs on a shared radio channel (a run that put frames on the air): an ideal
+channel's summary gives 0 for them, which would be empty figures.
 """
 from collections import OrderedDict
 
@@ -25,6 +36,31 @@ LINE_FIELD = "admm.n_max"
 LINE_STYLES = ["-", "--", "-.", ":"]
 MARKERS = ["o", "s", "^", "D", "v", "P", "X", "*"]
 MAX_LINES = 8
+MAX_PANELS = 8  # a facet with more values than this is not drawn: the figure pools instead
+PANEL_COLUMNS = 3
+# Drawn only for a sweep with runs on a shared radio channel (shared_channel): the summary's
+# channel figures (docs/SUMMARY.md) and the stale share, a ratio computed per run (RATIOS).
+CHANNEL_METRICS = [
+    ("channel_busy_fraction_mean", "channel busy fraction", "medium sensed busy\n(fraction of the run, mean over robots)"),
+    ("channel_collision_loss", "collision loss", "lost to collision + preamble_missed\n(fraction of the air's decisions)"),
+    ("stale_share", "stale share", "stale / delivered messages (fraction)"),
+]
+# A figure of a ratio of two metrics, per run: {name: (numerator column, denominator column)}.
+RATIOS = {"stale_share": ("messages_stale", "messages_delivered")}
+# What a caption says of how a channel figure's value is defined.
+DEFINITIONS = {
+    "channel_busy_fraction_mean": "the busy fraction is the share of the run a robot sensed the medium busy "
+                                  "(carrier sense, receiving or sending), mean over the robots "
+                                  "(the summary's channel.busy_fraction_mean; 0 on the ideal channel)",
+    "channel_collision_loss": "the collision loss is, of the messages neighbours were sent and the air decided "
+                              "(delivered, collision, preamble_missed, half_duplex, below_sensitivity), the share "
+                              "lost to collision + preamble_missed (the summary's channel.collision_loss; 0 on the "
+                              "ideal channel)",
+    "stale_share": "the stale share is each run's messages_stale / messages_delivered (delivered messages a robot "
+                   "threw away because they arrived after their waiting window), averaged over the runs by the "
+                   "report: it is not a sweep metric, so the band is the range of the runs (min to max), "
+                   "not a confidence interval",
+}
 # What an empty figure says (no ok run of any combination has a value of the metric).
 EMPTY_TEXT = {"convergence_time_s": "no run converged: no convergence time to show"}
 
@@ -59,15 +95,49 @@ def dimensions(ax):
     return dims
 
 
-def line_axes(ax, x):
-    """The axes that get one line per value combination in the figures against x."""
-    others = [a for a in dimensions(ax) if a[0] != x]
+def _count(dims):
+    """How many value combinations the dimensions have."""
     n = 1
-    for a in others:
+    for a in dims:
         n *= len(a[2])
-    if n <= MAX_LINES:
-        return [a[0] for a in others]
-    return [a[0] for a in others if a[1] == LINE_FIELD]
+    return n
+
+
+def layout(ax, x, available=None):
+    """(facet, lines, pooled) of the figures against x, as dimension names: the dimension
+    with one panel per value (None: a single panel), those with one line per value
+    combination, and those the runs are pooled over.
+
+    Every other dimension gets lines while they make at most MAX_LINES lines. Beyond that,
+    the facet is the other dimension (a lone axis or a zip group) with the fewest values
+    (the first of them in axis order) that is not admm.n_max and has 2 to MAX_PANELS
+    values; the rest get lines if they make at most MAX_LINES, else only n_max does and the
+    others are pooled. Without such a dimension, or when the pooled table holds no grouping
+    by x, the facet and the lines (`available`: the set of its grouping names; None: any;
+    it holds the groupings by up to two dimensions and by all), there is no facet: one line
+    per n_max (or a single line), pooled over the others."""
+    dims = dimensions(ax)
+    others = [a for a in dims if a[0] != x]
+    if _count(others) <= MAX_LINES:
+        return None, [a[0] for a in others], []
+    n_max = [a[0] for a in others if a[1] == LINE_FIELD]
+    unfaceted = (None, n_max, [a[0] for a in others if a[0] not in n_max])
+    candidates = [a for a in others if a[1] != LINE_FIELD and 1 < len(a[2]) <= MAX_PANELS]
+    if not candidates:
+        return unfaceted
+    facet = min(candidates, key=lambda a: len(a[2]))[0]  # min keeps the first of equals
+    rest = [a for a in others if a[0] != facet]
+    fits = _count(rest) <= MAX_LINES
+    lines = [a[0] for a in rest if fits or a[1] == LINE_FIELD]
+    kept = [a[0] for a in dims if a[0] in (x, facet) or a[0] in lines]
+    if available is not None and stats.grouping_name(kept) not in available:
+        return unfaceted
+    return facet, lines, [a[0] for a in rest if a[0] not in lines]
+
+
+def line_axes(ax, x, available=None):
+    """The axes that get one line per value combination in the figures against x (layout)."""
+    return layout(ax, x, available)[1]
 
 
 def _num(label):
@@ -77,29 +147,58 @@ def _num(label):
         return None
 
 
-def series(db, ax, metric, x_axis, lines):
+class Panels(OrderedDict):
+    """A faceted figure's data: {facet value label: what series() returns for the runs of
+    that value}, in the facet's value order; `facet` names the facet dimension."""
+
+    def __init__(self, facet=None):
+        super().__init__()
+        self.facet = facet
+
+
+def series(db, ax, metric, x_axis, lines, facet=None):
     """{line key (tuple of labels of the `lines` axes): (x labels, [(n, mean, sd, lo, hi, runs, distinct)])},
-    the ok runs pooled over the axes that are neither x nor in `lines`, as results.sqlite's
-    pooled table has them. `ax`: axes(db)."""
+    the ok runs pooled over the axes that are neither x nor in `lines` (nor the facet), as
+    results.sqlite's pooled table has them; for a RATIOS metric, stats.run_ratio of the runs
+    table (lo and hi: the range of the runs). With a facet: Panels, one such dict per facet
+    value. `ax`: axes(db)."""
     order = [a[0] for a in dimensions(ax)]
     axd = {a[0]: a for a in ax}
     xlabels = axd[x_axis][2]
-    kept = [d for d in order if d == x_axis or d in lines]
-    table = stats.pooled(db, metric, stats.grouping_name(kept), kept, _label)
+    kept = [d for d in order if d in (x_axis, facet) or d in lines]
+    if metric in RATIOS:
+        table = stats.run_ratio(db, *RATIOS[metric], kept, _label)
+    else:
+        table = stats.pooled(db, metric, stats.grouping_name(kept), kept, _label)
     keys = [()]
     for name in lines:
         keys = [k + (l,) for k in keys for l in axd[name][2]]
     nan = float("nan")
     empty = (0, nan, nan, nan, nan, 0, 0)
-    out = OrderedDict()
-    for k in keys:
-        pts = []
-        for xl in xlabels:
-            labels = dict(zip(lines, k))
-            labels[x_axis] = xl
-            pts.append(table.get(tuple(_norm(labels[d]) for d in kept), empty))
-        out[k] = (xlabels, pts)
-    return out
+
+    def lines_of(fixed):
+        out = OrderedDict()
+        for k in keys:
+            pts = []
+            for xl in xlabels:
+                labels = dict(zip(lines, k))
+                labels.update(fixed)
+                labels[x_axis] = xl
+                pts.append(table.get(tuple(_norm(labels[d]) for d in kept), empty))
+            out[k] = (xlabels, pts)
+        return out
+
+    if facet is None:
+        return lines_of({})
+    panels = Panels(facet)
+    for v in axd[facet][2]:
+        panels[v] = lines_of({facet: v})
+    return panels
+
+
+def panel_series(data):
+    """The series of each panel of a figure's data (one for a figure without facet)."""
+    return list(data.values()) if isinstance(data, Panels) else [data]
 
 
 def _label(v):
@@ -130,15 +229,21 @@ def shown(label, limit=40):
     return clip(label, limit)
 
 
-def plot(db, ax_list, metric, title, ylabel, x_axis, lines, pooled, outdir, plt, sweep_name):
-    data = series(db, ax_list, metric, x_axis, lines)
-    xlabels = next(iter(data.values()))[0]
-    xs = [_num(l) for l in xlabels]
-    # A categorical axis (a string-valued field such as network.loss.model): its values
-    # have no order, so its points are not joined by lines nor by a band between them.
-    numeric = all(v is not None for v in xs)
-    pos = np.array(xs if numeric else range(len(xlabels)), dtype=float)
-    fig, ax = plt.subplots(figsize=(7.0, 4.2))
+def facet_title(ax_list, facet, label):
+    """A panel's title: the facet's value with its unit ('team = 8 robots') and those of the
+    axes zipped with it ('(curve_radius_m = 1.146 m)')."""
+    a = next(a for a in ax_list if a[0] == facet)
+    i = a[2].index(label)
+
+    def one(b):
+        return f"{clip(b[0], 30)} = {shown(b[2][i], 30)}" + (f" {clip(b[4], 30)}" if b[4] else "")
+    partners = [b for b in ax_list if a[3] and b[3] == a[3] and b[0] != facet]
+    return clip(one(a) + (f" ({', '.join(one(b) for b in partners)})" if partners else ""), 70)
+
+
+def _draw(ax, data, lines, pos, numeric):
+    """Draws the lines of one panel (data: a series() dict) into ax; returns True when no
+    point has a value."""
     # Lines that coincide (e.g. n_max = 3 and n_max = 5 when both converge) stay visible:
     # each has its own marker and line style, earlier lines have larger open markers, and the
     # points are dodged sideways by a small fraction of the axis (the data are not changed).
@@ -161,37 +266,119 @@ def plot(db, ax_list, metric, title, ylabel, x_axis, lines, pooled, outdir, plt,
         # contain it): the band shows it as it is; the bars are clipped at the mean.
         ax.errorbar(shift[ok], mean[ok], yerr=[np.maximum(mean[ok] - lo[ok], 0), np.maximum(hi[ok] - mean[ok], 0)], fmt="none",
                     ecolor=line.get_color(), elinewidth=0.8, capsize=2, alpha=0.7, zorder=2 + idx)
-    # No ok run has a value (convergence time: none converged): said, not a blank plot.
-    empty = EMPTY_TEXT.get(metric, "no run has a value") if all(np.isnan(p[1]) for _, pts in data.values() for p in pts) else None
-    if empty:
-        ax.text(0.5, 0.5, empty, transform=ax.transAxes, ha="center", va="center", color="#777")
-    if not numeric:
-        ax.set_xticks(pos)
-        ax.set_xticklabels([shown(l) for l in xlabels])
-        ax.set_xlim(pos.min() - 0.5, pos.max() + 0.5)
-    ax.set_xlabel(axis_label(next(a for a in ax_list if a[0] == x_axis)))
-    ax.set_ylabel(ylabel)
+    return all(np.isnan(p[1]) for _, pts in data.values() for p in pts)
+
+
+def _categories(ax, pos, xlabels, rotate=False):
+    ax.set_xticks(pos)
+    ax.set_xticklabels([shown(l) for l in xlabels], rotation=30 if rotate else 0, ha="right" if rotate else "center")
+    ax.set_xlim(pos.min() - 0.5, pos.max() + 0.5)
+
+
+def plot(db, ax_list, metric, title, ylabel, x_axis, lines, pooled, outdir, plt, sweep_name, facet=None):
+    """Draws and saves the figure of metric against x_axis: (name, paths, data, empty,
+    empty panels). data: series(); empty: what the figure says instead of values when no
+    panel has one, or None; empty panels: the facet labels of the panels without a value."""
+    data = series(db, ax_list, metric, x_axis, lines, facet)
+    xlabels = ax_list[[a[0] for a in ax_list].index(x_axis)][2]
+    xs = [_num(l) for l in xlabels]
+    # A categorical axis (a string-valued field such as network.loss.model): its values
+    # have no order, so its points are not joined by lines nor by a band between them.
+    numeric = all(v is not None for v in xs)
+    pos = np.array(xs if numeric else range(len(xlabels)), dtype=float)
+    shape = "band" if numeric else "bars"
+    what = (f"mean of the runs, their range as {shape}" if metric in RATIOS else f"mean, 95% CI {shape}")
     sub = f"\n(pooled over {', '.join(pooled)})" if pooled else ""
-    ax.set_title(f"{clip(sweep_name, 60)}: {title} against {clip(x_axis, 40)} "
-                 f"(mean, 95% CI {'band' if numeric else 'bars'}){sub}", fontsize=10)
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    # No ok run has a value (convergence time: none converged): said, not a blank plot.
+    empty_text = EMPTY_TEXT.get(metric, "no run has a value")
+    if facet is None:
+        fig, ax = plt.subplots(figsize=(7.0, 4.2))
+        empty = empty_text if _draw(ax, data, lines, pos, numeric) else None
+        empty_panels = []
+        if empty:
+            ax.text(0.5, 0.5, empty, transform=ax.transAxes, ha="center", va="center", color="#777")
+        if not numeric:
+            _categories(ax, pos, xlabels)
+        ax.set_xlabel(axis_label(next(a for a in ax_list if a[0] == x_axis)))
+        ax.set_ylabel(ylabel)
+        ax.set_title(f"{clip(sweep_name, 60)}: {title} against {clip(x_axis, 40)} ({what}){sub}", fontsize=10)
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    else:
+        # One panel per facet value, PANEL_COLUMNS to a row, sharing both axes (so that the
+        # panels compare at a glance); the legend, the same for every panel, goes into the
+        # first free cell of the grid, else beside the first row.
+        n = len(data)
+        ncols = min(n, PANEL_COLUMNS)
+        nrows = -(-n // ncols)
+        spare = nrows * ncols - n
+        fig, grid = plt.subplots(nrows, ncols, sharex=True, sharey=True, squeeze=False, layout="constrained",
+                                 figsize=(3.4 * ncols + (0 if spare else 1.9), 2.8 * nrows + 1.1))
+        cells = list(grid.flat)
+        rotate = not numeric and max(len(shown(l)) for l in xlabels) > 6
+        empty_panels = []
+        for i, (value, d) in enumerate(data.items()):
+            ax = cells[i]
+            if _draw(ax, d, lines, pos, numeric):
+                empty_panels.append(value)
+                ax.text(0.5, 0.5, empty_text.replace(": ", ":\n"), transform=ax.transAxes, ha="center",
+                        va="center", color="#777", fontsize=8)
+            ax.set_title(facet_title(ax_list, facet, value), fontsize=9)
+            if not numeric:
+                _categories(ax, pos, xlabels, rotate)
+            if i + ncols >= n:  # no panel below: its x ticks are shown
+                ax.xaxis.set_tick_params(labelbottom=True)
+            ax.grid(alpha=0.25, lw=0.5)
+        handles, labels = cells[0].get_legend_handles_labels()
+        for ax in cells[n:]:
+            ax.axis("off")
+        if spare:
+            cells[n].legend(handles, labels, fontsize=7, loc="center")
+        else:
+            cells[ncols - 1].legend(handles, labels, fontsize=7, loc="upper left", bbox_to_anchor=(1.04, 1.0))
+        fig.supxlabel(axis_label(next(a for a in ax_list if a[0] == x_axis)), fontsize=10)
+        fig.supylabel(ylabel, fontsize=10)
+        fig.suptitle(f"{clip(sweep_name, 60)}: {title} against {clip(x_axis, 40)} ({what}), "
+                     f"one panel per {clip(facet, 40)}{sub}", fontsize=10)
+        empty = empty_text if len(empty_panels) == n else None
     name = f"sweep_{metric}_vs_{x_axis}"
     paths = save_figure(fig, outdir, name)
     plt.close(fig)
-    return name, paths, data, empty  # empty: what the figure says instead of values, or None
+    return name, paths, data, empty, empty_panels
 
 
 def caveats(metric, data):
     """What a caption must add about the points drawn: intervals from two runs, and for
     the convergence time how many runs it is the mean of."""
-    pts = [p for _, ps in data.values() for p in ps]
+    pts = [p for s in panel_series(data) for _, ps in s.values() for p in ps]
     out = []
     if metric == "convergence_time_s":
         converged, runs = sum(p[0] for p in pts), sum(p[5] for p in pts)
         out.append(f"{converged} of {runs} runs converged; the times are theirs")
     if any(p[0] == 2 for p in pts):
-        out.append("some points rest on n = 2 runs: an interval from two values (bootstrap or Wilson) "
-                   "says little about the spread")
+        out.append("some points rest on n = 2 runs: " + (
+            "the range of two values says little about the spread" if metric in RATIOS else
+            "an interval from two values (bootstrap or Wilson) says little about the spread"))
+    return out
+
+
+def shared_channel(db, metric_cols):
+    """Whether some ok run of the sweep ran on a shared radio channel: put frames on the air
+    or sensed the medium busy. (On the ideal channel the summary's channel figures are
+    absent, and the sweep's metrics hold 0 for them.)"""
+    for col in ("channel_frames", "channel_airtime_s", "channel_busy_fraction_mean"):
+        if col in metric_cols and db.execute(
+                f'SELECT 1 FROM runs WHERE status = \'ok\' AND "{col}" > 0 LIMIT 1').fetchone():
+            return True
+    return False
+
+
+def figure_metrics(db, metric_cols):
+    """The (metric, title, y label) of the figures of a sweep: METRICS, and CHANNEL_METRICS
+    for a sweep on a shared radio channel, those whose columns it has."""
+    out = [m for m in METRICS if m[0] in metric_cols]
+    if shared_channel(db, metric_cols):
+        out += [m for m in CHANNEL_METRICS
+                if (all(c in metric_cols for c in RATIOS[m[0]]) if m[0] in RATIOS else m[0] in metric_cols)]
     return out
 
 
@@ -224,20 +411,27 @@ def _report(db, results_path, outdir, source):
         "SELECT name, planned_runs, combinations, seeds, runs_present FROM sweep").fetchone()
     ax = axes(db)
     metric_cols = {r[0] for r in db.execute("SELECT column_name FROM metrics")}
+    metrics = figure_metrics(db, metric_cols)
+    available = {r[0] for r in db.execute("SELECT DISTINCT grouping FROM pooled")}
     data, figs = {}, []
     for x in [a[0] for a in dimensions(ax)]:
-        lines = line_axes(ax, x)
-        pooled = [a[0] for a in dimensions(ax) if a[0] != x and a[0] not in lines]
-        for metric, title, ylabel in METRICS:
-            if metric not in metric_cols:
-                continue
-            fname, paths, d, empty = plot(db, ax, metric, title, ylabel, x, lines, pooled, outdir, plt, name)
+        facet, lines, pooled = layout(ax, x, available)
+        for metric, title, ylabel in metrics:
+            fname, paths, d, empty, empty_panels = plot(db, ax, metric, title, ylabel, x, lines, pooled, outdir, plt,
+                                                        name, facet)
             data[fname] = d
-            caption = f"{title} against {x}" + (f", one line per {' and '.join(lines)}" if lines else "")
+            caption = f"{title} against {x}" + (f", one panel per {facet}" if facet else "") + \
+                (f", one line per {' and '.join(lines)}" if lines else "")
             if pooled:
                 caption += f", pooled over {', '.join(pooled)}"
             if empty:
                 caption += f" (empty: {empty})"
+            elif empty_panels:
+                caption += (f" (empty panel{'s' if len(empty_panels) > 1 else ''} "
+                            f"{', '.join(f'{facet} = {shown(v)}' for v in empty_panels)}: "
+                            f"{EMPTY_TEXT.get(metric, 'no run has a value')})")
+            if metric in DEFINITIONS:
+                caption += f"; {DEFINITIONS[metric]}"
             for note in caveats(metric, d):
                 caption += f"; {note}"
             figs.append((caption, paths[0].name, paths[1].name))
@@ -245,10 +439,11 @@ def _report(db, results_path, outdir, source):
     overview = [("sweep", name), ("runs planned", planned), ("runs present", present), ("failed runs", failed),
                 ("combinations", combos), ("seeds per combination", seeds),
                 ("axes", ", ".join(f"{a[0]} ({a[1]}: {len(a[2])} values)" for a in ax))]
-    header = [a[0] for a in ax] + ["runs", "failed", "distinct runs"] + [f"{t} mean [95% CI]" for m, t, _ in METRICS if m in metric_cols]
+    table = [(m, t) for m, t, _ in metrics if m not in RATIOS]
+    header = [a[0] for a in ax] + ["runs", "failed", "distinct runs"] + [f"{t} mean [95% CI]" for m, t in table]
     rows = [("__header__", header)]
     cols = ", ".join(f'"{a[0]}"' for a in ax)
-    sel = ", ".join(f'"{m}_mean", "{m}_ci95_low", "{m}_ci95_high"' for m, _, _ in METRICS if m in metric_cols)
+    sel = ", ".join(f'"{m}_mean", "{m}_ci95_low", "{m}_ci95_high"' for m, _ in table)
     same = 0
     for r in db.execute(f"SELECT {cols + ', ' if cols else ''}runs, failed, distinct_runs{', ' + sel if sel else ''} FROM combinations ORDER BY combination"):
         r = list(r)
