@@ -265,14 +265,17 @@ def test_sweep_figures_exist_and_plot_the_combinations_table(sweep_dir, tmp_path
                 assert p[0] == dict(zip(series[(n_max,)][0], series[(n_max,)][1]))[loss][0]
 
 
-def test_sweep_plots_pool_over_axes_when_the_lines_would_be_too_many():
+def test_sweep_plots_facet_when_the_lines_would_be_too_many():
     ax = [("a", "x.a", [str(i) for i in range(3)], "", "s"), ("n_max", "admm.n_max", ["1", "2", "3"], "", ""),
           ("b", "x.b", ["u", "v", "w"], "g", ""), ("c", "x.c", ["p", "q", "r"], "g", "")]
     assert sweep_plots.axis_label(ax[0]) == "a (x.a) [s]"
     assert sweep_plots.axis_label(ax[1]) == "n_max (admm.n_max)"
     assert [d[0] for d in sweep_plots.dimensions(ax)] == ["a", "n_max", "b"], "c is zipped with b"
-    assert sweep_plots.line_axes(ax, "a") == ["n_max"], "3 x 3 lines would be too many: pool b"
+    # 3 x 3 lines would be too many: a panel per b (until 2026-12-24 b was pooled), a line per n_max
+    assert sweep_plots.layout(ax, "a") == ("b", ["n_max"], [])
+    assert sweep_plots.line_axes(ax, "a") == ["n_max"]
     assert sweep_plots.line_axes(ax[:2], "a") == ["n_max"]
+    # (analysis/tests/test_sweep_facets.py tests the facets on sweeps)
 
 
 # ---- figure styling ------------------------------------------------------------------
