@@ -7,7 +7,8 @@ build/app/dmpcsim), 8 robots for 1 s each:
 
 - `chan`: channel (ideal, DCF 6 and 12 Mb/s, TDMA 6 Mb/s) x waiting window (a zip group of
   two axes, 3 values) x n_max (1, 2, 3) x 2 seeds, on scenarios/paper_wifi.textproto:
-  every figure is faceted (4 x 3, 3 x 3 and 4 x 3 other combinations);
+  every figure is faceted (against n_max, channel and window the other dimensions have
+  4 x 3, 3 x 3 and 4 x 3 value combinations);
 - `wide`: the paper on the ideal channel, loss model x loss rate (zipped) x n_max (5
   values) x eta3 (2): against the loss model the rest has 2 x 5 x 2 = 20 combinations, the
   facet would leave 10 lines, and the grouping by model, rate and n_max is not in the pooled
