@@ -62,7 +62,8 @@ def run_ratio(db, numerator, denominator, key_axes, label):
         if status != "ok":
             continue
         g["fingerprints"].add(fingerprint)
-        if num is not None and den is not None and den > 0:
+        # (a value that is not a number, in results from elsewhere, is no value)
+        if isinstance(num, (int, float)) and isinstance(den, (int, float)) and den > 0:
             v = num / den
             if math.isfinite(v):
                 g["values"].append(v)
