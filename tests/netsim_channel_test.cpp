@@ -436,3 +436,51 @@ TEST(Channel, ABroadcastGivenItsRecordedKeyDrawsTheRecordedJitterBackoffAndFadin
   for (std::uint32_t i = 0; i < 200; ++i) keys.keys[{0, 1, 0, i}] = i;  // A's counter: message i was A's i-th
   EXPECT_EQ(faded_link(37, &keys), a);
 }
+
+namespace {
+struct SaturatedRun {
+  std::uint64_t delivered = 0, decided = 0, frames = 0;
+  double delivery() const { return static_cast<double>(delivered) / static_cast<double>(decided); }
+};
+SaturatedRun saturated(int n, std::uint32_t cw, bool eifs, phy::DecisionRule rule, std::uint64_t seed) {
+  RadioConfig r = dcf(cw, eifs, mac::AccessRule::ns3, mac::SlotCounting::edca);
+  r.phy.rule = rule;
+  Cluster c(n, r, seed);
+  const int frames = 400'000 / n + 500;
+  for (int i = 0; i < n; ++i)
+    for (int k = 0; k < frames; ++k) c.medium->broadcast(i, c.payload(100), {});
+  c.sim.run_until(Time::from_ns(static_cast<std::int64_t>(frames * 0.5 * 250e3)));
+  SaturatedRun s;
+  for (auto v : c.medium->stats().fate) s.decided += v;
+  s.delivered = c.medium->stats().fate[0];
+  s.frames = c.medium->radio()->stats().frames;
+  return s;
+}
+}  // namespace
+
+// EIFS in the saturated broadcast (docs/CHANNEL_VALIDATION.md, "EIFS"). A station arms
+// EIFS only after a frame it locked onto whose payload then failed (ns-3's
+// NotifyRxEndError; phy/reception.hpp); a frame that fails its header (the error model's
+// SIGNAL check) or that it never locked onto arms nothing. With ns-3's error model the
+// equal-power frames of the cluster that overlap fail at the header, so EIFS is never
+// armed and turning it on changes nothing, frame for frame. The SINR-threshold rule of the
+// Bianchi comparison judges only the whole frame at its end: every station that locked
+// onto a collided frame (all but the colliding senders, which were transmitting) arms
+// EIFS and waits EIFS - DIFS = 60 us (6.7 slots) longer than the colliding senders, which
+// wait DIFS; the run differs (the figures it prints are in the document).
+TEST(Channel, EifsChangesNothingWhenOverlapsFailTheirHeaderAndSomethingWhenTheyFailTheirPayload) {
+  for (int n : {5, 10, 20}) {
+    const SaturatedRun eoff = saturated(n, 15, false, phy::DecisionRule::error_model, 1);
+    const SaturatedRun eon = saturated(n, 15, true, phy::DecisionRule::error_model, 1);
+    EXPECT_EQ(eon.delivered, eoff.delivered) << n;
+    EXPECT_EQ(eon.frames, eoff.frames) << n;
+    const SaturatedRun off = saturated(n, 15, false, phy::DecisionRule::sinr_threshold, 1);
+    const SaturatedRun on = saturated(n, 15, true, phy::DecisionRule::sinr_threshold, 1);
+    EXPECT_NE(on.delivered, off.delivered) << n;
+    const double tau = 2.0 / (15 + 2.0);
+    std::printf("n %d cw 15: Bianchi %.4f; sinr_threshold delivery %.4f EIFS off, %.4f on (%+.1f %%), frames %llu off, %llu on; "
+                "error_model %.4f (EIFS on and off)\n",
+                n, std::pow(1 - tau, n - 1), off.delivery(), on.delivery(), 100 * (on.delivery() / off.delivery() - 1),
+                static_cast<unsigned long long>(off.frames), static_cast<unsigned long long>(on.frames), eoff.delivery());
+  }
+}
