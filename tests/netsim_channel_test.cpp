@@ -476,7 +476,8 @@ TEST(Channel, EifsChangesNothingWhenOverlapsFailTheirHeaderAndSomethingWhenTheyF
     EXPECT_EQ(eon.frames, eoff.frames) << n;
     const SaturatedRun off = saturated(n, 15, false, phy::DecisionRule::sinr_threshold, 1);
     const SaturatedRun on = saturated(n, 15, true, phy::DecisionRule::sinr_threshold, 1);
-    EXPECT_NE(on.delivered, off.delivered) << n;
+    EXPECT_GT(on.delivered, off.delivered) << n << ": the colliding senders' head start staggers contention";
+    EXPECT_LT(on.frames, off.frames) << n << ": the EIFS waits cost airtime";
     const double tau = 2.0 / (15 + 2.0);
     std::printf("n %d cw 15: Bianchi %.4f; sinr_threshold delivery %.4f EIFS off, %.4f on (%+.1f %%), frames %llu off, %llu on; "
                 "error_model %.4f (EIFS on and off)\n",

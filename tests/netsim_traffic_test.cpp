@@ -121,3 +121,17 @@ TEST(TrafficRun, APoissonSenderSendsAtItsMeanRateFromItsKeyedStream) {
   // Alone on the air every frame is delivered, whatever the gaps.
   EXPECT_EQ(a.delivered, a.frames);
 }
+
+// A Poisson gap can be any size: one far past the end stops the sender, it never wraps
+// the clock (periods up to the parser's 1e6 s, many seeds); larger values are refused.
+TEST(TrafficRun, APoissonGapBeyondTheEndStopsTheSenderAndHugeTimesAreRefused) {
+  const Workload w = parse_workload("duration_s 0.1\nmpdu_bytes 100\narrivals poisson\nnode 0 0 0 0 999999\nnode 1 10 0 0.05 999999\n", "big");
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    TrafficOptions o;
+    o.seed = seed;
+    EXPECT_LE(run_traffic(w, o).frames, 2u) << seed;
+  }
+  EXPECT_EQ(error_of("duration_s 1\nmpdu_bytes 100\nnode 0 0 0 0 5e9\n"), "w.txt:3: period_s must be at most 1e6 s");
+  EXPECT_EQ(error_of("duration_s 1\nmpdu_bytes 100\nnode 0 0 0 2e6 0.01\n"), "w.txt:3: offset_s must be at most 1e6 s");
+  EXPECT_EQ(error_of("duration_s 1e7\n"), "w.txt:1: duration_s must be at most 1e6 s");
+}

@@ -31,6 +31,7 @@ Medium::~Medium() = default;
 
 NodeId Medium::add_node(Point p, Receiver& rx) {
   const auto id = static_cast<NodeId>(nodes_.size());
+  if (radio_) radio_->add_node(p);  // first: it may refuse the node (a late TDMA node), and then nothing is added
   Node n;
   n.pos = p;
   n.rx = &rx;
@@ -38,7 +39,6 @@ NodeId Medium::add_node(Point p, Receiver& rx) {
   nodes_.push_back(n);
   grid_.insert(n.cell, id);
   ++positions_epoch_;
-  if (radio_) radio_->add_node(p);
   return id;
 }
 

@@ -465,16 +465,17 @@ Duration RadioChannel::airtime(std::size_t payload_bytes) const {
 void RadioChannel::add_node(Point p) {
   Impl& m = *impl_;
   const auto id = static_cast<NodeId>(m.nodes.size());
+  // The TDMA frame was laid out for the team at its first frame (ensure_tdma): a node
+  // that joins later has no slot. Say so, before anything is added, rather than run a
+  // channel it cannot use.
+  if (cfg_.mac == MacKind::tdma && !m.nodes.empty() && m.nodes.front().tdma)
+    throw std::logic_error("RadioChannel: TDMA needs every node before the first frame (node " + std::to_string(id) +
+                           " joined after the slots were laid out)");
   m.nodes.emplace_back(&m, id, p, m.grid.cell_of(p.x, p.y), phy::PhyReceiver(cfg_.phy, *cfg_.standard, m.model));
   Impl::Node& n = m.nodes.back();
   m.grid.insert(n.cell, id);
   if (cfg_.mac == MacKind::dcf) {
     n.dcf.emplace(cfg_.dcf, m.seed, static_cast<std::uint64_t>(id));
-  } else if (cfg_.mac == MacKind::tdma && m.nodes.front().tdma) {
-    // The TDMA frame was laid out for the team at its first frame (ensure_tdma): a node
-    // that joins later has no slot. Say so rather than run a channel it cannot use.
-    throw std::logic_error("RadioChannel: TDMA needs every node before the first frame (node " + std::to_string(id) +
-                           " joined after the slots were laid out)");
   }
   ++m.epoch;
 }

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <ctime>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
@@ -22,6 +23,9 @@ namespace {
 
 // ns-3's Seconds(double): the nearest nanosecond.
 std::int64_t to_ns(double s) { return std::llround(s * 1e9); }
+// The largest duration, offset or period a workload may give (11.6 days): times in
+// integer nanoseconds stay far below 2^63 whatever the arithmetic on them.
+constexpr double kMaxSeconds = 1e6;
 
 // One value of a line; refuses text that does not parse as a whole number or decimal.
 template <class T>
@@ -106,6 +110,7 @@ Workload parse_workload(std::string_view text, const std::string& name) {
         if (have_t) fail(name, line, "duration_s given twice");
         const double t = field<double>(ls, name, line, "duration_s");
         if (!(t > 0)) fail(name, line, "duration_s must be > 0");
+        if (t > kMaxSeconds) fail(name, line, "duration_s must be at most 1e6 s");
         w.duration = Time::from_ns(to_ns(t));
         have_t = true;
       } else {
@@ -139,6 +144,9 @@ Workload parse_workload(std::string_view text, const std::string& name) {
       no_more(ls, name, line);
       if (off < 0) fail(name, line, "offset_s must be >= 0");
       if (per < 0) fail(name, line, "period_s must be >= 0 (0: never sends)");
+      // Integer nanoseconds must hold every time a run computes (offset + gaps, below 2^63).
+      if (off > kMaxSeconds) fail(name, line, "offset_s must be at most 1e6 s");
+      if (per > kMaxSeconds) fail(name, line, "period_s must be at most 1e6 s");
       nd.offset = Time::from_ns(to_ns(off));
       nd.period = Duration::nanoseconds(to_ns(per));
       if (per > 0 && nd.period.ns() == 0) fail(name, line, "period_s is below 1 ns");
@@ -219,17 +227,24 @@ TrafficResult run_traffic(const Workload& w, const TrafficOptions& opt) {
     Time end;
     bool poisson;
     RngStream gaps;  // poisson: draw k is the k-th gap
-    Duration gap() {
-      if (!poisson) return period;
-      return Duration::nanoseconds(std::llround(gaps.exponential(static_cast<double>(period.ns()))));
+    // The next send after `from`, if it is before the end. An exponential gap can be any
+    // size: it is compared with the time left as a double before it becomes nanoseconds.
+    std::optional<Time> after(Time from) {
+      if (!poisson) {
+        const Time next = from + period;
+        return next < end ? std::optional(next) : std::nullopt;
+      }
+      const double g = gaps.exponential(static_cast<double>(period.ns()));
+      if (!(g < static_cast<double>((end - from).ns()))) return std::nullopt;
+      const Time next = from + Duration::nanoseconds(std::llround(g));
+      return next < end ? std::optional(next) : std::nullopt;
     }
     static void fire(void* p, bool run) {
       auto* s = static_cast<Sender*>(p);
       if (!run) return;
       s->medium->broadcast(s->id, *s->payload, {});
       ++*s->sent;
-      const Time next = s->sim->now() + s->gap();
-      if (next < s->end) s->sim->schedule_at(next, Action{&Sender::fire, s});
+      if (const auto next = s->after(s->sim->now())) s->sim->schedule_at(*next, Action{&Sender::fire, s});
     }
   };
   std::vector<Sender> senders;
@@ -239,8 +254,9 @@ TrafficResult run_traffic(const Workload& w, const TrafficOptions& opt) {
     senders.push_back(Sender{&sim, &medium, &payload, &sent[i], static_cast<NodeId>(i), nd.period, w.duration, w.poisson,
                              RngStream(opt.seed, stream_key("traffic.poisson", i))});
     Sender& s = senders.back();
-    const Time first = w.poisson && nd.period.ns() > 0 ? nd.offset + s.gap() : nd.offset;
-    if (nd.period.ns() > 0 && first < w.duration) sim.schedule_at(first, Action{&Sender::fire, &s});
+    if (nd.period.ns() <= 0 || nd.offset >= w.duration) continue;
+    const std::optional<Time> first = w.poisson ? s.after(nd.offset) : std::optional(nd.offset);
+    if (first) sim.schedule_at(*first, Action{&Sender::fire, &s});
   }
 
   const double c1 = cpu_now();

@@ -12,6 +12,10 @@ namespace dmpc::study {
 
 using eventlog::Statement;
 
+namespace {
+constexpr std::uint64_t kNoKey = ~std::uint64_t{0};  // a label recorded more than once
+}  // namespace
+
 RecordedNetwork::RecordedNetwork(const std::string& db_path, const LoadOptions& options) {
   const auto log = open_log(db_path, options);
   log->require_full("replay --network-from-log");  // it imposes each message's recorded fate
@@ -29,9 +33,13 @@ RecordedNetwork::RecordedNetwork(const std::string& db_path, const LoadOptions& 
     const std::int64_t id = q.get_int("id"), src = q.get_int("src");
     if (q.is_null("dst")) {  // the broadcast itself
       // Its key: the sender's message counter, which counts the sender's broadcasts.
-      keys_.try_emplace({static_cast<int>(src), static_cast<std::uint32_t>(q.get_int("kind")),
-                         static_cast<std::uint32_t>(q.get_int("cycle")), static_cast<std::uint32_t>(q.get_int("iteration"))},
-                        sent_by[src]);
+      // A label broadcast twice by one sender (no agent does so) would give two re-run
+      // frames one key, and so one set of draws: such a label gets no key at all.
+      const auto [it, fresh] = keys_.try_emplace({static_cast<int>(src), static_cast<std::uint32_t>(q.get_int("kind")),
+                                                  static_cast<std::uint32_t>(q.get_int("cycle")),
+                                                  static_cast<std::uint32_t>(q.get_int("iteration"))},
+                                                 sent_by[src]);
+      if (!fresh) it->second = kNoKey;
       ++sent_by[src];
       tx_end[id] = tx[src].offer(Time::from_ns(q.get_int("t_ns")), static_cast<std::size_t>(q.get_int("size_bytes")),
                                  recorded.bandwidth_bps, recorded.queue_limit).end;
@@ -71,7 +79,7 @@ std::optional<netsim::RecordedFate> RecordedNetwork::do_lookup(netsim::NodeId sr
 
 std::optional<std::uint64_t> RecordedNetwork::do_recorded_key(netsim::NodeId src, netsim::MessageMeta m) const {
   auto it = keys_.find({src, m.kind, m.cycle, m.iteration});
-  if (it == keys_.end()) return std::nullopt;
+  if (it == keys_.end() || it->second == kNoKey) return std::nullopt;
   return it->second;
 }
 
