@@ -134,4 +134,7 @@ TEST(TrafficRun, APoissonGapBeyondTheEndStopsTheSenderAndHugeTimesAreRefused) {
   EXPECT_EQ(error_of("duration_s 1\nmpdu_bytes 100\nnode 0 0 0 0 5e9\n"), "w.txt:3: period_s must be at most 1e6 s");
   EXPECT_EQ(error_of("duration_s 1\nmpdu_bytes 100\nnode 0 0 0 2e6 0.01\n"), "w.txt:3: offset_s must be at most 1e6 s");
   EXPECT_EQ(error_of("duration_s 1e7\n"), "w.txt:1: duration_s must be at most 1e6 s");
+  // A coordinate whose distances overflow (the fuzzer's first finding on this target).
+  EXPECT_EQ(error_of("duration_s 1\nmpdu_bytes 100\nnode 0 01e308 0 0 0.002\n"), "w.txt:3: x_m must be within +-1e6 m");
+  EXPECT_EQ(error_of("duration_s 1\nmpdu_bytes 100\nnode 0 0 -2e6 0 0.002\n"), "w.txt:3: y_m must be within +-1e6 m");
 }

@@ -26,6 +26,8 @@ std::int64_t to_ns(double s) { return std::llround(s * 1e9); }
 // The largest duration, offset or period a workload may give (11.6 days): times in
 // integer nanoseconds stay far below 2^63 whatever the arithmetic on them.
 constexpr double kMaxSeconds = 1e6;
+// The largest coordinate a workload may give: distances stay finite.
+constexpr double kMaxMetres = 1e6;
 
 // One value of a line; refuses text that does not parse as a whole number or decimal.
 template <class T>
@@ -139,6 +141,9 @@ Workload parse_workload(std::string_view text, const std::string& name) {
       TrafficNode nd;
       nd.pos.x = field<double>(ls, name, line, "x_m");
       nd.pos.y = field<double>(ls, name, line, "y_m");
+      // Distances between nodes must stay finite (1e308 - -1e308 is not).
+      if (!(std::abs(nd.pos.x) <= kMaxMetres)) fail(name, line, "x_m must be within +-1e6 m");
+      if (!(std::abs(nd.pos.y) <= kMaxMetres)) fail(name, line, "y_m must be within +-1e6 m");
       const double off = field<double>(ls, name, line, "offset_s");
       const double per = field<double>(ls, name, line, "period_s");
       no_more(ls, name, line);

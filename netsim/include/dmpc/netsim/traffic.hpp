@@ -15,8 +15,9 @@
 // separated by blanks. The parser accepts every file ns3_wifi.cc accepts that means what
 // it says, and refuses (with "FILE:LINE: ...") what ns-3 would silently misread: a value
 // that does not parse, trailing fields, a negative offset or period, a header after the
-// first node line, a repeated header, and a duration, offset or period above 1e6 s (whose
-// nanoseconds, with the gaps added, could leave a signed 64-bit integer).
+// first node line, a repeated header, a duration, offset or period above 1e6 s (whose
+// nanoseconds, with the gaps added, could leave a signed 64-bit integer), and a coordinate
+// beyond +-1e6 m (whose distances could overflow to infinity).
 //
 // Times are converted as ns-3's Seconds(double) does: rounded to the nearest nanosecond.
 // Node i sends at offset + k * period (integer nanoseconds, as ns-3's Now() + period) for
