@@ -75,6 +75,13 @@ struct RadioChannel::Impl {
   struct Near {
     NodeId id;
     double mean_dbm;  // tx power - path loss - shadowing
+    double mean_w;    // the same in W
+  };
+  // A node a frame reached; energy: handed to its PHY as energy only (on_energy_start),
+  // for it is not addressed to the node and too weak to be anything else there.
+  struct Reach {
+    NodeId id;
+    bool energy;
   };
   struct Node {
     Node(Impl* m, NodeId i, Point p, SpatialHash<NodeId>::Cell c, phy::PhyReceiver r)
@@ -101,7 +108,7 @@ struct RadioChannel::Impl {
     Impl* impl;
     Frame f;
     Time start, end;
-    std::vector<NodeId> reached;  // ascending
+    std::vector<Reach> reached;  // ascending
     // Candidates the signal did not reach, with the reason as it stood when the frame went
     // on the air (node down, link down, beyond the radius): ascending.
     std::vector<std::pair<NodeId, Fate>> unreached;
@@ -140,7 +147,10 @@ struct RadioChannel::Impl {
     grid.near(s.cell, [&](NodeId n) {
       if (n == s.id) return;
       const double d = distance(s.pos, nodes[static_cast<std::size_t>(n)].pos);
-      if (d <= radius) s.near.push_back({n, mean_dbm(s.id, n, d)});
+      if (d <= radius) {
+        const double dbm = mean_dbm(s.id, n, d);
+        s.near.push_back({n, dbm, phy::dbm_to_w(dbm)});
+      }
     });
     std::sort(s.near.begin(), s.near.end(), [](const Near& a, const Near& b) { return a.id < b.id; });
     s.near_epoch = epoch;
@@ -322,22 +332,34 @@ struct RadioChannel::Impl {
   void on_air(AirFrame* af) {
     Node& s = nodes[static_cast<std::size_t>(af->f.src)];
     const NodeId src = s.id;
+    auto cand = af->f.cand.begin();  // by dst, ascending, as near() is by id
     for (const Near& r : near(s)) {
       if (!sink.radio_node_up(r.id) || !sink.radio_link_up(src, r.id)) continue;
       Node& rn = nodes[static_cast<std::size_t>(r.id)];
-      const double gain = cfg.fading == FadingKind::none ? 1.0 : fading->power_gain({seed, src, r.id, af->f.seq});
-      const double rx_dbm = r.mean_dbm + 10.0 * std::log10(gain);
-      const double u = LinkDraw{seed, src, r.id, af->f.seq}.uniform("phy.rx");
-      rn.phy.on_signal_start(af->f.id, af->start, af->end, rx_dbm, mode, af->f.mpdu, u);
-      af->reached.push_back(r.id);
+      // Without fading the power is the mean (+ 10 log10(1) = + 0 exactly), in W too.
+      const bool faded = cfg.fading != FadingKind::none;
+      const double rx_dbm = faded ? r.mean_dbm + 10.0 * std::log10(fading->power_gain({seed, src, r.id, af->f.seq})) : r.mean_dbm;
+      while (cand != af->f.cand.end() && cand->dst < r.id) ++cand;
+      const bool addressed = cand != af->f.cand.end() && cand->dst == r.id;
+      // A node the frame is not addressed to needs no outcome: when the frame is too weak
+      // to be more than energy there, its PHY keeps the energy alone (the same channel, bit
+      // for bit; reception.hpp). Most of a dense channel's receptions are these.
+      const bool energy = !addressed && rx_dbm < rn.phy.energy_only_below_dbm();
+      if (energy) {
+        rn.phy.on_energy_start(af->f.id, af->start, af->end, rx_dbm, faded ? phy::dbm_to_w(rx_dbm) : r.mean_w);
+      } else {
+        const double u = LinkDraw{seed, src, r.id, af->f.seq}.uniform("phy.rx");
+        rn.phy.on_signal_start(af->f.id, af->start, af->end, rx_dbm, mode, af->f.mpdu, u);
+      }
+      af->reached.push_back({r.id, energy});
       sense(rn);
       arm(rn);
     }
     // The candidates it did not reach, judged now, while the frame is on the air.
     auto hit = af->reached.begin();
     for (const Candidate& c : af->f.cand) {
-      while (hit != af->reached.end() && *hit < c.dst) ++hit;
-      if (hit != af->reached.end() && *hit == c.dst) continue;
+      while (hit != af->reached.end() && hit->id < c.dst) ++hit;
+      if (hit != af->reached.end() && hit->id == c.dst) continue;
       af->unreached.emplace_back(c.dst, !sink.radio_node_up(c.dst)          ? Fate::node_down
                                         : !sink.radio_link_up(src, c.dst) ? Fate::link_down
                                                                           : Fate::below_sensitivity);
@@ -352,8 +374,8 @@ struct RadioChannel::Impl {
   static void detected_action(void* p, bool run) {
     if (!run) return;  // teardown: off_air_action frees the frame
     auto* af = static_cast<AirFrame*>(p);
-    for (NodeId r : af->reached) {
-      Node& rn = af->impl->nodes[static_cast<std::size_t>(r)];
+    for (const Reach& r : af->reached) {
+      Node& rn = af->impl->nodes[static_cast<std::size_t>(r.id)];
       af->impl->sense(rn);
       af->impl->arm(rn);
     }
@@ -377,8 +399,14 @@ struct RadioChannel::Impl {
       while (miss != af.unreached.end() && miss->first < dst) ++miss;
       fate_to(dst, miss != af.unreached.end() && miss->first == dst ? miss->second : Fate::below_sensitivity);
     };
-    for (NodeId r : af.reached) {
+    for (const auto& [r, energy] : af.reached) {
       Node& rn = nodes[static_cast<std::size_t>(r)];
+      if (energy) {  // not a candidate; no outcome, and nothing for its MAC but the sensing
+        rn.phy.on_energy_end(f.id, now);
+        sense(rn);
+        arm(rn);
+        continue;
+      }
       const phy::RxOutcome out = rn.phy.on_signal_end(f.id, now);
       if (rn.dcf) {
         if (out.reason == phy::RxReason::delivered) rn.dcf->rx_end(now, true);

@@ -15,15 +15,18 @@ Interference::Interference(double noise_w) : noise_w_(noise_w) {
   chunks_.reserve(33);
 }
 
-void Interference::add(SignalId id, Time start, Time end, double power_w) {
+void Interference::add(SignalId id, Time start, Time end, double power_w, bool windowed) {
   if (end < start) throw std::invalid_argument("signal end must not be before its start");
   if (!std::isfinite(power_w) || power_w < 0) throw std::invalid_argument("signal power_w must be finite and >= 0");
   if (find(id)) throw std::invalid_argument("signal id " + std::to_string(id) + " is already on the air");
-  signals_.push_back({id, start, end, power_w});
+  signals_.push_back({id, start, end, power_w, windowed});
+  total_w_ += power_w;  // the in-order sum, extended by one term
 }
 
 void Interference::prune(Time t) {
-  std::erase_if(signals_, [t](const Signal& s) { return s.end <= t; });
+  if (std::erase_if(signals_, [t](const Signal& s) { return s.end <= t; }) == 0) return;
+  total_w_ = 0;
+  for (const auto& s : signals_) total_w_ += s.power_w;
 }
 
 const Signal* Interference::find(SignalId id) const {
@@ -55,12 +58,13 @@ double Interference::interference_before_w(Time t, SignalId exclude) const {
 Time Interference::energy_below_at(double threshold_w, Time t) {
   if (energy_w(t) < threshold_w) return t;
   // Energy only changes at a start or an end; the first such time after t where it is
-  // below the threshold is the answer.
+  // below the threshold is the answer. Only an end can be that time: at a time where no
+  // signal ends, the signals on the air are those of the change before it plus the ones
+  // starting, a superset summed in the same order, so the energy is no lower (rounding is
+  // monotone) and was not below then either (or t itself was not).
   times_.clear();
-  for (const auto& s : signals_) {
-    if (s.start > t) times_.push_back(s.start);
+  for (const auto& s : signals_)
     if (s.end > t) times_.push_back(s.end);
-  }
   std::sort(times_.begin(), times_.end());
   for (Time c : times_)
     if (energy_w(c) < threshold_w) return c;
@@ -101,9 +105,13 @@ std::span<const SinrChunk> Interference::sinr_chunks(SignalId id, Time from, Tim
 
 double Interference::min_sinr(SignalId id) {
   const Signal& f = get(id);
+  return phy::min_sinr(sinr_chunks(id, f.start, f.end), f.power_w / noise_w_);
+}
+
+double min_sinr(std::span<const SinrChunk> chunks, double snr) {
   double m = std::numeric_limits<double>::infinity();
-  for (const auto& c : sinr_chunks(id, f.start, f.end)) m = std::min(m, c.sinr);
-  return std::isinf(m) ? f.power_w / noise_w_ : m;  // a zero-length signal: its SNR
+  for (const auto& c : chunks) m = std::min(m, c.sinr);
+  return std::isinf(m) ? snr : m;  // a zero-length signal: its SNR
 }
 
 std::uint64_t bits_in(std::uint64_t rate_bps, Duration d) {
@@ -121,17 +129,32 @@ double chunks_success(std::span<const SinrChunk> chunks, const OfdmMode& mode, c
   return p;
 }
 
+double chunks_success(std::span<const SinrChunk> chunks, Time from, Time to, const OfdmMode& mode,
+                      const ErrorRateModel& model) {
+  double p = 1.0;
+  for (const auto& c : chunks) {
+    const Time a = std::max(c.start, from), b = std::min(c.end, to);
+    if (a < b) p *= model.chunk_success_rate(mode, c.sinr, bits_in(mode.data_rate_bps, b - a));
+  }
+  return p;
+}
+
+FrameSuccess frame_success(std::span<const SinrChunk> frame_chunks, Time start, Time end, const OfdmMode& mode,
+                           const OfdmStandard& standard, const ErrorRateModel& model) {
+  const Time header_start = start + standard.timing.preamble;
+  const Time payload_start = header_start + standard.timing.signal;
+  FrameSuccess r;
+  r.header = chunks_success(frame_chunks, header_start, std::min(payload_start, end), standard.header_mode(), model);
+  r.payload = chunks_success(frame_chunks, payload_start, end, mode, model);
+  return r;
+}
+
 FrameSuccess frame_success(Interference& interference, SignalId id, const OfdmMode& mode,
                            const OfdmStandard& standard, const ErrorRateModel& model) {
   const Signal* f = interference.find(id);
   if (!f) throw std::invalid_argument("unknown signal id " + std::to_string(id));
   const Time start = f->start, end = f->end;
-  const Time header_start = start + standard.timing.preamble;
-  const Time payload_start = header_start + standard.timing.signal;
-  FrameSuccess r;
-  r.header = chunks_success(interference.sinr_chunks(id, header_start, payload_start), standard.header_mode(), model);
-  r.payload = chunks_success(interference.sinr_chunks(id, payload_start, end), mode, model);
-  return r;
+  return frame_success(interference.sinr_chunks(id, start, end), start, end, mode, standard, model);
 }
 
 FrameSuccess frame_success_alone(double sinr, Duration duration, const OfdmMode& mode, const OfdmStandard& standard,

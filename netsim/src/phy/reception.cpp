@@ -63,6 +63,12 @@ PhyReceiver::PhyReceiver(const PhyConfig& config, const OfdmStandard& standard,
       sensitivity_dbm_(config.rx_sensitivity_dbm + ratio_to_db(standard.timing.channel_width_hz / 20e6)) {
   if (!model_) throw std::invalid_argument("error rate model must not be null");
   frames_.reserve(16);
+  // Below all three it cannot lock (preamble_min_rssi), be recognised (cca_sensitivity) or
+  // alone reach energy detection; nor capture a locked frame (at least preamble_min_rssi)
+  // unless the margin is negative.
+  energy_only_below_dbm_ = std::min({config_.preamble_min_rssi_dbm, config_.cca_sensitivity_dbm, config_.cca_ed_threshold_dbm});
+  if (config_.capture_enabled && config_.capture_margin_db < 0)
+    energy_only_below_dbm_ = -std::numeric_limits<double>::infinity();
 }
 
 std::optional<SignalId> PhyReceiver::locked() const {
@@ -169,10 +175,9 @@ StartDecision PhyReceiver::on_signal_start(SignalId id, Time start, Time end, do
   advance(start);
   if (locked_ && !locking(start)) locked_.reset();  // it ended; its outcome comes at on_signal_end
   const double power_w = dbm_to_w(rx_power_dbm);
-  interference_.add(id, start, end, power_w);
   Tracked f{id, start, end, power_w, rx_power_dbm, mode, bytes, u, Stage::detecting, false};
   StartDecision d = StartDecision::detecting;
-  if (tx_start_ <= start && start < tx_end_) {
+  if (transmitting_at(start)) {
     f.stage = Stage::half_duplex;
     d = StartDecision::transmitting;
   } else if (rx_power_dbm < sensitivity_dbm_) {
@@ -193,6 +198,7 @@ StartDecision PhyReceiver::on_signal_start(SignalId id, Time start, Time end, do
     }
   }
   f.recognised = f.stage != Stage::below_sensitivity && rx_power_dbm >= config_.cca_sensitivity_dbm;
+  interference_.add(id, start, end, power_w, f.stage != Stage::below_sensitivity);
   if (f.stage == Stage::detecting) next_deadline_ = std::min(next_deadline_, f.start + config_.preamble_detection_duration);
   frames_.push_back(f);
   return d;
@@ -227,15 +233,21 @@ RxOutcome PhyReceiver::on_signal_end(SignalId id, Time t) {
   // Only a frame the PHY locked onto is decoded: the SINR of any other (energy only, or
   // never locked) is not evaluated; the pass over the overlapping signals is most of a
   // dense channel's cost.
+  // One pass gives the chunks of the whole frame: its minimum SINR, and the header's and
+  // payload's success from the same chunks, clipped (interference.hpp).
   const bool was_locked = f.stage == Stage::locked || f.stage == Stage::header_failed || f.stage == Stage::captured_away;
-  out.min_sinr_db = was_locked ? ratio_to_db(interference_.min_sinr(id)) : std::numeric_limits<double>::quiet_NaN();
+  std::span<const SinrChunk> chunks;
+  if (was_locked) chunks = interference_.sinr_chunks(id, f.start, f.end);
+  out.min_sinr_db = was_locked ? ratio_to_db(min_sinr(chunks, f.power_w / interference_.noise_w()))
+                               : std::numeric_limits<double>::quiet_NaN();
+  const auto success = [&] { return frame_success(chunks, f.start, f.end, f.mode, standard_, *model_).total(); };
   switch (f.stage) {
     case Stage::half_duplex: out.reason = RxReason::half_duplex; break;
     case Stage::below_sensitivity: out.reason = RxReason::below_sensitivity; break;
     case Stage::locked: {
       double p;
       if (config_.rule == DecisionRule::error_model)
-        p = frame_success(interference_, id, f.mode, standard_, *model_).total();
+        p = success();
       else
         p = out.min_sinr_db >= config_.sinr_threshold_db ? 1.0 : 0.0;
       out.success_probability = p;
@@ -248,7 +260,7 @@ RxOutcome PhyReceiver::on_signal_end(SignalId id, Time t) {
       break;
     }
     case Stage::header_failed:
-      out.success_probability = frame_success(interference_, id, f.mode, standard_, *model_).total();
+      out.success_probability = success();
       out.reason = alone_ok(f) ? RxReason::collision : RxReason::below_sensitivity;
       break;
     case Stage::captured_away:
@@ -264,27 +276,58 @@ RxOutcome PhyReceiver::on_signal_end(SignalId id, Time t) {
   if (locked_ == i) locked_.reset();
   frames_.erase(frames_.begin() + static_cast<std::ptrdiff_t>(i));
   if (locked_ && *locked_ > i) --*locked_;
+  prune_to_pending();
+  return out;
+}
+
+void PhyReceiver::prune_to_pending() {
   // Keep every signal that overlaps a frame still awaiting its outcome.
   Time horizon = now_;
   for (const auto& o : frames_) horizon = std::min(horizon, o.start);
   interference_.prune(horizon);
-  return out;
+}
+
+void PhyReceiver::on_energy_start(SignalId id, Time start, Time end, double rx_power_dbm, double rx_power_w) {
+  require_finite(rx_power_dbm, "rx_power_dbm");
+  if (!(rx_power_dbm < energy_only_below_dbm_))
+    throw std::invalid_argument("on_energy_start: a signal at " + std::to_string(rx_power_dbm) +
+                                " dBm may be decoded or recognised here (energy only below " +
+                                std::to_string(energy_only_below_dbm_) + " dBm)");
+  // What on_signal_start does for such a signal, without the frame's own bookkeeping: it
+  // would be marked below_sensitivity (energy only) or go to the preamble detector
+  // (windowed), which it could not pass.
+  advance(start);
+  if (locked_ && !locking(start)) locked_.reset();
+  interference_.add(id, start, end, rx_power_w, transmitting_at(start) || rx_power_dbm >= sensitivity_dbm_);
+}
+
+void PhyReceiver::on_energy_end(SignalId id, Time t) {
+  // The signal may already be gone: an energy-only signal holds no frame's place, so a
+  // prune at its end instant (another signal's end) drops it first.
+  static_cast<void>(id);
+  advance(t);
+  prune_to_pending();
 }
 
 bool PhyReceiver::cca_busy(Time t) {
   advance(t);
-  if (tx_start_ <= t && t < tx_end_) return true;
+  if (transmitting_at(t)) return true;
   if (locking(t)) return true;
-  double hidden_w = 0;  // energy of frames still in their detection window (cca_after_detection)
+  const Duration window = config_.preamble_detection_duration;
   for (const auto& f : frames_) {
-    const bool in_window = config_.cca_after_detection && f.stage != Stage::below_sensitivity &&
-                           t < f.start + config_.preamble_detection_duration;
-    if (in_window) {
-      if (f.start <= t && t < f.end) hidden_w += f.power_w;
-      continue;
-    }
-    if (f.recognised && f.start <= t && t < f.end) return true;
+    const bool in_window = config_.cca_after_detection && f.stage != Stage::below_sensitivity && t < f.start + window;
+    if (!in_window && f.recognised && f.start <= t && t < f.end) return true;
   }
+  // Energy detection. Most calls on a dense channel end here: the total of every signal
+  // kept is below the threshold, so the energy at t is too.
+  if (interference_.total_w() < ed_w_) return false;
+  // The energy of the signals still in their detection window (cca_after_detection) does
+  // not count yet; the windowed mark is "not below_sensitivity" of the frames and of the
+  // energy-only signals alike, in the order they came.
+  double hidden_w = 0;
+  if (config_.cca_after_detection)
+    for (const auto& s : interference_.signals())
+      if (s.windowed && t < s.start + window && s.start <= t && t < s.end) hidden_w += s.power_w;
   return interference_.energy_w(t) - hidden_w >= ed_w_;
 }
 
@@ -293,13 +336,13 @@ Time PhyReceiver::busy_until(Time t) {
   Time at = t;
   for (;;) {
     Time next = at;
-    if (tx_start_ <= next && next < tx_end_) next = tx_end_;
+    if (transmitting_at(next)) next = tx_end_;
     if (locked_ && frames_[*locked_].end > next) next = frames_[*locked_].end;
     for (const auto& f : frames_)
       if (f.recognised && f.start <= next && next < f.end &&
           !(config_.cca_after_detection && next < f.start + config_.preamble_detection_duration))
         next = f.end;
-    next = interference_.energy_below_at(ed_w_, next);
+    if (interference_.total_w() >= ed_w_) next = interference_.energy_below_at(ed_w_, next);
     if (next == at) return at;
     at = next;
   }

@@ -37,6 +37,9 @@ struct Signal {
   SignalId id;
   Time start, end;  // [start, end)
   double power_w;
+  // The receiver's own mark, kept for it (PhyReceiver: the signal went to the preamble
+  // detector, so it is hidden from energy detection in its detection window).
+  bool windowed = false;
 };
 
 struct SinrChunk {
@@ -59,11 +62,18 @@ class Interference {
 
   // Throws std::invalid_argument for end < start, a negative or non-finite power, or an id
   // already present.
-  void add(SignalId id, Time start, Time end, double power_w);
+  void add(SignalId id, Time start, Time end, double power_w, bool windowed = false);
   // Forgets signals with end <= t (they cannot overlap anything from t on).
   void prune(Time t);
   const Signal* find(SignalId id) const;
   std::size_t size() const { return signals_.size(); }
+  // The signals kept, in the order they were added.
+  std::span<const Signal> signals() const { return signals_; }
+  // The sum of every kept signal's power, added in the order of signals(): an upper bound,
+  // bit for bit, of energy_w(t) at every t, since each of those sums adds a subset of the
+  // same non-negative terms in the same order and rounding is monotone. So total_w() < x
+  // proves energy_w(t) < x for all t without a pass over the signals.
+  double total_w() const { return total_w_; }
 
   // Total received power at t (all signals on the air at t), W.
   double energy_w(Time t) const;
@@ -84,16 +94,28 @@ class Interference {
  private:
   const Signal& get(SignalId id) const;
   double noise_w_;
+  double total_w_ = 0;
   std::vector<Signal> signals_;
   std::vector<Time> times_;         // scratch
   std::vector<SinrChunk> chunks_;   // scratch
   std::vector<const Signal*> overlapping_;  // scratch: the signals overlapping a sinr_chunks window
 };
 
+// The minimum SINR over a frame's chunks; `snr` (its SNR alone) when there are none.
+double min_sinr(std::span<const SinrChunk> chunks, double snr);
 // Bits sent in `d` at `rate_bps`: floor(rate_bps * d), exact.
 std::uint64_t bits_in(std::uint64_t rate_bps, Duration d);
 // Product over chunks of chunk_success_rate(mode, sinr, bits_in(mode rate, chunk)).
 double chunks_success(std::span<const SinrChunk> chunks, const OfdmMode& mode, const ErrorRateModel& model);
+// The same over the part [from, to) of a wider run of chunks (a whole frame's): each chunk
+// clipped to the window. These are the chunks sinr_chunks(id, from, to) gives (the same
+// boundaries inside the window, the same SINR, computed at the same chunk start over the
+// same signals), so the product is the same bit for bit, with one pass for both parts.
+double chunks_success(std::span<const SinrChunk> chunks, Time from, Time to, const OfdmMode& mode,
+                      const ErrorRateModel& model);
+// Header and payload success from the chunks of the whole frame [start, end) of `standard`.
+FrameSuccess frame_success(std::span<const SinrChunk> frame_chunks, Time start, Time end, const OfdmMode& mode,
+                           const OfdmStandard& standard, const ErrorRateModel& model);
 // Header and payload success of signal `id` sent in `mode` under `standard`, as above.
 FrameSuccess frame_success(Interference& interference, SignalId id, const OfdmMode& mode,
                            const OfdmStandard& standard, const ErrorRateModel& model);

@@ -109,6 +109,7 @@
 #include "dmpc/netsim/phy/error_rate.hpp"
 #include "dmpc/netsim/phy/interference.hpp"
 #include "dmpc/netsim/phy/ofdm.hpp"
+#include "dmpc/netsim/phy/units.hpp"
 
 namespace dmpc::netsim::phy {
 
@@ -177,6 +178,23 @@ class PhyReceiver {
   // The signal ends at t (its end as given): its outcome.
   RxOutcome on_signal_end(SignalId id, Time t);
 
+  // Energy only. A signal weaker than energy_only_below_dbm() can never lock, capture or be
+  // recognised here: its outcome is below_sensitivity or half_duplex, and its only effect on
+  // anything else is its power (interference, energy detection). A caller that does not need
+  // its outcome (the medium, for a node the frame is not addressed to) may hand it in with
+  // on_energy_start / on_energy_end instead: every other frame's outcome, cca_busy and
+  // busy_until are then bit for bit what on_signal_start / on_signal_end would give
+  // (tests/netsim_phy_test.cpp, EnergyOnly.*), at the cost of an interference entry alone.
+  // -infinity (no signal qualifies) with capture on and a negative capture margin.
+  double energy_only_below_dbm() const { return energy_only_below_dbm_; }
+  // rx_power_w: dbm_to_w(rx_power_dbm), which a caller that keeps it need not recompute.
+  // Throws std::invalid_argument for a signal at or above energy_only_below_dbm().
+  void on_energy_start(SignalId id, Time start, Time end, double rx_power_dbm, double rx_power_w);
+  void on_energy_start(SignalId id, Time start, Time end, double rx_power_dbm) {
+    on_energy_start(id, start, end, rx_power_dbm, dbm_to_w(rx_power_dbm));
+  }
+  void on_energy_end(SignalId id, Time t);
+
   // Transmitting, or a frame locked, or energy >= cca_ed_threshold_dbm, or a recognised
   // frame on the air (see CCA above).
   bool cca_busy(Time t);
@@ -215,6 +233,9 @@ class PhyReceiver {
   bool preamble_detected(double rssi_dbm, double snr) const;
   bool alone_ok(const Tracked& f) const;
   std::size_t index_of(SignalId id) const;
+  bool transmitting_at(Time t) const { return tx_start_ <= t && t < tx_end_; }
+  // Forgets the signals that cannot overlap a frame still awaiting its outcome.
+  void prune_to_pending();
 
   PhyConfig config_;
   OfdmStandard standard_;
@@ -222,6 +243,7 @@ class PhyReceiver {
   Interference interference_;
   double ed_w_;
   double sensitivity_dbm_;  // normalised to the channel width
+  double energy_only_below_dbm_;
   std::vector<Tracked> frames_;  // arrival order
   std::optional<std::size_t> locked_;
   Time now_{};
