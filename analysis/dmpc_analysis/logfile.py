@@ -55,6 +55,28 @@ class LogError(ValueError):
     """Bad input: one line, naming the file. report.py prints it and exits with 2."""
 
 
+class MissingFileError(LogError, FileNotFoundError):
+    """The path does not exist (or a directory on it does not): a LogError for the report,
+    and a FileNotFoundError (errno ENOENT, filename) for Python code that expects one."""
+
+    def __init__(self, path, message):
+        super().__init__(message)
+        self.errno, self.strerror, self.filename = errno.ENOENT, os.strerror(errno.ENOENT), str(path)
+
+    def __str__(self):
+        return self.args[0]
+
+
+class SchemaVersionError(LogError):
+    """A dmpcsim log of another schema version; names both versions (.log_version, the
+    log's; .expected_version, the one this analysis reads)."""
+
+    def __init__(self, path, log_version):
+        self.log_version, self.expected_version = log_version, SCHEMA_VERSION
+        super().__init__(f"{path}: event-log schema version {clip(repr(log_version), 20)}, this analysis reads version "
+                         f"{SCHEMA_VERSION} (docs/EVENTLOG.md); re-run the scenario to get a current log")
+
+
 class Interrupted(BaseException):
     """SIGINT or SIGTERM arrived: the process ends with 130 (not an error of the log)."""
 
@@ -175,7 +197,7 @@ def check_path(path, what="an event log"):
         if e.errno == errno.EACCES:
             raise LogError(f"{path}: permission denied")
         if e.errno in (errno.ENOENT, errno.ENOTDIR):
-            raise LogError(f"{path}: no such file")
+            raise MissingFileError(path, f"{path}: no such file")
         raise LogError(f"{path}: cannot read it ({e.strerror})")
     if not stat.S_ISREG(st.st_mode):
         raise LogError(f"{path}: {_kind_of_mode(st.st_mode)}, not {what}")
@@ -463,8 +485,7 @@ def check_run(conn):
     if not isinstance(v, int):
         raise LogError(f"{path}: table run, column schema_version, row id = 1: {clip(repr(v), 40)} is not a version")
     if v != SCHEMA_VERSION:
-        raise LogError(f"{path}: event-log schema version {v}, this analysis reads version {SCHEMA_VERSION} "
-                       "(docs/EVENTLOG.md); re-run the scenario to get a current log")
+        raise SchemaVersionError(path, v)
     row.setdefault("db_level", "full")
     row.setdefault("origin", "run")
     for col, allowed in (("status", STATUSES), ("db_level", LEVELS), ("origin", ORIGINS)):
@@ -599,8 +620,7 @@ def open_log(path):
         conn.execute("SELECT 1 FROM run").fetchall()
         v = conn.execute("SELECT schema_version FROM run LIMIT 1").fetchone()
         if v is not None and v[0] != SCHEMA_VERSION:
-            raise LogError(f"{path}: event-log schema version {clip(repr(v[0]), 20)}, this analysis reads version "
-                           f"{SCHEMA_VERSION} (docs/EVENTLOG.md); re-run the scenario to get a current log")
+            raise SchemaVersionError(path, v[0])
         check_tables(conn, tables)
         conn.run, conn.robots = check_run(conn)
         check_values(conn, tables, conn.robots)
