@@ -214,20 +214,6 @@ def _title(info, what):
     return f"{what}: {info['scenario']} (seed {info['seed']})"
 
 
-def _finish(fig, ax, plt, info, outdir, name, title, xlabel, ylabel, legend_outside=False):
-    """Axis labels, title and legend; saves the figure as PNG and SVG; returns the paths."""
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
-    ax.set_title(_title(info, title))
-    if legend_outside:
-        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
-    else:
-        ax.legend(fontsize=8)
-    paths = save_figure(fig, outdir, name)
-    plt.close(fig)
-    return paths
-
-
 # Robots' lines differ in colour, line style and marker, so that paths lying on top of one
 # another (all robots end on the curve) stay distinguishable in print and for colour-blind readers.
 LINE_STYLES = ["-", "--", "-.", ":"]
@@ -265,19 +251,59 @@ def plot_log_clipped(ax, t, y, lo, **kw):
     return below
 
 
-def plot_trajectories(db, info, outdir, plt):
-    traj = trajectories_data(db)
-    grid = field_grid(db)
-    fig, ax = plt.subplots(figsize=(6.4, 6.0))
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    r = info["radius_m"]
+# ---- figures on a Run, into the caller's axes ------------------------------------------
+#
+# Each plot_* takes a Run (loaders.load_run) and draws into `ax`: one Axes, or for a
+# figure of several panels (message fates 2, communication graph 3, channel 2) a sequence
+# of Axes, of which it fills the first panels it is given. With ax=None it makes a figure
+# of its own (matplotlib.pyplot) with every panel. It returns what it drew into. The data
+# come from the *_data functions above, computed once per Run (Run.figure_data), and the
+# report draws its figures with these same functions (report() below).
+
+def _run_of(run):
+    """A Run: the one given, or load_run(path) for a path."""
+    from .loaders import Run
+    return run if isinstance(run, Run) else Run(run)
+
+
+def _axes_for(ax, panels=1, figsize=(7.5, 3.6), **kw):
+    """(the Axes to draw into as a list, what to return): ax itself, or a new figure."""
+    if ax is None:
+        import matplotlib.pyplot as plt
+        _, ax = plt.subplots(panels, 1, figsize=figsize, squeeze=False, **kw)
+        ax = ax[:, 0] if panels > 1 else ax[0, 0]
+    if hasattr(ax, "plot"):  # one Axes
+        return [ax], ax
+    return list(ax), ax
+
+
+def _colors():
+    import matplotlib
+    return matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
+
+
+def _faults(run):
+    return run.figure_data("faults", fault_times)
+
+
+def plot_trajectories(run, ax=None):
+    """The robots' paths (each with its colour, line style and markers), the curve φ = 0
+    over them (the log's field_grid), start positions and the safety circles (radius r) at
+    the end: the paper's Fig. 3. x [m], y [m], equal aspect."""
+    from matplotlib.patches import Circle
+    run = _run_of(run)
+    (ax,), out = _axes_for(ax, figsize=(6.4, 6.0))
+    traj = run.figure_data("trajectories", trajectories_data)
+    grid = run.figure_data("field_grid", field_grid)
+    r = run.figure_data("info", run_info)["radius_m"]
+    colors = _colors()
     for k, (robot, (t, x, y)) in enumerate(traj.items()):
         c, ls, mk = line_style(k, colors)
         every = max(1, len(x) // 8)
         ax.plot(x, y, ls=ls, color=c, lw=1, alpha=0.85, marker=mk, ms=4, mfc="none",
                 markevery=(k * every // max(1, len(traj)), every), label=f"robot {robot}", zorder=2)
         ax.plot(x[0], y[0], "o", color=c, ms=5, zorder=3)
-        ax.add_patch(plt.Circle((x[-1], y[-1]), r, fill=False, color=c, lw=1, zorder=3))
+        ax.add_patch(Circle((x[-1], y[-1]), r, fill=False, color=c, lw=1, zorder=3))
     if grid is not None:  # on top of the paths, with a white halo
         ax.contour(grid[0], grid[1], grid[2], levels=[0.0], colors="w", linewidths=3.5, zorder=4)
         ax.contour(grid[0], grid[1], grid[2], levels=[0.0], colors="k", linewidths=1.4, zorder=5)
@@ -285,14 +311,18 @@ def plot_trajectories(db, info, outdir, plt):
     ax.plot([], [], "o", color="gray", ms=5, label="start")
     ax.plot([], [], "o", mfc="none", color="gray", ms=9, label=f"end, with safety circle r = {r:g} m")
     ax.set_aspect("equal")
-    paths = _finish(fig, ax, plt, info, outdir, "trajectories", "Trajectories", "x [m]", "y [m]", legend_outside=True)
-    return paths, traj
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    return out
 
 
-def plot_theta(db, info, outdir, plt):
-    th = theta_data(db)
-    fig, ax = plt.subplots(figsize=(7.5, 4.0))
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+def plot_theta(run, ax=None):
+    """θ1 solid and θ2 dashed per robot over time, as applied (stepwise), in m/s: Fig. 4."""
+    run = _run_of(run)
+    (ax,), out = _axes_for(ax, figsize=(7.5, 4.0))
+    th = run.figure_data("theta", theta_data)
+    colors = _colors()
     for k, (robot, (t, a, b)) in enumerate(th.items()):
         c, _, mk = line_style(k, colors)
         every = max(1, len(t) // 10)
@@ -304,37 +334,52 @@ def plot_theta(db, info, outdir, plt):
         ax.plot([], [], ls="-", marker=mk, mfc="none", ms=4, color=c, lw=1, label=f"robot {robot}")
     ax.plot([], [], "k-", lw=1, label="θ1 (solid)")
     ax.plot([], [], "k--", lw=1, label="θ2 (dashed)")
-    mark_faults([ax], fault_times(db))
-    paths = _finish(fig, ax, plt, info, outdir, "theta", "Applied parameters θ1 and θ2", "t [s]", "θ [m/s]", legend_outside=True)
-    return paths, th
+    mark_faults([ax], _faults(run))
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("θ [m/s]")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    return out
 
 
-def plot_min_distance(db, info, outdir, plt):
-    t, d = min_distance_data(db)
-    fig, ax = plt.subplots(figsize=(7.5, 3.6))
+def plot_min_distance(run, ax=None):
+    """The minimum pairwise distance over time [m] (at the samples every robot has), with
+    the 2r line below which two robots collide."""
+    run = _run_of(run)
+    (ax,), out = _axes_for(ax)
+    t, d = run.figure_data("min_distance", min_distance_data)
+    r = run.figure_data("info", run_info)["radius_m"]
     ax.plot(t, d, lw=1.2, label="min pairwise distance")
-    ax.axhline(2 * info["radius_m"], color="r", ls="--", lw=1, label=f"2r = {2 * info['radius_m']:g} m (collision below)")
-    mark_faults([ax], fault_times(db))
-    paths = _finish(fig, ax, plt, info, outdir, "min_distance", "Minimum distance between robots", "t [s]", "distance [m]")
-    return paths, (t, d)
+    ax.axhline(2 * r, color="r", ls="--", lw=1, label=f"2r = {2 * r:g} m (collision below)")
+    mark_faults([ax], _faults(run))
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("distance [m]")
+    ax.legend(fontsize=8)
+    return out
 
 
-def plot_phi(db, info, outdir, plt):
-    t, m = max_phi_data(db)
-    fig, ax = plt.subplots(figsize=(7.5, 3.6))
+def plot_max_phi(run, ax=None):
+    """max over robots of |φ| over time (log scale), with the convergence threshold."""
+    run = _run_of(run)
+    (ax,), out = _axes_for(ax)
+    t, m = run.figure_data("max_phi", max_phi_data)
     lo, hi = log_limits(m, [CONVERGENCE_PHI])
     if lo is not None:
         plot_log_clipped(ax, t, m, lo, lw=1.2, label="max over robots of |φ(x_i)|")
         ax.set_ylim(lo, hi)
     ax.axhline(CONVERGENCE_PHI, color="gray", ls=":", lw=1, label=f"convergence threshold {CONVERGENCE_PHI:g}")
-    mark_faults([ax], fault_times(db))
-    paths = _finish(fig, ax, plt, info, outdir, "max_phi", "Distance to the curve", "t [s]", "max |φ| (curve units)")
-    return paths, (t, m)
+    mark_faults([ax], _faults(run))
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("max |φ| (curve units)")
+    ax.legend(fontsize=8)
+    return out
 
 
-def plot_residuals(db, info, outdir, plt):
-    t, p, d = residuals_data(db)
-    fig, ax = plt.subplots(figsize=(7.5, 3.6))
+def plot_residuals(run, ax=None):
+    """Per MPC step, the largest primal and dual ADMM residual over robots after their last
+    iteration [m/s] (log scale; values below the axis drawn on it with ▽)."""
+    run = _run_of(run)
+    (ax,), out = _axes_for(ax)
+    t, p, d = run.figure_data("residuals", residuals_data)
     lo, hi = log_limits(p, d)
     clipped = 0
     if lo is not None:
@@ -343,72 +388,80 @@ def plot_residuals(db, info, outdir, plt):
         ax.set_ylim(lo, hi)
     if clipped:
         ax.plot([], [], "v", color="gray", ms=5, label=f"below the axis ({clipped} steps)")
-    mark_faults([ax], fault_times(db))
-    paths = _finish(fig, ax, plt, info, outdir, "residuals", "ADMM residuals per MPC step", "t [s]", "residual after the last ADMM iteration [m/s]")
-    return paths, (t, p, d)
+    mark_faults([ax], _faults(run))
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("residual after the last ADMM iteration [m/s]")
+    ax.legend(fontsize=8)
+    return out
 
 
-def plot_fates(db, info, outdir, plt):
-    """Delivered and lost decisions stacked by cause; out-of-range decisions (a receiver
-    beyond the range: not a loss) in their own panel below."""
-    t, counts = fates_data(db)
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 5.0), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
+def plot_fates(run, ax=None):
+    """Receiver decisions per second: delivered and lost stacked by cause (every fate of
+    the log's fates table, in code order) in the first Axes; out_of_range (a receiver
+    beyond the range: not a loss) in the second, if given (ax=None: both panels)."""
+    run = _run_of(run)
+    axs, out = _axes_for(ax, 2, figsize=(7.5, 5.0), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
+    t, counts = run.figure_data("message_fates", fates_data)
     offered = {f: v for f, v in counts.items() if f != "out_of_range"}
+    a1 = axs[0]
     if offered:
         a1.stackplot(t, *offered.values(), labels=list(offered), step="post",
-                     colors=[fate_color(f, db) for f in offered])
-    mark_faults([a1, a2], fault_times(db))
+                     colors=[fate_color(f, run.db) for f in offered])
+    mark_faults(axs[:2], _faults(run))
     a1.set_ylabel("decisions per second")
-    a1.set_title(_title(info, "Message fates: delivered and lost (by cause)"))
     a1.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
-    if "out_of_range" in counts:
-        a2.step(t, counts["out_of_range"], where="post", color=FATE_COLORS["out_of_range"], lw=1.2,
-                label="out_of_range (not a loss)")
-        a2.fill_between(t, counts["out_of_range"], step="post", color=FATE_COLORS["out_of_range"], alpha=0.3, lw=0)
-        a2.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
-    a2.set_ylabel("out of range\nper second")
-    a2.set_xlabel("t [s] (1 s bins)")
-    paths = save_figure(fig, outdir, "message_fates")
-    plt.close(fig)
-    return paths, (t, counts)
+    if len(axs) > 1:
+        a2 = axs[1]
+        if "out_of_range" in counts:
+            a2.step(t, counts["out_of_range"], where="post", color=FATE_COLORS["out_of_range"], lw=1.2,
+                    label="out_of_range (not a loss)")
+            a2.fill_between(t, counts["out_of_range"], step="post", color=FATE_COLORS["out_of_range"], alpha=0.3, lw=0)
+            a2.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+        a2.set_ylabel("out of range\nper second")
+    axs[min(1, len(axs) - 1)].set_xlabel("t [s] (1 s bins)")
+    return out
 
 
-def plot_graph(db, info, outdir, plt):
-    t, ne, l2, edges = graph_data(db)
-    comps = component_counts(info["robots"], edges)
-    fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(7.5, 6.4), sharex=True)
-    faults = fault_times(db)
-    mark_faults([a1, a2, a3], faults)
-    a1.step(t, ne, where="post", lw=1, label="edges (beacon delivered either way)")
-    a1.set_ylabel("edges")
-    a1.legend(fontsize=8)
-    a2.step(t, l2, where="post", lw=1, color="C1", label="algebraic connectivity λ₂")
-    a2.set_ylabel("λ₂ of the Laplacian")
-    a2.legend(fontsize=8)
-    a3.step(t, comps, where="post", lw=1, color="C2",
-            label=f"connected components (1: connected; most {comps.max() if len(comps) else 0})")
-    a3.set_ylabel("components")
-    a3.set_xlabel("t [s]")
-    a3.legend(fontsize=8)
-    a1.set_title(_title(info, "Communication graph per MPC step"))
-    paths = save_figure(fig, outdir, "comm_graph")
-    plt.close(fig)
-    return paths, (t, ne, l2, edges)
+def plot_comm_graph(run, ax=None):
+    """The communication graph per MPC step (an edge when a beacon got through either
+    way): edge count, then (in the second and third Axes, if given) the algebraic
+    connectivity λ₂ of its Laplacian and the number of connected components."""
+    run = _run_of(run)
+    axs, out = _axes_for(ax, 3, figsize=(7.5, 6.4), sharex=True)
+    t, ne, l2, edges = run.figure_data("comm_graph", graph_data)
+    mark_faults(axs[:3], _faults(run))
+    axs[0].step(t, ne, where="post", lw=1, label="edges (beacon delivered either way)")
+    axs[0].set_ylabel("edges")
+    if len(axs) > 1:
+        axs[1].step(t, l2, where="post", lw=1, color="C1", label="algebraic connectivity λ₂")
+        axs[1].set_ylabel("λ₂ of the Laplacian")
+    if len(axs) > 2:
+        comps = component_counts(run.robot_count, edges)
+        axs[2].step(t, comps, where="post", lw=1, color="C2",
+                    label=f"connected components (1: connected; most {comps.max() if len(comps) else 0})")
+        axs[2].set_ylabel("components")
+    for a in axs[:3]:
+        a.legend(fontsize=8)
+    axs[min(2, len(axs) - 1)].set_xlabel("t [s]")
+    return out
 
 
-def plot_channel(db, info, outdir, plt):
-    """The shared radio channel per MPC cycle (channel.channel_data): the busy fraction
-    (mean over robots, with the min-max band) and the collision loss (collision +
-    preamble_missed, of the air-decided decisions; half-duplex loss dashed), in %."""
-    d = channel.channel_data(db)
+def plot_channel(run, ax=None):
+    """The shared radio channel per MPC cycle (channel.channel_data), in %: the share of
+    the cycle the medium was sensed busy (mean over robots, min-max band) in the first
+    Axes; the collision loss (collision + preamble_missed, of the air-decided decisions;
+    half-duplex loss dashed) in the second, if given. Empty for the ideal channel."""
+    run = _run_of(run)
+    axs, out = _axes_for(ax, 2, figsize=(7.5, 5.0), sharex=True)
+    d = run.figure_data("channel", channel.channel_data)
     _, t, mean, lo, hi = d["busy"]
     _, tl, coll, half, _ = d["loss"]
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 5.0), sharex=True)
-    mark_faults([a1, a2], fault_times(db))
+    mark_faults(axs[:2], _faults(run))
 
     def steps(x, *ys):  # each value held over its whole cycle, the last one too
         return (np.append(x, x[-1] + d["dt_s"]),) + tuple(np.append(y, y[-1]) for y in ys)
 
+    a1 = axs[0]
     if len(t):
         te, lo, hi, mean = steps(t, lo, hi, mean)
         a1.fill_between(te, 100 * lo, 100 * hi, step="post", color="#138d90", alpha=0.25, lw=0,
@@ -416,35 +469,67 @@ def plot_channel(db, info, outdir, plt):
         a1.step(te, 100 * mean, where="post", color="#0b5d5f", lw=1.2, label="mean over robots")
     a1.set_ylabel("medium sensed busy\n[% of the cycle]")
     a1.set_ylim(bottom=0)
-    a1.set_title(_title(info, "Shared radio channel per MPC step"))
     a1.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
-    if len(tl):
-        tl, coll, half = steps(tl, coll, half)
-        a2.step(tl, 100 * coll, where="post", color="#c2185b", lw=1.2,
-                label=f"collision loss (collision + preamble_missed; run {100 * d['collision_loss']:.2f} %)")
-        a2.step(tl, 100 * half, where="post", color="#5e35b1", lw=1, ls="--",
-                label=f"half-duplex loss (run {100 * d['half_duplex_loss']:.2f} %)")
-    a2.set_ylabel("lost to the traffic\n[% of air-decided]")
-    a2.set_ylim(bottom=0)
-    a2.set_xlabel(f"t [s] (MPC cycles of {d['dt_s']:g} s, messages by their cycle)")
-    a2.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
-    paths = save_figure(fig, outdir, "channel")
-    plt.close(fig)
-    return paths, d
+    if len(axs) > 1:
+        a2 = axs[1]
+        if len(tl):
+            tl, coll, half = steps(tl, coll, half)
+            a2.step(tl, 100 * coll, where="post", color="#c2185b", lw=1.2,
+                    label=f"collision loss (collision + preamble_missed; run {100 * d['collision_loss']:.2f} %)")
+            a2.step(tl, 100 * half, where="post", color="#5e35b1", lw=1, ls="--",
+                    label=f"half-duplex loss (run {100 * d['half_duplex_loss']:.2f} %)")
+        a2.set_ylabel("lost to the traffic\n[% of air-decided]")
+        a2.set_ylim(bottom=0)
+        a2.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    axs[min(1, len(axs) - 1)].set_xlabel(f"t [s] (MPC cycles of {d['dt_s']:g} s, messages by their cycle)")
+    return out
 
 
+# The report's figures: (name, caption, plot function, title, figure size, panels, subplot options).
+# Each figure's data (what the report returns for it) is Run.figure_data(name).
 FIGURES = [
-    ("trajectories", "Trajectories, the curve, start positions and safety circles at the end", plot_trajectories),
-    ("theta", "θ1 (solid) and θ2 (dashed) over time", plot_theta),
-    ("min_distance", "Minimum pairwise distance, with the 2r line", plot_min_distance),
-    ("max_phi", "max |φ| over time", plot_phi),
-    ("residuals", "ADMM primal and dual residuals (log scale)", plot_residuals),
-    ("message_fates", "Message fates over time: delivered and lost, stacked by cause; out of range (not a loss) apart", plot_fates),
-    ("comm_graph", "Communication graph: edges, algebraic connectivity λ₂ and connected components", plot_graph),
+    ("trajectories", "Trajectories, the curve, start positions and safety circles at the end", plot_trajectories,
+     "Trajectories", (6.4, 6.0), 1, {}),
+    ("theta", "θ1 (solid) and θ2 (dashed) over time", plot_theta, "Applied parameters θ1 and θ2", (7.5, 4.0), 1, {}),
+    ("min_distance", "Minimum pairwise distance, with the 2r line", plot_min_distance,
+     "Minimum distance between robots", (7.5, 3.6), 1, {}),
+    ("max_phi", "max |φ| over time", plot_max_phi, "Distance to the curve", (7.5, 3.6), 1, {}),
+    ("residuals", "ADMM primal and dual residuals (log scale)", plot_residuals, "ADMM residuals per MPC step",
+     (7.5, 3.6), 1, {}),
+    ("message_fates", "Message fates over time: delivered and lost, stacked by cause; out of range (not a loss) apart",
+     plot_fates, "Message fates: delivered and lost (by cause)", (7.5, 5.0), 2,
+     {"sharex": True, "gridspec_kw": {"height_ratios": [2, 1]}}),
+    ("comm_graph", "Communication graph: edges, algebraic connectivity λ₂ and connected components", plot_comm_graph,
+     "Communication graph per MPC step", (7.5, 6.4), 3, {"sharex": True}),
 ]
 # Drawn only for a log with channel records (a run on a shared radio channel; channel.has_channel).
 CHANNEL_FIGURE = ("channel", "Shared radio channel per MPC cycle: busy fraction (mean over robots, min-max band) and "
-                             "collision loss (collision + preamble_missed, of the air-decided decisions)", plot_channel)
+                             "collision loss (collision + preamble_missed, of the air-decided decisions)", plot_channel,
+                  "Shared radio channel per MPC step", (7.5, 5.0), 2, {"sharex": True})
+_ALL_FIGURES = {f[0]: f for f in FIGURES + [CHANNEL_FIGURE]}
+# The data each figure plots, by figure name (Run.figure_data keys).
+FIGURE_DATA = {"trajectories": trajectories_data, "theta": theta_data, "min_distance": min_distance_data,
+               "max_phi": max_phi_data, "residuals": residuals_data, "message_fates": fates_data,
+               "comm_graph": graph_data, "channel": channel.channel_data}
+
+
+def write_figure(run, name, outdir, plt=None):
+    """Draws the report's figure `name` (FIGURES, CHANNEL_FIGURE) of a Run with its plot
+    function, titles it, and saves it as outdir/name.png and .svg: (paths, its data)."""
+    if plt is None:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    _, _, fn, title, size, panels, kw = _ALL_FIGURES[name]
+    fig, axs = plt.subplots(panels, 1, figsize=size, squeeze=False, **kw)
+    axs = list(axs[:, 0])
+    try:
+        fn(run, ax=axs if panels > 1 else axs[0])
+        axs[0].set_title(_title(run.figure_data("info", run_info), title))
+        paths = save_figure(fig, outdir, name)
+    finally:
+        plt.close(fig)
+    return paths, run.figure_data(name, FIGURE_DATA[name])
 
 
 def summary_rows(info):
@@ -532,18 +617,20 @@ def _report(db, path, outdir, replay_mode, replay_budget):
         require_level(db, "full", "replay.html's message detail (replay mode 'detail')")
     outdir.mkdir(parents=True, exist_ok=True)
     data, figs, notes = {}, [], []
-    for name, caption, fn in FIGURES:
+    from .loaders import Run
+    run = Run.from_connection(db, path)  # the figures' plot functions take a Run (closed by report())
+    for name, caption, *_ in FIGURES:
         try:
             require_level(db, "states", f"the figure {name}")
-            paths, d = fn(db, info, outdir, plt)
+            paths, d = write_figure(run, name, outdir, plt)
         except LevelError as e:
             notes.append((name, f"not drawn: {e}"))
             continue
         data[name] = d
         figs.append((caption, paths[0].name, paths[1].name))
     if channel.has_channel(db):  # nothing for a log of the ideal channel
-        name, caption, fn = CHANNEL_FIGURE
-        paths, data[name] = fn(db, info, outdir, plt)
+        name, caption = CHANNEL_FIGURE[:2]
+        paths, data[name] = write_figure(run, name, outdir, plt)
         figs.append((caption, paths[0].name, paths[1].name))
     elif isinstance((info["summary"] or {}).get("channel"), dict):  # a channel run whose log kept no records
         try:

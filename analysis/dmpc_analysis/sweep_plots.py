@@ -275,71 +275,145 @@ def _categories(ax, pos, xlabels, rotate=False):
     ax.set_xlim(pos.min() - 0.5, pos.max() + 0.5)
 
 
-def plot(db, ax_list, metric, title, ylabel, x_axis, lines, pooled, outdir, plt, sweep_name, facet=None):
-    """Draws and saves the figure of metric against x_axis: (name, paths, data, empty,
-    empty panels). data: series(); empty: what the figure says instead of values when no
-    panel has one, or None; empty panels: the facet labels of the panels without a value."""
-    data = series(db, ax_list, metric, x_axis, lines, facet)
+def _metric_labels(metric):
+    """(title, y label) of a metric: METRICS' and CHANNEL_METRICS', else its name."""
+    for m, title, ylabel in METRICS + CHANNEL_METRICS:
+        if m == metric:
+            return title, ylabel
+    return metric, metric
+
+
+def sweep_layout(sweep, x):
+    """(facet, lines, pooled) of the figures against dimension x (layout), with the
+    groupings the sweep's pooled table holds."""
+    available = sweep.figure_data("groupings", lambda db: {r[0] for r in db.execute("SELECT DISTINCT grouping FROM pooled")})
+    return layout(sweep.axes, x, available)
+
+
+def _sweep_of(sweep):
+    from .loaders import Sweep
+    return sweep if isinstance(sweep, Sweep) else Sweep(sweep)
+
+
+def panel_count(sweep, y, x=None):
+    """How many Axes plot_sweep(sweep, y, x) draws into: 1, or the facet's values."""
+    sweep = _sweep_of(sweep)
+    x = x or dimensions(sweep.axes)[0][0]
+    facet = sweep_layout(sweep, x)[0]
+    return 1 if facet is None else len(next(a for a in sweep.axes if a[0] == facet)[2])
+
+
+def plot_sweep(sweep, y="min_distance_m", x=None, ax=None):
+    """The metric y (a metric column of the runs table: collided, min_distance_m,
+    convergence_time_s, channel_collision_loss, ..., or stale_share) against the axis or
+    zip group x (default: the first), one line per combination of the other dimensions
+    (layout: pooled or faceted above MAX_LINES lines), mean with the 95% CI band and bars
+    from results.sqlite's pooled table. Draws into ax: one Axes, or for a faceted figure a
+    sequence of at least panel_count(sweep, y, x) Axes (one per facet value, titled with
+    it); ax=None makes the figure. Returns ax (or the Axes it made)."""
+    sweep = _sweep_of(sweep)
+    return _plot_sweep(sweep, y, x, ax)[0]
+
+
+def _plot_sweep(sweep, metric, x_axis, ax):
+    """plot_sweep: (what it drew into, data (series), empty, empty panels, (facet, lines, pooled))."""
+    ax_list = sweep.axes
+    x_axis = x_axis or dimensions(ax_list)[0][0]
+    facet, lines, pooled = sweep_layout(sweep, x_axis)
+    title, ylabel = _metric_labels(metric)
+    data = sweep.figure_data(("series", metric, x_axis),
+                             lambda db: series(db, ax_list, metric, x_axis, lines, facet))
     xlabels = ax_list[[a[0] for a in ax_list].index(x_axis)][2]
     xs = [_num(l) for l in xlabels]
     # A categorical axis (a string-valued field such as network.loss.model): its values
     # have no order, so its points are not joined by lines nor by a band between them.
     numeric = all(v is not None for v in xs)
     pos = np.array(xs if numeric else range(len(xlabels)), dtype=float)
-    shape = "band" if numeric else "bars"
-    what = (f"mean of the runs, their range as {shape}" if metric in RATIOS else f"mean, 95% CI {shape}")
-    sub = f"\n(pooled over {', '.join(pooled)})" if pooled else ""
     # No ok run has a value (convergence time: none converged): said, not a blank plot.
     empty_text = EMPTY_TEXT.get(metric, "no run has a value")
+    xlabel = axis_label(next(a for a in ax_list if a[0] == x_axis))
+    if ax is None:
+        import matplotlib.pyplot as plt
+        n = panel_count(sweep, metric, x_axis)
+        if n == 1:
+            _, ax = plt.subplots(figsize=(7.0, 4.2))
+        else:
+            ncols = min(n, PANEL_COLUMNS)
+            _, grid = plt.subplots(-(-n // ncols), ncols, sharex=True, sharey=True, squeeze=False,
+                                   layout="constrained", figsize=(3.4 * ncols + 1.9, 2.8 * -(-n // ncols) + 1.1))
+            ax = grid
     if facet is None:
-        fig, ax = plt.subplots(figsize=(7.0, 4.2))
-        empty = empty_text if _draw(ax, data, lines, pos, numeric) else None
+        one = ax if hasattr(ax, "plot") else list(np.ravel(ax))[0]
+        empty = empty_text if _draw(one, data, lines, pos, numeric) else None
         empty_panels = []
         if empty:
-            ax.text(0.5, 0.5, empty, transform=ax.transAxes, ha="center", va="center", color="#777")
+            one.text(0.5, 0.5, empty, transform=one.transAxes, ha="center", va="center", color="#777")
         if not numeric:
-            _categories(ax, pos, xlabels)
-        ax.set_xlabel(axis_label(next(a for a in ax_list if a[0] == x_axis)))
-        ax.set_ylabel(ylabel)
-        ax.set_title(f"{clip(sweep_name, 60)}: {title} against {clip(x_axis, 40)} ({what}){sub}", fontsize=10)
-        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+            _categories(one, pos, xlabels)
+        one.set_xlabel(xlabel)
+        one.set_ylabel(ylabel)
+        one.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+        return ax, data, empty, empty_panels, (facet, lines, pooled)
+    cells = [ax] if hasattr(ax, "plot") else list(np.ravel(ax))
+    if len(cells) < len(data):
+        raise ValueError(f"plot_sweep: {clip(metric, 40)} against {x_axis} has one panel per {facet} "
+                         f"({len(data)} panels): give that many Axes, not {len(cells)}")
+    rotate = not numeric and max(len(shown(l)) for l in xlabels) > 6
+    empty_panels = []
+    for i, (value, d) in enumerate(data.items()):
+        a = cells[i]
+        if _draw(a, d, lines, pos, numeric):
+            empty_panels.append(value)
+            a.text(0.5, 0.5, empty_text.replace(": ", ":\n"), transform=a.transAxes, ha="center",
+                   va="center", color="#777", fontsize=8)
+        a.set_title(facet_title(ax_list, facet, value), fontsize=9)
+        if not numeric:
+            _categories(a, pos, xlabels, rotate)
+        a.grid(alpha=0.25, lw=0.5)
+    for a in cells[len(data):]:
+        a.axis("off")
+    empty = empty_text if len(empty_panels) == len(data) else None
+    return ax, data, empty, empty_panels, (facet, lines, pooled)
+
+
+def plot(sweep, metric, x_axis, outdir, plt):
+    """The report's figure of metric against x_axis, drawn by plot_sweep and saved: (name,
+    paths, data, empty, empty panels). data: series(); empty: what the figure says
+    instead of values when no panel has one, or None; empty panels: the facet labels of
+    the panels without a value."""
+    facet, lines, pooled = sweep_layout(sweep, x_axis)
+    title, ylabel = _metric_labels(metric)
+    shape = "band" if all(_num(l) is not None for l in next(a for a in sweep.axes if a[0] == x_axis)[2]) else "bars"
+    what = (f"mean of the runs, their range as {shape}" if metric in RATIOS else f"mean, 95% CI {shape}")
+    sub = f"\n(pooled over {', '.join(pooled)})" if pooled else ""
+    if facet is None:
+        fig, ax = plt.subplots(figsize=(7.0, 4.2))
+        _, data, empty, empty_panels, _ = _plot_sweep(sweep, metric, x_axis, ax)
+        ax.set_title(f"{clip(sweep.name, 60)}: {title} against {clip(x_axis, 40)} ({what}){sub}", fontsize=10)
     else:
         # One panel per facet value, PANEL_COLUMNS to a row, sharing both axes (so that the
         # panels compare at a glance); the legend, the same for every panel, goes into the
         # first free cell of the grid, else beside the first row.
-        n = len(data)
+        n = panel_count(sweep, metric, x_axis)
         ncols = min(n, PANEL_COLUMNS)
         nrows = -(-n // ncols)
         spare = nrows * ncols - n
         fig, grid = plt.subplots(nrows, ncols, sharex=True, sharey=True, squeeze=False, layout="constrained",
                                  figsize=(3.4 * ncols + (0 if spare else 1.9), 2.8 * nrows + 1.1))
         cells = list(grid.flat)
-        rotate = not numeric and max(len(shown(l)) for l in xlabels) > 6
-        empty_panels = []
-        for i, (value, d) in enumerate(data.items()):
-            ax = cells[i]
-            if _draw(ax, d, lines, pos, numeric):
-                empty_panels.append(value)
-                ax.text(0.5, 0.5, empty_text.replace(": ", ":\n"), transform=ax.transAxes, ha="center",
-                        va="center", color="#777", fontsize=8)
-            ax.set_title(facet_title(ax_list, facet, value), fontsize=9)
-            if not numeric:
-                _categories(ax, pos, xlabels, rotate)
+        _, data, empty, empty_panels, _ = _plot_sweep(sweep, metric, x_axis, cells)
+        for i in range(n):
             if i + ncols >= n:  # no panel below: its x ticks are shown
-                ax.xaxis.set_tick_params(labelbottom=True)
-            ax.grid(alpha=0.25, lw=0.5)
+                cells[i].xaxis.set_tick_params(labelbottom=True)
         handles, labels = cells[0].get_legend_handles_labels()
-        for ax in cells[n:]:
-            ax.axis("off")
         if spare:
             cells[n].legend(handles, labels, fontsize=7, loc="center")
         else:
             cells[ncols - 1].legend(handles, labels, fontsize=7, loc="upper left", bbox_to_anchor=(1.04, 1.0))
-        fig.supxlabel(axis_label(next(a for a in ax_list if a[0] == x_axis)), fontsize=10)
+        fig.supxlabel(axis_label(next(a for a in sweep.axes if a[0] == x_axis)), fontsize=10)
         fig.supylabel(ylabel, fontsize=10)
-        fig.suptitle(f"{clip(sweep_name, 60)}: {title} against {clip(x_axis, 40)} ({what}), "
+        fig.suptitle(f"{clip(sweep.name, 60)}: {title} against {clip(x_axis, 40)} ({what}), "
                      f"one panel per {clip(facet, 40)}{sub}", fontsize=10)
-        empty = empty_text if len(empty_panels) == n else None
     name = f"sweep_{metric}_vs_{x_axis}"
     paths = save_figure(fig, outdir, name)
     plt.close(fig)
@@ -409,16 +483,16 @@ def _report(db, results_path, outdir, source):
     outdir.mkdir(parents=True, exist_ok=True)
     name, planned, combos, seeds, present = db.execute(
         "SELECT name, planned_runs, combinations, seeds, runs_present FROM sweep").fetchone()
-    ax = axes(db)
+    from .loaders import Sweep
+    sweep = Sweep.from_connection(db, results_path)  # the figures' plot_sweep takes a Sweep
+    ax = sweep.axes
     metric_cols = {r[0] for r in db.execute("SELECT column_name FROM metrics")}
     metrics = figure_metrics(db, metric_cols)
-    available = {r[0] for r in db.execute("SELECT DISTINCT grouping FROM pooled")}
     data, figs = {}, []
     for x in [a[0] for a in dimensions(ax)]:
-        facet, lines, pooled = layout(ax, x, available)
+        facet, lines, pooled = sweep_layout(sweep, x)
         for metric, title, ylabel in metrics:
-            fname, paths, d, empty, empty_panels = plot(db, ax, metric, title, ylabel, x, lines, pooled, outdir, plt,
-                                                        name, facet)
+            fname, paths, d, empty, empty_panels = plot(sweep, metric, x, outdir, plt)
             data[fname] = d
             caption = f"{title} against {x}" + (f", one panel per {facet}" if facet else "") + \
                 (f", one line per {' and '.join(lines)}" if lines else "")

@@ -115,7 +115,8 @@ def test_a_fate_the_table_adds_shows_in_the_fates_figure_and_the_viewer(new_fate
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     db = logdata.open_log(log)
-    paths, (_, counts) = run_plots.plot_fates(db, run_plots.run_info(db), d, plt)  # the figure alone
+    from dmpc_analysis import Run
+    paths, (_, counts) = run_plots.write_figure(Run.from_connection(db), "message_fates", d, plt)  # the figure alone
     assert "jammed" in counts and counts["jammed"].sum() == expected and "random_loss" not in counts
     assert "jammed" in paths[1].read_text()
     rd = replay.replay_data(logdata.open_log(log), "detail")
