@@ -480,8 +480,8 @@ class Sweep(_OpenFile):
             results, self._db = p, _db
         self.path = pathlib.Path(results)
         self.dir = self.path.parent
-        from . import sweep_plots
-        self.axes = sweep_plots.axes(self._db)
+        from . import stats
+        self.axes = stats.axes(self._db)
         self.axis_names = [a[0] for a in self.axes]
         cur = self._db.execute("SELECT * FROM sweep")
         self.info = dict(zip([d[0] for d in cur.description], cur.fetchone()))

@@ -257,10 +257,15 @@ def connect(path, head, size):
 # ---- the schema ----------------------------------------------------------------------
 
 def _schema_file():
-    for root in (os.environ.get("DMPC_SOURCE_DIR"), HERE.parents[1]):
-        if root and (pathlib.Path(root) / "eventlog" / "schema.sql").is_file():
-            return pathlib.Path(root) / "eventlog" / "schema.sql"
-    raise LogError("eventlog/schema.sql: not found beside the analysis (it reads the schema from the source tree)")
+    """eventlog/schema.sql: of $DMPC_SOURCE_DIR, else the copy that `pip install ./analysis`
+    put into the package (analysis/setup.py), else of the source tree around analysis/."""
+    candidates = [pathlib.Path(r) / "eventlog" / "schema.sql" for r in (os.environ.get("DMPC_SOURCE_DIR"),) if r]
+    candidates += [HERE / "schema.sql", HERE.parents[1] / "eventlog" / "schema.sql"]
+    for f in candidates:
+        if f.is_file():
+            return f
+    raise LogError("eventlog/schema.sql: not found beside the analysis (it reads the schema from the source tree, "
+                   "or from the copy that pip install ./analysis puts into the package)")
 
 
 _SCHEMA = None

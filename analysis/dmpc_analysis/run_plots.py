@@ -485,28 +485,34 @@ def plot_channel(run, ax=None):
     return out
 
 
-# The report's figures: (name, caption, plot function, title, figure size, panels, subplot options).
-# Each figure's data (what the report returns for it) is Run.figure_data(name).
+# The report's figures: (name, caption, plot function). Each figure's data (what the report
+# returns for it) is Run.figure_data(name, FIGURE_DATA[name]).
 FIGURES = [
-    ("trajectories", "Trajectories, the curve, start positions and safety circles at the end", plot_trajectories,
-     "Trajectories", (6.4, 6.0), 1, {}),
-    ("theta", "θ1 (solid) and θ2 (dashed) over time", plot_theta, "Applied parameters θ1 and θ2", (7.5, 4.0), 1, {}),
-    ("min_distance", "Minimum pairwise distance, with the 2r line", plot_min_distance,
-     "Minimum distance between robots", (7.5, 3.6), 1, {}),
-    ("max_phi", "max |φ| over time", plot_max_phi, "Distance to the curve", (7.5, 3.6), 1, {}),
-    ("residuals", "ADMM primal and dual residuals (log scale)", plot_residuals, "ADMM residuals per MPC step",
-     (7.5, 3.6), 1, {}),
+    ("trajectories", "Trajectories, the curve, start positions and safety circles at the end", plot_trajectories),
+    ("theta", "θ1 (solid) and θ2 (dashed) over time", plot_theta),
+    ("min_distance", "Minimum pairwise distance, with the 2r line", plot_min_distance),
+    ("max_phi", "max |φ| over time", plot_max_phi),
+    ("residuals", "ADMM primal and dual residuals (log scale)", plot_residuals),
     ("message_fates", "Message fates over time: delivered and lost, stacked by cause; out of range (not a loss) apart",
-     plot_fates, "Message fates: delivered and lost (by cause)", (7.5, 5.0), 2,
-     {"sharex": True, "gridspec_kw": {"height_ratios": [2, 1]}}),
-    ("comm_graph", "Communication graph: edges, algebraic connectivity λ₂ and connected components", plot_comm_graph,
-     "Communication graph per MPC step", (7.5, 6.4), 3, {"sharex": True}),
+     plot_fates),
+    ("comm_graph", "Communication graph: edges, algebraic connectivity λ₂ and connected components", plot_comm_graph),
 ]
 # Drawn only for a log with channel records (a run on a shared radio channel; channel.has_channel).
 CHANNEL_FIGURE = ("channel", "Shared radio channel per MPC cycle: busy fraction (mean over robots, min-max band) and "
-                             "collision loss (collision + preamble_missed, of the air-decided decisions)", plot_channel,
-                  "Shared radio channel per MPC step", (7.5, 5.0), 2, {"sharex": True})
+                             "collision loss (collision + preamble_missed, of the air-decided decisions)", plot_channel)
 _ALL_FIGURES = {f[0]: f for f in FIGURES + [CHANNEL_FIGURE]}
+# How the report lays each figure out: (title, figure size, panels, plt.subplots options).
+FIGURE_LAYOUT = {
+    "trajectories": ("Trajectories", (6.4, 6.0), 1, {}),
+    "theta": ("Applied parameters θ1 and θ2", (7.5, 4.0), 1, {}),
+    "min_distance": ("Minimum distance between robots", (7.5, 3.6), 1, {}),
+    "max_phi": ("Distance to the curve", (7.5, 3.6), 1, {}),
+    "residuals": ("ADMM residuals per MPC step", (7.5, 3.6), 1, {}),
+    "message_fates": ("Message fates: delivered and lost (by cause)", (7.5, 5.0), 2,
+                      {"sharex": True, "gridspec_kw": {"height_ratios": [2, 1]}}),
+    "comm_graph": ("Communication graph per MPC step", (7.5, 6.4), 3, {"sharex": True}),
+    "channel": ("Shared radio channel per MPC step", (7.5, 5.0), 2, {"sharex": True}),
+}
 # The data each figure plots, by figure name (Run.figure_data keys).
 FIGURE_DATA = {"trajectories": trajectories_data, "theta": theta_data, "min_distance": min_distance_data,
                "max_phi": max_phi_data, "residuals": residuals_data, "message_fates": fates_data,
@@ -520,7 +526,8 @@ def write_figure(run, name, outdir, plt=None):
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
-    _, _, fn, title, size, panels, kw = _ALL_FIGURES[name]
+    fn = _ALL_FIGURES[name][2]
+    title, size, panels, kw = FIGURE_LAYOUT[name]
     fig, axs = plt.subplots(panels, 1, figsize=size, squeeze=False, **kw)
     axs = list(axs[:, 0])
     try:
@@ -619,7 +626,7 @@ def _report(db, path, outdir, replay_mode, replay_budget):
     data, figs, notes = {}, [], []
     from .loaders import Run
     run = Run.from_connection(db, path)  # the figures' plot functions take a Run (closed by report())
-    for name, caption, *_ in FIGURES:
+    for name, caption, _ in FIGURES:
         try:
             require_level(db, "states", f"the figure {name}")
             paths, d = write_figure(run, name, outdir, plt)
@@ -629,7 +636,7 @@ def _report(db, path, outdir, replay_mode, replay_budget):
         data[name] = d
         figs.append((caption, paths[0].name, paths[1].name))
     if channel.has_channel(db):  # nothing for a log of the ideal channel
-        name, caption = CHANNEL_FIGURE[:2]
+        name, caption, _ = CHANNEL_FIGURE
         paths, data[name] = write_figure(run, name, outdir, plt)
         figs.append((caption, paths[0].name, paths[1].name))
     elif isinstance((info["summary"] or {}).get("channel"), dict):  # a channel run whose log kept no records

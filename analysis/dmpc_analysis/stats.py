@@ -79,3 +79,13 @@ def run_ratio(db, numerator, denominator, key_axes, label):
             mean = sd = lo = hi = nan
         out[key] = (n, mean, sd, lo, hi, g["runs"], len(g["fingerprints"]))
     return out
+
+
+def axes(db):
+    """The sweep's axes: [(name, field, [labels in order], zip group, unit)] (loaders.Sweep.axes;
+    sweep_plots.axes)."""
+    out = []
+    for pos, name, field, z, unit in db.execute("SELECT position, name, field, zip, unit FROM axes ORDER BY position").fetchall():
+        labels = [r[0] for r in db.execute("SELECT label FROM axis_values WHERE axis = ? ORDER BY position", (pos,))]
+        out.append((name, field, labels, z or "", unit or ""))
+    return out

@@ -69,13 +69,7 @@ def open_results(path):
     return logfile.open_results(path)
 
 
-def axes(db):
-    """[(name, field, [labels in order], zip group, unit)]"""
-    out = []
-    for pos, name, field, z, unit in db.execute("SELECT position, name, field, zip, unit FROM axes ORDER BY position").fetchall():
-        labels = [r[0] for r in db.execute("SELECT label FROM axis_values WHERE axis = ? ORDER BY position", (pos,))]
-        out.append((name, field, labels, z or "", unit or ""))
-    return out
+axes = stats.axes  # [(name, field, [labels in order], zip group, unit)]
 
 
 def axis_label(a):

@@ -2,8 +2,9 @@
 run as written: pandas is installed by cmake/setup-debian.sh, and each snippet reads the
 file it names (run.sqlite, wifi.sqlite, out/loss/results.sqlite) from a scratch directory
 where short runs (one on the shared radio channel) and a small sweep with the docs' axis
-names wrote them. Each snippet's DataFrames must
-have rows: an example that reads an empty view or a wrong column fails here."""
+names wrote them (with --db: the runs' logs too). Each snippet's DataFrames must
+have rows: an example that reads an empty view or a wrong column fails here; a plotting
+example must draw into every Axes it makes."""
 import os
 import pathlib
 import re
@@ -27,12 +28,12 @@ seeds: 1
 
 
 def snippets():
-    """(doc, index, code) of every ```python block that uses pandas."""
+    """(doc, index, code) of every ```python block that uses pandas or dmpc_analysis."""
     out = []
     for doc in DOCS:
         text = (ROOT / doc).read_text()
         for i, code in enumerate(re.findall(r"```python\n(.*?)```", text, re.S)):
-            if "pandas" in code:
+            if "pandas" in code or "dmpc_analysis" in code:
                 out.append(pytest.param(code, id=f"{doc}#{i}"))
     return out
 
@@ -49,7 +50,7 @@ def scratch(tmp_path_factory):
     assert r.returncode == 0, r.stderr
     (d / "analysis").symlink_to(ROOT / "analysis")  # `sys.path.insert(0, "analysis")` as from the source tree
     (d / "loss.textproto").write_text(SWEEP.format(base=ROOT / "scenarios" / "paper.textproto"))
-    r = subprocess.run([DMPCSIM, "sweep", str(d / "loss.textproto"), "--out", str(d / "out" / "loss"), "-j", "2"],
+    r = subprocess.run([DMPCSIM, "sweep", str(d / "loss.textproto"), "--out", str(d / "out" / "loss"), "-j", "2", "--db"],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     return d
@@ -67,6 +68,12 @@ def test_a_pandas_example_of_the_docs_runs_as_written_and_reads_rows(code, scrat
     exec(compile(code, "<doc snippet>", "exec"), ns)
     frames = {k: v for k, v in ns.items() if isinstance(v, pd.DataFrame)}
     last = code.strip().splitlines()[-1]
+    figures = [v for v in ns.values() if type(v).__name__ == "Figure"]
+    if not frames and figures:  # a plotting example: every Axes it made has something drawn
+        for fig in figures:
+            for ax in fig.axes:
+                assert ax.lines or ax.collections or ax.patches, f"an empty Axes in:\n{code}"
+        return
     if not frames:  # an expression as the last line, as in a notebook
         frames = {"last line": eval(last, ns)}
     assert frames, code
