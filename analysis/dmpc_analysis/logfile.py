@@ -450,8 +450,9 @@ def check_values(conn, tables, n):
             checks.append(("a", f"a IS NULL OR a BETWEEN 0 AND {n} - 1"))
             checks.append(("b", f"b IS NULL OR b BETWEEN 0 AND {n} - 1"))
         _first_bad(conn, table, _KEYS.get(table, "rowid"), checks)
-    # The decisions inside broadcasts.decisions: [dst, fate] pairs.
-    row = conn.execute(
+    # The decisions inside broadcasts.decisions: [dst, fate] pairs. Proven in Python where it
+    # can be (a tenth of the SQL's time); where it cannot, the SQL decides and names the row.
+    row = None if _decisions_proven(conn, n) else conn.execute(
         "SELECT b.event_seq FROM broadcasts b, json_each(b.decisions) j WHERE b.decisions IS NOT NULL AND NOT coalesce("
         "json_type(j.value) = 'array' AND json_array_length(j.value) = 2 AND json_type(j.value, '$[0]') = 'integer' "
         f"AND json_extract(j.value, '$[0]') BETWEEN 0 AND {n} - 1 AND json_type(j.value, '$[1]') = 'integer' "
@@ -474,6 +475,38 @@ def check_values(conn, tables, n):
     if cells[0] * max(1, n) * cells[1] > MAX_CELLS:
         raise LogError(f"{conn.path}: {cells[0]} cycles x {n} robots x {cells[1]} ADMM iterations: more than "
                        f"{MAX_CELLS} values, beyond what the report reads (table admm, column iteration)")
+
+
+# One broadcasts.decisions text that is a JSON array of [integer, integer] pairs (JSON's
+# whitespace; at most 18 digits, so that no value overflows int64).
+_PAIR = r"[ \t\n\r]*\[[ \t\n\r]*-?\d{1,18}[ \t\n\r]*,[ \t\n\r]*-?\d{1,18}[ \t\n\r]*\][ \t\n\r]*"
+_DECISIONS = re.compile(rf"[ \t\n\r]*\[(?:{_PAIR}(?:,{_PAIR})*|[ \t\n\r]*)\][ \t\n\r]*", re.ASCII)
+_BRACKETS = str.maketrans("", "", "[]")
+
+
+def _decisions_proven(conn, n):
+    """True if every broadcasts.decisions is proven [[robot, fate], ...] with robots below
+    n and fates of the fates table: each text matches _DECISIONS, and its numbers, read
+    with numpy, are in range. False if that is not proven (not that it is false: the SQL
+    check of check_values then decides, as it did before)."""
+    import warnings
+    import numpy as np
+    texts = [r[0] for r in conn.execute("SELECT decisions FROM broadcasts WHERE decisions IS NOT NULL")]
+    if not all(isinstance(t, str) and _DECISIONS.fullmatch(t) for t in texts):
+        return False
+    pairs = sum(t.count("[") - 1 for t in texts)
+    numbers = ",".join(t for t in texts if t.count("[") > 1).translate(_BRACKETS)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DeprecationWarning)  # numpy's word for "text it could not read"
+        try:
+            flat = np.fromstring(numbers, dtype=np.int64, sep=",") if numbers else np.zeros(0, dtype=np.int64)
+        except (DeprecationWarning, ValueError):
+            return False
+    if len(flat) != 2 * pairs:
+        return False
+    fates = np.array([r[0] for r in conn.execute("SELECT fate FROM fates")], dtype=np.int64)
+    robots, codes = flat[0::2], flat[1::2]
+    return bool(((robots >= 0) & (robots < n)).all() and np.isin(codes, fates).all())
 
 
 # ---- the run row and the summary -----------------------------------------------------

@@ -348,3 +348,34 @@ def test_the_report_draws_with_the_same_plot_functions(logs, tmp_path, monkeypat
         monkeypatch.setitem(run_plots._ALL_FIGURES, name, (fig[0], fig[1], wrapped))
     run_plots.report(logs["wifi"], tmp_path / "rep")
     assert calls == [f[0] for f in run_plots.FIGURES] + ["channel"]
+
+
+# ---- the decisions check of open_log: the Python proof and the SQL it stands in for ------
+
+DECISIONS_SQL = ("SELECT count(*) FROM broadcasts b, json_each(b.decisions) j WHERE b.decisions IS NOT NULL AND NOT "
+                 "coalesce(json_type(j.value) = 'array' AND json_array_length(j.value) = 2 AND "
+                 "json_type(j.value, '$[0]') = 'integer' AND json_extract(j.value, '$[0]') BETWEEN 0 AND 7 AND "
+                 "json_type(j.value, '$[1]') = 'integer' AND json_extract(j.value, '$[1]') IN (SELECT fate FROM fates), 0)")
+
+
+@pytest.mark.parametrize("text, sound", [
+    ("[[1,0],[2,1]]", True), ("[ [1 , 0] ,\n[2,1] ]", True), ("[]", True), ("[[-0,1]]", True),
+    ("[[1],[2,3,4]]", False),           # as many numbers as pairs, in the wrong arrays
+    ("[[1,0],[2,1,3]]", False), ("[[1,0.0]]", False), ("[[1,true]]", False), ("[[8,0]]", False),
+    ("[[1,99]]", False), ("[[-1,0]]", False), ("[[1,[0]]]", False), ('[[1,"0"]]', False),
+    ("[[12345678901234567890,0]]", False), ("[{\"0\":1,\"1\":0}]", False)])
+def test_the_python_proof_of_the_decisions_agrees_with_the_sql_check(logs, tmp_path, text, sound):
+    """open_log proves broadcasts.decisions sound in Python where it can (logfile._decisions_proven)
+    and leaves the rest to the SQL check: it never proves what the SQL refuses, and for these
+    cases proves what the SQL accepts."""
+    bad = damaged_copy(logs["loss"], tmp_path / "d.sqlite", [
+        f"UPDATE broadcasts SET decisions = '{text}' WHERE event_seq = (SELECT min(event_seq) FROM broadcasts)"])
+    assert (sql(bad, DECISIONS_SQL)[0][0] == 0) == sound
+    raw = sqlite3.connect(bad)
+    conn = logfile.Connection(raw, str(bad), logfile._Budget(float("inf")))
+    assert logfile._decisions_proven(conn, 8) == sound
+    if sound:
+        assert load_run(bad).robot_count == 8
+    else:
+        with pytest.raises(logfile.LogError, match="table broadcasts, column decisions, row event_seq = "):
+            load_run(bad)
