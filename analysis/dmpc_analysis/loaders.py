@@ -25,16 +25,11 @@ unpacking and string grouping made those views 2 s of the paper log's 2.6 s
 (docs/PERFORMANCE.md, "Loading a log into pandas").
 """
 import functools
-import itertools
 import pathlib
-import warnings
 
 import numpy as np
 
 from . import logdata, logfile
-
-
-_BRACKETS = str.maketrans("", "", "[]")
 
 
 def _pandas():
@@ -163,21 +158,10 @@ class Run(_OpenFile):
         cols = list(zip(*rows)) if rows else [()] * 9
         b = {n: np.array(c, dtype=np.int64) for n, c in zip(names, cols[:8])}
         texts = cols[8]
-        # open_log checked each text as a JSON array of [robot, fate] integer pairs, so its
-        # pairs are its '[' less one, and its numbers those between the brackets (what
-        # json.loads would give, in a tenth of the time). Anything else: the views.
-        brackets = [t.count("[") if t else 1 for t in texts]
-        counts = np.array(brackets, dtype=np.int64) - 1
-        numbers = ",".join(itertools.compress(texts, counts > 0)).translate(_BRACKETS)
-        with warnings.catch_warnings():
-            warnings.simplefilter("error", DeprecationWarning)  # numpy's word for "text it could not read"
-            try:
-                flat = np.fromstring(numbers, dtype=np.int64, sep=",") if numbers else np.zeros(0, dtype=np.int64)
-            except (DeprecationWarning, ValueError):
-                return None
-        if (counts < 0).any() or len(flat) != 2 * counts.sum():
+        read = logfile.decision_numbers(texts)  # as open_log checked them: pairs of integers
+        if read is None:
             return None
-        flat = flat.reshape(-1, 2)
+        counts, flat = read
         brow = np.repeat(np.arange(len(counts)), counts)
         within = np.arange(len(brow)) - np.repeat(np.cumsum(counts) - counts, counts)
         a = self._columns("SELECT event_seq, tx_seq, dst, fate, delay_ns FROM arrivals",

@@ -484,28 +484,41 @@ _DECISIONS = re.compile(rf"[ \t\n\r]*\[(?:{_PAIR}(?:,{_PAIR})*|[ \t\n\r]*)\][ \t
 _BRACKETS = str.maketrans("", "", "[]")
 
 
-def _decisions_proven(conn, n):
-    """True if every broadcasts.decisions is proven [[robot, fate], ...] with robots below
-    n and fates of the fates table: each text matches _DECISIONS, and its numbers, read
-    with numpy, are in range. False if that is not proven (not that it is false: the SQL
-    check of check_values then decides, as it did before)."""
+def decision_numbers(texts):
+    """broadcasts.decisions texts (None: no decisions) that are JSON arrays of integer pairs
+    (as _decisions_proven, or open_log, has checked) read fast: (pairs per text, the pairs
+    as an int64 array of shape (pairs, 2)): the pairs of a text are its '[' less one, and its
+    numbers those between the brackets. None if numpy cannot read them so."""
     import warnings
     import numpy as np
-    texts = [r[0] for r in conn.execute("SELECT decisions FROM broadcasts WHERE decisions IS NOT NULL")]
-    if not all(isinstance(t, str) and _DECISIONS.fullmatch(t) for t in texts):
-        return False
-    pairs = sum(t.count("[") - 1 for t in texts)
-    numbers = ",".join(t for t in texts if t.count("[") > 1).translate(_BRACKETS)
+    counts = np.array([t.count("[") if t else 1 for t in texts], dtype=np.int64) - 1
+    numbers = ",".join(t for t, c in zip(texts, counts) if c > 0).translate(_BRACKETS)
     with warnings.catch_warnings():
         warnings.simplefilter("error", DeprecationWarning)  # numpy's word for "text it could not read"
         try:
             flat = np.fromstring(numbers, dtype=np.int64, sep=",") if numbers else np.zeros(0, dtype=np.int64)
         except (DeprecationWarning, ValueError):
-            return False
-    if len(flat) != 2 * pairs:
+            return None
+    if (counts < 0).any() or len(flat) != 2 * counts.sum():
+        return None
+    return counts, flat.reshape(-1, 2)
+
+
+def _decisions_proven(conn, n):
+    """True if every broadcasts.decisions is proven [[robot, fate], ...] with robots below
+    n and fates of the fates table: each text matches _DECISIONS, and its numbers, read
+    with numpy, are in range. False if that is not proven (not that it is false: the SQL
+    check of check_values then decides, as it did before)."""
+    import numpy as np
+    texts = [r[0] for r in conn.execute("SELECT decisions FROM broadcasts WHERE decisions IS NOT NULL")]
+    if not all(isinstance(t, str) and _DECISIONS.fullmatch(t) for t in texts):
         return False
+    read = decision_numbers(texts)
+    if read is None:
+        return False
+    flat = read[1]
     fates = np.array([r[0] for r in conn.execute("SELECT fate FROM fates")], dtype=np.int64)
-    robots, codes = flat[0::2], flat[1::2]
+    robots, codes = flat[:, 0], flat[:, 1]
     return bool(((robots >= 0) & (robots < n)).all() and np.isin(codes, fates).all())
 
 

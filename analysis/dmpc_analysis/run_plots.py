@@ -286,6 +286,17 @@ def _faults(run):
     return run.figure_data("faults", fault_times)
 
 
+def _time_axes(ax, run, ylabel, legend_outside=False):
+    """A figure over time: the run's faults marked, t [s] and ylabel, the legend."""
+    mark_faults([ax], _faults(run))
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(ylabel)
+    if legend_outside:
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    else:
+        ax.legend(fontsize=8)
+
+
 def plot_trajectories(run, ax=None):
     """The robots' paths (each with its colour, line style and markers), the curve φ = 0
     over them (the log's field_grid), start positions and the safety circles (radius r) at
@@ -334,10 +345,7 @@ def plot_theta(run, ax=None):
         ax.plot([], [], ls="-", marker=mk, mfc="none", ms=4, color=c, lw=1, label=f"robot {robot}")
     ax.plot([], [], "k-", lw=1, label="θ1 (solid)")
     ax.plot([], [], "k--", lw=1, label="θ2 (dashed)")
-    mark_faults([ax], _faults(run))
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("θ [m/s]")
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    _time_axes(ax, run, "θ [m/s]", legend_outside=True)
     return out
 
 
@@ -350,10 +358,7 @@ def plot_min_distance(run, ax=None):
     r = run.figure_data("info", run_info)["radius_m"]
     ax.plot(t, d, lw=1.2, label="min pairwise distance")
     ax.axhline(2 * r, color="r", ls="--", lw=1, label=f"2r = {2 * r:g} m (collision below)")
-    mark_faults([ax], _faults(run))
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("distance [m]")
-    ax.legend(fontsize=8)
+    _time_axes(ax, run, "distance [m]")
     return out
 
 
@@ -367,10 +372,7 @@ def plot_max_phi(run, ax=None):
         plot_log_clipped(ax, t, m, lo, lw=1.2, label="max over robots of |φ(x_i)|")
         ax.set_ylim(lo, hi)
     ax.axhline(CONVERGENCE_PHI, color="gray", ls=":", lw=1, label=f"convergence threshold {CONVERGENCE_PHI:g}")
-    mark_faults([ax], _faults(run))
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("max |φ| (curve units)")
-    ax.legend(fontsize=8)
+    _time_axes(ax, run, "max |φ| (curve units)")
     return out
 
 
@@ -388,10 +390,7 @@ def plot_residuals(run, ax=None):
         ax.set_ylim(lo, hi)
     if clipped:
         ax.plot([], [], "v", color="gray", ms=5, label=f"below the axis ({clipped} steps)")
-    mark_faults([ax], _faults(run))
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("residual after the last ADMM iteration [m/s]")
-    ax.legend(fontsize=8)
+    _time_axes(ax, run, "residual after the last ADMM iteration [m/s]")
     return out
 
 
