@@ -120,9 +120,7 @@ class Run(_OpenFile):
 
     def _columns(self, sql, names, dtypes):
         """A query's rows as numpy columns: {name: array of dtype} (no NULL in them)."""
-        rows = self._db.execute(sql).fetchall()
-        cols = list(zip(*rows)) if rows else [()] * len(names)
-        return {n: np.array(c, dtype=t) for n, c, t in zip(names, cols, dtypes)}
+        return _numpy_columns(self._db.execute(sql).fetchall(), names, dtypes)
 
     def _categorical(self, codes, table, extra=()):
         """A Categorical of the log's codes against one of its tables ({code: name})."""
@@ -411,29 +409,33 @@ def load_channel(path):
         db.close()
 
 
+def _numpy_columns(rows, names, dtypes):
+    """Rows of a query as {name: numpy array of its dtype} (no NULL in them)."""
+    cols = list(zip(*rows)) if rows else [()] * len(names)
+    return {n: np.array(c, dtype=t) for n, c, t in zip(names, cols, dtypes)}
+
+
 def _channel_frames(db):
-    """load_channel's two DataFrames, from an open log."""
+    """load_channel's two DataFrames, from an open log (numpy columns: pandas' object
+    inference on the rows was most of the time)."""
     from . import channel
     pd = _pandas()
     dt = channel.period_ns(db) or 0
-    c = pd.DataFrame.from_records(channel.samples(db), columns=list(channel.SAMPLE_COLUMNS))
+    c = _numpy_columns(channel.samples(db), channel.SAMPLE_COLUMNS, [np.int64] * 4 + [float] + [np.int64] * 3)
     cycles = pd.DataFrame({
-        "cycle": c["cycle"].astype("int64"), "robot": c["robot"].astype("int64"),
-        "t_start_s": (c["cycle"] * dt / 1e9).astype(float), "t_end_s": (c["t_end_ns"] / 1e9).astype(float),
-        "busy_s": (c["busy_ns"] / 1e9).astype(float), "busy_fraction": c["busy_fraction"].astype(float),
-        "frames_sent": c["frames_sent"].astype("int64"), "frames_collided": c["frames_collided"].astype("int64"),
-        "rx_lost_to_traffic": c["rx_lost_to_traffic"].astype("int64")}, columns=CHANNEL_CYCLE_COLUMNS)
-    f = pd.DataFrame.from_records(channel.frames(db), columns=list(channel.FRAME_COLUMNS))
+        "cycle": c["cycle"], "robot": c["robot"], "t_start_s": c["cycle"] * dt / 1e9, "t_end_s": c["t_end_ns"] / 1e9,
+        "busy_s": c["busy_ns"] / 1e9, "busy_fraction": c["busy_fraction"], "frames_sent": c["frames_sent"],
+        "frames_collided": c["frames_collided"], "rx_lost_to_traffic": c["rx_lost_to_traffic"]},
+        columns=CHANNEL_CYCLE_COLUMNS)
+    f = _numpy_columns(channel.frames(db), channel.FRAME_COLUMNS, [np.int64] * len(channel.FRAME_COLUMNS))
     names = logdata.kind_names(db)
     frames = pd.DataFrame({
-        "message_id": f["message_id"].astype("int64"), "src": f["src"].astype("int64"),
-        "kind": pd.Categorical([names.get(k) for k in f["kind"]], categories=list(names.values())),
-        "cycle": f["cycle"].astype("int64"), "iteration": f["iteration"].astype("int64"),
-        "t_start_s": (f["t_start_ns"] / 1e9).astype(float), "t_end_s": (f["t_end_ns"] / 1e9).astype(float),
-        "airtime_s": ((f["t_end_ns"] - f["t_start_ns"]) / 1e9).astype(float),
-        "bytes_on_air": f["bytes_on_air"].astype("int64"), "backoff_slots": f["backoff_slots"].astype("int64"),
-        "reached": f["reached"].astype("int64"), "lost_to_traffic": f["lost_to_traffic"].astype("int64")},
-        columns=CHANNEL_FRAME_COLUMNS)
+        "message_id": f["message_id"], "src": f["src"],
+        "kind": pd.Categorical.from_codes(_codes(names, f["kind"]), categories=list(names.values())),
+        "cycle": f["cycle"], "iteration": f["iteration"], "t_start_s": f["t_start_ns"] / 1e9,
+        "t_end_s": f["t_end_ns"] / 1e9, "airtime_s": (f["t_end_ns"] - f["t_start_ns"]) / 1e9,
+        "bytes_on_air": f["bytes_on_air"], "backoff_slots": f["backoff_slots"], "reached": f["reached"],
+        "lost_to_traffic": f["lost_to_traffic"]}, columns=CHANNEL_FRAME_COLUMNS)
     return {"cycles": cycles, "frames": frames}
 
 

@@ -510,7 +510,7 @@ def _decisions_proven(conn, n):
     with numpy, are in range. False if that is not proven (not that it is false: the SQL
     check of check_values then decides, as it did before)."""
     import numpy as np
-    texts = [r[0] for r in conn.execute("SELECT decisions FROM broadcasts WHERE decisions IS NOT NULL")]
+    texts = [r[0] for r in conn.execute("SELECT decisions FROM broadcasts WHERE decisions IS NOT NULL").fetchall()]
     if not all(isinstance(t, str) and _DECISIONS.fullmatch(t) for t in texts):
         return False
     read = decision_numbers(texts)
