@@ -288,6 +288,10 @@ class Run(_OpenFile):
             df = self._frame("SELECT * FROM robot_cycles")
         for col in ("overrun", "hit_deadline"):
             df[col] = df[col].astype("Int64")
+        for col in set(self.ROBOT_CYCLE_COLUMNS) - {"t_neighbours_s", "end_reason", "overrun", "hit_deadline"}:
+            if df[col].notna().all():  # (an empty frame's columns come as objects)
+                df[col] = df[col].astype(np.int64)
+        df["t_neighbours_s"] = df["t_neighbours_s"].astype(float)
         df["end_reason"] = df["end_reason"].astype("category")
         return df
 

@@ -33,13 +33,15 @@ def dmpcsim(*args):
 @pytest.fixture(scope="module")
 def logs(tmp_path_factory):
     """loss: decisions at the broadcast's instant (broadcasts.decisions); latency: decisions
-    after a delay (arrivals); states: level states (edge_counts); wifi: a shared radio channel."""
+    after a delay (arrivals); states: level states (edge_counts); wifi: a shared radio
+    channel; summary: level summary (no rows)."""
     d = tmp_path_factory.mktemp("load")
     out = {}
     for name, scenario, extra in [("loss", "paper_loss10", ["--set", "duration_s=3"]),
                                   ("latency", "paper_latency", ["--set", "duration_s=2"]),
                                   ("states", "paper_loss10", ["--set", "duration_s=2", "--db-level", "states"]),
-                                  ("wifi", "paper_wifi", ["--set", "duration_s=1"])]:
+                                  ("wifi", "paper_wifi", ["--set", "duration_s=1"]),
+                                  ("summary", "paper", ["--set", "duration_s=1", "--db-level", "summary"])]:
         out[name] = d / f"{name}.sqlite"
         dmpcsim("run", ROOT / "scenarios" / f"{scenario}.textproto", *extra, "--quiet", "--db", out[name])
     return out
@@ -145,6 +147,15 @@ def test_level_states_robot_cycles_from_edge_counts_and_no_messages(logs):
     for c in rc.columns:
         same_column(run.robot_cycles[c], rc[c], f"robot_cycles.{c}")
     assert len(run.states) == sql(logs["states"], "SELECT count(*) FROM states")[0][0]
+
+
+def test_a_summary_level_log_gives_empty_frames_of_the_same_columns_and_dtypes(logs):
+    empty, full = load_run(logs["summary"]), load_run(logs["wifi"])
+    assert empty.level == "summary" and empty.summary["robots"] == 8
+    for prop in ("states", "messages", "fates", "admm", "robot_cycles", "faults", "channel", "air_frames"):
+        e, f = getattr(empty, prop), getattr(full, prop)
+        assert len(e) == 0 and list(e.columns) == list(f.columns), prop
+        assert [d.name for d in e.dtypes] == [d.name for d in f.dtypes], prop
 
 
 # ---- categories from the log's own tables ----------------------------------------------
