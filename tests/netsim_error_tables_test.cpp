@@ -280,3 +280,37 @@ TEST(YansErrorRate, SuccessIsMonotoneInSinrForEveryMode) {
     EXPECT_GT(last, 0.999) << m.name;
   }
 }
+
+// The shortcut for a SINR past the table's last (PER 0) entry returns exactly what the
+// rounding, lookup and length scaling return, for every table, MCS and both frame sizes of
+// each table, over a fine grid of SINRs from 1 dB below the last entry to 40 dB above.
+TEST(TableErrorRate, TheShortcutPastTheLastEntryEqualsTheFullLookupBitForBit) {
+  const TableErrorRateModel model;
+  const OfdmStandard& a = standard_80211a();
+  int checked = 0, shortcut = 0;
+  for (const OfdmMode& mode : a.modes) {
+    const auto mcs = table_mcs_for(mode);
+    if (!mcs) continue;
+    for (const std::uint64_t bytes : {std::uint64_t{20}, kBccSmallFrameBytes, std::uint64_t{399}, std::uint64_t{400},
+                                      kBccLargeFrameBytes, std::uint64_t{3000}}) {
+      const bool small = bytes < model.size_threshold_bytes();
+      const auto table = awgn_bcc_table(small ? BccTable::small32 : BccTable::large1458, *mcs);
+      const double table_bytes = static_cast<double>(small ? kBccSmallFrameBytes : kBccLargeFrameBytes);
+      for (double db = table.back().snr_db - 1.0; db < table.back().snr_db + 40.0; db += 0.0037) {
+        const double sinr = db_to_ratio(db);
+        // ns-3's DoGetChunkSuccessRate, written out from the public pieces.
+        double per = TableErrorRateModel::table_per(table, TableErrorRateModel::rounded_snr_db(sinr));
+        if (static_cast<double>(bytes) != table_bytes)
+          per = 1.0 - std::pow(1 - per, static_cast<double>(bytes) / table_bytes);
+        if (per < 1e-5) per = 0.0;
+        const double expected = 1.0 - per;
+        const double got = model.success_rate(mode, sinr, bytes * 8);
+        ASSERT_EQ(got, expected) << mode.name << " " << bytes << " B at " << db << " dB";
+        ++checked;
+        shortcut += db > table.back().snr_db + 0.011;
+      }
+    }
+  }
+  EXPECT_GT(checked, 100000);
+  EXPECT_GT(shortcut, checked / 2);
+}

@@ -3,12 +3,14 @@
 // interference chunks, and the per-node reception state machine.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "dmpc/core/rng.hpp"
 #include "dmpc/netsim/phy/error_rate.hpp"
 #include "dmpc/netsim/phy/fading.hpp"
 #include "dmpc/netsim/phy/interference.hpp"
@@ -753,4 +755,227 @@ TEST(Reception, RefusesTimeGoingBackwardsAndUnknownIds) {
   EXPECT_THROW(rx.start(2, 10_us, -70), std::invalid_argument);
   EXPECT_THROW(rx.phy.on_signal_end(9, at(210_us)), std::invalid_argument);
   EXPECT_THROW(rx.start(3, 60_us, -70, 160_us, 1.0), std::invalid_argument);
+}
+
+// ---------------------------------------------------------------------------------------
+// Energy only (on_energy_start / on_energy_end): the same channel as on_signal_start for
+// every other frame, bit for bit.
+
+namespace {
+struct EnergyOnlyCase {
+  PhyConfig config;
+  const char* name;
+  int signals = 2500;  // over 40 ms
+  double lo_dbm = -112, hi_dbm = -57;  // their powers, uniform in dBm
+};
+
+// Two receivers driven by the same random sequence of signals, transmissions and CCA
+// queries. `full` gets every signal through on_signal_start; `lean` gets those below
+// energy_only_below_dbm() through on_energy_start. Every outcome of the other frames, and
+// every cca_busy and busy_until answer, must be equal (outcomes field by field; min SINR
+// bitwise, NaN included). Returns how many weak signals went the energy-only way.
+int compare_energy_only(const PhyConfig& config, std::uint64_t seed, int signals = 2500, double lo_dbm = -112,
+                        double hi_dbm = -57) {
+  const OfdmStandard& st = standard_80211p();
+  const OfdmMode mode = *st.mode_for_rate(6'000'000);
+  auto model = std::make_shared<NistErrorRateModel>();
+  PhyReceiver full(config, st, model), lean(config, st, model);
+  const double weak_below = full.energy_only_below_dbm();
+  RngStream rng(seed, stream_key("energy_only_test", 0), 0);
+  // Events: 0 signal end, 1 tx start, 2 query, 3 signal start (ends first at a tie, as a
+  // medium orders them; any fixed order would do, both receivers get the same).
+  struct Sig {
+    Time start, end;
+    double dbm, u;
+    bool weak;
+  };
+  struct Event {
+    Time t;
+    int kind;
+    std::size_t i;
+  };
+  std::vector<Sig> sigs;
+  std::vector<Event> events;
+  std::vector<std::pair<Time, Time>> txs;
+  const std::int64_t span_ns = 40'000'000;  // 40 ms
+  // Slot-aligned starts (13 us), so that starts, ends and detection windows coincide often.
+  auto slot_time = [&](std::int64_t slots) { return Time{} + Duration::nanoseconds(13'000 * slots); };
+  const Duration lens[] = {Duration::nanoseconds(4'000 + 60'000), Duration::nanoseconds(104'000),
+                           Duration::nanoseconds(160'000), Duration::nanoseconds(416'000)};
+  for (int k = 0; k < signals; ++k) {
+    const Time s = slot_time(static_cast<std::int64_t>(rng.uniform01() * (span_ns / 13'000)));
+    const Duration len = lens[static_cast<std::size_t>(rng.uniform01() * 4)];
+    const double dbm = lo_dbm + (hi_dbm - lo_dbm) * rng.uniform01();
+    sigs.push_back({s, s + len, dbm, rng.uniform01(), dbm < weak_below});
+    events.push_back({s, 3, sigs.size() - 1});
+    events.push_back({s + len, 0, sigs.size() - 1});
+  }
+  for (int k = 0; k < 60; ++k) {
+    const Time s = slot_time(static_cast<std::int64_t>(rng.uniform01() * (span_ns / 13'000)));
+    txs.emplace_back(s, s + lens[static_cast<std::size_t>(rng.uniform01() * 4)]);
+    events.push_back({s, 1, txs.size() - 1});
+  }
+  for (int k = 0; k < 6000; ++k) {
+    // Queries on the slot grid, on the 4 us detection-window grid, and anywhere.
+    const double r = rng.uniform01();
+    const auto ns = static_cast<std::int64_t>(rng.uniform01() * static_cast<double>(span_ns));
+    const Time q = r < 0.4 ? slot_time(ns / 13'000) : r < 0.7 ? slot_time(ns / 13'000) + Duration::nanoseconds(4'000)
+                                                            : Time{} + Duration::nanoseconds(ns);
+    events.push_back({q, 2, 0});
+  }
+  std::sort(events.begin(), events.end(), [](const Event& a, const Event& b) {
+    return a.t != b.t ? a.t < b.t : a.kind != b.kind ? a.kind < b.kind : a.i < b.i;
+  });
+  int weak = 0;
+  for (const Event& e : events) {
+    switch (e.kind) {
+      case 3: {
+        const Sig& s = sigs[e.i];
+        const StartDecision d = full.on_signal_start(e.i, s.start, s.end, s.dbm, mode, 200, s.u);
+        if (s.weak) {
+          lean.on_energy_start(e.i, s.start, s.end, s.dbm);
+          EXPECT_TRUE(d == StartDecision::below_sensitivity || d == StartDecision::detecting ||
+                      d == StartDecision::busy || d == StartDecision::transmitting);
+          ++weak;
+        } else {
+          EXPECT_EQ(lean.on_signal_start(e.i, s.start, s.end, s.dbm, mode, 200, s.u), d);
+        }
+        break;
+      }
+      case 0: {
+        const Sig& s = sigs[e.i];
+        const RxOutcome a = full.on_signal_end(e.i, s.end);
+        if (s.weak) {
+          lean.on_energy_end(e.i, s.end);
+          EXPECT_TRUE(a.reason == RxReason::below_sensitivity || a.reason == RxReason::half_duplex);
+          EXPECT_FALSE(a.detected);
+        } else {
+          const RxOutcome b = lean.on_signal_end(e.i, s.end);
+          EXPECT_EQ(a.reason, b.reason) << "signal " << e.i;
+          EXPECT_EQ(a.detected, b.detected);
+          EXPECT_EQ(a.success_probability, b.success_probability);
+          EXPECT_TRUE(a.min_sinr_db == b.min_sinr_db || (std::isnan(a.min_sinr_db) && std::isnan(b.min_sinr_db)));
+        }
+        break;
+      }
+      case 1:
+        full.on_tx_start(txs[e.i].first, txs[e.i].second);
+        lean.on_tx_start(txs[e.i].first, txs[e.i].second);
+        break;
+      case 2: {
+        const bool busy = full.cca_busy(e.t);
+        EXPECT_EQ(lean.cca_busy(e.t), busy) << "at " << e.t.ns() << " ns";
+        if (busy) EXPECT_EQ(lean.busy_until(e.t), full.busy_until(e.t)) << "at " << e.t.ns() << " ns";
+        EXPECT_EQ(lean.locked(), full.locked());
+        break;
+      }
+    }
+  }
+  EXPECT_LE(lean.frames_pending(), full.frames_pending());
+  return weak;
+}
+}  // namespace
+
+TEST(EnergyOnly, EveryOtherOutcomeAndEveryCcaAnswerIsTheSameAsThroughTheFullPath) {
+  std::vector<EnergyOnlyCase> cases;
+  cases.push_back({PhyConfig{}, "defaults"});
+  PhyConfig low_ed;  // energy detection at -90 dBm: sums of weak signals reach it
+  low_ed.cca_ed_threshold_dbm = -90;
+  cases.push_back({low_ed, "energy detection at -90 dBm"});
+  PhyConfig at_start = low_ed;
+  at_start.cca_after_detection = false;
+  cases.push_back({at_start, "CCA from the first instant"});
+  PhyConfig capture = low_ed;
+  capture.capture_enabled = true;
+  cases.push_back({capture, "capture"});
+  PhyConfig threshold;
+  threshold.rule = DecisionRule::sinr_threshold;
+  threshold.cca_ed_threshold_dbm = -95;
+  cases.push_back({threshold, "SINR threshold rule"});
+  // So many weak signals (about 14 at a time) that their sum alone crosses energy detection
+  // at -86 dBm about half the time, often while some of them are still in their detection
+  // window.
+  PhyConfig dense;
+  dense.cca_ed_threshold_dbm = -86;
+  cases.push_back({dense, "dense weak traffic, energy detection at -86 dBm", 3000, -106, -84});
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.name);
+    for (std::uint64_t seed = 1; seed <= 3; ++seed) EXPECT_GT(compare_energy_only(c.config, seed, c.signals, c.lo_dbm, c.hi_dbm), 500);
+    if (HasFailure()) return;
+  }
+}
+
+TEST(EnergyOnly, ThresholdIsTheLowestOfPreambleCcaAndEnergyDetectionAndASignalAboveItIsRefused) {
+  Rx rx;
+  EXPECT_EQ(rx.phy.energy_only_below_dbm(), -82.0);
+  EXPECT_THROW(rx.phy.on_energy_start(1, at(0_us), at(100_us), -82.0), std::invalid_argument);
+  rx.phy.on_energy_start(1, at(0_us), at(100_us), -82.5);
+  EXPECT_EQ(rx.phy.signals_tracked(), 1u);
+  EXPECT_EQ(rx.phy.frames_pending(), 0u);
+  rx.phy.on_energy_end(1, at(100_us));
+  EXPECT_EQ(rx.phy.signals_tracked(), 0u);
+  PhyConfig c;
+  c.cca_ed_threshold_dbm = -90;
+  EXPECT_EQ(Rx(c).phy.energy_only_below_dbm(), -90.0);
+  c.capture_enabled = true;
+  c.capture_margin_db = -1;  // a weaker frame could capture: nothing is energy only
+  EXPECT_EQ(Rx(c).phy.energy_only_below_dbm(), -INFINITY);
+}
+
+// The two shortcuts of Interference: total_w() bounds energy_w at every time, and
+// energy_below_at (which now looks at ends only) equals a scan of every start and end.
+TEST(Interference, TotalBoundsTheEnergyAndEnergyBelowAtEqualsAScanOfEveryChange) {
+  RngStream rng(7, stream_key("interference_test", 0), 0);
+  for (int round = 0; round < 200; ++round) {
+    Interference in(1e-13);
+    std::vector<Time> changes;
+    for (int k = 0; k < 30; ++k) {
+      const Time s = Time{} + Duration::nanoseconds(1'000 * static_cast<std::int64_t>(rng.uniform01() * 500));
+      const Time e = s + Duration::nanoseconds(1'000 * (1 + static_cast<std::int64_t>(rng.uniform01() * 200)));
+      in.add(static_cast<SignalId>(k), s, e, dbm_to_w(-100 + 40 * rng.uniform01()));
+      changes.push_back(s);
+      changes.push_back(e);
+    }
+    std::sort(changes.begin(), changes.end());
+    const double threshold = dbm_to_w(-75 + 15 * rng.uniform01());
+    for (int q = 0; q < 20; ++q) {
+      const Time t = Time{} + Duration::nanoseconds(static_cast<std::int64_t>(rng.uniform01() * 700'000));
+      ASSERT_LE(in.energy_w(t), in.total_w());
+      Time expected = Time::max();
+      if (in.energy_w(t) < threshold) expected = t;
+      else
+        for (Time c : changes)
+          if (c > t && in.energy_w(c) < threshold) {
+            expected = c;
+            break;
+          }
+      ASSERT_EQ(in.energy_below_at(threshold, t), expected);
+    }
+  }
+}
+
+// frame_success from one pass over the whole frame equals the product of the two windows'
+// own passes (sinr_chunks of the SIGNAL field and of the payload), bit for bit.
+TEST(Interference, FrameSuccessFromTheWholeFramesChunksEqualsThePerWindowPasses) {
+  const OfdmStandard& s = standard_80211a();
+  const OfdmMode m = *s.mode_for_rate(12'000'000);
+  const NistErrorRateModel nist;
+  RngStream rng(9, stream_key("interference_test", 1), 0);
+  for (int round = 0; round < 300; ++round) {
+    Interference in(thermal_noise_w(20e6, 7));
+    const Time f0 = Time{} + Duration::nanoseconds(100'000);
+    const Time f1 = f0 + Duration::nanoseconds(20'000 + 1'000 * static_cast<std::int64_t>(rng.uniform01() * 300));
+    in.add(0, f0, f1, dbm_to_w(-70));
+    for (int k = 1; k < 12; ++k) {
+      const Time a = Time{} + Duration::nanoseconds(1'000 * static_cast<std::int64_t>(rng.uniform01() * 400));
+      in.add(static_cast<SignalId>(k), a, a + Duration::nanoseconds(1'000 * (1 + static_cast<std::int64_t>(rng.uniform01() * 60))),
+             dbm_to_w(-95 + 25 * rng.uniform01()));
+    }
+    const Time hs = f0 + s.timing.preamble, ps = hs + s.timing.signal;
+    const double header = chunks_success(in.sinr_chunks(0, hs, ps), s.header_mode(), nist);
+    const double payload = chunks_success(in.sinr_chunks(0, ps, f1), m, nist);
+    const FrameSuccess r = frame_success(in, 0, m, s, nist);
+    ASSERT_EQ(r.header, header);
+    ASSERT_EQ(r.payload, payload);
+  }
 }

@@ -16,17 +16,27 @@ Interference::Interference(double noise_w) : noise_w_(noise_w) {
 }
 
 void Interference::add(SignalId id, Time start, Time end, double power_w, bool windowed) {
+  if (find(id)) throw std::invalid_argument("signal id " + std::to_string(id) + " is already on the air");
+  add_unique(id, start, end, power_w, windowed);
+}
+
+void Interference::add_unique(SignalId id, Time start, Time end, double power_w, bool windowed) {
   if (end < start) throw std::invalid_argument("signal end must not be before its start");
   if (!std::isfinite(power_w) || power_w < 0) throw std::invalid_argument("signal power_w must be finite and >= 0");
-  if (find(id)) throw std::invalid_argument("signal id " + std::to_string(id) + " is already on the air");
   signals_.push_back({id, start, end, power_w, windowed});
   total_w_ += power_w;  // the in-order sum, extended by one term
+  min_end_ = std::min(min_end_, end);
 }
 
 void Interference::prune(Time t) {
-  if (std::erase_if(signals_, [t](const Signal& s) { return s.end <= t; }) == 0) return;
+  if (t < min_end_) return;  // nothing ends by t
+  std::erase_if(signals_, [t](const Signal& s) { return s.end <= t; });
   total_w_ = 0;
-  for (const auto& s : signals_) total_w_ += s.power_w;
+  min_end_ = Time::max();
+  for (const auto& s : signals_) {
+    total_w_ += s.power_w;
+    min_end_ = std::min(min_end_, s.end);
+  }
 }
 
 const Signal* Interference::find(SignalId id) const {

@@ -88,18 +88,16 @@ std::size_t PhyReceiver::index_of(SignalId id) const {
   throw std::invalid_argument("unknown signal id " + std::to_string(id));
 }
 
-void PhyReceiver::advance(Time t) {
-  if (t < now_) throw std::invalid_argument("PhyReceiver: calls must come in non-decreasing time");
+void PhyReceiver::throw_time_order() {
+  throw std::invalid_argument("PhyReceiver: calls must come in non-decreasing time");
+}
+
+void PhyReceiver::run_deadlines(Time t) {
   // Run the internal deadlines due by t, earliest first (ties: earliest arrival): the end
   // of each detection window, and the end of the locked frame's SIGNAL field. Frames
   // detect only while nothing is locked, so the two kinds never compete.
   // next_deadline_ is a lower bound of the earliest deadline still pending (Time::max():
-  // none): before it there is nothing to run and no frame to scan, which is most calls on a
-  // dense channel, where most frames are energy only.
-  if (t < next_deadline_) {
-    now_ = t;
-    return;
-  }
+  // none): before it there is nothing to run and no frame to scan (advance()).
   const bool judge_header = config_.rule == DecisionRule::error_model;
   for (;;) {
     std::optional<std::size_t> next;
@@ -298,7 +296,7 @@ void PhyReceiver::on_energy_start(SignalId id, Time start, Time end, double rx_p
   // (windowed), which it could not pass.
   advance(start);
   if (locked_ && !locking(start)) locked_.reset();
-  interference_.add(id, start, end, rx_power_w, transmitting_at(start) || rx_power_dbm >= sensitivity_dbm_);
+  interference_.add_unique(id, start, end, rx_power_w, transmitting_at(start) || rx_power_dbm >= sensitivity_dbm_);
 }
 
 void PhyReceiver::on_energy_end(SignalId id, Time t) {

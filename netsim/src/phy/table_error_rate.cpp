@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace dmpc::netsim::phy {
@@ -129,7 +130,14 @@ std::optional<unsigned> table_mcs_for(const OfdmMode& mode) {
   return std::nullopt;
 }
 
-TableErrorRateModel::TableErrorRateModel(std::uint64_t size_threshold_bytes) : threshold_(size_threshold_bytes) {}
+TableErrorRateModel::TableErrorRateModel(std::uint64_t size_threshold_bytes) : threshold_(size_threshold_bytes) {
+  for (const BccTable t : {BccTable::small32, BccTable::large1458})
+    for (unsigned mcs = 0; mcs < kBccTableMcsCount; ++mcs) {
+      const SnrPer last = awgn_bcc_table(t, mcs).back();
+      sure_[t == BccTable::small32 ? 0 : 1][mcs] =
+          last.per == 0.0 ? std::pow(10.0, (last.snr_db + 0.01) / 10.0) : std::numeric_limits<double>::infinity();
+    }
+}
 
 double TableErrorRateModel::rounded_snr_db(double sinr_linear) {
   // RatioToDb, then RoundSnr(snr, SNR_PRECISION).
@@ -161,10 +169,11 @@ double TableErrorRateModel::table_per(std::span<const SnrPer> table, double roun
 
 double TableErrorRateModel::success_rate(const OfdmMode& mode, double snr, std::uint64_t bits) const {
   const std::uint64_t size = std::max<std::uint64_t>(1, bits / 8);
-  const double rounded = rounded_snr_db(snr);
   const auto mcs = table_mcs_for(mode);
   if (!mcs) return fallback_.chunk_success_rate(mode, snr, bits);
   const bool small = size < threshold_;
+  if (snr >= sure_[small ? 0 : 1][*mcs]) return 1.0;  // the rounded SNR is past the table's PER 0
+  const double rounded = rounded_snr_db(snr);
   double per = table_per(awgn_bcc_table(small ? BccTable::small32 : BccTable::large1458, *mcs), rounded);
   const std::uint64_t table_size = small ? kBccSmallFrameBytes : kBccLargeFrameBytes;
   if (size != table_size) {

@@ -63,6 +63,9 @@ class Interference {
   // Throws std::invalid_argument for end < start, a negative or non-finite power, or an id
   // already present.
   void add(SignalId id, Time start, Time end, double power_w, bool windowed = false);
+  // add() without the search for a duplicate id, for a caller whose ids are unique by
+  // construction (a medium's frame ids); the other checks stay.
+  void add_unique(SignalId id, Time start, Time end, double power_w, bool windowed = false);
   // Forgets signals with end <= t (they cannot overlap anything from t on).
   void prune(Time t);
   const Signal* find(SignalId id) const;
@@ -95,6 +98,7 @@ class Interference {
   const Signal& get(SignalId id) const;
   double noise_w_;
   double total_w_ = 0;
+  Time min_end_ = Time::max();  // the earliest end among signals_ (prune has nothing before it)
   std::vector<Signal> signals_;
   std::vector<Time> times_;         // scratch
   std::vector<SinrChunk> chunks_;   // scratch

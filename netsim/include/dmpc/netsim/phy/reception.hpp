@@ -188,6 +188,8 @@ class PhyReceiver {
   // -infinity (no signal qualifies) with capture on and a negative capture margin.
   double energy_only_below_dbm() const { return energy_only_below_dbm_; }
   // rx_power_w: dbm_to_w(rx_power_dbm), which a caller that keeps it need not recompute.
+  // The id must be new here; unlike on_signal_start's, that is not checked (it costs a pass
+  // over the signals, and an energy-only signal is never looked up again).
   // Throws std::invalid_argument for a signal at or above energy_only_below_dbm().
   void on_energy_start(SignalId id, Time start, Time end, double rx_power_dbm, double rx_power_w);
   void on_energy_start(SignalId id, Time start, Time end, double rx_power_dbm) {
@@ -226,7 +228,18 @@ class PhyReceiver {
     bool header_checked = false;
   };
 
-  void advance(Time t);
+  // Runs the internal deadlines due by t. Inline for the common case, on a dense channel
+  // most calls: nothing due before next_deadline_.
+  void advance(Time t) {
+    if (t < now_) throw_time_order();
+    if (t < next_deadline_) {
+      now_ = t;
+      return;
+    }
+    run_deadlines(t);
+  }
+  [[noreturn]] static void throw_time_order();
+  void run_deadlines(Time t);
   void end_detection(std::size_t i, Time at);
   void end_header(std::size_t i);
   bool locking(Time t) const;

@@ -115,6 +115,12 @@ class TableErrorRateModel final : public ErrorRateModel {
   }
   std::uint64_t threshold_;
   YansErrorRateModel fallback_;
+  // Per table (small32, large1458) and MCS: a linear SINR at and above which the rounded
+  // SNR is at least the table's last entry, whose PER is 0, so the success rate is 1.0
+  // exactly; the SNR rounding and table search are skipped (most chunks of a frame that is
+  // heard well). Set 0.01 dB above the entry, so that a log10 off by an ulp cannot matter.
+  // +infinity for a table that does not end at PER 0.
+  double sure_[2][kBccTableMcsCount];
 };
 
 }  // namespace dmpc::netsim::phy
