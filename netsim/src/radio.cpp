@@ -255,14 +255,17 @@ struct RadioChannel::Impl {
     }
   }
 
+  // A frame that never goes on the air: every candidate gets the same fate.
+  void fate_to_all(const Frame& f, Fate fate) {
+    for (const Candidate& c : f.cand) sink.radio_fate(f.src, c.dst, f.id, f.meta, f.bytes, f.t_sent, fate);
+  }
   void drop_sender_down(const Frame& f) {
     ++stats.sender_down;
-    for (const Candidate& c : f.cand) sink.radio_fate(f.src, c.dst, f.id, f.meta, f.bytes, f.t_sent, Fate::node_down);
+    fate_to_all(f, Fate::node_down);
   }
-
-  void refuse(Frame& f) {
+  void refuse(const Frame& f) {
     ++stats.mac_queue_full;
-    for (const Candidate& c : f.cand) sink.radio_fate(f.src, c.dst, f.id, f.meta, f.bytes, f.t_sent, Fate::mac_queue_full);
+    fate_to_all(f, Fate::mac_queue_full);
   }
 
   // TDMA's frame has one slot per node: it is laid out once the team is complete, at the
@@ -277,7 +280,7 @@ struct RadioChannel::Impl {
     for (auto& n : nodes) n.tdma.emplace(t, static_cast<std::uint32_t>(n.id));
   }
   static Duration tdma_slot(const RadioConfig& c, const Impl& m) {
-    return m.airtime_of((c.tdma_slot_bytes ? c.tdma_slot_bytes : 512) + c.mac_overhead_bytes) + c.tdma_guard;
+    return m.airtime_of(tdma_slot_payload_bytes(c) + c.mac_overhead_bytes) + c.tdma_guard;
   }
 
   void enqueue(Frame f) {

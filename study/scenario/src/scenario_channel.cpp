@@ -216,7 +216,7 @@ void convert_channel(const scenario::Network& n, const Check& C, RunConfig& rc) 
     }
   }
   if (tdma) {
-    const std::uint32_t slot_bytes = r.tdma_slot_bytes ? r.tdma_slot_bytes : 512;
+    const std::uint32_t slot_bytes = netsim::tdma_slot_payload_bytes(r);
     const double frame_s = n_robots * (air(slot_bytes) + r.tdma_guard.seconds());
     if (frame_s > rc.timing.dt_s)
       rc.warnings.push_back("network.channel.tdma: the TDMA frame (" + num(n_robots) + " slots of " + format_fixed(frame_s / n_robots * 1e3, 3) +
@@ -233,7 +233,7 @@ void convert_channel(const scenario::Network& n, const Check& C, RunConfig& rc) 
   // On TDMA a phase takes a whole frame whatever the messages' sizes: every robot waits for
   // its own slot.
   const double tdma_frame_s =
-      n_robots * (air(r.tdma_slot_bytes ? r.tdma_slot_bytes : 512) + r.tdma_guard.seconds());
+      n_robots * (air(netsim::tdma_slot_payload_bytes(r)) + r.tdma_guard.seconds());
   struct W {
     const char* field;
     double window_s, bytes;

@@ -83,7 +83,7 @@ struct RadioConfig {
   double interference_cutoff_db = 10;           // below the noise floor
   mac::DcfConfig dcf;                           // slot, SIFS and EIFS are set from the standard
   Duration tdma_guard = Duration::nanoseconds(10'000);
-  std::uint32_t tdma_slot_bytes = 0;            // payload bytes a slot holds; 0: 512
+  std::uint32_t tdma_slot_bytes = 0;            // payload bytes a slot holds; 0: kDefaultTdmaSlotBytes
   Duration send_jitter{};                       // uniform [0, send_jitter) before the MAC
   // channel.sample records: every node's busy time and frame counts over [k P, (k + 1) P),
   // recorded at (k + 1) P for every (k + 1) P <= sample_until (a run: P = dt, until the
@@ -91,6 +91,13 @@ struct RadioConfig {
   Duration sample_period{};
   Time sample_until{};
 };
+
+// The payload bytes a TDMA slot holds when tdma_slot_bytes is 0, and the one place that
+// resolves it (the channel lays out its slots with it, the scenario checks warn with it).
+inline constexpr std::uint32_t kDefaultTdmaSlotBytes = 512;
+inline std::uint32_t tdma_slot_payload_bytes(const RadioConfig& c) {
+  return c.tdma_slot_bytes ? c.tdma_slot_bytes : kDefaultTdmaSlotBytes;
+}
 
 // What the channel measured, for the summary.
 struct RadioStats {
