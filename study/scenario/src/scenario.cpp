@@ -366,16 +366,22 @@ std::string read_text_file(const std::string& path, const std::string& what, std
   return read_capped(in, path, what, max_bytes);
 }
 
-RunConfig load_scenario(const std::string& path, const std::vector<Override>& overrides, const std::uint64_t* seed_override,
-                        const LoadOptions& options) {
+std::string read_scenario_file(const std::string& path, const LoadOptions& options) {
   // "-" is standard input, named <stdin> in errors (as <stdin>:LINE:COL).
   const bool std_in = path == kStdinPath;
-  const std::string source = std_in ? "<stdin>" : path;
-  const std::string text =
+  const std::string source = scenario_source(path);
+  std::string text =
       std_in ? read_capped(std::cin, source, "scenario", options.max_file_bytes) : read_text_file(path, "scenario file", options.max_file_bytes);
   if (text.find_first_not_of(" \t\r\n") == std::string::npos)
     throw ScenarioError(source + (std_in ? ": the scenario on standard input is empty" : ": the scenario file is empty"));
-  return load_scenario_text(text, source, overrides, seed_override, options);
+  return text;
+}
+
+std::string scenario_source(const std::string& path) { return path == kStdinPath ? "<stdin>" : path; }
+
+RunConfig load_scenario(const std::string& path, const std::vector<Override>& overrides, const std::uint64_t* seed_override,
+                        const LoadOptions& options) {
+  return load_scenario_text(read_scenario_file(path, options), scenario_source(path), overrides, seed_override, options);
 }
 
 std::function<std::unique_ptr<agents::Solver>()> solver_factory(const RunConfig& rc) {

@@ -125,6 +125,11 @@ RunConfig load_scenario(const std::string& path, const std::vector<Override>& ov
 RunConfig load_scenario_text(const std::string& text, const std::string& source,
                              const std::vector<Override>& overrides = {}, const std::uint64_t* seed_override = nullptr,
                              const LoadOptions& options = {});
+// The text that load_scenario reads from `path` (kStdinPath: standard input), with its
+// checks: a size cap, and an empty or blank input refused. Throws ScenarioError.
+std::string read_scenario_file(const std::string& path, const LoadOptions& options = {});
+// The name load_scenario gives `path` in errors: the path itself, or <stdin>.
+std::string scenario_source(const std::string& path);
 
 // The solver factory for robots of this scenario.
 std::function<std::unique_ptr<agents::Solver>()> solver_factory(const RunConfig& rc);
