@@ -9,10 +9,10 @@ if(NOT TARGET CLI11::CLI11)
   target_include_directories(CLI11::CLI11 INTERFACE ${CLI11_INCLUDE_DIR})
 endif()
 
-# The git revision, for --version: written at every build (app/cmake/git_revision.cmake).
+# The git revision, for --version: written at every build (cmake/git_revision.cmake).
 set(DMPC_GIT_REVISION_CPP ${CMAKE_CURRENT_BINARY_DIR}/git_revision.cpp)
 add_custom_target(dmpc_git_revision
-  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${DMPC_GIT_REVISION_CPP} -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/git_revision.cmake
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${DMPC_GIT_REVISION_CPP} -P ${PROJECT_SOURCE_DIR}/cmake/git_revision.cmake
   BYPRODUCTS ${DMPC_GIT_REVISION_CPP}
   COMMENT "git revision for dmpcsim --version")
 if(CMAKE_BUILD_TYPE)

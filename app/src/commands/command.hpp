@@ -46,7 +46,7 @@ std::uint64_t parse_unsigned(const std::string& opt, const std::string& v, const
 std::string self_binary();
 
 // This build's version (CMake's project version) and git revision (git describe at build
-// time, app/cmake/git_revision.cmake): what --version prints and a summary records.
+// time, cmake/git_revision.cmake): what --version prints and a summary records.
 std::string dmpcsim_version();
 std::string dmpcsim_revision();
 

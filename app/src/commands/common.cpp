@@ -4,7 +4,7 @@
 
 #include "command.hpp"
 
-extern const char* const dmpc_git_revision;  // generated at build time (app/cmake/git_revision.cmake)
+extern const char* const dmpc_git_revision;  // generated at build time (cmake/git_revision.cmake)
 
 namespace dmpc::cli {
 
