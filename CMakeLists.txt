@@ -15,6 +15,7 @@ option(DMPC_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(DMPC_SANITIZE "Build with -fsanitize=address,undefined" OFF)
 option(DMPC_FUZZ "Build the libFuzzer targets of fuzz/ (clang only; implies DMPC_SANITIZE)" OFF)
 option(DMPC_FUZZ_ASAN "With DMPC_FUZZ: ASan + UBSan (OFF: UBSan only, a faster fuzz build)" ON)
+option(DMPC_BUILD_PYTHON "Build the Python module dmpcsim (python/) when Python 3 and pybind11 are found" ON)
 
 # ccache when present: several build trees (Release, sanitizers, clang, worktrees) share one
 # cache. CCACHE_BASEDIR makes paths inside the source tree relative, so that two checkouts
@@ -55,12 +56,40 @@ if(DMPC_SANITIZE)
   endif()
 endif()
 
+# The Python module (python/) links the libraries into a shared object, so that every
+# library is then compiled position-independent (-fPIC), the command's too: one build of
+# each object, the same machine code behind `dmpcsim run` and `dmpcsim.run()`.
+# -fno-semantic-interposition keeps -fPIC from blocking inlining within a library.
+if(DMPC_BUILD_PYTHON AND NOT DMPC_FUZZ)
+  if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)  # Debian's, whose python3-dev and pybind11 these are
+  endif()
+  find_package(Python3 3.9 COMPONENTS Interpreter Development.Module)
+  if(Python3_FOUND)
+    find_package(pybind11 2.6 CONFIG)
+  endif()
+  if(Python3_FOUND AND pybind11_FOUND)
+    set(DMPC_PYTHON ON)
+    set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+    if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+      add_compile_options(-fno-semantic-interposition)
+    endif()
+  else()
+    message(WARNING "Python 3 development files or pybind11 not found: the Python module is not built (cmake/setup-debian.sh installs them)")
+  endif()
+endif()
+
 # Modules, lowest first. Each is a library target with a dmpc:: alias.
 foreach(module core netsim proto agents eventlog study live app)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
   endif()
 endforeach()
+
+# The Python module: on the study libraries (scenario, run, replay), never on app/.
+if(DMPC_PYTHON)
+  add_subdirectory(python)
+endif()
 
 if(DMPC_BUILD_TESTS)
   enable_testing()

@@ -29,3 +29,6 @@ target_link_libraries(dmpcsim PRIVATE dmpc::replay dmpc::sweep dmpc::run dmpc::s
 dmpc_warnings(dmpcsim)
 target_compile_definitions(dmpcsim PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPC_VERSION="${PROJECT_VERSION}"
   DMPC_BUILD_TYPE="${DMPC_BUILD_TYPE_NAME}")
+# `cmake --install`: the command into bin/ (the Python module's sweep() runs it from there).
+include(GNUInstallDirs)
+install(TARGETS dmpcsim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
