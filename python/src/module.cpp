@@ -1,5 +1,6 @@
 // dmpcsim._core: the compiled module of the Python package dmpcsim (python/dmpcsim/ holds
 // the rest: sweep() and the re-exports). docs/PYTHON.md, "The compiled module".
+#include "dmpc/eventlog/sqlite.hpp"
 #include "module.hpp"
 
 extern const char* const dmpc_git_revision;  // generated at build time (cmake/git_revision.cmake)
@@ -18,4 +19,12 @@ PYBIND11_MODULE(_core, m) {
   m.attr("git_revision") = dmpc::python::revision();
   dmpc::python::bind_scenario(m);
   dmpc::python::bind_run(m);
+  // The log writer's errors (disk full, read-only, locked): OSError, with the writer's message.
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const dmpc::eventlog::SqliteError& e) {
+      PyErr_SetString(PyExc_OSError, e.what());
+    }
+  });
 }

@@ -47,7 +47,17 @@ void bind_run(py::module_& m);
 // float, an absent optional field left out (summary_dict.cpp).
 py::dict message_to_dict(const google::protobuf::Message& msg);
 
-// A path argument: str or os.PathLike (os.fspath; bytes decoded with os.fsdecode). Throws
+// The UTF-8 text of a str; a str that has none (a lone surrogate) raises UnicodeEncodeError
+// (a ValueError).
+std::string utf8(const py::handle& str);
+
+// Text for Python: UTF-8 with any invalid byte backslash-escaped (messages, names), and a
+// path as os.fsdecode gives it (its bytes kept, as surrogates), so that neither can fail.
+py::str text(const std::string& s);
+py::str path_text(const std::string& s);
+py::list text_list(const std::vector<std::string>& v);
+
+// A path argument: str or os.PathLike (os.fspath, then os.fsencode: any bytes the OS takes). Throws
 // TypeError for anything else, ValueError for an embedded NUL; `what` names the argument.
 std::string path_argument(const py::handle& obj, const char* what);
 

@@ -47,7 +47,7 @@ struct Log {
 struct Result {
   py::dict summary;
   std::string fingerprint;
-  std::vector<std::string> warnings;
+  py::list warnings;
   std::optional<Log> log;
 };
 
@@ -71,7 +71,7 @@ bool on_main_thread() {
 }
 
 // The --db checks the command makes before anything is written: a path the log writer may
-// replace (nothing there, or a dmpcsim log), in a directory that exists.
+// replace (nothing there, or a dmpcsim log), in a directory that exists and is writable.
 void check_db(const std::string& db) {
   try {
     eventlog::check_replaceable(db, false);
@@ -80,11 +80,10 @@ void check_db(const std::string& db) {
   }
   const std::filesystem::path dir = std::filesystem::path(db).parent_path().empty() ? "." : std::filesystem::path(db).parent_path();
   std::error_code ec;
-  if (!std::filesystem::is_directory(dir, ec)) {
-    errno = ENOENT;
-    PyErr_SetFromErrnoWithFilename(PyExc_FileNotFoundError, dir.c_str());
-    throw py::error_already_set();
-  }
+  if (!std::filesystem::is_directory(dir, ec)) errno = ENOENT;
+  else if (::access(dir.c_str(), W_OK | X_OK) == 0) return;  // the log and its -wal and -shm files
+  PyErr_SetFromErrnoWithFilename(PyExc_OSError, dir.c_str());  // FileNotFoundError, PermissionError, ...
+  throw py::error_already_set();
 }
 
 std::shared_ptr<const Scenario> scenario_argument(const py::handle& obj) {
@@ -103,7 +102,7 @@ py::object run(const py::handle& scenario_obj, const py::handle& seed_obj, const
                         "a seed is an integer from 0 to 9223372036854775807 (2^63 - 1: the logs store seeds as signed 64-bit integers)");
   const auto threads = static_cast<unsigned>(int_argument(threads_obj, "threads", 1, 256, "threads is an integer from 1 to 256"));
   if (!PyUnicode_Check(level_obj.ptr())) throw py::type_error(std::string("run: db_level must be a str, not ") + Py_TYPE(level_obj.ptr())->tp_name);
-  const std::string level_name = level_obj.cast<std::string>();
+  const std::string level_name = utf8(level_obj);
   const auto level = eventlog::level_from_name(level_name);
   if (!level) throw py::value_error("run: db_level '" + level_name + "' is not one of full, states, summary (docs/EVENTLOG.md, \"Log levels\")");
   const std::string db = db_obj.is_none() ? "" : path_argument(db_obj, "run: db");
@@ -199,7 +198,7 @@ py::object run(const py::handle& scenario_obj, const py::handle& seed_obj, const
   Result r;
   r.summary = message_to_dict(sum);
   r.fingerprint = res.fingerprint;
-  r.warnings = rc->warnings;
+  r.warnings = text_list(rc->warnings);
   if (log) r.log = Log{db, "finished", level_name};
   return py::cast(std::move(r));
 }
@@ -208,12 +207,12 @@ py::object run(const py::handle& scenario_obj, const py::handle& seed_obj, const
 
 void bind_run(py::module_& m) {
   py::class_<Log>(m, "Log", "The event log a run wrote (docs/EVENTLOG.md): an os.PathLike, so that sqlite3.connect(log) opens it.")
-      .def_readonly("path", &Log::path, "The SQLite file.")
+      .def_property_readonly("path", [](const Log& l) { return path_text(l.path); }, "The SQLite file.")
       .def_readonly("status", &Log::status, "run.status: 'finished'.")
       .def_readonly("level", &Log::level, "run.db_level: full, states or summary.")
-      .def("__fspath__", [](const Log& l) { return l.path; })
-      .def("__str__", [](const Log& l) { return l.path; })
-      .def("__repr__", [](const Log& l) { return "<dmpcsim.Log " + l.path + " (" + l.level + ", " + l.status + ")>"; });
+      .def("__fspath__", [](const Log& l) { return path_text(l.path); })
+      .def("__str__", [](const Log& l) { return path_text(l.path); })
+      .def("__repr__", [](const Log& l) { return text("<dmpcsim.Log " + l.path + " (" + l.level + ", " + l.status + ")>"); });
   py::class_<Result>(m, "Result", "What dmpcsim.run() gives back.")
       .def_readonly("summary", &Result::summary,
                     "The run summary (docs/SUMMARY.md) as a dict: the fields of `dmpcsim run --summary`, with ints for its\n"
@@ -223,7 +222,7 @@ void bind_run(py::module_& m) {
       .def_readonly("warnings", &Result::warnings, "The scenario's warnings (the command prints them on stderr).")
       .def_readonly("log", &Result::log, "The Log when db was given, else None.")
       .def("__repr__", [](const Result& r) {
-        return "<dmpcsim.Result fingerprint " + r.fingerprint + (r.log ? ", log " + r.log->path : "") + ">";
+        return text("<dmpcsim.Result fingerprint " + r.fingerprint + (r.log ? ", log " + r.log->path : "") + ">");
       });
   m.def("run", &run, py::arg("scenario"), py::kw_only(), py::arg("seed") = py::none(), py::arg("db") = py::none(),
         py::arg("db_level") = "full", py::arg("threads") = 1, py::arg("progress") = false,

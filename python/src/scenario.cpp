@@ -52,7 +52,7 @@ Where location(const std::string& what, const std::string& source) {
 std::string value_text(const py::handle& v) {
   if (v.is_none()) return "";
   if (PyBool_Check(v.ptr())) return v.ptr() == Py_True ? "true" : "false";
-  if (PyUnicode_Check(v.ptr())) return v.cast<std::string>();
+  if (PyUnicode_Check(v.ptr())) return utf8(v);
   const PyNumberMethods* num = Py_TYPE(v.ptr())->tp_as_number;
   const bool integer = PyIndex_Check(v.ptr()), real = PyFloat_Check(v.ptr()) || (num && num->nb_float);  // numpy's too
   if (integer || real) {
@@ -66,7 +66,7 @@ std::string value_text(const py::handle& v) {
 
 std::string str_argument(const py::handle& v, const char* what) {
   if (!PyUnicode_Check(v.ptr())) throw py::type_error(std::string(what) + " must be a str, not " + Py_TYPE(v.ptr())->tp_name);
-  return v.cast<std::string>();
+  return utf8(v);
 }
 
 Scenario make(std::string text, std::string source, bool allow_large) {
@@ -135,21 +135,44 @@ study::RunConfig Scenario::load(const std::vector<study::Override>& ov, const st
 
 void raise_scenario_error(const study::ScenarioError& e, const std::string& source) {
   const std::string what = e.what();
-  py::object err = py::reinterpret_borrow<py::object>(g_scenario_error)(what);
+  py::object err = py::reinterpret_borrow<py::object>(g_scenario_error)(text(what));
   const Where w = location(what, source);
-  if (w.file) err.attr("file") = source;
+  if (w.file) err.attr("file") = path_text(source);
   if (w.line >= 0) err.attr("line") = w.line, err.attr("column") = w.col;
-  if (!e.field().empty()) err.attr("field") = e.field();
-  err.attr("sets") = py::tuple(py::cast(e.blamed_sets()));
+  if (!e.field().empty()) err.attr("field") = text(e.field());
+  err.attr("sets") = py::tuple(text_list(e.blamed_sets()));
   PyErr_SetObject(g_scenario_error, err.ptr());
   throw py::error_already_set();
+}
+
+std::string utf8(const py::handle& str) {
+  Py_ssize_t n = 0;
+  const char* p = PyUnicode_AsUTF8AndSize(str.ptr(), &n);
+  if (!p) throw py::error_already_set();
+  return {p, static_cast<std::size_t>(n)};
+}
+
+py::str text(const std::string& s) {
+  return py::reinterpret_steal<py::str>(PyUnicode_DecodeUTF8(s.data(), static_cast<Py_ssize_t>(s.size()), "backslashreplace"));
+}
+
+py::str path_text(const std::string& s) {
+  PyObject* p = PyUnicode_DecodeFSDefaultAndSize(s.data(), static_cast<Py_ssize_t>(s.size()));
+  if (!p) throw py::error_already_set();
+  return py::reinterpret_steal<py::str>(p);
+}
+
+py::list text_list(const std::vector<std::string>& v) {
+  py::list l;
+  for (const auto& s : v) l.append(text(s));
+  return l;
 }
 
 std::string path_argument(const py::handle& obj, const char* what) {
   if (obj.is_none() || !(PyUnicode_Check(obj.ptr()) || PyBytes_Check(obj.ptr()) || PyObject_HasAttrString(obj.ptr(), "__fspath__")))
     throw py::type_error(std::string(what) + " must be a str or os.PathLike, not " + Py_TYPE(obj.ptr())->tp_name);
   py::object os = py::module_::import("os");
-  const std::string p = os.attr("fsdecode")(os.attr("fspath")(obj)).cast<std::string>();
+  const std::string p = os.attr("fsencode")(os.attr("fspath")(obj)).cast<std::string>();  // bytes: any
   if (p.find('\0') != std::string::npos) throw py::value_error(std::string(what) + ": embedded null character");
   if (p.empty()) throw py::value_error(std::string(what) + " is empty");
   return p;
@@ -206,19 +229,19 @@ void bind_scenario(py::module_& m) {
           py::arg("fields"),
           "Several overrides {PATH: VALUE, ...}, in the dict's order, checked once after the last (as several --set\n"
           "are), e.g. {'network.loss.p': 0.1, 'network.loss.model': 'bernoulli'}.")
-      .def("text", [](const Scenario& s) { return s.config->scenario_text; },
+      .def("text", [](const Scenario& s) { return text(s.config->scenario_text); },
            "The effective scenario (after every set()), in text format: what a run's log and summary record.")
       .def("copy", [](const Scenario& s) { return Scenario(s); }, "An independent copy.")
       .def("__copy__", [](const Scenario& s) { return Scenario(s); })
       .def("__deepcopy__", [](const Scenario& s, const py::handle&) { return Scenario(s); }, py::arg("memo"))
-      .def_property_readonly("name", [](const Scenario& s) { return s.config->name; }, "The scenario's name field.")
-      .def_property_readonly("source", [](const Scenario& s) { return s.source; }, "The path or name it was loaded from.")
+      .def_property_readonly("name", [](const Scenario& s) { return text(s.config->name); }, "The scenario's name field.")
+      .def_property_readonly("source", [](const Scenario& s) { return path_text(s.source); }, "The path or name it was loaded from.")
       .def_property_readonly("seed", [](const Scenario& s) { return s.config->seed; }, "The scenario's seed.")
-      .def_property_readonly("sets", [](const Scenario& s) { return s.sets; }, "The overrides applied, as PATH=VALUE.")
-      .def_property_readonly("warnings", [](const Scenario& s) { return s.config->warnings; },
+      .def_property_readonly("sets", [](const Scenario& s) { return text_list(s.sets); }, "The overrides applied, as PATH=VALUE.")
+      .def_property_readonly("warnings", [](const Scenario& s) { return text_list(s.config->warnings); },
                              "What the checks warn about (valid but suspicious: docs/SCENARIOS.md, \"Warnings\").")
       .def("__repr__", [](const Scenario& s) {
-        return "<dmpcsim.Scenario " + s.config->name + " from " + s.source + (s.sets.empty() ? "" : ", " + std::to_string(s.sets.size()) + " set(s)") + ">";
+        return text("<dmpcsim.Scenario " + s.config->name + " from " + s.source + (s.sets.empty() ? "" : ", " + std::to_string(s.sets.size()) + " set(s)") + ">");
       });
 }
 
