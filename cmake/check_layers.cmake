@@ -16,10 +16,11 @@
 #   live                     core, netsim, agents, scenario, run, Boost.Asio; not the log
 #                            writer, not sweep/replay, never the command
 #   python                   core, netsim, agents, scenario, run, sweep, replay, eventlog;
-#                            never the command
-#   app                      everything (the command)
+#                            never the command (app/: its headers, CLI11) nor live
+#   app                      everything but python (the command)
 #
-# Asio (boost/asio) is seen by live/ and app/ only.
+# Asio (boost/asio) is seen by live/ and app/ only; pybind11 and Python.h by python/ only,
+# and nothing includes python/ (dmpc/python/ is in no other module's list).
 cmake_minimum_required(VERSION 3.25)  # IN_LIST (policy CMP0057) in script mode
 if(NOT DEFINED ROOT)
   message(FATAL_ERROR "check_layers: pass -DROOT=<source tree>")
@@ -62,7 +63,23 @@ layer(study/run "${below_study};scenario;run" "boost/asio|sqlite3" "a run sees n
 layer(study/sweep "${below_study};scenario;run;sweep;eventlog" "boost/asio" "only live/ and app/ see Asio")
 layer(study/replay "${below_study};scenario;run;replay;eventlog" "boost/asio" "only live/ and app/ see Asio")
 layer(live "${below_study};scenario;run;live" "sqlite3|coin/" "the live runtime does not write the log itself")
-layer(python "${below_study};scenario;run;sweep;replay;eventlog;python" "boost/asio" "the Python module does not run live")
+layer(python "${below_study};scenario;run;sweep;replay;eventlog;python" "boost/asio|CLI/|commands/|command\\.hpp|run_outputs\\.hpp"
+  "the Python module sits on the study libraries, never on the command (app/) nor live")
+layer(app "${below_study};scenario;run;sweep;replay;eventlog;live;app" "pybind11|Python\\.h" "nothing includes the Python module")
+
+# pybind11 and Python.h belong to python/ alone.
+file(GLOB_RECURSE non_python_files ${ROOT}/core/* ${ROOT}/netsim/* ${ROOT}/agents/* ${ROOT}/eventlog/* ${ROOT}/study/*
+  ${ROOT}/live/*)
+foreach(f IN LISTS non_python_files)
+  if(f MATCHES "\\.(hpp|h|cpp|cc)$")
+    file(STRINGS ${f} lines REGEX "^[ \t]*#[ \t]*include.*(pybind11|Python\\.h)")
+    foreach(l IN LISTS lines)
+      string(STRIP "${l}" l)
+      file(RELATIVE_PATH rel ${ROOT} ${f})
+      set(violations "${violations}\n  ${rel}: ${l}   (only python/ sees pybind11 and Python.h)")
+    endforeach()
+  endif()
+endforeach()
 
 # Ipopt is private to exactly one translation unit of agents.
 file(GLOB_RECURSE agent_files ${ROOT}/agents/*.hpp ${ROOT}/agents/*.cpp)

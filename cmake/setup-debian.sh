@@ -13,6 +13,7 @@ pkgs=(
   libcli11-dev
   clang libclang-rt-14-dev
   python3 python3-numpy python3-matplotlib python3-pytest python3-pandas
+  pybind11-dev python3-dev python3-pybind11
   chromium chromium-driver python3-selenium
 )
 [[ ${1:-} == --peers ]] && pkgs+=(libns3-dev)

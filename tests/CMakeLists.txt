@@ -15,7 +15,8 @@ dmpc_test(offload_test SOURCES offload_test.cpp LIBS dmpc::core)
 add_test(NAME Layering.SourceTreeRespectsTheModuleLayers
   COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -P ${PROJECT_SOURCE_DIR}/cmake/check_layers.cmake)
 # One fixture tree per rule, each with a single violation, so that each rule is shown to fail.
-foreach(case core_includes_agents netsim_includes_protobuf run_includes_sweep live_includes_replay scenario_relative_include)
+foreach(case core_includes_agents netsim_includes_protobuf run_includes_sweep live_includes_replay scenario_relative_include
+    app_includes_python python_includes_command python_includes_live run_includes_pybind11)
   add_test(NAME Layering.CheckFailsOn_${case}
     COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/fixtures/layers/${case} -P ${PROJECT_SOURCE_DIR}/cmake/check_layers.cmake)
   # The violation itself must be named (a script that fails for another reason does not pass).
@@ -61,6 +62,17 @@ if(DMPC_PYTHON3)
     ENVIRONMENT "DMPCSIM=$<TARGET_FILE:dmpcsim>;DMPC_SOURCE_DIR=${PROJECT_SOURCE_DIR};MPLBACKEND=Agg")
 else()
   message(WARNING "/usr/bin/python3 not found: the analysis tests (pytest) are not registered; run cmake/setup-debian.sh")
+endif()
+
+# The Python module (python/): its pytest files, one ctest each (Python.<file>), with
+# Debian's python3 and the build's package on PYTHONPATH (docs/PYTHON.md). About 10 s in all.
+if(DMPC_PYTHON3 AND TARGET dmpcsim_python)
+  foreach(suite run scenario interrupt threads fuzz sweep install)
+    add_test(NAME Python.${suite}
+      COMMAND ${DMPC_PYTHON3} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/python/tests/test_${suite}.py)
+    set_tests_properties(Python.${suite} PROPERTIES TIMEOUT 300
+      ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;DMPCSIM=$<TARGET_FILE:dmpcsim>;DMPC_SOURCE_DIR=${PROJECT_SOURCE_DIR};DMPC_BUILD_DIR=${PROJECT_BINARY_DIR};CMAKE_COMMAND=${CMAKE_COMMAND}")
+  endforeach()
 endif()
 
 dmpc_test(scenario_test SOURCES scenario_test.cpp LIBS dmpc::replay dmpc::sweep dmpc::run dmpc::scenario)
