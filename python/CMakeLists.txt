@@ -21,6 +21,11 @@ add_dependencies(dmpcsim_python dmpc_python_git_revision)
 set_target_properties(dmpcsim_python PROPERTIES OUTPUT_NAME _core
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/dmpcsim)
 target_link_libraries(dmpcsim_python PRIVATE dmpc::replay dmpc::run dmpc::scenario dmpc::eventlog)
+# The libraries' symbols stay inside the module: calls between them are then direct, not
+# through the PLT as calls to exported symbols of a shared object are (as fast as in the
+# command: docs/PERFORMANCE.md, "The Python module"), and no other extension module can
+# interpose on them or be interposed on.
+target_link_options(dmpcsim_python PRIVATE -Wl,--exclude-libs,ALL)
 target_compile_definitions(dmpcsim_python PRIVATE DMPC_VERSION="${PROJECT_VERSION}")
 dmpc_warnings(dmpcsim_python)
 

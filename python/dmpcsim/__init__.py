@@ -9,11 +9,6 @@ docs/PYTHON.md, "The compiled module". Scenario, run, Result, Log and ScenarioEr
 compiled (dmpcsim._core, python/src/); sweep() runs the dmpcsim executable.
 """
 import os
-import shutil
-import signal
-import sqlite3
-import subprocess
-import tempfile
 
 from ._core import Log, Result, Scenario, ScenarioError, __version__, git_revision, run
 
@@ -41,6 +36,7 @@ def dmpcsim_executable():
         tried.append(exe)
     except ImportError:
         pass
+    import shutil
     exe = shutil.which("dmpcsim")
     if exe:
         return exe
@@ -62,6 +58,7 @@ def _plan_file(plan, base_dir):
         raise TypeError(f"sweep: plan_or_path must be a path (str or os.PathLike) or sweep text (str), not {type(plan).__name__}")
     if "\0" in plan:
         raise ValueError("sweep: embedded null character in the sweep text")
+    import tempfile
     fd, path = tempfile.mkstemp(prefix=".dmpcsim-sweep-", suffix=".textproto", dir=base_dir or ".")
     with os.fdopen(fd, "w") as f:
         f.write(plan)
@@ -106,7 +103,9 @@ def sweep(plan_or_path, jobs=2, out=None, *, set=(), db=False, threads=1, table=
     out = os.fsdecode(os.fspath(out))
     if "\0" in out or any("\0" in s for s in sets):
         raise ValueError("sweep: embedded null character")
-    import pandas  # here, so that `import dmpcsim` needs no pandas
+    import sqlite3
+
+    import pandas  # here, so that `import dmpcsim` needs no pandas (nor spends time on it)
 
     exe = dmpcsim_executable()
     path, temporary = _plan_file(plan_or_path, base_dir)
@@ -128,6 +127,8 @@ def sweep(plan_or_path, jobs=2, out=None, *, set=(), db=False, threads=1, table=
 
 def _run_command(cmd, temporary, progress):
     """Runs the command; on Ctrl-C lets it finish as on its own SIGINT, then raises."""
+    import signal
+    import subprocess
     proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                             stderr=None if progress else subprocess.PIPE, text=True, errors="replace")
     try:
