@@ -67,7 +67,7 @@ endif()
 # The Python module (python/): its pytest files, one ctest each (Python.<file>), with
 # Debian's python3 and the build's package on PYTHONPATH (docs/PYTHON.md). About 10 s in all.
 if(DMPC_PYTHON3 AND TARGET dmpcsim_python)
-  foreach(suite run scenario interrupt threads fuzz sweep install)
+  foreach(suite run scenario interrupt threads fuzz sweep install docs)
     add_test(NAME Python.${suite}
       COMMAND ${DMPC_PYTHON3} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/python/tests/test_${suite}.py)
     set_tests_properties(Python.${suite} PROPERTIES TIMEOUT 300
