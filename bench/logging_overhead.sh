@@ -7,23 +7,11 @@ set -euo pipefail
 bin=${DMPCSIM:-./build/app/dmpcsim}
 n=${1:-21}
 shift || true
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-timed() {  # timed FILE CMD...: appends "wall user sys" to FILE
-  local out=$1
-  shift
-  local t0=$EPOCHREALTIME TIMEFORMAT='%3U %3S'
-  { time "$@" 2>&3; } 3>&2 2> "$tmp/cpu"
-  local t1=$EPOCHREALTIME
-  echo "$(awk -v a="$t0" -v b="$t1" 'BEGIN{printf "%.4f", b - a}') $(cat "$tmp/cpu")" >> "$out"
-}
+source "$(dirname "$0")/timing.sh"  # tmp, timed, minimum, median, cpu
 for ((i = 0; i < n; i++)); do
   timed "$tmp/off" "$bin" run scenarios/paper.textproto --quiet "$@"
   timed "$tmp/on" "$bin" run scenarios/paper.textproto --quiet --db "$tmp/p.sqlite" "$@"
 done
-minimum() { awk -v c="$2" '{print $c}' "$1" | sort -g | head -1; }
-median() { awk -v c="$2" '{print ($c == "" ? 0 : $c)}' "$1" | sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
-cpu() { awk '{print $2 + $3}' "$1" > "$1.cpu"; median "$1.cpu" 1; }
 pct() { awk -v a="$1" -v b="$2" 'BEGIN{printf "%.0f", 100*(b-a)/a}'; }
 w0=$(median "$tmp/off" 1); w1=$(median "$tmp/on" 1); c0=$(cpu "$tmp/off"); c1=$(cpu "$tmp/on")
 m0=$(minimum "$tmp/off" 1); m1=$(minimum "$tmp/on" 1)

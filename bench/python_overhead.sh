@@ -17,16 +17,7 @@ py=${PYTHON:-/usr/bin/python3}
 export PYTHONPATH=${PYTHONPATH:-./build/python}
 n=${1:-21}
 shift || true
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-timed() {  # timed FILE CMD...: appends "wall user sys" to FILE
-  local out=$1
-  shift
-  local t0=$EPOCHREALTIME TIMEFORMAT='%3U %3S'
-  { time "$@" 2>&3; } 3>&2 2> "$tmp/cpu"
-  local t1=$EPOCHREALTIME
-  echo "$(awk -v a="$t0" -v b="$t1" 'BEGIN{printf "%.4f", b - a}') $(cat "$tmp/cpu")" >> "$out"
-}
+source "$(dirname "$0")/timing.sh"  # tmp, timed, minimum, median, cpu
 # The Python side: the same run, its --set arguments as one set() group; the call's own
 # wall and CPU seconds appended to $tmp/call.
 code='import sys, time, dmpcsim
@@ -43,9 +34,6 @@ for ((i = 0; i < n; i++)); do
   timed "$tmp/python" "$py" -c "$code" "$tmp/call" "$@"
   timed "$tmp/start" "$bin" --version > /dev/null
 done
-minimum() { awk -v c="$2" '{print $c}' "$1" | sort -g | head -1; }
-median() { awk -v c="$2" '{print ($c == "" ? 0 : $c)}' "$1" | sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
-cpu() { awk '{print $2 + $3}' "$1" > "$1.cpu"; median "$1.cpu" 1; }
 cpumin() { awk '{print $2 + $3}' "$1" > "$1.cpu"; minimum "$1.cpu" 1; }
 pct() { awk -v a="$1" -v b="$2" 'BEGIN{printf "%+.1f", 100*(b-a)/a}'; }
 less() { awk -v a="$1" -v b="$2" 'BEGIN{printf "%.4f", a - b}'; }

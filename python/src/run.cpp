@@ -171,18 +171,7 @@ py::object run(const py::handle& scenario_obj, const py::handle& seed_obj, const
     py::gil_scoped_release nogil;
     std::unique_lock<std::mutex> turn(g_ipopt_runs, std::defer_lock);
     if (rc->solver_backend == study::SolverBackend::ipopt) turn.lock();
-    try {
-      res = study::run_scenario(*rc, opt);
-    } catch (const std::exception& e) {
-      bar.finish();
-      if (log) {
-        try {
-          log->finish("failed", e.what());
-        } catch (...) {  // NOTE: the run's own error is the one to report
-        }
-      }
-      throw;
-    }
+    res = eventlog::finish_failed_if_throws(log.get(), [&] { return study::run_scenario(*rc, opt); });
     bar.finish();
     // As the command finishes a run (app/src/commands/run.cpp, finish_run).
     if (log) log->write_field(study::field_grid(*rc, res));

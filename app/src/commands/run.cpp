@@ -239,19 +239,8 @@ int execute(const study::RunConfig& rc, const RunOutputs& out, const Runtime& ru
   opt.should_stop = [] { return interrupted(); };
   opt.threads = out.threads;
   opt.keep_states = false;  // what is written needs only the metrics and the extent (the log has the states)
-  RuntimeResult res;
-  try {
-    res = runtime.run(opt);
-  } catch (const std::exception& e) {
-    bar.finish();
-    if (log) {
-      try {
-        log->finish("failed", e.what());
-      } catch (...) {  // NOTE: the run's own error is the one to report
-      }
-    }
-    throw;
-  }
+  // On an error the log says 'failed' (and the bar's destructor ends its line).
+  const RuntimeResult res = eventlog::finish_failed_if_throws(log.get(), [&] { return runtime.run(opt); });
   bar.finish();
   return finish_run(rc, res, out, log.get());
 }

@@ -120,4 +120,22 @@ class EventLogWriter final : public TraceSink {
   std::unique_ptr<Impl> impl_;
 };
 
+// Calls body() and returns what it returns. If it throws, finishes `log` (unless null) as
+// 'failed' with the exception's message and rethrows: the log of a run that failed says so.
+// An error of that finish is dropped; the run's own error is the one to report.
+template <class Body>
+auto finish_failed_if_throws(EventLogWriter* log, Body&& body) -> decltype(body()) {
+  try {
+    return body();
+  } catch (const std::exception& e) {
+    if (log) {
+      try {
+        log->finish("failed", e.what());
+      } catch (...) {  // NOTE: the run's own error is the one to report
+      }
+    }
+    throw;
+  }
+}
+
 }  // namespace dmpc::eventlog
