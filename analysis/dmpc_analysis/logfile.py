@@ -55,6 +55,28 @@ class LogError(ValueError):
     """Bad input: one line, naming the file. report.py prints it and exits with 2."""
 
 
+class MissingFileError(LogError, FileNotFoundError):
+    """The path does not exist (or a directory on it does not): a LogError for the report,
+    and a FileNotFoundError (errno ENOENT, filename) for Python code that expects one."""
+
+    def __init__(self, path, message):
+        super().__init__(message)
+        self.errno, self.strerror, self.filename = errno.ENOENT, os.strerror(errno.ENOENT), str(path)
+
+    def __str__(self):
+        return self.args[0]
+
+
+class SchemaVersionError(LogError):
+    """A dmpcsim log of another schema version; names both versions (.log_version, the
+    log's; .expected_version, the one this analysis reads)."""
+
+    def __init__(self, path, log_version):
+        self.log_version, self.expected_version = log_version, SCHEMA_VERSION
+        super().__init__(f"{path}: event-log schema version {clip(repr(log_version), 20)}, this analysis reads version "
+                         f"{SCHEMA_VERSION} (docs/EVENTLOG.md); re-run the scenario to get a current log")
+
+
 class Interrupted(BaseException):
     """SIGINT or SIGTERM arrived: the process ends with 130 (not an error of the log)."""
 
@@ -175,7 +197,7 @@ def check_path(path, what="an event log"):
         if e.errno == errno.EACCES:
             raise LogError(f"{path}: permission denied")
         if e.errno in (errno.ENOENT, errno.ENOTDIR):
-            raise LogError(f"{path}: no such file")
+            raise MissingFileError(path, f"{path}: no such file")
         raise LogError(f"{path}: cannot read it ({e.strerror})")
     if not stat.S_ISREG(st.st_mode):
         raise LogError(f"{path}: {_kind_of_mode(st.st_mode)}, not {what}")
@@ -235,10 +257,15 @@ def connect(path, head, size):
 # ---- the schema ----------------------------------------------------------------------
 
 def _schema_file():
-    for root in (os.environ.get("DMPC_SOURCE_DIR"), HERE.parents[1]):
-        if root and (pathlib.Path(root) / "eventlog" / "schema.sql").is_file():
-            return pathlib.Path(root) / "eventlog" / "schema.sql"
-    raise LogError("eventlog/schema.sql: not found beside the analysis (it reads the schema from the source tree)")
+    """eventlog/schema.sql: of $DMPC_SOURCE_DIR, else the copy that `pip install ./analysis`
+    put into the package (analysis/setup.py), else of the source tree around analysis/."""
+    candidates = [pathlib.Path(r) / "eventlog" / "schema.sql" for r in (os.environ.get("DMPC_SOURCE_DIR"),) if r]
+    candidates += [HERE / "schema.sql", HERE.parents[1] / "eventlog" / "schema.sql"]
+    for f in candidates:
+        if f.is_file():
+            return f
+    raise LogError("eventlog/schema.sql: not found beside the analysis (it reads the schema from the source tree, "
+                   "or from the copy that pip install ./analysis puts into the package)")
 
 
 _SCHEMA = None
@@ -423,8 +450,9 @@ def check_values(conn, tables, n):
             checks.append(("a", f"a IS NULL OR a BETWEEN 0 AND {n} - 1"))
             checks.append(("b", f"b IS NULL OR b BETWEEN 0 AND {n} - 1"))
         _first_bad(conn, table, _KEYS.get(table, "rowid"), checks)
-    # The decisions inside broadcasts.decisions: [dst, fate] pairs.
-    row = conn.execute(
+    # The decisions inside broadcasts.decisions: [dst, fate] pairs. Proven in Python where it
+    # can be (a tenth of the SQL's time); where it cannot, the SQL decides and names the row.
+    row = None if _decisions_proven(conn, n) else conn.execute(
         "SELECT b.event_seq FROM broadcasts b, json_each(b.decisions) j WHERE b.decisions IS NOT NULL AND NOT coalesce("
         "json_type(j.value) = 'array' AND json_array_length(j.value) = 2 AND json_type(j.value, '$[0]') = 'integer' "
         f"AND json_extract(j.value, '$[0]') BETWEEN 0 AND {n} - 1 AND json_type(j.value, '$[1]') = 'integer' "
@@ -449,6 +477,51 @@ def check_values(conn, tables, n):
                        f"{MAX_CELLS} values, beyond what the report reads (table admm, column iteration)")
 
 
+# One broadcasts.decisions text that is a JSON array of [integer, integer] pairs (JSON's
+# whitespace; at most 18 digits, so that no value overflows int64).
+_PAIR = r"[ \t\n\r]*\[[ \t\n\r]*-?\d{1,18}[ \t\n\r]*,[ \t\n\r]*-?\d{1,18}[ \t\n\r]*\][ \t\n\r]*"
+_DECISIONS = re.compile(rf"[ \t\n\r]*\[(?:{_PAIR}(?:,{_PAIR})*|[ \t\n\r]*)\][ \t\n\r]*", re.ASCII)
+_BRACKETS = str.maketrans("", "", "[]")
+
+
+def decision_numbers(texts):
+    """broadcasts.decisions texts (None: no decisions) that are JSON arrays of integer pairs
+    (as _decisions_proven, or open_log, has checked) read fast: (pairs per text, the pairs
+    as an int64 array of shape (pairs, 2)): the pairs of a text are its '[' less one, and its
+    numbers those between the brackets. None if numpy cannot read them so."""
+    import warnings
+    import numpy as np
+    counts = np.array([t.count("[") if t else 1 for t in texts], dtype=np.int64) - 1
+    numbers = ",".join(t for t, c in zip(texts, counts) if c > 0).translate(_BRACKETS)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DeprecationWarning)  # numpy's word for "text it could not read"
+        try:
+            flat = np.fromstring(numbers, dtype=np.int64, sep=",") if numbers else np.zeros(0, dtype=np.int64)
+        except (DeprecationWarning, ValueError):
+            return None
+    if (counts < 0).any() or len(flat) != 2 * counts.sum():
+        return None
+    return counts, flat.reshape(-1, 2)
+
+
+def _decisions_proven(conn, n):
+    """True if every broadcasts.decisions is proven [[robot, fate], ...] with robots below
+    n and fates of the fates table: each text matches _DECISIONS, and its numbers, read
+    with numpy, are in range. False if that is not proven (not that it is false: the SQL
+    check of check_values then decides, as it did before)."""
+    import numpy as np
+    texts = [r[0] for r in conn.execute("SELECT decisions FROM broadcasts WHERE decisions IS NOT NULL").fetchall()]
+    if not all(isinstance(t, str) and _DECISIONS.fullmatch(t) for t in texts):
+        return False
+    read = decision_numbers(texts)
+    if read is None:
+        return False
+    flat = read[1]
+    fates = np.array([r[0] for r in conn.execute("SELECT fate FROM fates")], dtype=np.int64)
+    robots, codes = flat[:, 0], flat[:, 1]
+    return bool(((robots >= 0) & (robots < n)).all() and np.isin(codes, fates).all())
+
+
 # ---- the run row and the summary -----------------------------------------------------
 
 def check_run(conn):
@@ -463,8 +536,7 @@ def check_run(conn):
     if not isinstance(v, int):
         raise LogError(f"{path}: table run, column schema_version, row id = 1: {clip(repr(v), 40)} is not a version")
     if v != SCHEMA_VERSION:
-        raise LogError(f"{path}: event-log schema version {v}, this analysis reads version {SCHEMA_VERSION} "
-                       "(docs/EVENTLOG.md); re-run the scenario to get a current log")
+        raise SchemaVersionError(path, v)
     row.setdefault("db_level", "full")
     row.setdefault("origin", "run")
     for col, allowed in (("status", STATUSES), ("db_level", LEVELS), ("origin", ORIGINS)):
@@ -599,8 +671,7 @@ def open_log(path):
         conn.execute("SELECT 1 FROM run").fetchall()
         v = conn.execute("SELECT schema_version FROM run LIMIT 1").fetchone()
         if v is not None and v[0] != SCHEMA_VERSION:
-            raise LogError(f"{path}: event-log schema version {clip(repr(v[0]), 20)}, this analysis reads version "
-                           f"{SCHEMA_VERSION} (docs/EVENTLOG.md); re-run the scenario to get a current log")
+            raise SchemaVersionError(path, v[0])
         check_tables(conn, tables)
         conn.run, conn.robots = check_run(conn)
         check_values(conn, tables, conn.robots)
