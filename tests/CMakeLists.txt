@@ -65,7 +65,7 @@ else()
 endif()
 
 # The Python module (python/): its pytest files, one ctest each (Python.<file>), with
-# Debian's python3 and the build's package on PYTHONPATH (docs/PYTHON.md). About 20 s in all.
+# Debian's python3 and the build's package on PYTHONPATH (docs/PYTHON.md). About 40 s in all.
 if(DMPC_PYTHON3 AND TARGET dmpcsim_python)
   foreach(suite run scenario interrupt threads fuzz sweep install docs)
     add_test(NAME Python.${suite}
