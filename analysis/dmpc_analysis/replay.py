@@ -318,6 +318,37 @@ def _busy_blocks(busy, kept, C):
             "busy_max": enc(np.where(ok, bh, np.nan), "f4")}
 
 
+def _robot_samples(db, cycle_index, C, n):
+    """Per cycle index and robot ([C, n]) from channel.sample: the busy fraction sensed (NaN
+    without a sample), frames sent, frames collided and receptions lost to the traffic."""
+    busy = np.full((C, n), np.nan)
+    counts = np.zeros((3, C, n), dtype=np.int64)
+    for cycle, robot, _t, _ns, frac, sent, collided, lost in channel.samples(db):
+        k = cycle_index.get(cycle)
+        if k is None or not 0 <= robot < n:
+            continue
+        busy[k, robot] = np.nan if frac is None else frac
+        counts[:, k, robot] = [sent or 0, collided or 0, lost or 0]
+    return busy, counts
+
+
+def _robot_blocks(samples, kept, detail):
+    """The robots' channel figures per kept cycle (a block of cycles when strided), each
+    [kept, robot]: the busy fraction's mean over the block's sampled cycles (NaN: none),
+    and the counts summed over the block."""
+    busy, counts = samples
+    if not len(kept):
+        return {k: enc(np.zeros(0), t) for k, t in
+                (("robot_busy", "f4"), ("robot_sent", "u1"), ("robot_collided", "u1"), ("robot_rx_lost", "u1"))}
+    ok = np.isfinite(busy)
+    total = np.add.reduceat(np.where(ok, busy, 0.0), kept, axis=0)
+    n = np.add.reduceat(ok.astype(np.int64), kept, axis=0)
+    mean = np.where(n > 0, total / np.maximum(n, 1), np.nan)
+    sent, collided, lost = (np.add.reduceat(a, kept, axis=0) for a in counts)
+    return {"robot_busy": enc(mean, "f4" if detail else "q2"), "robot_sent": _uint(sent),
+            "robot_collided": _uint(collided), "robot_rx_lost": _uint(lost)}
+
+
 def replay_data(db, mode="auto", budget_bytes=BUDGET_BYTES):
     """The viewer's data (a JSON-able dict). mode: auto (aggregated above the budget),
     detail or aggregated."""
@@ -370,6 +401,7 @@ def replay_data(db, mode="auto", budget_bytes=BUDGET_BYTES):
     has_channel = channel.has_channel(db)
     if has_channel:
         busy = _busy(db, cycle_index, C)
+        robot_samples = _robot_samples(db, cycle_index, C, n)
         frame_counts = channel.frame_counts(db)  # the frames themselves are read once their room is known
 
     xs = [v for v in (x[np.isfinite(x)].tolist() + [r[1] for r in robots]) if np.isfinite(v)]
@@ -413,6 +445,8 @@ def replay_data(db, mode="auto", budget_bytes=BUDGET_BYTES):
         if has_channel:
             d["meta"]["channel"] = dict(_frames(db, {}, 0)[1], frames_total=sum(frame_counts.values()), level=level)
             d["channel"] = _busy_blocks(busy, kept, C)  # the frames come last (with_frames)
+            # each robot's own figures, for the robot panel: within the budget like the rest
+            d["channel"].update(_robot_blocks(robot_samples, kept, detail))
         if grid is not None:
             gx, gy, gphi = grid
             d["field"] = {"nx": gx.shape[1], "ny": gx.shape[0], "x0": float(gx[0, 0]), "y0": float(gy[0, 0]),

@@ -7,6 +7,7 @@ for 2 s at levels full, states and summary, and scenarios/paper.textproto (the i
 channel) for 2 s. Every expectation is an independent SQL query of the same log, through
 the log's own views (air_frames, channel_cycles, message_fates, message_counts)."""
 import base64
+import json
 import os
 import pathlib
 import sqlite3
@@ -281,3 +282,37 @@ def test_beyond_their_room_the_page_keeps_the_frames_of_one_cycle_in_k_and_says_
     meta = d["meta"]["channel"]
     assert meta["frame_stride"] == replay.FRAME_STRIDES[-1] and meta["frames_until_s"] is not None
     assert frames_of(d) == sql(logs["full"], SQL_FRAMES.replace("ORDER", "WHERE cycle % 1000 = 0 ORDER"))[:meta["frames_kept"]]
+
+
+def test_the_robots_channel_figures_in_the_page_are_the_logs_per_kept_cycle_also_pooled_over_blocks(logs):
+    db = run_plots.open_log(logs["full"])
+    d = replay.replay_data(db)
+    n = d["meta"]["robots"]
+    rows = sql(logs["full"], "SELECT cycle, robot, busy_fraction, frames_sent, frames_collided, rx_lost_to_traffic "
+                             "FROM channel_cycles WHERE cycle IN (SELECT a FROM records WHERE kind = 'cycle.begin') "
+                             "ORDER BY cycle, robot")
+    cycles = sorted({r[0] for r in rows})
+    assert len(rows) == len(cycles) * n and sum(r[4] for r in rows) > 0
+    a = np.array([r[2:] for r in rows], dtype=float).reshape(len(cycles), n, 4)
+    names = ("robot_busy", "robot_sent", "robot_collided", "robot_rx_lost")
+    np.testing.assert_allclose(dec(d["channel"]["robot_busy"]).reshape(-1, n), a[:, :, 0], rtol=1e-6)  # float32
+    for k, name in enumerate(names[1:], 1):
+        np.testing.assert_array_equal(dec(d["channel"][name]).reshape(-1, n), a[:, :, k], name)
+    # a budget that leaves room only for aggregates over blocks of k cycles: the block's mean busy
+    # fraction and summed counts, and the page within the budget
+    agg = replay.replay_data(db, "aggregated")
+    per_cycle = len(json.dumps(agg)) - len(json.dumps(agg["channel"].pop("frames")))  # the mode is chosen without them
+    budget = int((replay.TEMPLATE_BYTES + per_cycle) / (1 - replay.FRAME_FLOOR)) - 100
+    s = replay.replay_data(db, "auto", budget_bytes=budget)
+    k = s["meta"]["cycle_stride"]
+    assert k > 1 and len(json.dumps(s)) + replay.TEMPLATE_BYTES <= budget
+    e = s["channel"]["robot_busy"]
+    assert e["t"] == "q2"
+    q = np.frombuffer(base64.b64decode(e["b"]), dtype="<u2").astype(float)
+    busy = np.where(q == 65535, np.nan, e["o"] + e["s"] * q).reshape(-1, n)
+    blocks = [a[b:b + k] for b in range(0, len(cycles), k)]
+    np.testing.assert_allclose(busy, [x[:, :, 0].mean(0) for x in blocks], atol=e["s"])
+    for j, name in enumerate(names[1:], 1):
+        np.testing.assert_array_equal(dec(s["channel"][name]).reshape(-1, n), [x[:, :, j].sum(0) for x in blocks], name)
+    # the ideal channel: none of it
+    assert "channel" not in replay.replay_data(run_plots.open_log(logs["ideal"]))
