@@ -632,3 +632,137 @@ def test_a_page_short_of_room_shows_the_frames_of_one_cycle_in_k_and_says_so(pag
         st = b.execute_script("return window.replay.state(arguments[0])", t_ns / 1e9)
         want = {a for a in sql_air(c, t_ns)} if cycle % k == 0 else set()
         assert page_air(st) == want and (want or cycle % k), cycle
+
+
+TRAFFIC_FATES = ("collision", "preamble_missed", "half_duplex")
+
+
+def sql_robot_channel(c, robot, counts="messages"):
+    """The robot's channel figures per cycle (of cycle.begin), as the panel plots them: from
+    channel_cycles its busy fraction, frames sent and collided and receptions lost to the
+    traffic (None: no sample), and per traffic fate its receptions lost (receiver decisions
+    by the message's cycle; from `messages` at level full, `message_counts` at level states)."""
+    cycles = [r[0] for r in c.execute("SELECT DISTINCT a FROM records WHERE kind = 'cycle.begin' ORDER BY a")]
+    rows = {r[0]: r[1:] for r in c.execute("SELECT cycle, busy_fraction, frames_sent, frames_collided, rx_lost_to_traffic "
+                                           "FROM channel_cycles WHERE robot = ?", (robot,))}
+    if counts == "messages":
+        q = "SELECT cycle, fate, count(*) FROM messages WHERE dst = ? GROUP BY cycle, fate"
+    else:
+        q = ("SELECT m.cycle, f.name, sum(m.messages) FROM message_counts m JOIN fates f ON f.fate = m.fate "
+             "WHERE m.dst = ? GROUP BY m.cycle, f.name")
+    lost = defaultdict(dict)
+    for cycle, fate, n in c.execute(q, (robot,)):
+        lost[fate][cycle] = n
+    pick = lambda k: [rows[x][k] if x in rows else None for x in cycles]  # noqa: E731
+    return {"cycles": cycles, "busy_fraction": pick(0), "frames_sent": pick(1), "frames_collided": pick(2),
+            "rx_lost_to_traffic": pick(3), "lost": {f: [lost[f].get(x, 0) for x in cycles] for f in TRAFFIC_FATES}}
+
+
+def canvas_pixels(b, canvas_id, colour, tol=8):
+    """Pixels of `colour` (within tol per channel) on a canvas, read back from it."""
+    return b.execute_script(
+        "const g = document.getElementById(arguments[0]).getContext('2d'), c = arguments[1], tol = arguments[2];"
+        "const d = g.getImageData(0, 0, g.canvas.width, g.canvas.height).data; let n = 0;"
+        "for (let q = 0; q < d.length; q += 4) if (Math.abs(d[q] - c[0]) <= tol && Math.abs(d[q + 1] - c[1]) <= tol && "
+        "Math.abs(d[q + 2] - c[2]) <= tol) n++; return n;", canvas_id, list(colour), tol)
+
+
+def test_the_robot_panel_plots_the_selected_robots_own_channel_figures(page, wifi_page, wifi_log):
+    c = db(wifi_log)
+    # the robot (not 0, which the page selects first) with the most frames collided and receptions lost
+    robot, = c.execute("SELECT robot FROM channel_cycles WHERE robot > 0 GROUP BY robot "
+                       "ORDER BY sum(frames_collided) + sum(rx_lost_to_traffic) DESC, robot LIMIT 1").fetchone()
+    cycle, = c.execute("SELECT cycle FROM channel_cycles WHERE robot = ? AND frames_collided > 0 AND rx_lost_to_traffic > 0 "
+                       "ORDER BY cycle LIMIT 1", (robot,)).fetchone()
+    want = sql_robot_channel(c, robot)
+    assert sum(want["frames_collided"]) and sum(want["lost"]["preamble_missed"]) and sum(want["lost"]["half_duplex"]), \
+        "the check needs losses to the traffic"
+    b = page(wifi_page)
+    assert b.execute_script("return window.replay.current().selected") == 0
+    b.execute_script("window.replay.seekCycle(arguments[0])", cycle)
+    pick = b.find_element(By.ID, "robot-pick")  # typed in, as a user does
+    pick.clear()
+    pick.send_keys(str(robot), "\n")
+    b.execute_script("document.getElementById('robot-pick').dispatchEvent(new Event('change'))")
+    assert b.execute_script("return window.replay.current().selected") == robot
+    assert b.find_element(By.ID, "robot-channel").is_displayed()
+    # the series, per cycle, are the log's (the busy fraction as float32)
+    got = b.execute_script("return window.replay.robotChannel(arguments[0])", robot)
+    assert got["cycles"] == want["cycles"] and len(want["cycles"]) == 20
+    for k in ("frames_sent", "frames_collided", "rx_lost_to_traffic"):
+        assert got[k] == want[k], k
+    assert got["busy_fraction"] == pytest.approx(want["busy_fraction"], rel=1e-6)
+    assert got["lost"] == want["lost"]
+    assert got["busy_fraction"] != b.execute_script("return window.replay.robotChannel(0)")["busy_fraction"]
+    # and they are what the three plots drew, with the cursor at t
+    t = b.execute_script("return window.replay.current().t")
+    t_cycles = b.execute_script("return window.replay.cycleTimes()")
+    plots = {k: b.execute_script("return window.replay.plotted(arguments[0])", k)
+             for k in ("ch-busy-plot", "ch-frames-plot", "ch-lost-plot")}
+    for p in plots.values():
+        assert p["t_cursor"] == t and all(s["t"] == t_cycles for s in p["series"])
+    busy = plots["ch-busy-plot"]["series"]
+    assert busy[0]["y"] == got["busy_fraction"] and busy[0]["label"] == f"robot {robot}"
+    assert busy[1]["y"] == pytest.approx([r[0] for r in c.execute(
+        "SELECT avg(busy_fraction) FROM channel_cycles GROUP BY cycle ORDER BY cycle")][:len(t_cycles)], rel=1e-6)
+    assert [s["y"] for s in plots["ch-frames-plot"]["series"]] == [want["frames_sent"], want["frames_collided"]]
+    lost = plots["ch-lost-plot"]["series"]
+    assert [s["label"] for s in lost] == ["collision", "preamble missed", "half duplex"]
+    assert [s["y"] for s in lost] == [want["lost"][f] for f in TRAFFIC_FATES]
+    assert plots["ch-frames-plot"]["lo"] == 0 and plots["ch-frames-plot"]["hi"] == max(want["frames_sent"])
+    # drawn: the robot's line in its colour on the busy and frames plots
+    colour = _rgb(b.execute_script("return window.replay.robotColor(arguments[0])", robot))
+    assert canvas_pixels(b, "ch-busy-plot", colour) > 30 and canvas_pixels(b, "ch-frames-plot", colour) > 30
+    # the line of the current cycle, and the panel's data
+    k = want["cycles"].index(cycle)
+    now = b.find_element(By.ID, "ch-now").text
+    assert (f"{want['frames_sent'][k]} frames sent, {want['frames_collided'][k]} collided" in now
+            and f"preamble missed {want['lost']['preamble_missed'][k]}" in now
+            and f"the robot counted {want['rx_lost_to_traffic'][k]} lost to the traffic" in now), now
+    p = b.execute_script("return window.replay.panel()")
+    assert p["channel"]["frames_collided"] == want["frames_collided"][k] and p["channel"]["lost"] == {
+        f: want["lost"][f][k] for f in TRAFFIC_FATES}
+    # seeking moves the cursor and the line, not the series
+    st = b.execute_script("return window.replay.seekCycle(arguments[0])", want["cycles"][-1])
+    assert b.execute_script("return window.replay.plotted('ch-lost-plot')")["t_cursor"] == st["t"]
+    assert f"{want['frames_sent'][-1]} frames sent" in b.find_element(By.ID, "ch-now").text
+
+
+def test_a_states_channel_log_plots_the_robots_losses_from_the_message_counts(page, work):
+    states = work / "wifi-states-panel.sqlite"
+    r = subprocess.run([DMPCSIM, "run", str(ROOT / "scenarios" / "paper_wifi.textproto"), "--set", "duration_s=2",
+                        "--quiet", "--db", str(states), "--db-level", "states"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    out = work / "wifi-states-panel.html"
+    replay.write_replay(replay.open_log(states), out)
+    b = page(out)
+    assert b.execute_script("return window.replay.meta.mode") == "aggregated"
+    c = db(states)
+    for robot in (0, 5):
+        b.execute_script("window.replay.select(arguments[0])", robot)
+        got = b.execute_script("return window.replay.robotChannel(arguments[0])", robot)
+        want = sql_robot_channel(c, robot, counts="message_counts")
+        assert got["lost"] == want["lost"] and got["frames_sent"] == want["frames_sent"]
+        assert b.execute_script("return window.replay.plotted('ch-lost-plot')")["series"][0]["y"] == want["lost"]["collision"]
+
+
+def test_the_ideal_channels_robot_panel_has_no_channel_plots(page, loss_log, work):
+    out = work / "ideal-panel.html"
+    replay.write_replay(replay.open_log(loss_log), out)  # this tree's viewer
+    b = page(out)
+    b.execute_script("window.replay.seek(2.0)")
+    p = b.execute_script("return window.replay.select(3)")
+    assert "channel" not in p and b.execute_script("return window.replay.robotChannel === undefined")
+    assert not b.find_elements(By.ID, "robot-channel") and not b.find_elements(By.CSS_SELECTOR, "canvas[id^='ch-']")
+    assert b.execute_script("return window.replay.plotted('ch-busy-plot')") is None
+    assert b.execute_script("return window.replay.plotted('theta-plot')") is not None, "the panel's other plots are drawn"
+    assert "Channel" not in b.find_element(By.ID, "robot-box").text
+
+
+def test_the_page_of_a_log_is_the_same_bytes_every_time(wifi_log, work):
+    pages = []
+    for k in range(2):
+        out = work / f"wifi-again-{k}.html"
+        replay.write_replay(replay.open_log(wifi_log), out)
+        pages.append(out.read_bytes())
+    assert pages[0] == pages[1] and b"robot_busy" in pages[0]

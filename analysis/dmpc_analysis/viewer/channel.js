@@ -151,3 +151,79 @@
     for (const [f, text] of [[0, '\u22125 ms'], [0.5, 't'], [1, '+5 ms']])
       g.fillText(text, Math.min(W - g.measureText(text).width - 2, Math.max(2, f * W - g.measureText(text).width / 2)), yb + 11);
   }
+
+  // ---- the selected robot's own channel figures (the robot panel; panel.js calls plotRobotChannel) -----
+  // Per kept cycle (a block of M.cycle_stride cycles when strided; replay.py budgets them with
+  // the rest of the page): from its channel.sample, the busy fraction it sensed (NaN: no sample;
+  // then its counts are null too), the frames it sent and those that collided, and the
+  // receptions it lost to the traffic; from the receiver decisions (D.msg, or the aggregates),
+  // those it lost per fate, by the message's cycle.
+  const RCH = CH && CH.robot_busy ? { busy: dec(CH.robot_busy), sent: dec(CH.robot_sent), collided: dec(CH.robot_collided),
+                                      rx_lost: dec(CH.robot_rx_lost) } : null;
+  const TRAFFIC_FATES = ['collision', 'preamble_missed', 'half_duplex'].filter(f => FATES.includes(f));
+  let rchCache = null;  // robotChannel of the last robot asked for: the series do not depend on t
+  function robotChannel(i) {
+    if (!RCH) return null;
+    if (rchCache && rchCache.robot === i) return rchCache;
+    const busy = [], sent = [], collided = [], rx = [], lost = {};
+    for (const f of TRAFFIC_FATES) lost[f] = new Array(C).fill(0);
+    for (let c = 0; c < C; c++) {
+      const o = c * N + i, ok = Number.isFinite(RCH.busy[o]);
+      busy.push(ok ? RCH.busy[o] : null);
+      sent.push(ok ? RCH.sent[o] : null); collided.push(ok ? RCH.collided[o] : null); rx.push(ok ? RCH.rx_lost[o] : null);
+    }
+    const codes = TRAFFIC_FATES.map(f => FATES.indexOf(f));
+    if (DETAIL) {
+      for (let b = 0; b < MSG.cycle.length; b++)
+        for (let q = decOff[b]; q < decOff[b + 1]; q++) {
+          if (MSG.dst[q] !== i) continue;
+          const k = codes.indexOf(MSG.fate[q]);
+          if (k >= 0) lost[TRAFFIC_FATES[k]][MSG.cycle[b]]++;
+        }
+    } else {
+      for (let c = 0; c < C; c++)
+        for (let r = AGG.off[c]; r < AGG.off[c + 1]; r++)
+          if (AGG.dst[r] === i) codes.forEach((f, k) => { lost[TRAFFIC_FATES[k]][c] += AGG.counts[r * FATES.length + f]; });
+    }
+    rchCache = { robot: i, cycles: Array.from(CYC), t: Array.from(CT), busy_fraction: busy, frames_sent: sent,
+                 frames_collided: collided, rx_lost_to_traffic: rx, lost: lost };
+    return rchCache;
+  }
+  // The robot's figures in kept cycle c (panel()'s `channel`).
+  function robotChannelAt(i, c) {
+    const r = robotChannel(i);
+    if (!r || !C) return null;
+    const lost = {};
+    for (const f of TRAFFIC_FATES) lost[f] = r.lost[f][c];
+    return { busy_fraction: r.busy_fraction[c], frames_sent: r.frames_sent[c], frames_collided: r.frames_collided[c],
+             rx_lost_to_traffic: r.rx_lost_to_traffic[c], lost: lost };
+  }
+  if (RCH) {
+    const box = document.createElement('div');
+    box.id = 'robot-channel';
+    box.innerHTML = '<div><b>Channel</b> <span class="muted">(this robot, per ' +
+      (M.cycle_stride > 1 ? 'block of ' + M.cycle_stride + ' MPC cycles' : 'MPC cycle') + ')</span>: <span id="ch-now"></span></div>' +
+      ['ch-busy-plot', 'ch-frames-plot', 'ch-lost-plot'].map(id => '<canvas id="' + id + '" width="420" height="90"></canvas>').join('');
+    const after = document.getElementById('robot-iters');
+    after.parentNode.insertBefore(box, after.nextSibling);
+  }
+  const nice = f => f.replace(/_/g, ' ');
+  const TRAFFIC_DASH = { collision: [], preamble_missed: [4, 3], half_duplex: [1, 2] };
+  function plotRobotChannel(i, c) {
+    if (!RCH) return;
+    const r = robotChannel(i), y = a => a.map(v => (v === null ? NaN : v)), t = r.t;
+    const opts = title => ({ t0: T[0], t1: T[S - 1], title: title, step: true, zero: true });
+    miniPlot('ch-busy-plot', [{ t: t, y: y(r.busy_fraction), color: robotColor(i), label: 'robot ' + i },
+                              { t: t, y: Array.from(BUSY.mean), color: '#999', dash: [4, 3], label: 'mean of all' }],
+             cur.t, opts('busy fraction sensed' + (M.cycle_stride > 1 ? ' (block mean)' : '')));
+    miniPlot('ch-frames-plot', [{ t: t, y: y(r.frames_sent), color: robotColor(i), label: 'sent' },
+                                { t: t, y: y(r.frames_collided), color: AIR_LOST, dash: [4, 3], label: 'collided' }],
+             cur.t, Object.assign(opts('frames'), { int: true }));
+    miniPlot('ch-lost-plot', TRAFFIC_FATES.map(f => ({ t: t, y: r.lost[f], color: FATE_COLOR[f], dash: TRAFFIC_DASH[f], label: nice(f) })),
+             cur.t, Object.assign(opts('receptions lost'), { int: true }));
+    const a = robotChannelAt(i, c), pct = v => (v === null ? '\u2013' : (100 * v).toFixed(1) + '%');
+    document.getElementById('ch-now').textContent = !a ? '' : 'busy ' + pct(a.busy_fraction) + ' sensed, ' +
+      (a.frames_sent === null ? 'no sample' : a.frames_sent + ' frames sent, ' + a.frames_collided + ' collided') +
+      '; receptions lost: ' + (TRAFFIC_FATES.map(f => nice(f) + ' ' + a.lost[f]).join(', ') || 'none') +
+      (a.rx_lost_to_traffic === null ? '' : ' (the robot counted ' + a.rx_lost_to_traffic + ' lost to the traffic)');
+  }

@@ -42,6 +42,7 @@
     robotColor: robotColor,
     cycles: () => Array.from(CYC),
     cycleTimes: () => Array.from(CT),
+    plotted: id => PLOTTED[id] || null,
   };
   if (CH) {  // a shared radio channel (channel.js)
     window.replay.stepFrame = stepFrame;
@@ -50,6 +51,7 @@
       frames_until_s: CHM.frames_until_s, note: channelNote(),
       busy: { mean: Array.from(BUSY.mean, num), min: Array.from(BUSY.min, num), max: Array.from(BUSY.max, num) },
       frames: AIR ? AIR.n : 0, colors: { on_air: AIR_OK, lost: AIR_LOST } });
+    window.replay.robotChannel = robotChannel;  // the robot panel's channel figures of robot i, per kept cycle
   }
   // replay.html#t=30 opens at t = 30 s (a link to a moment of the run); so does changing the hash.
   function seekHash() {

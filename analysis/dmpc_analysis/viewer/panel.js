@@ -107,11 +107,13 @@
             expected.push({ src: j, kind: kind, iteration: it, fate: got.get(j + ':' + kind + ':' + it) || 'missing' });
     let stale = 0;
     if (STALE) for (let q = 0; q < STALE.c.length; q++) if (STALE.c[q] === c && STALE.dst[q] === i) stale++;
-    return { robot: i, t: cur.t, cycle: C ? CYC[c] : null, sample_t: T[k],
+    const out = { robot: i, t: cur.t, cycle: C ? CYC[c] : null, sample_t: T[k],
              x: num(X[k * N + i]), y: num(Y[k * N + i]), theta1: num(TH1[k * N + i]), theta2: num(TH2[k * N + i]),
              phi: PHI ? num(PHI[k * N + i]) : null, neighbour_count: nbCount === 65535 ? null : nbCount,
              neighbours: ib.neighbours, iterations: iters, residuals: res, inbox: ib.rows, sent: ib.sent,
              expected: expected, stale: stale };
+    if (RCH) out.channel = robotChannelAt(i, c);  // a shared radio channel: the robot's figures this cycle (channel.js)
+    return out;
   }
 
   const fmt = (v, d) => (v === null || v === undefined ? '–' : (+v).toFixed(d));
@@ -133,6 +135,7 @@
       (PHI ? ', \u03c6 = ' + fmt(p.phi, 4) : '') + ' (sample at ' + fmt(p.sample_t, 2) + ' s)';
     plotTheta(i);
     plotResiduals(i);
+    if (RCH) plotRobotChannel(i, cur.c);  // a shared radio channel (channel.js)
     document.getElementById('robot-iters').textContent = 'ADMM iterations this cycle: ' + p.iterations +
       (p.residuals.length ? '; residuals (primal / dual): ' +
         p.residuals.map(r => 'it ' + r.iteration + ': ' + r.primal.toExponential(2) + ' / ' + r.dual.toExponential(2)).join(', ') : '');
@@ -179,6 +182,7 @@
     drawSequence(p);
   }
 
+  const PLOTTED = {};  // what each plot last drew (window.replay.plotted(id)): its series, range and cursor
   function miniPlot(id, series, tCursor, opts) {
     const cv = document.getElementById(id), g = cv.getContext('2d'), W = cv.width, H = cv.height;
     const L = 44, Rm = 8, Tm = 14, B = 16;
@@ -191,14 +195,19 @@
       lo = Math.min(lo, tr(v)); hi = Math.max(hi, tr(v));
     }
     if (!Number.isFinite(lo)) { lo = 0; hi = 1; }
+    if (opts.zero) { lo = Math.min(lo, 0); if (hi <= 0) hi = 1; }  // counts and fractions: from 0
     if (opts.log) { lo = Math.floor(lo); hi = Math.ceil(hi); }
     if (hi - lo < 1e-12) { lo -= 0.5; hi += 0.5; }
+    PLOTTED[id] = { title: opts.title, t_cursor: tCursor, lo: lo, hi: hi,
+                    series: series.map(s => ({ label: s.label, t: Array.from(s.t), y: Array.from(s.y, num) })) };
     const t0 = opts.t0, t1 = opts.t1 > t0 ? opts.t1 : t0 + 1;
-    const X_ = t => L + (t - t0) / (t1 - t0) * (W - L - Rm), Y_ = v => Tm + (1 - (tr(v) - lo) / (hi - lo)) * (H - Tm - B);
+    const top = opts.zero ? hi + 0.12 * (hi - lo) : hi;  // from 0: the largest value below the frame, not on it
+    const X_ = t => L + (t - t0) / (t1 - t0) * (W - L - Rm), Y_ = v => Tm + (1 - (tr(v) - lo) / (top - lo)) * (H - Tm - B);
     g.strokeStyle = '#bbb'; g.lineWidth = 1; g.strokeRect(L, Tm, W - L - Rm, H - Tm - B);
     g.fillStyle = '#555'; g.font = '10px sans-serif';
-    g.fillText(opts.log ? '1e' + hi : hi.toPrecision(3), 2, Tm + 8);
-    g.fillText(opts.log ? '1e' + lo : lo.toPrecision(3), 2, H - B);
+    const tick = v => (opts.log ? '1e' + v : opts.int ? String(Math.round(v)) : v.toPrecision(3));
+    g.fillText(tick(hi), 2, opts.zero ? Y_(hi) + 4 : Tm + 8);
+    g.fillText(tick(lo), 2, H - B);
     g.fillText(opts.title, L + 4, 10);
     g.fillText(t0.toFixed(0) + ' s', L, H - 4); g.fillText(t1.toFixed(0) + ' s', W - Rm - 28, H - 4);
     for (const s of series) {
