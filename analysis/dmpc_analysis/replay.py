@@ -323,12 +323,16 @@ def _robot_samples(db, cycle_index, C, n):
     without a sample), frames sent, frames collided and receptions lost to the traffic."""
     busy = np.full((C, n), np.nan)
     counts = np.zeros((3, C, n), dtype=np.int64)
-    for cycle, robot, _t, _ns, frac, sent, collided, lost in channel.samples(db):
-        k = cycle_index.get(cycle)
-        if k is None or not 0 <= robot < n:
-            continue
-        busy[k, robot] = np.nan if frac is None else frac
-        counts[:, k, robot] = [sent or 0, collided or 0, lost or 0]
+    if not C:
+        return busy, counts
+    a = np.array(channel.samples(db), dtype=float).reshape(-1, len(channel.SAMPLE_COLUMNS))  # NULL: NaN
+    numbers = np.array(sorted(cycle_index, key=cycle_index.get), dtype=np.int64)  # by index, ascending
+    cyc, robot = a[:, 0].astype(np.int64), a[:, 1].astype(np.int64)
+    k = np.minimum(np.searchsorted(numbers, cyc), C - 1)
+    ok = (numbers[k] == cyc) & (robot >= 0) & (robot < n)  # a sample of a cycle without cycle.begin: not shown
+    k, robot, a = k[ok], robot[ok], a[ok]
+    busy[k, robot] = a[:, 4]
+    counts[:, k, robot] = np.nan_to_num(a[:, 5:8]).astype(np.int64).T
     return busy, counts
 
 
