@@ -766,3 +766,26 @@ def test_the_page_of_a_log_is_the_same_bytes_every_time(wifi_log, work):
         replay.write_replay(replay.open_log(wifi_log), out)
         pages.append(out.read_bytes())
     assert pages[0] == pages[1] and b"robot_busy" in pages[0]
+
+
+def test_a_strided_page_plots_the_robots_channel_per_block_and_says_so(page, wifi_log, work):
+    db_ = replay.open_log(wifi_log)
+    agg = replay.replay_data(db_, "aggregated")
+    per_cycle = len(json.dumps(agg)) - len(json.dumps(agg["channel"].pop("frames")))  # the mode is chosen without them
+    out = work / "wifi-strided.html"
+    replay.write_replay(db_, out, "auto", budget_bytes=int((replay.TEMPLATE_BYTES + per_cycle) / (1 - replay.FRAME_FLOOR)) - 100)
+    b = page(out)
+    k = b.execute_script("return window.replay.meta.cycle_stride")
+    assert k > 1
+    robot = 4
+    b.execute_script("window.replay.select(arguments[0])", robot)
+    assert f"per block of {k} MPC cycles" in b.find_element(By.ID, "robot-channel").text
+    want = sql_robot_channel(db(wifi_log), robot)
+    got = b.execute_script("return window.replay.robotChannel(arguments[0])", robot)
+    blocks = range(0, len(want["cycles"]), k)
+    assert got["cycles"] == want["cycles"][::k]
+    for name in ("frames_sent", "frames_collided", "rx_lost_to_traffic"):
+        assert got[name] == [sum(want[name][q:q + k]) for q in blocks], name
+    assert got["lost"] == {f: [sum(want["lost"][f][q:q + k]) for q in blocks] for f in TRAFFIC_FATES}
+    assert got["busy_fraction"] == pytest.approx([sum(want["busy_fraction"][q:q + k]) / len(want["busy_fraction"][q:q + k])
+                                                  for q in blocks], abs=1e-4)  # quantized to 16 bits
