@@ -62,7 +62,10 @@ RadioConfig dcf(std::uint32_t cw, bool eifs, mac::AccessRule rule, mac::SlotCoun
   r.dcf.cw = cw;
   r.dcf.eifs = eifs;
   r.dcf.rule = rule;
+  // The saturated cases fill every queue at t = 0 with more than the run can send: an
+  // unlimited backlog, as Bianchi's model assumes, so no frame may expire either.
   r.dcf.queue_limit = 0;
+  r.dcf.max_delay = Duration{};
   r.phy.rule = phy::DecisionRule::sinr_threshold;
   r.phy.sinr_threshold_db = 10;
   return r;
@@ -351,6 +354,110 @@ TEST(Channel, EdcaGivesTheBusySlotOnlyToACounterThatRanWhenTheMediumTurnedBusy) 
     return;
   }
   FAIL() << "no seed with two draws >= 3";
+}
+
+// A frame's queue lifetime (ns-3's WifiMacQueue MaxDelay): frames queued more than
+// max_delay ago are discarded when access is granted, the first fresh one goes; if none is
+// left, nothing goes and a keyed backoff is drawn; a full queue discards its expired
+// frames before it refuses one.
+TEST(Channel, AFrameQueuedLongerThanItsLifetimeIsDiscardedAtTheNextAccess) {
+  mac::DcfConfig cfg;
+  cfg.max_delay = Duration::nanoseconds(1'000'000);  // 1 ms
+  struct F {
+    int id = 0;
+  };
+  const std::uint64_t seed = 3;
+  const Time t0 = Time::from_ns(10'000'000);  // the initial backoff has long run out
+  std::vector<int> expired;
+  auto note = [&](F&& f) { expired.push_back(f.id); };
+  {  // A waits out a 2 ms busy medium and expires; B, queued 1.5 ms later, goes.
+    mac::DcfMac<F> m(cfg, seed, 0);
+    m.busy(t0, t0 + Duration::nanoseconds(2'000'000));
+    F a{1}, b{2};
+    ASSERT_TRUE(m.enqueue(a, t0, 10, note));
+    ASSERT_TRUE(m.enqueue(b, t0 + Duration::nanoseconds(1'500'000), 11, note));
+    const Time at = *m.next_access();
+    ASSERT_GT(at, t0 + cfg.max_delay);
+    std::optional<F> got = m.take(at, note);
+    ASSERT_TRUE(got);
+    EXPECT_EQ(got->id, 2);
+    EXPECT_EQ(expired, std::vector<int>{1});
+    EXPECT_EQ(m.queued(), 0u);
+  }
+  expired.clear();
+  {  // Only A, expired: nothing goes, and the backoff is the keyed release draw at A's key.
+    mac::DcfMac<F> m(cfg, seed, 0);
+    m.busy(t0, t0 + Duration::nanoseconds(2'000'000));
+    F a{1};
+    ASSERT_TRUE(m.enqueue(a, t0, 10, note));
+    const Time at = *m.next_access();
+    EXPECT_FALSE(m.take(at, note));
+    EXPECT_EQ(expired, std::vector<int>{1});
+    EXPECT_FALSE(m.next_access());
+    EXPECT_EQ(m.backoff_slots(), RngStream(seed, stream_key("mac.backoff.release", 0)).at(10) % (cfg.cw + 1));
+  }
+  expired.clear();
+  {  // Exactly max_delay old is not expired (ns-3: now > expiry).
+    mac::DcfMac<F> m(cfg, seed, 0);
+    F a{1};
+    ASSERT_TRUE(m.enqueue(a, t0, 10, note));
+    std::optional<F> got = m.take(t0 + cfg.max_delay, note);
+    ASSERT_TRUE(got);
+    EXPECT_TRUE(expired.empty());
+  }
+  {  // A full queue (limit 1) refuses B while A is fresh, and takes C once A has expired.
+    mac::DcfConfig c1 = cfg;
+    c1.queue_limit = 1;
+    mac::DcfMac<F> m(c1, seed, 0);
+    m.busy(t0, t0 + Duration::nanoseconds(5'000'000));
+    F a{1}, b{2}, c{3};
+    ASSERT_TRUE(m.enqueue(a, t0, 10, note));
+    EXPECT_FALSE(m.enqueue(b, t0 + Duration::nanoseconds(500'000), 11, note));
+    EXPECT_TRUE(expired.empty());
+    EXPECT_TRUE(m.enqueue(c, t0 + Duration::nanoseconds(1'500'000), 12, note));
+    EXPECT_EQ(expired, std::vector<int>{1});
+    EXPECT_EQ(m.queued(), 1u);
+  }
+  expired.clear();
+  {  // max_delay 0: no lifetime at all.
+    mac::DcfConfig c0 = cfg;
+    c0.max_delay = Duration{};
+    mac::DcfMac<F> m(c0, seed, 0);
+    m.busy(t0, t0 + Duration::nanoseconds(2'000'000'000));
+    F a{1};
+    ASSERT_TRUE(m.enqueue(a, t0, 10, note));
+    std::optional<F> got = m.take(*m.next_access(), note);
+    ASSERT_TRUE(got);
+    EXPECT_TRUE(expired.empty());
+  }
+}
+
+// On the channel, every candidate of a discarded frame gets mac_queue_expired, and the
+// radio counts the frame; a saturated cluster with the default lifetime discards, one
+// without a lifetime does not.
+TEST(Channel, ASaturatedDcfDiscardsFramesPastTheirLifetimeWithTheirOwnFate) {
+  for (const bool lifetime : {true, false}) {
+    RadioConfig r = dcf(15, true, mac::AccessRule::ns3);
+    r.dcf.queue_limit = 500;
+    r.dcf.max_delay = lifetime ? Duration::nanoseconds(500'000'000) : Duration{};
+    const int n = 5;
+    Cluster c(n, r, 2);
+    for (int i = 0; i < n; ++i)
+      for (int k = 0; k < 400; ++k) c.medium->broadcast(i, c.payload(1000), {});
+    c.sim.run();
+    const auto& fate = c.medium->stats().fate;
+    const auto& st = c.medium->radio()->stats();
+    const std::uint64_t exp = fate[static_cast<std::size_t>(Fate::mac_queue_expired)];
+    EXPECT_EQ(exp, st.mac_queue_expired * (n - 1)) << lifetime;
+    EXPECT_EQ(st.frames + st.mac_queue_expired + st.mac_queue_full, static_cast<std::uint64_t>(n * 400)) << lifetime;
+    if (lifetime) {
+      // 2000 frames of 1000 bytes, >= 1.3 ms each at 6 Mb/s: even 5 at once need 0.5 s.
+      EXPECT_GT(st.mac_queue_expired, 0u);
+    } else {
+      EXPECT_EQ(st.mac_queue_expired, 0u);
+      EXPECT_EQ(st.frames, static_cast<std::uint64_t>(n * 400));
+    }
+  }
 }
 
 // Configurations the channel cannot run are refused when it is built or grown.

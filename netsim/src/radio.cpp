@@ -241,7 +241,7 @@ struct RadioChannel::Impl {
 
   void on_timer(Node& n) {
     const Time now = sim.now();
-    std::optional<Frame> f = n.dcf ? n.dcf->take(now) : n.tdma->take(now);
+    std::optional<Frame> f = n.dcf ? n.dcf->take(now, [this](Frame&& e) { expire(e); }) : n.tdma->take(now);
     if (f && n.dcf) f->backoff = n.dcf->taken_backoff_slots();
     if (!f) {
       arm(n);
@@ -262,6 +262,11 @@ struct RadioChannel::Impl {
   void drop_sender_down(const Frame& f) {
     ++stats.sender_down;
     fate_to_all(f, Fate::node_down);
+  }
+  // A frame its DCF queue discarded after its lifetime (mac::DcfConfig::max_delay).
+  void expire(const Frame& f) {
+    ++stats.mac_queue_expired;
+    fate_to_all(f, Fate::mac_queue_expired);
   }
   void refuse(const Frame& f) {
     ++stats.mac_queue_full;
@@ -292,7 +297,7 @@ struct RadioChannel::Impl {
       return;
     }
     bool ok;
-    if (n.dcf) ok = n.dcf->enqueue(f, now, f.seq);
+    if (n.dcf) ok = n.dcf->enqueue(f, now, f.seq, [this](Frame&& e) { expire(e); });
     else ok = n.tdma->enqueue(f, airtime_of(f.mpdu));
     if (!ok) {
       refuse(f);

@@ -67,6 +67,7 @@ void write_json(const std::string& path, const netsim::Workload& w, const netsim
   o << "{\n  \"file\": \"" << w.name << "\",\n  \"nodes\": " << r.nodes << ",\n  \"duration_s\": " << num(w.duration.seconds())
     << ",\n  \"mpdu_bytes\": " << w.mpdu_bytes << ",\n  \"reach_m\": " << num(r.reach_m) << ",\n  \"frames\": " << r.frames
     << ",\n  \"frames_on_air\": " << r.radio.frames << ",\n  \"mac_queue_full\": " << r.radio.mac_queue_full
+    << ",\n  \"mac_queue_expired\": " << r.radio.mac_queue_expired
     << ",\n  \"airtime_s\": " << num(static_cast<double>(r.radio.airtime_ns) * 1e-9)
     << ",\n  \"busy_s_mean\": " << num(r.nodes ? static_cast<double>(busy) * 1e-9 / static_cast<double>(r.nodes) : 0.0)
     << ",\n  \"expected\": " << r.expected << ",\n  \"delivered\": " << r.delivered << ",\n  \"delivery_ratio\": "
@@ -129,9 +130,10 @@ int traffic_main(const TrafficArgs& a) {
   print_fates("all     ", r.fate_all);
   std::uint64_t busy = 0;
   for (auto b : r.radio.busy_ns) busy += b;
-  std::printf("  frames %llu sent, %llu on the air, %llu refused by a full MAC queue; airtime %.6f s; busy %.6f s per node (mean)\n",
+  std::printf("  frames %llu sent, %llu on the air, %llu refused by a full MAC queue, %llu discarded after their queue lifetime; "
+              "airtime %.6f s; busy %.6f s per node (mean)\n",
               static_cast<unsigned long long>(r.frames), static_cast<unsigned long long>(r.radio.frames),
-              static_cast<unsigned long long>(r.radio.mac_queue_full), static_cast<double>(r.radio.airtime_ns) * 1e-9,
+              static_cast<unsigned long long>(r.radio.mac_queue_full), static_cast<unsigned long long>(r.radio.mac_queue_expired), static_cast<double>(r.radio.airtime_ns) * 1e-9,
               r.nodes ? static_cast<double>(busy) * 1e-9 / static_cast<double>(r.nodes) : 0.0);
   std::printf("  cpu %.3f s in the event loop (%.2f us per frame), wall %.3f s, %llu events\n", r.run_cpu_s,
               r.frames ? 1e6 * r.run_cpu_s / static_cast<double>(r.frames) : 0.0, r.run_wall_s,

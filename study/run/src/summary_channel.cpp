@@ -63,6 +63,7 @@ void set_channel(summary::Summary& s, const RunResult& r) {
   c.set_half_duplex_loss(share(static_cast<double>(fate(r, Fate::half_duplex)), decided));
   c.set_frames_collided(st.frames_collided);
   c.set_mac_queue_full(st.mac_queue_full);
+  c.set_mac_queue_expired(st.mac_queue_expired);
   c.set_interference_radius_m(r.channel->interference_radius_m);
 }
 
@@ -79,7 +80,12 @@ std::string channel_text(const RunResult& r) {
                 100 * mx, 100 * share(static_cast<double>(fate(r, Fate::collision) + fate(r, Fate::preamble_missed)), decided),
                 100 * share(static_cast<double>(fate(r, Fate::half_duplex)), decided),
                 static_cast<unsigned long long>(r.channel->stats.mac_queue_full));
-  return b;
+  std::string s = b;
+  if (r.channel->stats.mac_queue_expired) {  // only when it happened: a saturated DCF
+    s.pop_back();
+    s += ", " + std::to_string(r.channel->stats.mac_queue_expired) + " discarded after their queue lifetime\n";
+  }
+  return s;
 }
 
 }  // namespace dmpc::study

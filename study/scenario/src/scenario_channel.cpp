@@ -97,6 +97,10 @@ void convert_dcf(const scenario::Dcf& d, const Check& C, bool is_dcf, netsim::Ra
   }
   if (d.has_queue_limit())
     r.dcf.queue_limit = static_cast<std::uint32_t>(C.count(ch("dcf", "queue_limit"), d.queue_limit(), 0, 1e6, "frames", false));
+  if (d.has_max_delay_s()) {
+    dcf_only("max_delay_s", true);
+    r.dcf.max_delay = C.duration(ch("dcf", "max_delay_s"), d.max_delay_s(), 0, 1e6);
+  }
 }
 
 }  // namespace

@@ -105,6 +105,7 @@ struct RadioStats {
   std::uint64_t bytes_on_air = 0;      // their MPDU bytes
   std::uint64_t airtime_ns = 0;        // summed over frames
   std::uint64_t mac_queue_full = 0;    // frames refused by a MAC queue
+  std::uint64_t mac_queue_expired = 0; // frames a DCF queue discarded after their lifetime
   std::uint64_t frames_collided = 0;   // frames with at least one candidate lost to collision or preamble_missed
   std::uint64_t sender_down = 0;       // frames dropped because their sender went down before the air
   std::vector<std::uint64_t> busy_ns;  // per node: time sensed busy (CCA, receiving, transmitting)

@@ -25,13 +25,15 @@ using MessageMeta = dmpc::MessageLabel;
 
 // The fate of one message at one receiver; every decision is traced with one of these.
 // The codes are stable (the log's `fates` table and receptions.fate store them): new fates
-// are appended. The last five are decided by a physical channel (docs/CHANNEL.md):
+// are appended. The last six are decided by a physical channel (docs/CHANNEL.md):
 //   collision          the frame would have been received alone; interference made it fail
 //   below_sensitivity  too weak to be received even alone (path loss, fading, noise)
 //   half_duplex        the receiver was transmitting during the frame
 //   mac_queue_full     the sender's MAC queue was full: the frame never went on the air
 //   preamble_missed    the receiver was locked onto another frame, or interference hid the
 //                      preamble; alone it would have been received
+//   mac_queue_expired  the frame waited in the sender's MAC queue longer than its lifetime
+//                      (ns-3's WifiMacQueue MaxDelay): discarded, it never went on the air
 enum class Fate : std::uint8_t {
   delivered,
   out_of_range,
@@ -46,11 +48,13 @@ enum class Fate : std::uint8_t {
   half_duplex,
   mac_queue_full,
   preamble_missed,
+  mac_queue_expired,
 };
-constexpr std::size_t kFateCount = 13;
+constexpr std::size_t kFateCount = 14;
 constexpr std::array<std::string_view, kFateCount> kFateNames{
     "delivered", "out_of_range",      "random_loss", "burst_loss",     "link_down",      "node_down",      "queue_full",
-    "decode_error", "collision", "below_sensitivity", "half_duplex", "mac_queue_full", "preamble_missed"};
+    "decode_error", "collision", "below_sensitivity", "half_duplex", "mac_queue_full", "preamble_missed",
+    "mac_queue_expired"};
 constexpr std::string_view to_string(Fate f) { return kFateNames[static_cast<std::size_t>(f)]; }
 
 }  // namespace dmpc::netsim

@@ -38,6 +38,15 @@
 // sender's message counter (RadioChannel), so that a replay that gives a message its
 // recorded key gives it its recorded backoffs too (docs/REPLAY.md).
 //
+// A frame's lifetime in the queue is max_delay (ns-3's WifiMacQueue MaxDelay, 500 ms; 0:
+// none). As in ns-3, expiry is looked at only when the queue is used: when access is
+// granted, every frame queued more than max_delay ago (strictly) is discarded first
+// (FrameExchangeManager::StartTransmission's WipeAllExpiredMpdus), and if that empties the
+// queue nothing is sent and a new backoff is drawn (NotifyChannelReleased), keyed
+// (seed, "mac.backoff.release", node) at the last discarded frame's key; a full queue
+// discards its expired frames before it refuses a new one (WifiMacQueue::Insert). The
+// caller gets each discarded frame (on_expired) to give its receivers their fate.
+//
 // Invariants: notifications come in non-decreasing time; the queue never holds more than
 // queue_limit frames (0: unlimited); next_access() is the only time a frame can leave.
 #include <cstdint>
@@ -70,20 +79,28 @@ struct DcfConfig {
   AccessRule rule = AccessRule::ns3;
   SlotCounting counting = SlotCounting::dcf;
   std::uint32_t queue_limit = 500;                      // ns-3's WifiMacQueue MaxSize 500p; 0: unlimited
+  Duration max_delay = Duration::nanoseconds(500'000'000);  // ns-3's WifiMacQueue MaxDelay; 0: no lifetime
 };
 
 template <class Frame>
 class DcfMac {
  public:
   DcfMac(const DcfConfig& cfg, std::uint64_t seed, std::uint64_t node)
-      : cfg_(cfg), access_(seed, stream_key("mac.backoff.access", node)), post_(seed, stream_key("mac.backoff.post", node)) {
+      : cfg_(cfg),
+        access_(seed, stream_key("mac.backoff.access", node)),
+        post_(seed, stream_key("mac.backoff.post", node)),
+        release_(seed, stream_key("mac.backoff.release", node)) {
     generate_backoff(Time{}, RngStream(seed, stream_key("mac.backoff", node)).at(0));
   }
 
   // Queues a frame at `now` (`key`: its draws' key); false (and the frame is dropped) if
-  // the queue is full.
-  bool enqueue(Frame& f, Time now, std::uint64_t key) {  // moves from f only when it is queued
-    if (cfg_.queue_limit > 0 && queue_.size() >= cfg_.queue_limit) return false;
+  // the queue is full once its expired frames are gone (each handed to on_expired(Frame&&)).
+  template <class OnExpired>
+  bool enqueue(Frame& f, Time now, std::uint64_t key, OnExpired&& on_expired) {  // moves from f only when it is queued
+    if (cfg_.queue_limit > 0 && queue_.size() >= cfg_.queue_limit) {
+      wipe_expired(now, on_expired);
+      if (queue_.size() >= cfg_.queue_limit) return false;
+    }
     update_backoff(now);
     if (queue_.empty() && slots_ == 0) {
       // ns-3 NeedBackoffUponAccess: a frame that finds the queue empty and no backoff.
@@ -97,8 +114,13 @@ class DcfMac {
       }
     }
     if (queue_.empty()) head_slots_ = slots_;  // what this frame will wait out, as things stand
-    queue_.push_back(std::move(f));
+    queue_.push_back(Queued{std::move(f), now + cfg_.max_delay, key});
     return true;
+  }
+  // The same, for a MAC whose frames never expire (max_delay 0) or whose expired frames
+  // need no fate (tests).
+  bool enqueue(Frame& f, Time now, std::uint64_t key) {
+    return enqueue(f, now, key, [](Frame&&) {});
   }
 
   // The medium notifications (see the class comment).
@@ -140,13 +162,24 @@ class DcfMac {
   }
   // At `now` == a time next_access() gave (or later): the frame to transmit, if the backoff
   // has really run out (a busy period since may have pushed it back: ask next_access again).
-  std::optional<Frame> take(Time now) {
+  // The frames that expired by then are discarded first (each to on_expired(Frame&&)); if
+  // none is left, nothing goes and a new backoff runs (the class comment).
+  template <class OnExpired>
+  std::optional<Frame> take(Time now, OnExpired&& on_expired) {
     update_backoff(now);
     if (queue_.empty() || backoff_end() > now) return std::nullopt;
-    Frame f = std::move(queue_.front());
+    if (const std::optional<std::uint64_t> last = wipe_expired(now, on_expired); last && queue_.empty()) {
+      generate_backoff(now, release_.at(*last));
+      head_slots_ = slots_;
+      return std::nullopt;
+    }
+    Frame f = std::move(queue_.front().frame);
     queue_.pop_front();
     taken_slots_ = head_slots_;
     return f;
+  }
+  std::optional<Frame> take(Time now) {
+    return take(now, [](Frame&&) {});
   }
   // The backoff slots the frame take() last returned waited out: the draw it counted down
   // (the rest of a post-backoff, when it found one running), 0 for an immediate access.
@@ -198,6 +231,20 @@ class DcfMac {
     // The idle slots counted end here; the busy slot took no time of its own.
     backoff_start_ = bs + cfg_.slot * static_cast<std::int64_t>(n - (n >= extra ? extra : n));
   }
+  // Discards the frames queued more than max_delay before `now`, oldest first (the queue is
+  // in enqueue order, so they are its head); the key of the last one, if any.
+  template <class OnExpired>
+  std::optional<std::uint64_t> wipe_expired(Time now, OnExpired& on_expired) {
+    std::optional<std::uint64_t> last;
+    if (cfg_.max_delay.ns() <= 0) return last;
+    while (!queue_.empty() && now > queue_.front().expiry) {
+      last = queue_.front().key;
+      Frame f = std::move(queue_.front().frame);
+      queue_.pop_front();
+      on_expired(std::move(f));
+    }
+    return last;
+  }
   void generate_backoff(Time now, std::uint64_t raw) {
     last_draw_ = static_cast<std::uint32_t>(raw % (static_cast<std::uint64_t>(cfg_.cw) + 1));
     slots_ = last_draw_;
@@ -206,8 +253,13 @@ class DcfMac {
   }
 
   DcfConfig cfg_;
-  RngStream access_, post_;
-  std::deque<Frame> queue_;
+  struct Queued {
+    Frame frame;
+    Time expiry;         // queued at + max_delay
+    std::uint64_t key;   // its draws' key
+  };
+  RngStream access_, post_, release_;
+  std::deque<Queued> queue_;
   std::uint32_t slots_ = 0, last_draw_ = 0, head_slots_ = 0, taken_slots_ = 0;
   Time backoff_start_{};
   Time busy_end_{}, rx_end_{}, tx_end_{};
