@@ -115,7 +115,7 @@ const Rows& writer_rows() {
     while (sqlite3_step(names) == SQLITE_ROW) {
       const std::string name = reinterpret_cast<const char*>(sqlite3_column_text(names, 0));
       sqlite3_stmt* sel = nullptr;
-      check(sqlite3_prepare_v2(db, ("SELECT * FROM \"" + name + "\" ORDER BY rowid").c_str(), -1, &sel, nullptr), db, "select");
+      check(sqlite3_prepare_v2(db, ("SELECT * FROM \"" + name + "\"").c_str(), -1, &sel, nullptr), db, "select");
       Table t;
       t.columns = static_cast<std::size_t>(sqlite3_column_count(sel));
       std::string cols, marks;
