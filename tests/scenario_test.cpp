@@ -267,6 +267,34 @@ TEST(ScenarioValidation, TheLiveSectionIsRangeCheckedByEveryCommandWhereItWasWri
   EXPECT_NO_THROW(load_scenario(paper_path(), {{"live.time_scale", "4"}, {"live.base_port", "47000"}}));
 }
 
+// Each fault's own fields, by kind (FaultFields in scenario_network.cpp): every refusal
+// names the fault and its field.
+TEST(ScenarioFaults, AFaultsOwnFieldsAreCheckedForItsKind) {
+  const std::pair<std::vector<Override>, std::string> cases[] = {
+      {{{"faults[0].t_s", "1"}, {"faults[0].kind", "partition"}, {"faults[0].groups[0]", "{robots: [0, 1]}"}, {"faults[0].groups[1]", "{robots: [1]}"}},
+       "faults[0].groups: robot 1 is in two groups"},
+      {{{"faults[0].t_s", "1"}, {"faults[0].kind", "partition"}, {"faults[0].groups", "{robots: [0, 12]}"}},
+       "faults[0].groups: robot 12 does not exist (robots 0..7)"},
+      {{{"faults[0].t_s", "1"}, {"faults[0].kind", "partition"}}, "faults[0].groups: a partition needs at least one group"},
+      {{{"faults[0].t_s", "1"}, {"faults[0].kind", "link_down"}, {"faults[0].a", "0"}, {"faults[0].b", "9"}},
+       "faults[0].b: robot 9 does not exist (robots 0..7)"},
+      {{{"faults[0].t_s", "1"}, {"faults[0].kind", "link_down"}, {"faults[0].a", "2"}, {"faults[0].b", "2"}},
+       "faults[0].b: a link joins two different robots"},
+      {{{"faults[0].t_s", "1"}, {"faults[0].kind", "node_crash"}, {"faults[0].a", "1"}, {"faults[0].b", "3"}},
+       "faults[0].b: is set but ignored by a node_crash fault"},
+      {{{"faults[0].t_s", "1"}, {"faults[0].kind", "heal"}, {"faults[0].groups", "{robots: 1}"}},
+       "faults[0].groups: is set but ignored by a heal fault"},
+      {{{"faults[0].t_s", "1"}, {"faults[0].kind", "bogus"}},
+       "faults[0].kind: 'bogus' is not one of link_down, link_up, node_crash, node_restart, partition, heal"},
+      {{{"faults[0].t_s", "100"}, {"faults[0].kind", "node_crash"}, {"faults[0].a", "1"}},
+       "faults[0].t_s: at 100 s lies after the end of the run, duration_s = 60 s"},
+  };
+  for (const auto& [sets, msg] : cases) {
+    const Refusal r = paper_with(sets);
+    EXPECT_NE(r.what.find(msg), std::string::npos) << "want: " << msg << "\ngot:  " << r.what;
+  }
+}
+
 TEST(ScenarioFaults, AScriptThatContradictsItselfIsRefusedInTheOrderTheEngineRunsIt) {
   // A restart of a robot that never went down was taken, and reset its running controller.
   const std::string crash = read_text_file(std::string(DMPC_SOURCE_DIR) + "/scenarios/paper_crash.textproto", "s");  // robot 3 at 15 s

@@ -133,131 +133,191 @@ void convert_network(const scenario::Network& n, const Check& C, RunConfig& rc) 
   convert_channel(n, C, rc);
 }
 
+namespace {
+
+Path fault_path(int i, const char* field) { return Path{{"faults", i}, {field, -1}}; }
+
+FaultKind fault_kind(const scenario::Fault& f, const Check& C, int i) {
+  if (f.kind().empty()) C.loc().fail(fault_path(i, "kind"), "missing (one of link_down, link_up, node_crash, node_restart, partition, heal)");
+  return choose<FaultKind>(C, fault_path(i, "kind"), f.kind(),
+                           {{"link_down", FaultKind::link_down}, {"link_up", FaultKind::link_up}, {"node_crash", FaultKind::node_crash},
+                            {"node_restart", FaultKind::node_restart}, {"partition", FaultKind::partition}, {"heal", FaultKind::heal}});
+}
+
+// The checks of one fault's own fields: faults[i], of a team of `robots`.
+class FaultFields {
+ public:
+  FaultFields(const scenario::Fault& f, const Check& C, int i, int robots)
+      : f_(f), C_(C), i_(i), robots_(robots), because_("by a " + f.kind() + " fault") {}
+
+  // A field this kind of fault ignores must not be set (nor written as its zero).
+  void unused(const char* field, bool nonzero) const {
+    C_.unused(fault_path(i_, field), nonzero || C_.loc().written(fault_path(i_, field)), because_, "");
+  }
+  void robot(int r, const char* field) const {
+    if (r < 0 || r >= robots_)
+      C_.loc().fail(fault_path(i_, field), "robot " + std::to_string(r) + " does not exist (robots 0.." + std::to_string(robots_ - 1) + ")");
+  }
+  void link(const RunConfig::Fault& F) const {
+    unused("groups", f_.groups_size() > 0);
+    robot(F.a, "a");
+    robot(F.b, "b");
+    if (F.a == F.b) C_.loc().fail(fault_path(i_, "b"), "a link joins two different robots");
+  }
+  void node() const {
+    unused("b", f_.b() != 0);
+    unused("one_way", f_.one_way());
+    unused("groups", f_.groups_size() > 0);
+    robot(f_.a(), "a");
+  }
+  // The robots' groups; robots no group lists form one more.
+  std::vector<int> partition() const {
+    unused("a", f_.a() != 0);
+    unused("b", f_.b() != 0);
+    unused("one_way", f_.one_way());
+    if (f_.groups_size() == 0) C_.loc().fail(fault_path(i_, "groups"), "a partition needs at least one group");
+    std::vector<int> group(static_cast<std::size_t>(robots_), f_.groups_size());
+    for (int g = 0; g < f_.groups_size(); ++g)
+      for (int r : f_.groups(g).robots()) {
+        robot(r, "groups");
+        if (group[static_cast<std::size_t>(r)] != f_.groups_size())
+          C_.loc().fail(fault_path(i_, "groups"), "robot " + std::to_string(r) + " is in two groups");
+        group[static_cast<std::size_t>(r)] = g;
+      }
+    return group;
+  }
+  void heal() const {
+    unused("a", f_.a() != 0);
+    unused("b", f_.b() != 0);
+    unused("one_way", f_.one_way());
+    unused("groups", f_.groups_size() > 0);
+  }
+
+ private:
+  const scenario::Fault& f_;
+  const Check& C_;
+  int i_, robots_;
+  std::string because_;
+};
+
+RunConfig::Fault convert_fault(const scenario::Fault& f, const Check& C, int i, int robots, double duration_s) {
+  const Duration t = C.duration(fault_path(i, "t_s"), f.t_s(), 0, 1e9);
+  if (f.t_s() > duration_s)
+    C.loc().fail({fault_path(i, "t_s"), P({"duration_s"})},
+                 "at " + num(f.t_s()) + " s lies after the end of the run, duration_s = " + num(duration_s) + " s");
+  const FaultKind kind = fault_kind(f, C, i);
+  RunConfig::Fault F{f.t_s(), t, kind, f.a(), f.b(), f.one_way(), {}};
+  const FaultFields fields(f, C, i, robots);
+  switch (kind) {
+    case FaultKind::link_down:
+    case FaultKind::link_up: fields.link(F); break;
+    case FaultKind::node_crash:
+    case FaultKind::node_restart: fields.node(); break;
+    case FaultKind::partition: F.group = fields.partition(); break;
+    case FaultKind::heal: fields.heal(); break;
+  }
+  return F;
+}
+
+// The script in the order the engine runs it (by time, equal times in file order): a
+// crash of a robot that is down, a restart of one that is up (it would reset a running
+// controller), a link fault that changes nothing and a heal without a partition
+// contradict it. Each step is checked against the state the faults before it left.
+class FaultScript {
+ public:
+  FaultScript(const std::vector<RunConfig::Fault>& faults, const Check& C, int robots)
+      : faults_(faults), C_(C), crashed_by_(static_cast<std::size_t>(robots), -1) {}
+
+  void check() {
+    std::vector<int> order(faults_.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+    std::stable_sort(order.begin(), order.end(), [&](int x, int y) { return faults_[x].t < faults_[y].t; });
+    for (int i : order) {
+      switch (faults_[static_cast<std::size_t>(i)].kind) {
+        case FaultKind::node_crash: crash(i); break;
+        case FaultKind::node_restart: restart(i); break;
+        case FaultKind::link_down:
+        case FaultKind::link_up: link(i); break;
+        case FaultKind::partition: partition_ = i; break;
+        case FaultKind::heal: heal(i); break;
+      }
+    }
+  }
+
+ private:
+  const RunConfig::Fault& fault(int j) const { return faults_[static_cast<std::size_t>(j)]; }
+  std::string at(int i) const { return " at " + num(fault(i).t_s) + " s"; }
+  std::string by(int j) const { return "faults[" + std::to_string(j) + "] at " + num(fault(j).t_s) + " s"; }
+  // Blamed on a --set of fault i's kind, time or robots, or of the earlier fault j's.
+  [[noreturn]] void fail(int i, int j, const std::string& msg) const {
+    const int k = j >= 0 ? j : i;
+    C_.loc().fail({fault_path(i, "kind"), fault_path(i, "t_s"), fault_path(i, "a"), fault_path(i, "b"), fault_path(k, "t_s"),
+                   fault_path(k, "kind")},
+                  msg);
+  }
+  void crash(int i) {
+    const auto& F = fault(i);
+    int& c = crashed_by_[static_cast<std::size_t>(F.a)];
+    if (c >= 0) fail(i, c, "robot " + std::to_string(F.a) + " is already down" + at(i) + " (crashed by " + by(c) + ", not restarted since)");
+    c = i;
+  }
+  void restart(int i) {
+    const auto& F = fault(i);
+    int& c = crashed_by_[static_cast<std::size_t>(F.a)];
+    if (c < 0) {
+      const int next = next_crash_after(i);  // moved there by a --set?
+      fail(i, next, "robot " + std::to_string(F.a) + " is not down" + at(i) + " (no node_crash of it before" +
+                        (next >= 0 ? "; " + by(next) + " comes after" : "") + "): a restart would reset a running controller");
+    }
+    c = -1;
+  }
+  // The first node_crash of fault i's robot after fault i, or -1.
+  int next_crash_after(int i) const {
+    const auto& F = fault(i);
+    int next = -1;
+    for (std::size_t j = 0; j < faults_.size(); ++j) {
+      const auto& G = faults_[j];
+      if (G.kind == FaultKind::node_crash && G.a == F.a && G.t > F.t && (next < 0 || G.t < fault(next).t)) next = static_cast<int>(j);
+    }
+    return next;
+  }
+  void link(int i) {
+    const auto& F = fault(i);
+    std::vector<std::pair<int, int>> dirs{{F.a, F.b}};
+    if (!F.one_way) dirs.emplace_back(F.b, F.a);
+    const bool down = F.kind == FaultKind::link_down;
+    bool changes = false;
+    for (const auto& d : dirs) changes |= down != link_down_by_.contains(d);
+    if (!changes) {
+      const auto it = link_down_by_.find(dirs.front());
+      const int last = it == link_down_by_.end() ? -1 : it->second;  // its link_down (blamed too)
+      fail(i, last, "the link " + std::to_string(F.a) + (F.one_way ? " -> " : " - ") + std::to_string(F.b) + " is " +
+                        (down ? "already down" + at(i) + " (" + by(last) + ")" : "not down" + at(i) + " (no link_down of it before, or up again)") +
+                        ": the fault changes nothing");
+    }
+    for (const auto& d : dirs)
+      if (down) link_down_by_.emplace(d, i);
+      else link_down_by_.erase(d);
+  }
+  void heal(int i) {
+    if (partition_ < 0) fail(i, -1, "there is no partition to heal" + at(i) + " (no partition fault before, or healed already)");
+    partition_ = -1;
+  }
+
+  const std::vector<RunConfig::Fault>& faults_;
+  const Check& C_;
+  std::vector<int> crashed_by_;                     // the crash a robot is down by, or -1
+  std::map<std::pair<int, int>, int> link_down_by_;  // a direction a -> b that is down: its link_down
+  int partition_ = -1;                              // the partition in force
+};
+
+}  // namespace
+
 void convert_faults(const scenario::Scenario& sc, const Check& C, const Limits& lim, RunConfig& rc) {
   const int nr = static_cast<int>(rc.start.size());
   (void)C.count(P({"faults"}), sc.faults_size(), 0, lim.faults, "faults", true);
-  for (int i = 0; i < sc.faults_size(); ++i) {
-    const auto& f = sc.faults(i);
-    auto fp = [&](const char* field) { return Path{{"faults", i}, {field, -1}}; };
-    const Duration t = C.duration(fp("t_s"), f.t_s(), 0, 1e9);
-    if (f.t_s() > rc.duration_s)
-      C.loc().fail({fp("t_s"), P({"duration_s"})}, "at " + num(f.t_s()) + " s lies after the end of the run, duration_s = " + num(rc.duration_s) + " s");
-    const FaultKind kind = [&] {
-      if (f.kind().empty()) C.loc().fail(fp("kind"), "missing (one of link_down, link_up, node_crash, node_restart, partition, heal)");
-      return choose<FaultKind>(C, fp("kind"), f.kind(),
-                               {{"link_down", FaultKind::link_down}, {"link_up", FaultKind::link_up}, {"node_crash", FaultKind::node_crash},
-                                {"node_restart", FaultKind::node_restart}, {"partition", FaultKind::partition}, {"heal", FaultKind::heal}});
-    }();
-    RunConfig::Fault F{f.t_s(), t, kind, f.a(), f.b(), f.one_way(), {}};
-    const std::string because = "by a " + f.kind() + " fault";
-    auto unused = [&](const char* field, bool nonzero) { C.unused(fp(field), nonzero || C.loc().written(fp(field)), because, ""); };
-    auto robot = [&](int r, const char* field) {
-      if (r < 0 || r >= nr) C.loc().fail(fp(field), "robot " + std::to_string(r) + " does not exist (robots 0.." + std::to_string(nr - 1) + ")");
-    };
-    switch (kind) {
-      case FaultKind::link_down:
-      case FaultKind::link_up:
-        unused("groups", f.groups_size() > 0);
-        robot(F.a, "a");
-        robot(F.b, "b");
-        if (F.a == F.b) C.loc().fail(fp("b"), "a link joins two different robots");
-        break;
-      case FaultKind::node_crash:
-      case FaultKind::node_restart:
-        unused("b", f.b() != 0);
-        unused("one_way", f.one_way());
-        unused("groups", f.groups_size() > 0);
-        robot(F.a, "a");
-        break;
-      case FaultKind::partition:
-        unused("a", f.a() != 0);
-        unused("b", f.b() != 0);
-        unused("one_way", f.one_way());
-        if (f.groups_size() == 0) C.loc().fail(fp("groups"), "a partition needs at least one group");
-        F.group.assign(static_cast<std::size_t>(nr), f.groups_size());  // unlisted robots: one more group
-        for (int g = 0; g < f.groups_size(); ++g)
-          for (int r : f.groups(g).robots()) {
-            robot(r, "groups");
-            if (F.group[static_cast<std::size_t>(r)] != f.groups_size()) C.loc().fail(fp("groups"), "robot " + std::to_string(r) + " is in two groups");
-            F.group[static_cast<std::size_t>(r)] = g;
-          }
-        break;
-      case FaultKind::heal:
-        unused("a", f.a() != 0);
-        unused("b", f.b() != 0);
-        unused("one_way", f.one_way());
-        unused("groups", f.groups_size() > 0);
-        break;
-    }
-    rc.faults.push_back(F);
-  }
-  // The script in the order the engine runs it (by time, equal times in file order): a
-  // crash of a robot that is down, a restart of one that is up (it would reset a running
-  // controller) and a heal without a partition contradict it.
-  std::vector<int> order(rc.faults.size());
-  for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
-  std::stable_sort(order.begin(), order.end(), [&](int x, int y) { return rc.faults[x].t < rc.faults[y].t; });
-  std::vector<int> crashed_by(static_cast<std::size_t>(nr), -1);  // the crash a robot is down by, or -1
-  std::map<std::pair<int, int>, int> link_down_by;                   // a direction a -> b that is down: its link_down
-  int partition = -1;                                                // the partition in force
-  for (int i : order) {
-    const auto& F = rc.faults[static_cast<std::size_t>(i)];
-    auto fp = [](int j, const char* field) { return Path{{"faults", j}, {field, -1}}; };
-    const std::string at = " at " + num(F.t_s) + " s";
-    auto by = [&](int j) { return "faults[" + std::to_string(j) + "] at " + num(rc.faults[static_cast<std::size_t>(j)].t_s) + " s"; };
-    // Blamed on a --set of this fault's kind, time or robot, or of the earlier fault's.
-    auto fail = [&](int j, const std::string& msg) {
-      const int k = j >= 0 ? j : i;
-      C.loc().fail({fp(i, "kind"), fp(i, "t_s"), fp(i, "a"), fp(i, "b"), fp(k, "t_s"), fp(k, "kind")}, msg);
-    };
-    switch (F.kind) {
-      case FaultKind::node_crash: {
-        int& c = crashed_by[static_cast<std::size_t>(F.a)];
-        if (c >= 0) fail(c, "robot " + std::to_string(F.a) + " is already down" + at + " (crashed by " + by(c) + ", not restarted since)");
-        c = i;
-        break;
-      }
-      case FaultKind::node_restart: {
-        int& c = crashed_by[static_cast<std::size_t>(F.a)];
-        if (c < 0) {
-          int next = -1;  // the robot's first crash after the restart, if any: moved there by a --set?
-          for (std::size_t j = 0; j < rc.faults.size(); ++j) {
-            const auto& G = rc.faults[j];
-            if (G.kind == FaultKind::node_crash && G.a == F.a && G.t > F.t && (next < 0 || G.t < rc.faults[static_cast<std::size_t>(next)].t))
-              next = static_cast<int>(j);
-          }
-          fail(next, "robot " + std::to_string(F.a) + " is not down" + at + " (no node_crash of it before" +
-                         (next >= 0 ? "; " + by(next) + " comes after" : "") + "): a restart would reset a running controller");
-        }
-        c = -1;
-        break;
-      }
-      case FaultKind::link_down:
-      case FaultKind::link_up: {
-        std::vector<std::pair<int, int>> dirs{{F.a, F.b}};
-        if (!F.one_way) dirs.emplace_back(F.b, F.a);
-        const bool down = F.kind == FaultKind::link_down;
-        bool changes = false;
-        for (const auto& d : dirs) changes |= down != link_down_by.contains(d);
-        if (!changes) {
-          const auto it = link_down_by.find(dirs.front());
-          const int last = it == link_down_by.end() ? -1 : it->second;  // its link_down (blamed too)
-          fail(last, "the link " + std::to_string(F.a) + (F.one_way ? " -> " : " - ") + std::to_string(F.b) + " is " +
-                         (down ? "already down" + at + " (" + by(last) + ")" : "not down" + at + " (no link_down of it before, or up again)") +
-                         ": the fault changes nothing");
-        }
-        for (const auto& d : dirs)
-          if (down) link_down_by.emplace(d, i);
-          else link_down_by.erase(d);
-        break;
-      }
-      case FaultKind::partition: partition = i; break;
-      case FaultKind::heal:
-        if (partition < 0) fail(-1, "there is no partition to heal" + at + " (no partition fault before, or healed already)");
-        partition = -1;
-        break;
-    }
-  }
+  for (int i = 0; i < sc.faults_size(); ++i) rc.faults.push_back(convert_fault(sc.faults(i), C, i, nr, rc.duration_s));
+  FaultScript(rc.faults, C, nr).check();
 }
 
 void collect_warnings(const scenario::Scenario& sc, const Check& C, RunConfig& rc) {
