@@ -86,6 +86,9 @@ void Robot::begin_cycle(int c) {
 Task<Robot::CycleOutcome> Robot::iterate(int c, Time t_end) {
   CycleOutcome out;
   std::string_view ran_out = trace::cycle_end::window_beacon;  // which phase reached t_end
+  const bool stopping = cfg_.stop.enabled();
+  bool converged = false;  // stopping: the residuals of the last iteration completed met the tolerance
+  bool stopped = false;    // stopping: this robot ended the cycle's iterations before n_max
   for (int k = 0; k < cfg_.n_max && sim_.now() < t_end && cycle_live_; ++k) {
     // The solve is offloaded: it runs with the other robots' solves of this instant, once
     // the instant has no other event, on the run's threads (docs/DETERMINISM.md,
@@ -95,11 +98,11 @@ Task<Robot::CycleOutcome> Robot::iterate(int c, Time t_end) {
     double wall = 0;
     Encoded update;
     co_await sim_.offload(
-        [this, &sr, &wall, &update, k] {
+        [this, &sr, &wall, &update, k, converged] {
           const auto w0 = std::chrono::steady_clock::now();
           sr = ctl_->solve();
           wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
-          update = tx_->update(cycle_, static_cast<std::uint32_t>(k), ctl_->update_entries());
+          update = tx_->update(cycle_, static_cast<std::uint32_t>(k), ctl_->update_entries(), converged);
         },
         ctl_->solver_thread_safe() ? Simulation::On::any_thread : Simulation::On::engine_thread);
     stats_.solve_wall_s.push_back(static_cast<float>(wall));
@@ -114,25 +117,35 @@ Task<Robot::CycleOutcome> Robot::iterate(int c, Time t_end) {
     co_await exchange_updates(uk, t_end, std::move(update));
     if (!cycle_live_) break;
     const bool updates_ran_out = sim_.now() >= t_end;
-    co_await exchange_z(uk, t_end);
+    // Stopping on residuals: the last iteration if this robot's residuals of k - 1 and
+    // every neighbour's met the tolerance (and iterations remain to be saved).
+    stopped = stopping && converged && k + 1 < cfg_.n_max && cycles_.all_converged(cycle_, uk);
+    co_await exchange_z(uk, t_end, stopped);
     if (!cycle_live_) break;
     if (sim_.now() >= t_end) ran_out = updates_ran_out ? trace::cycle_end::window_update : trace::cycle_end::window_z;
     out.residuals = ctl_->update_duals();
+    if (stopping) converged = below(out.residuals, ctl_->tolerances());
     ++out.iterations;
     emit(trace::AdmmIter{.robot = id_, .cycle = c, .iteration = k, .solver_iterations = sr.iterations,
                          .primal_residual = out.residuals.primal, .dual_residual = out.residuals.dual, .cost = sr.cost,
                          .status = static_cast<std::int64_t>(sr.status), .solve_time_s = wall});
+    if (stopped) break;
   }
   // n_max reached counts as n_max even if the last iteration ended at t_end; a live cycle
   // whose window closed after its end in real time (note_if_late) counts as that window's.
   const std::string_view reason = !cycle_live_                    ? trace::cycle_end::crashed
                                   : !late_.empty()                ? late_
                                   : out.iterations >= cfg_.n_max ? trace::cycle_end::n_max
+                                  : stopped                       ? trace::cycle_end::converged
                                                                   : ran_out;
   if (!late_.empty() && cycle_live_) ++stats_.cycles_late;
   if (reason == trace::cycle_end::crashed) ++stats_.cycles_crashed;
   else if (reason == trace::cycle_end::n_max) ++stats_.cycles_n_max;
   else if (reason == trace::cycle_end::solve_overrun) ++stats_.solve_overruns;
+  else if (reason == trace::cycle_end::converged) {
+    ++stats_.cycles_converged;
+    stats_.iterations_skipped += static_cast<std::uint64_t>(cfg_.n_max - out.iterations);
+  }
   else ++stats_.windows_exhausted;
   // Every cycle that began counts, a crashed one too (its iterations completed before the
   // crash are in the log's admm rows and robot_cycles): not only those that applied theta.
@@ -151,10 +164,11 @@ Task<void> Robot::exchange_updates(std::uint32_t k, Time t_end, Encoded update) 
   note_if_late(trace::cycle_end::window_update, t_end);
 }
 
-// Computes z_i from the updates received, broadcasts it, and takes the neighbours' z of
-// iteration k as they arrive (until the z window passed, or t_end).
-Task<void> Robot::exchange_z(std::uint32_t k, Time t_end) {
-  transmit(tx_->consensus(cycle_, k, ctl_->compute_z(contributions(k))));
+// Computes z_i from the updates received, broadcasts it (flagged `last` if it is this
+// robot's last message of the cycle), and takes the neighbours' z of iteration k as they
+// arrive (until the z window passed, or t_end).
+Task<void> Robot::exchange_z(std::uint32_t k, Time t_end, bool last) {
+  transmit(tx_->consensus(cycle_, k, ctl_->compute_z(contributions(k)), last));
   co_await collect_until(std::min(sim_.now() + timing_.z_window, t_end),
                          [&] { return cycles_.have_all_z(cycle_, k); });
   note_if_late(trace::cycle_end::window_z, t_end);

@@ -29,6 +29,7 @@ void Inbox::Box::reset(std::uint32_t c) {
   beacons.clear();
   updates.clear();
   zs.clear();
+  stops.clear();
   n_update.clear();
   n_z.clear();
 }
@@ -91,15 +92,23 @@ void Inbox::absorb(const InboxMessage& m) {
       put(b.beacons, NeighbourInfo{m.sender, m.a, m.b}, [](const NeighbourInfo& x, const NeighbourInfo& y) { return x.id < y.id; });
       break;
     case InboxMessage::Kind::update:
-      if (put(b.updates, Update{m.sender, m.iteration, m.about_me, m.a, m.b}, by_sender_iteration<Update>) && counting &&
+      if (put(b.updates, Update{m.sender, m.iteration, m.about_me, m.a, m.b, m.flag}, by_sender_iteration<Update>) && counting &&
           in_xi(m.sender))
         count(b.n_update, m.iteration);
       break;
     case InboxMessage::Kind::consensus:
       if (put(b.zs, Z{m.sender, m.iteration, m.a}, by_sender_iteration<Z>) && counting && in_xi(m.sender))
         count(b.n_z, m.iteration);
+      if (m.flag)
+        put(b.stops, Stop{m.sender, m.iteration}, [](const Stop& x, const Stop& y) { return x.sender < y.sender; });
       break;
   }
+}
+
+const Inbox::Update* Inbox::find_update(const Box& b, int j, std::uint32_t k) const {
+  const Update key{j, k, false, Vec2::Zero(), Vec2::Zero()};
+  const auto it = std::lower_bound(b.updates.begin(), b.updates.end(), key, by_sender_iteration<Update>);
+  return it != b.updates.end() && it->sender == j && it->iteration == k ? &*it : nullptr;
 }
 
 const Vec2* Inbox::z(std::uint32_t c, int j, std::uint32_t k) {

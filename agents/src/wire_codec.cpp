@@ -90,21 +90,25 @@ Encoded WireEncoder::beacon(std::uint32_t cycle, const Vec2& x, const Vec2& thet
   return encode(b);
 }
 
-Encoded WireEncoder::update(std::uint32_t cycle, std::uint32_t k, const std::vector<UpdateEntry>& entries) {
+Encoded WireEncoder::update(std::uint32_t cycle, std::uint32_t k, const std::vector<UpdateEntry>& entries, bool converged) {
   wire::Envelope& up = update_;
   up.set_kind(wire::Envelope::UPDATE);
   up.set_cycle(cycle);
   up.set_iteration(k);
   put_entries(up, entries);
+  // An update without entries has no body (put_entries); its flag needs one. Never so
+  // with stopping off, whose bytes stay those of before.
+  if (converged || up.has_update()) up.mutable_update()->set_converged(converged);
   return encode(up);
 }
 
-Encoded WireEncoder::consensus(std::uint32_t cycle, std::uint32_t k, const Vec2& z) {
+Encoded WireEncoder::consensus(std::uint32_t cycle, std::uint32_t k, const Vec2& z, bool last) {
   wire::Envelope& ze = consensus_;
   ze.set_kind(wire::Envelope::CONSENSUS);
   ze.set_cycle(cycle);
   ze.set_iteration(k);
   put(ze.mutable_consensus()->mutable_z(), z);
+  ze.mutable_consensus()->set_last(last);
   return encode(ze);
 }
 
@@ -129,6 +133,7 @@ bool wire_decode(const std::string& bytes, int src, const WireLimits& lim, Inbox
       break;
     case wire::Envelope::UPDATE:
       m.kind = InboxMessage::Kind::update;
+      m.flag = env.update().converged();
       for (const auto& e : env.update().entries())
         if (e.about() == static_cast<std::uint32_t>(lim.self)) {
           m.about_me = true;
@@ -139,6 +144,7 @@ bool wire_decode(const std::string& bytes, int src, const WireLimits& lim, Inbox
     default:  // CONSENSUS: wire_well_formed admits no other kind
       m.kind = InboxMessage::Kind::consensus;
       m.a = get(env.consensus().z());
+      m.flag = env.consensus().last();
       break;
   }
   return true;

@@ -32,8 +32,9 @@ class WireEncoder {
  public:
   WireEncoder(std::uint32_t schema_version, int sender) : schema_(schema_version), sender_(sender) {}
   Encoded beacon(std::uint32_t cycle, const Vec2& x, const Vec2& theta);
-  Encoded update(std::uint32_t cycle, std::uint32_t k, const std::vector<UpdateEntry>& entries);
-  Encoded consensus(std::uint32_t cycle, std::uint32_t k, const Vec2& z);
+  // `converged` and `last`: stopping on residuals (wire.proto); false adds no byte.
+  Encoded update(std::uint32_t cycle, std::uint32_t k, const std::vector<UpdateEntry>& entries, bool converged = false);
+  Encoded consensus(std::uint32_t cycle, std::uint32_t k, const Vec2& z, bool last = false);
 
  private:
   Encoded encode(wire::Envelope& env);

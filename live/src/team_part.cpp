@@ -87,13 +87,15 @@ void read_stats(const Part& p, agents::RobotStats& st) {
   st.stale_messages = counts[1];
   st.decode_errors = counts[2];
   st.future_messages = counts[3];
-  const auto ends = p.u("cycle_ends");  // n_max solve_overrun window_exhausted crashed late
-  if (ends.size() != 5) throw std::runtime_error(p.path() + ": cycle_ends needs 5 values");
+  const auto ends = p.u("cycle_ends");  // n_max solve_overrun window_exhausted crashed late converged iterations_skipped
+  if (ends.size() != 7) throw std::runtime_error(p.path() + ": cycle_ends needs 7 values");
   st.cycles_n_max = ends[0];
   st.solve_overruns = ends[1];
   st.windows_exhausted = ends[2];
   st.cycles_crashed = ends[3];
   st.cycles_late = ends[4];
+  st.cycles_converged = ends[5];
+  st.iterations_skipped = ends[6];
   const auto pr = p.d("primal"), du = p.d("dual");
   for (std::size_t i = 0; i < pr.size() && i < du.size(); ++i) st.final_residuals.push_back({pr[i], du[i]});
   for (auto n : p.u("iterations")) st.iterations_completed.push_back(static_cast<int>(n));
@@ -156,7 +158,7 @@ void write_part(const std::string& path, const LiveResult& r) {
   s += "robot_counts " + std::to_string(st.solve_failures) + " " + u64(st.stale_messages) + " " + u64(st.decode_errors) + " " +
        u64(st.future_messages) + "\n";
   s += "cycle_ends " + u64(st.cycles_n_max) + " " + u64(st.solve_overruns) + " " + u64(st.windows_exhausted) + " " +
-       u64(st.cycles_crashed) + " " + u64(st.cycles_late) + "\n";
+       u64(st.cycles_crashed) + " " + u64(st.cycles_late) + " " + u64(st.cycles_converged) + " " + u64(st.iterations_skipped) + "\n";
   s += line("primal", st.final_residuals.begin(), st.final_residuals.end(), [](const auto& x) { return num(x.primal); });
   s += line("dual", st.final_residuals.begin(), st.final_residuals.end(), [](const auto& x) { return num(x.dual); });
   s += line("iterations", st.iterations_completed.begin(), st.iterations_completed.end(), u64);

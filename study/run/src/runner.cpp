@@ -106,7 +106,9 @@ void gather_robot_stats(RunResult& res, const std::vector<const agents::RobotSta
     res.solve_failures += static_cast<std::uint64_t>(st->solve_failures);
     res.stale_messages += st->stale_messages;
     res.future_messages += st->future_messages;
-    res.robot_cycle_ends.push_back({st->cycles_n_max, st->solve_overruns, st->windows_exhausted, st->cycles_crashed});
+    res.robot_cycle_ends.push_back({st->cycles_n_max, st->solve_overruns, st->windows_exhausted, st->cycles_crashed, st->cycles_converged});
+    res.cycle_ends.converged += st->cycles_converged;
+    res.iterations_skipped += st->iterations_skipped;
     res.cycle_ends.n_max += st->cycles_n_max;
     res.cycle_ends.solve_overrun += st->solve_overruns;
     res.cycle_ends.window_exhausted += st->windows_exhausted;
@@ -184,6 +186,8 @@ void gather_run(RunResult& res, const Simulation& sim, const FingerprintSink& fp
   res.trace_records = fp.records();
   res.warnings = rc.warnings;
   res.fingerprint = fp.hex();
+  res.n_max = rc.controller.n_max;
+  res.stopping = rc.controller.stop.enabled();
   res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
 }
 

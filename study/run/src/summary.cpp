@@ -50,6 +50,7 @@ void set_cycle_ends(summary::CycleEnds& out, const RunResult::CycleEnds& e) {
   out.set_solve_overrun(e.solve_overrun);
   out.set_window_exhausted(e.window_exhausted);
   out.set_crashed(e.crashed);
+  out.set_converged(e.converged);
 }
 
 }  // namespace
@@ -76,6 +77,9 @@ summary::Summary to_summary(const RunResult& r) {
   set_stat(*s.mutable_admm()->mutable_primal_residual(), r.primal);
   set_stat(*s.mutable_admm()->mutable_dual_residual(), r.dual);
   s.mutable_admm()->set_iterations_per_cycle_mean(r.iterations_mean);
+  s.mutable_admm()->set_iterations_skipped(r.iterations_skipped);
+  s.mutable_admm()->set_messages_not_sent(r.messages_not_sent());
+  s.mutable_admm()->set_n_max(static_cast<std::uint32_t>(std::max(r.n_max, 0)));
   summary::Solves& sv = *s.mutable_solves();
   sv.set_count(r.solves);
   sv.set_mean_s(r.solve_s.mean);
@@ -285,7 +289,16 @@ std::string summary_text(const RunResult& r) {
                 static_cast<unsigned long long>(r.solves), r.solve_s.mean * 1e6, r.solve_s.p99 * 1e6, r.solve_s.max * 1e6,
                 static_cast<unsigned long long>(r.solve_failures), static_cast<unsigned long long>(r.events),
                 r.fingerprint.c_str());
-  return b + channel_text(r);
+  std::string stop;
+  if (r.stopping) {
+    char sb[256];
+    std::snprintf(sb, sizeof sb,
+                  "  stopping      %llu robot-cycles stopped on residuals before n_max = %d: %llu iterations, %llu messages not sent\n",
+                  static_cast<unsigned long long>(r.cycle_ends.converged), r.n_max,
+                  static_cast<unsigned long long>(r.iterations_skipped), static_cast<unsigned long long>(r.messages_not_sent()));
+    stop = sb;
+  }
+  return b + stop + channel_text(r);
 }
 
 }  // namespace dmpc::study

@@ -294,6 +294,12 @@ void convert_solver(const scenario::Scenario& sc, const Check& C, const Limits& 
         static_cast<int>(C.count(P({"solver", "max_iterations"}), sc.solver().max_iterations(), 1, 1e6, "iterations", false));
   rc.controller.n_max =
       sc.admm().has_n_max() ? static_cast<int>(C.count(P({"admm", "n_max"}), sc.admm().n_max(), 1, lim.n_max, "iterations", true)) : 5;
+  // Stopping on residuals (docs/ADMM.md): on if either tolerance is given.
+  auto& stop = rc.controller.stop;
+  stop.on = sc.admm().has_eps_abs() || sc.admm().has_eps_rel();
+  if (sc.admm().has_eps_abs()) stop.eps_abs = C.real(P({"admm", "eps_abs"}), sc.admm().eps_abs(), 0, kMaxParam, "m/s");
+  if (sc.admm().has_eps_rel())
+    stop.eps_rel = C.real(P({"admm", "eps_rel"}), sc.admm().eps_rel(), 0, 1, "(a relative tolerance)", Check::closed, Check::open);
 }
 
 void convert_timing(const scenario::Timing& t, const Check& C, const Limits& lim, RunConfig& rc) {

@@ -89,4 +89,22 @@ inline void y_update(AdmmPair& p, double rho) { p.y += rho * (p.theta - p.z); }
 // Residuals over the pairs after step 12.
 Residuals residuals(const PairMap& pairs, double rho);
 
+// Stopping on residuals (Boyd et al. 2011, 3.3.1, over robot i's pairs; docs/ADMM.md):
+// with p = 2 |P_i| (the components of theta_i, z_i and y_i, the stacked (theta_ij)_j,
+// (z_j)_j and (y_ij)_j),
+//   eps_pri  = sqrt(p) eps_abs + eps_rel max(|theta_i|, |z_i|)
+//   eps_dual = sqrt(p) eps_abs + eps_rel |y_i|
+// Off unless `on` (the scenario sets admm.eps_abs or eps_rel). On with both 0, the
+// test below never passes: the run is that of stopping off (a test checks it).
+struct StopTolerance {
+  bool on = false;
+  double eps_abs = 0;
+  double eps_rel = 0;
+  bool enabled() const { return on; }
+};
+// eps_pri and eps_dual of `pairs` (after step 12: the y they hold are y^{k+1}).
+Residuals tolerances(const PairMap& pairs, const StopTolerance& tol);
+// Whether `r` is strictly below `eps` in both parts (strictly: a tolerance of 0 never stops).
+inline bool below(const Residuals& r, const Residuals& eps) { return r.primal < eps.primal && r.dual < eps.dual; }
+
 }  // namespace dmpc::agents

@@ -27,6 +27,7 @@ struct ControllerConfig {
   int n_max = 5;
   ApplyRule apply = ApplyRule::theta_self;
   bool reset_duals_each_cycle = false;  // if true, every cycle starts with y = 0
+  StopTolerance stop;                   // stopping on residuals (networked robots only); off by default
 };
 
 // A neighbour as known from its state beacon (step 6).
@@ -68,6 +69,8 @@ class RobotController {
   void set_neighbour_z(int j, const Vec2& z);
   // Step 12, and the residuals.
   Residuals update_duals();
+  // After update_duals: eps_pri and eps_dual of the stopping rule (cfg.stop).
+  Residuals tolerances() const { return agents::tolerances(pairs_, cfg_.stop); }
 
   Vec2 applied_theta() const;
   const Vec2& theta_self() const { return pairs_.at(id_).theta; }

@@ -12,6 +12,7 @@
 // have_all_* is O(1): once the neighbour set Xi of a cycle is known (set_neighbours), each
 // cycle counts, per iteration, the neighbours in Xi whose update (or z) it holds. A cycle
 // counted against an earlier Xi is recounted on its first query.
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -25,6 +26,7 @@ struct InboxMessage {
   enum class Kind : std::uint8_t { beacon, update, consensus };
   Kind kind = Kind::beacon;
   bool about_me = false;  // update: it has an entry about the receiving robot
+  bool flag = false;      // update: `converged`; consensus: `last` (stopping on residuals, wire.proto)
   int sender = -1;
   std::uint32_t cycle = 0, iteration = 0;
   Vec2 a = Vec2::Zero();  // beacon: x_j(t0); update: theta of the entry about the receiver; consensus: z_j
@@ -43,9 +45,25 @@ class Inbox {
 
   // The beacons of cycle c, ascending by sender (the last received per sender).
   const std::vector<NeighbourInfo>& beacons(std::uint32_t c) { return box(c).beacons; }
-  // Whether every robot of Xi has sent its update (its z) of iteration k of cycle c.
-  bool have_all_updates(std::uint32_t c, std::uint32_t k) { return counted(c).n_update_at(k) == xi_.size(); }
-  bool have_all_z(std::uint32_t c, std::uint32_t k) { return counted(c).n_z_at(k) == xi_.size(); }
+  // Whether every robot of Xi has sent its update (its z) of iteration k of cycle c, or
+  // has ended the cycle's iterations before k (its last z said so: stopping on residuals).
+  bool have_all_updates(std::uint32_t c, std::uint32_t k) {
+    Box& b = counted(c);
+    return b.stops.empty() ? b.n_update_at(k) == xi_.size() : all_of_xi(b, k, [&](int j) { return find_update(b, j, k) != nullptr; });
+  }
+  bool have_all_z(std::uint32_t c, std::uint32_t k) {
+    Box& b = counted(c);
+    return b.stops.empty() ? b.n_z_at(k) == xi_.size() : all_of_xi(b, k, [&](int j) { return z(c, j, k) != nullptr; });
+  }
+  // Whether every robot of Xi sent its update of iteration k flagged converged, or ended
+  // the cycle's iterations before k.
+  bool all_converged(std::uint32_t c, std::uint32_t k) {
+    Box& b = box(c);
+    return all_of_xi(b, k, [&](int j) {
+      const Update* u = find_update(b, j, k);
+      return u && u->converged;
+    });
+  }
   // z_j of iteration k of cycle c, or nullptr.
   const Vec2* z(std::uint32_t c, int j, std::uint32_t k);
   // Per sender (ascending), its latest update of cycle c with iteration <= k, if that update
@@ -60,6 +78,11 @@ class Inbox {
     std::uint32_t iteration;
     bool about_me;
     Vec2 theta, y;
+    bool converged = false;
+  };
+  struct Stop {  // a sender's last iteration of the cycle (its z flagged last)
+    int sender;
+    std::uint32_t iteration;
   };
   struct Z {
     int sender;
@@ -72,6 +95,7 @@ class Inbox {
     std::vector<NeighbourInfo> beacons;  // ascending by id
     std::vector<Update> updates;         // ascending by (sender, iteration)
     std::vector<Z> zs;                   // ascending by (sender, iteration)
+    std::vector<Stop> stops;             // ascending by sender; empty unless stopping on residuals
     std::vector<std::uint32_t> n_update, n_z;  // per iteration: senders in Xi held
     std::size_t n_update_at(std::uint32_t k) const { return k < n_update.size() ? n_update[k] : 0; }
     std::size_t n_z_at(std::uint32_t k) const { return k < n_z.size() ? n_z[k] : 0; }
@@ -80,6 +104,17 @@ class Inbox {
   Box& box(std::uint32_t c);
   Box& counted(std::uint32_t c);
   bool in_xi(int j) const;
+  const Update* find_update(const Box& b, int j, std::uint32_t k) const;
+  // Whether every j of Xi has ended the cycle's iterations before k or satisfies has(j).
+  template <class Has>
+  bool all_of_xi(const Box& b, std::uint32_t k, Has has) const {
+    for (int j : xi_) {
+      const auto it = std::lower_bound(b.stops.begin(), b.stops.end(), j, [](const Stop& s, int x) { return s.sender < x; });
+      if (it != b.stops.end() && it->sender == j && it->iteration < k) continue;
+      if (!has(j)) return false;
+    }
+    return true;
+  }
   static void count(std::vector<std::uint32_t>& n, std::uint32_t k);
 
   std::vector<Box> boxes_;  // the kept cycles, few (unordered: looked up by cycle)

@@ -82,6 +82,9 @@ struct RobotStats {
   // How its cycles' iterations ended (the cycle.end reasons): n_max, a solve overran the
   // cycle, a waiting window (beacon, update or z) reached the cycle's end, it crashed.
   std::uint64_t cycles_n_max = 0, solve_overruns = 0, windows_exhausted = 0, cycles_crashed = 0;
+  // Stopping on residuals (docs/ADMM.md): cycles that ended converged before n_max, and
+  // the iterations they did not run (n_max minus those completed).
+  std::uint64_t cycles_converged = 0, iterations_skipped = 0;
   // Live only (set_real_clock): cycles in which a waiting window closed when the real
   // clock had passed the cycle's end, counted in windows_exhausted too. In virtual time
   // such a cycle may reach n_max, but the loop ran it late: the messages that arrived in
@@ -147,7 +150,7 @@ class Robot final : public netsim::Receiver {
   void begin_cycle(int c);
   Task<CycleOutcome> iterate(int c, Time t_end);
   Task<void> exchange_updates(std::uint32_t k, Time t_end, Encoded update);
-  Task<void> exchange_z(std::uint32_t k, Time t_end);
+  Task<void> exchange_z(std::uint32_t k, Time t_end, bool last);
   const std::vector<Contribution>& contributions(std::uint32_t k);
   void apply(int c, const CycleOutcome& out);
   // After a window of the phase `reason` closed: notes the cycle late if the real clock is past t_end.

@@ -191,7 +191,9 @@ inline constexpr std::string_view window_update = "window_exhausted_update";  //
 inline constexpr std::string_view window_z = "window_exhausted_z";            // the wait for z values reached the end
 inline constexpr std::string_view window_beacon = "window_exhausted_beacon";  // the beacon window did: no iteration began
 inline constexpr std::string_view crashed = "crashed";                   // it crashed (no theta is applied)
-inline constexpr std::array<std::string_view, 6> kReasons{n_max, solve_overrun, window_update, window_z, window_beacon, crashed};
+inline constexpr std::string_view converged = "converged";  // stopped on residuals before n_max (docs/ADMM.md)
+inline constexpr std::array<std::string_view, 7> kReasons{n_max, solve_overrun, window_update, window_z, window_beacon, crashed,
+                                                          converged};
 }  // namespace cycle_end
 
 struct CycleEnd {

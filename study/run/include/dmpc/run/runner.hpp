@@ -37,10 +37,17 @@ struct RunResult {
   std::uint64_t future_messages = 0;  // dropped by a robot's bounded inbox (msg.future)
   // How cycles' iterations ended (cycle.end), per robot in robot order and summed.
   struct CycleEnds {
-    std::uint64_t n_max = 0, solve_overrun = 0, window_exhausted = 0, crashed = 0;
+    std::uint64_t n_max = 0, solve_overrun = 0, window_exhausted = 0, crashed = 0, converged = 0;
   };
   std::vector<CycleEnds> robot_cycle_ends;
   CycleEnds cycle_ends;
+  // ADMM: n_max, and stopping on residuals (docs/ADMM.md): whether it was on, the
+  // iterations that the cycles which ended converged did not run, and so the messages
+  // (an update and a z per iteration) not sent.
+  int n_max = 0;
+  bool stopping = false;
+  std::uint64_t iterations_skipped = 0;
+  std::uint64_t messages_not_sent() const { return 2 * iterations_skipped; }
   std::uint64_t events = 0;
   std::uint64_t trace_records = 0;
   std::uint64_t imposed_fates = 0;  // decisions taken from a recorded network
