@@ -14,7 +14,7 @@ target_include_directories(dmpc_scenario PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/scen
 target_link_libraries(dmpc_scenario PUBLIC dmpc::agents dmpc::netsim dmpc::proto dmpc::core)
 dmpc_warnings(dmpc_scenario)
 
-add_library(dmpc_run run/src/runner.cpp run/src/wiring.cpp run/src/summary.cpp run/src/summary_channel.cpp run/src/progress.cpp run/src/csv.cpp)
+add_library(dmpc_run run/src/runner.cpp run/src/wiring.cpp run/src/summary.cpp run/src/summary_channel.cpp run/src/diagnostics.cpp run/src/progress.cpp run/src/csv.cpp)
 add_library(dmpc::run ALIAS dmpc_run)
 target_include_directories(dmpc_run PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/run/include)
 target_link_libraries(dmpc_run PUBLIC dmpc::scenario dmpc::agents dmpc::netsim dmpc::proto dmpc::core)

@@ -187,7 +187,7 @@ py::object run(const py::handle& scenario_obj, const py::handle& seed_obj, const
   Result r;
   r.summary = message_to_dict(sum);
   r.fingerprint = res.fingerprint;
-  r.warnings = text_list(rc->warnings);
+  r.warnings = text_list(res.warnings);  // the scenario's, then the run's diagnostics (docs/ADMM.md)
   if (log) r.log = Log{db, "finished", level_name};
   return py::cast(std::move(r));
 }
@@ -208,7 +208,7 @@ void bind_run(py::module_& m) {
                     "64-bit integers (the JSON file has strings), floats for non-finite numbers, and a field without a value\n"
                     "(convergence_time_s of a run that never converged) left out, as in the JSON.")
       .def_readonly("fingerprint", &Result::fingerprint, "The run's fingerprint, as `dmpcsim run` prints it.")
-      .def_readonly("warnings", &Result::warnings, "The scenario's warnings (the command prints them on stderr).")
+      .def_readonly("warnings", &Result::warnings, "The scenario's warnings, then the run's diagnostics (docs/ADMM.md); the command prints them on stderr.")
       .def_readonly("log", &Result::log, "The Log when db was given, else None.")
       .def("__repr__", [](const Result& r) {
         return text("<dmpcsim.Result fingerprint " + r.fingerprint + (r.log ? ", log " + r.log->path : "") + ">");

@@ -67,6 +67,9 @@ int run_main(RunArgs a) {
 // The log's finishing touches after the run, and the run's outputs.
 int finish_run(const study::RunConfig& rc, const RuntimeResult& r, const RunOutputs& out, eventlog::EventLogWriter* log) {
   const study::RunResult& res = r.run;
+  // The run's own diagnostics (docs/ADMM.md, "Diagnostics"), after the scenario's warnings
+  // printed before the run; both are in the summary's warnings.
+  for (const auto& w : res.diagnostics) std::fprintf(stderr, "%s: warning: %s\n", out.cmd.c_str(), w.c_str());
   if (log) log->write_field(study::field_grid(rc, res));
   if (log && r.started_at) log->set_started_at(*r.started_at);
   summary::Summary sum = r.summary;

@@ -97,6 +97,7 @@ void gather_robot_stats(RunResult& res, const std::vector<const agents::RobotSta
     for (const auto& x : st->final_residuals) {
       pr.push_back(x.primal);
       du.push_back(x.dual);
+      res.final_primal.push_back(x.primal);
     }
     for (int n : st->iterations_completed) {
       iters += n;
@@ -188,6 +189,8 @@ void gather_run(RunResult& res, const Simulation& sim, const FingerprintSink& fp
   res.fingerprint = fp.hex();
   res.n_max = rc.controller.n_max;
   res.stopping = rc.controller.stop.enabled();
+  res.diagnostics = consensus_diagnostics(res, rc);
+  res.warnings.insert(res.warnings.end(), res.diagnostics.begin(), res.diagnostics.end());
   res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
 }
 

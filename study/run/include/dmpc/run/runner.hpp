@@ -48,6 +48,9 @@ struct RunResult {
   bool stopping = false;
   std::uint64_t iterations_skipped = 0;
   std::uint64_t messages_not_sent() const { return 2 * iterations_skipped; }
+  // Per robot-cycle with an iteration: the final primal residual, for the diagnostics
+  // (consensus_diagnostics).
+  std::vector<double> final_primal;
   std::uint64_t events = 0;
   std::uint64_t trace_records = 0;
   std::uint64_t imposed_fates = 0;  // decisions taken from a recorded network
@@ -59,7 +62,8 @@ struct RunResult {
   };
   std::optional<Channel> channel;
   std::string fingerprint;
-  std::vector<std::string> warnings;  // the scenario's warnings (from the run configuration)
+  std::vector<std::string> warnings;  // the scenario's warnings (from the run configuration), then the run's diagnostics
+  std::vector<std::string> diagnostics;  // the run's own warnings (consensus_diagnostics), also in `warnings`
   std::vector<agents::StateRecord> states;  // by time, then robot (empty unless kept: RunOptions)
   // The box of every state's position (x0 > x1 if there is none): the field grid's extent,
   // known whether or not the states are kept.
@@ -105,6 +109,10 @@ void gather_robot_stats(RunResult& res, const std::vector<const agents::RobotSta
 // with the wall time since wall0.
 void gather_run(RunResult& res, const Simulation& sim, const FingerprintSink& fp, const Robots& robots, const RunConfig& rc,
                 std::chrono::steady_clock::time_point wall0, bool keep_states = true);
+
+// The diagnostics of a finished run (docs/ADMM.md, "Diagnostics"): warnings when the
+// consensus was not met. Appended by gather_run to res.diagnostics and res.warnings.
+std::vector<std::string> consensus_diagnostics(const RunResult& res, const RunConfig& rc);
 
 // The run summary (JSON, text): dmpc/run/summary.hpp.
 
