@@ -32,6 +32,8 @@ dmpc_test(agents_parallel_test SOURCES agents_parallel_test.cpp LIBS dmpc::agent
 dmpc_test(sim_test SOURCES sim_test.cpp LIBS dmpc::replay dmpc::sweep dmpc::run dmpc::scenario)
 target_compile_definitions(sim_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 dmpc_test(netsim_test SOURCES netsim_test.cpp LIBS dmpc::netsim)
+dmpc_test(admm_stopping_test SOURCES admm_stopping_test.cpp LIBS dmpc::run dmpc::scenario)
+target_compile_definitions(admm_stopping_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 find_package(SQLite3 REQUIRED)
 dmpc_test(eventlog_test SOURCES eventlog_test.cpp LIBS dmpc::replay dmpc::sweep dmpc::run dmpc::scenario dmpc::eventlog SQLite::SQLite3)
 target_compile_definitions(eventlog_test PRIVATE DMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DMPCSIM_BIN="$<TARGET_FILE:dmpcsim>")
