@@ -189,3 +189,25 @@ TEST(NetworkFromLog, OnARadioChannelEveryRecordedBroadcastKeepsItsSendersMessage
   EXPECT_FALSE(rec.recorded_key(0, netsim::MessageMeta{2, 999, 3}).has_value());
   std::filesystem::remove(path);
 }
+
+TEST(NetworkFromLog, StoppingOnResidualsReplaysOnItsRecordedNetworkAndCanBeSwitchedOffOnIt) {
+  // Stopping on residuals (docs/ADMM.md) sends fewer messages: its log's network must
+  // reproduce it exactly, and a re-run without stopping must run on the same recorded
+  // network (the comparison issue 27 asks for).
+  const std::vector<study::Override> ov{{"duration_s", "5"}, {"admm.eps_abs", "1e-3"}, {"admm.eps_rel", "1e-3"}};
+  const std::string path = temp_path("stop.sqlite");
+  const study::RunResult a = run_logged(study::load_scenario(scenario_file("paper_loss10.textproto"), ov), path);
+  ASSERT_GT(a.cycle_ends.converged, 0u);
+  const study::RecordedNetwork rec(path);
+  study::RunOptions o;
+  o.oracle = &rec;
+  const study::RunResult b = study::run_scenario(study::stored_scenario(path, {}), o);
+  EXPECT_EQ(a.fingerprint, b.fingerprint);
+  EXPECT_EQ(a.messages_not_sent(), b.messages_not_sent());
+  const study::RunResult off = study::run_scenario(study::stored_scenario(path, {{"admm.eps_abs", ""}, {"admm.eps_rel", ""}}), o);
+  EXPECT_FALSE(off.stopping);
+  EXPECT_EQ(off.cycle_ends.converged, 0u);
+  EXPECT_GT(off.messages.sent, a.messages.sent);
+  EXPECT_GT(off.imposed_fates, 0u);
+  std::filesystem::remove(path);
+}
