@@ -37,10 +37,20 @@ struct RunResult {
   std::uint64_t future_messages = 0;  // dropped by a robot's bounded inbox (msg.future)
   // How cycles' iterations ended (cycle.end), per robot in robot order and summed.
   struct CycleEnds {
-    std::uint64_t n_max = 0, solve_overrun = 0, window_exhausted = 0, crashed = 0;
+    std::uint64_t n_max = 0, solve_overrun = 0, window_exhausted = 0, crashed = 0, converged = 0;
   };
   std::vector<CycleEnds> robot_cycle_ends;
   CycleEnds cycle_ends;
+  // ADMM: n_max, and stopping on residuals (docs/ADMM.md): whether it was on, the
+  // iterations that the cycles which ended converged did not run, and so the messages
+  // (an update and a z per iteration) not sent.
+  int n_max = 0;
+  bool stopping = false;
+  std::uint64_t iterations_skipped = 0;
+  std::uint64_t messages_not_sent() const { return 2 * iterations_skipped; }
+  // Per robot-cycle with an iteration: the final primal residual, for the diagnostics
+  // (consensus_diagnostics).
+  std::vector<double> final_primal;
   std::uint64_t events = 0;
   std::uint64_t trace_records = 0;
   std::uint64_t imposed_fates = 0;  // decisions taken from a recorded network
@@ -52,7 +62,8 @@ struct RunResult {
   };
   std::optional<Channel> channel;
   std::string fingerprint;
-  std::vector<std::string> warnings;  // the scenario's warnings (from the run configuration)
+  std::vector<std::string> warnings;  // the scenario's warnings (from the run configuration), then the run's diagnostics
+  std::vector<std::string> diagnostics;  // the run's own warnings (consensus_diagnostics), also in `warnings`
   std::vector<agents::StateRecord> states;  // by time, then robot (empty unless kept: RunOptions)
   // The box of every state's position (x0 > x1 if there is none): the field grid's extent,
   // known whether or not the states are kept.
@@ -98,6 +109,10 @@ void gather_robot_stats(RunResult& res, const std::vector<const agents::RobotSta
 // with the wall time since wall0.
 void gather_run(RunResult& res, const Simulation& sim, const FingerprintSink& fp, const Robots& robots, const RunConfig& rc,
                 std::chrono::steady_clock::time_point wall0, bool keep_states = true);
+
+// The diagnostics of a finished run (docs/ADMM.md, "Diagnostics"): warnings when the
+// consensus was not met. Appended by gather_run to res.diagnostics and res.warnings.
+std::vector<std::string> consensus_diagnostics(const RunResult& res, const RunConfig& rc);
 
 // The run summary (JSON, text): dmpc/run/summary.hpp.
 
