@@ -125,8 +125,15 @@ TEST(RunSummary, MeasuredComputeTimeIsWarnedOnStderrAndInTheSummary) {
       << err;
   EXPECT_NE(err.find("dmpcsim run: warning: timing.compute_time: \"measured\""), std::string::npos) << err;
   const dmpc::summary::Summary s = study::parse_summary_json(read(d + "/s.json"), "s.json");
-  ASSERT_EQ(s.warnings_size(), 1);
-  EXPECT_NE(s.warnings(0).find("not reproducible"), std::string::npos) << s.warnings(0);
+  // Exactly one warning says so. (Measured solve times on a loaded machine can overrun
+  // cycles, and the run may then warn about its consensus too: that one is not counted.)
+  int measured = 0;
+  for (const auto& w : s.warnings())
+    if (w.rfind("timing.compute_time: \"measured\"", 0) == 0) {
+      ++measured;
+      EXPECT_NE(w.find("not reproducible"), std::string::npos) << w;
+    }
+  EXPECT_EQ(measured, 1);
 }
 
 TEST(RunCommand, DashReadsTheScenarioFromStandardInput) {

@@ -85,8 +85,9 @@ def test_no_hand_kept_list_of_fates_in_the_figures_or_the_viewer():
         assert "random_loss" not in text and "burst_loss" not in text, path
 
 
-# A code one past the fates dmpcsim writes (13 of them: 0 delivered .. 12 preamble_missed).
-NEW = 13
+# A code one past the fates dmpcsim writes (14 of them: 0 delivered .. 13 mac_queue_expired;
+# the fixture checks it against the log).
+NEW = 14
 
 
 @pytest.fixture(scope="module")
@@ -95,6 +96,8 @@ def new_fate(crash, tmp_path_factory):
     'jammed' under a new code, one past the log's last."""
     from log_copies import damaged_copy
     log, _, _ = crash
+    with sqlite3.connect(log) as c:
+        assert c.execute("SELECT max(fate) + 1 FROM fates").fetchone()[0] == NEW, "NEW must be one past the log's fates"
     d = tmp_path_factory.mktemp("newfate")
     bad = damaged_copy(log, d / "run.sqlite", [
         f"INSERT INTO fates VALUES ({NEW}, 'jammed')",

@@ -197,97 +197,134 @@ bool set_value(pb::Message* msg, const pb::FieldDescriptor* f, const std::string
   return ok;
 }
 
-void apply_override(Scenario& sc, const Override& o) {
-  const std::string where = "--set " + o.path + "=" + o.value;
-  auto fail = [&](const std::string& msg) -> void { throw ScenarioError(where + ": " + msg, o.path, {o.path}); };
-  std::string why;  // set_value's
+// One --set applied to a scenario: its path walked step by step (a field, a list element,
+// a map key), and its value set at the end (or, with an empty value, the field cleared).
+class OverrideApplier {
+ public:
+  OverrideApplier(Scenario& sc, const Override& o) : o_(o), where_("--set " + o.path + "=" + o.value), msg_(&sc) {}
+
+  void apply() {
+    const auto steps = split_path(o_.path);
+    for (std::size_t i = 0; i < steps.size(); ++i) {
+      const bool last = i + 1 == steps.size();
+      const pb::FieldDescriptor* f = field(steps[i]);
+      if (f->is_map()) return set_map(f, steps, i);
+      if (f->is_repeated()) {
+        if (enter_list(f, steps[i], last)) return;
+        continue;
+      }
+      if (last) {
+        reflection()->ClearField(msg_, f);  // PATH= (no value) leaves it cleared: as if never written
+        if (!o_.value.empty()) set(msg_, f);
+        return;
+      }
+      enter(f, steps[i]);
+    }
+  }
+
+ private:
+  [[noreturn]] void fail(const std::string& msg) const { throw ScenarioError(where_ + ": " + msg, o_.path, {o_.path}); }
+  // The value does not parse as field f's (why_: the parser's reason).
+  std::string invalid(const pb::FieldDescriptor* f) const {
+    return "'" + o_.value + "' is not a valid " + std::string(f->type_name()) + " for " + o_.path + (why_.empty() ? "" : " (" + why_ + ")");
+  }
+  void set(pb::Message* m, const pb::FieldDescriptor* f) {
+    if (!set_value(m, f, o_.value, why_)) fail(invalid(f));
+  }
+  const pb::Reflection* reflection() const { return msg_->GetReflection(); }
   // A scratch message of field f's type, for the rest of a clearing path through a message
   // that is absent: the path is checked on it, and nothing of the scenario changes.
-  std::unique_ptr<pb::Message> scratch;
-  auto absent = [&](const pb::FieldDescriptor* f) {
-    scratch.reset(pb::MessageFactory::generated_factory()->GetPrototype(f->message_type())->New());
-    return scratch.get();
-  };
-  auto invalid = [&](const pb::FieldDescriptor* f) {
-    return "'" + o.value + "' is not a valid " + std::string(f->type_name()) + " for " + o.path + (why.empty() ? "" : " (" + why + ")");
-  };
-  const auto steps = split_path(o.path);
-  pb::Message* msg = &sc;
-  for (std::size_t i = 0; i < steps.size(); ++i) {
-    const Step& st = steps[i];
-    const pb::Descriptor* d = msg->GetDescriptor();
-    const pb::Reflection* r = msg->GetReflection();
+  pb::Message* absent(const pb::FieldDescriptor* f) {
+    scratch_.reset(pb::MessageFactory::generated_factory()->GetPrototype(f->message_type())->New());
+    return scratch_.get();
+  }
+  // The current message's field of this step, which must exist and take the step's index.
+  const pb::FieldDescriptor* field(const Step& st) const {
+    const pb::Descriptor* d = msg_->GetDescriptor();
     const pb::FieldDescriptor* f = d->FindFieldByName(st.name);
-    const bool last = i + 1 == steps.size();
     if (!f) fail(d->full_name() + " has no field '" + st.name + "' (fields: " + field_list(d) + ")");
     if (st.index >= 0 && (!f->is_repeated() || f->is_map()))
       fail(st.name + " is not a list; it takes no index (write " + st.name + " without [" + std::to_string(st.index) + "])");
-    if (f->is_map()) {
-      // map<string, double>: path.to.map.KEY=value; path.to.map= (no value) clears the map
-      if (last && o.value.empty()) {
-        r->ClearField(msg, f);
-        return;
-      }
-      if (i + 2 != steps.size()) fail("a map field takes one key: " + st.name + ".KEY=VALUE (" + st.name + "= clears it)");
-      if (steps[i + 1].index >= 0) fail("a map key takes no index");
-      const std::string key = steps[i + 1].name;
-      const pb::FieldDescriptor* kf = f->message_type()->FindFieldByName("key");
-      const pb::FieldDescriptor* vf = f->message_type()->FindFieldByName("value");
-      pb::Message* entry = nullptr;
-      int at = -1;
-      for (int k = 0; k < r->FieldSize(*msg, f); ++k) {
-        pb::Message* e = r->MutableRepeatedMessage(msg, f, k);
-        if (e->GetReflection()->GetString(*e, kf) == key) entry = e, at = k;
-      }
-      if (o.value.empty()) {  // PATH.KEY= removes the key
-        if (at >= 0) {
-          r->SwapElements(msg, f, at, r->FieldSize(*msg, f) - 1);
-          r->RemoveLast(msg, f);
-        }
-        return;
-      }
-      if (!entry) {
-        entry = r->AddMessage(msg, f);
-        entry->GetReflection()->SetString(entry, kf, key);
-      }
-      if (!set_value(entry, vf, o.value, why)) fail(invalid(vf));
+    return f;
+  }
+  // map<string, double>: path.to.map.KEY=value sets a key, path.to.map.KEY= removes it, and
+  // path.to.map= (no value) clears the map.
+  void set_map(const pb::FieldDescriptor* f, const std::vector<Step>& steps, std::size_t i) {
+    const pb::Reflection* r = reflection();
+    const std::string& name = steps[i].name;
+    if (i + 1 == steps.size() && o_.value.empty()) {
+      r->ClearField(msg_, f);
       return;
     }
-    if (f->is_repeated()) {
-      if (st.index < 0) {
-        if (!last) fail(st.name + " is repeated; name an element, e.g. " + st.name + "[0]");
-        r->ClearField(msg, f);  // --set list=value replaces the list by one element; list= empties it
-        if (!o.value.empty() && !set_value(msg, f, o.value, why)) fail(invalid(f));
-        return;
-      }
-      const int size = r->FieldSize(*msg, f);
-      if (last && st.index < size)
-        fail(o.value.empty() ? "an element of a list cannot be cleared alone; give the list again (" + st.name +
-                                   "={...} replaces it by one element, " + st.name + "= empties it)"
-                             : "replacing one element of a repeated field is not supported; set its fields");
-      if (st.index > size || (st.index == size && last && o.value.empty()))
-        fail(st.name + " has " + std::to_string(size) + " elements; index " + std::to_string(st.index) + " is out of range (" +
-             st.name + "[" + std::to_string(size) + "] appends one)");
-      if (last) {  // one past the end: appends the value
-        if (!set_value(msg, f, o.value, why)) fail(invalid(f));
-        return;
-      }
-      if (f->type() != pb::FieldDescriptor::TYPE_MESSAGE) fail(st.name + " is a list of " + f->type_name() + ", not of messages");
-      if (st.index == size && o.value.empty()) msg = absent(f);  // clearing inside an element that is not there
-      else msg = st.index == size ? r->AddMessage(msg, f) : r->MutableRepeatedMessage(msg, f, st.index);
-      continue;
+    if (i + 2 != steps.size()) fail("a map field takes one key: " + name + ".KEY=VALUE (" + name + "= clears it)");
+    if (steps[i + 1].index >= 0) fail("a map key takes no index");
+    const std::string& key = steps[i + 1].name;
+    const pb::FieldDescriptor* kf = f->message_type()->FindFieldByName("key");
+    const pb::FieldDescriptor* vf = f->message_type()->FindFieldByName("value");
+    pb::Message* entry = nullptr;
+    int at = -1;
+    for (int k = 0; k < r->FieldSize(*msg_, f); ++k) {
+      pb::Message* e = r->MutableRepeatedMessage(msg_, f, k);
+      if (e->GetReflection()->GetString(*e, kf) == key) entry = e, at = k;
     }
-    if (last) {
-      r->ClearField(msg, f);  // PATH= (no value) leaves it cleared: as if never written
-      if (!o.value.empty() && !set_value(msg, f, o.value, why)) fail(invalid(f));
+    if (o_.value.empty()) {  // PATH.KEY= removes the key
+      if (at >= 0) {
+        r->SwapElements(msg_, f, at, r->FieldSize(*msg_, f) - 1);
+        r->RemoveLast(msg_, f);
+      }
       return;
     }
+    if (!entry) {
+      entry = r->AddMessage(msg_, f);
+      entry->GetReflection()->SetString(entry, kf, key);
+    }
+    set(entry, vf);
+  }
+  // A repeated field: list=value replaces the list by one element, list= empties it,
+  // list[size]=value appends, list[i].field descends into element i (list[size].field into
+  // a new one). True when the override is done.
+  bool enter_list(const pb::FieldDescriptor* f, const Step& st, bool last) {
+    const pb::Reflection* r = reflection();
+    if (st.index < 0) {
+      if (!last) fail(st.name + " is repeated; name an element, e.g. " + st.name + "[0]");
+      r->ClearField(msg_, f);
+      if (!o_.value.empty()) set(msg_, f);
+      return true;
+    }
+    const int size = r->FieldSize(*msg_, f);
+    if (last && st.index < size)
+      fail(o_.value.empty() ? "an element of a list cannot be cleared alone; give the list again (" + st.name +
+                                  "={...} replaces it by one element, " + st.name + "= empties it)"
+                            : "replacing one element of a repeated field is not supported; set its fields");
+    if (st.index > size || (st.index == size && last && o_.value.empty()))
+      fail(st.name + " has " + std::to_string(size) + " elements; index " + std::to_string(st.index) + " is out of range (" + st.name +
+           "[" + std::to_string(size) + "] appends one)");
+    if (last) {  // one past the end: appends the value
+      set(msg_, f);
+      return true;
+    }
+    if (f->type() != pb::FieldDescriptor::TYPE_MESSAGE) fail(st.name + " is a list of " + f->type_name() + ", not of messages");
+    if (st.index == size && o_.value.empty()) msg_ = absent(f);  // clearing inside an element that is not there
+    else msg_ = st.index == size ? r->AddMessage(msg_, f) : r->MutableRepeatedMessage(msg_, f, st.index);
+    return false;
+  }
+  // Descends into a singular message field.
+  void enter(const pb::FieldDescriptor* f, const Step& st) {
     if (f->type() != pb::FieldDescriptor::TYPE_MESSAGE) fail(st.name + " is a " + f->type_name() + ", not a message");
     // Clearing inside a message that is not there: nothing to clear, and the message must
     // not come into being (it would count as written); the rest of the path is still checked.
-    msg = o.value.empty() && !r->HasField(*msg, f) ? absent(f) : r->MutableMessage(msg, f);
+    const pb::Reflection* r = reflection();
+    msg_ = o_.value.empty() && !r->HasField(*msg_, f) ? absent(f) : r->MutableMessage(msg_, f);
   }
-}
+
+  const Override& o_;
+  const std::string where_;
+  pb::Message* msg_;                    // the message the walk has reached
+  std::unique_ptr<pb::Message> scratch_;  // absent()'s
+  std::string why_;                     // set_value's reason for its last failure
+};
+
+void apply_override(Scenario& sc, const Override& o) { OverrideApplier(sc, o).apply(); }
 
 }  // namespace
 
