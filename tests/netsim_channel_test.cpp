@@ -397,13 +397,20 @@ TEST(Channel, AFrameQueuedLongerThanItsLifetimeIsDiscardedAtTheNextAccess) {
     EXPECT_EQ(m.backoff_slots(), RngStream(seed, stream_key("mac.backoff.release", 0)).at(10) % (cfg.cw + 1));
   }
   expired.clear();
-  {  // Exactly max_delay old is not expired (ns-3: now > expiry).
+  {  // 1 ns short of max_delay it goes; exactly max_delay old it has expired (ns-3's
+     // WifiMacQueueContainer wipes an MPDU whose expiryTime <= now).
     mac::DcfMac<F> m(cfg, seed, 0);
     F a{1};
     ASSERT_TRUE(m.enqueue(a, t0, 10, note));
-    std::optional<F> got = m.take(t0 + cfg.max_delay, note);
+    std::optional<F> got = m.take(t0 + cfg.max_delay - Duration::nanoseconds(1), note);
     ASSERT_TRUE(got);
     EXPECT_TRUE(expired.empty());
+    mac::DcfMac<F> m2(cfg, seed, 0);
+    F b{2};
+    ASSERT_TRUE(m2.enqueue(b, t0, 10, note));
+    EXPECT_FALSE(m2.take(t0 + cfg.max_delay, note));
+    EXPECT_EQ(expired, std::vector<int>{2});
+    expired.clear();
   }
   {  // A full queue (limit 1) refuses B while A is fresh, and takes C once A has expired.
     mac::DcfConfig c1 = cfg;

@@ -186,10 +186,14 @@ LiveResult run_live(const study::RunConfig& rc, const study::LiveSection& sectio
   std::vector<agents::RobotStats> stats;
   for (auto& r : robots) {
     stats.push_back(r->stats());
+    // Cycles that ended before n_max: cut short by the deadline, or stopped on residuals
+    // (docs/ADMM.md: a converged cycle ends before n_max by design, it is no overrun).
+    std::uint64_t short_cycles = 0;
     for (int n : r->stats().iterations_completed) {
       ++fig.cycles;
-      if (n < rc.controller.n_max) ++fig.overruns;
+      if (n < rc.controller.n_max) ++short_cycles;
     }
+    fig.overruns += short_cycles - std::min(short_cycles, r->stats().cycles_converged);
     fig.late_cycles += r->stats().cycles_late;
   }
   if (!completed)  // the cycles never reached say nothing about the lag

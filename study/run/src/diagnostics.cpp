@@ -49,7 +49,7 @@ std::vector<std::string> consensus_diagnostics(const RunResult& res, const RunCo
   if (collided) what += fmt("; %.0f colliding pair(s), min distance %.3f m", res.metrics.collisions, res.metrics.min_distance);
 
   // The network's share of the blame: messages to neighbours lost or thrown away stale,
-  // and cycles cut short by a window or a crash.
+  // and cycles cut short by a waiting window or a solve overrun.
   const auto& f = res.messages.fate;
   std::uint64_t lost = 0;
   for (std::size_t k = 2; k < f.size(); ++k) lost += f[k];

@@ -40,7 +40,7 @@
 //
 // A frame's lifetime in the queue is max_delay (ns-3's WifiMacQueue MaxDelay, 500 ms; 0:
 // none). As in ns-3, expiry is looked at only when the queue is used: when access is
-// granted, every frame queued more than max_delay ago (strictly) is discarded first
+// granted, every frame queued max_delay ago or more is discarded first
 // (FrameExchangeManager::StartTransmission's WipeAllExpiredMpdus), and if that empties the
 // queue nothing is sent and a new backoff is drawn (NotifyChannelReleased), keyed
 // (seed, "mac.backoff.release", node) at the last discarded frame's key; a full queue
@@ -231,13 +231,13 @@ class DcfMac {
     // The idle slots counted end here; the busy slot took no time of its own.
     backoff_start_ = bs + cfg_.slot * static_cast<std::int64_t>(n - (n >= extra ? extra : n));
   }
-  // Discards the frames queued more than max_delay before `now`, oldest first (the queue is
+  // Discards the frames queued max_delay or more before `now`, oldest first (the queue is
   // in enqueue order, so they are its head); the key of the last one, if any.
   template <class OnExpired>
   std::optional<std::uint64_t> wipe_expired(Time now, OnExpired& on_expired) {
     std::optional<std::uint64_t> last;
     if (cfg_.max_delay.ns() <= 0) return last;
-    while (!queue_.empty() && now > queue_.front().expiry) {
+    while (!queue_.empty() && now >= queue_.front().expiry) {  // ns-3's container: expiryTime <= now
       last = queue_.front().key;
       Frame f = std::move(queue_.front().frame);
       queue_.pop_front();
