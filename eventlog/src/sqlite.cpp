@@ -155,6 +155,12 @@ Database::Database(std::string path, Mode mode) : path_(std::move(path)) {
     throw SqliteError(path_ + ": cannot open database: " + msg);
   }
   sqlite3_extended_result_codes(db_, 1);
+  // A reader that opens a log while the writer sets it up (before WAL is on: page size,
+  // journal mode) holds a shared lock for a moment, and the writer's next step would fail
+  // the run with "database is locked": wait for it instead, up to 2 s of wall time. Only
+  // when the run proceeds changes; nothing simulated sees it. (Found by a test that polls
+  // the log from a thread while the run starts, python/tests/test_interrupt.py.)
+  if (mode != Mode::read_only) sqlite3_busy_timeout(db_, 2000);
 }
 
 void Database::remove_replaced() const {
