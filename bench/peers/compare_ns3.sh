@@ -28,11 +28,8 @@ filter=${1:-.}
 for b in "$dmpcsim" "$bench"; do
     [[ -x $b ]] || { echo "compare_ns3.sh: $b not built" >&2; exit 2; }
 done
-dpkg -s libns3-dev >/dev/null 2>&1 || apt-get install -y -q libns3-dev >/dev/null
-if [[ ! -x $ns3bin || $here/ns3_wifi.cc -nt $ns3bin ]]; then
-    g++ -O2 -std=c++17 "$here/ns3_wifi.cc" -o "$ns3bin" \
-        -lns3-wifi -lns3-propagation -lns3-mobility -lns3-network -lns3-core
-fi
+. "$here/ns3_peer.sh"
+build_ns3_peer "$ns3bin"
 rm -rf "$work"
 mkdir -p "$work/cases" "$work/ours" "$work/ns3"
 python3 "$here/wifi_workloads.py" "$work/cases"

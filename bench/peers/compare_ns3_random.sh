@@ -24,11 +24,8 @@ seed=${1:-1}
 count=${2:-12}
 [[ -x $dmpcsim ]] || { echo "compare_ns3_random.sh: $dmpcsim not built" >&2; exit 2; }
 [[ $seed =~ ^[0-9]+$ && $count =~ ^[0-9]+$ ]] || { echo "usage: compare_ns3_random.sh [SEED [COUNT]] (integers)" >&2; exit 2; }
-dpkg -s libns3-dev >/dev/null 2>&1 || apt-get install -y -q libns3-dev >/dev/null
-if [[ ! -x $ns3bin || $here/ns3_wifi.cc -nt $ns3bin ]]; then
-    g++ -O2 -std=c++17 "$here/ns3_wifi.cc" -o "$ns3bin" \
-        -lns3-wifi -lns3-propagation -lns3-mobility -lns3-network -lns3-core
-fi
+. "$here/ns3_peer.sh"
+build_ns3_peer "$ns3bin"
 rm -rf "$work"
 mkdir -p "$work"
 

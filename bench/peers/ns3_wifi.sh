@@ -25,11 +25,8 @@ tmp=${TMPDIR:-/tmp}
 bin=$tmp/ns3_wifi
 runs=$tmp/ns3_wifi_runs
 filter=${1:-.}
-dpkg -s libns3-dev >/dev/null 2>&1 || apt-get install -y -q libns3-dev >/dev/null
-if [[ ! -x $bin || $here/ns3_wifi.cc -nt $bin ]]; then
-    g++ -O2 -std=c++17 "$here/ns3_wifi.cc" -o "$bin" \
-        -lns3-wifi -lns3-propagation -lns3-mobility -lns3-network -lns3-core
-fi
+. "$here/ns3_peer.sh"
+build_ns3_peer "$bin"
 rm -rf "$runs"
 mkdir -p "$runs"
 python3 "$here/wifi_workloads.py" "$runs"
