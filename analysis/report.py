@@ -263,10 +263,7 @@ def _main(argv, env):
             p = logfile.check_sweep_dir(p)
         kind = check_input(p, mode, knob)
         missing = check_output(out)
-    except Refused as e:
-        print(f"{PROG}: error: {logfile.one_line(e)}", file=sys.stderr)
-        return 2
-    except logfile.LogError as e:
+    except (Refused, logfile.LogError) as e:
         print(f"{PROG}: error: {logfile.one_line(e)}", file=sys.stderr)
         return 2
 
@@ -277,28 +274,9 @@ def _main(argv, env):
 
     try:
         data = write_report(out, missing, generate)
-    except Refused as e:
-        print(f"{PROG}: error: {logfile.one_line(e)}", file=sys.stderr)
-        return 2
-    except run_plots.LevelError as e:  # checked above; kept for safety
-        print(f"{PROG}: error: {p}: {e}", file=sys.stderr)
-        return 2
-    except logfile.LogError as e:  # found while reading a figure's data
-        print(f"{PROG}: error: {logfile.one_line(e)}; nothing written", file=sys.stderr)
-        return 2
-    except sqlite3.DatabaseError as e:
-        print(f"{PROG}: error: {p}: cannot read it ({logfile.one_line(e, 200)}); nothing written", file=sys.stderr)
-        return 2
-    except OSError as e:
-        print(f"{PROG}: error: {out}: cannot write the report ({e.strerror or e}); nothing written", file=sys.stderr)
-        return 1
-    except (KeyboardInterrupt, logfile.Interrupted):
-        print(f"{PROG}: error: interrupted; nothing written", file=sys.stderr)
-        return 130
-    except Exception as e:  # noqa: BLE001 - a log from elsewhere must never end in a traceback (issue #30)
-        print(f"{PROG}: error: {p}: cannot make a report from it ({type(e).__name__}: "
-              f"{logfile.one_line(e, 200)}); nothing written", file=sys.stderr)
-        return 2
+    except _FAILURES as e:
+        return _failed(e, out, f"{p}: cannot read it", f"{p}: cannot make a report from it",
+                       ((run_plots.LevelError, lambda e: f"{p}: {e}"),))  # LevelError: checked above; kept for safety
     replay = data.pop("replay", None)
     for name, note in data.pop("notes", []):
         print(f"{name}: {note}")
@@ -306,6 +284,36 @@ def _main(argv, env):
     if replay:
         print(f"wrote {out / 'replay.html'} ({replay[0] / 1e6:.2f} MB, {replay[1]} mode)")
     return 0
+
+
+# What write_report can end with besides its report: each is one line on stderr, never a
+# traceback (a log from elsewhere, issue #30), and nothing written.
+_FAILURES = (Exception, KeyboardInterrupt, logfile.Interrupted)
+
+
+def _failed(e, out, unreadable, unmade, special=()):
+    """Prints why the report into `out` failed with `e` and returns the exit status.
+
+    `unreadable` says what SQLite could not read, `unmade` what could not be made of
+    anything else; `special` holds (exception type, its message) pairs tried after a
+    refusal and before the rest."""
+    rc = 2
+    if isinstance(e, Refused):
+        msg = logfile.one_line(e)
+    elif (text := next((f(e) for kind, f in special if isinstance(e, kind)), None)) is not None:
+        msg = text
+    elif isinstance(e, logfile.LogError):  # found while reading a figure's data
+        msg = f"{logfile.one_line(e)}; nothing written"
+    elif isinstance(e, sqlite3.DatabaseError):
+        msg = f"{unreadable} ({logfile.one_line(e, 200)}); nothing written"
+    elif isinstance(e, OSError):
+        msg, rc = f"{out}: cannot write the report ({e.strerror or e}); nothing written", 1
+    elif isinstance(e, (KeyboardInterrupt, logfile.Interrupted)):
+        msg, rc = "interrupted; nothing written", 130
+    else:
+        msg = f"{unmade} ({type(e).__name__}: {logfile.one_line(e, 200)}); nothing written"
+    print(f"{PROG}: error: {msg}", file=sys.stderr)
+    return rc
 
 
 def _compare(a, out):
@@ -325,29 +333,10 @@ def _compare(a, out):
         return 2
     try:
         data = write_report(out, missing, lambda d: compare.report(paths, labels, d))
-    except Refused as e:
-        print(f"{PROG}: error: {logfile.one_line(e)}", file=sys.stderr)
-        return 2
-    except logfile.LogError as e:  # found while reading a figure's data
-        print(f"{PROG}: error: {logfile.one_line(e)}; nothing written", file=sys.stderr)
-        return 2
-    except compare.TextFormatError as e:
-        print(f"{PROG}: error: a log's run.scenario_text is not text format ({logfile.one_line(e, 200)}); nothing "
-              f"written", file=sys.stderr)
-        return 2
-    except sqlite3.DatabaseError as e:
-        print(f"{PROG}: error: cannot read a log ({logfile.one_line(e, 200)}); nothing written", file=sys.stderr)
-        return 2
-    except OSError as e:
-        print(f"{PROG}: error: {out}: cannot write the report ({e.strerror or e}); nothing written", file=sys.stderr)
-        return 1
-    except (KeyboardInterrupt, logfile.Interrupted):
-        print(f"{PROG}: error: interrupted; nothing written", file=sys.stderr)
-        return 130
-    except Exception as e:  # noqa: BLE001 - a log from elsewhere must never end in a traceback (issue #30)
-        print(f"{PROG}: error: cannot compare the runs ({type(e).__name__}: {logfile.one_line(e, 200)}); nothing "
-              f"written", file=sys.stderr)
-        return 2
+    except _FAILURES as e:
+        return _failed(e, out, "cannot read a log", "cannot compare the runs",
+                       ((compare.TextFormatError, lambda e: f"a log's run.scenario_text is not text format "
+                                                            f"({logfile.one_line(e, 200)}); nothing written"),))
     notes = data.pop("notes", [])
     for name, note in notes:
         print(f"{name}: {note}")

@@ -1,7 +1,6 @@
 // The robot's plant: its state integrated under the applied theta, sampled as state records.
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <stdexcept>
 
 #include "robot_trace.hpp"
@@ -11,9 +10,8 @@ namespace dmpc::agents {
 // A state or an applied theta that is NaN or infinite ends the run (its process fails, and
 // the run with it): nothing computed from it would mean anything, convergence least.
 void Robot::fail_non_finite(Time t, const char* what, const std::string& detail) const {
-  char at[64];
-  std::snprintf(at, sizeof at, "%.6f", t.seconds());
-  throw std::runtime_error("robot " + std::to_string(id_) + " went non-finite at t = " + at + " s: " + what +
+  throw std::runtime_error("robot " + std::to_string(id_) + " went non-finite at t = " + format_fixed(t.seconds(), 6) +
+                           " s: " + what +
                            " is not finite (" + detail + ")");
 }
 

@@ -1,10 +1,10 @@
 #pragma once
 // Robot::emit, shared by the robot's source files (robot.cpp, cycle_phases.cpp, plant.cpp):
 // a trace record of a kind of core/trace_kinds.hpp, stamped with the simulation's now().
-#include <cstdio>
 #include <string>
 
 #include "dmpc/agents/robot.hpp"
+#include "dmpc/core/format.hpp"
 #include "dmpc/core/trace_kinds.hpp"
 
 namespace dmpc::agents {
@@ -15,10 +15,6 @@ void Robot::emit(const Kind& k) {
 }
 
 // A number for a failure message.
-inline std::string robot_num(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.6g", v);
-  return b;
-}
+inline std::string robot_num(double v) { return format_number(v, 6); }
 
 }  // namespace dmpc::agents
