@@ -1,11 +1,11 @@
 // check_replaceable: what --db may replace (docs/EVENTLOG.md, "What --db replaces").
-#include <sqlite3.h>
 #include <sys/stat.h>
 
 #include <cerrno>
 #include <cstring>
 #include <fstream>
 
+#include "dmpc/eventlog/sqlite.hpp"
 #include "dmpc/eventlog/writer.hpp"
 
 namespace dmpc::eventlog {
@@ -26,16 +26,14 @@ std::string not_a_log(const std::string& path) {
   if (app == kApplicationId) return {};
   if (app != 0) return "is an SQLite database of another application (application_id " + std::to_string(app) + "), not a dmpcsim log";
   // A log written before the application_id was set: known by its run table's schema marker.
-  sqlite3* db = nullptr;
   std::int64_t version = -1;
-  if (sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) == SQLITE_OK) {
-    sqlite3_stmt* st = nullptr;
-    if (sqlite3_prepare_v2(db, "SELECT schema_version FROM run", -1, &st, nullptr) == SQLITE_OK &&
-        sqlite3_step(st) == SQLITE_ROW && sqlite3_column_type(st, 0) == SQLITE_INTEGER)
-      version = sqlite3_column_int64(st, 0);
-    sqlite3_finalize(st);
+  try {
+    Database db(path, Database::Mode::read_only);
+    Statement q(db, "SELECT schema_version, typeof(schema_version) = 'integer' AS is_integer FROM run");
+    if (q.step() && q.get_int("is_integer") == 1) version = q.get_int("schema_version");
+  } catch (const SqliteError&) {
+    // no run table, or not readable at all: not a log (said below)
   }
-  sqlite3_close(db);
   if (version >= 1 && version <= kSchemaVersion) return {};
   return "is an SQLite database but not a dmpcsim log (no application_id " + std::to_string(kApplicationId) +
          ", no run table with a schema_version)";
