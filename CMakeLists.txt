@@ -53,6 +53,9 @@ if(DMPC_SANITIZE)
     # wrong type; it is not about our code.
     add_compile_options(-fno-sanitize=function)
     add_link_options(-fno-sanitize=function)
+    # Eigen's own functions uninstrumented, our code that calls them instrumented: the list
+    # says why (gcc has no such list, so a gcc sanitizer build instruments Eigen too).
+    add_compile_options(-fsanitize-ignorelist=${CMAKE_CURRENT_SOURCE_DIR}/cmake/sanitize-ignorelist.txt)
   endif()
 endif()
 
