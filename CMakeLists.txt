@@ -20,9 +20,17 @@ option(DMPC_BUILD_PYTHON "Build the Python module dmpcsim (python/) when Python 
 # ccache when present: several build trees (Release, sanitizers, clang, worktrees) share one
 # cache. CCACHE_BASEDIR makes paths inside the source tree relative, so that two checkouts
 # at different paths hit the same entries.
+# The sanitizer ignore list of every clang sanitizer build (below, and the file says why).
+set(DMPC_SANITIZE_IGNORELIST ${CMAKE_CURRENT_SOURCE_DIR}/cmake/sanitize-ignorelist.txt)
 find_program(DMPC_CCACHE ccache)
 if(DMPC_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
-  set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=${CMAKE_SOURCE_DIR} ${DMPC_CCACHE})
+  set(dmpc_ccache_env CCACHE_BASEDIR=${CMAKE_SOURCE_DIR})
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    # Debian's ccache (4.7) hashes the file named by -fsanitize-blacklist= but not by its new
+    # spelling -fsanitize-ignorelist=: without this, an edited list would be served old objects.
+    list(APPEND dmpc_ccache_env CCACHE_EXTRAFILES=${DMPC_SANITIZE_IGNORELIST})
+  endif()
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env ${dmpc_ccache_env} ${DMPC_CCACHE})
 endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
@@ -39,7 +47,8 @@ if(DMPC_FUZZ)
     set(DMPC_SANITIZE ON)
   else()
     # The throughput build (fuzz/run-campaign, wire_receive): UBSan without ASan.
-    add_compile_options(-fsanitize=undefined -fno-sanitize=function -fno-sanitize-recover=all)
+    add_compile_options(-fsanitize=undefined -fno-sanitize=function -fno-sanitize-recover=all
+                        -fsanitize-ignorelist=${DMPC_SANITIZE_IGNORELIST})
     add_link_options(-fsanitize=undefined -fno-sanitize=function)
   endif()
 endif()
@@ -55,7 +64,7 @@ if(DMPC_SANITIZE)
     add_link_options(-fno-sanitize=function)
     # Eigen's own functions uninstrumented, our code that calls them instrumented: the list
     # says why (gcc has no such list, so a gcc sanitizer build instruments Eigen too).
-    add_compile_options(-fsanitize-ignorelist=${CMAKE_CURRENT_SOURCE_DIR}/cmake/sanitize-ignorelist.txt)
+    add_compile_options(-fsanitize-ignorelist=${DMPC_SANITIZE_IGNORELIST})
   endif()
 endif()
 

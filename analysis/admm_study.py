@@ -73,7 +73,7 @@ def main(argv):
         return 2
     for cond in conditions:
         seeds = sorted(p for p in cond.iterdir() if p.is_dir() and p.name.startswith("seed"))
-        print(f"#### {titles.get(cond.name, cond.name)}\n\n{len(seeds)} seeds.\n")
+        print(f"#### {titles.get(cond.name, cond.name)}\n\n{len(seeds)} seed{'' if len(seeds) == 1 else 's'}.\n")
         print("| variant | colliding pairs | runs with a collision | min distance (m) | convergence time (s) | messages sent |"
               " final primal residual (mean, m/s) | final dual residual (mean) |")
         print("|---|---|---|---|---|---|---|---|")

@@ -280,8 +280,8 @@ TEST(EventLog, StatesLevelCountsTheThreeMessageKindsAndKeepsARecordOfAnotherKind
     EventLogWriter w(path, info, 3);
     std::int64_t id = 0;
     for (const std::uint32_t kind : {1u, 2u, 2u, 3u, 0u, 7u}) {  // 0 (unspecified) and 7 are not counted kinds
-      // Incremented apart: the message and its time are two arguments of to_record, whose
-      // order of evaluation is unspecified (clang: -Wunsequenced), so each saw its own id.
+      // Incremented apart: the message and its time are two arguments of to_record, which
+      // are indeterminately sequenced (clang: -Wunsequenced), so each could see another id.
       ++id;
       const TraceRecord tx = trace::to_record(
           trace::MsgTx{.src = 0, .id = id, .label = {kind, 4, kind == 2 ? static_cast<std::uint32_t>(id) : 0u}, .size_bytes = 10 * kind,

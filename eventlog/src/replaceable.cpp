@@ -29,7 +29,7 @@ std::string not_a_log(const std::string& path) {
   std::int64_t version = -1;
   try {
     Database db(path, Database::Mode::read_only);
-    Statement q(db, "SELECT schema_version, typeof(schema_version) = 'integer' AS is_integer FROM run");
+    Statement q(db, "SELECT schema_version AS schema_version, typeof(schema_version) = 'integer' AS is_integer FROM run");
     if (q.step() && q.get_int("is_integer") == 1) version = q.get_int("schema_version");
   } catch (const SqliteError&) {
     // no run table, or not readable at all: not a log (said below)
