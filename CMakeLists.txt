@@ -17,11 +17,12 @@ option(DMPC_FUZZ "Build the libFuzzer targets of fuzz/ (clang only; implies DMPC
 option(DMPC_FUZZ_ASAN "With DMPC_FUZZ: ASan + UBSan (OFF: UBSan only, a faster fuzz build)" ON)
 option(DMPC_BUILD_PYTHON "Build the Python module dmpcsim (python/) when Python 3 and pybind11 are found" ON)
 
+# The sanitizer ignore list of every clang sanitizer build (added below; the file says why).
+set(DMPC_SANITIZE_IGNORELIST ${CMAKE_CURRENT_SOURCE_DIR}/cmake/sanitize-ignorelist.txt)
+
 # ccache when present: several build trees (Release, sanitizers, clang, worktrees) share one
 # cache. CCACHE_BASEDIR makes paths inside the source tree relative, so that two checkouts
 # at different paths hit the same entries.
-# The sanitizer ignore list of every clang sanitizer build (below, and the file says why).
-set(DMPC_SANITIZE_IGNORELIST ${CMAKE_CURRENT_SOURCE_DIR}/cmake/sanitize-ignorelist.txt)
 find_program(DMPC_CCACHE ccache)
 if(DMPC_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
   set(dmpc_ccache_env CCACHE_BASEDIR=${CMAKE_SOURCE_DIR})
@@ -47,8 +48,7 @@ if(DMPC_FUZZ)
     set(DMPC_SANITIZE ON)
   else()
     # The throughput build (fuzz/run-campaign, wire_receive): UBSan without ASan.
-    add_compile_options(-fsanitize=undefined -fno-sanitize=function -fno-sanitize-recover=all
-                        -fsanitize-ignorelist=${DMPC_SANITIZE_IGNORELIST})
+    add_compile_options(-fsanitize=undefined -fno-sanitize=function -fno-sanitize-recover=all)
     add_link_options(-fsanitize=undefined -fno-sanitize=function)
   endif()
 endif()
@@ -62,10 +62,13 @@ if(DMPC_SANITIZE)
     # wrong type; it is not about our code.
     add_compile_options(-fno-sanitize=function)
     add_link_options(-fno-sanitize=function)
-    # Eigen's own functions uninstrumented, our code that calls them instrumented: the list
-    # says why (gcc has no such list, so a gcc sanitizer build instruments Eigen too).
-    add_compile_options(-fsanitize-ignorelist=${DMPC_SANITIZE_IGNORELIST})
   endif()
+endif()
+# Every clang sanitizer build (DMPC_SANITIZE, and both fuzz builds): Eigen's own functions
+# uninstrumented, our code that calls them instrumented; the list says why (gcc has no such
+# list, so a gcc sanitizer build instruments Eigen too).
+if((DMPC_SANITIZE OR DMPC_FUZZ) AND CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  add_compile_options(-fsanitize-ignorelist=${DMPC_SANITIZE_IGNORELIST})
 endif()
 
 # The Python module (python/) links the libraries into a shared object, so that every
