@@ -262,6 +262,9 @@ TEST(SweepPlan, BadInputNamesTheLineTheFieldAndTheCombination) {
   e = expect_error(b + "set: \"seed=9223372036854775806\"\nseeds: 3\n");  // would pass 2^63 - 1
   EXPECT_NE(e.find("s.textproto:3:"), std::string::npos) << e;
   EXPECT_NE(e.find("would pass 9223372036854775807"), std::string::npos) << e;
+  // Listed before any run: 322 million seeds took 2.5 GB (a fuzz finding, regressions/sweep_file/).
+  e = expect_error(b + "seeds: 322222222\n");
+  EXPECT_NE(e.find("seeds: 322222222 is more than a million seeds"), std::string::npos) << e;
   e = expect_error(b + "seed_list: [1, 9223372036854775808]\n");
   EXPECT_NE(e.find("seed_list[1]: seed 9223372036854775808 is above"), std::string::npos) << e;
   e = expect_error(b + "metrics: [\"messages.lost\", \"messages_lost\"]\n");  // one metric by both names

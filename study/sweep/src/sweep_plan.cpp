@@ -180,6 +180,8 @@ void read_seeds(SweepPlan& plan, const sweep::Sweep& sw, const SweepLocator& L, 
   }
   const std::uint32_t n = sw.has_seeds() ? sw.seeds() : 1;
   if (n == 0) throw ScenarioError(L.at("seeds") + "seeds: must be at least 1");
+  // The same bound as the combinations' (expand): the seeds are listed before any run.
+  if (n > 1000000) throw ScenarioError(L.at("seeds") + "seeds: " + std::to_string(n) + " is more than a million seeds");
   if (base_seed > kMaxSeed - (n - 1))  // base_seed <= kMaxSeed: the base scenario was checked
     throw ScenarioError(L.at("seeds") + "seeds: " + std::to_string(n) + " seeds from the base scenario's seed " + std::to_string(base_seed) +
                         " would pass 9223372036854775807 (2^63 - 1, the largest seed)");
